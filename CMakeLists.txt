@@ -1,0 +1,51 @@
+cmake_minimum_required(VERSION 3.25)
+project(prosody VERSION 0.1.0 DESCRIPTION "Audio-driven character performance render farm" LANGUAGES CXX)
+
+set(CMAKE_CXX_STANDARD 20)
+set(CMAKE_CXX_STANDARD_REQUIRED ON)
+set(CMAKE_CXX_EXTENSIONS OFF)
+set(CMAKE_EXPORT_COMPILE_COMMANDS ON)
+if(NOT CMAKE_BUILD_TYPE AND NOT CMAKE_CONFIGURATION_TYPES)
+  set(CMAKE_BUILD_TYPE RelWithDebInfo CACHE STRING "Build type" FORCE)
+endif()
+
+option(PROSODY_WERROR "Treat compiler warnings as errors (CI turns this on)" OFF)
+set(PROSODY_SANITIZE "" CACHE STRING "Sanitizers to build with, e.g. address,undefined")
+
+# Warnings apply to our own targets only; third-party headers come in as SYSTEM.
+add_library(prosody_warnings INTERFACE)
+target_compile_options(prosody_warnings INTERFACE -Wall -Wextra -Wshadow -Wconversion -Wno-sign-conversion
+                                                  -Wno-missing-field-initializers
+                                                  $<$<BOOL:${PROSODY_WERROR}>:-Werror>)
+if(PROSODY_SANITIZE)
+  add_compile_options(-fsanitize=${PROSODY_SANITIZE} -fno-omit-frame-pointer)
+  add_link_options(-fsanitize=${PROSODY_SANITIZE})
+endif()
+
+find_package(Vulkan 1.3 REQUIRED)
+find_package(glm CONFIG REQUIRED)
+find_package(TinyGLTF CONFIG REQUIRED)
+find_package(nlohmann_json 3.10 CONFIG REQUIRED)
+find_package(CLI11 CONFIG REQUIRED)
+find_package(Threads REQUIRED)
+find_package(PkgConfig REQUIRED)
+pkg_check_modules(LIBAV REQUIRED IMPORTED_TARGET libavformat libavcodec libavutil libswscale libswresample)
+# OpenImageIO's CMake config demands OpenCV headers on Debian 12; pkg-config does not.
+pkg_check_modules(OIIO REQUIRED IMPORTED_TARGET OpenImageIO)
+find_program(GLSLANG_VALIDATOR glslangValidator REQUIRED)
+
+# GLM conventions fixed once for every target: Vulkan depth range, radians, explicit quaternion ctor.
+add_library(prosody_glm INTERFACE)
+target_link_libraries(prosody_glm INTERFACE glm::glm)
+target_compile_definitions(prosody_glm INTERFACE GLM_FORCE_DEPTH_ZERO_TO_ONE GLM_FORCE_RADIANS GLM_ENABLE_EXPERIMENTAL
+                                                 GLM_FORCE_XYZW_ONLY)
+
+add_subdirectory(shaders)
+add_subdirectory(animation)
+add_subdirectory(renderer)
+add_subdirectory(jobs)
+
+include(CTest)
+if(BUILD_TESTING)
+  add_subdirectory(tests)
+endif()

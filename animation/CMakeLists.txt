@@ -1,0 +1,12 @@
+# Pure computation: GLM and the standard library only. No Vulkan, no files, no FFmpeg.
+add_library(prosody_audio_features STATIC
+  audio/loudness.cpp)
+target_include_directories(prosody_audio_features PUBLIC ${PROJECT_SOURCE_DIR})
+target_link_libraries(prosody_audio_features PRIVATE prosody_warnings)
+
+add_library(prosody_animation STATIC
+  skeleton.cpp
+  rig.cpp
+  performance.cpp)
+target_include_directories(prosody_animation PUBLIC ${PROJECT_SOURCE_DIR})
+target_link_libraries(prosody_animation PUBLIC prosody_glm prosody_audio_features PRIVATE prosody_warnings)

@@ -1,0 +1,107 @@
+#include "animation/rig.h"
+
+#include <cctype>
+#include <unordered_map>
+#include <vector>
+
+namespace prosody::anim {
+namespace {
+
+struct RoleAliases {
+  Bone bone;
+  int side;  // 0 centre, 1 left, 2 right
+  std::vector<std::string_view> names;
+};
+
+const std::vector<RoleAliases>& roles() {
+  static const std::vector<RoleAliases> kRoles = {
+      {Bone::Hips, 0, {"hips", "hip", "pelvis", "root"}},
+      {Bone::Spine, 0, {"spine", "abdomen", "spine01", "spine1"}},
+      {Bone::Chest, 0, {"chest", "upperchest", "spine2", "spine02", "torso", "spine1", "spine03"}},
+      {Bone::Neck, 0, {"neck", "neck01", "neck1"}},
+      {Bone::Head, 0, {"head"}},
+      {Bone::Jaw, 0, {"jaw", "jawbone", "lowerjaw", "jawroot"}},
+      {Bone::LeftEye, 1, {"eye"}},
+      {Bone::RightEye, 2, {"eye"}},
+      {Bone::LeftShoulder, 1, {"shoulder", "clavicle"}},
+      {Bone::LeftUpperArm, 1, {"upperarm", "arm"}},
+      {Bone::LeftLowerArm, 1, {"lowerarm", "forearm"}},
+      {Bone::LeftHand, 1, {"hand", "palm"}},
+      {Bone::RightShoulder, 2, {"shoulder", "clavicle"}},
+      {Bone::RightUpperArm, 2, {"upperarm", "arm"}},
+      {Bone::RightLowerArm, 2, {"lowerarm", "forearm"}},
+      {Bone::RightHand, 2, {"hand", "palm"}},
+      {Bone::LeftUpperLeg, 1, {"upperleg", "upleg", "thigh"}},
+      {Bone::LeftLowerLeg, 1, {"lowerleg", "leg", "shin", "calf"}},
+      {Bone::LeftFoot, 1, {"foot"}},
+      {Bone::RightUpperLeg, 2, {"upperleg", "upleg", "thigh"}},
+      {Bone::RightLowerLeg, 2, {"lowerleg", "leg", "shin", "calf"}},
+      {Bone::RightFoot, 2, {"foot"}},
+  };
+  return kRoles;
+}
+
+// Spellings of a sided name: "leftarm", "arml", "larm", "armleft".
+std::vector<std::string> sidedSpellings(std::string_view base, int side) {
+  if (side == 0) return {std::string(base)};
+  const std::string word = side == 1 ? "left" : "right";
+  const std::string letter = side == 1 ? "l" : "r";
+  const std::string b(base);
+  return {word + b, b + word, b + letter, letter + b};
+}
+
+}  // namespace
+
+std::string_view boneName(Bone bone) {
+  static constexpr std::array<std::string_view, kBoneCount> kNames = {
+      "hips", "spine", "chest", "neck", "head", "jaw", "leftEye", "rightEye",
+      "leftShoulder", "leftUpperArm", "leftLowerArm", "leftHand",
+      "rightShoulder", "rightUpperArm", "rightLowerArm", "rightHand",
+      "leftUpperLeg", "leftLowerLeg", "leftFoot", "rightUpperLeg", "rightLowerLeg", "rightFoot"};
+  return kNames[static_cast<size_t>(bone)];
+}
+
+std::string normalizeJointName(std::string_view name) {
+  for (std::string_view prefix : {"mixamorig:", "mixamorig_", "J_Bip_C_", "J_Bip_", "DEF-", "Bip01 ", "Bip01_"}) {
+    if (name.size() > prefix.size() && name.substr(0, prefix.size()) == prefix) {
+      name.remove_prefix(prefix.size());
+      break;
+    }
+  }
+  std::string out;
+  for (char c : name) {
+    if (std::isalnum(static_cast<unsigned char>(c))) out += static_cast<char>(std::tolower(static_cast<unsigned char>(c)));
+  }
+  return out;
+}
+
+HumanoidRig resolveHumanoid(const Skeleton& skeleton, std::span<const uint8_t> isSkinJoint) {
+  // Later insertions win, so insert the less preferred first: non-joints, then joints; each in
+  // reverse order so the first joint of a name wins.
+  std::unordered_map<std::string, int32_t> byName;
+  for (int pass = 0; pass < 2; ++pass) {
+    for (size_t i = skeleton.size(); i-- > 0;) {
+      const bool skinJoint = !isSkinJoint.empty() && isSkinJoint[i] != 0;
+      if ((pass == 1) == skinJoint) byName[normalizeJointName(skeleton.names[i])] = static_cast<int32_t>(i);
+    }
+  }
+
+  HumanoidRig rig;
+  for (const RoleAliases& role : roles()) {
+    for (std::string_view alias : role.names) {
+      for (const std::string& spelling : sidedSpellings(alias, role.side)) {
+        auto it = byName.find(spelling);
+        if (it == byName.end()) continue;
+        bool taken = false;
+        for (int32_t j : rig.joints) taken = taken || j == it->second;
+        if (taken) continue;
+        rig[role.bone] = it->second;
+        break;
+      }
+      if (rig.has(role.bone)) break;
+    }
+  }
+  return rig;
+}
+
+}  // namespace prosody::anim

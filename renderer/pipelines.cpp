@@ -1,0 +1,159 @@
+#include "renderer/pipelines.h"
+
+#include <array>
+#include <cstddef>
+#include <cstdint>
+
+#include "shaders/backdrop_frag.spv.h"
+#include "shaders/backdrop_vert.spv.h"
+#include "shaders/character_frag.spv.h"
+#include "shaders/character_vert.spv.h"
+#include "shaders/interface.h"
+
+namespace prosody::render {
+namespace {
+
+template <size_t N>
+VkShaderModule createModule(const Context& ctx, const uint32_t (&code)[N]) {
+  VkShaderModuleCreateInfo info{VK_STRUCTURE_TYPE_SHADER_MODULE_CREATE_INFO};
+  info.codeSize = sizeof(code);
+  info.pCode = code;
+  VkShaderModule module;
+  VK_CHECK(vkCreateShaderModule(ctx.device, &info, nullptr, &module));
+  return module;
+}
+
+VkDescriptorSetLayout createSetLayout(const Context& ctx, std::span<const VkDescriptorSetLayoutBinding> bindings) {
+  VkDescriptorSetLayoutCreateInfo info{VK_STRUCTURE_TYPE_DESCRIPTOR_SET_LAYOUT_CREATE_INFO};
+  info.bindingCount = static_cast<uint32_t>(bindings.size());
+  info.pBindings = bindings.data();
+  VkDescriptorSetLayout layout;
+  VK_CHECK(vkCreateDescriptorSetLayout(ctx.device, &info, nullptr, &layout));
+  return layout;
+}
+
+struct PipelineDesc {
+  VkShaderModule vert;
+  VkShaderModule frag;
+  bool vertexInput;
+  bool depth;
+};
+
+VkPipeline createPipeline(const Context& ctx, VkPipelineLayout layout, const PipelineDesc& desc, VkFormat colorFormat,
+                          VkFormat depthFormat, VkSampleCountFlagBits samples) {
+  std::array<VkPipelineShaderStageCreateInfo, 2> stages{};
+  stages[0] = {VK_STRUCTURE_TYPE_PIPELINE_SHADER_STAGE_CREATE_INFO, nullptr, 0, VK_SHADER_STAGE_VERTEX_BIT, desc.vert,
+               "main", nullptr};
+  stages[1] = {VK_STRUCTURE_TYPE_PIPELINE_SHADER_STAGE_CREATE_INFO, nullptr, 0, VK_SHADER_STAGE_FRAGMENT_BIT, desc.frag,
+               "main", nullptr};
+
+  const VkVertexInputBindingDescription binding{0, sizeof(Vertex), VK_VERTEX_INPUT_RATE_VERTEX};
+  const std::array<VkVertexInputAttributeDescription, 5> attributes{{
+      {0, 0, VK_FORMAT_R32G32B32_SFLOAT, offsetof(Vertex, position)},
+      {1, 0, VK_FORMAT_R32G32B32_SFLOAT, offsetof(Vertex, normal)},
+      {2, 0, VK_FORMAT_R32G32_SFLOAT, offsetof(Vertex, uv)},
+      {3, 0, VK_FORMAT_R16G16B16A16_UINT, offsetof(Vertex, joints)},
+      {4, 0, VK_FORMAT_R32G32B32A32_SFLOAT, offsetof(Vertex, weights)},
+  }};
+  VkPipelineVertexInputStateCreateInfo vertexInput{VK_STRUCTURE_TYPE_PIPELINE_VERTEX_INPUT_STATE_CREATE_INFO};
+  if (desc.vertexInput) {
+    vertexInput.vertexBindingDescriptionCount = 1;
+    vertexInput.pVertexBindingDescriptions = &binding;
+    vertexInput.vertexAttributeDescriptionCount = static_cast<uint32_t>(attributes.size());
+    vertexInput.pVertexAttributeDescriptions = attributes.data();
+  }
+  VkPipelineInputAssemblyStateCreateInfo assembly{VK_STRUCTURE_TYPE_PIPELINE_INPUT_ASSEMBLY_STATE_CREATE_INFO};
+  assembly.topology = VK_PRIMITIVE_TOPOLOGY_TRIANGLE_LIST;
+  VkPipelineViewportStateCreateInfo viewport{VK_STRUCTURE_TYPE_PIPELINE_VIEWPORT_STATE_CREATE_INFO};
+  viewport.viewportCount = 1;
+  viewport.scissorCount = 1;
+  VkPipelineRasterizationStateCreateInfo raster{VK_STRUCTURE_TYPE_PIPELINE_RASTERIZATION_STATE_CREATE_INFO};
+  raster.polygonMode = VK_POLYGON_MODE_FILL;
+  raster.cullMode = VK_CULL_MODE_NONE;  // glTF materials may be double-sided; the shader flips back faces
+  raster.frontFace = VK_FRONT_FACE_COUNTER_CLOCKWISE;
+  raster.lineWidth = 1.0f;
+  VkPipelineMultisampleStateCreateInfo multisample{VK_STRUCTURE_TYPE_PIPELINE_MULTISAMPLE_STATE_CREATE_INFO};
+  multisample.rasterizationSamples = samples;
+  VkPipelineDepthStencilStateCreateInfo depth{VK_STRUCTURE_TYPE_PIPELINE_DEPTH_STENCIL_STATE_CREATE_INFO};
+  depth.depthTestEnable = desc.depth;
+  depth.depthWriteEnable = desc.depth;
+  depth.depthCompareOp = VK_COMPARE_OP_LESS;
+  VkPipelineColorBlendAttachmentState blendAttachment{};
+  blendAttachment.colorWriteMask =
+      VK_COLOR_COMPONENT_R_BIT | VK_COLOR_COMPONENT_G_BIT | VK_COLOR_COMPONENT_B_BIT | VK_COLOR_COMPONENT_A_BIT;
+  VkPipelineColorBlendStateCreateInfo blend{VK_STRUCTURE_TYPE_PIPELINE_COLOR_BLEND_STATE_CREATE_INFO};
+  blend.attachmentCount = 1;
+  blend.pAttachments = &blendAttachment;
+  const std::array<VkDynamicState, 2> dynamicStates{VK_DYNAMIC_STATE_VIEWPORT, VK_DYNAMIC_STATE_SCISSOR};
+  VkPipelineDynamicStateCreateInfo dynamic{VK_STRUCTURE_TYPE_PIPELINE_DYNAMIC_STATE_CREATE_INFO};
+  dynamic.dynamicStateCount = static_cast<uint32_t>(dynamicStates.size());
+  dynamic.pDynamicStates = dynamicStates.data();
+  VkPipelineRenderingCreateInfo rendering{VK_STRUCTURE_TYPE_PIPELINE_RENDERING_CREATE_INFO};
+  rendering.colorAttachmentCount = 1;
+  rendering.pColorAttachmentFormats = &colorFormat;
+  rendering.depthAttachmentFormat = depthFormat;
+
+  VkGraphicsPipelineCreateInfo info{VK_STRUCTURE_TYPE_GRAPHICS_PIPELINE_CREATE_INFO};
+  info.pNext = &rendering;
+  info.stageCount = static_cast<uint32_t>(stages.size());
+  info.pStages = stages.data();
+  info.pVertexInputState = &vertexInput;
+  info.pInputAssemblyState = &assembly;
+  info.pViewportState = &viewport;
+  info.pRasterizationState = &raster;
+  info.pMultisampleState = &multisample;
+  info.pDepthStencilState = &depth;
+  info.pColorBlendState = &blend;
+  info.pDynamicState = &dynamic;
+  info.layout = layout;
+  VkPipeline pipeline;
+  VK_CHECK(vkCreateGraphicsPipelines(ctx.device, VK_NULL_HANDLE, 1, &info, nullptr, &pipeline));
+  return pipeline;
+}
+
+}  // namespace
+
+Pipelines createPipelines(const Context& ctx, VkFormat colorFormat, VkFormat depthFormat, VkSampleCountFlagBits samples) {
+  Pipelines p;
+  const VkShaderStageFlags vf = VK_SHADER_STAGE_VERTEX_BIT | VK_SHADER_STAGE_FRAGMENT_BIT;
+  const std::array<VkDescriptorSetLayoutBinding, 3> frameBindings{{
+      {PROSODY_BINDING_SCENE, VK_DESCRIPTOR_TYPE_UNIFORM_BUFFER, 1, vf, nullptr},
+      {PROSODY_BINDING_PALETTE, VK_DESCRIPTOR_TYPE_STORAGE_BUFFER, 1, VK_SHADER_STAGE_VERTEX_BIT, nullptr},
+      {PROSODY_BINDING_WEIGHTS, VK_DESCRIPTOR_TYPE_STORAGE_BUFFER, 1, VK_SHADER_STAGE_VERTEX_BIT, nullptr},
+  }};
+  const std::array<VkDescriptorSetLayoutBinding, 2> meshBindings{{
+      {PROSODY_BINDING_MORPHS, VK_DESCRIPTOR_TYPE_STORAGE_BUFFER, 1, VK_SHADER_STAGE_VERTEX_BIT, nullptr},
+      {PROSODY_BINDING_BASE_COLOR, VK_DESCRIPTOR_TYPE_COMBINED_IMAGE_SAMPLER, 1, VK_SHADER_STAGE_FRAGMENT_BIT, nullptr},
+  }};
+  p.frameLayout = createSetLayout(ctx, frameBindings);
+  p.meshLayout = createSetLayout(ctx, meshBindings);
+
+  const std::array<VkDescriptorSetLayout, 2> setLayouts{p.frameLayout, p.meshLayout};
+  const VkPushConstantRange push{vf, 0, sizeof(gpu::DrawConstants)};
+  VkPipelineLayoutCreateInfo layoutInfo{VK_STRUCTURE_TYPE_PIPELINE_LAYOUT_CREATE_INFO};
+  layoutInfo.setLayoutCount = static_cast<uint32_t>(setLayouts.size());
+  layoutInfo.pSetLayouts = setLayouts.data();
+  layoutInfo.pushConstantRangeCount = 1;
+  layoutInfo.pPushConstantRanges = &push;
+  VK_CHECK(vkCreatePipelineLayout(ctx.device, &layoutInfo, nullptr, &p.layout));
+
+  VkShaderModule backdropVert = createModule(ctx, kSpirv_backdrop_vert);
+  VkShaderModule backdropFrag = createModule(ctx, kSpirv_backdrop_frag);
+  VkShaderModule characterVert = createModule(ctx, kSpirv_character_vert);
+  VkShaderModule characterFrag = createModule(ctx, kSpirv_character_frag);
+  p.backdrop = createPipeline(ctx, p.layout, {backdropVert, backdropFrag, false, false}, colorFormat, depthFormat, samples);
+  p.character = createPipeline(ctx, p.layout, {characterVert, characterFrag, true, true}, colorFormat, depthFormat, samples);
+  for (VkShaderModule m : {backdropVert, backdropFrag, characterVert, characterFrag}) vkDestroyShaderModule(ctx.device, m, nullptr);
+  return p;
+}
+
+void destroyPipelines(const Context& ctx, Pipelines& p) {
+  if (p.character) vkDestroyPipeline(ctx.device, p.character, nullptr);
+  if (p.backdrop) vkDestroyPipeline(ctx.device, p.backdrop, nullptr);
+  if (p.layout) vkDestroyPipelineLayout(ctx.device, p.layout, nullptr);
+  if (p.meshLayout) vkDestroyDescriptorSetLayout(ctx.device, p.meshLayout, nullptr);
+  if (p.frameLayout) vkDestroyDescriptorSetLayout(ctx.device, p.frameLayout, nullptr);
+  p = Pipelines{};
+}
+
+}  // namespace prosody::render

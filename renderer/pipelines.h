@@ -1,0 +1,29 @@
+// Internal: descriptor layouts and the two graphics pipelines (backdrop, character).
+#pragma once
+
+#include "renderer/vk_util.h"
+
+namespace prosody::render {
+
+// Interleaved vertex as the character pipeline reads it (56 bytes).
+struct Vertex {
+  glm::vec3 position;
+  glm::vec3 normal;
+  glm::vec2 uv;
+  glm::u16vec4 joints;
+  glm::vec4 weights;
+};
+static_assert(sizeof(Vertex) == 56);
+
+struct Pipelines {
+  VkDescriptorSetLayout frameLayout = VK_NULL_HANDLE;
+  VkDescriptorSetLayout meshLayout = VK_NULL_HANDLE;
+  VkPipelineLayout layout = VK_NULL_HANDLE;
+  VkPipeline backdrop = VK_NULL_HANDLE;
+  VkPipeline character = VK_NULL_HANDLE;
+};
+
+Pipelines createPipelines(const Context& ctx, VkFormat colorFormat, VkFormat depthFormat, VkSampleCountFlagBits samples);
+void destroyPipelines(const Context& ctx, Pipelines& p);
+
+}  // namespace prosody::render

@@ -1,0 +1,504 @@
+#include "renderer/renderer.h"
+
+#include <algorithm>
+#include <array>
+#include <cstring>
+#include <vector>
+
+#include <glm/gtc/matrix_transform.hpp>
+
+#include "renderer/pipelines.h"
+#include "renderer/vk_util.h"
+#include "shaders/interface.h"
+
+namespace prosody::render {
+namespace {
+
+constexpr VkFormat kDepthFormat = VK_FORMAT_D32_SFLOAT;
+constexpr uint32_t kMeshSetsPerPool = 64;
+
+VkFormat colorFormat(PixelFormat f) {
+  return f == PixelFormat::Srgb8 ? VK_FORMAT_R8G8B8A8_SRGB : VK_FORMAT_R16G16B16A16_SFLOAT;
+}
+
+struct GpuMesh {
+  Buffer vertices;
+  Buffer indices;
+  Buffer morphs;
+  Image texture;  // VK_NULL_HANDLE image: uses the renderer's white texture
+  VkDescriptorSet set = VK_NULL_HANDLE;
+  uint32_t indexCount = 0;
+  uint32_t vertexCount = 0;
+  uint32_t morphCount = 0;
+  uint32_t maxJoint = 0;
+  glm::vec4 baseColor{1.0f};
+  float roughness = 0.6f;
+  bool textured = false;
+};
+
+// Light rig in camera space (x right, y up, z towards the viewer), so every framing is lit the same:
+// a warm key from upper left, a cool fill from the right, a rim from behind and above.
+struct LightRig {
+  glm::vec3 keyDirection{-0.55f, 0.60f, 0.60f};
+  glm::vec3 keyColor{2.05f, 1.92f, 1.75f};
+  glm::vec3 fillDirection{0.80f, 0.10f, 0.45f};
+  glm::vec3 fillColor{0.38f, 0.44f, 0.55f};
+  glm::vec3 rimDirection{0.35f, 0.55f, -0.80f};
+  glm::vec3 rimColor{1.10f, 1.10f, 1.15f};
+};
+
+}  // namespace
+
+size_t bytesPerPixel(PixelFormat format) { return format == PixelFormat::Srgb8 ? 4 : 8; }
+
+struct Renderer::Impl {
+  RendererOptions options;
+  Context ctx;
+  VkSampleCountFlagBits samples = VK_SAMPLE_COUNT_1_BIT;
+  Pipelines pipelines;
+  Image msaaColor;  // only with samples > 1
+  Image depth;
+  Image resolved;   // single-sample colour, copied to the readback buffer
+  Buffer readback;
+  Buffer scene;
+  Buffer palette;
+  Buffer weights;
+  Image white;
+  VkSampler sampler = VK_NULL_HANDLE;
+  VkDescriptorPool framePool = VK_NULL_HANDLE;
+  VkDescriptorSet frameSet = VK_NULL_HANDLE;
+  std::vector<VkDescriptorPool> meshPools;
+  uint32_t meshSetsInLastPool = kMeshSetsPerPool;
+  std::vector<GpuMesh> meshes;
+  VkCommandBuffer cmd = VK_NULL_HANDLE;
+  VkFence fence = VK_NULL_HANDLE;
+  std::vector<glm::mat4> paletteScratch;
+  std::vector<float> weightScratch;
+
+  explicit Impl(const RendererOptions& o) : options(o) {
+    if (o.width == 0 || o.height == 0 || o.width > 16384 || o.height > 16384)
+      throw std::invalid_argument("image size must be 1..16384 pixels on each side");
+    if (o.samples != 1 && o.samples != 4) throw std::invalid_argument("MSAA samples must be 1 or 4");
+    createContext(ctx, o);
+    try {
+      init();
+    } catch (...) {
+      destroy();
+      throw;
+    }
+  }
+  ~Impl() { destroy(); }
+
+  void init() {
+    samples = options.samples == 4 ? VK_SAMPLE_COUNT_4_BIT : VK_SAMPLE_COUNT_1_BIT;
+    const VkFormat format = colorFormat(options.format);
+    VkImageFormatProperties props;
+    VK_CHECK(vkGetPhysicalDeviceImageFormatProperties(ctx.physicalDevice, format, VK_IMAGE_TYPE_2D, VK_IMAGE_TILING_OPTIMAL,
+                                                      VK_IMAGE_USAGE_COLOR_ATTACHMENT_BIT, 0, &props));
+    if (!(props.sampleCounts & samples)) samples = VK_SAMPLE_COUNT_1_BIT;
+
+    pipelines = createPipelines(ctx, format, kDepthFormat, samples);
+    const uint32_t w = options.width, h = options.height;
+    if (samples != VK_SAMPLE_COUNT_1_BIT)
+      msaaColor = createImage(ctx, w, h, format, VK_IMAGE_USAGE_COLOR_ATTACHMENT_BIT | VK_IMAGE_USAGE_TRANSIENT_ATTACHMENT_BIT,
+                              samples, VK_IMAGE_ASPECT_COLOR_BIT);
+    depth = createImage(ctx, w, h, kDepthFormat, VK_IMAGE_USAGE_DEPTH_STENCIL_ATTACHMENT_BIT, samples, VK_IMAGE_ASPECT_DEPTH_BIT);
+    resolved = createImage(ctx, w, h, format, VK_IMAGE_USAGE_COLOR_ATTACHMENT_BIT | VK_IMAGE_USAGE_TRANSFER_SRC_BIT,
+                           VK_SAMPLE_COUNT_1_BIT, VK_IMAGE_ASPECT_COLOR_BIT);
+    readback = createBuffer(ctx, VkDeviceSize(w) * h * bytesPerPixel(options.format), VK_BUFFER_USAGE_TRANSFER_DST_BIT, true);
+    scene = createBuffer(ctx, sizeof(gpu::SceneUniforms), VK_BUFFER_USAGE_UNIFORM_BUFFER_BIT);
+    palette = createBuffer(ctx, 256 * sizeof(glm::mat4), VK_BUFFER_USAGE_STORAGE_BUFFER_BIT);
+    weights = createBuffer(ctx, 256 * sizeof(float), VK_BUFFER_USAGE_STORAGE_BUFFER_BIT);
+
+    VkSamplerCreateInfo samplerInfo{VK_STRUCTURE_TYPE_SAMPLER_CREATE_INFO};
+    samplerInfo.magFilter = VK_FILTER_LINEAR;
+    samplerInfo.minFilter = VK_FILTER_LINEAR;
+    samplerInfo.mipmapMode = VK_SAMPLER_MIPMAP_MODE_NEAREST;
+    samplerInfo.addressModeU = samplerInfo.addressModeV = samplerInfo.addressModeW = VK_SAMPLER_ADDRESS_MODE_REPEAT;
+    samplerInfo.maxLod = 0.0f;
+    VK_CHECK(vkCreateSampler(ctx.device, &samplerInfo, nullptr, &sampler));
+    const TextureData whiteData{1, 1, {255, 255, 255, 255}, false};
+    white = uploadTexture(whiteData);
+
+    const std::array<VkDescriptorPoolSize, 2> sizes{{{VK_DESCRIPTOR_TYPE_UNIFORM_BUFFER, 1},
+                                                     {VK_DESCRIPTOR_TYPE_STORAGE_BUFFER, 2}}};
+    VkDescriptorPoolCreateInfo poolInfo{VK_STRUCTURE_TYPE_DESCRIPTOR_POOL_CREATE_INFO};
+    poolInfo.maxSets = 1;
+    poolInfo.poolSizeCount = static_cast<uint32_t>(sizes.size());
+    poolInfo.pPoolSizes = sizes.data();
+    VK_CHECK(vkCreateDescriptorPool(ctx.device, &poolInfo, nullptr, &framePool));
+    VkDescriptorSetAllocateInfo alloc{VK_STRUCTURE_TYPE_DESCRIPTOR_SET_ALLOCATE_INFO};
+    alloc.descriptorPool = framePool;
+    alloc.descriptorSetCount = 1;
+    alloc.pSetLayouts = &pipelines.frameLayout;
+    VK_CHECK(vkAllocateDescriptorSets(ctx.device, &alloc, &frameSet));
+    writeFrameSet();
+
+    VkCommandBufferAllocateInfo cmdAlloc{VK_STRUCTURE_TYPE_COMMAND_BUFFER_ALLOCATE_INFO};
+    cmdAlloc.commandPool = ctx.commandPool;
+    cmdAlloc.level = VK_COMMAND_BUFFER_LEVEL_PRIMARY;
+    cmdAlloc.commandBufferCount = 1;
+    VK_CHECK(vkAllocateCommandBuffers(ctx.device, &cmdAlloc, &cmd));
+    VkFenceCreateInfo fenceInfo{VK_STRUCTURE_TYPE_FENCE_CREATE_INFO};
+    VK_CHECK(vkCreateFence(ctx.device, &fenceInfo, nullptr, &fence));
+  }
+
+  void destroy() {
+    if (ctx.device) vkDeviceWaitIdle(ctx.device);
+    if (ctx.device) {
+      for (GpuMesh& m : meshes) {
+        destroyBuffer(ctx, m.vertices);
+        destroyBuffer(ctx, m.indices);
+        destroyBuffer(ctx, m.morphs);
+        destroyImage(ctx, m.texture);
+      }
+      for (VkDescriptorPool pool : meshPools) vkDestroyDescriptorPool(ctx.device, pool, nullptr);
+      if (framePool) vkDestroyDescriptorPool(ctx.device, framePool, nullptr);
+      if (fence) vkDestroyFence(ctx.device, fence, nullptr);
+      if (sampler) vkDestroySampler(ctx.device, sampler, nullptr);
+      destroyImage(ctx, white);
+      destroyBuffer(ctx, weights);
+      destroyBuffer(ctx, palette);
+      destroyBuffer(ctx, scene);
+      destroyBuffer(ctx, readback);
+      destroyImage(ctx, resolved);
+      destroyImage(ctx, depth);
+      destroyImage(ctx, msaaColor);
+      destroyPipelines(ctx, pipelines);
+    }
+    meshes.clear();
+    meshPools.clear();
+    destroyContext(ctx);
+  }
+
+  void writeFrameSet() {
+    const VkDescriptorBufferInfo sceneInfo{scene.buffer, 0, scene.size};
+    const VkDescriptorBufferInfo paletteInfo{palette.buffer, 0, palette.size};
+    const VkDescriptorBufferInfo weightInfo{weights.buffer, 0, weights.size};
+    std::array<VkWriteDescriptorSet, 3> writes{};
+    const std::array<std::pair<uint32_t, const VkDescriptorBufferInfo*>, 3> items{
+        {{PROSODY_BINDING_SCENE, &sceneInfo}, {PROSODY_BINDING_PALETTE, &paletteInfo}, {PROSODY_BINDING_WEIGHTS, &weightInfo}}};
+    for (size_t i = 0; i < writes.size(); ++i) {
+      writes[i] = {VK_STRUCTURE_TYPE_WRITE_DESCRIPTOR_SET};
+      writes[i].dstSet = frameSet;
+      writes[i].dstBinding = items[i].first;
+      writes[i].descriptorCount = 1;
+      writes[i].descriptorType = i == 0 ? VK_DESCRIPTOR_TYPE_UNIFORM_BUFFER : VK_DESCRIPTOR_TYPE_STORAGE_BUFFER;
+      writes[i].pBufferInfo = items[i].second;
+    }
+    vkUpdateDescriptorSets(ctx.device, static_cast<uint32_t>(writes.size()), writes.data(), 0, nullptr);
+  }
+
+  Image uploadTexture(const TextureData& data) {
+    if (data.width == 0 || data.height == 0 || data.rgba.size() != size_t(data.width) * data.height * 4)
+      throw std::invalid_argument("texture size does not match its pixel data");
+    const VkFormat format = data.srgb ? VK_FORMAT_R8G8B8A8_SRGB : VK_FORMAT_R8G8B8A8_UNORM;
+    Image img = createImage(ctx, data.width, data.height, format, VK_IMAGE_USAGE_SAMPLED_BIT | VK_IMAGE_USAGE_TRANSFER_DST_BIT,
+                            VK_SAMPLE_COUNT_1_BIT, VK_IMAGE_ASPECT_COLOR_BIT);
+    Buffer staging = createBuffer(ctx, data.rgba.size(), VK_BUFFER_USAGE_TRANSFER_SRC_BIT);
+    std::memcpy(staging.mapped, data.rgba.data(), data.rgba.size());
+    try {
+      submitNow(ctx, [&](VkCommandBuffer c) {
+        VkImageMemoryBarrier2 toCopy = imageBarrier(img.image, VK_IMAGE_ASPECT_COLOR_BIT, VK_PIPELINE_STAGE_2_NONE, 0,
+                                                    VK_IMAGE_LAYOUT_UNDEFINED, VK_PIPELINE_STAGE_2_COPY_BIT,
+                                                    VK_ACCESS_2_TRANSFER_WRITE_BIT, VK_IMAGE_LAYOUT_TRANSFER_DST_OPTIMAL);
+        pipelineBarrier(c, &toCopy, 1);
+        VkBufferImageCopy region{};
+        region.imageSubresource = {VK_IMAGE_ASPECT_COLOR_BIT, 0, 0, 1};
+        region.imageExtent = {data.width, data.height, 1};
+        vkCmdCopyBufferToImage(c, staging.buffer, img.image, VK_IMAGE_LAYOUT_TRANSFER_DST_OPTIMAL, 1, &region);
+        VkImageMemoryBarrier2 toRead = imageBarrier(img.image, VK_IMAGE_ASPECT_COLOR_BIT, VK_PIPELINE_STAGE_2_COPY_BIT,
+                                                    VK_ACCESS_2_TRANSFER_WRITE_BIT, VK_IMAGE_LAYOUT_TRANSFER_DST_OPTIMAL,
+                                                    VK_PIPELINE_STAGE_2_FRAGMENT_SHADER_BIT, VK_ACCESS_2_SHADER_SAMPLED_READ_BIT,
+                                                    VK_IMAGE_LAYOUT_SHADER_READ_ONLY_OPTIMAL);
+        pipelineBarrier(c, &toRead, 1);
+      });
+    } catch (...) {
+      destroyBuffer(ctx, staging);
+      destroyImage(ctx, img);
+      throw;
+    }
+    destroyBuffer(ctx, staging);
+    return img;
+  }
+
+  VkDescriptorSet allocateMeshSet() {
+    if (meshSetsInLastPool == kMeshSetsPerPool) {
+      const std::array<VkDescriptorPoolSize, 2> sizes{{{VK_DESCRIPTOR_TYPE_STORAGE_BUFFER, kMeshSetsPerPool},
+                                                       {VK_DESCRIPTOR_TYPE_COMBINED_IMAGE_SAMPLER, kMeshSetsPerPool}}};
+      VkDescriptorPoolCreateInfo info{VK_STRUCTURE_TYPE_DESCRIPTOR_POOL_CREATE_INFO};
+      info.maxSets = kMeshSetsPerPool;
+      info.poolSizeCount = static_cast<uint32_t>(sizes.size());
+      info.pPoolSizes = sizes.data();
+      VkDescriptorPool pool;
+      VK_CHECK(vkCreateDescriptorPool(ctx.device, &info, nullptr, &pool));
+      meshPools.push_back(pool);
+      meshSetsInLastPool = 0;
+    }
+    VkDescriptorSetAllocateInfo alloc{VK_STRUCTURE_TYPE_DESCRIPTOR_SET_ALLOCATE_INFO};
+    alloc.descriptorPool = meshPools.back();
+    alloc.descriptorSetCount = 1;
+    alloc.pSetLayouts = &pipelines.meshLayout;
+    VkDescriptorSet set;
+    VK_CHECK(vkAllocateDescriptorSets(ctx.device, &alloc, &set));
+    ++meshSetsInLastPool;
+    return set;
+  }
+
+  MeshId addMesh(const MeshData& m) {
+    const size_t v = m.positions.size();
+    auto sized = [v](size_t n, bool optional) { return n == v || (optional && n == 0); };
+    if (v == 0 || m.indices.empty() || m.indices.size() % 3 != 0) throw std::invalid_argument("mesh has no triangles");
+    if (!sized(m.normals.size(), false) || !sized(m.uvs.size(), true) || !sized(m.joints.size(), true) ||
+        m.weights.size() != m.joints.size())
+      throw std::invalid_argument("mesh attribute counts differ from the position count");
+    if (m.morphPositions.size() != size_t(m.morphTargetCount) * v ||
+        (!m.morphNormals.empty() && m.morphNormals.size() != m.morphPositions.size()))
+      throw std::invalid_argument("morph target deltas do not match targets x vertices");
+    for (uint32_t i : m.indices) {
+      if (i >= v) throw std::invalid_argument("mesh index out of range");
+    }
+
+    GpuMesh g;
+    g.vertexCount = static_cast<uint32_t>(v);
+    g.indexCount = static_cast<uint32_t>(m.indices.size());
+    g.morphCount = m.morphTargetCount;
+    g.baseColor = m.baseColor;
+    g.roughness = m.roughness;
+    try {
+      g.vertices = createBuffer(ctx, v * sizeof(Vertex), VK_BUFFER_USAGE_VERTEX_BUFFER_BIT);
+      auto* out = static_cast<Vertex*>(g.vertices.mapped);
+      for (size_t i = 0; i < v; ++i) {
+        Vertex vert{m.positions[i], m.normals[i], m.uvs.empty() ? glm::vec2(0.0f) : m.uvs[i],
+                    m.joints.empty() ? glm::u16vec4(0) : m.joints[i],
+                    m.weights.empty() ? glm::vec4(1, 0, 0, 0) : m.weights[i]};
+        for (int k = 0; k < 4; ++k) {
+          if (vert.weights[k] > 0.0f) g.maxJoint = std::max<uint32_t>(g.maxJoint, vert.joints[k]);
+          else vert.joints[k] = 0;  // unweighted slots must not point past a short palette
+        }
+        out[i] = vert;
+      }
+      g.indices = createBuffer(ctx, m.indices.size() * sizeof(uint32_t), VK_BUFFER_USAGE_INDEX_BUFFER_BIT);
+      std::memcpy(g.indices.mapped, m.indices.data(), m.indices.size() * sizeof(uint32_t));
+      const size_t deltas = m.morphPositions.size();
+      g.morphs = createBuffer(ctx, std::max<size_t>(deltas, 1) * 2 * sizeof(glm::vec4), VK_BUFFER_USAGE_STORAGE_BUFFER_BIT);
+      auto* morphOut = static_cast<glm::vec4*>(g.morphs.mapped);
+      std::memset(morphOut, 0, g.morphs.size);
+      for (size_t i = 0; i < deltas; ++i) {
+        morphOut[2 * i] = glm::vec4(m.morphPositions[i], 0.0f);
+        if (!m.morphNormals.empty()) morphOut[2 * i + 1] = glm::vec4(m.morphNormals[i], 0.0f);
+      }
+      if (m.baseColorTexture) {
+        g.texture = uploadTexture(*m.baseColorTexture);
+        g.textured = true;
+      }
+      g.set = allocateMeshSet();
+    } catch (...) {
+      destroyBuffer(ctx, g.vertices);
+      destroyBuffer(ctx, g.indices);
+      destroyBuffer(ctx, g.morphs);
+      destroyImage(ctx, g.texture);
+      throw;
+    }
+    const VkDescriptorBufferInfo morphInfo{g.morphs.buffer, 0, g.morphs.size};
+    const VkDescriptorImageInfo imageInfo{sampler, g.textured ? g.texture.view : white.view,
+                                          VK_IMAGE_LAYOUT_SHADER_READ_ONLY_OPTIMAL};
+    std::array<VkWriteDescriptorSet, 2> writes{};
+    writes[0] = {VK_STRUCTURE_TYPE_WRITE_DESCRIPTOR_SET};
+    writes[0].dstSet = g.set;
+    writes[0].dstBinding = PROSODY_BINDING_MORPHS;
+    writes[0].descriptorCount = 1;
+    writes[0].descriptorType = VK_DESCRIPTOR_TYPE_STORAGE_BUFFER;
+    writes[0].pBufferInfo = &morphInfo;
+    writes[1] = {VK_STRUCTURE_TYPE_WRITE_DESCRIPTOR_SET};
+    writes[1].dstSet = g.set;
+    writes[1].dstBinding = PROSODY_BINDING_BASE_COLOR;
+    writes[1].descriptorCount = 1;
+    writes[1].descriptorType = VK_DESCRIPTOR_TYPE_COMBINED_IMAGE_SAMPLER;
+    writes[1].pImageInfo = &imageInfo;
+    vkUpdateDescriptorSets(ctx.device, static_cast<uint32_t>(writes.size()), writes.data(), 0, nullptr);
+    meshes.push_back(g);
+    return static_cast<MeshId>(meshes.size() - 1);
+  }
+
+  // Grows a per-frame storage buffer; the previous frame has finished (its fence was waited on).
+  void ensureCapacity(Buffer& buffer, VkDeviceSize bytes) {
+    if (bytes <= buffer.size) return;
+    destroyBuffer(ctx, buffer);
+    buffer = createBuffer(ctx, std::max(bytes, buffer.size * 2 + 16), VK_BUFFER_USAGE_STORAGE_BUFFER_BIT);
+    writeFrameSet();
+  }
+
+  gpu::SceneUniforms sceneUniforms(const Camera& camera, const Stage& stage) const {
+    // Vulkan clip space has Y down; the API takes Y-up projections and flips here, once.
+    glm::mat4 flip(1.0f);
+    flip[1][1] = -1.0f;
+    gpu::SceneUniforms s{};
+    s.viewProj = flip * camera.projection * camera.view;
+    s.invViewProj = glm::inverse(s.viewProj);
+    const glm::mat4 cameraToWorld = glm::inverse(camera.view);
+    s.cameraPosition = cameraToWorld[3];
+    const glm::mat3 toWorld(cameraToWorld);
+    const LightRig rig;
+    auto dir = [&](glm::vec3 d) { return glm::vec4(glm::normalize(toWorld * glm::normalize(d)), 0.0f); };
+    s.keyDirection = dir(rig.keyDirection);
+    s.keyColor = glm::vec4(rig.keyColor, 0.0f);
+    s.fillDirection = dir(rig.fillDirection);
+    s.fillColor = glm::vec4(rig.fillColor, 0.0f);
+    s.rimDirection = dir(rig.rimDirection);
+    s.rimColor = glm::vec4(rig.rimColor, 0.0f);
+    s.skyAmbient = glm::vec4(0.16f, 0.17f, 0.19f, 0.0f);
+    s.groundAmbient = glm::vec4(0.07f, 0.065f, 0.06f, 0.0f);
+    s.backdropTop = glm::vec4(0.20f, 0.215f, 0.235f, 1.0f);
+    s.backdropBottom = glm::vec4(0.075f, 0.078f, 0.085f, 1.0f);
+    s.floorColor = glm::vec4(0.13f, 0.13f, 0.135f, 1.0f);
+    s.contact = glm::vec4(stage.contactCenter, stage.contactRadius);
+    s.floorParams = glm::vec4(stage.floorHeight, stage.floor ? 1.0f : 0.0f, 0.65f, 6.0f);
+    return s;
+  }
+
+  void render(const Camera& camera, const Stage& stage, std::span<const Draw> draws, std::span<std::byte> pixels) {
+    if (pixels.size() != readback.size) throw std::invalid_argument("pixel buffer size differs from frameBytes()");
+    paletteScratch.clear();
+    weightScratch.clear();
+    std::vector<gpu::DrawConstants> constants(draws.size());
+    for (size_t i = 0; i < draws.size(); ++i) {
+      const Draw& d = draws[i];
+      if (d.mesh >= meshes.size()) throw std::invalid_argument("draw names an unknown mesh");
+      const GpuMesh& m = meshes[d.mesh];
+      if (d.palette.size() <= m.maxJoint) throw std::invalid_argument("palette shorter than the mesh's joint indices");
+      if (d.morphWeights.size() < m.morphCount) throw std::invalid_argument("fewer morph weights than morph targets");
+      constants[i].baseColor = m.baseColor;
+      constants[i].jointOffset = static_cast<uint32_t>(paletteScratch.size());
+      constants[i].weightOffset = static_cast<uint32_t>(weightScratch.size());
+      constants[i].morphCount = m.morphCount;
+      constants[i].vertexCount = m.vertexCount;
+      constants[i].material = glm::vec4(m.roughness, m.textured ? 1.0f : 0.0f, 0.0f, 0.0f);
+      paletteScratch.insert(paletteScratch.end(), d.palette.begin(), d.palette.end());
+      weightScratch.insert(weightScratch.end(), d.morphWeights.begin(), d.morphWeights.begin() + m.morphCount);
+    }
+    ensureCapacity(palette, std::max<size_t>(paletteScratch.size(), 1) * sizeof(glm::mat4));
+    ensureCapacity(weights, std::max<size_t>(weightScratch.size(), 1) * sizeof(float));
+    std::memcpy(palette.mapped, paletteScratch.data(), paletteScratch.size() * sizeof(glm::mat4));
+    std::memcpy(weights.mapped, weightScratch.data(), weightScratch.size() * sizeof(float));
+    const gpu::SceneUniforms s = sceneUniforms(camera, stage);
+    std::memcpy(scene.mapped, &s, sizeof(s));
+
+    record(draws, constants);
+
+    VkCommandBufferSubmitInfo cmdInfo{VK_STRUCTURE_TYPE_COMMAND_BUFFER_SUBMIT_INFO};
+    cmdInfo.commandBuffer = cmd;
+    VkSubmitInfo2 submit{VK_STRUCTURE_TYPE_SUBMIT_INFO_2};
+    submit.commandBufferInfoCount = 1;
+    submit.pCommandBufferInfos = &cmdInfo;
+    VK_CHECK(vkQueueSubmit2(ctx.queue, 1, &submit, fence));
+    VK_CHECK(vkWaitForFences(ctx.device, 1, &fence, VK_TRUE, UINT64_MAX));
+    VK_CHECK(vkResetFences(ctx.device, 1, &fence));
+    std::memcpy(pixels.data(), readback.mapped, pixels.size());
+  }
+
+  void record(std::span<const Draw> draws, std::span<const gpu::DrawConstants> constants) {
+    VK_CHECK(vkResetCommandBuffer(cmd, 0));
+    VkCommandBufferBeginInfo begin{VK_STRUCTURE_TYPE_COMMAND_BUFFER_BEGIN_INFO};
+    begin.flags = VK_COMMAND_BUFFER_USAGE_ONE_TIME_SUBMIT_BIT;
+    VK_CHECK(vkBeginCommandBuffer(cmd, &begin));
+
+    const bool msaa = samples != VK_SAMPLE_COUNT_1_BIT;
+    const auto colorStage = VK_PIPELINE_STAGE_2_COLOR_ATTACHMENT_OUTPUT_BIT;
+    const auto depthStages = VK_PIPELINE_STAGE_2_EARLY_FRAGMENT_TESTS_BIT | VK_PIPELINE_STAGE_2_LATE_FRAGMENT_TESTS_BIT;
+    std::vector<VkImageMemoryBarrier2> before;
+    before.push_back(imageBarrier(resolved.image, VK_IMAGE_ASPECT_COLOR_BIT, VK_PIPELINE_STAGE_2_COPY_BIT, 0,
+                                  VK_IMAGE_LAYOUT_UNDEFINED, colorStage, VK_ACCESS_2_COLOR_ATTACHMENT_WRITE_BIT,
+                                  VK_IMAGE_LAYOUT_COLOR_ATTACHMENT_OPTIMAL));
+    if (msaa)
+      before.push_back(imageBarrier(msaaColor.image, VK_IMAGE_ASPECT_COLOR_BIT, colorStage, 0, VK_IMAGE_LAYOUT_UNDEFINED,
+                                    colorStage, VK_ACCESS_2_COLOR_ATTACHMENT_WRITE_BIT, VK_IMAGE_LAYOUT_COLOR_ATTACHMENT_OPTIMAL));
+    before.push_back(imageBarrier(depth.image, VK_IMAGE_ASPECT_DEPTH_BIT, depthStages, 0, VK_IMAGE_LAYOUT_UNDEFINED, depthStages,
+                                  VK_ACCESS_2_DEPTH_STENCIL_ATTACHMENT_READ_BIT | VK_ACCESS_2_DEPTH_STENCIL_ATTACHMENT_WRITE_BIT,
+                                  VK_IMAGE_LAYOUT_DEPTH_ATTACHMENT_OPTIMAL));
+    pipelineBarrier(cmd, before.data(), static_cast<uint32_t>(before.size()));
+
+    VkRenderingAttachmentInfo color{VK_STRUCTURE_TYPE_RENDERING_ATTACHMENT_INFO};
+    color.imageView = msaa ? msaaColor.view : resolved.view;
+    color.imageLayout = VK_IMAGE_LAYOUT_COLOR_ATTACHMENT_OPTIMAL;
+    color.loadOp = VK_ATTACHMENT_LOAD_OP_CLEAR;
+    color.storeOp = msaa ? VK_ATTACHMENT_STORE_OP_DONT_CARE : VK_ATTACHMENT_STORE_OP_STORE;
+    color.clearValue.color = {{0.0f, 0.0f, 0.0f, 1.0f}};
+    if (msaa) {
+      color.resolveMode = VK_RESOLVE_MODE_AVERAGE_BIT;
+      color.resolveImageView = resolved.view;
+      color.resolveImageLayout = VK_IMAGE_LAYOUT_COLOR_ATTACHMENT_OPTIMAL;
+    }
+    VkRenderingAttachmentInfo depthAttachment{VK_STRUCTURE_TYPE_RENDERING_ATTACHMENT_INFO};
+    depthAttachment.imageView = depth.view;
+    depthAttachment.imageLayout = VK_IMAGE_LAYOUT_DEPTH_ATTACHMENT_OPTIMAL;
+    depthAttachment.loadOp = VK_ATTACHMENT_LOAD_OP_CLEAR;
+    depthAttachment.storeOp = VK_ATTACHMENT_STORE_OP_DONT_CARE;
+    depthAttachment.clearValue.depthStencil = {1.0f, 0};
+    VkRenderingInfo rendering{VK_STRUCTURE_TYPE_RENDERING_INFO};
+    rendering.renderArea = {{0, 0}, {options.width, options.height}};
+    rendering.layerCount = 1;
+    rendering.colorAttachmentCount = 1;
+    rendering.pColorAttachments = &color;
+    rendering.pDepthAttachment = &depthAttachment;
+    vkCmdBeginRendering(cmd, &rendering);
+
+    const VkViewport viewport{0.0f, 0.0f, float(options.width), float(options.height), 0.0f, 1.0f};
+    const VkRect2D scissor{{0, 0}, {options.width, options.height}};
+    vkCmdSetViewport(cmd, 0, 1, &viewport);
+    vkCmdSetScissor(cmd, 0, 1, &scissor);
+    vkCmdBindDescriptorSets(cmd, VK_PIPELINE_BIND_POINT_GRAPHICS, pipelines.layout, PROSODY_SET_FRAME, 1, &frameSet, 0, nullptr);
+    vkCmdBindPipeline(cmd, VK_PIPELINE_BIND_POINT_GRAPHICS, pipelines.backdrop);
+    vkCmdDraw(cmd, 3, 1, 0, 0);
+
+    vkCmdBindPipeline(cmd, VK_PIPELINE_BIND_POINT_GRAPHICS, pipelines.character);
+    for (size_t i = 0; i < draws.size(); ++i) {
+      const GpuMesh& m = meshes[draws[i].mesh];
+      const VkDeviceSize offset = 0;
+      vkCmdBindVertexBuffers(cmd, 0, 1, &m.vertices.buffer, &offset);
+      vkCmdBindIndexBuffer(cmd, m.indices.buffer, 0, VK_INDEX_TYPE_UINT32);
+      vkCmdBindDescriptorSets(cmd, VK_PIPELINE_BIND_POINT_GRAPHICS, pipelines.layout, PROSODY_SET_MESH, 1, &m.set, 0, nullptr);
+      vkCmdPushConstants(cmd, pipelines.layout, VK_SHADER_STAGE_VERTEX_BIT | VK_SHADER_STAGE_FRAGMENT_BIT, 0,
+                         sizeof(gpu::DrawConstants), &constants[i]);
+      vkCmdDrawIndexed(cmd, m.indexCount, 1, 0, 0, 0);
+    }
+    vkCmdEndRendering(cmd);
+
+    VkImageMemoryBarrier2 toCopy = imageBarrier(resolved.image, VK_IMAGE_ASPECT_COLOR_BIT, colorStage,
+                                                VK_ACCESS_2_COLOR_ATTACHMENT_WRITE_BIT, VK_IMAGE_LAYOUT_COLOR_ATTACHMENT_OPTIMAL,
+                                                VK_PIPELINE_STAGE_2_COPY_BIT, VK_ACCESS_2_TRANSFER_READ_BIT,
+                                                VK_IMAGE_LAYOUT_TRANSFER_SRC_OPTIMAL);
+    pipelineBarrier(cmd, &toCopy, 1);
+    VkBufferImageCopy region{};
+    region.imageSubresource = {VK_IMAGE_ASPECT_COLOR_BIT, 0, 0, 1};
+    region.imageExtent = {options.width, options.height, 1};
+    vkCmdCopyImageToBuffer(cmd, resolved.image, VK_IMAGE_LAYOUT_TRANSFER_SRC_OPTIMAL, readback.buffer, 1, &region);
+    VkBufferMemoryBarrier2 toHost{VK_STRUCTURE_TYPE_BUFFER_MEMORY_BARRIER_2};
+    toHost.srcStageMask = VK_PIPELINE_STAGE_2_COPY_BIT;
+    toHost.srcAccessMask = VK_ACCESS_2_TRANSFER_WRITE_BIT;
+    toHost.dstStageMask = VK_PIPELINE_STAGE_2_HOST_BIT;
+    toHost.dstAccessMask = VK_ACCESS_2_HOST_READ_BIT;
+    toHost.srcQueueFamilyIndex = toHost.dstQueueFamilyIndex = VK_QUEUE_FAMILY_IGNORED;
+    toHost.buffer = readback.buffer;
+    toHost.size = VK_WHOLE_SIZE;
+    pipelineBarrier(cmd, nullptr, 0, &toHost, 1);
+    VK_CHECK(vkEndCommandBuffer(cmd));
+  }
+};
+
+Renderer::Renderer(const RendererOptions& options) : impl_(std::make_unique<Impl>(options)) {}
+Renderer::~Renderer() = default;
+Renderer::Renderer(Renderer&&) noexcept = default;
+Renderer& Renderer::operator=(Renderer&&) noexcept = default;
+const DeviceInfo& Renderer::device() const { return impl_->ctx.info; }
+const RendererOptions& Renderer::options() const { return impl_->options; }
+size_t Renderer::frameBytes() const {
+  return size_t(impl_->options.width) * impl_->options.height * bytesPerPixel(impl_->options.format);
+}
+MeshId Renderer::addMesh(const MeshData& mesh) { return impl_->addMesh(mesh); }
+void Renderer::render(const Camera& camera, const Stage& stage, std::span<const Draw> draws, std::span<std::byte> pixels) {
+  impl_->render(camera, stage, draws, pixels);
+}
+uint32_t Renderer::validationMessages() const { return impl_->ctx.validationMessages; }
+
+}  // namespace prosody::render

@@ -1,0 +1,133 @@
+// Headless Vulkan renderer for skinned, morphing characters. Knows nothing of audio, glTF or
+// animation: it takes meshes once, then per frame a camera, a stage and, per draw, a joint-matrix
+// palette and morph weights, and returns pixels in host memory. No Vulkan types in this header.
+//
+// Skinning and morph targets run in the vertex shader. Every call is synchronous and the renderer
+// is not thread-safe; use one per thread.
+#pragma once
+
+#include <cstddef>
+#include <cstdint>
+#include <memory>
+#include <span>
+#include <stdexcept>
+#include <string>
+#include <vector>
+
+#include <glm/glm.hpp>
+
+namespace prosody::render {
+
+enum class PixelFormat {
+  Srgb8,       // RGBA 8-bit, sRGB-encoded (PNG, video). 4 bytes per pixel.
+  LinearHalf,  // RGBA IEEE half floats, scene-linear (EXR). 8 bytes per pixel.
+};
+size_t bytesPerPixel(PixelFormat format);
+
+struct RendererOptions {
+  uint32_t width = 1280;
+  uint32_t height = 720;
+  PixelFormat format = PixelFormat::Srgb8;
+  uint32_t samples = 4;     // MSAA samples: 1 or 4 (all lavapipe supports)
+  std::string device;       // "" picks the best device; a number is an index; else a name substring
+  bool validation = false;  // Khronos validation layer; messages are counted and printed to stderr
+};
+
+struct DeviceInfo {
+  uint32_t index = 0;
+  std::string name;    // e.g. "llvmpipe (LLVM 15.0.6, 256 bits)"
+  std::string type;    // "discrete", "integrated", "virtual", "cpu", "other"
+  std::string driver;  // driver info string
+  uint32_t apiVersion = 0;
+};
+
+// Devices that can run the renderer (Vulkan 1.3 with a graphics queue), in enumeration order.
+std::vector<DeviceInfo> listDevices();
+
+// 8-bit RGBA texture, rows top to bottom. srgb: colour data (base colour) rather than linear data.
+struct TextureData {
+  uint32_t width = 0;
+  uint32_t height = 0;
+  std::vector<uint8_t> rgba;  // width * height * 4
+  bool srgb = true;
+};
+
+// One drawable mesh in bind space. The renderer copies everything; spans need only outlive addMesh.
+struct MeshData {
+  std::span<const glm::vec3> positions;    // required, V entries
+  std::span<const glm::vec3> normals;      // V entries (required)
+  std::span<const glm::vec2> uvs;          // V entries or empty
+  std::span<const glm::u16vec4> joints;    // V entries or empty (then every vertex follows palette[0])
+  std::span<const glm::vec4> weights;      // V entries, each summing to 1, or empty
+  std::span<const uint32_t> indices;       // triangle list, each < V
+  uint32_t morphTargetCount = 0;
+  std::span<const glm::vec3> morphPositions;  // morphTargetCount * V deltas, target-major
+  std::span<const glm::vec3> morphNormals;    // same size, or empty
+  glm::vec4 baseColor{1.0f};                  // linear RGBA factor
+  float roughness = 0.6f;
+  const TextureData* baseColorTexture = nullptr;  // optional
+};
+
+using MeshId = uint32_t;
+
+// One mesh drawn with its palette (model-space matrix per joint index used by the mesh; at least one)
+// and its morph weights (morphTargetCount values).
+struct Draw {
+  MeshId mesh = 0;
+  std::span<const glm::mat4> palette;
+  std::span<const float> morphWeights;
+};
+
+// Right-handed, Y up; projection maps depth to [0, 1] (GLM_FORCE_DEPTH_ZERO_TO_ONE) with clip Y up.
+struct Camera {
+  glm::mat4 view{1.0f};
+  glm::mat4 projection{1.0f};
+};
+
+// The set around the character: backdrop gradient, a floor that fades out, a soft contact shadow.
+struct Stage {
+  bool floor = true;
+  float floorHeight = 0.0f;           // metres (world Y)
+  glm::vec3 contactCenter{0.0f};      // where the character stands
+  float contactRadius = 0.35f;        // metres
+};
+
+// Vulkan or device failure. deviceLost: worth retrying on a fresh device (sysexits 75).
+class RenderError : public std::runtime_error {
+ public:
+  RenderError(const std::string& what, bool deviceLost) : std::runtime_error(what), deviceLost_(deviceLost) {}
+  bool deviceLost() const { return deviceLost_; }
+
+ private:
+  bool deviceLost_;
+};
+
+class Renderer {
+ public:
+  explicit Renderer(const RendererOptions& options);
+  ~Renderer();
+  Renderer(Renderer&&) noexcept;
+  Renderer& operator=(Renderer&&) noexcept;
+  Renderer(const Renderer&) = delete;
+  Renderer& operator=(const Renderer&) = delete;
+
+  const DeviceInfo& device() const;
+  const RendererOptions& options() const;
+  size_t frameBytes() const;  // width * height * bytesPerPixel(format)
+
+  // Uploads a mesh. Throws std::invalid_argument on inconsistent sizes or indices out of range.
+  MeshId addMesh(const MeshData& mesh);
+
+  // Renders one frame into pixels (frameBytes() bytes, rows top to bottom, RGBA).
+  // Throws std::invalid_argument if a draw's palette or weights are too short for its mesh.
+  void render(const Camera& camera, const Stage& stage, std::span<const Draw> draws, std::span<std::byte> pixels);
+
+  // Validation-layer warnings and errors seen so far (0 when validation is off).
+  uint32_t validationMessages() const;
+
+ private:
+  struct Impl;
+  std::unique_ptr<Impl> impl_;
+};
+
+}  // namespace prosody::render

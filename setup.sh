@@ -1,0 +1,24 @@
+#!/bin/sh
+# Installs Prosody's build and test dependencies from Debian 12 packages. Idempotent: installs only
+# what is missing, so a second run takes a second. Needs root (or sudo).
+set -eu
+
+packages="build-essential cmake pkg-config ninja-build
+  libvulkan-dev mesa-vulkan-drivers vulkan-validationlayers glslang-tools
+  libglm-dev libtinygltf-dev libstb-dev nlohmann-json3-dev libcli11-dev libgtest-dev
+  libavformat-dev libavcodec-dev libavutil-dev libswscale-dev libswresample-dev
+  libopenimageio-dev openimageio-tools ffmpeg espeak-ng"
+
+missing=""
+for p in $packages; do
+  dpkg-query -W -f='${Status}' "$p" 2>/dev/null | grep -q "install ok installed" || missing="$missing $p"
+done
+
+if [ -n "$missing" ]; then
+  sudo=""
+  [ "$(id -u)" -eq 0 ] || sudo="sudo"
+  echo "setup: installing$missing"
+  $sudo apt-get update -qq
+  DEBIAN_FRONTEND=noninteractive $sudo apt-get install -y -qq --no-install-recommends $missing
+fi
+echo "setup: all dependencies present"

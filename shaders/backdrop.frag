@@ -1,0 +1,31 @@
+#version 450
+// A photographer's sweep: a vertical gradient behind the figure, a floor that fades into it, and a
+// soft contact shadow under the feet so the figure stands on something.
+#extension GL_GOOGLE_include_directive : require
+#include "common.glsl"
+
+layout(location = 0) in vec2 inNdc;
+layout(location = 0) out vec4 outColor;
+
+void main() {
+  vec4 nearPoint = scene.invViewProj * vec4(inNdc, 0.0, 1.0);
+  vec4 farPoint = scene.invViewProj * vec4(inNdc, 1.0, 1.0);
+  vec3 origin = nearPoint.xyz / nearPoint.w;
+  vec3 dir = normalize(farPoint.xyz / farPoint.w - origin);
+
+  float t = clamp(dir.y * 2.5 + 0.5, 0.0, 1.0);
+  vec3 color = mix(scene.backdropBottom.rgb, scene.backdropTop.rgb, t);
+
+  float floorHeight = scene.floorParams.x;
+  if (scene.floorParams.y > 0.5 && dir.y < -1e-4) {
+    float dist = (floorHeight - origin.y) / dir.y;
+    vec3 hit = origin + dir * dist;
+    float r = length(hit.xz - scene.contact.xz) / max(scene.contact.w, 1e-3);
+    float shadow = scene.floorParams.z * exp(-2.5 * r * r);
+    vec3 floorColor = scene.floorColor.rgb * (1.0 - shadow);
+    // The floor fades into the backdrop with distance from the figure: no visible horizon line.
+    float fade = clamp(length(hit.xz - scene.contact.xz) / scene.floorParams.w, 0.0, 1.0);
+    color = mix(floorColor, color, fade * fade);
+  }
+  outColor = vec4(color, 1.0);
+}

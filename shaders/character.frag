@@ -1,0 +1,52 @@
+#version 450
+// Previs look: key, fill and rim lights, hemisphere ambient, a soft specular lobe. Output is linear;
+// an sRGB attachment encodes it, a half-float attachment keeps it linear for EXR.
+#extension GL_GOOGLE_include_directive : require
+#include "common.glsl"
+
+layout(set = PROSODY_SET_MESH, binding = PROSODY_BINDING_BASE_COLOR) uniform sampler2D baseColorTexture;
+layout(push_constant) uniform DrawBlock {
+  DrawConstants draw;
+};
+
+layout(location = 0) in vec3 inWorldPosition;
+layout(location = 1) in vec3 inWorldNormal;
+layout(location = 2) in vec2 inUv;
+layout(location = 0) out vec4 outColor;
+
+// Wrapped Lambert: light reaches a little past the terminator, which reads softer, like skin or clay.
+float wrapDiffuse(vec3 n, vec3 l, float wrap) {
+  return max((dot(n, l) + wrap) / (1.0 + wrap), 0.0);
+}
+
+void main() {
+  vec4 base = draw.baseColor;
+  if (draw.material.y > 0.5) base *= texture(baseColorTexture, inUv);
+
+  vec3 n = normalize(inWorldNormal);
+  vec3 v = normalize(scene.cameraPosition.xyz - inWorldPosition);
+  if (!gl_FrontFacing) n = -n;  // double-sided: light the side we see
+
+  float roughness = clamp(draw.material.x, 0.05, 1.0);
+  float shininess = mix(96.0, 6.0, roughness);
+  float specularScale = 0.25 * (1.0 - roughness) + 0.03;
+
+  vec3 color = vec3(0.0);
+  vec3 lights[3] = vec3[3](scene.keyDirection.xyz, scene.fillDirection.xyz, scene.rimDirection.xyz);
+  vec3 colors[3] = vec3[3](scene.keyColor.rgb, scene.fillColor.rgb, scene.rimColor.rgb);
+  for (int i = 0; i < 3; ++i) {
+    vec3 l = normalize(lights[i]);
+    float diffuse = wrapDiffuse(n, l, i == 0 ? 0.2 : 0.5);
+    vec3 h = normalize(l + v);
+    float specular = pow(max(dot(n, h), 0.0), shininess) * specularScale * step(0.0, dot(n, l));
+    color += colors[i] * (base.rgb * diffuse + vec3(specular));
+  }
+  // Rim: a Fresnel-weighted edge light from behind that separates the figure from the backdrop.
+  float fresnel = pow(1.0 - max(dot(n, v), 0.0), 3.0);
+  color += scene.rimColor.rgb * fresnel * max(dot(n, normalize(scene.rimDirection.xyz)) + 0.3, 0.0) * 0.6;
+
+  float up = n.y * 0.5 + 0.5;
+  color += base.rgb * mix(scene.groundAmbient.rgb, scene.skyAmbient.rgb, up);
+  color += base.rgb * draw.material.z;
+  outColor = vec4(color, 1.0);
+}

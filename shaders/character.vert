@@ -1,0 +1,55 @@
+#version 450
+// GPU skinning and morph targets: morph deltas are added in bind space first (glTF 2.0 3.7.2.2),
+// then the vertex is linear-blend skinned by up to four palette matrices.
+#extension GL_GOOGLE_include_directive : require
+#include "common.glsl"
+
+layout(location = 0) in vec3 inPosition;
+layout(location = 1) in vec3 inNormal;
+layout(location = 2) in vec2 inUv;
+layout(location = 3) in uvec4 inJoints;
+layout(location = 4) in vec4 inWeights;
+
+layout(set = PROSODY_SET_FRAME, binding = PROSODY_BINDING_PALETTE, std430) readonly buffer PaletteBlock {
+  mat4 palette[];
+};
+layout(set = PROSODY_SET_FRAME, binding = PROSODY_BINDING_WEIGHTS, std430) readonly buffer WeightBlock {
+  float morphWeights[];
+};
+// Two vec4 per (target, vertex): position delta then normal delta, target-major.
+layout(set = PROSODY_SET_MESH, binding = PROSODY_BINDING_MORPHS, std430) readonly buffer MorphBlock {
+  vec4 morphDeltas[];
+};
+layout(push_constant) uniform DrawBlock {
+  DrawConstants draw;
+};
+
+layout(location = 0) out vec3 outWorldPosition;
+layout(location = 1) out vec3 outWorldNormal;
+layout(location = 2) out vec2 outUv;
+
+void main() {
+  vec3 position = inPosition;
+  vec3 normal = inNormal;
+  for (uint t = 0u; t < draw.morphCount; ++t) {
+    float w = morphWeights[draw.weightOffset + t];
+    if (w != 0.0) {
+      uint base = (t * draw.vertexCount + uint(gl_VertexIndex)) * 2u;
+      position += w * morphDeltas[base].xyz;
+      normal += w * morphDeltas[base + 1u].xyz;
+    }
+  }
+
+  mat4 skin = inWeights.x * palette[draw.jointOffset + inJoints.x] +
+              inWeights.y * palette[draw.jointOffset + inJoints.y] +
+              inWeights.z * palette[draw.jointOffset + inJoints.z] +
+              inWeights.w * palette[draw.jointOffset + inJoints.w];
+
+  vec4 world = skin * vec4(position, 1.0);
+  // Inverse transpose keeps normals right under the breathing layer's non-uniform chest scale.
+  mat3 normalMatrix = transpose(inverse(mat3(skin)));
+  outWorldPosition = world.xyz;
+  outWorldNormal = normalMatrix * normal;
+  outUv = inUv;
+  gl_Position = scene.viewProj * world;
+}

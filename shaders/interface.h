@@ -1,0 +1,65 @@
+// Layouts shared by the GLSL shaders and the C++ renderer. Included from both: GLSL sees the
+// declarations below as written; C++ maps the GLSL types onto GLM and checks sizes with
+// static_assert in renderer/. std140 for the uniform block, std430 for storage buffers.
+#ifndef PROSODY_SHADERS_INTERFACE_H
+#define PROSODY_SHADERS_INTERFACE_H
+
+#ifdef __cplusplus
+#include <cstdint>
+#include <glm/glm.hpp>
+namespace prosody::render::gpu {
+using vec4 = glm::vec4;
+using mat4 = glm::mat4;
+using uint = std::uint32_t;
+#define PROSODY_STRUCT(name) struct name
+#else
+#define PROSODY_STRUCT(name) struct name
+#endif
+
+// Descriptor bindings. Set 0 changes per frame; set 1 per mesh.
+#define PROSODY_SET_FRAME 0
+#define PROSODY_BINDING_SCENE 0
+#define PROSODY_BINDING_PALETTE 1
+#define PROSODY_BINDING_WEIGHTS 2
+#define PROSODY_SET_MESH 1
+#define PROSODY_BINDING_MORPHS 0
+#define PROSODY_BINDING_BASE_COLOR 1
+
+// Scene constants for one frame (uniform buffer, std140). Directions point from the surface
+// towards the light, in world space; colours are linear and already multiplied by intensity.
+PROSODY_STRUCT(SceneUniforms) {
+  mat4 viewProj;
+  mat4 invViewProj;
+  vec4 cameraPosition;  // xyz world position, w unused
+  vec4 keyDirection;
+  vec4 keyColor;
+  vec4 fillDirection;
+  vec4 fillColor;
+  vec4 rimDirection;
+  vec4 rimColor;
+  vec4 skyAmbient;     // hemisphere ambient from above
+  vec4 groundAmbient;  // hemisphere ambient from below
+  vec4 backdropTop;    // backdrop gradient, linear
+  vec4 backdropBottom;
+  vec4 floorColor;
+  vec4 contact;        // xyz centre of the contact shadow on the floor, w its radius (m)
+  vec4 floorParams;    // x floor height (m), y floor visible (0/1), z shadow strength 0..1, w fade distance (m)
+};
+
+// Per draw (push constants, 48 bytes of the 128 every device guarantees).
+PROSODY_STRUCT(DrawConstants) {
+  vec4 baseColor;   // linear RGBA factor, multiplied with the texture
+  uint jointOffset;  // first palette matrix of this draw
+  uint weightOffset; // first morph weight of this draw
+  uint morphCount;   // morph targets of this mesh
+  uint vertexCount;  // vertices of this mesh (stride of the morph delta array)
+  vec4 material;     // x roughness 0..1, y has texture (0/1), z unlit emissive boost, w unused
+};
+
+#ifdef __cplusplus
+static_assert(sizeof(SceneUniforms) == 2 * 64 + 14 * 16);
+static_assert(sizeof(DrawConstants) == 48);
+}  // namespace prosody::render::gpu
+#endif
+#undef PROSODY_STRUCT
+#endif
