@@ -37,8 +37,7 @@ find_program(GLSLANG_VALIDATOR glslangValidator REQUIRED)
 # GLM conventions fixed once for every target: Vulkan depth range, radians, explicit quaternion ctor.
 add_library(prosody_glm INTERFACE)
 target_link_libraries(prosody_glm INTERFACE glm::glm)
-target_compile_definitions(prosody_glm INTERFACE GLM_FORCE_DEPTH_ZERO_TO_ONE GLM_FORCE_RADIANS GLM_ENABLE_EXPERIMENTAL
-                                                 GLM_FORCE_XYZW_ONLY)
+target_compile_definitions(prosody_glm INTERFACE GLM_FORCE_DEPTH_ZERO_TO_ONE GLM_FORCE_RADIANS GLM_ENABLE_EXPERIMENTAL)
 
 add_subdirectory(shaders)
 add_subdirectory(animation)

@@ -1,1 +1,14 @@
-
+# The only module that touches files and media libraries: CLI, glTF import, audio decode, outputs.
+add_library(prosody_jobs STATIC
+  glb_container.cpp
+  gltf_accessors.cpp
+  gltf_import.cpp
+  mesh_builder.cpp
+  mannequin_body.cpp
+  mannequin_face.cpp
+  mannequin.cpp
+  scene.cpp)
+target_include_directories(prosody_jobs PUBLIC ${PROJECT_SOURCE_DIR})
+target_link_libraries(prosody_jobs
+  PUBLIC prosody_animation prosody_renderer
+  PRIVATE TinyGLTF::TinyGLTF nlohmann_json::nlohmann_json PkgConfig::LIBAV PkgConfig::OIIO Threads::Threads prosody_warnings)

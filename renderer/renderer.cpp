@@ -40,7 +40,7 @@ struct GpuMesh {
 // a warm key from upper left, a cool fill from the right, a rim from behind and above.
 struct LightRig {
   glm::vec3 keyDirection{-0.55f, 0.60f, 0.60f};
-  glm::vec3 keyColor{2.05f, 1.92f, 1.75f};
+  glm::vec3 keyColor{1.65f, 1.55f, 1.42f};
   glm::vec3 fillDirection{0.80f, 0.10f, 0.45f};
   glm::vec3 fillColor{0.38f, 0.44f, 0.55f};
   glm::vec3 rimDirection{0.35f, 0.55f, -0.80f};
@@ -330,11 +330,10 @@ struct Renderer::Impl {
   }
 
   gpu::SceneUniforms sceneUniforms(const Camera& camera, const Stage& stage) const {
-    // Vulkan clip space has Y down; the API takes Y-up projections and flips here, once.
-    glm::mat4 flip(1.0f);
-    flip[1][1] = -1.0f;
+    // Clip Y is up as in GL; the viewport's negative height (Vulkan 1.1) flips it, which keeps
+    // glTF's counter-clockwise front faces front-facing.
     gpu::SceneUniforms s{};
-    s.viewProj = flip * camera.projection * camera.view;
+    s.viewProj = camera.projection * camera.view;
     s.invViewProj = glm::inverse(s.viewProj);
     const glm::mat4 cameraToWorld = glm::inverse(camera.view);
     s.cameraPosition = cameraToWorld[3];
@@ -443,7 +442,7 @@ struct Renderer::Impl {
     rendering.pDepthAttachment = &depthAttachment;
     vkCmdBeginRendering(cmd, &rendering);
 
-    const VkViewport viewport{0.0f, 0.0f, float(options.width), float(options.height), 0.0f, 1.0f};
+    const VkViewport viewport{0.0f, float(options.height), float(options.width), -float(options.height), 0.0f, 1.0f};
     const VkRect2D scissor{{0, 0}, {options.width, options.height}};
     vkCmdSetViewport(cmd, 0, 1, &viewport);
     vkCmdSetScissor(cmd, 0, 1, &scissor);

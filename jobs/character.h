@@ -1,0 +1,54 @@
+// A character as Prosody uses it: a skeleton for animation, meshes for the renderer, both in plain
+// data, split out of one glTF asset once (Filament's gltfio idea). Built-in and user characters
+// both arrive here through importCharacter().
+#pragma once
+
+#include <cstdint>
+#include <filesystem>
+#include <span>
+#include <string>
+#include <vector>
+
+#include "animation/skeleton.h"
+#include "renderer/renderer.h"
+
+namespace prosody::jobs {
+
+struct Primitive {
+  std::string name;          // "<mesh name>/<primitive index>", for messages
+  int32_t node = -1;         // skeleton index of the mesh node
+  int32_t skin = -1;         // index into Character::skins, or -1: rigid, follows the node
+  std::vector<glm::vec3> positions;
+  std::vector<glm::vec3> normals;
+  std::vector<glm::vec2> uvs;        // empty when the primitive has no TEXCOORD_0
+  std::vector<glm::u16vec4> joints;  // indices into the skin's palette; empty when rigid
+  std::vector<glm::vec4> weights;
+  std::vector<uint32_t> indices;     // triangle list
+  uint32_t morphCount = 0;
+  std::vector<glm::vec3> morphPositions;  // morphCount * vertex count, target-major
+  std::vector<glm::vec3> morphNormals;    // same size or empty
+  std::vector<int32_t> morphChannels;     // per target: index into Character::morphChannels
+  glm::vec4 baseColor{1.0f};
+  float roughness = 0.6f;
+  int32_t texture = -1;  // index into Character::textures
+};
+
+struct Character {
+  std::string source;  // file name, for messages
+  anim::Skeleton skeleton;
+  std::vector<uint8_t> isSkinJoint;  // per skeleton joint: 1 if some skin deforms with it
+  std::vector<anim::SkinBinding> skins;
+  std::vector<Primitive> primitives;
+  std::vector<render::TextureData> textures;
+  std::vector<std::string> morphChannels;  // unique target names over all meshes
+  glm::vec3 boundsMin{0.0f}, boundsMax{0.0f};  // world-space box of the rest pose (m)
+  std::vector<std::string> warnings;       // things ignored, e.g. animations, point primitives
+};
+
+// Loads .glb / .gltf / .vrm. Throws Error: NoInput when the file cannot be read, DataErr naming the
+// file, the JSON pointer or byte offset, and what was expected when it is malformed or needs an
+// extension Prosody does not support.
+Character importCharacter(const std::filesystem::path& path);
+Character importCharacterFromMemory(std::span<const uint8_t> glb, const std::string& name);
+
+}  // namespace prosody::jobs

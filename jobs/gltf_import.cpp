@@ -1,0 +1,516 @@
+// glTF 2.0 import: validation of what tinygltf does not check, then the split into skeleton,
+// skins and meshes. Every reference is checked before use; nothing here may crash on bad input.
+#include <algorithm>
+#include <fstream>
+#include <map>
+#include <numeric>
+
+#include <glm/gtx/matrix_decompose.hpp>
+#include <nlohmann/json.hpp>
+#include <tiny_gltf.h>
+
+#include "jobs/character.h"
+#include "jobs/error.h"
+#include "jobs/glb_container.h"
+#include "jobs/gltf_accessors.h"
+
+namespace prosody::jobs {
+namespace {
+
+// Extensions a file may require. Others are refused by name before loading.
+const std::vector<std::string> kSupportedRequired = {"KHR_mesh_quantization"};
+
+std::string firstLine(const std::string& s) {
+  std::string line = s.substr(0, s.find('\n'));
+  while (!line.empty() && (line.back() == '\r' || line.back() == ' ')) line.pop_back();
+  return line;
+}
+
+// JSON-level checks with byte offsets, before tinygltf: BOM, syntax, root type, required extensions.
+void checkJson(std::span<const uint8_t> json, const std::string& file) {
+  if (json.size() >= 3 && json[0] == 0xEF && json[1] == 0xBB && json[2] == 0xBF)
+    badData(file, "byte 0: JSON starts with a UTF-8 byte order mark, which glTF forbids");
+  nlohmann::json doc;
+  try {
+    doc = nlohmann::json::parse(json.begin(), json.end());
+  } catch (const nlohmann::json::parse_error& e) {
+    badData(file, "byte " + std::to_string(e.byte > 0 ? e.byte - 1 : 0) + ": invalid JSON, expected a glTF object");
+  }
+  if (!doc.is_object()) badData(file, "/: the JSON root is " + std::string(doc.type_name()) + ", expected an object");
+  if (auto it = doc.find("extensionsRequired"); it != doc.end() && it->is_array()) {
+    for (const auto& ext : *it) {
+      if (!ext.is_string()) continue;
+      const std::string name = ext.get<std::string>();
+      if (std::find(kSupportedRequired.begin(), kSupportedRequired.end(), name) == kSupportedRequired.end())
+        badData(file, "/extensionsRequired: requires " + name + ", which Prosody does not support" +
+                          (name == "EXT_meshopt_compression" || name == "KHR_draco_mesh_compression"
+                               ? " (decompress the file first, e.g. gltf-transform copy)"
+                               : ""));
+    }
+  }
+}
+
+std::string ptr(const char* kind, size_t i) { return std::string("/") + kind + "/" + std::to_string(i); }
+
+anim::Transform nodeTransform(const tinygltf::Node& n) {
+  anim::Transform t;
+  if (n.matrix.size() == 16) {
+    glm::mat4 m;
+    for (int c = 0; c < 4; ++c)
+      for (int r = 0; r < 4; ++r) m[c][r] = static_cast<float>(n.matrix[size_t(c * 4 + r)]);
+    glm::vec3 skew;
+    glm::vec4 perspective;
+    glm::decompose(m, t.scale, t.rotation, t.translation, skew, perspective);
+    return t;
+  }
+  if (n.translation.size() == 3) t.translation = glm::vec3(n.translation[0], n.translation[1], n.translation[2]);
+  if (n.rotation.size() == 4)
+    t.rotation = glm::normalize(anim::quatFromGltf(n.rotation[0], n.rotation[1], n.rotation[2], n.rotation[3]));
+  if (n.scale.size() == 3) t.scale = glm::vec3(n.scale[0], n.scale[1], n.scale[2]);
+  return t;
+}
+
+class Importer {
+ public:
+  Importer(const tinygltf::Model& model, const std::string& file) : m_(model), file_(file), reader_(model, file) {}
+
+  Character run() {
+    Character c;
+    c.source = file_;
+    buildSkeleton(c);
+    buildSkins(c);
+    buildMeshes(c);
+    checkAnimations();
+    computeBounds(c);
+    if (!m_.animations.empty()) c.warnings.push_back(std::to_string(m_.animations.size()) + " animation(s) ignored");
+    return c;
+  }
+
+ private:
+  // Every node, parents first. Roots are nodes nobody lists as a child.
+  void buildSkeleton(Character& c) {
+    const size_t n = m_.nodes.size();
+    std::vector<int> parent(n, -1);
+    for (size_t i = 0; i < n; ++i) {
+      for (size_t k = 0; k < m_.nodes[i].children.size(); ++k) {
+        const int child = m_.nodes[i].children[k];
+        const std::string where = ptr("nodes", i) + "/children/" + std::to_string(k);
+        if (child < 0 || size_t(child) >= n) badData(file_, where + ": node " + std::to_string(child) + " does not exist");
+        if (size_t(child) == i) badData(file_, where + ": a node cannot be its own child");
+        if (parent[size_t(child)] >= 0) badData(file_, where + ": node " + std::to_string(child) + " has more than one parent");
+        parent[size_t(child)] = static_cast<int>(i);
+      }
+    }
+    nodeToJoint_.assign(n, -1);
+    std::vector<int> order;
+    for (size_t i = 0; i < n; ++i)
+      if (parent[i] < 0) order.push_back(static_cast<int>(i));
+    for (size_t head = 0; head < order.size(); ++head) {
+      for (int child : m_.nodes[size_t(order[head])].children) order.push_back(child);
+    }
+    if (order.size() != n) badData(file_, "/nodes: the node hierarchy has a cycle");
+    for (size_t j = 0; j < order.size(); ++j) nodeToJoint_[size_t(order[j])] = static_cast<int32_t>(j);
+    for (int node : order) {
+      const tinygltf::Node& nd = m_.nodes[size_t(node)];
+      c.skeleton.names.push_back(nd.name.empty() ? "node" + std::to_string(node) : nd.name);
+      c.skeleton.parents.push_back(parent[size_t(node)] < 0 ? anim::kNoParent : nodeToJoint_[size_t(parent[size_t(node)])]);
+      c.skeleton.rest.push_back(nodeTransform(nd));
+    }
+    c.isSkinJoint.assign(n, 0);
+  }
+
+  void buildSkins(Character& c) {
+    for (size_t s = 0; s < m_.skins.size(); ++s) {
+      const tinygltf::Skin& skin = m_.skins[s];
+      const std::string where = ptr("skins", s);
+      if (skin.joints.empty()) badData(file_, where + "/joints: a skin needs at least one joint");
+      std::vector<int32_t> joints;
+      for (size_t k = 0; k < skin.joints.size(); ++k) {
+        const int node = skin.joints[k];
+        if (node < 0 || size_t(node) >= m_.nodes.size())
+          badData(file_, where + "/joints/" + std::to_string(k) + ": node " + std::to_string(node) + " does not exist");
+        joints.push_back(nodeToJoint_[size_t(node)]);
+      }
+      std::vector<glm::mat4> ibm(joints.size(), glm::mat4(1.0f));
+      if (skin.inverseBindMatrices >= 0) {
+        const std::string ibmWhere = where + "/inverseBindMatrices";
+        const std::vector<float> v = reader_.floats(skin.inverseBindMatrices, ibmWhere, 16);
+        if (v.size() / 16 < joints.size())
+          badData(file_, ibmWhere + ": " + std::to_string(v.size() / 16) + " matrices for " + std::to_string(joints.size()) +
+                             " joints, expected at least one per joint");
+        for (size_t k = 0; k < joints.size(); ++k) {
+          const float* e = &v[k * 16];
+          // Inverse bind matrices are affine: the last row must be 0 0 0 1 (column-major 3, 7, 11, 15).
+          if (std::abs(e[3]) > 1e-5f || std::abs(e[7]) > 1e-5f || std::abs(e[11]) > 1e-5f || std::abs(e[15] - 1.0f) > 1e-5f)
+            badData(file_, ibmWhere + ": matrix " + std::to_string(k) + " is not affine (last row must be 0 0 0 1)");
+          std::memcpy(&ibm[k][0][0], e, 16 * sizeof(float));
+        }
+      }
+      if (skin.skeleton >= 0) {
+        if (size_t(skin.skeleton) >= m_.nodes.size()) badData(file_, where + "/skeleton: node does not exist");
+        const int32_t root = nodeToJoint_[size_t(skin.skeleton)];
+        for (int32_t j : joints) {
+          int32_t a = j;
+          while (a != anim::kNoParent && a != root) a = c.skeleton.parents[size_t(a)];
+          if (a != root) badData(file_, where + "/skeleton: node " + std::to_string(skin.skeleton) + " is not a common root of the joints");
+        }
+      }
+      // Parents-first joint order; JOINTS_0 is remapped through remap_[s] with the same permutation.
+      std::vector<size_t> perm(joints.size());
+      std::iota(perm.begin(), perm.end(), size_t{0});
+      std::stable_sort(perm.begin(), perm.end(), [&](size_t a, size_t b) { return joints[a] < joints[b]; });
+      anim::SkinBinding binding;
+      std::vector<uint16_t> remap(joints.size());
+      for (size_t k = 0; k < perm.size(); ++k) {
+        binding.joints.push_back(joints[perm[k]]);
+        binding.inverseBind.push_back(ibm[perm[k]]);
+        remap[perm[k]] = static_cast<uint16_t>(k);
+        c.isSkinJoint[size_t(joints[perm[k]])] = 1;
+      }
+      if (joints.size() > 65535) badData(file_, where + "/joints: more than 65535 joints");
+      c.skins.push_back(std::move(binding));
+      remap_.push_back(std::move(remap));
+    }
+  }
+
+  // Nodes of the default scene (or of every scene root if the file names none) that carry meshes.
+  std::vector<int> sceneMeshNodes() const {
+    std::vector<int> roots;
+    if (!m_.scenes.empty()) {
+      const size_t s = m_.defaultScene >= 0 && size_t(m_.defaultScene) < m_.scenes.size() ? size_t(m_.defaultScene) : 0;
+      for (int r : m_.scenes[s].nodes) {
+        if (r < 0 || size_t(r) >= m_.nodes.size()) badData(file_, ptr("scenes", s) + "/nodes: node " + std::to_string(r) + " does not exist");
+        roots.push_back(r);
+      }
+    } else {
+      for (size_t i = 0; i < m_.nodes.size(); ++i)
+        if (nodeToJoint_[i] >= 0) roots.push_back(static_cast<int>(i));
+    }
+    std::vector<int> out, stack(roots.rbegin(), roots.rend());
+    std::vector<uint8_t> seen(m_.nodes.size(), 0);
+    while (!stack.empty()) {
+      const int n = stack.back();
+      stack.pop_back();
+      if (seen[size_t(n)]) continue;
+      seen[size_t(n)] = 1;
+      if (m_.nodes[size_t(n)].mesh >= 0) out.push_back(n);
+      for (auto it = m_.nodes[size_t(n)].children.rbegin(); it != m_.nodes[size_t(n)].children.rend(); ++it) stack.push_back(*it);
+    }
+    return out;
+  }
+
+  int32_t channelFor(Character& c, const std::string& name) {
+    auto it = std::find(c.morphChannels.begin(), c.morphChannels.end(), name);
+    if (it != c.morphChannels.end()) return static_cast<int32_t>(it - c.morphChannels.begin());
+    c.morphChannels.push_back(name);
+    return static_cast<int32_t>(c.morphChannels.size() - 1);
+  }
+
+  int32_t textureFor(Character& c, int textureIndex) {
+    if (textureIndex < 0 || size_t(textureIndex) >= m_.textures.size()) return -1;
+    const int source = m_.textures[size_t(textureIndex)].source;
+    if (source < 0 || size_t(source) >= m_.images.size()) return -1;
+    if (auto it = textureCache_.find(source); it != textureCache_.end()) return it->second;
+    const tinygltf::Image& img = m_.images[size_t(source)];
+    int32_t result = -1;
+    if (img.width > 0 && img.height > 0 && (img.bits == 8 || img.bits == 16) && img.component >= 1 && img.component <= 4 &&
+        img.image.size() == size_t(img.width) * size_t(img.height) * size_t(img.component) * size_t(img.bits / 8)) {
+      render::TextureData t;
+      t.width = static_cast<uint32_t>(img.width);
+      t.height = static_cast<uint32_t>(img.height);
+      t.rgba.resize(size_t(t.width) * t.height * 4);
+      const size_t pixels = size_t(t.width) * t.height;
+      const size_t bytes = size_t(img.bits / 8);
+      for (size_t p = 0; p < pixels; ++p) {
+        uint8_t v[4] = {0, 0, 0, 255};
+        for (int k = 0; k < img.component; ++k) v[k] = img.image[(p * size_t(img.component) + size_t(k)) * bytes + (bytes - 1)];
+        if (img.component == 1 || img.component == 2) {  // grey (+alpha)
+          v[3] = img.component == 2 ? v[1] : 255;
+          v[1] = v[2] = v[0];
+        }
+        std::memcpy(&t.rgba[p * 4], v, 4);
+      }
+      c.textures.push_back(std::move(t));
+      result = static_cast<int32_t>(c.textures.size() - 1);
+    } else {
+      c.warnings.push_back("image " + std::to_string(source) + " could not be decoded; drawn untextured");
+    }
+    textureCache_[source] = result;
+    return result;
+  }
+
+  void buildMeshes(Character& c) {
+    for (int node : sceneMeshNodes()) {
+      const tinygltf::Node& nd = m_.nodes[size_t(node)];
+      const std::string nodeWhere = ptr("nodes", size_t(node));
+      if (size_t(nd.mesh) >= m_.meshes.size()) badData(file_, nodeWhere + "/mesh: mesh " + std::to_string(nd.mesh) + " does not exist");
+      if (nd.skin >= 0 && size_t(nd.skin) >= m_.skins.size()) badData(file_, nodeWhere + "/skin: skin " + std::to_string(nd.skin) + " does not exist");
+      const tinygltf::Mesh& mesh = m_.meshes[size_t(nd.mesh)];
+      const std::string meshWhere = ptr("meshes", size_t(nd.mesh));
+      std::vector<std::string> targetNames;
+      if (mesh.extras.Has("targetNames") && mesh.extras.Get("targetNames").IsArray()) {
+        const tinygltf::Value& names = mesh.extras.Get("targetNames");
+        for (size_t i = 0; i < names.ArrayLen(); ++i)
+          targetNames.push_back(names.Get(static_cast<int>(i)).IsString() ? names.Get(static_cast<int>(i)).Get<std::string>() : "");
+      }
+      for (size_t p = 0; p < mesh.primitives.size(); ++p) {
+        const tinygltf::Primitive& prim = mesh.primitives[p];
+        const std::string where = meshWhere + "/primitives/" + std::to_string(p);
+        if (prim.targets.size() != mesh.primitives[0].targets.size())
+          badData(file_, where + "/targets: " + std::to_string(prim.targets.size()) + " morph targets, but primitive 0 has " +
+                             std::to_string(mesh.primitives[0].targets.size()) + "; all primitives need the same number");
+        if (prim.mode != TINYGLTF_MODE_TRIANGLES && prim.mode != TINYGLTF_MODE_TRIANGLE_STRIP && prim.mode != TINYGLTF_MODE_TRIANGLE_FAN &&
+            prim.mode != -1) {
+          c.warnings.push_back(where + ": points/lines primitive ignored");
+          continue;
+        }
+        Primitive out = buildPrimitive(c, nd, prim, where, node);
+        out.name = (mesh.name.empty() ? "mesh" + std::to_string(nd.mesh) : mesh.name) + "/" + std::to_string(p);
+        for (size_t t = 0; t < out.morphCount; ++t) {
+          std::string name = t < targetNames.size() && !targetNames[t].empty()
+                                 ? targetNames[t]
+                                 : (mesh.name.empty() ? "mesh" + std::to_string(nd.mesh) : mesh.name) + ".target" + std::to_string(t);
+          out.morphChannels.push_back(channelFor(c, name));
+        }
+        c.primitives.push_back(std::move(out));
+      }
+    }
+  }
+
+  Primitive buildPrimitive(Character& c, const tinygltf::Node& nd, const tinygltf::Primitive& prim, const std::string& where,
+                           int node) {
+    Primitive out;
+    out.node = nodeToJoint_[size_t(node)];
+    auto attr = [&](const char* name) {
+      auto it = prim.attributes.find(name);
+      return it == prim.attributes.end() ? -1 : it->second;
+    };
+    const std::string attrWhere = where + "/attributes";
+    if (attr("POSITION") < 0) badData(file_, attrWhere + ": POSITION is required");
+    const std::vector<float> pos = reader_.floats(attr("POSITION"), attrWhere + "/POSITION", 3);
+    const size_t v = pos.size() / 3;
+    if (v == 0) badData(file_, attrWhere + "/POSITION: no vertices");
+    out.positions.resize(v);
+    std::memcpy(out.positions.data(), pos.data(), pos.size() * sizeof(float));
+
+    auto sameCount = [&](const std::vector<float>& data, int comps, const std::string& name) {
+      if (data.size() != v * size_t(comps))
+        badData(file_, attrWhere + "/" + name + ": " + std::to_string(data.size() / size_t(comps)) + " elements, expected " +
+                           std::to_string(v) + " like POSITION");
+    };
+    if (attr("NORMAL") >= 0) {
+      const std::vector<float> n = reader_.floats(attr("NORMAL"), attrWhere + "/NORMAL", 3);
+      sameCount(n, 3, "NORMAL");
+      out.normals.resize(v);
+      std::memcpy(out.normals.data(), n.data(), n.size() * sizeof(float));
+    }
+    if (attr("TEXCOORD_0") >= 0) {
+      const std::vector<float> uv = reader_.floats(attr("TEXCOORD_0"), attrWhere + "/TEXCOORD_0", 2);
+      sameCount(uv, 2, "TEXCOORD_0");
+      out.uvs.resize(v);
+      std::memcpy(out.uvs.data(), uv.data(), uv.size() * sizeof(float));
+    }
+
+    // Indices, converted to a triangle list.
+    std::vector<uint32_t> idx;
+    if (prim.indices >= 0) {
+      idx = reader_.uints(prim.indices, where + "/indices", 1);
+    } else {
+      idx.resize(v);
+      std::iota(idx.begin(), idx.end(), 0u);
+    }
+    for (size_t i = 0; i < idx.size(); ++i)
+      if (idx[i] >= v) badData(file_, where + "/indices: index " + std::to_string(idx[i]) + " at " + std::to_string(i) +
+                                          " is past the vertex count " + std::to_string(v));
+    if (prim.mode == TINYGLTF_MODE_TRIANGLE_STRIP) {
+      for (size_t i = 2; i < idx.size(); ++i) {
+        const bool odd = (i % 2) != 0;
+        out.indices.insert(out.indices.end(), {idx[i - 2], idx[odd ? i : i - 1], idx[odd ? i - 1 : i]});
+      }
+    } else if (prim.mode == TINYGLTF_MODE_TRIANGLE_FAN) {
+      for (size_t i = 2; i < idx.size(); ++i) out.indices.insert(out.indices.end(), {idx[0], idx[i - 1], idx[i]});
+    } else {
+      out.indices.assign(idx.begin(), idx.end() - static_cast<std::ptrdiff_t>(idx.size() % 3));
+    }
+    if (out.indices.empty()) badData(file_, where + ": no triangles");
+    if (out.normals.empty()) computeNormals(out);
+
+    // Skinning: up to two sets of four influences, reduced to the strongest four.
+    int sets = 0;
+    while (attr(("JOINTS_" + std::to_string(sets)).c_str()) >= 0) ++sets;
+    int weightSets = 0;
+    while (attr(("WEIGHTS_" + std::to_string(weightSets)).c_str()) >= 0) ++weightSets;
+    if (sets != weightSets)
+      badData(file_, attrWhere + ": " + std::to_string(sets) + " JOINTS_n attribute(s) but " + std::to_string(weightSets) +
+                         " WEIGHTS_n; they must pair up");
+    if (nd.skin >= 0 && sets == 0) badData(file_, ptr("nodes", size_t(node)) + ": node has a skin, but its mesh has no JOINTS_0/WEIGHTS_0");
+    if (nd.skin >= 0) {
+      out.skin = nd.skin;
+      const std::vector<uint16_t>& remap = remap_[size_t(nd.skin)];
+      std::vector<std::pair<float, uint32_t>> influences(v * size_t(sets) * 4);
+      for (int s = 0; s < sets; ++s) {
+        const std::string jn = "JOINTS_" + std::to_string(s), wn = "WEIGHTS_" + std::to_string(s);
+        const std::vector<uint32_t> j = reader_.uints(attr(jn.c_str()), attrWhere + "/" + jn, 4);
+        const std::vector<float> w = reader_.floats(attr(wn.c_str()), attrWhere + "/" + wn, 4);
+        if (j.size() != v * 4 || w.size() != v * 4) badData(file_, attrWhere + "/" + jn + ": element count differs from POSITION");
+        for (size_t i = 0; i < v; ++i)
+          for (size_t k = 0; k < 4; ++k) {
+            const uint32_t joint = j[i * 4 + k];
+            const float weight = w[i * 4 + k];
+            if (weight > 0.0f && joint >= remap.size())
+              badData(file_, attrWhere + "/" + jn + ": vertex " + std::to_string(i) + " uses joint " + std::to_string(joint) +
+                                 " but the skin has " + std::to_string(remap.size()));
+            if (weight < 0.0f) badData(file_, attrWhere + "/" + wn + ": vertex " + std::to_string(i) + " has a negative weight");
+            influences[(i * size_t(sets) + size_t(s)) * 4 + k] = {weight, joint < remap.size() ? remap[joint] : 0u};
+          }
+      }
+      out.joints.resize(v);
+      out.weights.resize(v);
+      for (size_t i = 0; i < v; ++i) {
+        auto first = influences.begin() + static_cast<std::ptrdiff_t>(i * size_t(sets) * 4);
+        auto last = first + sets * 4;
+        std::partial_sort(first, first + 4, last, [](const auto& a, const auto& b) { return a.first > b.first; });
+        float sum = 0.0f;
+        for (int k = 0; k < 4; ++k) sum += first[k].first;
+        for (int k = 0; k < 4; ++k) {
+          out.joints[i][k] = static_cast<uint16_t>(first[k].second);
+          out.weights[i][k] = sum > 0.0f ? first[k].first / sum : (k == 0 ? 1.0f : 0.0f);
+        }
+      }
+    }
+
+    // Morph targets: POSITION and NORMAL deltas.
+    out.morphCount = static_cast<uint32_t>(prim.targets.size());
+    out.morphPositions.assign(v * out.morphCount, glm::vec3(0.0f));
+    bool anyNormals = false;
+    std::vector<glm::vec3> normals(v * out.morphCount, glm::vec3(0.0f));
+    for (size_t t = 0; t < prim.targets.size(); ++t) {
+      const std::string tw = where + "/targets/" + std::to_string(t);
+      for (const auto& [name, accessor] : prim.targets[t]) {
+        if (name != "POSITION" && name != "NORMAL") continue;
+        const std::vector<float> d = reader_.floats(accessor, tw + "/" + name, 3);
+        if (d.size() != v * 3)
+          badData(file_, tw + "/" + name + ": " + std::to_string(d.size() / 3) + " elements, expected " + std::to_string(v) +
+                             " like the base POSITION");
+        glm::vec3* dst = (name == "POSITION" ? out.morphPositions.data() : normals.data()) + t * v;
+        std::memcpy(dst, d.data(), d.size() * sizeof(float));
+        anyNormals = anyNormals || name == "NORMAL";
+      }
+    }
+    if (anyNormals) out.morphNormals = std::move(normals);
+
+    // Material: base colour factor and texture, roughness.
+    if (prim.material >= 0 && size_t(prim.material) < m_.materials.size()) {
+      const tinygltf::Material& mat = m_.materials[size_t(prim.material)];
+      const auto& f = mat.pbrMetallicRoughness.baseColorFactor;
+      if (f.size() == 4) out.baseColor = glm::vec4(f[0], f[1], f[2], f[3]);
+      out.roughness = static_cast<float>(mat.pbrMetallicRoughness.roughnessFactor);
+      out.texture = textureFor(c, mat.pbrMetallicRoughness.baseColorTexture.index);
+      if (out.texture >= 0 && out.uvs.empty()) out.texture = -1;
+    }
+    return out;
+  }
+
+  static void computeNormals(Primitive& p) {
+    p.normals.assign(p.positions.size(), glm::vec3(0.0f));
+    for (size_t i = 0; i + 2 < p.indices.size(); i += 3) {
+      const glm::vec3 a = p.positions[p.indices[i]], b = p.positions[p.indices[i + 1]], cc = p.positions[p.indices[i + 2]];
+      const glm::vec3 n = glm::cross(b - a, cc - a);  // area-weighted
+      for (int k = 0; k < 3; ++k) p.normals[p.indices[i + size_t(k)]] += n;
+    }
+    for (glm::vec3& n : p.normals) n = glm::length(n) > 0.0f ? glm::normalize(n) : glm::vec3(0, 1, 0);
+  }
+
+  void checkAnimations() const {
+    for (size_t a = 0; a < m_.animations.size(); ++a) {
+      const tinygltf::Animation& anim = m_.animations[a];
+      for (size_t ch = 0; ch < anim.channels.size(); ++ch) {
+        const tinygltf::AnimationChannel& channel = anim.channels[ch];
+        const std::string where = ptr("animations", a) + "/channels/" + std::to_string(ch);
+        if (channel.sampler < 0 || size_t(channel.sampler) >= anim.samplers.size())
+          badData(file_, where + "/sampler: sampler " + std::to_string(channel.sampler) + " does not exist");
+        if (channel.target_node < 0) continue;  // channels may target extensions only
+        if (size_t(channel.target_node) >= m_.nodes.size())
+          badData(file_, where + "/target/node: node " + std::to_string(channel.target_node) + " does not exist");
+        if (channel.target_path == "weights") {
+          const tinygltf::Node& nd = m_.nodes[size_t(channel.target_node)];
+          const bool morphs = nd.mesh >= 0 && size_t(nd.mesh) < m_.meshes.size() && !m_.meshes[size_t(nd.mesh)].primitives.empty() &&
+                              !m_.meshes[size_t(nd.mesh)].primitives[0].targets.empty();
+          if (!morphs) badData(file_, where + "/target: targets weights, but node " + std::to_string(channel.target_node) + " has no morph targets");
+        }
+      }
+    }
+  }
+
+  static void computeBounds(Character& c) {
+    std::vector<glm::mat4> model(c.skeleton.size());
+    anim::localToModel(c.skeleton, c.skeleton.rest, model);
+    glm::vec3 lo(1e30f), hi(-1e30f);
+    std::vector<glm::mat4> palette;
+    for (const Primitive& p : c.primitives) {
+      if (p.skin >= 0) {
+        palette.resize(c.skins[size_t(p.skin)].joints.size());
+        anim::skinPalette(c.skins[size_t(p.skin)], model, palette);
+      }
+      for (size_t i = 0; i < p.positions.size(); ++i) {
+        glm::mat4 m(0.0f);
+        if (p.skin >= 0) {
+          for (int k = 0; k < 4; ++k) m += p.weights[i][k] * palette[p.joints[i][k]];
+        } else {
+          m = model[size_t(p.node)];
+        }
+        const glm::vec3 w = glm::vec3(m * glm::vec4(p.positions[i], 1.0f));
+        lo = glm::min(lo, w);
+        hi = glm::max(hi, w);
+      }
+    }
+    if (lo.x > hi.x) lo = hi = glm::vec3(0.0f);
+    c.boundsMin = lo;
+    c.boundsMax = hi;
+  }
+
+  const tinygltf::Model& m_;
+  const std::string& file_;
+  AccessorReader reader_;
+  std::vector<int32_t> nodeToJoint_;
+  std::vector<std::vector<uint16_t>> remap_;
+  std::map<int, int32_t> textureCache_;
+};
+
+Character load(std::span<const uint8_t> bytes, const std::string& name, const std::string& baseDir) {
+  if (bytes.empty()) badData(name, "byte 0: the file is empty, expected glTF JSON or a GLB container");
+  tinygltf::TinyGLTF loader;
+  tinygltf::Model model;
+  std::string err, warn;
+  bool ok;
+  if (looksLikeGlb(bytes)) {
+    const GlbChunks chunks = checkGlb(bytes, name);
+    checkJson(chunks.json, name);
+    ok = loader.LoadBinaryFromMemory(&model, &err, &warn, bytes.data(), static_cast<unsigned>(bytes.size()), baseDir);
+  } else {
+    if (bytes.size() >= 4 && bytes[0] == 'g' && bytes[1] == 'l' && bytes[2] == 'T') checkGlb(bytes, name);
+    checkJson(bytes, name);
+    ok = loader.LoadASCIIFromString(&model, &err, &warn, reinterpret_cast<const char*>(bytes.data()),
+                                    static_cast<unsigned>(bytes.size()), baseDir);
+  }
+  if (!ok) badData(name, firstLine(err.empty() ? "tinygltf could not load the file" : err));
+  return Importer(model, name).run();
+}
+
+}  // namespace
+
+Character importCharacter(const std::filesystem::path& path) {
+  const std::string name = path.string();
+  std::error_code ec;
+  if (!std::filesystem::is_regular_file(path, ec)) throw Error(Exit::NoInput, name + ": no such character file");
+  std::ifstream in(path, std::ios::binary);
+  if (!in) throw Error(Exit::NoInput, name + ": cannot open for reading");
+  std::vector<uint8_t> bytes((std::istreambuf_iterator<char>(in)), std::istreambuf_iterator<char>());
+  if (in.bad()) throw Error(Exit::IoErr, name + ": read error");
+  std::string base = path.parent_path().string();
+  return load(bytes, name, base.empty() ? "." : base);
+}
+
+Character importCharacterFromMemory(std::span<const uint8_t> glb, const std::string& name) { return load(glb, name, ""); }
+
+}  // namespace prosody::jobs
