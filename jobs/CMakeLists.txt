@@ -7,8 +7,19 @@ add_library(prosody_jobs STATIC
   mannequin_body.cpp
   mannequin_face.cpp
   mannequin.cpp
-  scene.cpp)
+  scene.cpp
+  audio_decode.cpp
+  output.cpp
+  image_sequence.cpp
+  mp4_writer.cpp
+  render_line.cpp
+  commands.cpp
+  bench.cpp)
 target_include_directories(prosody_jobs PUBLIC ${PROJECT_SOURCE_DIR})
 target_link_libraries(prosody_jobs
   PUBLIC prosody_animation prosody_renderer
   PRIVATE TinyGLTF::TinyGLTF nlohmann_json::nlohmann_json PkgConfig::LIBAV PkgConfig::OIIO Threads::Threads prosody_warnings)
+
+add_executable(prosody main.cpp)
+target_link_libraries(prosody PRIVATE prosody_jobs CLI11::CLI11 PkgConfig::LIBAV prosody_warnings)
+set_target_properties(prosody PROPERTIES RUNTIME_OUTPUT_DIRECTORY ${PROJECT_BINARY_DIR})

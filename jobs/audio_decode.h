@@ -1,0 +1,25 @@
+// Decodes any audio ffmpeg reads (wav, mp3, flac, ogg/opus, m4a, webm, multichannel) into mono float
+// for analysis and a stereo-or-mono float copy at 48 kHz for muxing.
+#pragma once
+
+#include <filesystem>
+#include <vector>
+
+namespace prosody::jobs {
+
+struct DecodedAudio {
+  std::vector<float> mono;  // analysis signal, -1..1
+  int sampleRate = 48000;   // of `mono`
+  std::vector<float> mux;   // interleaved, muxChannels channels at muxRate, for the MP4's AAC track
+  int muxChannels = 1;
+  int muxRate = 48000;
+  int sourceChannels = 0;
+  int sourceRate = 0;
+  double seconds() const { return sampleRate > 0 ? static_cast<double>(mono.size()) / sampleRate : 0.0; }
+};
+
+// Throws Error: NoInput if the file is missing, DataErr if it is empty, not media, has no audio
+// stream or no decodable samples. Decoding stops at `maxSeconds` (0 = whole file).
+DecodedAudio decodeAudio(const std::filesystem::path& path, int analysisRate = 48000, double maxSeconds = 0.0);
+
+}  // namespace prosody::jobs

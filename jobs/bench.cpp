@@ -1,0 +1,126 @@
+// `prosody bench`: render-only, encode-only and end-to-end speed for one line, and peak memory.
+#include <sys/resource.h>
+#include <unistd.h>
+
+#include <chrono>
+#include <cmath>
+#include <cstdio>
+#include <numbers>
+
+#include "animation/audio/loudness.h"
+#include "animation/performance.h"
+#include "jobs/commands.h"
+#include "jobs/error.h"
+#include "jobs/output.h"
+
+namespace prosody::jobs {
+namespace {
+
+using Clock = std::chrono::steady_clock;
+
+// A speech-like test line: a voiced harmonic source around 120 Hz with slow intonation, in
+// syllables of ~200 ms, phrases of ~2 s and short pauses between them.
+std::vector<float> syntheticLine(double seconds, int rate) {
+  std::vector<float> s(static_cast<size_t>(seconds * rate));
+  double phase = 0.0;
+  for (size_t i = 0; i < s.size(); ++i) {
+    const double t = double(i) / rate;
+    const double f0 = 120.0 * (1.0 + 0.12 * std::sin(2 * std::numbers::pi * 0.35 * t));
+    phase += 2 * std::numbers::pi * f0 / rate;
+    double voice = 0.0;
+    for (int h = 1; h <= 12; ++h) voice += std::sin(h * phase) / h;
+    const double syllable = std::pow(std::max(0.0, std::sin(2 * std::numbers::pi * 2.5 * t)), 2.0);
+    const double phrase = std::fmod(t, 2.4) < 2.0 ? 1.0 : 0.0;
+    s[i] = static_cast<float>(0.25 * voice * syllable * phrase);
+  }
+  return s;
+}
+
+double peakRssMiB() {
+  rusage usage{};
+  getrusage(RUSAGE_SELF, &usage);
+  return double(usage.ru_maxrss) / 1024.0;
+}
+
+}  // namespace
+
+int runBench(const BenchOptions& o) {
+  std::error_code ec;
+  const std::filesystem::path dir = std::filesystem::temp_directory_path() / ("prosody-bench-" + std::to_string(::getpid()));
+  std::filesystem::create_directories(dir, ec);
+  struct Cleanup {
+    std::filesystem::path p;
+    ~Cleanup() { std::error_code e; std::filesystem::remove_all(p, e); }
+  } cleanup{dir};
+
+  std::string audioPath = o.audio;
+  if (audioPath.empty()) {
+    audioPath = (dir / "line.wav").string();
+    writeWav(audioPath, syntheticLine(o.seconds, 48000), 48000);
+  }
+  const DecodedAudio audio = decodeAudio(audioPath, 48000, o.seconds);
+  const Character character = loadCharacter(std::nullopt);
+  const uint32_t frames = audio::frameCountFor(audio.mono.size(), audio.sampleRate, o.fps);
+
+  render::RendererOptions ro;
+  ro.width = o.width;
+  ro.height = o.height;
+  ro.device = o.device;
+  render::Renderer renderer(ro);
+  CharacterInstance instance(character, renderer);
+  const audio::FrameClock clock{double(audio.sampleRate), o.fps, frames};
+  const std::vector<float> rms = audio::frameRms(audio.mono, clock, 2048.0 / 48000.0);
+  anim::PerformanceSettings settings;
+  settings.fps = o.fps;
+  const anim::HumanoidRig rig = anim::resolveHumanoid(character.skeleton, character.isSkinJoint);
+  const anim::Performance perf(character.skeleton, rig, anim::FaceChannels::resolve(character.morphChannels),
+                               character.morphChannels.size(), rms, settings);
+  const render::Camera camera = frameCamera(character, CameraPreset::Medium, float(o.width) / float(o.height));
+  const render::Stage stage = stageFor(character);
+
+  // 1. Render only (animation + GPU skinning + readback), keeping 30 frames for the encode test.
+  std::vector<anim::Transform> local(character.skeleton.size());
+  std::vector<float> weights(character.morphChannels.size());
+  std::vector<std::vector<std::byte>> kept;
+  std::vector<std::byte> pixels(renderer.frameBytes());
+  const Clock::time_point r0 = Clock::now();
+  for (uint32_t f = 0; f < frames; ++f) {
+    perf.evaluate(f, local, weights);
+    renderer.render(camera, stage, instance.pose(local, weights), pixels);
+    if (kept.size() < 30) kept.push_back(pixels);
+  }
+  const double renderSeconds = std::chrono::duration<double>(Clock::now() - r0).count();
+
+  // 2. Encode only: the same number of frames through swscale + x264 + AAC + mux.
+  const Clock::time_point e0 = Clock::now();
+  {
+    auto sink = openMp4(dir / "encode.mp4", VideoSettings{o.width, o.height, o.fps, o.preset, 18}, audio);
+    for (uint32_t f = 0; f < frames; ++f) sink->write(f, kept[f % kept.size()]);
+    sink->finish();
+  }
+  const double encodeSeconds = std::chrono::duration<double>(Clock::now() - e0).count();
+
+  // 3. End to end, as `prosody render` runs it.
+  RenderRequest req;
+  req.audio = audioPath;
+  req.out = (dir / "line.mp4").string();
+  req.width = o.width;
+  req.height = o.height;
+  req.fps = o.fps;
+  req.device = o.device;
+  req.x264Preset = o.preset;
+  const RenderResult e2e = renderLine(req);
+
+  std::printf("prosody bench: %.1f s line, %ux%u @ %.0f fps (%u frames), built-in mannequin, x264 %s, device: %s\n",
+              audio.seconds(), o.width, o.height, o.fps, frames, o.preset.c_str(), renderer.device().name.c_str());
+  std::printf("  render only (animate + skin + draw + readback): %7.1f fps  (%.2f ms/frame)\n", frames / renderSeconds,
+              1000.0 * renderSeconds / frames);
+  std::printf("  encode only (swscale + x264 + AAC + mux):       %7.1f fps  (%.2f ms/frame)\n", frames / encodeSeconds,
+              1000.0 * encodeSeconds / frames);
+  std::printf("  end to end (decode ... MP4):                    %7.2f s wall, %.2fx real time (%.2f s of audio)\n",
+              e2e.wallSeconds, audio.seconds() / e2e.wallSeconds, audio.seconds());
+  std::printf("  peak memory (RSS):                              %7.0f MiB\n", peakRssMiB());
+  return 0;
+}
+
+}  // namespace prosody::jobs

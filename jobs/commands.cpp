@@ -1,0 +1,155 @@
+#include "jobs/commands.h"
+
+#include <spawn.h>
+#include <sys/wait.h>
+#include <unistd.h>
+
+#include <algorithm>
+#include <cmath>
+#include <cstring>
+#include <cstdio>
+#include <fstream>
+
+#include "animation/rig.h"
+#include "jobs/error.h"
+#include "jobs/mannequin.h"
+#include "jobs/output.h"
+
+extern char** environ;
+
+namespace prosody::jobs {
+namespace {
+
+// A live line on a terminal, plain "progress:" lines every 10% otherwise (logs, CI).
+std::function<void(uint32_t, uint32_t)> progressPrinter(const ProgressStyle& style, const std::string& label) {
+  if (style.quiet) return {};
+  const bool tty = ::isatty(STDERR_FILENO) != 0;
+  return [tty, label](uint32_t done, uint32_t total) {
+    const int percent = static_cast<int>(100.0 * done / total);
+    if (tty) {
+      std::fprintf(stderr, "\r%s: frame %u/%u (%d%%)", label.c_str(), done, total, percent);
+      if (done == total) std::fprintf(stderr, "\n");
+    } else if (done == total || (done * 10 / total) != ((done - 1) * 10 / total)) {
+      std::fprintf(stderr, "progress: %s %u/%u frames (%d%%)\n", label.c_str(), done, total, percent);
+    }
+  };
+}
+
+void writeFileAtomically(const std::filesystem::path& path, const void* data, size_t size) {
+  std::error_code ec;
+  if (!path.parent_path().empty()) std::filesystem::create_directories(path.parent_path(), ec);
+  const std::filesystem::path temp = temporaryBeside(path);
+  {
+    std::ofstream out(temp, std::ios::binary);
+    out.write(static_cast<const char*>(data), static_cast<std::streamsize>(size));
+    if (!out.flush()) {
+      std::filesystem::remove(temp, ec);
+      throw Error(Exit::IoErr, path.string() + ": cannot write");
+    }
+  }
+  syncPath(temp);
+  std::filesystem::rename(temp, path, ec);
+  if (ec) {
+    std::filesystem::remove(temp, ec);
+    throw Error(Exit::IoErr, path.string() + ": cannot move into place");
+  }
+}
+
+}  // namespace
+
+void writeWav(const std::string& path, const std::vector<float>& samples, int sampleRate) {
+  std::vector<uint8_t> bytes(44 + samples.size() * 2);
+  auto put32 = [&](size_t at, uint32_t v) { for (int i = 0; i < 4; ++i) bytes[at + size_t(i)] = uint8_t(v >> (8 * i)); };
+  auto put16 = [&](size_t at, uint16_t v) { bytes[at] = uint8_t(v); bytes[at + 1] = uint8_t(v >> 8); };
+  std::memcpy(bytes.data(), "RIFF", 4);
+  put32(4, uint32_t(36 + samples.size() * 2));
+  std::memcpy(bytes.data() + 8, "WAVEfmt ", 8);
+  put32(16, 16);
+  put16(20, 1);  // PCM
+  put16(22, 1);  // mono
+  put32(24, uint32_t(sampleRate));
+  put32(28, uint32_t(sampleRate * 2));
+  put16(32, 2);
+  put16(34, 16);
+  std::memcpy(bytes.data() + 36, "data", 4);
+  put32(40, uint32_t(samples.size() * 2));
+  for (size_t i = 0; i < samples.size(); ++i)
+    put16(44 + 2 * i, static_cast<uint16_t>(static_cast<int16_t>(std::lround(std::clamp(samples[i], -1.0f, 1.0f) * 32767.0f))));
+  writeFileAtomically(path, bytes.data(), bytes.size());
+}
+
+int runRender(RenderRequest request, const ProgressStyle& style) {
+  request.progress = progressPrinter(style, request.audio.filename().string());
+  const RenderResult r = renderLine(request);
+  if (!style.quiet)
+    std::fprintf(stderr, "wrote %s: %u frames, %.2f s of audio, in %.2f s (render %.2f s, write %.2f s) on %s\n",
+                 r.output.path.string().c_str(), r.frames, r.audioSeconds, r.wallSeconds, r.renderSeconds, r.writeSeconds,
+                 r.device.c_str());
+  if (request.validation && r.validationMessages > 0) {
+    std::fprintf(stderr, "prosody: %u Vulkan validation messages\n", r.validationMessages);
+    return static_cast<int>(Exit::Software);
+  }
+  return 0;
+}
+
+int runCharacter(const std::string& out) {
+  const std::vector<uint8_t> glb = mannequinGlb();
+  writeFileAtomically(out, glb.data(), glb.size());
+  std::fprintf(stderr, "wrote %s (%zu bytes)\n", out.c_str(), glb.size());
+  return 0;
+}
+
+int runInspect(const std::string& path) {
+  const Character c = importCharacter(path);
+  size_t vertices = 0, triangles = 0;
+  for (const Primitive& p : c.primitives) {
+    vertices += p.positions.size();
+    triangles += p.indices.size() / 3;
+  }
+  std::printf("%s\n  joints: %zu, skins: %zu, primitives: %zu, vertices: %zu, triangles: %zu, textures: %zu\n", path.c_str(),
+              c.skeleton.size(), c.skins.size(), c.primitives.size(), vertices, triangles, c.textures.size());
+  std::printf("  bounds: (%.3f, %.3f, %.3f) .. (%.3f, %.3f, %.3f) m\n", c.boundsMin.x, c.boundsMin.y, c.boundsMin.z,
+              c.boundsMax.x, c.boundsMax.y, c.boundsMax.z);
+  const anim::HumanoidRig rig = anim::resolveHumanoid(c.skeleton, c.isSkinJoint);
+  std::printf("  humanoid:");
+  for (size_t b = 0; b < anim::kBoneCount; ++b)
+    if (rig.joints[b] >= 0)
+      std::printf(" %s=%s", std::string(anim::boneName(static_cast<anim::Bone>(b))).c_str(), c.skeleton.names[size_t(rig.joints[b])].c_str());
+  std::printf("\n  morph targets (%zu):", c.morphChannels.size());
+  for (const std::string& m : c.morphChannels) std::printf(" %s", m.c_str());
+  std::printf("\n");
+  for (const std::string& w : c.warnings) std::printf("  note: %s\n", w.c_str());
+  return 0;
+}
+
+int runDevices() {
+  const std::vector<render::DeviceInfo> devices = render::listDevices();
+  if (devices.empty()) {
+    std::fprintf(stderr, "prosody: no Vulkan 1.3 device (install mesa-vulkan-drivers for lavapipe)\n");
+    return static_cast<int>(Exit::Unavailable);
+  }
+  for (const render::DeviceInfo& d : devices)
+    std::printf("%u: %s (%s; %s; Vulkan %u.%u)\n", d.index, d.name.c_str(), d.type.c_str(), d.driver.c_str(),
+                d.apiVersion >> 22, (d.apiVersion >> 12) & 0x3ff);
+  return 0;
+}
+
+int runDemo(RenderRequest request, const std::string& text, const ProgressStyle& style) {
+  const std::filesystem::path wav = temporaryBeside(std::filesystem::temp_directory_path() / "prosody-demo.wav");
+  std::string textArg = text;
+  const char* args[] = {"espeak-ng", "-v", "en-us", "-s", "150", "-w", wav.c_str(), textArg.c_str(), nullptr};
+  pid_t pid;
+  if (posix_spawnp(&pid, "espeak-ng", nullptr, nullptr, const_cast<char* const*>(args), environ) != 0)
+    throw Error(Exit::Unavailable, "espeak-ng: not found; the demo speaks its line with it (Debian: apt-get install espeak-ng)");
+  int status = 0;
+  waitpid(pid, &status, 0);
+  if (!WIFEXITED(status) || WEXITSTATUS(status) != 0) throw Error(Exit::Unavailable, "espeak-ng failed to synthesise the demo line");
+  request.audio = wav;
+  struct Cleanup {
+    std::filesystem::path p;
+    ~Cleanup() { std::error_code ec; std::filesystem::remove(p, ec); }
+  } cleanup{wav};
+  return runRender(request, style);
+}
+
+}  // namespace prosody::jobs

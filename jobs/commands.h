@@ -1,0 +1,33 @@
+// The subcommands behind `prosody`. Each returns an exit code or throws Error.
+#pragma once
+
+#include <string>
+
+#include "jobs/render_line.h"
+
+namespace prosody::jobs {
+
+struct ProgressStyle {
+  bool quiet = false;
+};
+
+int runRender(RenderRequest request, const ProgressStyle& style);
+int runCharacter(const std::string& out);
+int runInspect(const std::string& path);
+int runDevices();
+int runDemo(RenderRequest request, const std::string& text, const ProgressStyle& style);
+
+struct BenchOptions {
+  double seconds = 10.0;
+  uint32_t width = 1280, height = 720;
+  double fps = 30.0;
+  std::string audio;  // empty: a synthetic speech-like line
+  std::string device;
+  std::string preset = "veryfast";
+};
+int runBench(const BenchOptions& options);
+
+// Writes mono 16-bit PCM WAV atomically (for the demo line and the benchmark's synthetic line).
+void writeWav(const std::string& path, const std::vector<float>& samples, int sampleRate);
+
+}  // namespace prosody::jobs

@@ -1,0 +1,91 @@
+// EXR and PNG sequences through OpenImageIO. Frames go to a hidden staging folder beside the
+// destination folder; finish() moves them in, so the destination never holds a partial sequence.
+#include <OpenImageIO/imageio.h>
+
+#include <cstdio>
+#include <vector>
+
+#include "jobs/error.h"
+#include "jobs/output.h"
+
+namespace prosody::jobs {
+namespace {
+
+class SequenceSink final : public FrameSink {
+ public:
+  SequenceSink(const OutputTarget& target, uint32_t width, uint32_t height, uint32_t frameCount)
+      : target_(target), width_(width), height_(height), frameCount_(frameCount) {
+    finalDir_ = target.path.parent_path();
+    if (finalDir_.empty()) finalDir_ = ".";
+    std::error_code ec;
+    const std::filesystem::path parent = std::filesystem::absolute(finalDir_, ec).parent_path();
+    if (!std::filesystem::is_directory(parent, ec) && !std::filesystem::create_directories(parent, ec))
+      throw Error(Exit::IoErr, parent.string() + ": cannot create the output folder (" + ec.message() + ")");
+    staging_ = temporaryBeside(std::filesystem::absolute(finalDir_, ec).lexically_normal());
+    if (!std::filesystem::create_directory(staging_, ec))
+      throw Error(Exit::IoErr, staging_.string() + ": cannot create a staging folder (" + ec.message() + ")");
+  }
+
+  ~SequenceSink() override {
+    std::error_code ec;
+    if (!staging_.empty()) std::filesystem::remove_all(staging_, ec);
+  }
+
+  std::string frameName(uint32_t frame) const {
+    const std::string pattern = target_.path.filename().string();
+    std::vector<char> buf(pattern.size() + 32);
+    std::snprintf(buf.data(), buf.size(), pattern.c_str(), frame);
+    return buf.data();
+  }
+
+  void write(uint32_t frame, std::span<const std::byte> pixels) override {
+    const std::filesystem::path file = staging_ / frameName(frame);
+    auto out = OIIO::ImageOutput::create(file.string());
+    if (!out) throw Error(Exit::IoErr, file.string() + ": OpenImageIO cannot write this format");
+    const bool exr = target_.kind == OutputKind::Exr;
+    OIIO::ImageSpec spec(int(width_), int(height_), exr ? 4 : 3, exr ? OIIO::TypeDesc::HALF : OIIO::TypeDesc::UINT8);
+    if (exr) {
+      spec.attribute("compression", "zip");  // lossless; ~37 ms per 720p frame on 2 cores (environment.md)
+      spec.attribute("oiio:ColorSpace", "Linear");
+    } else {
+      spec.attribute("oiio:ColorSpace", "sRGB");
+    }
+    spec.attribute("Software", "Prosody");
+    const OIIO::stride_t pixelBytes = exr ? 8 : 4;  // PNG drops the opaque alpha of RGBA8 input
+    if (!out->open(file.string(), spec) ||
+        !out->write_image(exr ? OIIO::TypeDesc::HALF : OIIO::TypeDesc::UINT8, pixels.data(), pixelBytes,
+                          pixelBytes * OIIO::stride_t(width_)) ||
+        !out->close())
+      throw Error(Exit::IoErr, file.string() + ": " + out->geterror());
+    ++written_;
+  }
+
+  void finish() override {
+    if (written_ != frameCount_) throw Error(Exit::Software, "image sequence finished with missing frames");
+    std::error_code ec;
+    std::filesystem::create_directories(finalDir_, ec);
+    if (!std::filesystem::is_directory(finalDir_, ec)) throw Error(Exit::IoErr, finalDir_.string() + ": cannot create the output folder");
+    syncPath(staging_);
+    for (uint32_t f = 0; f < frameCount_; ++f) {
+      std::filesystem::rename(staging_ / frameName(f), finalDir_ / frameName(f), ec);
+      if (ec) throw Error(Exit::IoErr, (finalDir_ / frameName(f)).string() + ": cannot move into place (" + ec.message() + ")");
+    }
+    syncPath(finalDir_);
+    std::filesystem::remove_all(staging_, ec);
+    staging_.clear();
+  }
+
+ private:
+  OutputTarget target_;
+  uint32_t width_, height_, frameCount_;
+  uint32_t written_ = 0;
+  std::filesystem::path finalDir_, staging_;
+};
+
+}  // namespace
+
+std::unique_ptr<FrameSink> openSequence(const OutputTarget& target, uint32_t width, uint32_t height, uint32_t frameCount) {
+  return std::make_unique<SequenceSink>(target, width, height, frameCount);
+}
+
+}  // namespace prosody::jobs

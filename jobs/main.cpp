@@ -1,0 +1,120 @@
+// prosody: parses arguments and dispatches; every failure becomes one line and a sysexits code.
+#include <CLI/CLI.hpp>
+
+#include <cstdio>
+#include <iostream>
+
+extern "C" {
+#include <libavutil/log.h>
+}
+
+#include "jobs/commands.h"
+#include "jobs/error.h"
+#include "renderer/renderer.h"
+
+using namespace prosody::jobs;
+
+namespace {
+
+void addRenderOptions(CLI::App* cmd, RenderRequest& req, std::string& camera, std::string& character) {
+  cmd->add_option("--character", character, "glTF/GLB/VRM character (default: the built-in mannequin)");
+  cmd->add_option("--width", req.width, "image width in pixels")->capture_default_str();
+  cmd->add_option("--height", req.height, "image height in pixels")->capture_default_str();
+  cmd->add_option("--fps", req.fps, "video frames per second")->capture_default_str();
+  cmd->add_option("--camera", camera, "framing: closeup, medium or full")->capture_default_str();
+  cmd->add_option("--seed", req.seed, "seed for every random choice (blinks, later gestures)")->capture_default_str();
+  cmd->add_option("--device", req.device, "Vulkan device by index or name substring (see `prosody devices`)");
+  cmd->add_option("--samples", req.samples, "MSAA samples, 1 or 4")->capture_default_str();
+  cmd->add_option("--x264-preset", req.x264Preset, "x264 speed preset for MP4 output")->capture_default_str();
+  cmd->add_flag("--validation", req.validation, "enable the Vulkan validation layer");
+}
+
+}  // namespace
+
+int main(int argc, char** argv) {
+  av_log_set_level(AV_LOG_ERROR);  // libav chatter would bury our one-line messages
+  CLI::App app{"Prosody: turns dialogue audio into video of a character performing it.\n"
+               "Exit codes: 0 ok, 64 usage, 65 bad data, 66 missing input, 69 missing tool, 70 internal, 74 I/O, 75 retry."};
+  app.require_subcommand(1);
+  app.set_version_flag("--version", "prosody 0.1.0");
+  ProgressStyle style;
+  app.add_flag("-q,--quiet", style.quiet, "no progress output");
+
+  RenderRequest render;
+  std::string renderCamera = "medium", renderCharacter, renderAudio;
+  CLI::App* renderCmd = app.add_subcommand("render", "render one dialogue line to an MP4 or an EXR/PNG sequence");
+  renderCmd->add_option("--audio", renderAudio, "the line's audio (any format ffmpeg reads)")->required();
+  renderCmd->add_option("--out", render.out, "out.mp4, frames/%05d.exr, frames/%05d.png or a folder (EXR)")->required();
+  addRenderOptions(renderCmd, render, renderCamera, renderCharacter);
+
+  std::string characterOut;
+  CLI::App* characterCmd = app.add_subcommand("character", "write the built-in mannequin as a GLB");
+  characterCmd->add_option("--out", characterOut, "path of the .glb to write")->required();
+
+  std::string inspectPath;
+  CLI::App* inspectCmd = app.add_subcommand("inspect", "import a character and print its skeleton, meshes and morph targets");
+  inspectCmd->add_option("character", inspectPath, "glTF/GLB/VRM file")->required();
+
+  CLI::App* devicesCmd = app.add_subcommand("devices", "list the Vulkan devices Prosody can render on");
+
+  RenderRequest demo;
+  demo.out = "prosody-demo.mp4";
+  std::string demoCamera = "medium", demoCharacter;
+  std::string demoText =
+      "Hello. I am the Prosody mannequin. Give me any line of dialogue, and I will perform it for you, in sync.";
+  CLI::App* demoCmd = app.add_subcommand("demo", "speak a line with espeak-ng and render it with the built-in character");
+  demoCmd->add_option("--out", demo.out, "output path")->capture_default_str();
+  demoCmd->add_option("--text", demoText, "what to say");
+  addRenderOptions(demoCmd, demo, demoCamera, demoCharacter);
+
+  BenchOptions bench;
+  CLI::App* benchCmd = app.add_subcommand("bench", "measure render, encode and end-to-end speed on this machine");
+  benchCmd->add_option("--seconds", bench.seconds, "line length")->capture_default_str();
+  benchCmd->add_option("--width", bench.width)->capture_default_str();
+  benchCmd->add_option("--height", bench.height)->capture_default_str();
+  benchCmd->add_option("--fps", bench.fps)->capture_default_str();
+  benchCmd->add_option("--audio", bench.audio, "use this line instead of a synthetic one");
+  benchCmd->add_option("--device", bench.device, "Vulkan device by index or name");
+  benchCmd->add_option("--x264-preset", bench.preset)->capture_default_str();
+
+  try {
+    app.parse(argc, argv);
+  } catch (const CLI::CallForHelp& e) {
+    return app.exit(e);
+  } catch (const CLI::CallForAllHelp& e) {
+    return app.exit(e);
+  } catch (const CLI::CallForVersion& e) {
+    return app.exit(e);
+  } catch (const CLI::ParseError& e) {
+    app.exit(e);
+    return static_cast<int>(Exit::Usage);
+  }
+
+  try {
+    if (*renderCmd) {
+      render.audio = renderAudio;
+      render.camera = parseCamera(renderCamera);
+      if (!renderCharacter.empty()) render.character = renderCharacter;
+      return runRender(render, style);
+    }
+    if (*characterCmd) return runCharacter(characterOut);
+    if (*inspectCmd) return runInspect(inspectPath);
+    if (*devicesCmd) return runDevices();
+    if (*demoCmd) {
+      demo.camera = parseCamera(demoCamera);
+      if (!demoCharacter.empty()) demo.character = demoCharacter;
+      return runDemo(demo, demoText, style);
+    }
+    if (*benchCmd) return runBench(bench);
+  } catch (const Error& e) {
+    std::fprintf(stderr, "prosody: %s\n", e.what());
+    return static_cast<int>(e.code());
+  } catch (const prosody::render::RenderError& e) {
+    std::fprintf(stderr, "prosody: renderer: %s\n", e.what());
+    return static_cast<int>(e.deviceLost() ? Exit::TempFail : Exit::Unavailable);
+  } catch (const std::exception& e) {
+    std::fprintf(stderr, "prosody: internal error: %s\n", e.what());
+    return static_cast<int>(Exit::Software);
+  }
+  return static_cast<int>(Exit::Usage);
+}

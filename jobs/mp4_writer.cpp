@@ -1,0 +1,194 @@
+// MP4 muxing after FFmpeg's doc/examples/mux.c: time base 1/fps with pts = frame index, packets
+// rescaled to the stream time base, audio written ahead of each video frame so the muxer can
+// interleave, both encoders flushed, then the trailer (+faststart moves the index to the front).
+#include <cmath>
+#include <cstring>
+
+extern "C" {
+#include <libavutil/channel_layout.h>
+#include <libavutil/opt.h>
+}
+
+#include "jobs/av_util.h"
+#include "jobs/output.h"
+
+namespace prosody::jobs {
+namespace {
+
+class Mp4Sink final : public FrameSink {
+ public:
+  Mp4Sink(const std::filesystem::path& path, const VideoSettings& video, const DecodedAudio& audio)
+      : final_(path), temp_(temporaryBeside(path)), video_(video), audio_(audio) {
+    file_ = path.string();
+    if (video.width % 2 || video.height % 2)
+      throw Error(Exit::Usage, file_ + ": H.264 yuv420p needs an even width and height, got " + std::to_string(video.width) + "x" +
+                                   std::to_string(video.height));
+    std::error_code ec;
+    if (!path.parent_path().empty()) std::filesystem::create_directories(path.parent_path(), ec);
+    AVFormatContext* raw = nullptr;
+    av::check(avformat_alloc_output_context2(&raw, nullptr, "mp4", temp_.c_str()), "avformat_alloc_output_context2", file_, Exit::Software);
+    out_.reset(raw);
+    openVideo();
+    openAudio();
+    if (avio_open(&out_->pb, temp_.c_str(), AVIO_FLAG_WRITE) < 0)
+      throw Error(Exit::IoErr, temp_.string() + ": cannot create the temporary output file");
+    opened_ = true;
+    AVDictionary* opts = nullptr;
+    av_dict_set(&opts, "movflags", "+faststart", 0);
+    const int err = avformat_write_header(out_.get(), &opts);
+    av_dict_free(&opts);
+    av::check(err, "avformat_write_header", file_, Exit::IoErr);
+  }
+
+  ~Mp4Sink() override {
+    if (!finished_) {
+      out_.reset();
+      std::error_code ec;
+      if (opened_) std::filesystem::remove(temp_, ec);
+    }
+  }
+
+  void write(uint32_t frame, std::span<const std::byte> pixels) override {
+    // Audio up to the end of this video frame first, so packets arrive roughly interleaved.
+    writeAudioUntil((frame + 1) / video_.fps);
+    av::check(av_frame_make_writable(picture_.get()), "av_frame_make_writable", file_, Exit::Software);
+    const uint8_t* src[1] = {reinterpret_cast<const uint8_t*>(pixels.data())};
+    const int srcStride[1] = {static_cast<int>(video_.width * 4)};
+    sws_scale(sws_.get(), src, srcStride, 0, static_cast<int>(video_.height), picture_->data, picture_->linesize);
+    picture_->pts = frame;
+    encode(videoCodec_.get(), videoStream_, picture_.get());
+    frames_ = frame + 1;
+  }
+
+  void finish() override {
+    writeAudioUntil(1e30);
+    if (audioCodec_) encode(audioCodec_.get(), audioStream_, nullptr);
+    encode(videoCodec_.get(), videoStream_, nullptr);
+    av::check(av_write_trailer(out_.get()), "av_write_trailer", file_, Exit::IoErr);
+    av::check(avio_closep(&out_->pb), "avio_closep", file_, Exit::IoErr);
+    syncPath(temp_);
+    std::error_code ec;
+    std::filesystem::rename(temp_, final_, ec);
+    if (ec) throw Error(Exit::IoErr, file_ + ": cannot move the finished video into place (" + ec.message() + ")");
+    syncPath(final_.parent_path());
+    finished_ = true;
+  }
+
+ private:
+  void openVideo() {
+    const AVCodec* codec = avcodec_find_encoder_by_name("libx264");
+    if (!codec) throw Error(Exit::Unavailable, "libx264 is not available in this FFmpeg build");
+    videoStream_ = avformat_new_stream(out_.get(), nullptr);
+    videoCodec_.reset(avcodec_alloc_context3(codec));
+    AVCodecContext* c = videoCodec_.get();
+    const AVRational rate = av_d2q(video_.fps, 1000000);
+    c->width = static_cast<int>(video_.width);
+    c->height = static_cast<int>(video_.height);
+    c->framerate = rate;
+    c->time_base = av_inv_q(rate);
+    c->pix_fmt = AV_PIX_FMT_YUV420P;
+    c->gop_size = static_cast<int>(std::lround(video_.fps * 2));  // a keyframe every 2 s for scrubbing in review
+    c->color_primaries = AVCOL_PRI_BT709;
+    c->color_trc = AVCOL_TRC_BT709;
+    c->colorspace = AVCOL_SPC_BT709;
+    c->color_range = AVCOL_RANGE_MPEG;
+    if (out_->oformat->flags & AVFMT_GLOBALHEADER) c->flags |= AV_CODEC_FLAG_GLOBAL_HEADER;
+    av_opt_set(c->priv_data, "preset", video_.preset.c_str(), 0);
+    av_opt_set_int(c->priv_data, "crf", video_.crf, 0);
+    av::check(avcodec_open2(c, codec, nullptr), "avcodec_open2(libx264)", file_, Exit::Software);
+    av::check(avcodec_parameters_from_context(videoStream_->codecpar, c), "avcodec_parameters_from_context", file_, Exit::Software);
+    videoStream_->time_base = c->time_base;
+    videoStream_->avg_frame_rate = rate;
+
+    picture_.reset(av_frame_alloc());
+    picture_->format = c->pix_fmt;
+    picture_->width = c->width;
+    picture_->height = c->height;
+    av::check(av_frame_get_buffer(picture_.get(), 0), "av_frame_get_buffer", file_, Exit::Software);
+    // The renderer's pixels are full-range sRGB; BT.709 limited-range Y'CbCr is what players expect.
+    sws_.reset(sws_getContext(c->width, c->height, AV_PIX_FMT_RGBA, c->width, c->height, AV_PIX_FMT_YUV420P,
+                              SWS_BILINEAR | SWS_ACCURATE_RND, nullptr, nullptr, nullptr));
+    if (!sws_) throw Error(Exit::Software, "sws_getContext failed");
+    sws_setColorspaceDetails(sws_.get(), sws_getCoefficients(SWS_CS_ITU709), 1, sws_getCoefficients(SWS_CS_ITU709), 0, 0,
+                             1 << 16, 1 << 16);
+  }
+
+  void openAudio() {
+    if (audio_.mux.empty()) return;
+    const AVCodec* codec = avcodec_find_encoder(AV_CODEC_ID_AAC);
+    if (!codec) throw Error(Exit::Unavailable, "no AAC encoder in this FFmpeg build");
+    audioStream_ = avformat_new_stream(out_.get(), nullptr);
+    audioCodec_.reset(avcodec_alloc_context3(codec));
+    AVCodecContext* c = audioCodec_.get();
+    c->sample_fmt = AV_SAMPLE_FMT_FLTP;
+    c->sample_rate = audio_.muxRate;
+    av_channel_layout_default(&c->ch_layout, audio_.muxChannels);
+    c->bit_rate = 96000 * audio_.muxChannels;
+    c->time_base = AVRational{1, audio_.muxRate};
+    if (out_->oformat->flags & AVFMT_GLOBALHEADER) c->flags |= AV_CODEC_FLAG_GLOBAL_HEADER;
+    av::check(avcodec_open2(c, codec, nullptr), "avcodec_open2(aac)", file_, Exit::Software);
+    av::check(avcodec_parameters_from_context(audioStream_->codecpar, c), "avcodec_parameters_from_context", file_, Exit::Software);
+    audioStream_->time_base = c->time_base;
+    samples_.reset(av_frame_alloc());
+    samples_->format = c->sample_fmt;
+    samples_->sample_rate = c->sample_rate;
+    av_channel_layout_copy(&samples_->ch_layout, &c->ch_layout);
+    samples_->nb_samples = c->frame_size > 0 ? c->frame_size : 1024;
+    av::check(av_frame_get_buffer(samples_.get(), 0), "av_frame_get_buffer", file_, Exit::Software);
+  }
+
+  void writeAudioUntil(double seconds) {
+    if (!audioCodec_) return;
+    const size_t channels = size_t(audio_.muxChannels);
+    const size_t total = audio_.mux.size() / channels;
+    const size_t until = std::min(total, static_cast<size_t>(std::max(0.0, seconds) * audio_.muxRate));
+    while (audioPos_ < until || (seconds > 1e29 && audioPos_ < total)) {
+      const size_t n = std::min<size_t>(size_t(samples_->nb_samples), total - audioPos_);
+      av::check(av_frame_make_writable(samples_.get()), "av_frame_make_writable", file_, Exit::Software);
+      for (size_t ch = 0; ch < channels; ++ch) {
+        auto* dst = reinterpret_cast<float*>(samples_->data[ch]);
+        for (size_t i = 0; i < n; ++i) dst[i] = audio_.mux[(audioPos_ + i) * channels + ch];
+      }
+      samples_->nb_samples = static_cast<int>(n);
+      samples_->pts = static_cast<int64_t>(audioPos_);
+      encode(audioCodec_.get(), audioStream_, samples_.get());
+      audioPos_ += n;
+    }
+  }
+
+  void encode(AVCodecContext* codec, AVStream* stream, const AVFrame* frame) {
+    av::check(avcodec_send_frame(codec, frame), "avcodec_send_frame", file_, Exit::Software);
+    while (true) {
+      const int err = avcodec_receive_packet(codec, packet_.get());
+      if (err == AVERROR(EAGAIN) || err == AVERROR_EOF) return;
+      av::check(err, "avcodec_receive_packet", file_, Exit::Software);
+      av_packet_rescale_ts(packet_.get(), codec->time_base, stream->time_base);
+      packet_->stream_index = stream->index;
+      av::check(av_interleaved_write_frame(out_.get(), packet_.get()), "av_interleaved_write_frame", file_, Exit::IoErr);
+    }
+  }
+
+  std::filesystem::path final_, temp_;
+  std::string file_;
+  VideoSettings video_;
+  const DecodedAudio& audio_;
+  av::OutputPtr out_;
+  AVStream* videoStream_ = nullptr;
+  AVStream* audioStream_ = nullptr;
+  av::CodecPtr videoCodec_, audioCodec_;
+  av::FramePtr picture_, samples_;
+  av::PacketPtr packet_{av_packet_alloc()};
+  av::SwsPtr sws_;
+  size_t audioPos_ = 0;
+  uint32_t frames_ = 0;
+  bool opened_ = false;
+  bool finished_ = false;
+};
+
+}  // namespace
+
+std::unique_ptr<FrameSink> openMp4(const std::filesystem::path& path, const VideoSettings& video, const DecodedAudio& audio) {
+  return std::make_unique<Mp4Sink>(path, video, audio);
+}
+
+}  // namespace prosody::jobs

@@ -1,0 +1,52 @@
+// Where rendered frames go. Every sink writes under a temporary name beside the destination and
+// renames on finish(), so a failed or interrupted render leaves nothing at the output path.
+#pragma once
+
+#include <cstdint>
+#include <filesystem>
+#include <memory>
+#include <span>
+#include <string>
+
+#include "jobs/audio_decode.h"
+
+namespace prosody::jobs {
+
+enum class OutputKind { Mp4, Exr, Png };
+
+struct OutputTarget {
+  OutputKind kind = OutputKind::Mp4;
+  std::filesystem::path path;  // the .mp4 file, or the printf-style frame pattern (frames/%05d.exr)
+};
+
+// From the --out argument: "x.mp4" is a video; "dir/%05d.exr", "dir/%04d.png" are sequences; an
+// existing or slash-terminated folder means "<folder>/%05d.exr". Throws Error(Usage) otherwise.
+OutputTarget parseOutput(const std::string& out);
+
+struct VideoSettings {
+  uint32_t width = 0, height = 0;
+  double fps = 30.0;
+  std::string preset = "veryfast";  // x264 preset
+  int crf = 18;                     // x264 constant rate factor: 18 is visually lossless for review
+};
+
+class FrameSink {
+ public:
+  virtual ~FrameSink() = default;
+  // Frames arrive in order 0, 1, 2...; pixels as the renderer returns them.
+  virtual void write(uint32_t frame, std::span<const std::byte> pixels) = 0;
+  // Flushes, closes, fsyncs and renames into place. Without it the destructor removes the temporaries.
+  virtual void finish() = 0;
+};
+
+// H.264 (libx264, yuv420p, BT.709) + AAC of `audio`, +faststart. Expects Srgb8 pixels.
+std::unique_ptr<FrameSink> openMp4(const std::filesystem::path& path, const VideoSettings& video, const DecodedAudio& audio);
+// EXR (half RGBA, linear, zip) from LinearHalf pixels, or PNG (8-bit RGB, sRGB) from Srgb8 pixels.
+std::unique_ptr<FrameSink> openSequence(const OutputTarget& target, uint32_t width, uint32_t height, uint32_t frameCount);
+
+// A unique temporary name beside `path`: "<dir>/.<name>.partial-<pid>-<n><ext>".
+std::filesystem::path temporaryBeside(const std::filesystem::path& path);
+// fsync a file or folder; throws Error(IoErr).
+void syncPath(const std::filesystem::path& path);
+
+}  // namespace prosody::jobs

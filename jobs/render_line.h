@@ -1,0 +1,49 @@
+// One dialogue line from audio file to finished output: decode, analyse, perform, render, write.
+#pragma once
+
+#include <cstdint>
+#include <filesystem>
+#include <functional>
+#include <optional>
+#include <string>
+
+#include "jobs/output.h"
+#include "jobs/scene.h"
+
+namespace prosody::jobs {
+
+struct RenderRequest {
+  std::filesystem::path audio;
+  std::string out;                                  // see parseOutput()
+  std::optional<std::filesystem::path> character;   // none: the built-in mannequin
+  uint32_t width = 1280, height = 720;
+  double fps = 30.0;
+  CameraPreset camera = CameraPreset::Medium;
+  uint64_t seed = 1;
+  std::string device;       // renderer device override
+  bool validation = false;  // Vulkan validation layer (the test suite turns it on)
+  uint32_t samples = 4;
+  std::string x264Preset = "veryfast";
+  std::function<void(uint32_t done, uint32_t total)> progress;  // called after each frame
+};
+
+struct RenderResult {
+  uint32_t frames = 0;
+  double audioSeconds = 0.0;
+  double wallSeconds = 0.0;
+  double renderSeconds = 0.0;  // GPU render + readback
+  double writeSeconds = 0.0;   // encode/mux or image writes
+  std::string device;
+  uint32_t validationMessages = 0;
+  OutputTarget output;
+};
+
+CameraPreset parseCamera(const std::string& name);  // closeup | medium | full; throws Error(Usage)
+
+// Throws Error with the exit code the failure deserves; nothing is left at the output path then.
+RenderResult renderLine(const RenderRequest& request);
+
+// The character a request names: a file, or the built-in mannequin through the same importer.
+Character loadCharacter(const std::optional<std::filesystem::path>& path);
+
+}  // namespace prosody::jobs
