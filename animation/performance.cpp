@@ -56,6 +56,7 @@ Performance::Performance(const Skeleton& skeleton, const HumanoidRig& rig, FaceC
     target[i] = std::pow(std::clamp(gated / reference, 0.0f, 1.0f), 0.8f);
   }
   mouthOpen_ = audio::attackRelease(target, fps, 0.03, 0.08);
+  for (float& m : mouthOpen_) m = m < 1e-3f ? 0.0f : m;  // the follower decays forever; silence is closed
   if (mouthOpen_.empty()) mouthOpen_.push_back(0.0f);
 
   // Breathing amplitude: half while speaking, full in phrase breaks (method), smoothed with a blend

@@ -1,6 +1,8 @@
 // glTF 2.0 import: validation of what tinygltf does not check, then the split into skeleton,
 // skins and meshes. Every reference is checked before use; nothing here may crash on bad input.
 #include <algorithm>
+#include <cctype>
+#include <cstring>
 #include <fstream>
 #include <map>
 #include <numeric>
@@ -38,15 +40,18 @@ void checkJson(std::span<const uint8_t> json, const std::string& file) {
   }
   if (!doc.is_object()) badData(file, "/: the JSON root is " + std::string(doc.type_name()) + ", expected an object");
   if (auto it = doc.find("extensionsRequired"); it != doc.end() && it->is_array()) {
+    std::string unsupported;
+    bool compressed = false;
     for (const auto& ext : *it) {
       if (!ext.is_string()) continue;
       const std::string name = ext.get<std::string>();
-      if (std::find(kSupportedRequired.begin(), kSupportedRequired.end(), name) == kSupportedRequired.end())
-        badData(file, "/extensionsRequired: requires " + name + ", which Prosody does not support" +
-                          (name == "EXT_meshopt_compression" || name == "KHR_draco_mesh_compression"
-                               ? " (decompress the file first, e.g. gltf-transform copy)"
-                               : ""));
+      if (std::find(kSupportedRequired.begin(), kSupportedRequired.end(), name) != kSupportedRequired.end()) continue;
+      unsupported += (unsupported.empty() ? "" : ", ") + name;
+      compressed = compressed || name == "EXT_meshopt_compression" || name == "KHR_draco_mesh_compression";
     }
+    if (!unsupported.empty())
+      badData(file, "/extensionsRequired: requires " + unsupported + ", which Prosody does not support" +
+                        (compressed ? " (decompress the file first, e.g. with gltf-transform copy)" : ""));
   }
 }
 
@@ -77,6 +82,7 @@ class Importer {
   Character run() {
     Character c;
     c.source = file_;
+    checkBufferViews();
     buildSkeleton(c);
     buildSkins(c);
     buildMeshes(c);
@@ -87,6 +93,20 @@ class Importer {
   }
 
  private:
+  // Every buffer view must fit its buffer, used or not (glTF 2.0 5.11).
+  void checkBufferViews() const {
+    for (size_t i = 0; i < m_.bufferViews.size(); ++i) {
+      const tinygltf::BufferView& v = m_.bufferViews[i];
+      if (v.buffer < 0 || size_t(v.buffer) >= m_.buffers.size())
+        badData(file_, ptr("bufferViews", i) + "/buffer: buffer " + std::to_string(v.buffer) + " does not exist");
+      const size_t size = m_.buffers[size_t(v.buffer)].data.size();
+      if (v.byteOffset > size || v.byteLength > size - v.byteOffset)
+        badData(file_, ptr("bufferViews", i) + "/byteLength: bytes " + std::to_string(v.byteOffset) + ".." +
+                           std::to_string(v.byteOffset + v.byteLength) + " do not fit buffer " + std::to_string(v.buffer) + " of " +
+                           std::to_string(size) + " bytes");
+    }
+  }
+
   // Every node, parents first. Roots are nodes nobody lists as a child.
   void buildSkeleton(Character& c) {
     const size_t n = m_.nodes.size();
@@ -135,10 +155,13 @@ class Importer {
       if (skin.inverseBindMatrices >= 0) {
         const std::string ibmWhere = where + "/inverseBindMatrices";
         const std::vector<float> v = reader_.floats(skin.inverseBindMatrices, ibmWhere, 16);
+        const tinygltf::Accessor& a = m_.accessors[size_t(skin.inverseBindMatrices)];
+        const bool hasData = a.bufferView >= 0 || a.sparse.isSparse;
         if (v.size() / 16 < joints.size())
           badData(file_, ibmWhere + ": " + std::to_string(v.size() / 16) + " matrices for " + std::to_string(joints.size()) +
                              " joints, expected at least one per joint");
-        for (size_t k = 0; k < joints.size(); ++k) {
+        if (!hasData) c.warnings.push_back(ibmWhere + ": accessor has no data (all zeros); identity used instead");
+        for (size_t k = 0; k < joints.size() && hasData; ++k) {
           const float* e = &v[k * 16];
           // Inverse bind matrices are affine: the last row must be 0 0 0 1 (column-major 3, 7, 11, 15).
           if (std::abs(e[3]) > 1e-5f || std::abs(e[7]) > 1e-5f || std::abs(e[11]) > 1e-5f || std::abs(e[15] - 1.0f) > 1e-5f)
@@ -240,6 +263,22 @@ class Importer {
   }
 
   void buildMeshes(Character& c) {
+    std::vector<uint8_t> used(m_.meshes.size(), 0);
+    for (const tinygltf::Node& n : m_.nodes)
+      if (n.mesh >= 0 && size_t(n.mesh) < used.size()) used[size_t(n.mesh)] = 1;
+    // Meshes no node uses are not drawn, but a file that carries broken data is still broken.
+    for (size_t mi = 0; mi < m_.meshes.size(); ++mi) {
+      if (used[mi]) continue;
+      tinygltf::Node unused;
+      unused.mesh = static_cast<int>(mi);
+      for (size_t p = 0; p < m_.meshes[mi].primitives.size(); ++p) {
+        const std::string where = ptr("meshes", mi) + "/primitives/" + std::to_string(p);
+        if (m_.meshes[mi].primitives[p].targets.size() != m_.meshes[mi].primitives[0].targets.size())
+          badData(file_, where + "/targets: all primitives of a mesh need the same number of morph targets");
+        buildPrimitive(c, unused, m_.meshes[mi].primitives[p], where, -1);
+      }
+      c.warnings.push_back(ptr("meshes", mi) + ": no node uses this mesh");
+    }
     for (int node : sceneMeshNodes()) {
       const tinygltf::Node& nd = m_.nodes[size_t(node)];
       const std::string nodeWhere = ptr("nodes", size_t(node));
@@ -280,7 +319,7 @@ class Importer {
   Primitive buildPrimitive(Character& c, const tinygltf::Node& nd, const tinygltf::Primitive& prim, const std::string& where,
                            int node) {
     Primitive out;
-    out.node = nodeToJoint_[size_t(node)];
+    out.node = node >= 0 ? nodeToJoint_[size_t(node)] : -1;
     auto attr = [&](const char* name) {
       auto it = prim.attributes.find(name);
       return it == prim.attributes.end() ? -1 : it->second;
@@ -343,7 +382,7 @@ class Importer {
     if (sets != weightSets)
       badData(file_, attrWhere + ": " + std::to_string(sets) + " JOINTS_n attribute(s) but " + std::to_string(weightSets) +
                          " WEIGHTS_n; they must pair up");
-    if (nd.skin >= 0 && sets == 0) badData(file_, ptr("nodes", size_t(node)) + ": node has a skin, but its mesh has no JOINTS_0/WEIGHTS_0");
+    if (nd.skin >= 0 && sets == 0) badData(file_, ptr("nodes", size_t(std::max(node, 0))) + ": node has a skin, but its mesh has no JOINTS_0/WEIGHTS_0");
     if (nd.skin >= 0) {
       out.skin = nd.skin;
       const std::vector<uint16_t>& remap = remap_[size_t(nd.skin)];
@@ -477,18 +516,17 @@ class Importer {
   std::map<int, int32_t> textureCache_;
 };
 
-Character load(std::span<const uint8_t> bytes, const std::string& name, const std::string& baseDir) {
+Character load(std::span<const uint8_t> bytes, const std::string& name, const std::string& baseDir, bool binary) {
   if (bytes.empty()) badData(name, "byte 0: the file is empty, expected glTF JSON or a GLB container");
   tinygltf::TinyGLTF loader;
   tinygltf::Model model;
   std::string err, warn;
   bool ok;
-  if (looksLikeGlb(bytes)) {
+  if (binary || looksLikeGlb(bytes)) {
     const GlbChunks chunks = checkGlb(bytes, name);
     checkJson(chunks.json, name);
     ok = loader.LoadBinaryFromMemory(&model, &err, &warn, bytes.data(), static_cast<unsigned>(bytes.size()), baseDir);
   } else {
-    if (bytes.size() >= 4 && bytes[0] == 'g' && bytes[1] == 'l' && bytes[2] == 'T') checkGlb(bytes, name);
     checkJson(bytes, name);
     ok = loader.LoadASCIIFromString(&model, &err, &warn, reinterpret_cast<const char*>(bytes.data()),
                                     static_cast<unsigned>(bytes.size()), baseDir);
@@ -508,9 +546,11 @@ Character importCharacter(const std::filesystem::path& path) {
   std::vector<uint8_t> bytes((std::istreambuf_iterator<char>(in)), std::istreambuf_iterator<char>());
   if (in.bad()) throw Error(Exit::IoErr, name + ": read error");
   std::string base = path.parent_path().string();
-  return load(bytes, name, base.empty() ? "." : base);
+  std::string ext = path.extension().string();
+  for (char& ch : ext) ch = static_cast<char>(std::tolower(static_cast<unsigned char>(ch)));
+  return load(bytes, name, base.empty() ? "." : base, ext == ".glb" || ext == ".vrm");
 }
 
-Character importCharacterFromMemory(std::span<const uint8_t> glb, const std::string& name) { return load(glb, name, ""); }
+Character importCharacterFromMemory(std::span<const uint8_t> glb, const std::string& name) { return load(glb, name, "", true); }
 
 }  // namespace prosody::jobs

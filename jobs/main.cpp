@@ -36,6 +36,7 @@ int main(int argc, char** argv) {
   CLI::App app{"Prosody: turns dialogue audio into video of a character performing it.\n"
                "Exit codes: 0 ok, 64 usage, 65 bad data, 66 missing input, 69 missing tool, 70 internal, 74 I/O, 75 retry."};
   app.require_subcommand(1);
+  app.fallthrough();
   app.set_version_flag("--version", "prosody 0.1.0");
   ProgressStyle style;
   app.add_flag("-q,--quiet", style.quiet, "no progress output");
@@ -86,7 +87,7 @@ int main(int argc, char** argv) {
   } catch (const CLI::CallForVersion& e) {
     return app.exit(e);
   } catch (const CLI::ParseError& e) {
-    app.exit(e);
+    std::fprintf(stderr, "prosody: %s (see --help)\n", e.what());
     return static_cast<int>(Exit::Usage);
   }
 

@@ -31,7 +31,7 @@ render::Camera frameCamera(const Character& c, CameraPreset preset, float aspect
       centerY = headBase + headSize * 0.30f;
       break;
     case CameraPreset::Medium:  // from the waist up
-      span = (top - (lo.y + 0.45f * height)) * 1.12f;
+      span = (top - (lo.y + 0.56f * height)) * 1.12f;
       centerY = top + 0.04f * span - span * 0.5f;
       break;
     case CameraPreset::Full:

@@ -1,1 +1,30 @@
+find_package(GTest REQUIRED)
+include(GoogleTest)
 
+# Real test material lives beside the repository, read-only; tests skip with a message without it.
+set(PROSODY_SHARED_DATA "${PROJECT_SOURCE_DIR}/../shared/data")
+
+add_library(prosody_test_support STATIC support.cpp)
+target_include_directories(prosody_test_support PUBLIC ${PROJECT_SOURCE_DIR})
+target_link_libraries(prosody_test_support PUBLIC prosody_jobs GTest::gtest PkgConfig::OIIO PRIVATE prosody_warnings)
+target_compile_definitions(prosody_test_support PUBLIC
+  PROSODY_SHARED_DATA="${PROSODY_SHARED_DATA}"
+  PROSODY_GOLDEN_DIR="${CMAKE_CURRENT_SOURCE_DIR}/golden"
+  PROSODY_TEST_OUTPUT="${CMAKE_CURRENT_BINARY_DIR}/output"
+  PROSODY_BINARY="$<TARGET_FILE:prosody>")
+add_dependencies(prosody_test_support prosody)
+
+function(prosody_test name)
+  add_executable(${name} ${ARGN})
+  target_link_libraries(${name} PRIVATE prosody_test_support GTest::gtest_main PkgConfig::LIBAV prosody_warnings)
+  gtest_discover_tests(${name} DISCOVERY_TIMEOUT 60 PROPERTIES TIMEOUT 600)
+endfunction()
+
+prosody_test(unit_tests math_test.cpp rig_test.cpp loudness_test.cpp performance_test.cpp output_test.cpp)
+prosody_test(import_tests import_test.cpp)
+prosody_test(audio_tests audio_decode_test.cpp)
+prosody_test(render_tests golden_test.cpp)
+prosody_test(cli_tests cli_test.cpp)
+
+# animation/ is pure computation; renderer/ knows nothing of audio, glTF or files.
+add_test(NAME layering COMMAND ${CMAKE_COMMAND} -DSOURCE_DIR=${PROJECT_SOURCE_DIR} -P ${CMAKE_CURRENT_SOURCE_DIR}/check_layering.cmake)

@@ -1,0 +1,97 @@
+#include <gtest/gtest.h>
+
+#include <cmath>
+#include <cstdlib>
+#include <fstream>
+
+#include "jobs/audio_decode.h"
+#include "jobs/error.h"
+#include "tests/support.h"
+
+using namespace prosody;
+
+namespace {
+
+// Real encoders make the test files: ffmpeg's CLI, from the real JFK recording.
+std::filesystem::path transcode(const std::string& name, const std::string& args) {
+  const std::filesystem::path dir = std::filesystem::path(PROSODY_TEST_OUTPUT) / "audio";
+  std::filesystem::create_directories(dir);
+  const std::filesystem::path out = dir / name;
+  const std::string cmd = "ffmpeg -v error -y -i '" + test::sharedData("audio/jfk_inaugural_1961_male_en.wav").string() + "' " +
+                          args + " '" + out.string() + "'";
+  if (std::system(cmd.c_str()) != 0) return {};
+  return out;
+}
+
+jobs::Exit codeOf(const std::filesystem::path& p) {
+  try {
+    jobs::decodeAudio(p);
+  } catch (const jobs::Error& e) {
+    EXPECT_NE(std::string(e.what()).find(p.string()), std::string::npos) << e.what();
+    return e.code();
+  }
+  return jobs::Exit::Ok;
+}
+
+}  // namespace
+
+TEST(AudioDecode, WavToMonoAtTheAnalysisRate) {
+  const auto path = test::sharedData("audio/jfk_inaugural_1961_male_en.wav");
+  PROSODY_REQUIRE_DATA(path);
+  const jobs::DecodedAudio a = jobs::decodeAudio(path, 48000);
+  EXPECT_EQ(a.sampleRate, 48000);
+  EXPECT_NEAR(a.seconds(), 11.0, 0.01);
+  EXPECT_EQ(a.sourceRate, 16000);
+  EXPECT_EQ(a.muxChannels, 1);
+  float peak = 0.0f;
+  for (float s : a.mono) peak = std::max(peak, std::abs(s));
+  EXPECT_GT(peak, 0.1f);
+  EXPECT_LE(peak, 1.0f);
+}
+
+TEST(AudioDecode, Mp3WithCoverArtStream) {
+  const auto path = test::sharedData("audio/nonspeech_music_kevin_macleod_cc0.mp3");
+  PROSODY_REQUIRE_DATA(path);
+  const jobs::DecodedAudio a = jobs::decodeAudio(path);
+  EXPECT_NEAR(a.seconds(), 30.04, 0.1);
+  EXPECT_EQ(a.muxChannels, 2);
+}
+
+TEST(AudioDecode, EveryCommonFormat) {
+  PROSODY_REQUIRE_DATA(test::sharedData("audio/jfk_inaugural_1961_male_en.wav"));
+  const std::vector<std::pair<std::string, std::string>> formats = {
+      {"jfk.flac", "-c:a flac"},
+      {"jfk.ogg", "-c:a libvorbis"},
+      {"jfk.opus", "-c:a libopus"},
+      {"jfk.m4a", "-c:a aac"},
+      {"jfk.webm", "-c:a libopus"},
+      {"jfk.mp3", "-c:a libmp3lame"},
+      {"jfk_6ch.wav", "-af 'pan=5.1|FL=c0|FR=c0|FC=c0|LFE=c0|BL=c0|BR=c0'"},
+  };
+  for (const auto& [name, args] : formats) {
+    const auto file = transcode(name, args);
+    ASSERT_FALSE(file.empty()) << "ffmpeg could not make " << name;
+    const jobs::DecodedAudio a = jobs::decodeAudio(file);
+    EXPECT_NEAR(a.seconds(), 11.0, 0.08) << name;  // encoders pad by up to a frame
+    EXPECT_LE(a.muxChannels, 2) << name;
+  }
+}
+
+TEST(AudioDecode, BadFilesGetClearErrors) {
+  const auto dir = test::scratchDir("bad_audio");
+  EXPECT_EQ(codeOf(dir / "missing.wav"), jobs::Exit::NoInput);
+  std::ofstream(dir / "empty.wav").close();
+  EXPECT_EQ(codeOf(dir / "empty.wav"), jobs::Exit::DataErr);
+  std::ofstream(dir / "text.wav") << "this is not audio, just text pretending to be a wav file\n";
+  EXPECT_EQ(codeOf(dir / "text.wav"), jobs::Exit::DataErr);
+  ASSERT_EQ(std::system(("ffmpeg -v error -y -f lavfi -i testsrc=size=64x64:rate=10 -t 1 '" + (dir / "video.mp4").string() + "'").c_str()), 0);
+  EXPECT_EQ(codeOf(dir / "video.mp4"), jobs::Exit::DataErr);
+  // A WAV cut in the middle of its data still decodes what is there.
+  const auto path = test::sharedData("audio/jfk_inaugural_1961_male_en.wav");
+  PROSODY_REQUIRE_DATA(path);
+  std::ifstream in(path, std::ios::binary);
+  std::vector<char> bytes(100000);
+  in.read(bytes.data(), std::streamsize(bytes.size()));
+  std::ofstream(dir / "cut.wav", std::ios::binary).write(bytes.data(), std::streamsize(bytes.size()));
+  EXPECT_NEAR(jobs::decodeAudio(dir / "cut.wav").seconds(), (100000 - 44) / 32000.0, 0.01);
+}

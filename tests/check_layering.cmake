@@ -1,0 +1,17 @@
+# Fails when a module includes what its layer must not know (STYLE.md, "The shape of the program").
+function(forbid dir pattern why)
+  file(GLOB_RECURSE files "${SOURCE_DIR}/${dir}/*.h" "${SOURCE_DIR}/${dir}/*.cpp")
+  foreach(f IN LISTS files)
+    file(STRINGS "${f}" hits REGEX "#include[ \t]*[<\"](${pattern})")
+    if(hits)
+      message(SEND_ERROR "${f}: includes ${hits}; ${why}")
+    endif()
+  endforeach()
+endfunction()
+
+forbid(animation "vulkan/|libav|tiny_gltf|OpenImageIO|renderer/|jobs/|fstream|filesystem" "animation/ is pure computation")
+forbid(renderer "libav|tiny_gltf|OpenImageIO|animation/|jobs/|fstream" "renderer/ knows only Vulkan")
+file(STRINGS "${SOURCE_DIR}/renderer/renderer.h" vk REGEX "#include[ \t]*[<\"]vulkan")
+if(vk)
+  message(SEND_ERROR "renderer/renderer.h: the public header must not include Vulkan")
+endif()

@@ -1,0 +1,267 @@
+// End to end through the real binary: render real speech, reopen the MP4 with libavformat and
+// libavcodec, read EXR frames back with OpenImageIO, and check failures lose nothing.
+#include <gtest/gtest.h>
+
+#include <OpenImageIO/imageio.h>
+
+#include <cmath>
+#include <fstream>
+#include <set>
+
+extern "C" {
+#include <libavcodec/avcodec.h>
+#include <libavformat/avformat.h>
+}
+
+#include "tests/support.h"
+
+using namespace prosody;
+
+namespace {
+
+struct Probe {
+  int videoStreams = 0, audioStreams = 0;
+  std::string videoCodec, audioCodec;
+  int64_t videoFrames = 0;
+  double videoSeconds = 0.0, audioSeconds = 0.0;
+  int width = 0, height = 0;
+  AVColorPrimaries primaries = AVCOL_PRI_UNSPECIFIED;
+  AVColorSpace colorspace = AVCOL_SPC_UNSPECIFIED;
+  std::vector<double> lumaMeans;  // per decoded frame
+  std::vector<std::vector<uint8_t>> lumaSamples;  // a coarse grid per frame, to see motion
+};
+
+Probe probe(const std::filesystem::path& path) {
+  Probe p;
+  AVFormatContext* fmt = nullptr;
+  if (avformat_open_input(&fmt, path.c_str(), nullptr, nullptr) < 0) return p;
+  avformat_find_stream_info(fmt, nullptr);
+  int video = -1;
+  for (unsigned i = 0; i < fmt->nb_streams; ++i) {
+    const AVStream* s = fmt->streams[i];
+    const double seconds = static_cast<double>(s->duration) * av_q2d(s->time_base);
+    if (s->codecpar->codec_type == AVMEDIA_TYPE_VIDEO) {
+      ++p.videoStreams;
+      video = int(i);
+      p.videoCodec = avcodec_get_name(s->codecpar->codec_id);
+      p.videoSeconds = seconds;
+      p.width = s->codecpar->width;
+      p.height = s->codecpar->height;
+      p.primaries = s->codecpar->color_primaries;
+      p.colorspace = s->codecpar->color_space;
+    } else if (s->codecpar->codec_type == AVMEDIA_TYPE_AUDIO) {
+      ++p.audioStreams;
+      p.audioCodec = avcodec_get_name(s->codecpar->codec_id);
+      p.audioSeconds = seconds;
+    }
+  }
+  if (video >= 0) {
+    const AVCodec* codec = avcodec_find_decoder(fmt->streams[video]->codecpar->codec_id);
+    AVCodecContext* dec = avcodec_alloc_context3(codec);
+    avcodec_parameters_to_context(dec, fmt->streams[video]->codecpar);
+    avcodec_open2(dec, codec, nullptr);
+    AVPacket* pkt = av_packet_alloc();
+    AVFrame* frame = av_frame_alloc();
+    auto drain = [&] {
+      while (avcodec_receive_frame(dec, frame) == 0) {
+        ++p.videoFrames;
+        double sum = 0.0;
+        std::vector<uint8_t> grid;
+        for (int y = 0; y < frame->height; ++y)
+          for (int x = 0; x < frame->width; ++x) {
+            const uint8_t v = frame->data[0][y * frame->linesize[0] + x];
+            sum += v;
+            if (y % 4 == 0 && x % 4 == 0) grid.push_back(v);
+          }
+        p.lumaMeans.push_back(sum / (frame->width * frame->height));
+        p.lumaSamples.push_back(std::move(grid));
+      }
+    };
+    while (av_read_frame(fmt, pkt) >= 0) {
+      if (pkt->stream_index == video) {
+        avcodec_send_packet(dec, pkt);
+        drain();
+      }
+      av_packet_unref(pkt);
+    }
+    avcodec_send_packet(dec, nullptr);
+    drain();
+    av_frame_free(&frame);
+    av_packet_free(&pkt);
+    avcodec_free_context(&dec);
+  }
+  avformat_close_input(&fmt);
+  return p;
+}
+
+// Top-level MP4 boxes in file order.
+std::vector<std::string> topLevelBoxes(const std::filesystem::path& path) {
+  std::ifstream in(path, std::ios::binary);
+  std::vector<std::string> boxes;
+  while (in) {
+    unsigned char header[8];
+    if (!in.read(reinterpret_cast<char*>(header), 8)) break;
+    uint64_t size = (uint64_t(header[0]) << 24) | (uint64_t(header[1]) << 16) | (uint64_t(header[2]) << 8) | header[3];
+    boxes.emplace_back(reinterpret_cast<char*>(header + 4), 4);
+    if (size == 1) {
+      unsigned char big[8];
+      in.read(reinterpret_cast<char*>(big), 8);
+      size = 0;
+      for (unsigned char b : big) size = (size << 8) | b;
+      in.seekg(std::streamoff(size - 16), std::ios::cur);
+    } else {
+      if (size < 8) break;
+      in.seekg(std::streamoff(size - 8), std::ios::cur);
+    }
+  }
+  return boxes;
+}
+
+bool onlyExpectedFiles(const std::filesystem::path& dir, const std::set<std::string>& expected) {
+  for (const auto& e : std::filesystem::directory_iterator(dir))
+    if (!expected.count(e.path().filename().string())) {
+      ADD_FAILURE() << "stray file " << e.path();
+      return false;
+    }
+  return true;
+}
+
+}  // namespace
+
+TEST(Cli, HelpOnEverySubcommand) {
+  for (const char* sub : {"render", "character", "inspect", "devices", "demo", "bench"}) {
+    const auto r = test::runProsody({sub, "--help"});
+    EXPECT_EQ(r.exitCode, 0) << sub;
+    EXPECT_NE(r.out.find("Usage"), std::string::npos) << sub << ": " << r.out;
+  }
+  EXPECT_EQ(test::runProsody({}).exitCode, 64);
+  EXPECT_EQ(test::runProsody({"render", "--audio", "x.wav"}).exitCode, 64);  // --out missing
+  EXPECT_EQ(test::runProsody({"frobnicate"}).exitCode, 64);
+}
+
+TEST(Cli, RendersJfkToAnMp4InSync) {
+  const auto audio = test::sharedData("audio/jfk_inaugural_1961_male_en.wav");
+  PROSODY_REQUIRE_DATA(audio);
+  const auto dir = test::scratchDir("cli_mp4");
+  const auto out = dir / "jfk.mp4";
+  const auto r = test::runProsody({"render", "--audio", audio.string(), "--out", out.string(), "--width", "192", "--height",
+                                   "108", "--fps", "24", "--camera", "closeup", "--validation", "-q"});
+  ASSERT_EQ(r.exitCode, 0) << r.err;
+  EXPECT_TRUE(onlyExpectedFiles(dir, {"jfk.mp4"}));
+
+  const Probe p = probe(out);
+  EXPECT_EQ(p.videoStreams, 1);
+  EXPECT_EQ(p.audioStreams, 1);
+  EXPECT_EQ(p.videoCodec, "h264");
+  EXPECT_EQ(p.audioCodec, "aac");
+  EXPECT_EQ(p.width, 192);
+  EXPECT_EQ(p.height, 108);
+  EXPECT_EQ(p.primaries, AVCOL_PRI_BT709);
+  EXPECT_EQ(p.colorspace, AVCOL_SPC_BT709);
+  EXPECT_EQ(p.videoFrames, 264);  // ceil(11.0 s x 24 fps)
+  EXPECT_NEAR(p.audioSeconds, 11.0, 0.03);
+  EXPECT_LE(std::abs(p.videoSeconds - p.audioSeconds), 1.0 / 24.0 + 1e-3) << p.videoSeconds << " vs " << p.audioSeconds;
+
+  // +faststart: the index comes before the media data.
+  const auto boxes = topLevelBoxes(out);
+  const auto moov = std::find(boxes.begin(), boxes.end(), "moov"), mdat = std::find(boxes.begin(), boxes.end(), "mdat");
+  ASSERT_NE(moov, boxes.end());
+  ASSERT_NE(mdat, boxes.end());
+  EXPECT_LT(moov, mdat);
+
+  // The performance moves: most frames differ from the one before during speech.
+  ASSERT_EQ(p.lumaSamples.size(), 264u);
+  int changed = 0;
+  for (size_t i = 1; i < p.lumaSamples.size(); ++i) {
+    int diff = 0;
+    for (size_t k = 0; k < p.lumaSamples[i].size(); ++k) diff = std::max(diff, std::abs(p.lumaSamples[i][k] - p.lumaSamples[i - 1][k]));
+    changed += diff > 6;
+  }
+  EXPECT_GT(changed, 60) << "frames barely change over time";
+}
+
+TEST(Cli, WritesAnExrSequence) {
+  const auto audio = test::sharedData("audio/cmu_arctic_aew_a0002_male_en.wav");
+  PROSODY_REQUIRE_DATA(audio);
+  const auto dir = test::scratchDir("cli_exr");
+  const auto r = test::runProsody({"render", "--audio", audio.string(), "--out", (dir / "frames/%05d.exr").string(), "--width",
+                                   "64", "--height", "48", "--fps", "10", "--validation", "-q"});
+  ASSERT_EQ(r.exitCode, 0) << r.err;
+  EXPECT_TRUE(onlyExpectedFiles(dir, {"frames"}));
+  size_t count = 0;
+  for (const auto& e : std::filesystem::directory_iterator(dir / "frames")) count += e.path().extension() == ".exr";
+  EXPECT_EQ(count, 41u);  // ceil(4.02 s x 10 fps)
+  auto in = OIIO::ImageInput::open((dir / "frames/00040.exr").string());
+  ASSERT_TRUE(in);
+  EXPECT_EQ(in->spec().nchannels, 4);
+  EXPECT_EQ(in->spec().format, OIIO::TypeDesc::HALF);
+  EXPECT_EQ(in->spec().width, 64);
+  std::vector<float> px(64 * 48 * 4);
+  ASSERT_TRUE(in->read_image(0, 0, 0, 4, OIIO::TypeDesc::FLOAT, px.data()));
+  EXPECT_FLOAT_EQ(px[3], 1.0f);  // opaque
+  EXPECT_GT(px[0], 0.0f);
+  EXPECT_LT(px[0], 0.5f);  // linear, not sRGB-encoded: the backdrop is a dark linear grey
+}
+
+TEST(Cli, WritesAPngSequenceAndTheCharacter) {
+  const auto dir = test::scratchDir("cli_png");
+  ASSERT_EQ(test::runProsody({"character", "--out", (dir / "mannequin.glb").string()}).exitCode, 0);
+  const auto inspect = test::runProsody({"inspect", (dir / "mannequin.glb").string()});
+  EXPECT_EQ(inspect.exitCode, 0) << inspect.err;
+  EXPECT_NE(inspect.out.find("viseme_aa"), std::string::npos);
+  EXPECT_NE(inspect.out.find("head=head"), std::string::npos);
+  const auto audio = test::sharedData("audio/aishell1_BAC009S0724W0121_zh.wav");
+  PROSODY_REQUIRE_DATA(audio);
+  const auto r = test::runProsody({"render", "--audio", audio.string(), "--out", (dir / "png/f%03d.png").string(), "--character",
+                                   (dir / "mannequin.glb").string(), "--width", "32", "--height", "32", "--fps", "5", "-q"});
+  ASSERT_EQ(r.exitCode, 0) << r.err;
+  EXPECT_TRUE(std::filesystem::exists(dir / "png/f000.png"));
+  EXPECT_TRUE(std::filesystem::exists(dir / "png/f021.png"));  // ceil(4.281 x 5) = 22 frames
+  EXPECT_FALSE(std::filesystem::exists(dir / "png/f022.png"));
+}
+
+TEST(Cli, BadInputGetsOneLineAndTheRightCodeAndLeavesNothing) {
+  const auto dir = test::scratchDir("cli_bad");
+  std::ofstream(dir / "notaudio.wav") << "hello\n";
+  struct Case {
+    std::vector<std::string> args;
+    int code;
+  };
+  const std::string out = (dir / "out.mp4").string();
+  const std::vector<Case> cases = {
+      {{"render", "--audio", (dir / "missing.wav").string(), "--out", out}, 66},
+      {{"render", "--audio", (dir / "notaudio.wav").string(), "--out", out}, 65},
+      {{"render", "--audio", (dir / "notaudio.wav").string(), "--out", (dir / "out.avi").string()}, 64},
+      {{"render", "--audio", (dir / "notaudio.wav").string(), "--out", out, "--camera", "drone"}, 64},
+      {{"render", "--audio", (dir / "notaudio.wav").string(), "--out", out, "--width", "-5"}, 64},
+      {{"inspect", (dir / "missing.glb").string()}, 66},
+  };
+  for (const Case& c : cases) {
+    const auto r = test::runProsody(c.args);
+    EXPECT_EQ(r.exitCode, c.code) << c.args[2] << ": " << r.err;
+    EXPECT_EQ(std::count(r.err.begin(), r.err.end(), '\n'), 1) << r.err;
+  }
+  EXPECT_TRUE(onlyExpectedFiles(dir, {"notaudio.wav"}));
+
+  const auto audio = test::sharedData("audio/cmu_arctic_aew_a0002_male_en.wav");
+  const auto broken = test::sharedData("characters/edge_cases/glb/truncated_chunk_data.glb");
+  PROSODY_REQUIRE_DATA(broken);
+  const auto r = test::runProsody({"render", "--audio", audio.string(), "--out", out, "--character", broken.string()});
+  EXPECT_EQ(r.exitCode, 65);
+  EXPECT_NE(r.err.find("truncated_chunk_data.glb"), std::string::npos) << r.err;
+  EXPECT_FALSE(std::filesystem::exists(out));
+  EXPECT_TRUE(onlyExpectedFiles(dir, {"notaudio.wav"}));
+}
+
+TEST(Cli, EveryMalformedCharacterExitsNonZeroWithoutCrashing) {
+  const auto dir = test::sharedData("characters/edge_cases");
+  PROSODY_REQUIRE_DATA(dir);
+  for (const auto& e : std::filesystem::recursive_directory_iterator(dir)) {
+    const std::string ext = e.path().extension().string();
+    if (ext != ".gltf" && ext != ".glb") continue;
+    const auto r = test::runProsody({"inspect", e.path().string()}, 60);
+    EXPECT_EQ(r.signal, 0) << e.path() << " crashed";
+    EXPECT_EQ(r.exitCode, 65) << e.path() << ": " << r.err;
+    EXPECT_EQ(r.err.rfind("prosody: " + e.path().string(), 0), 0u) << r.err;
+  }
+}

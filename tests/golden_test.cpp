@@ -1,0 +1,183 @@
+// Rendering through real Vulkan (lavapipe in CI) with the validation layer on. Goldens are small
+// and compared with an explicit tolerance; a failure writes the actual image and a diff.
+#include <gtest/gtest.h>
+
+#include <cmath>
+#include <cstring>
+
+#include "animation/rig.h"
+#include "jobs/character.h"
+#include "jobs/mannequin.h"
+#include "jobs/scene.h"
+#include "renderer/renderer.h"
+#include "tests/support.h"
+
+using namespace prosody;
+
+namespace {
+
+constexpr uint32_t kW = 160, kH = 120;
+
+struct Scene {
+  jobs::Character character;
+  render::Renderer renderer;
+  jobs::CharacterInstance instance;
+  std::vector<anim::Transform> local;
+  std::vector<float> weights;
+
+  Scene(jobs::Character c, render::PixelFormat format = render::PixelFormat::Srgb8)
+      : character(std::move(c)), renderer(options(format)), instance(character, renderer),
+        local(character.skeleton.rest), weights(character.morphChannels.size(), 0.0f) {}
+
+  static render::RendererOptions options(render::PixelFormat format) {
+    render::RendererOptions o;
+    o.width = kW;
+    o.height = kH;
+    o.format = format;
+    o.validation = true;
+    return o;
+  }
+
+  void setWeight(const std::string& name, float w) {
+    auto it = std::find(character.morphChannels.begin(), character.morphChannels.end(), name);
+    ASSERT_NE(it, character.morphChannels.end()) << name;
+    weights[size_t(it - character.morphChannels.begin())] = w;
+  }
+
+  void rotate(anim::Bone bone, float degrees, glm::vec3 axis) {
+    const int32_t j = anim::resolveHumanoid(character.skeleton, character.isSkinJoint)[bone];
+    ASSERT_GE(j, 0);
+    local[size_t(j)].rotation = local[size_t(j)].rotation * glm::angleAxis(glm::radians(degrees), axis);
+  }
+
+  std::vector<std::byte> render(jobs::CameraPreset preset) {
+    std::vector<std::byte> px(renderer.frameBytes());
+    renderer.render(jobs::frameCamera(character, preset, float(kW) / kH), jobs::stageFor(character), instance.pose(local, weights), px);
+    EXPECT_EQ(renderer.validationMessages(), 0u);
+    return px;
+  }
+};
+
+jobs::Character mannequin() { return jobs::importCharacterFromMemory(jobs::mannequinGlb(), "mannequin"); }
+
+size_t differingPixels(const std::vector<std::byte>& a, const std::vector<std::byte>& b, int threshold = 8) {
+  size_t n = 0;
+  for (size_t p = 0; p < a.size(); p += 4) {
+    int m = 0;
+    for (size_t c = 0; c < 3; ++c) m = std::max(m, std::abs(int(a[p + c]) - int(b[p + c])));
+    n += m > threshold;
+  }
+  return n;
+}
+
+}  // namespace
+
+TEST(Devices, LavapipeOrAGpuIsListed) {
+  const auto devices = render::listDevices();
+  ASSERT_FALSE(devices.empty());
+  for (const auto& d : devices) EXPECT_FALSE(d.name.empty());
+}
+
+TEST(Devices, UnknownDeviceNameIsAClearError) {
+  render::RendererOptions o;
+  o.width = o.height = 8;
+  o.device = "no-such-gpu";
+  try {
+    render::Renderer r(o);
+    FAIL();
+  } catch (const render::RenderError& e) {
+    EXPECT_NE(std::string(e.what()).find("no-such-gpu"), std::string::npos);
+  }
+}
+
+TEST(Golden, MannequinFullBodyAtRest) {
+  Scene s(mannequin());
+  EXPECT_TRUE(test::matchesGolden("mannequin_full_rest", s.render(jobs::CameraPreset::Full), kW, kH));
+}
+
+TEST(Golden, MannequinCloseupVisemeAndBlink) {
+  Scene s(mannequin());
+  s.setWeight("viseme_aa", 1.0f);
+  s.setWeight("eyeBlinkLeft", 1.0f);
+  EXPECT_TRUE(test::matchesGolden("mannequin_closeup_aa_blink", s.render(jobs::CameraPreset::Closeup), kW, kH));
+}
+
+TEST(Golden, MannequinMediumPosed) {
+  Scene s(mannequin());
+  s.rotate(anim::Bone::LeftUpperArm, 70.0f, {0, 0, 1});
+  s.rotate(anim::Bone::RightLowerArm, -80.0f, {1, 0, 0});
+  s.rotate(anim::Bone::Head, 12.0f, {0, 0, 1});
+  EXPECT_TRUE(test::matchesGolden("mannequin_medium_posed", s.render(jobs::CameraPreset::Medium), kW, kH));
+}
+
+TEST(Golden, CesiumManTextured) {
+  const auto path = test::sharedData("characters/CesiumMan.glb");
+  PROSODY_REQUIRE_DATA(path);
+  Scene s(jobs::importCharacter(path));
+  EXPECT_TRUE(test::matchesGolden("cesiumman_full", s.render(jobs::CameraPreset::Full), kW, kH));
+}
+
+TEST(Golden, RobotExpressiveMorphs) {
+  const auto path = test::sharedData("characters/RobotExpressive.glb");
+  PROSODY_REQUIRE_DATA(path);
+  Scene s(jobs::importCharacter(path));
+  s.setWeight("Surprised", 1.0f);
+  EXPECT_TRUE(test::matchesGolden("robot_closeup_surprised", s.render(jobs::CameraPreset::Closeup), kW, kH));
+}
+
+TEST(Render, GpuSkinningMovesTheArm) {
+  Scene s(mannequin());
+  const auto rest = s.render(jobs::CameraPreset::Full);
+  s.rotate(anim::Bone::LeftUpperArm, 80.0f, {0, 0, 1});
+  const auto raised = s.render(jobs::CameraPreset::Full);
+  // The arm swings out to the character's left, which is the right half of the image.
+  size_t left = 0, right = 0;
+  for (uint32_t y = 0; y < kH; ++y)
+    for (uint32_t x = 0; x < kW; ++x) {
+      const size_t p = (size_t(y) * kW + x) * 4;
+      int m = 0;
+      for (size_t c = 0; c < 3; ++c) m = std::max(m, std::abs(int(rest[p + c]) - int(raised[p + c])));
+      if (m > 8) (x < kW / 2 ? left : right)++;
+    }
+  EXPECT_GT(right, 100u);
+  EXPECT_LT(left, right / 10);
+}
+
+TEST(Render, MorphTargetsOpenTheMouth) {
+  Scene s(mannequin());
+  const auto closed = s.render(jobs::CameraPreset::Closeup);
+  s.setWeight("viseme_aa", 1.0f);
+  const auto open = s.render(jobs::CameraPreset::Closeup);
+  EXPECT_GT(differingPixels(closed, open), 20u);
+  s.setWeight("viseme_aa", 0.0f);
+  EXPECT_EQ(s.render(jobs::CameraPreset::Closeup), closed);  // and back, exactly
+}
+
+TEST(Render, SameInputsSamePixels) {
+  Scene a(mannequin()), b(mannequin());
+  EXPECT_EQ(a.render(jobs::CameraPreset::Medium), b.render(jobs::CameraPreset::Medium));
+}
+
+TEST(Render, LinearHalfMatchesSrgbOutput) {
+  Scene srgb(mannequin()), linear(mannequin(), render::PixelFormat::LinearHalf);
+  const auto a = srgb.render(jobs::CameraPreset::Full);
+  const auto b = linear.render(jobs::CameraPreset::Full);
+  ASSERT_EQ(b.size(), a.size() * 2);
+  auto halfToFloat = [](uint16_t h) {
+    const uint32_t sign = (h >> 15) & 1, exp = (h >> 10) & 0x1f, mant = h & 0x3ff;
+    float v = exp == 0 ? std::ldexp(float(mant), -24) : std::ldexp(float(mant | 0x400), int(exp) - 25);
+    return sign ? -v : v;
+  };
+  // Resolve and blending differ between an sRGB and a float target along edges, so compare most
+  // pixels tightly rather than every pixel.
+  size_t close = 0, total = 0;
+  for (size_t p = 0; p < size_t(kW) * kH; p += 7) {
+    uint16_t h;
+    std::memcpy(&h, b.data() + p * 8, 2);
+    const float lin = halfToFloat(h);
+    const float enc = lin <= 0.0031308f ? lin * 12.92f : 1.055f * std::pow(lin, 1 / 2.4f) - 0.055f;
+    close += std::abs(double(enc * 255.0f) - double(a[p * 4])) < 2.0;
+    ++total;
+  }
+  EXPECT_GT(double(close) / double(total), 0.97);
+}

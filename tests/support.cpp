@@ -1,0 +1,119 @@
+#include "tests/support.h"
+
+#include <OpenImageIO/imageio.h>
+#include <fcntl.h>
+#include <spawn.h>
+#include <sys/wait.h>
+#include <unistd.h>
+
+#include <cmath>
+#include <cstdlib>
+#include <fstream>
+#include <sstream>
+
+extern char** environ;
+
+namespace prosody::test {
+
+std::filesystem::path sharedData(const std::string& relative) { return std::filesystem::path(PROSODY_SHARED_DATA) / relative; }
+
+std::filesystem::path scratchDir(const std::string& name) {
+  const std::filesystem::path dir = std::filesystem::path(PROSODY_TEST_OUTPUT) / name;
+  std::filesystem::remove_all(dir);
+  std::filesystem::create_directories(dir);
+  return dir;
+}
+
+RunResult runProsody(const std::vector<std::string>& args, int timeoutSeconds) {
+  const std::filesystem::path dir = std::filesystem::path(PROSODY_TEST_OUTPUT) / "runs";
+  std::filesystem::create_directories(dir);
+  static int counter = 0;
+  const std::string tag = std::to_string(::getpid()) + "-" + std::to_string(counter++);
+  const std::string outPath = (dir / (tag + ".out")).string(), errPath = (dir / (tag + ".err")).string();
+
+  std::vector<std::string> argv{"timeout", std::to_string(timeoutSeconds), PROSODY_BINARY};
+  argv.insert(argv.end(), args.begin(), args.end());
+  std::vector<char*> cargs;
+  for (std::string& a : argv) cargs.push_back(a.data());
+  cargs.push_back(nullptr);
+  posix_spawn_file_actions_t actions;
+  posix_spawn_file_actions_init(&actions);
+  posix_spawn_file_actions_addopen(&actions, 1, outPath.c_str(), O_WRONLY | O_CREAT | O_TRUNC, 0644);
+  posix_spawn_file_actions_addopen(&actions, 2, errPath.c_str(), O_WRONLY | O_CREAT | O_TRUNC, 0644);
+  pid_t pid;
+  RunResult r;
+  if (posix_spawnp(&pid, "timeout", &actions, nullptr, cargs.data(), environ) != 0) return r;
+  posix_spawn_file_actions_destroy(&actions);
+  int status = 0;
+  waitpid(pid, &status, 0);
+  if (WIFEXITED(status)) r.exitCode = WEXITSTATUS(status);
+  if (WIFSIGNALED(status)) r.signal = WTERMSIG(status);
+  auto slurp = [](const std::string& p) {
+    std::ifstream in(p);
+    std::stringstream ss;
+    ss << in.rdbuf();
+    return ss.str();
+  };
+  r.out = slurp(outPath);
+  r.err = slurp(errPath);
+  return r;
+}
+
+namespace {
+
+bool writePng(const std::filesystem::path& path, const uint8_t* rgba, uint32_t w, uint32_t h) {
+  auto out = OIIO::ImageOutput::create(path.string());
+  if (!out) return false;
+  OIIO::ImageSpec spec(int(w), int(h), 4, OIIO::TypeDesc::UINT8);
+  return out->open(path.string(), spec) && out->write_image(OIIO::TypeDesc::UINT8, rgba) && out->close();
+}
+
+}  // namespace
+
+::testing::AssertionResult matchesGolden(const std::string& name, std::span<const std::byte> rgba, uint32_t width,
+                                         uint32_t height, int maxChannelDiff, double maxBadFraction) {
+  const auto* actual = reinterpret_cast<const uint8_t*>(rgba.data());
+  const std::filesystem::path golden = std::filesystem::path(PROSODY_GOLDEN_DIR) / (name + ".png");
+  const char* update = std::getenv("PROSODY_UPDATE_GOLDENS");
+  if (update && std::string(update) == "1") {
+    std::filesystem::create_directories(golden.parent_path());
+    if (!writePng(golden, actual, width, height)) return ::testing::AssertionFailure() << "cannot write " << golden;
+    return ::testing::AssertionSuccess() << "updated " << golden;
+  }
+  auto in = OIIO::ImageInput::open(golden.string());
+  if (!in)
+    return ::testing::AssertionFailure() << "no golden image " << golden << "; render it with PROSODY_UPDATE_GOLDENS=1";
+  const OIIO::ImageSpec& spec = in->spec();
+  if (uint32_t(spec.width) != width || uint32_t(spec.height) != height)
+    return ::testing::AssertionFailure() << golden << " is " << spec.width << "x" << spec.height << ", expected " << width << "x"
+                                         << height;
+  std::vector<uint8_t> expected(size_t(width) * height * 4);
+  in->read_image(0, 0, 0, 4, OIIO::TypeDesc::UINT8, expected.data());
+  in->close();
+
+  size_t bad = 0;
+  int worst = 0;
+  std::vector<uint8_t> diff(expected.size());
+  for (size_t p = 0; p < size_t(width) * height; ++p) {
+    int m = 0;
+    for (int c = 0; c < 3; ++c) m = std::max(m, std::abs(int(actual[p * 4 + size_t(c)]) - int(expected[p * 4 + size_t(c)])));
+    worst = std::max(worst, m);
+    if (m > maxChannelDiff) ++bad;
+    const uint8_t v = static_cast<uint8_t>(std::min(255, m * 8));
+    diff[p * 4 + 0] = v;
+    diff[p * 4 + 1] = m > maxChannelDiff ? 0 : v;
+    diff[p * 4 + 2] = m > maxChannelDiff ? 0 : v;
+    diff[p * 4 + 3] = 255;
+  }
+  const double fraction = double(bad) / double(size_t(width) * height);
+  if (fraction <= maxBadFraction) return ::testing::AssertionSuccess();
+  const std::filesystem::path dir = std::filesystem::path(PROSODY_TEST_OUTPUT) / "golden";
+  std::filesystem::create_directories(dir);
+  writePng(dir / (name + ".actual.png"), actual, width, height);
+  writePng(dir / (name + ".diff.png"), diff.data(), width, height);
+  return ::testing::AssertionFailure() << name << ": " << bad << " pixels (" << 100.0 * fraction << "%) differ by more than "
+                                       << maxChannelDiff << " (worst " << worst << "); allowed " << 100.0 * maxBadFraction
+                                       << "%. Wrote " << (dir / (name + ".actual.png")) << " and the diff beside it.";
+}
+
+}  // namespace prosody::test

@@ -1,0 +1,39 @@
+// Shared helpers for the tests: the shared data folder, image comparison, running the CLI.
+#pragma once
+
+#include <gtest/gtest.h>
+
+#include <cstdint>
+#include <filesystem>
+#include <span>
+#include <string>
+#include <vector>
+
+namespace prosody::test {
+
+// ../shared/data/<relative>; GTEST_SKIP()s the calling test when the folder is missing.
+std::filesystem::path sharedData(const std::string& relative);
+#define PROSODY_REQUIRE_DATA(path)                                                                \
+  do {                                                                                            \
+    if (!std::filesystem::exists(path)) GTEST_SKIP() << "shared test data not found: " << (path); \
+  } while (false)
+
+// A fresh, empty folder under the build tree for this test.
+std::filesystem::path scratchDir(const std::string& name);
+
+struct RunResult {
+  int exitCode = -1;  // -1 when killed by a signal
+  int signal = 0;
+  std::string out, err;
+};
+// Runs the prosody binary with arguments; never through a shell.
+RunResult runProsody(const std::vector<std::string>& args, int timeoutSeconds = 300);
+
+// Golden comparison of RGBA8 pixels against tests/golden/<name>.png. A pixel is bad when any
+// channel differs by more than maxChannelDiff; the test fails when more than maxBadFraction of
+// pixels are bad. On failure writes <name>.actual.png and <name>.diff.png under the test output.
+// PROSODY_UPDATE_GOLDENS=1 rewrites the golden instead.
+::testing::AssertionResult matchesGolden(const std::string& name, std::span<const std::byte> rgba, uint32_t width,
+                                         uint32_t height, int maxChannelDiff = 16, double maxBadFraction = 0.005);
+
+}  // namespace prosody::test
