@@ -66,6 +66,7 @@ int runBench(const BenchOptions& o) {
   ro.width = o.width;
   ro.height = o.height;
   ro.device = o.device;
+  ro.samples = o.samples;
   render::Renderer renderer(ro);
   CharacterInstance instance(character, renderer);
   const audio::FrameClock clock{double(audio.sampleRate), o.fps, frames};
@@ -100,7 +101,27 @@ int runBench(const BenchOptions& o) {
   }
   const double encodeSeconds = std::chrono::duration<double>(Clock::now() - e0).count();
 
-  // 3. End to end, as `prosody render` runs it.
+  // 3. EXR writes: half-float linear frames from a second renderer, 30 distinct frames.
+  double exrSeconds = 0.0;
+  const uint32_t exrFrames = std::min<uint32_t>(frames, 30);
+  {
+    render::RendererOptions lo = ro;
+    lo.format = render::PixelFormat::LinearHalf;
+    render::Renderer linear(lo);
+    CharacterInstance linearInstance(character, linear);
+    std::vector<std::byte> half(linear.frameBytes());
+    auto sink = openSequence(OutputTarget{OutputKind::Exr, dir / "exr" / "%05d.exr"}, o.width, o.height, exrFrames);
+    for (uint32_t f = 0; f < exrFrames; ++f) {
+      perf.evaluate(f, local, weights);
+      linear.render(camera, stage, linearInstance.pose(local, weights), half);
+      const Clock::time_point w0 = Clock::now();
+      sink->write(f, half);
+      exrSeconds += std::chrono::duration<double>(Clock::now() - w0).count();
+    }
+    sink->finish();
+  }
+
+  // 4. End to end, as `prosody render` runs it.
   RenderRequest req;
   req.audio = audioPath;
   req.out = (dir / "line.mp4").string();
@@ -109,14 +130,17 @@ int runBench(const BenchOptions& o) {
   req.fps = o.fps;
   req.device = o.device;
   req.x264Preset = o.preset;
+  req.samples = o.samples;
   const RenderResult e2e = renderLine(req);
 
-  std::printf("prosody bench: %.1f s line, %ux%u @ %.0f fps (%u frames), built-in mannequin, x264 %s, device: %s\n",
-              audio.seconds(), o.width, o.height, o.fps, frames, o.preset.c_str(), renderer.device().name.c_str());
+  std::printf("prosody bench: %.1f s line, %ux%u @ %.0f fps (%u frames), %ux MSAA, built-in mannequin, x264 %s, device: %s\n",
+              audio.seconds(), o.width, o.height, o.fps, frames, o.samples, o.preset.c_str(), renderer.device().name.c_str());
   std::printf("  render only (animate + skin + draw + readback): %7.1f fps  (%.2f ms/frame)\n", frames / renderSeconds,
               1000.0 * renderSeconds / frames);
   std::printf("  encode only (swscale + x264 + AAC + mux):       %7.1f fps  (%.2f ms/frame)\n", frames / encodeSeconds,
               1000.0 * encodeSeconds / frames);
+  std::printf("  EXR write only (half RGBA, zip, OpenImageIO):   %7.1f fps  (%.2f ms/frame)\n", exrFrames / exrSeconds,
+              1000.0 * exrSeconds / exrFrames);
   std::printf("  end to end (decode ... MP4):                    %7.2f s wall, %.2fx real time (%.2f s of audio)\n",
               e2e.wallSeconds, audio.seconds() / e2e.wallSeconds, audio.seconds());
   std::printf("  peak memory (RSS):                              %7.0f MiB\n", peakRssMiB());

@@ -24,6 +24,7 @@ struct BenchOptions {
   std::string audio;  // empty: a synthetic speech-like line
   std::string device;
   std::string preset = "veryfast";
+  uint32_t samples = 4;
 };
 int runBench(const BenchOptions& options);
 

@@ -77,6 +77,7 @@ int main(int argc, char** argv) {
   benchCmd->add_option("--audio", bench.audio, "use this line instead of a synthetic one");
   benchCmd->add_option("--device", bench.device, "Vulkan device by index or name");
   benchCmd->add_option("--x264-preset", bench.preset)->capture_default_str();
+  benchCmd->add_option("--samples", bench.samples, "MSAA samples, 1 or 4")->capture_default_str();
 
   try {
     app.parse(argc, argv);

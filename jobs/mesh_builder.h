@@ -26,10 +26,10 @@ struct MeshBuilder {
 
   // Capsule from a to b, radius ra at a and rb at b, hemispherical ends. crossScale squashes the
   // cross-section (x: first perpendicular, y: second) for flat shapes such as fingers.
-  void capsule(glm::vec3 a, glm::vec3 b, float ra, float rb, const WeightFn& weight, int segments = 20, int rings = 12,
+  void capsule(glm::vec3 a, glm::vec3 b, float ra, float rb, const WeightFn& weight, int segments = 16, int rings = 8,
                glm::vec2 crossScale = glm::vec2(1.0f));
   // Ellipsoid with the given radii, rotated by `rotation`.
-  void ellipsoid(glm::vec3 center, glm::vec3 radii, const WeightFn& weight, int segments = 28, int rings = 18,
+  void ellipsoid(glm::vec3 center, glm::vec3 radii, const WeightFn& weight, int segments = 24, int rings = 14,
                  const glm::mat3& rotation = glm::mat3(1.0f));
   // A grid of (rows+1) x (cols+1) points from a parametric surface, with normals from the mesh.
   void surface(int rows, int cols, bool wrapCols, const std::function<glm::vec3(float u, float v)>& point, const WeightFn& weight);

@@ -36,7 +36,7 @@ struct PipelineDesc {
   VkShaderModule vert;
   VkShaderModule frag;
   bool vertexInput;
-  bool depth;
+  bool depthWrite;  // the character writes depth; the backdrop only tests against it
 };
 
 VkPipeline createPipeline(const Context& ctx, VkPipelineLayout layout, const PipelineDesc& desc, VkFormat colorFormat,
@@ -75,9 +75,9 @@ VkPipeline createPipeline(const Context& ctx, VkPipelineLayout layout, const Pip
   VkPipelineMultisampleStateCreateInfo multisample{VK_STRUCTURE_TYPE_PIPELINE_MULTISAMPLE_STATE_CREATE_INFO};
   multisample.rasterizationSamples = samples;
   VkPipelineDepthStencilStateCreateInfo depth{VK_STRUCTURE_TYPE_PIPELINE_DEPTH_STENCIL_STATE_CREATE_INFO};
-  depth.depthTestEnable = desc.depth;
-  depth.depthWriteEnable = desc.depth;
-  depth.depthCompareOp = VK_COMPARE_OP_LESS;
+  depth.depthTestEnable = VK_TRUE;
+  depth.depthWriteEnable = desc.depthWrite;
+  depth.depthCompareOp = desc.depthWrite ? VK_COMPARE_OP_LESS : VK_COMPARE_OP_LESS_OR_EQUAL;
   VkPipelineColorBlendAttachmentState blendAttachment{};
   blendAttachment.colorWriteMask =
       VK_COLOR_COMPONENT_R_BIT | VK_COLOR_COMPONENT_G_BIT | VK_COLOR_COMPONENT_B_BIT | VK_COLOR_COMPONENT_A_BIT;

@@ -447,9 +447,6 @@ struct Renderer::Impl {
     vkCmdSetViewport(cmd, 0, 1, &viewport);
     vkCmdSetScissor(cmd, 0, 1, &scissor);
     vkCmdBindDescriptorSets(cmd, VK_PIPELINE_BIND_POINT_GRAPHICS, pipelines.layout, PROSODY_SET_FRAME, 1, &frameSet, 0, nullptr);
-    vkCmdBindPipeline(cmd, VK_PIPELINE_BIND_POINT_GRAPHICS, pipelines.backdrop);
-    vkCmdDraw(cmd, 3, 1, 0, 0);
-
     vkCmdBindPipeline(cmd, VK_PIPELINE_BIND_POINT_GRAPHICS, pipelines.character);
     for (size_t i = 0; i < draws.size(); ++i) {
       const GpuMesh& m = meshes[draws[i].mesh];
@@ -461,6 +458,10 @@ struct Renderer::Impl {
                          sizeof(gpu::DrawConstants), &constants[i]);
       vkCmdDrawIndexed(cmd, m.indexCount, 1, 0, 0, 0);
     }
+    // The backdrop goes last, at the far plane with a depth test, so the pixels the character
+    // covers never run its shader.
+    vkCmdBindPipeline(cmd, VK_PIPELINE_BIND_POINT_GRAPHICS, pipelines.backdrop);
+    vkCmdDraw(cmd, 3, 1, 0, 0);
     vkCmdEndRendering(cmd);
 
     VkImageMemoryBarrier2 toCopy = imageBarrier(resolved.image, VK_IMAGE_ASPECT_COLOR_BIT, colorStage,

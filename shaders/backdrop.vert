@@ -1,5 +1,6 @@
 #version 450
-// One triangle that covers the screen; the fragment shader traces the backdrop and floor per pixel.
+// One triangle that covers the screen at the far plane (depth 1, where the clear leaves nothing
+// drawn); the fragment shader traces the backdrop and floor per pixel.
 layout(location = 0) out vec2 outNdc;
 
 void main() {

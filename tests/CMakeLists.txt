@@ -28,3 +28,6 @@ prosody_test(cli_tests cli_test.cpp)
 
 # animation/ is pure computation; renderer/ knows nothing of audio, glTF or files.
 add_test(NAME layering COMMAND ${CMAKE_COMMAND} -DSOURCE_DIR=${PROJECT_SOURCE_DIR} -P ${CMAKE_CURRENT_SOURCE_DIR}/check_layering.cmake)
+
+# .ci/run must run the README's test command, word for word.
+add_test(NAME ci_runs_readme_command COMMAND ${CMAKE_COMMAND} -DSOURCE_DIR=${PROJECT_SOURCE_DIR} -P ${CMAKE_CURRENT_SOURCE_DIR}/check_ci.cmake)
