@@ -5,6 +5,7 @@
 #include <unistd.h>
 
 #include <algorithm>
+#include <chrono>
 #include <cmath>
 #include <cstring>
 #include <cstdio>
@@ -24,13 +25,16 @@ namespace {
 std::function<void(uint32_t, uint32_t)> progressPrinter(const ProgressStyle& style, const std::string& label) {
   if (style.quiet) return {};
   const bool tty = ::isatty(STDERR_FILENO) != 0;
-  return [tty, label](uint32_t done, uint32_t total) {
+  const auto start = std::chrono::steady_clock::now();
+  return [tty, label, start](uint32_t done, uint32_t total) {
     const int percent = static_cast<int>(100.0 * done / total);
+    const double elapsed = std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
+    const double eta = elapsed / done * (total - done);
     if (tty) {
-      std::fprintf(stderr, "\r%s: frame %u/%u (%d%%)", label.c_str(), done, total, percent);
+      std::fprintf(stderr, "\r%s: frame %u/%u (%d%%), %.0f s left   ", label.c_str(), done, total, percent, eta);
       if (done == total) std::fprintf(stderr, "\n");
     } else if (done == total || (done * 10 / total) != ((done - 1) * 10 / total)) {
-      std::fprintf(stderr, "progress: %s %u/%u frames (%d%%)\n", label.c_str(), done, total, percent);
+      std::fprintf(stderr, "progress: %s %u/%u frames (%d%%), %.0f s left\n", label.c_str(), done, total, percent, eta);
     }
   };
 }
@@ -79,7 +83,7 @@ void writeWav(const std::string& path, const std::vector<float>& samples, int sa
 }
 
 int runRender(RenderRequest request, const ProgressStyle& style) {
-  request.progress = progressPrinter(style, request.audio.filename().string());
+  request.progress = progressPrinter(style, request.label.empty() ? request.audio.filename().string() : request.label);
   const RenderResult r = renderLine(request);
   if (!style.quiet)
     std::fprintf(stderr, "wrote %s: %u frames, %.2f s of audio, in %.2f s (render %.2f s, write %.2f s) on %s\n",
@@ -145,6 +149,7 @@ int runDemo(RenderRequest request, const std::string& text, const ProgressStyle&
   waitpid(pid, &status, 0);
   if (!WIFEXITED(status) || WEXITSTATUS(status) != 0) throw Error(Exit::Unavailable, "espeak-ng failed to synthesise the demo line");
   request.audio = wav;
+  request.label = "demo";
   struct Cleanup {
     std::filesystem::path p;
     ~Cleanup() { std::error_code ec; std::filesystem::remove(p, ec); }

@@ -24,6 +24,7 @@ struct RenderRequest {
   bool validation = false;  // Vulkan validation layer (the test suite turns it on)
   uint32_t samples = 4;
   std::string x264Preset = "veryfast";
+  std::string label;                                            // names the line in progress output
   std::function<void(uint32_t done, uint32_t total)> progress;  // called after each frame
 };
 
