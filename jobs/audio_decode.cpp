@@ -17,26 +17,46 @@ namespace {
 struct Converter {
   av::SwrPtr swr;
   AVChannelLayout outLayout{};
+  AVChannelLayout inLayout{};
+  int inFormat = -1, inRate = 0;
   int outRate = 0;
   std::vector<float>* out = nullptr;
 
-  void init(const AVFrame* frame, const std::string& file) {
-    AVChannelLayout inLayout{};
-    if (frame->ch_layout.order == AV_CHANNEL_ORDER_UNSPEC || av_channel_layout_check(&frame->ch_layout) == 0)
-      av_channel_layout_default(&inLayout, std::max(frame->ch_layout.nb_channels, 1));
-    else
-      av_channel_layout_copy(&inLayout, &frame->ch_layout);
-    SwrContext* raw = nullptr;
-    const int err = swr_alloc_set_opts2(&raw, &outLayout, AV_SAMPLE_FMT_FLT, outRate, &inLayout,
-                                        static_cast<AVSampleFormat>(frame->format), frame->sample_rate, 0, nullptr);
+  ~Converter() {
     av_channel_layout_uninit(&inLayout);
+    av_channel_layout_uninit(&outLayout);
+  }
+
+  // Chained Ogg, HE-AAC and some streams change format mid-file: flush and start again.
+  bool changed(const AVFrame* f) const {
+    return f->format != inFormat || f->sample_rate != inRate || av_channel_layout_compare(&f->ch_layout, &inLayout) != 0;
+  }
+
+  void init(const AVFrame* frame, const std::string& file) {
+    av_channel_layout_uninit(&inLayout);
+    av_channel_layout_copy(&inLayout, &frame->ch_layout);
+    inFormat = frame->format;
+    inRate = frame->sample_rate;
+    AVChannelLayout layout{};
+    if (frame->ch_layout.order == AV_CHANNEL_ORDER_UNSPEC || av_channel_layout_check(&frame->ch_layout) == 0)
+      av_channel_layout_default(&layout, std::max(frame->ch_layout.nb_channels, 1));
+    else
+      av_channel_layout_copy(&layout, &frame->ch_layout);
+    SwrContext* raw = nullptr;
+    const int err = swr_alloc_set_opts2(&raw, &outLayout, AV_SAMPLE_FMT_FLT, outRate, &layout,
+                                        static_cast<AVSampleFormat>(frame->format), frame->sample_rate, 0, nullptr);
+    av_channel_layout_uninit(&layout);
     swr.reset(raw);
     av::check(err, "swr_alloc_set_opts2", file, Exit::DataErr);
+    // Downmix to mono as Web Audio does, 0.5 (L + R), not libswresample's float default of
+    // 0.707 (L + R), which is 3 dB hotter and can exceed full scale.
+    av_opt_set_double(swr.get(), "rematrix_maxval", 1.0, 0);
     av::check(swr_init(swr.get()), "swr_init", file, Exit::DataErr);
   }
 
   void convert(const AVFrame* frame, const std::string& file) {
-    if (!swr) init(frame, file);
+    if (frame && swr && changed(frame)) convert(nullptr, file);
+    if (frame && (!swr || changed(frame))) init(frame, file);
     const int channels = outLayout.nb_channels;
     const int capacity = swr_get_out_samples(swr.get(), frame ? frame->nb_samples : 0);
     if (capacity <= 0) return;
@@ -114,7 +134,12 @@ DecodedAudio decodeAudio(const std::filesystem::path& path, int analysisRate, do
       break;  // a truncated file: keep what decoded
     }
     if (packet->stream_index == stream) {
-      if (avcodec_send_packet(decoder.get(), packet.get()) < 0) ++badPackets;
+      int sent = avcodec_send_packet(decoder.get(), packet.get());
+      if (sent == AVERROR(EAGAIN)) {  // the decoder is full: take frames out, then resend
+        drain();
+        sent = avcodec_send_packet(decoder.get(), packet.get());
+      }
+      if (sent < 0) ++badPackets;  // corrupt packet: skip it, as ffmpeg does
       drain();
     }
     av_packet_unref(packet.get());
@@ -123,8 +148,6 @@ DecodedAudio decodeAudio(const std::filesystem::path& path, int analysisRate, do
   drain();
   if (mono.swr) mono.convert(nullptr, file);
   if (mux.swr) mux.convert(nullptr, file);
-  av_channel_layout_uninit(&mono.outLayout);
-  av_channel_layout_uninit(&mux.outLayout);
 
   if (result.mono.empty())
     throw Error(Exit::DataErr, file + ": no decodable audio samples" +

@@ -36,8 +36,10 @@ class Mp4Sink final : public FrameSink {
     AVDictionary* opts = nullptr;
     av_dict_set(&opts, "movflags", "+faststart", 0);
     const int err = avformat_write_header(out_.get(), &opts);
+    const bool leftover = av_dict_count(opts) > 0;  // an option the muxer did not take
     av_dict_free(&opts);
     av::check(err, "avformat_write_header", file_, Exit::IoErr);
+    if (leftover) throw Error(Exit::Software, file_ + ": the mp4 muxer did not accept movflags=+faststart");
   }
 
   ~Mp4Sink() override {

@@ -77,6 +77,19 @@ TEST(AudioDecode, EveryCommonFormat) {
   }
 }
 
+TEST(AudioDecode, StereoDownmixIsTheMeanOfTheChannelsAsInWebAudio) {
+  const auto dir = test::scratchDir("downmix");
+  const auto file = dir / "stereo.wav";
+  // The same 440 Hz sine, amplitude 1/8, in both channels: the mono mix must keep amplitude 1/8.
+  ASSERT_EQ(std::system(("ffmpeg -v error -y -f lavfi -i sine=frequency=440:sample_rate=48000:duration=1 -ac 2 '" +
+                         file.string() + "'").c_str()), 0);
+  const jobs::DecodedAudio a = jobs::decodeAudio(file);
+  EXPECT_EQ(a.sourceChannels, 2);
+  float peak = 0.0f;
+  for (float s : a.mono) peak = std::max(peak, std::abs(s));
+  EXPECT_NEAR(peak, 0.125f, 0.005f);
+}
+
 TEST(AudioDecode, BadFilesGetClearErrors) {
   const auto dir = test::scratchDir("bad_audio");
   EXPECT_EQ(codeOf(dir / "missing.wav"), jobs::Exit::NoInput);
