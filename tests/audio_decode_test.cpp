@@ -81,7 +81,7 @@ TEST(AudioDecode, StereoDownmixIsTheMeanOfTheChannelsAsInWebAudio) {
   const auto dir = test::scratchDir("downmix");
   const auto file = dir / "stereo.wav";
   // The same 440 Hz sine, amplitude 1/8, in both channels: the mono mix must keep amplitude 1/8.
-  ASSERT_EQ(std::system(("ffmpeg -v error -y -f lavfi -i sine=frequency=440:sample_rate=48000:duration=1 -ac 2 '" +
+  ASSERT_EQ(std::system(("ffmpeg -v error -y -f lavfi -i sine=frequency=440:sample_rate=48000:duration=1 -af 'pan=stereo|c0=c0|c1=c0' '" +
                          file.string() + "'").c_str()), 0);
   const jobs::DecodedAudio a = jobs::decodeAudio(file);
   EXPECT_EQ(a.sourceChannels, 2);
