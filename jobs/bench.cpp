@@ -7,11 +7,10 @@
 #include <cstdio>
 #include <numbers>
 
-#include "animation/audio/loudness.h"
-#include "animation/performance.h"
 #include "jobs/commands.h"
 #include "jobs/error.h"
 #include "jobs/output.h"
+#include "jobs/render_line.h"
 
 namespace prosody::jobs {
 namespace {
@@ -60,8 +59,6 @@ int runBench(const BenchOptions& o) {
   }
   const DecodedAudio audio = decodeAudio(audioPath, 48000, o.seconds);
   const Character character = loadCharacter(std::nullopt);
-  const uint32_t frames = audio::frameCountFor(audio.mono.size(), audio.sampleRate, o.fps);
-
   render::RendererOptions ro;
   ro.width = o.width;
   ro.height = o.height;
@@ -69,13 +66,9 @@ int runBench(const BenchOptions& o) {
   ro.samples = o.samples;
   render::Renderer renderer(ro);
   CharacterInstance instance(character, renderer);
-  const audio::FrameClock clock{double(audio.sampleRate), o.fps, frames};
-  const std::vector<float> rms = audio::frameRms(audio.mono, clock, 2048.0 / 48000.0);
-  anim::PerformanceSettings settings;
-  settings.fps = o.fps;
-  const anim::HumanoidRig rig = anim::resolveHumanoid(character.skeleton, character.isSkinJoint);
-  const anim::Performance perf(character.skeleton, rig, anim::FaceChannels::resolve(character.morphChannels),
-                               character.morphChannels.size(), rms, settings);
+  const LinePlan plan = planLine(character, audio, o.fps, 1);
+  const anim::Performance& perf = *plan.performance;
+  const uint32_t frames = plan.clock.frameCount;
   const render::Camera camera = frameCamera(character, CameraPreset::Medium, float(o.width) / float(o.height));
   const render::Stage stage = stageFor(character);
 

@@ -2,8 +2,6 @@
 
 #include <chrono>
 
-#include "animation/audio/loudness.h"
-#include "animation/performance.h"
 #include "animation/rig.h"
 #include "jobs/audio_decode.h"
 #include "jobs/error.h"
@@ -32,6 +30,19 @@ Character loadCharacter(const std::optional<std::filesystem::path>& path) {
   return importCharacterFromMemory(mannequinGlb(), "built-in mannequin");
 }
 
+LinePlan planLine(const Character& character, const DecodedAudio& audio, double fps, uint64_t seed) {
+  LinePlan plan;
+  plan.clock = audio::FrameClock{double(audio.sampleRate), fps, audio::frameCountFor(audio.mono.size(), audio.sampleRate, fps)};
+  plan.rms = audio::frameRms(audio.mono, plan.clock, kRmsWindowSeconds);
+  anim::PerformanceSettings settings;
+  settings.fps = fps;
+  settings.seed = seed;
+  const anim::HumanoidRig rig = anim::resolveHumanoid(character.skeleton, character.isSkinJoint);
+  plan.performance = std::make_unique<anim::Performance>(character.skeleton, rig, anim::FaceChannels::resolve(character.morphChannels),
+                                                         character.morphChannels.size(), plan.rms, settings);
+  return plan;
+}
+
 RenderResult renderLine(const RenderRequest& req) {
   const Clock::time_point start = Clock::now();
   if (req.width == 0 || req.height == 0 || req.width > 8192 || req.height > 8192)
@@ -43,15 +54,9 @@ RenderResult renderLine(const RenderRequest& req) {
   const Character character = loadCharacter(req.character);
 
   // Features and performance: all tracks are computed up front, so frame i is a pure function of i.
-  const audio::FrameClock clock{double(audio.sampleRate), req.fps,
-                                audio::frameCountFor(audio.mono.size(), audio.sampleRate, req.fps)};
-  const std::vector<float> rms = audio::frameRms(audio.mono, clock, kRmsWindowSeconds);
-  anim::PerformanceSettings settings;
-  settings.fps = req.fps;
-  settings.seed = req.seed;
-  const anim::HumanoidRig rig = anim::resolveHumanoid(character.skeleton, character.isSkinJoint);
-  const anim::Performance performance(character.skeleton, rig, anim::FaceChannels::resolve(character.morphChannels),
-                                      character.morphChannels.size(), rms, settings);
+  const LinePlan plan = planLine(character, audio, req.fps, req.seed);
+  const audio::FrameClock& clock = plan.clock;
+  const anim::Performance& performance = *plan.performance;
 
   render::RendererOptions options;
   options.width = req.width;

@@ -7,6 +7,8 @@
 #include <optional>
 #include <string>
 
+#include "animation/audio/loudness.h"
+#include "animation/performance.h"
 #include "jobs/output.h"
 #include "jobs/scene.h"
 
@@ -43,6 +45,15 @@ CameraPreset parseCamera(const std::string& name);  // closeup | medium | full; 
 
 // Throws Error with the exit code the failure deserves; nothing is left at the output path then.
 RenderResult renderLine(const RenderRequest& request);
+
+// Everything computed before a line's first frame: the frame clock, the per-frame loudness and the
+// performance, which refers to `character` (it must outlive the result).
+struct LinePlan {
+  audio::FrameClock clock;
+  std::vector<float> rms;
+  std::unique_ptr<anim::Performance> performance;
+};
+LinePlan planLine(const Character& character, const DecodedAudio& audio, double fps, uint64_t seed);
 
 // The character a request names: a file, or the built-in mannequin through the same importer.
 Character loadCharacter(const std::optional<std::filesystem::path>& path);

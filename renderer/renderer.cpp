@@ -175,17 +175,10 @@ struct Renderer::Impl {
     const VkDescriptorBufferInfo sceneInfo{scene.buffer, 0, scene.size};
     const VkDescriptorBufferInfo paletteInfo{palette.buffer, 0, palette.size};
     const VkDescriptorBufferInfo weightInfo{weights.buffer, 0, weights.size};
-    std::array<VkWriteDescriptorSet, 3> writes{};
-    const std::array<std::pair<uint32_t, const VkDescriptorBufferInfo*>, 3> items{
-        {{PROSODY_BINDING_SCENE, &sceneInfo}, {PROSODY_BINDING_PALETTE, &paletteInfo}, {PROSODY_BINDING_WEIGHTS, &weightInfo}}};
-    for (size_t i = 0; i < writes.size(); ++i) {
-      writes[i] = {VK_STRUCTURE_TYPE_WRITE_DESCRIPTOR_SET};
-      writes[i].dstSet = frameSet;
-      writes[i].dstBinding = items[i].first;
-      writes[i].descriptorCount = 1;
-      writes[i].descriptorType = i == 0 ? VK_DESCRIPTOR_TYPE_UNIFORM_BUFFER : VK_DESCRIPTOR_TYPE_STORAGE_BUFFER;
-      writes[i].pBufferInfo = items[i].second;
-    }
+    const std::array<VkWriteDescriptorSet, 3> writes{
+        descriptorWrite(frameSet, PROSODY_BINDING_SCENE, VK_DESCRIPTOR_TYPE_UNIFORM_BUFFER, &sceneInfo),
+        descriptorWrite(frameSet, PROSODY_BINDING_PALETTE, VK_DESCRIPTOR_TYPE_STORAGE_BUFFER, &paletteInfo),
+        descriptorWrite(frameSet, PROSODY_BINDING_WEIGHTS, VK_DESCRIPTOR_TYPE_STORAGE_BUFFER, &weightInfo)};
     vkUpdateDescriptorSets(ctx.device, static_cast<uint32_t>(writes.size()), writes.data(), 0, nullptr);
   }
 
@@ -303,19 +296,9 @@ struct Renderer::Impl {
     const VkDescriptorBufferInfo morphInfo{g.morphs.buffer, 0, g.morphs.size};
     const VkDescriptorImageInfo imageInfo{sampler, g.textured ? g.texture.view : white.view,
                                           VK_IMAGE_LAYOUT_SHADER_READ_ONLY_OPTIMAL};
-    std::array<VkWriteDescriptorSet, 2> writes{};
-    writes[0] = {VK_STRUCTURE_TYPE_WRITE_DESCRIPTOR_SET};
-    writes[0].dstSet = g.set;
-    writes[0].dstBinding = PROSODY_BINDING_MORPHS;
-    writes[0].descriptorCount = 1;
-    writes[0].descriptorType = VK_DESCRIPTOR_TYPE_STORAGE_BUFFER;
-    writes[0].pBufferInfo = &morphInfo;
-    writes[1] = {VK_STRUCTURE_TYPE_WRITE_DESCRIPTOR_SET};
-    writes[1].dstSet = g.set;
-    writes[1].dstBinding = PROSODY_BINDING_BASE_COLOR;
-    writes[1].descriptorCount = 1;
-    writes[1].descriptorType = VK_DESCRIPTOR_TYPE_COMBINED_IMAGE_SAMPLER;
-    writes[1].pImageInfo = &imageInfo;
+    const std::array<VkWriteDescriptorSet, 2> writes{
+        descriptorWrite(g.set, PROSODY_BINDING_MORPHS, VK_DESCRIPTOR_TYPE_STORAGE_BUFFER, &morphInfo),
+        descriptorWrite(g.set, PROSODY_BINDING_BASE_COLOR, VK_DESCRIPTOR_TYPE_COMBINED_IMAGE_SAMPLER, nullptr, &imageInfo)};
     vkUpdateDescriptorSets(ctx.device, static_cast<uint32_t>(writes.size()), writes.data(), 0, nullptr);
     meshes.push_back(g);
     return static_cast<MeshId>(meshes.size() - 1);
@@ -385,12 +368,7 @@ struct Renderer::Impl {
 
     record(draws, constants);
 
-    VkCommandBufferSubmitInfo cmdInfo{VK_STRUCTURE_TYPE_COMMAND_BUFFER_SUBMIT_INFO};
-    cmdInfo.commandBuffer = cmd;
-    VkSubmitInfo2 submit{VK_STRUCTURE_TYPE_SUBMIT_INFO_2};
-    submit.commandBufferInfoCount = 1;
-    submit.pCommandBufferInfos = &cmdInfo;
-    VK_CHECK(vkQueueSubmit2(ctx.queue, 1, &submit, fence));
+    submit(ctx, cmd, fence);
     VK_CHECK(vkWaitForFences(ctx.device, 1, &fence, VK_TRUE, UINT64_MAX));
     VK_CHECK(vkResetFences(ctx.device, 1, &fence));
     std::memcpy(pixels.data(), readback.mapped, pixels.size());

@@ -146,14 +146,30 @@ VkCommandBuffer beginOneShot(const Context& ctx) {
   return cmd;
 }
 
-void endOneShot(const Context& ctx, VkCommandBuffer cmd) {
-  VK_CHECK(vkEndCommandBuffer(cmd));
+VkWriteDescriptorSet descriptorWrite(VkDescriptorSet set, uint32_t binding, VkDescriptorType type,
+                                     const VkDescriptorBufferInfo* buffer, const VkDescriptorImageInfo* image) {
+  VkWriteDescriptorSet w{VK_STRUCTURE_TYPE_WRITE_DESCRIPTOR_SET};
+  w.dstSet = set;
+  w.dstBinding = binding;
+  w.descriptorCount = 1;
+  w.descriptorType = type;
+  w.pBufferInfo = buffer;
+  w.pImageInfo = image;
+  return w;
+}
+
+void submit(const Context& ctx, VkCommandBuffer cmd, VkFence fence) {
   VkCommandBufferSubmitInfo cmdInfo{VK_STRUCTURE_TYPE_COMMAND_BUFFER_SUBMIT_INFO};
   cmdInfo.commandBuffer = cmd;
-  VkSubmitInfo2 submit{VK_STRUCTURE_TYPE_SUBMIT_INFO_2};
-  submit.commandBufferInfoCount = 1;
-  submit.pCommandBufferInfos = &cmdInfo;
-  VK_CHECK(vkQueueSubmit2(ctx.queue, 1, &submit, VK_NULL_HANDLE));
+  VkSubmitInfo2 info{VK_STRUCTURE_TYPE_SUBMIT_INFO_2};
+  info.commandBufferInfoCount = 1;
+  info.pCommandBufferInfos = &cmdInfo;
+  VK_CHECK(vkQueueSubmit2(ctx.queue, 1, &info, fence));
+}
+
+void endOneShot(const Context& ctx, VkCommandBuffer cmd) {
+  VK_CHECK(vkEndCommandBuffer(cmd));
+  submit(ctx, cmd, VK_NULL_HANDLE);
   VK_CHECK(vkQueueWaitIdle(ctx.queue));
   vkFreeCommandBuffers(ctx.device, ctx.commandPool, 1, &cmd);
 }

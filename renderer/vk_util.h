@@ -69,6 +69,13 @@ VkImageMemoryBarrier2 imageBarrier(VkImage image, VkImageAspectFlags aspect, VkP
 void pipelineBarrier(VkCommandBuffer cmd, const VkImageMemoryBarrier2* images, uint32_t imageCount,
                      const VkBufferMemoryBarrier2* buffers = nullptr, uint32_t bufferCount = 0);
 
+// A descriptor write for one buffer or one image (pass the other as nullptr).
+VkWriteDescriptorSet descriptorWrite(VkDescriptorSet set, uint32_t binding, VkDescriptorType type,
+                                     const VkDescriptorBufferInfo* buffer, const VkDescriptorImageInfo* image = nullptr);
+
+// Submits one command buffer; signals `fence` (may be VK_NULL_HANDLE).
+void submit(const Context& ctx, VkCommandBuffer cmd, VkFence fence);
+
 // Records into a fresh command buffer, submits and waits. For uploads at load time.
 template <typename Fn>
 void submitNow(const Context& ctx, Fn&& record);
