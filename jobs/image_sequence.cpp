@@ -51,6 +51,9 @@ class SequenceSink final : public FrameSink {
       spec.attribute("oiio:ColorSpace", "sRGB");
     }
     spec.attribute("Software", "Prosody");
+    // OpenImageIO stamps EXRs with the wall clock unless DateTime is set; empty leaves it out, so the
+    // same job writes byte-identical frames.
+    spec.attribute("DateTime", "");
     const OIIO::stride_t pixelBytes = exr ? 8 : 4;  // PNG drops the opaque alpha of RGBA8 input
     if (!out->open(file.string(), spec) ||
         !out->write_image(exr ? OIIO::TypeDesc::HALF : OIIO::TypeDesc::UINT8, pixels.data(), pixelBytes,

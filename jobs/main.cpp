@@ -1,6 +1,7 @@
 // prosody: parses arguments and dispatches; every failure becomes one line and a sysexits code.
 #include <CLI/CLI.hpp>
 
+#include <csignal>
 #include <cstdio>
 #include <iostream>
 
@@ -31,7 +32,13 @@ void addRenderOptions(CLI::App* cmd, RenderRequest& req, std::string& camera, st
 
 }  // namespace
 
+extern "C" void onSignal(int) { prosody::jobs::requestStop(); }
+
 int main(int argc, char** argv) {
+  // Ctrl-C or a scheduler's SIGTERM stops between frames, so temporaries are removed and the
+  // output path is left as it was.
+  std::signal(SIGINT, onSignal);
+  std::signal(SIGTERM, onSignal);
   av_log_set_level(AV_LOG_ERROR);  // libav chatter would bury our one-line messages
   CLI::App app{"Prosody: turns dialogue audio into video of a character performing it.\n"
                "Exit codes: 0 ok, 64 usage, 65 bad data, 66 missing input, 69 missing tool, 70 internal, 74 I/O, 75 retry."};

@@ -1,5 +1,6 @@
 #include "jobs/render_line.h"
 
+#include <atomic>
 #include <chrono>
 
 #include "animation/rig.h"
@@ -13,10 +14,14 @@ namespace {
 using Clock = std::chrono::steady_clock;
 double since(Clock::time_point t) { return std::chrono::duration<double>(Clock::now() - t).count(); }
 
+std::atomic<bool> gStop{false};
+
 // The method's analyser reads 2048 samples per frame; at 48 kHz that is 42.7 ms.
 constexpr double kRmsWindowSeconds = 2048.0 / 48000.0;
 
 }  // namespace
+
+void requestStop() { gStop.store(true); }
 
 CameraPreset parseCamera(const std::string& name) {
   if (name == "closeup") return CameraPreset::Closeup;
@@ -92,6 +97,7 @@ RenderResult renderLine(const RenderRequest& req) {
   std::vector<float> weights(character.morphChannels.size());
   std::vector<std::byte> pixels(renderer->frameBytes());
   for (uint32_t f = 0; f < clock.frameCount; ++f) {
+    if (gStop.load()) throw Error(Exit::TempFail, target.path.string() + ": interrupted at frame " + std::to_string(f) + "; nothing written");
     performance.evaluate(f, local, weights);
     const Clock::time_point t0 = Clock::now();
     try {

@@ -44,7 +44,11 @@ struct RenderResult {
 CameraPreset parseCamera(const std::string& name);  // closeup | medium | full; throws Error(Usage)
 
 // Throws Error with the exit code the failure deserves; nothing is left at the output path then.
+// Stops between frames, with Error(TempFail), once requestStop() has been called.
 RenderResult renderLine(const RenderRequest& request);
+
+// Async-signal-safe: asks running renders to stop at the next frame (SIGINT/SIGTERM handlers).
+void requestStop();
 
 // Everything computed before a line's first frame: the frame clock, the per-frame loudness and the
 // performance, which refers to `character` (it must outlive the result).

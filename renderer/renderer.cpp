@@ -361,8 +361,8 @@ struct Renderer::Impl {
     }
     ensureCapacity(palette, std::max<size_t>(paletteScratch.size(), 1) * sizeof(glm::mat4));
     ensureCapacity(weights, std::max<size_t>(weightScratch.size(), 1) * sizeof(float));
-    std::memcpy(palette.mapped, paletteScratch.data(), paletteScratch.size() * sizeof(glm::mat4));
-    std::memcpy(weights.mapped, weightScratch.data(), weightScratch.size() * sizeof(float));
+    if (!paletteScratch.empty()) std::memcpy(palette.mapped, paletteScratch.data(), paletteScratch.size() * sizeof(glm::mat4));
+    if (!weightScratch.empty()) std::memcpy(weights.mapped, weightScratch.data(), weightScratch.size() * sizeof(float));
     const gpu::SceneUniforms s = sceneUniforms(camera, stage);
     std::memcpy(scene.mapped, &s, sizeof(s));
 

@@ -14,17 +14,25 @@ target_compile_definitions(prosody_test_support PUBLIC
   PROSODY_BINARY="$<TARGET_FILE:prosody>")
 add_dependencies(prosody_test_support prosody)
 
-function(prosody_test name)
+function(prosody_test name env)
   add_executable(${name} ${ARGN})
   target_link_libraries(${name} PRIVATE prosody_test_support GTest::gtest_main PkgConfig::LIBAV prosody_warnings)
-  gtest_discover_tests(${name} DISCOVERY_TIMEOUT 60 PROPERTIES TIMEOUT 600)
+  gtest_discover_tests(${name} DISCOVERY_TIMEOUT 60 PROPERTIES TIMEOUT 600 ENVIRONMENT "${env}")
 endfunction()
 
-prosody_test(unit_tests math_test.cpp rig_test.cpp loudness_test.cpp performance_test.cpp output_test.cpp)
-prosody_test(import_tests import_test.cpp)
-prosody_test(audio_tests audio_decode_test.cpp)
-prosody_test(render_tests golden_test.cpp)
-prosody_test(cli_tests cli_test.cpp)
+# Under AddressSanitizer, Mesa's Vulkan driver leaks a few bytes per device, reported from a module
+# the loader has already unloaded (so no suppression can name it). Tests that create a device run
+# without leak detection; every other test keeps it.
+set(PROSODY_DEVICE_TEST_ENV "")
+if(PROSODY_SANITIZE MATCHES "address")
+  set(PROSODY_DEVICE_TEST_ENV "ASAN_OPTIONS=detect_leaks=0")
+endif()
+
+prosody_test(unit_tests "" math_test.cpp rig_test.cpp loudness_test.cpp performance_test.cpp output_test.cpp)
+prosody_test(import_tests "" import_test.cpp)
+prosody_test(audio_tests "" audio_decode_test.cpp)
+prosody_test(render_tests "${PROSODY_DEVICE_TEST_ENV}" golden_test.cpp)
+prosody_test(cli_tests "${PROSODY_DEVICE_TEST_ENV}" cli_test.cpp)
 
 # animation/ is pure computation; renderer/ knows nothing of audio, glTF or files.
 add_test(NAME layering COMMAND ${CMAKE_COMMAND} -DSOURCE_DIR=${PROJECT_SOURCE_DIR} -P ${CMAKE_CURRENT_SOURCE_DIR}/check_layering.cmake)

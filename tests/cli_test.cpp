@@ -8,6 +8,8 @@
 #include <fstream>
 #include <set>
 
+#include <sys/wait.h>
+
 extern "C" {
 #include <libavcodec/avcodec.h>
 #include <libavformat/avformat.h>
@@ -199,6 +201,7 @@ TEST(Cli, WritesAnExrSequence) {
   std::vector<float> px(64 * 48 * 4);
   ASSERT_TRUE(in->read_image(0, 0, 0, 4, OIIO::TypeDesc::FLOAT, px.data()));
   EXPECT_FLOAT_EQ(px[3], 1.0f);  // opaque
+  EXPECT_TRUE(in->spec().get_string_attribute("DateTime").empty()) << "wall clock in the output";
   EXPECT_GT(px[0], 0.0f);
   EXPECT_LT(px[0], 0.5f);  // linear, not sRGB-encoded: the backdrop is a dark linear grey
 }
@@ -218,6 +221,20 @@ TEST(Cli, WritesAPngSequenceAndTheCharacter) {
   EXPECT_TRUE(std::filesystem::exists(dir / "png/f000.png"));
   EXPECT_TRUE(std::filesystem::exists(dir / "png/f021.png"));  // ceil(4.281 x 5) = 22 frames
   EXPECT_FALSE(std::filesystem::exists(dir / "png/f022.png"));
+}
+
+TEST(Cli, InterruptedRenderLeavesNothingBehind) {
+  const auto audio = test::sharedData("audio/gb0_bush_radio_address_2008_male_en_full.wav");
+  PROSODY_REQUIRE_DATA(audio);
+  const auto dir = test::scratchDir("cli_interrupt");
+  // SIGTERM after one second, from timeout(1): the render stops between frames with exit 75.
+  std::vector<std::string> args = {"timeout", "--preserve-status", "-s", "TERM", "1", PROSODY_BINARY, "render", "--audio", audio.string(),
+                                   "--out", (dir / "long.mp4").string(), "--width", "64", "--height", "48", "-q"};
+  std::string cmd;
+  for (const auto& a : args) cmd += "'" + a + "' ";
+  const int status = std::system(cmd.c_str());
+  EXPECT_EQ(WEXITSTATUS(status), 75);
+  EXPECT_TRUE(onlyExpectedFiles(dir, {}));
 }
 
 TEST(Cli, BadInputGetsOneLineAndTheRightCodeAndLeavesNothing) {
