@@ -28,6 +28,7 @@ find_package(TinyGLTF CONFIG REQUIRED)
 find_package(nlohmann_json 3.10 CONFIG REQUIRED)
 find_package(CLI11 CONFIG REQUIRED)
 find_package(Threads REQUIRED)
+find_package(kissfft CONFIG REQUIRED COMPONENTS SHARED float)  # Debian ships only the shared library
 find_package(PkgConfig REQUIRED)
 pkg_check_modules(LIBAV REQUIRED IMPORTED_TARGET libavformat libavcodec libavutil libswscale libswresample)
 # OpenImageIO's CMake config demands OpenCV headers on Debian 12; pkg-config does not.

@@ -1,8 +1,12 @@
 # Pure computation: GLM and the standard library only. No Vulkan, no files, no FFmpeg.
 add_library(prosody_audio_features STATIC
-  audio/loudness.cpp)
+  audio/loudness.cpp
+  audio/fft.cpp
+  audio/analyser_node.cpp
+  audio/pitch.cpp
+  audio/features.cpp)
 target_include_directories(prosody_audio_features PUBLIC ${PROJECT_SOURCE_DIR})
-target_link_libraries(prosody_audio_features PRIVATE prosody_warnings)
+target_link_libraries(prosody_audio_features PRIVATE kissfft::kissfft-float prosody_warnings)
 
 add_library(prosody_animation STATIC
   skeleton.cpp

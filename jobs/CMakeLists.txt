@@ -14,7 +14,9 @@ add_library(prosody_jobs STATIC
   mp4_writer.cpp
   render_line.cpp
   commands.cpp
-  bench.cpp)
+  bench.cpp
+  analyze.cpp
+  timeline_plot.cpp)
 target_include_directories(prosody_jobs PUBLIC ${PROJECT_SOURCE_DIR})
 target_link_libraries(prosody_jobs
   PUBLIC prosody_animation prosody_renderer

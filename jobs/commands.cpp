@@ -39,26 +39,6 @@ std::function<void(uint32_t, uint32_t)> progressPrinter(const ProgressStyle& sty
   };
 }
 
-void writeFileAtomically(const std::filesystem::path& path, const void* data, size_t size) {
-  std::error_code ec;
-  if (!path.parent_path().empty()) std::filesystem::create_directories(path.parent_path(), ec);
-  const std::filesystem::path temp = temporaryBeside(path);
-  {
-    std::ofstream out(temp, std::ios::binary);
-    out.write(static_cast<const char*>(data), static_cast<std::streamsize>(size));
-    if (!out.flush()) {
-      std::filesystem::remove(temp, ec);
-      throw Error(Exit::IoErr, path.string() + ": cannot write");
-    }
-  }
-  syncPath(temp);
-  std::filesystem::rename(temp, path, ec);
-  if (ec) {
-    std::filesystem::remove(temp, ec);
-    throw Error(Exit::IoErr, path.string() + ": cannot move into place");
-  }
-}
-
 }  // namespace
 
 void writeWav(const std::string& path, const std::vector<float>& samples, int sampleRate) {

@@ -9,6 +9,7 @@ extern "C" {
 #include <libavutil/log.h>
 }
 
+#include "jobs/analyze.h"
 #include "jobs/commands.h"
 #include "jobs/error.h"
 #include "renderer/renderer.h"
@@ -17,7 +18,8 @@ using namespace prosody::jobs;
 
 namespace {
 
-void addRenderOptions(CLI::App* cmd, RenderRequest& req, std::string& camera, std::string& character) {
+void addRenderOptions(CLI::App* cmd, RenderRequest& req, std::string& camera, std::string& character, std::string& analysis) {
+  cmd->add_option("--analysis", analysis, "audio features: robust, or faithful (Web Audio AnalyserNode)")->capture_default_str();
   cmd->add_option("--character", character, "glTF/GLB/VRM character (default: the built-in mannequin)");
   cmd->add_option("--width", req.width, "image width in pixels")->capture_default_str();
   cmd->add_option("--height", req.height, "image height in pixels")->capture_default_str();
@@ -49,11 +51,11 @@ int main(int argc, char** argv) {
   app.add_flag("-q,--quiet", style.quiet, "no progress output");
 
   RenderRequest render;
-  std::string renderCamera = "medium", renderCharacter, renderAudio;
+  std::string renderCamera = "medium", renderCharacter, renderAudio, renderAnalysis = "robust";
   CLI::App* renderCmd = app.add_subcommand("render", "render one dialogue line to an MP4 or an EXR/PNG sequence");
   renderCmd->add_option("--audio", renderAudio, "the line's audio (any format ffmpeg reads)")->required();
   renderCmd->add_option("--out", render.out, "out.mp4, frames/%05d.exr, frames/%05d.png or a folder (EXR)")->required();
-  addRenderOptions(renderCmd, render, renderCamera, renderCharacter);
+  addRenderOptions(renderCmd, render, renderCamera, renderCharacter, renderAnalysis);
 
   std::string characterOut;
   CLI::App* characterCmd = app.add_subcommand("character", "write the built-in mannequin as a GLB");
@@ -67,13 +69,22 @@ int main(int argc, char** argv) {
 
   RenderRequest demo;
   demo.out = "prosody-demo.mp4";
-  std::string demoCamera = "medium", demoCharacter;
+  std::string demoCamera = "medium", demoCharacter, demoAnalysis = "robust";
   std::string demoText =
       "Hello. I am the Prosody mannequin. Give me any line of dialogue, and I will perform it for you, in sync.";
   CLI::App* demoCmd = app.add_subcommand("demo", "speak a line with espeak-ng and render it with the built-in character");
   demoCmd->add_option("--out", demo.out, "output path")->capture_default_str();
   demoCmd->add_option("--text", demoText, "what to say");
-  addRenderOptions(demoCmd, demo, demoCamera, demoCharacter);
+  addRenderOptions(demoCmd, demo, demoCamera, demoCharacter, demoAnalysis);
+
+  AnalyzeOptions analyze;
+  std::string analyzeMode = "robust";
+  CLI::App* analyzeCmd = app.add_subcommand("analyze", "write the per-frame audio features as JSON or CSV, and a timeline PNG");
+  analyzeCmd->add_option("--audio", analyze.audio, "the line's audio (any format ffmpeg reads)")->required();
+  analyzeCmd->add_option("--out", analyze.out, "features.json or features.csv")->required();
+  analyzeCmd->add_option("--plot", analyze.plot, "timeline.png: waveform, RMS, peaks, pitch, bands, pauses");
+  analyzeCmd->add_option("--mode", analyzeMode, "faithful (Web Audio AnalyserNode) or robust")->capture_default_str();
+  analyzeCmd->add_option("--fps", analyze.fps, "frames per second of the table")->capture_default_str();
 
   BenchOptions bench;
   CLI::App* benchCmd = app.add_subcommand("bench", "measure render, encode and end-to-end speed on this machine");
@@ -103,6 +114,7 @@ int main(int argc, char** argv) {
     if (*renderCmd) {
       render.audio = renderAudio;
       render.camera = parseCamera(renderCamera);
+      render.analysis = parseAnalysisMode(renderAnalysis);
       if (!renderCharacter.empty()) render.character = renderCharacter;
       return runRender(render, style);
     }
@@ -111,10 +123,15 @@ int main(int argc, char** argv) {
     if (*devicesCmd) return runDevices();
     if (*demoCmd) {
       demo.camera = parseCamera(demoCamera);
+      demo.analysis = parseAnalysisMode(demoAnalysis);
       if (!demoCharacter.empty()) demo.character = demoCharacter;
       return runDemo(demo, demoText, style);
     }
     if (*benchCmd) return runBench(bench);
+    if (*analyzeCmd) {
+      analyze.mode = parseAnalysisMode(analyzeMode);
+      return runAnalyze(analyze);
+    }
   } catch (const Error& e) {
     std::fprintf(stderr, "prosody: %s\n", e.what());
     return static_cast<int>(e.code());

@@ -6,6 +6,7 @@
 #include <algorithm>
 #include <atomic>
 #include <cctype>
+#include <fstream>
 #include <regex>
 
 #include "jobs/error.h"
@@ -26,6 +27,26 @@ void syncPath(const std::filesystem::path& path) {
   const int rc = ::fsync(fd);
   ::close(fd);
   if (rc != 0) throw Error(Exit::IoErr, path.string() + ": fsync failed");
+}
+
+void writeFileAtomically(const std::filesystem::path& path, const void* data, size_t size) {
+  std::error_code ec;
+  if (!path.parent_path().empty()) std::filesystem::create_directories(path.parent_path(), ec);
+  const std::filesystem::path temp = temporaryBeside(path);
+  {
+    std::ofstream out(temp, std::ios::binary);
+    out.write(static_cast<const char*>(data), static_cast<std::streamsize>(size));
+    if (!out.flush()) {
+      std::filesystem::remove(temp, ec);
+      throw Error(Exit::IoErr, path.string() + ": cannot write");
+    }
+  }
+  syncPath(temp);
+  std::filesystem::rename(temp, path, ec);
+  if (ec) {
+    std::filesystem::remove(temp, ec);
+    throw Error(Exit::IoErr, path.string() + ": cannot move into place");
+  }
 }
 
 OutputTarget parseOutput(const std::string& out) {

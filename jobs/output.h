@@ -46,6 +46,8 @@ std::unique_ptr<FrameSink> openSequence(const OutputTarget& target, uint32_t wid
 
 // A unique temporary name beside `path`: "<dir>/.<name>.partial-<pid>-<n><ext>".
 std::filesystem::path temporaryBeside(const std::filesystem::path& path);
+// Writes bytes to a temporary beside `path`, fsyncs, renames; throws Error(IoErr).
+void writeFileAtomically(const std::filesystem::path& path, const void* data, size_t size);
 // fsync a file or folder; throws Error(IoErr).
 void syncPath(const std::filesystem::path& path);
 

@@ -16,8 +16,6 @@ double since(Clock::time_point t) { return std::chrono::duration<double>(Clock::
 
 std::atomic<bool> gStop{false};
 
-// The method's analyser reads 2048 samples per frame; at 48 kHz that is 42.7 ms.
-constexpr double kRmsWindowSeconds = 2048.0 / 48000.0;
 
 }  // namespace
 
@@ -35,16 +33,22 @@ Character loadCharacter(const std::optional<std::filesystem::path>& path) {
   return importCharacterFromMemory(mannequinGlb(), "built-in mannequin");
 }
 
-LinePlan planLine(const Character& character, const DecodedAudio& audio, double fps, uint64_t seed) {
+LinePlan planLine(const Character& character, const DecodedAudio& audio, double fps, uint64_t seed,
+                  audio::AnalysisMode analysis) {
   LinePlan plan;
   plan.clock = audio::FrameClock{double(audio.sampleRate), fps, audio::frameCountFor(audio.mono.size(), audio.sampleRate, fps)};
-  plan.rms = audio::frameRms(audio.mono, plan.clock, kRmsWindowSeconds);
+  audio::FeatureSettings featureSettings;
+  featureSettings.mode = analysis;
+  featureSettings.fps = fps;
+  plan.features = audio::analyzeFeatures(audio.mono, audio.sampleRate, plan.clock.frameCount, featureSettings);
+  std::vector<float> loudness;
+  for (const audio::FeatureFrame& f : plan.features.frames) loudness.push_back(f.loudness);
   anim::PerformanceSettings settings;
   settings.fps = fps;
   settings.seed = seed;
   const anim::HumanoidRig rig = anim::resolveHumanoid(character.skeleton, character.isSkinJoint);
   plan.performance = std::make_unique<anim::Performance>(character.skeleton, rig, anim::FaceChannels::resolve(character.morphChannels),
-                                                         character.morphChannels.size(), plan.rms, settings);
+                                                         character.morphChannels.size(), loudness, settings);
   return plan;
 }
 
@@ -59,7 +63,7 @@ RenderResult renderLine(const RenderRequest& req) {
   const Character character = loadCharacter(req.character);
 
   // Features and performance: all tracks are computed up front, so frame i is a pure function of i.
-  const LinePlan plan = planLine(character, audio, req.fps, req.seed);
+  const LinePlan plan = planLine(character, audio, req.fps, req.seed, req.analysis);
   const audio::FrameClock& clock = plan.clock;
   const anim::Performance& performance = *plan.performance;
 

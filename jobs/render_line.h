@@ -7,6 +7,7 @@
 #include <optional>
 #include <string>
 
+#include "animation/audio/features.h"
 #include "animation/audio/loudness.h"
 #include "animation/performance.h"
 #include "jobs/output.h"
@@ -22,6 +23,7 @@ struct RenderRequest {
   double fps = 30.0;
   CameraPreset camera = CameraPreset::Medium;
   uint64_t seed = 1;
+  audio::AnalysisMode analysis = audio::AnalysisMode::Robust;
   std::string device;       // renderer device override
   bool validation = false;  // Vulkan validation layer (the test suite turns it on)
   uint32_t samples = 4;
@@ -54,10 +56,11 @@ void requestStop();
 // performance, which refers to `character` (it must outlive the result).
 struct LinePlan {
   audio::FrameClock clock;
-  std::vector<float> rms;
+  audio::FeatureTrack features;
   std::unique_ptr<anim::Performance> performance;
 };
-LinePlan planLine(const Character& character, const DecodedAudio& audio, double fps, uint64_t seed);
+LinePlan planLine(const Character& character, const DecodedAudio& audio, double fps, uint64_t seed,
+                  audio::AnalysisMode analysis = audio::AnalysisMode::Robust);
 
 // The character a request names: a file, or the built-in mannequin through the same importer.
 Character loadCharacter(const std::optional<std::filesystem::path>& path);

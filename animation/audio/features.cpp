@@ -1,0 +1,219 @@
+#include "animation/audio/features.h"
+
+#include <algorithm>
+#include <cmath>
+#include <numbers>
+
+#include "animation/audio/analyser_node.h"
+#include "animation/audio/fft.h"
+#include "animation/audio/loudness.h"
+#include "animation/audio/pitch.h"
+
+namespace prosody::audio {
+namespace {
+
+// Samples [begin, begin + n) with silence outside the signal, as an analyser before the start sees.
+void copyWindow(std::span<const float> samples, int64_t begin, std::span<float> out) {
+  const auto total = static_cast<int64_t>(samples.size());
+  for (size_t i = 0; i < out.size(); ++i) {
+    const int64_t s = begin + static_cast<int64_t>(i);
+    out[i] = s >= 0 && s < total ? samples[static_cast<size_t>(s)] : 0.0f;
+  }
+}
+
+int64_t frameSample(uint32_t frame, double fps, double sampleRate) {
+  return static_cast<int64_t>(std::llround(frame / fps * sampleRate));
+}
+
+void flagRuns(std::vector<FeatureFrame>& frames, float threshold, double seconds, double fps, bool causal,
+              bool FeatureFrame::*flag) {
+  const double minFrames = seconds * fps;
+  size_t i = 0;
+  while (i < frames.size()) {
+    if (frames[i].loudness >= threshold) {
+      ++i;
+      continue;
+    }
+    size_t end = i;
+    while (end < frames.size() && frames[end].loudness < threshold) ++end;
+    if (causal) {
+      // A live analyser knows of a pause only once it has lasted the threshold time.
+      for (size_t k = i; k < end; ++k) frames[k].*flag = double(k - i + 1) > minFrames;
+    } else if (double(end - i) > minFrames) {
+      for (size_t k = i; k < end; ++k) frames[k].*flag = true;
+    }
+    i = end;
+  }
+}
+
+void faithful(std::span<const float> samples, FeatureTrack& track) {
+  const FeatureSettings& s = track.settings;
+  const size_t n = s.fftSize;
+  // Smoothing applies per analyser call: a page calling at browserFrameRate smooths with tau per
+  // call, which at the video rate is tau^(browserFrameRate / fps).
+  AnalyserOptions options;
+  options.fftSize = n;
+  options.smoothingTimeConstant = std::pow(s.smoothingTimeConstant, s.browserFrameRate / s.fps);
+  AnalyserNode analyser(options);
+  MethodAutocorrelation acf(n);
+  std::vector<float> window(n), byteSignal(n);
+  std::vector<uint8_t> timeBytes(n), freqBytes(n / 2);
+  const double binHz = track.sampleRate / double(n);
+  PitchEstimate held;
+  for (uint32_t i = 0; i < track.frames.size(); ++i) {
+    FeatureFrame& f = track.frames[i];
+    copyWindow(samples, frameSample(i, s.fps, track.sampleRate) - int64_t(n), window);
+    AnalyserNode::byteTimeDomainData(window, timeBytes);
+    double sum = 0.0;
+    for (size_t k = 0; k < n; ++k) {
+      const double d = double(timeBytes[k]) - 128.0;
+      sum += d * d;
+      byteSignal[k] = static_cast<float>(d / 128.0);
+    }
+    f.rms = static_cast<float>(std::sqrt(sum / double(n)) / 128.0);
+    f.loudness = f.rms;
+
+    analyser.byteFrequencyData(window, freqBytes);
+    double bands[4] = {0, 0, 0, 0};
+    int counts[4] = {0, 0, 0, 0};
+    for (size_t k = 0; k < freqBytes.size(); ++k) {
+      const double hz = double(k) * binHz;
+      const int band = hz < 500.0 ? 0 : (hz < 2000.0 ? 1 : 2);
+      bands[band] += freqBytes[k];
+      ++counts[band];
+      bands[3] += freqBytes[k];
+      ++counts[3];
+    }
+    auto mean = [&](int b) { return counts[b] ? static_cast<float>(bands[b] / counts[b] / 255.0) : 0.0f; };
+    f.low = mean(0);
+    f.mid = mean(1);
+    f.high = mean(2);
+    f.broadband = mean(3);
+
+    if (i % uint32_t(std::max(1, s.pitchEveryFrames)) == 0) held = acf.estimate(byteSignal, track.sampleRate);
+    f.pitchConfidence = held.confidence;
+    f.voiced = held.hz > 0.0f && held.confidence >= 0.3f && f.loudness >= s.speechThreshold;
+    f.pitchHz = f.voiced ? held.hz : 0.0f;
+  }
+  track.windowEndOffsetSeconds = 0.0;
+}
+
+void robust(std::span<const float> samples, FeatureTrack& track) {
+  const FeatureSettings& s = track.settings;
+  const size_t n = s.fftSize;
+  const double fps = s.fps;
+  std::vector<float> window(n), tapered(n);
+  std::vector<std::complex<float>> bins(n / 2 + 1);
+  RealFft fft(n);
+  McLeodPitch mpm(n, s.minPitchHz, s.maxPitchHz);
+  std::vector<float> hann(n);
+  for (size_t k = 0; k < n; ++k) hann[k] = static_cast<float>(0.5 - 0.5 * std::cos(2.0 * std::numbers::pi * double(k) / double(n)));
+  const double binHz = track.sampleRate / double(n);
+
+  std::vector<float> rawRms(track.frames.size());
+  std::vector<std::vector<PitchCandidate>> candidates(track.frames.size());
+  std::vector<float> clarity(track.frames.size(), 0.0f);
+  for (uint32_t i = 0; i < track.frames.size(); ++i) {
+    FeatureFrame& f = track.frames[i];
+    copyWindow(samples, frameSample(i, fps, track.sampleRate) - int64_t(n / 2), window);
+    double sum = 0.0;
+    for (float v : window) sum += double(v) * v;
+    rawRms[i] = static_cast<float>(std::sqrt(sum / double(n)));
+    // Band power: Hann window, |X|^2 summed in fixed Hz ranges, capped at 8 kHz where speech energy
+    // that matters for animation ends (and where 16 kHz recordings stop).
+    for (size_t k = 0; k < n; ++k) tapered[k] = window[k] * hann[k];
+    fft.forward(tapered, bins);
+    double low = 0, mid = 0, high = 0;
+    for (size_t k = 1; k < bins.size(); ++k) {
+      const double hz = double(k) * binHz, p = std::norm(std::complex<double>(bins[k]));
+      if (hz >= 80.0 && hz < 500.0) low += p;
+      else if (hz >= 500.0 && hz < 2000.0) mid += p;
+      else if (hz >= 2000.0 && hz <= 8000.0) high += p;
+    }
+    f.low = static_cast<float>(low);
+    f.mid = static_cast<float>(mid);
+    f.high = static_cast<float>(high);
+    f.broadband = static_cast<float>(low + mid + high);
+    PitchEstimate e = mpm.estimate(window, track.sampleRate);
+    clarity[i] = e.confidence;
+    candidates[i] = std::move(e.candidates);
+  }
+
+  // Per-clip normalisation: the 95th percentile of frames above the noise floor maps to
+  // loudnessTarget, so quiet and loud recordings cross the method's fixed thresholds alike. The gain
+  // is capped at 20 dB so that a near-silent file is not blown up into "speech".
+  std::vector<float> audible;
+  for (float r : rawRms)
+    if (r > 1e-4f) audible.push_back(r);
+  const float p95 = audible.empty() ? 0.0f : quantile(audible, 0.95);
+  track.loudnessGain = p95 > 0.0f ? std::min(s.loudnessTarget / p95, 10.0f) : 1.0f;
+  std::vector<float> broad;
+  for (const FeatureFrame& f : track.frames) broad.push_back(f.broadband);
+  const float bandRef = std::max(quantile(broad, 0.95), 1e-20f);
+  std::vector<uint8_t> voiced(track.frames.size());
+  for (size_t i = 0; i < track.frames.size(); ++i) {
+    FeatureFrame& f = track.frames[i];
+    f.rms = rawRms[i];
+    f.loudness = std::min(1.0f, rawRms[i] * track.loudnessGain);
+    f.low /= bandRef;
+    f.mid /= bandRef;
+    f.high /= bandRef;
+    f.broadband /= bandRef;
+    voiced[i] = clarity[i] >= s.voicingClarity && f.loudness >= 0.5f * s.speechThreshold && !candidates[i].empty();
+  }
+  const std::vector<float> tracked = trackPitch(candidates, voiced);
+  for (size_t i = 0; i < track.frames.size(); ++i) {
+    track.frames[i].voiced = voiced[i] && tracked[i] > 0.0f;
+    track.frames[i].pitchHz = track.frames[i].voiced ? tracked[i] : 0.0f;
+    track.frames[i].pitchConfidence = clarity[i];
+  }
+  std::vector<float> loudness;
+  for (const FeatureFrame& f : track.frames) loudness.push_back(f.loudness);
+  const std::vector<float> env = attackRelease(loudness, fps, 0.03, 0.2);
+  for (size_t i = 0; i < track.frames.size(); ++i) track.frames[i].envelope = env[i];
+  track.windowEndOffsetSeconds = double(n / 2) / track.sampleRate;
+}
+
+}  // namespace
+
+std::string_view modeName(AnalysisMode mode) { return mode == AnalysisMode::Faithful ? "faithful" : "robust"; }
+
+FeatureTrack analyzeFeatures(std::span<const float> samples, double sampleRate, uint32_t frameCount,
+                             const FeatureSettings& settings) {
+  FeatureTrack track;
+  track.settings = settings;
+  track.sampleRate = sampleRate;
+  track.frames.resize(frameCount);
+  if (settings.mode == AnalysisMode::Faithful) faithful(samples, track);
+  else robust(samples, track);
+
+  // Moving average, peaks and emphasis: the method's rules, the same in both modes. The average is
+  // over the previous frames only, so a peak is not diluted by itself.
+  const bool gate = settings.mode == AnalysisMode::Robust;  // no peaks in the noise floor
+  for (size_t i = 0; i < track.frames.size(); ++i) {
+    FeatureFrame& f = track.frames[i];
+    const size_t k = std::min<size_t>(i, size_t(std::max(1, settings.movingAverageFrames)));
+    double sum = 0.0;
+    for (size_t j = i - k; j < i; ++j) sum += track.frames[j].loudness;
+    f.rmsAverage = k ? static_cast<float>(sum / double(k)) : f.loudness;
+    if (settings.mode == AnalysisMode::Faithful) f.envelope = f.rmsAverage;
+    const bool loudEnough = !gate || f.loudness >= settings.speechThreshold;
+    f.peak = k > 0 && loudEnough && f.loudness > settings.peakRatio * f.rmsAverage;
+    const float previous = i > 0 ? track.frames[i - 1].broadband : 0.0f;
+    f.emphasis = k > 0 && loudEnough && f.loudness > settings.emphasisRatio * f.rmsAverage &&
+                 f.broadband > (1.0f + settings.onsetRise) * previous && previous > 0.0f;
+  }
+  const bool causal = settings.mode == AnalysisMode::Faithful;
+  flagRuns(track.frames, settings.pauseRms, settings.pauseSeconds, settings.fps, causal, &FeatureFrame::pause);
+  flagRuns(track.frames, settings.speechThreshold, settings.phraseBreakSeconds, settings.fps, causal, &FeatureFrame::phraseBreak);
+
+  std::vector<float> f0;
+  for (const FeatureFrame& f : track.frames)
+    if (f.voiced) f0.push_back(f.pitchHz);
+  track.pitchBaselineHz = f0.empty() ? 0.0f : quantile(f0, 0.5);
+  for (FeatureFrame& f : track.frames)
+    f.semitones = f.voiced && track.pitchBaselineHz > 0.0f ? 12.0f * std::log2(f.pitchHz / track.pitchBaselineHz) : 0.0f;
+  return track;
+}
+
+}  // namespace prosody::audio
