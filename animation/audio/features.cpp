@@ -150,7 +150,6 @@ void robust(std::span<const float> samples, FeatureTrack& track) {
   std::vector<float> broad;
   for (const FeatureFrame& f : track.frames) broad.push_back(f.broadband);
   const float bandRef = std::max(quantile(broad, 0.95), 1e-20f);
-  std::vector<uint8_t> voiced(track.frames.size());
   for (size_t i = 0; i < track.frames.size(); ++i) {
     FeatureFrame& f = track.frames[i];
     f.rms = rawRms[i];
@@ -159,7 +158,24 @@ void robust(std::span<const float> samples, FeatureTrack& track) {
     f.mid /= bandRef;
     f.high /= bandRef;
     f.broadband /= bandRef;
-    voiced[i] = clarity[i] >= s.voicingClarity && f.loudness >= 0.5f * s.speechThreshold && !candidates[i].empty();
+  }
+  // Voicing: a clear period, enough level, and speech-like rhythm around the frame. Speech dips
+  // between syllables, so within +-0.75 s many frames fall below half the local mean loudness
+  // ("percentage of low-energy frames", Scheirer and Slaney 1997); sustained music rarely does, and
+  // without this its bass notes read as a 70 Hz voice. Measured: 15% keeps 97-100% of the voiced
+  // frames of the speech clips in ../shared/data and removes 90% of the music file's.
+  const auto reach = static_cast<size_t>(std::lround(0.75 * fps));
+  std::vector<uint8_t> voiced(track.frames.size());
+  for (size_t i = 0; i < track.frames.size(); ++i) {
+    const FeatureFrame& f = track.frames[i];
+    if (clarity[i] < s.voicingClarity || f.loudness < 0.5f * s.speechThreshold || candidates[i].empty()) continue;
+    const size_t lo = i >= reach ? i - reach : 0, hi = std::min(track.frames.size(), i + reach + 1);
+    double mean = 0.0;
+    for (size_t j = lo; j < hi; ++j) mean += track.frames[j].loudness;
+    mean /= double(hi - lo);
+    size_t low = 0;
+    for (size_t j = lo; j < hi; ++j) low += track.frames[j].loudness < 0.5 * mean;
+    voiced[i] = double(low) / double(hi - lo) >= s.speechLowEnergyShare;
   }
   const std::vector<float> tracked = trackPitch(candidates, voiced);
   for (size_t i = 0; i < track.frames.size(); ++i) {
@@ -200,8 +216,9 @@ FeatureTrack analyzeFeatures(std::span<const float> samples, double sampleRate, 
     const bool loudEnough = !gate || f.loudness >= settings.speechThreshold;
     f.peak = k > 0 && loudEnough && f.loudness > settings.peakRatio * f.rmsAverage;
     const float previous = i > 0 ? track.frames[i - 1].broadband : 0.0f;
+    // From silence (previous = 0) any broadband energy is an increase of more than 40%.
     f.emphasis = k > 0 && loudEnough && f.loudness > settings.emphasisRatio * f.rmsAverage &&
-                 f.broadband > (1.0f + settings.onsetRise) * previous && previous > 0.0f;
+                 f.broadband > (1.0f + settings.onsetRise) * previous && f.broadband > 1e-9f;
   }
   const bool causal = settings.mode == AnalysisMode::Faithful;
   flagRuns(track.frames, settings.pauseRms, settings.pauseSeconds, settings.fps, causal, &FeatureFrame::pause);

@@ -38,6 +38,7 @@ struct FeatureSettings {
   // robust
   double minPitchHz = 60.0, maxPitchHz = 500.0;
   float voicingClarity = 0.7f;      // McLeod clarity needed for a voiced frame
+  float speechLowEnergyShare = 0.15f;  // and at least this share of "low-energy" frames within +-0.75 s
   float loudnessTarget = 0.25f;     // the clip's 95th-percentile speech RMS is scaled to this
 };
 
