@@ -2,11 +2,14 @@
 #include <sys/resource.h>
 #include <unistd.h>
 
+#include <algorithm>
 #include <chrono>
 #include <cmath>
 #include <cstdio>
 #include <numbers>
 
+#include "animation/audio/features.h"
+#include "animation/audio/loudness.h"
 #include "jobs/commands.h"
 #include "jobs/error.h"
 #include "jobs/output.h"
@@ -57,7 +60,25 @@ int runBench(const BenchOptions& o) {
     audioPath = (dir / "line.wav").string();
     writeWav(audioPath, syntheticLine(o.seconds, 48000), 48000);
   }
-  const DecodedAudio audio = decodeAudio(audioPath, 48000, o.seconds);
+  const DecodedAudio audio = decodeAudio(audioPath, 48000, o.audio.empty() ? o.seconds : 0.0);
+
+  // Feature analysis, both modes: the median of five runs each.
+  for (audio::AnalysisMode mode : {audio::AnalysisMode::Robust, audio::AnalysisMode::Faithful}) {
+    std::vector<double> runs;
+    audio::FeatureSettings fs;
+    fs.mode = mode;
+    fs.fps = o.fps;
+    for (int r = 0; r < 5; ++r) {
+      const Clock::time_point a0 = Clock::now();
+      const audio::FeatureTrack track = audio::analyzeFeatures(
+          audio.mono, audio.sampleRate, audio::frameCountFor(audio.mono.size(), audio.sampleRate, o.fps), fs);
+      runs.push_back(std::chrono::duration<double>(Clock::now() - a0).count());
+    }
+    std::sort(runs.begin(), runs.end());
+    std::printf("  features (%s) for %.1f s of audio at %.0f fps: %.3f s, %.3f%% of the duration\n",
+                std::string(audio::modeName(mode)).c_str(), audio.seconds(), o.fps, runs[2], 100.0 * runs[2] / audio.seconds());
+  }
+  if (o.featuresOnly) return 0;
   const Character character = loadCharacter(std::nullopt);
   render::RendererOptions ro;
   ro.width = o.width;

@@ -25,6 +25,7 @@ struct BenchOptions {
   std::string device;
   std::string preset = "veryfast";
   uint32_t samples = 4;
+  bool featuresOnly = false;  // time the audio analysis alone
 };
 int runBench(const BenchOptions& options);
 
