@@ -15,6 +15,7 @@ extern "C" {
 #include <libavformat/avformat.h>
 }
 
+#include "jobs/audio_decode.h"
 #include "tests/support.h"
 
 using namespace prosody;
@@ -221,6 +222,41 @@ TEST(Cli, WritesAPngSequenceAndTheCharacter) {
   EXPECT_TRUE(std::filesystem::exists(dir / "png/f000.png"));
   EXPECT_TRUE(std::filesystem::exists(dir / "png/f021.png"));  // ceil(4.281 x 5) = 22 frames
   EXPECT_FALSE(std::filesystem::exists(dir / "png/f022.png"));
+}
+
+TEST(Cli, AnalyzeWritesTablesAndATimeline) {
+  const auto audio = test::sharedData("audio/nonspeech_music_kevin_macleod_cc0.mp3");  // with a cover-art stream
+  PROSODY_REQUIRE_DATA(audio);
+  const auto dir = test::scratchDir("cli_analyze");
+  const double seconds = jobs::decodeAudio(audio).seconds();  // 30.00 s once the decoder drops the encoder padding
+  auto framesAt = [&](double fps) { return static_cast<long>(std::ceil(seconds * fps - 1e-6)); };
+  for (const char* mode : {"robust", "faithful"}) {
+    const auto json = dir / (std::string(mode) + ".json"), png = dir / (std::string(mode) + ".png");
+    const auto r = test::runProsody({"analyze", "--audio", audio.string(), "--out", json.string(), "--plot", png.string(),
+                                     "--mode", mode, "--fps", "25"});
+    ASSERT_EQ(r.exitCode, 0) << r.err;
+    std::ifstream in(json);
+    const std::string text((std::istreambuf_iterator<char>(in)), std::istreambuf_iterator<char>());
+    EXPECT_NE(text.find(std::string("\"mode\": \"") + mode + "\""), std::string::npos);
+    EXPECT_EQ(std::count(text.begin(), text.end(), '{'), 3 + framesAt(25.0)) << "header, window, thresholds and one per frame";
+    auto img = OIIO::ImageInput::open(png.string());
+    ASSERT_TRUE(img) << png;
+    EXPECT_GE(img->spec().width, 900);
+    EXPECT_EQ(img->spec().height, 820);
+  }
+  const auto csv = dir / "robust.csv";
+  ASSERT_EQ(test::runProsody({"analyze", "--audio", audio.string(), "--out", csv.string()}).exitCode, 0);
+  std::ifstream in(csv);
+  std::string header;
+  std::getline(in, header);
+  EXPECT_EQ(header.rfind("frame,time,rms,loudness,rmsAverage,", 0), 0u) << header;
+  long rows = 0;
+  for (std::string line; std::getline(in, line);) ++rows;
+  EXPECT_EQ(rows, framesAt(30.0));
+
+  EXPECT_EQ(test::runProsody({"analyze", "--audio", audio.string(), "--out", (dir / "x.txt").string()}).exitCode, 64);
+  EXPECT_EQ(test::runProsody({"analyze", "--audio", audio.string(), "--out", csv.string(), "--mode", "browser"}).exitCode, 64);
+  EXPECT_EQ(test::runProsody({"analyze", "--audio", (dir / "none.wav").string(), "--out", csv.string()}).exitCode, 66);
 }
 
 TEST(Cli, InterruptedRenderLeavesNothingBehind) {
