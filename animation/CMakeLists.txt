@@ -11,6 +11,8 @@ target_link_libraries(prosody_audio_features PRIVATE kissfft::kissfft-float pros
 add_library(prosody_animation STATIC
   skeleton.cpp
   rig.cpp
+  params.cpp
+  gestures.cpp
   performance.cpp)
 target_include_directories(prosody_animation PUBLIC ${PROJECT_SOURCE_DIR})
 target_link_libraries(prosody_animation PUBLIC prosody_glm prosody_audio_features PRIVATE prosody_warnings)

@@ -6,12 +6,13 @@
 #include <numbers>
 
 #include "animation/audio/loudness.h"
+#include "animation/gestures.h"
 
 namespace prosody::anim {
 namespace {
 
 // splitmix64: a tiny, portable generator. std:: distributions differ between standard libraries,
-// which would make the same seed give different blinks on different machines.
+// which would make the same seed give different performances on different machines.
 struct SplitMix64 {
   uint64_t state;
   uint64_t next() {
@@ -25,6 +26,20 @@ struct SplitMix64 {
 
 constexpr double kBlinkCloseSeconds = 0.06;  // lids fall fast...
 constexpr double kBlinkOpenSeconds = 0.10;   // ...and rise slower (blink kinematics studies)
+constexpr double kSaccadeSeconds = 0.04;     // eye saccades take 30-50 ms
+
+double smoothstep(double x) {
+  x = std::clamp(x, 0.0, 1.0);
+  return x * x * (3.0 - 2.0 * x);
+}
+
+// A per-frame blend specified at 30 fps, for another frame rate: the same time constant.
+double blendAt(double blendPer30, double fps) { return 1.0 - std::pow(1.0 - blendPer30, 30.0 / fps); }
+
+glm::quat characterRotation(glm::vec3 degrees) {
+  const glm::vec3 r = glm::radians(degrees);
+  return glm::angleAxis(r.y, glm::vec3(0, 1, 0)) * glm::angleAxis(r.x, glm::vec3(1, 0, 0)) * glm::angleAxis(r.z, glm::vec3(0, 0, 1));
+}
 
 }  // namespace
 
@@ -43,53 +58,209 @@ FaceChannels FaceChannels::resolve(std::span<const std::string> names) {
   return f;
 }
 
-Performance::Performance(const Skeleton& skeleton, const HumanoidRig& rig, FaceChannels face,
-                         size_t morphChannelCount, std::span<const float> rms, const PerformanceSettings& settings)
-    : skeleton_(&skeleton), rig_(rig), face_(face), morphChannelCount_(morphChannelCount), settings_(settings) {
-  const double fps = settings.fps;
-  // Mouth: loudness relative to this line's loud frames, so quiet and loud recordings both open the
-  // mouth fully on stressed syllables; fast attack, slower release so the jaw does not chatter.
-  const float reference = std::max(audio::quantile(rms, 0.95), 1e-4f);
-  std::vector<float> target(rms.size());
-  for (size_t i = 0; i < rms.size(); ++i) {
-    const float gated = rms[i] < 0.4f * settings.speechThreshold ? 0.0f : rms[i];
+Performance::Performance(const Skeleton& skeleton, const HumanoidRig& rig, FaceChannels face, size_t morphChannelCount,
+                         const audio::FeatureTrack& features, const PerformanceParams& params, const PerformanceContext& context)
+    : skeleton_(&skeleton), rig_(rig), face_(face), morphChannelCount_(morphChannelCount), params_(params), context_(context) {
+  const double fps = context.fps;
+  const size_t n = std::max<size_t>(features.frames.size(), 1);
+
+  std::vector<glm::mat4> model(skeleton.size());
+  localToModel(skeleton, skeleton.rest, model);
+  parentRest_.assign(skeleton.size(), glm::identity<glm::quat>());
+  for (size_t j = 0; j < skeleton.size(); ++j)
+    if (skeleton.parents[j] != kNoParent) parentRest_[j] = glm::normalize(glm::quat_cast(glm::mat3(model[size_t(skeleton.parents[j])])));
+
+  for (Bone b : {Bone::Chest, Bone::Hips, Bone::Head, Bone::LeftEye, Bone::RightEye})
+    if (!rig.has(b)) warnings_.push_back("no " + std::string(boneName(b)) + " joint: its layer is skipped");
+
+  // Lip sync (minimal, until the lip-sync layer): mouth opening from loudness relative to this line's
+  // loud frames; fast attack, slower release so the jaw does not chatter.
+  std::vector<float> loudness(features.frames.size());
+  for (size_t i = 0; i < loudness.size(); ++i) loudness[i] = features.frames[i].loudness;
+  const float reference = std::max(audio::quantile(loudness, 0.95), 1e-4f);
+  std::vector<float> target(loudness.size());
+  for (size_t i = 0; i < loudness.size(); ++i) {
+    const float gated = loudness[i] < 0.4f * features.settings.speechThreshold ? 0.0f : loudness[i];
     target[i] = std::pow(std::clamp(gated / reference, 0.0f, 1.0f), 0.8f);
   }
   mouthOpen_ = audio::attackRelease(target, fps, 0.03, 0.08);
   for (float& m : mouthOpen_) m = m < 1e-3f ? 0.0f : m;  // the follower decays forever; silence is closed
-  if (mouthOpen_.empty()) mouthOpen_.push_back(0.0f);
+  mouthOpen_.resize(n, 0.0f);
 
-  // Breathing amplitude: half while speaking, full in phrase breaks (method), smoothed with a blend
-  // of 0.1 per 30 fps frame (the method's 0.05..0.15 range) expressed as a time constant.
-  const auto breakFrames = static_cast<size_t>(std::ceil(settings.phraseBreakSeconds * fps));
-  std::vector<float> amplitude(rms.size());
-  size_t quietRun = breakFrames;  // the line starts as if after a pause
-  for (size_t i = 0; i < rms.size(); ++i) {
-    quietRun = rms[i] < settings.speechThreshold ? quietRun + 1 : 0;
-    amplitude[i] = quietRun >= breakFrames ? 1.0f : 0.5f;
+  // Breathing amplitude: halved in speech, full in phrase breaks, blended at 0.1 per 30 fps frame.
+  breathAmplitude_.assign(n, 1.0f);
+  const double k = blendAt(0.1, fps);
+  double y = features.frames.empty() || features.frames[0].phraseBreak ? 1.0 : params.speechBreathFactor;
+  for (size_t i = 0; i < features.frames.size(); ++i) {
+    const double goal = features.frames[i].phraseBreak ? 1.0 : params.speechBreathFactor;
+    breathAmplitude_[i] = static_cast<float>(y += k * (goal - y));
   }
-  // Starts settled at the first frame's amplitude instead of rising from zero.
-  const double k = 1.0 - std::exp(-1.0 / (((1.0 / 30.0) / 0.1) * fps));
-  double y = amplitude.empty() ? 1.0 : amplitude.front();
-  breathAmplitude_.resize(std::max<size_t>(amplitude.size(), 1), 1.0f);
-  for (size_t i = 0; i < amplitude.size(); ++i) breathAmplitude_[i] = static_cast<float>(y += k * (amplitude[i] - y));
 
+  nodDegrees_.assign(n, 0.0f);
+  tiltDegrees_.assign(n, 0.0f);
+  planNods(features);
+  planTilts(features);
+  planGestures(features, context.seed);
+  planGaze(context.seed);
+
+  // Pauses and phrase breaks, for the event log.
+  for (const char* kind : {"pause", "phraseBreak"}) {
+    const bool pause = std::string(kind) == "pause";
+    for (size_t i = 0; i < features.frames.size(); ++i) {
+      const auto flag = [&](size_t j) { return pause ? features.frames[j].pause : features.frames[j].phraseBreak; };
+      if (!flag(i) || (i > 0 && flag(i - 1))) continue;
+      size_t end = i;
+      while (end < features.frames.size() && flag(end)) ++end;
+      events_.push_back({kind, "", double(i) / fps, double(i) / fps, double(end) / fps, 0.0, features.frames[i].loudness, features.frames[i].rmsAverage,
+                         features.frames[i].broadband, 0.0f});
+    }
+  }
+  std::stable_sort(events_.begin(), events_.end(), [](const PerformanceEvent& a, const PerformanceEvent& b) { return a.start < b.start; });
+}
+
+void Performance::planNods(const audio::FeatureTrack& f) {
+  const double fps = context_.fps, p = params_.nodCooldownSeconds;
+  double last = -1e9;
+  for (size_t i = 0; i < f.frames.size(); ++i) {
+    const audio::FeatureFrame& fr = f.frames[i];
+    const double t = double(i) / fps;
+    if (!fr.peak || fr.pause || t - last < p) continue;
+    last = t;
+    // Deeper for stronger peaks: the ratio of loudness to its moving average.
+    const double ratio = fr.rmsAverage > 0.0f ? fr.loudness / fr.rmsAverage : params_.nodFullStrength;
+    const double s = std::clamp((ratio - params_.nodMinStrength) / (params_.nodFullStrength - params_.nodMinStrength), 0.0, 1.0);
+    const double depth = params_.nodMinDegrees + s * (params_.nodMaxDegrees - params_.nodMinDegrees);
+    const double attack = params_.nodAttackSeconds, release = params_.nodReleaseSeconds;
+    events_.push_back({"nod", "", t, t + attack, t + attack + release, depth, fr.loudness, fr.rmsAverage, fr.broadband, fr.semitones});
+    for (size_t j = i; j < nodDegrees_.size(); ++j) {
+      const double dt = double(j) / fps - t;
+      if (dt > attack + release) break;
+      const double shape = dt < attack ? smoothstep(dt / attack) : 1.0 - smoothstep((dt - attack) / release);
+      nodDegrees_[j] = std::max(nodDegrees_[j], static_cast<float>(depth * shape));
+    }
+  }
+}
+
+void Performance::planTilts(const audio::FeatureTrack& f) {
+  // The pitch contour, held across unvoiced frames within speech and released in pauses, is
+  // compared with the baseline: a rise past tiltSemitones tilts one way, a fall the other, and the
+  // side alternates from one rise to the next so the head never settles to one side.
+  const double fps = context_.fps, blend = blendAt(params_.tiltBlend, fps), pauseBlend = blendAt(params_.pauseBlend, fps);
+  double contour = 0.0, target = 0.0, angle = 0.0;
+  int state = 0;  // +1 risen, -1 fallen, 0 neutral
+  double side = 1.0;
+  for (size_t i = 0; i < f.frames.size(); ++i) {
+    const audio::FeatureFrame& fr = f.frames[i];
+    if (fr.pause) {
+      contour = 0.0;
+      if (target != 0.0) events_.push_back({"tilt", "neutral", double(i) / fps, double(i) / fps, double(i) / fps, 0.0, fr.loudness, fr.rmsAverage, fr.broadband, 0.0f});
+      target = 0.0;
+      state = 0;
+    } else if (fr.voiced) {
+      contour += 0.35 * (fr.semitones - contour);  // a light smoothing of the contour itself
+    }
+    const double thr = params_.tiltSemitones;
+    const int now = contour > thr ? 1 : (contour < -thr ? -1 : state);
+    if (now != state && now != 0 && !fr.pause) {
+      if (now == 1 && state != 0) side = -side;  // alternate from one rise to the next
+      const double extent = std::clamp((std::abs(contour) - thr) / 4.0, 0.0, 1.0);
+      const double degrees = params_.tiltMinDegrees + extent * (params_.tiltMaxDegrees - params_.tiltMinDegrees);
+      target = (now == 1 ? side : -side) * degrees;
+      events_.push_back({"tilt", target > 0 ? "right" : "left",  // +z rolls the crown to the character's right
+ double(i) / fps, double(i) / fps, double(i) / fps, target, fr.loudness, fr.rmsAverage,
+                         fr.broadband, fr.semitones});
+      state = now;
+    }
+    angle += (fr.pause ? pauseBlend : blend) * (target - angle);
+    tiltDegrees_[i] = static_cast<float>(angle);
+  }
+}
+
+void Performance::planGestures(const audio::FeatureTrack& f, uint64_t seed) {
+  const double fps = context_.fps;
+  SplitMix64 rng{seed ^ 0x6e57e5ull};
+  const auto& pool = gesturePool();
+  // Speech rate around each frame: amplitude peaks per second over +-5 s. Dense dialogue lengthens the
+  // cooldown towards its maximum, slow speech shortens it towards its minimum.
+  std::vector<int> peakPrefix(f.frames.size() + 1, 0);
+  for (size_t i = 0; i < f.frames.size(); ++i) peakPrefix[i + 1] = peakPrefix[i] + (f.frames[i].peak && !f.frames[i - (i > 0)].peak);
+  double nextAllowed = 0.0;
+  int previous = -1;
+  for (size_t i = 0; i < f.frames.size(); ++i) {
+    const audio::FeatureFrame& fr = f.frames[i];
+    const double t = double(i) / fps;
+    if (!fr.emphasis || fr.pause || t < nextAllowed) continue;
+    double total = 0.0;
+    for (size_t g = 0; g < pool.size(); ++g)
+      if (int(g) != previous) total += g < params_.gestureWeights.size() ? std::max(0.0, params_.gestureWeights[g]) : 1.0;
+    if (total <= 0.0) break;
+    double pick = rng.uniform(0.0, total);
+    size_t chosen = 0;
+    for (size_t g = 0; g < pool.size(); ++g) {
+      if (int(g) == previous) continue;
+      const double w = g < params_.gestureWeights.size() ? std::max(0.0, params_.gestureWeights[g]) : 1.0;
+      chosen = g;
+      if (pick < w) break;
+      pick -= w;
+    }
+    ActiveGesture a{chosen, t, rng.uniform(params_.gestureEaseInSeconds[0], params_.gestureEaseInSeconds[1]),
+                    rng.uniform(params_.gestureHoldSeconds[0], params_.gestureHoldSeconds[1]),
+                    rng.uniform(params_.gestureEaseOutSeconds[0], params_.gestureEaseOutSeconds[1])};
+    gestures_.push_back(a);
+    events_.push_back({"gesture", std::string(pool[chosen].name), t, t + a.easeIn, t + a.easeIn + a.hold + a.easeOut, 0.0, fr.loudness,
+                       fr.rmsAverage, fr.broadband, fr.semitones});
+    previous = int(chosen);
+    const auto lo = static_cast<size_t>(std::max<double>(0.0, double(i) - 5.0 * fps));
+    const size_t hi = std::min(f.frames.size(), i + static_cast<size_t>(5.0 * fps));
+    const double rate = double(peakPrefix[hi] - peakPrefix[lo]) / (double(hi - lo) / fps);  // peaks per second
+    const double density = std::clamp((rate - 1.0) / 2.0, 0.0, 1.0);                      // 1/s slow .. 3/s fast
+    const double cooldown = params_.gestureCooldownSeconds[0] + density * (params_.gestureCooldownSeconds[1] - params_.gestureCooldownSeconds[0]);
+    nextAllowed = t + std::max(cooldown, a.easeIn + a.hold + a.easeOut);
+  }
+}
+
+void Performance::planGaze(uint64_t seed) {
+  SplitMix64 rng{seed ^ 0x5acc4de5ull};
+  const double duration = double(frameCount()) / context_.fps;
+  saccades_.push_back({0.0, glm::vec2(0.0f)});
+  for (double t = rng.uniform(params_.saccadeIntervalSeconds[0], params_.saccadeIntervalSeconds[1]); t < duration;
+       t += rng.uniform(params_.saccadeIntervalSeconds[0], params_.saccadeIntervalSeconds[1]))
+    saccades_.push_back({t, glm::vec2(rng.uniform(-1.0, 1.0), rng.uniform(-0.6, 0.6)) * float(params_.saccadeDegrees)});
   // Blinks every 2..6 s (resting blink rate of about 15 per minute), first within 0.5..3 s.
-  SplitMix64 rng{settings.seed ^ 0xb1e55ed5eedull};
-  const double duration = static_cast<double>(mouthOpen_.size()) / fps;
-  for (double t = rng.uniform(0.5, 3.0); t < duration; t += rng.uniform(2.0, 6.0)) blinkStarts_.push_back(t);
+  SplitMix64 blinks{seed ^ 0xb1e55ed5eedull};
+  for (double t = blinks.uniform(0.5, 3.0); t < duration; t += blinks.uniform(2.0, 6.0)) blinkStarts_.push_back(t);
 }
 
 float Performance::blinkClosure(uint32_t frame) const {
-  const double t = frame / settings_.fps;
+  const double t = frame / context_.fps;
   for (double start : blinkStarts_) {
     const double dt = t - start;
     if (dt < 0.0) break;
     if (dt < kBlinkCloseSeconds) return static_cast<float>(dt / kBlinkCloseSeconds);
-    if (dt < kBlinkCloseSeconds + kBlinkOpenSeconds)
-      return static_cast<float>(1.0 - (dt - kBlinkCloseSeconds) / kBlinkOpenSeconds);
+    if (dt < kBlinkCloseSeconds + kBlinkOpenSeconds) return static_cast<float>(1.0 - (dt - kBlinkCloseSeconds) / kBlinkOpenSeconds);
   }
   return 0.0f;
+}
+
+float Performance::gestureWeight(uint32_t frame) const {
+  const double t = frame / context_.fps;
+  for (const ActiveGesture& g : gestures_) {
+    const double dt = t - g.start;
+    if (dt < 0.0 || dt > g.easeIn + g.hold + g.easeOut) continue;
+    if (dt < g.easeIn) return static_cast<float>(smoothstep(dt / g.easeIn));
+    if (dt < g.easeIn + g.hold) return 1.0f;
+    return static_cast<float>(1.0 - smoothstep((dt - g.easeIn - g.hold) / g.easeOut));
+  }
+  return 0.0f;
+}
+
+// Adds a rotation given in character space about the joint's own pivot: conjugating by the parent's
+// rest orientation turns it into the joint's local frame, whatever the rig's bone axes are.
+void Performance::addRotation(std::span<Transform> local, int32_t joint, const glm::quat& characterSpace) const {
+  if (joint < 0) return;
+  const glm::quat& p = parentRest_[size_t(joint)];
+  Transform& t = local[size_t(joint)];
+  t.rotation = glm::normalize(glm::inverse(p) * characterSpace * p * t.rotation);
 }
 
 void Performance::evaluate(uint32_t frame, std::span<Transform> local, std::span<float> weights) const {
@@ -97,36 +268,91 @@ void Performance::evaluate(uint32_t frame, std::span<Transform> local, std::span
   std::copy(skeleton_->rest.begin(), skeleton_->rest.end(), local.begin());
   std::fill(weights.begin(), weights.end(), 0.0f);
   const uint32_t i = std::min(frame, frameCount() - 1);
-  const double t = frame / settings_.fps;
+  const double t = frame / context_.fps;
 
-  // Layer 1: breathing. Inhale 1.5 s rising, exhale 2.5 s falling, as a raised-cosine so the chest
-  // never jerks at the turning points.
+  // 1. Breathing and hip sway. Inhale and exhale as raised cosines so the chest never jerks.
   if (rig_.has(Bone::Chest)) {
-    const double phase = std::fmod(t, settings_.breathCycleSeconds);
-    const double exhale = settings_.breathCycleSeconds - settings_.inhaleSeconds;
-    const double rise = phase < settings_.inhaleSeconds
-                            ? 0.5 - 0.5 * std::cos(std::numbers::pi * phase / settings_.inhaleSeconds)
-                            : 0.5 + 0.5 * std::cos(std::numbers::pi * (phase - settings_.inhaleSeconds) / exhale);
-    const float amp = breathAmplitude_[std::min<size_t>(i, breathAmplitude_.size() - 1)];
-    local[static_cast<size_t>(rig_[Bone::Chest])].scale.y *= 1.0f + settings_.breathScale * amp * static_cast<float>(rise);
+    const double phase = std::fmod(t, params_.breathCycleSeconds);
+    const double inhale = params_.inhaleSeconds, exhale = params_.breathCycleSeconds - inhale;
+    const double rise = phase < inhale ? 0.5 - 0.5 * std::cos(std::numbers::pi * phase / inhale)
+                                       : 0.5 + 0.5 * std::cos(std::numbers::pi * (phase - inhale) / exhale);
+    local[size_t(rig_[Bone::Chest])].scale.y *= static_cast<float>(1.0 + params_.breathScale * breathAmplitude_[i] * rise);
+  }
+  const double sway = params_.swayDegrees * std::sin(2.0 * std::numbers::pi * t / params_.swayPeriodSeconds);
+  addRotation(local, rig_[Bone::Hips], characterRotation({0.0f, 0.0f, static_cast<float>(sway)}));
+  // Keep the head level over the swaying hips, as people do.
+  addRotation(local, rig_[Bone::Spine], characterRotation({0.0f, 0.0f, static_cast<float>(-0.6 * sway)}));
+
+  // 4 (base). Gaze: the head turns a share of the way to the target; the eyes do the rest below.
+  glm::quat gazeBase = glm::identity<glm::quat>();
+  std::vector<glm::mat4> model;
+  if (rig_.has(Bone::Head)) {
+    model.resize(skeleton_->size());
+    localToModel(*skeleton_, local, model);
+    const glm::vec3 headPos(model[size_t(rig_[Bone::Head])][3]);
+    const glm::vec3 d = context_.gazeTarget - headPos;
+    const float yaw = std::atan2(d.x, d.z), pitch = -std::atan2(d.y, std::sqrt(d.x * d.x + d.z * d.z));
+    const auto share = static_cast<float>(params_.headFollowsGaze);
+    gazeBase = glm::angleAxis(yaw * share, glm::vec3(0, 1, 0)) * glm::angleAxis(pitch * share, glm::vec3(1, 0, 0));
   }
 
-  // Layers 2-4 (nod and tilt, gestures, gaze) arrive with the performance issue.
+  // 2. Nod and tilt, added on top of the gaze base: forward pitch (+x) and lateral roll (z).
+  const glm::quat nodTilt = characterRotation({nodDegrees_[i], 0.0f, tiltDegrees_[i]});
+  addRotation(local, rig_[Bone::Head], nodTilt * gazeBase);
 
-  // Blinks belong with gaze; eyelid morphs only.
+  // 3. Gestures: the active one's authored deltas, scaled by its envelope.
+  const float g = gestureWeight(frame) * static_cast<float>(params_.gestureScale);
+  if (g > 0.0f) {
+    for (const ActiveGesture& a : gestures_) {
+      const double dt = t - a.start;
+      if (dt < 0.0 || dt > a.easeIn + a.hold + a.easeOut) continue;
+      for (const GestureKey& key : gesturePool()[a.pool].keys) addRotation(local, rig_[key.bone], characterRotation(key.degrees * g));
+    }
+  }
+
+  // 4. Gaze: each eye turned from where it points now to the target, plus the current saccade.
+  if (rig_.has(Bone::LeftEye) || rig_.has(Bone::RightEye)) {
+    model.resize(skeleton_->size());
+    localToModel(*skeleton_, local, model);
+    glm::vec2 saccade(0.0f);
+    for (const auto& [start, offset] : saccades_) {
+      if (start > t) break;
+      const glm::vec2 previous = saccade;
+      saccade = glm::mix(previous, offset, static_cast<float>(std::clamp((t - start) / kSaccadeSeconds, 0.0, 1.0)));
+    }
+    for (Bone eye : {Bone::LeftEye, Bone::RightEye}) {
+      const int32_t j = rig_[eye];
+      if (j < 0) continue;
+      // Rest forward is the character's +Z; the head's motion since rest carried it to `now`.
+      const glm::quat sinceRest = glm::normalize(glm::quat_cast(glm::mat3(model[size_t(j)]))) *
+                                  glm::inverse(glm::normalize(parentRest_[size_t(j)] * skeleton_->rest[size_t(j)].rotation));
+      const glm::vec3 now = sinceRest * glm::vec3(0, 0, 1);
+      glm::vec3 want = glm::normalize(context_.gazeTarget - glm::vec3(model[size_t(j)][3]));
+      want = characterRotation({-saccade.y, saccade.x, 0.0f}) * want;
+      const float angle = std::acos(std::clamp(glm::dot(now, want), -1.0f, 1.0f));
+      if (angle < 1e-5f) continue;
+      const glm::vec3 axis = glm::normalize(glm::cross(now, want));
+      const glm::quat turn = glm::angleAxis(std::min(angle, glm::radians(30.0f)), axis);  // eyes turn at most 30 degrees
+      // Into the eye's parent frame as it is posed now.
+      const glm::quat parentNow = skeleton_->parents[size_t(j)] == kNoParent
+                                      ? glm::identity<glm::quat>()
+                                      : glm::normalize(glm::quat_cast(glm::mat3(model[size_t(skeleton_->parents[size_t(j)])])));
+      local[size_t(j)].rotation = glm::normalize(glm::inverse(parentNow) * turn * parentNow * local[size_t(j)].rotation);
+    }
+  }
   const float blink = blinkClosure(frame);
-  if (face_.blinkLeft >= 0) weights[static_cast<size_t>(face_.blinkLeft)] = blink;
-  if (face_.blinkRight >= 0) weights[static_cast<size_t>(face_.blinkRight)] = blink;
+  if (face_.blinkLeft >= 0) weights[size_t(face_.blinkLeft)] = blink;
+  if (face_.blinkRight >= 0) weights[size_t(face_.blinkRight)] = blink;
 
-  // Layer 5: lip sync (minimal): mouth opening from loudness onto jaw and open-vowel shapes.
+  // 5. Lip sync: mouth opening from loudness onto jaw and open-vowel shapes (the lip-sync issue
+  // replaces this with visemes).
   const float open = mouthOpen_[i];
-  if (face_.visemeAa >= 0) weights[static_cast<size_t>(face_.visemeAa)] = open;
-  if (face_.visemeSil >= 0) weights[static_cast<size_t>(face_.visemeSil)] = 1.0f - open;
+  if (face_.visemeAa >= 0) weights[size_t(face_.visemeAa)] = open;
+  if (face_.visemeSil >= 0) weights[size_t(face_.visemeSil)] = 1.0f - open;
   if (face_.jawOpen >= 0) {
-    weights[static_cast<size_t>(face_.jawOpen)] = 0.35f * open;
+    weights[size_t(face_.jawOpen)] = 0.35f * open;
   } else if (rig_.has(Bone::Jaw)) {
-    Transform& jaw = local[static_cast<size_t>(rig_[Bone::Jaw])];
-    jaw.rotation = jaw.rotation * glm::angleAxis(glm::radians(settings_.jawMaxDegrees) * open, glm::vec3(1, 0, 0));
+    addRotation(local, rig_[Bone::Jaw], characterRotation({14.0f * open, 0.0f, 0.0f}));
   }
 }
 

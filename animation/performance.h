@@ -1,10 +1,12 @@
-// The performance: per-frame joint transforms and morph weights, a pure function of the inputs and
-// the frame index. This is the animation hand-off: renderer-facing code turns the result into a
-// joint-matrix palette and a morph weight array, and never sees audio.
+// The performance: per-frame joint transforms and morph weights from the audio features, a pure
+// function of the features, the parameters, the seed and the frame index. Every event (nods, tilt
+// changes, gestures) is decided before the first frame from the whole line, so any frame can be
+// evaluated alone and the same inputs give bit-identical poses.
 //
-// Layers now: breathing (method: "Implement Idle Breathing"), eye blinks, and a mouth driven by
-// loudness. Nods, tilts, gestures, gaze and real visemes are later layers; they slot in at
-// evaluate() in the method's order (breathing/sway, nod/tilt, gestures, gaze, lip sync).
+// Layers, in the method's order, each adding a delta rotation to the pose the previous left:
+//   1. breathing (chest Y scale) and hip sway   2. nod and tilt (head)   3. gestures (arms, torso)
+//   4. gaze (eyes on the target with saccades; the head's base turn)    5. lip sync (morphs, jaw)
+// On the head, gaze is the base rotation and nod and tilt are applied on top of it.
 #pragma once
 
 #include <cstdint>
@@ -12,21 +14,12 @@
 #include <string>
 #include <vector>
 
+#include "animation/audio/features.h"
+#include "animation/params.h"
 #include "animation/rig.h"
 #include "animation/skeleton.h"
 
 namespace prosody::anim {
-
-struct PerformanceSettings {
-  double fps = 30.0;
-  uint64_t seed = 1;                 // blink timing; the same seed gives the same performance
-  float speechThreshold = 0.05f;     // RMS (0..1 full scale) above which the speaker is talking
-  double phraseBreakSeconds = 0.2;   // below threshold this long = phrase break (full breathing)
-  double breathCycleSeconds = 4.0;   // 15 breaths per minute
-  double inhaleSeconds = 1.5;        // of the cycle; the rest is exhale
-  float breathScale = 0.02f;         // chest Y scale 1.0 .. 1.02 at full amplitude
-  float jawMaxDegrees = 14.0f;       // jaw bone opening at full loudness, if no jawOpen morph
-};
 
 // Morph channels the performance writes, resolved once by name from the character's channel list.
 struct FaceChannels {
@@ -34,11 +27,25 @@ struct FaceChannels {
   static FaceChannels resolve(std::span<const std::string> channelNames);
 };
 
+struct PerformanceContext {
+  double fps = 30.0;
+  uint64_t seed = 1;
+  glm::vec3 gazeTarget{0.0f, 1.6f, 3.0f};  // model space, metres: where the eyes look (the camera)
+};
+
+struct PerformanceEvent {
+  std::string kind;   // "nod", "tilt", "gesture", "pause", "phraseBreak"
+  std::string name;   // gesture name; tilt: "left" / "right" / "neutral"
+  double start = 0.0, peak = 0.0, end = 0.0;  // seconds
+  double degrees = 0.0;                       // nod depth, tilt target
+  // The feature values at the trigger frame.
+  float loudness = 0.0f, average = 0.0f, broadband = 0.0f, semitones = 0.0f;
+};
+
 class Performance {
  public:
-  // rms: one value per video frame (see audio::frameRms). morphChannelCount: weights per frame.
   Performance(const Skeleton& skeleton, const HumanoidRig& rig, FaceChannels face, size_t morphChannelCount,
-              std::span<const float> rms, const PerformanceSettings& settings);
+              const audio::FeatureTrack& features, const PerformanceParams& params, const PerformanceContext& context);
 
   uint32_t frameCount() const { return static_cast<uint32_t>(mouthOpen_.size()); }
 
@@ -46,20 +53,41 @@ class Performance {
   // Frames past the end hold the last frame's state.
   void evaluate(uint32_t frame, std::span<Transform> local, std::span<float> weights) const;
 
-  // Tracks, exposed for tests and plots: 0..1 mouth opening, breathing amplitude, blink closure.
+  const std::vector<PerformanceEvent>& events() const { return events_; }
+  const std::vector<std::string>& warnings() const { return warnings_; }  // layers skipped for missing bones
+
+  // Tracks, for tests, plots and the motion report.
   std::span<const float> mouthOpen() const { return mouthOpen_; }
   std::span<const float> breathAmplitude() const { return breathAmplitude_; }
+  std::span<const float> nodDegrees() const { return nodDegrees_; }
+  std::span<const float> tiltDegrees() const { return tiltDegrees_; }
   float blinkClosure(uint32_t frame) const;
+  float gestureWeight(uint32_t frame) const;  // 0..1 envelope of the active gesture
 
  private:
+  struct ActiveGesture {
+    size_t pool;
+    double start, easeIn, hold, easeOut;
+  };
+  void planNods(const audio::FeatureTrack& f);
+  void planTilts(const audio::FeatureTrack& f);
+  void planGestures(const audio::FeatureTrack& f, uint64_t seed);
+  void planGaze(uint64_t seed);
+  void addRotation(std::span<Transform> local, int32_t joint, const glm::quat& characterSpace) const;
+
   const Skeleton* skeleton_;
   HumanoidRig rig_;
   FaceChannels face_;
   size_t morphChannelCount_;
-  PerformanceSettings settings_;
-  std::vector<float> mouthOpen_;
-  std::vector<float> breathAmplitude_;
-  std::vector<double> blinkStarts_;  // seconds
+  PerformanceParams params_;
+  PerformanceContext context_;
+  std::vector<glm::quat> parentRest_;  // model-space rotation of each joint's parent at rest
+  std::vector<float> mouthOpen_, breathAmplitude_, nodDegrees_, tiltDegrees_;
+  std::vector<ActiveGesture> gestures_;
+  std::vector<double> blinkStarts_;
+  std::vector<std::pair<double, glm::vec2>> saccades_;  // time, (yaw, pitch) offset in degrees
+  std::vector<PerformanceEvent> events_;
+  std::vector<std::string> warnings_;
 };
 
 }  // namespace prosody::anim

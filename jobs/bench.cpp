@@ -87,7 +87,9 @@ int runBench(const BenchOptions& o) {
   ro.samples = o.samples;
   render::Renderer renderer(ro);
   CharacterInstance instance(character, renderer);
-  const LinePlan plan = planLine(character, audio, o.fps, 1);
+  PlanOptions planOptions;
+  planOptions.fps = o.fps;
+  const LinePlan plan = planLine(character, audio, planOptions);
   const anim::Performance& perf = *plan.performance;
   const uint32_t frames = plan.clock.frameCount;
   const render::Camera camera = frameCamera(character, CameraPreset::Medium, float(o.width) / float(o.height));

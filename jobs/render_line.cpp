@@ -33,22 +33,20 @@ Character loadCharacter(const std::optional<std::filesystem::path>& path) {
   return importCharacterFromMemory(mannequinGlb(), "built-in mannequin");
 }
 
-LinePlan planLine(const Character& character, const DecodedAudio& audio, double fps, uint64_t seed,
-                  audio::AnalysisMode analysis) {
+LinePlan planLine(const Character& character, const DecodedAudio& audio, const PlanOptions& o) {
   LinePlan plan;
-  plan.clock = audio::FrameClock{double(audio.sampleRate), fps, audio::frameCountFor(audio.mono.size(), audio.sampleRate, fps)};
+  plan.clock = audio::FrameClock{double(audio.sampleRate), o.fps, audio::frameCountFor(audio.mono.size(), audio.sampleRate, o.fps)};
   audio::FeatureSettings featureSettings;
-  featureSettings.mode = analysis;
-  featureSettings.fps = fps;
+  featureSettings.mode = o.analysis;
+  featureSettings.fps = o.fps;
   plan.features = audio::analyzeFeatures(audio.mono, audio.sampleRate, plan.clock.frameCount, featureSettings);
-  std::vector<float> loudness;
-  for (const audio::FeatureFrame& f : plan.features.frames) loudness.push_back(f.loudness);
-  anim::PerformanceSettings settings;
-  settings.fps = fps;
-  settings.seed = seed;
+  anim::PerformanceContext context;
+  context.fps = o.fps;
+  context.seed = o.seed;
+  context.gazeTarget = o.gazeTarget;
   const anim::HumanoidRig rig = anim::resolveHumanoid(character.skeleton, character.isSkinJoint);
   plan.performance = std::make_unique<anim::Performance>(character.skeleton, rig, anim::FaceChannels::resolve(character.morphChannels),
-                                                         character.morphChannels.size(), loudness, settings);
+                                                         character.morphChannels.size(), plan.features, o.params, context);
   return plan;
 }
 
@@ -63,7 +61,14 @@ RenderResult renderLine(const RenderRequest& req) {
   const Character character = loadCharacter(req.character);
 
   // Features and performance: all tracks are computed up front, so frame i is a pure function of i.
-  const LinePlan plan = planLine(character, audio, req.fps, req.seed, req.analysis);
+  const render::Camera camera = frameCamera(character, req.camera, float(req.width) / float(req.height));
+  PlanOptions planOptions;
+  planOptions.fps = req.fps;
+  planOptions.seed = req.seed;
+  planOptions.analysis = req.analysis;
+  planOptions.params = req.params;
+  planOptions.gazeTarget = glm::vec3(glm::inverse(camera.view)[3]);
+  const LinePlan plan = planLine(character, audio, planOptions);
   const audio::FrameClock& clock = plan.clock;
   const anim::Performance& performance = *plan.performance;
 
@@ -81,7 +86,6 @@ RenderResult renderLine(const RenderRequest& req) {
     throw Error(e.deviceLost() ? Exit::TempFail : Exit::Unavailable, std::string("renderer: ") + e.what());
   }
   CharacterInstance instance(character, *renderer);
-  const render::Camera camera = frameCamera(character, req.camera, float(req.width) / float(req.height));
   const render::Stage stage = stageFor(character);
 
   std::unique_ptr<FrameSink> sink;

@@ -24,6 +24,8 @@ struct RenderRequest {
   CameraPreset camera = CameraPreset::Medium;
   uint64_t seed = 1;
   audio::AnalysisMode analysis = audio::AnalysisMode::Robust;
+  anim::PerformanceParams params;  // a style's defaults with any overrides applied
+  std::string events;              // where to write the event log (JSON), or empty
   std::string device;       // renderer device override
   bool validation = false;  // Vulkan validation layer (the test suite turns it on)
   uint32_t samples = 4;
@@ -59,8 +61,14 @@ struct LinePlan {
   audio::FeatureTrack features;
   std::unique_ptr<anim::Performance> performance;
 };
-LinePlan planLine(const Character& character, const DecodedAudio& audio, double fps, uint64_t seed,
-                  audio::AnalysisMode analysis = audio::AnalysisMode::Robust);
+struct PlanOptions {
+  double fps = 30.0;
+  uint64_t seed = 1;
+  audio::AnalysisMode analysis = audio::AnalysisMode::Robust;
+  anim::PerformanceParams params;
+  glm::vec3 gazeTarget{0.0f, 1.6f, 3.0f};  // world space: the camera
+};
+LinePlan planLine(const Character& character, const DecodedAudio& audio, const PlanOptions& options);
 
 // The character a request names: a file, or the built-in mannequin through the same importer.
 Character loadCharacter(const std::optional<std::filesystem::path>& path);

@@ -1,83 +1,280 @@
+// The performance layers on synthetic feature tracks, with the method's numbers as the expectations.
 #include <gtest/gtest.h>
+
+#include <cmath>
+#include <cstring>
 
 #include "animation/performance.h"
 #include "jobs/character.h"
 #include "jobs/mannequin.h"
 
 using namespace prosody;
+using audio::FeatureFrame;
 
 namespace {
 
-struct Fixture {
+constexpr double kFps = 30.0;
+
+// Speech at a steady level with nothing notable: no peaks, no emphasis, voiced at the baseline.
+audio::FeatureTrack speech(double seconds) {
+  audio::FeatureTrack t;
+  t.settings.fps = kFps;
+  t.frames.resize(static_cast<size_t>(seconds * kFps));
+  for (FeatureFrame& f : t.frames) {
+    f.loudness = f.rms = f.rmsAverage = 0.2f;
+    f.voiced = true;
+    f.pitchHz = 120.0f;
+    f.broadband = 0.5f;
+  }
+  return t;
+}
+
+audio::FeatureTrack silence(double seconds) {
+  audio::FeatureTrack t;
+  t.settings.fps = kFps;
+  t.frames.resize(static_cast<size_t>(seconds * kFps));
+  for (FeatureFrame& f : t.frames) f.pause = f.phraseBreak = true;
+  return t;
+}
+
+void burst(audio::FeatureTrack& t, double at, bool emphasis = false) {
+  FeatureFrame& f = t.frames[static_cast<size_t>(std::lround(at * kFps))];
+  f.loudness = 0.5f;
+  f.peak = true;
+  f.emphasis = emphasis;
+}
+
+struct Rig {
   jobs::Character c = jobs::importCharacterFromMemory(jobs::mannequinGlb(), "mannequin");
   anim::HumanoidRig rig = anim::resolveHumanoid(c.skeleton, c.isSkinJoint);
-  anim::FaceChannels face = anim::FaceChannels::resolve(c.morphChannels);
 
-  anim::Performance make(const std::vector<float>& rms, uint64_t seed = 7) const {
-    anim::PerformanceSettings s;
-    s.seed = seed;
-    return anim::Performance(c.skeleton, rig, face, c.morphChannels.size(), rms, s);
+  anim::Performance make(const audio::FeatureTrack& t, uint64_t seed = 7, glm::vec3 gaze = {0.0f, 1.62f, 3.0f},
+                         anim::PerformanceParams params = {}) const {
+    anim::PerformanceContext ctx;
+    ctx.fps = kFps;
+    ctx.seed = seed;
+    ctx.gazeTarget = gaze;
+    return anim::Performance(c.skeleton, rig, anim::FaceChannels::resolve(c.morphChannels), c.morphChannels.size(), t, params, ctx);
+  }
+  glm::quat head(const anim::Performance& p, uint32_t frame) const {
+    std::vector<anim::Transform> local(c.skeleton.size());
+    std::vector<float> w(c.morphChannels.size());
+    p.evaluate(frame, local, w);
+    return local[size_t(rig[anim::Bone::Head])].rotation;
   }
 };
 
-// 10 s at 30 fps: 2 s silence, 6 s of syllables, 2 s silence.
-std::vector<float> speechLike() {
-  std::vector<float> rms(300, 0.0f);
-  for (size_t i = 60; i < 240; ++i) rms[i] = (i / 6) % 2 ? 0.2f : 0.06f;
-  return rms;
+std::vector<anim::PerformanceEvent> eventsOf(const anim::Performance& p, const std::string& kind) {
+  std::vector<anim::PerformanceEvent> out;
+  for (const auto& e : p.events())
+    if (e.kind == kind) out.push_back(e);
+  return out;
+}
+
+float degreesBetween(const glm::quat& a, const glm::quat& b) {
+  return glm::degrees(2.0f * std::acos(std::clamp(std::abs(glm::dot(glm::normalize(a), glm::normalize(b))), 0.0f, 1.0f)));
 }
 
 }  // namespace
 
-TEST(Performance, SameSeedSamePoseDifferentSeedDifferentBlinks) {
-  Fixture f;
-  const auto a = f.make(speechLike(), 7), b = f.make(speechLike(), 7), c = f.make(speechLike(), 8);
-  std::vector<anim::Transform> la(f.c.skeleton.size()), lb(la.size());
-  std::vector<float> wa(f.c.morphChannels.size()), wb(wa.size());
-  bool blinksDiffer = false;
-  for (uint32_t i = 0; i < 300; ++i) {
-    a.evaluate(i, la, wa);
-    b.evaluate(i, lb, wb);
-    ASSERT_EQ(wa, wb) << "frame " << i;
-    blinksDiffer = blinksDiffer || a.blinkClosure(i) != c.blinkClosure(i);
+TEST(Performance, OneLoudBurstGivesExactlyOneNodWithTheMethodsTiming) {
+  Rig r;
+  audio::FeatureTrack t = speech(3.0);
+  burst(t, 1.0);
+  const auto p = r.make(t);
+  const auto nods = eventsOf(p, "nod");
+  ASSERT_EQ(nods.size(), 1u);
+  EXPECT_NEAR(nods[0].start, 1.0, 1e-9);
+  EXPECT_NEAR(nods[0].peak - nods[0].start, 0.15, 1e-9);  // 150 ms down
+  EXPECT_NEAR(nods[0].end - nods[0].peak, 0.30, 1e-9);    // 300 ms back
+  EXPECT_GE(nods[0].degrees, 2.0);
+  EXPECT_LE(nods[0].degrees, 5.0);
+  // The curve: zero before, the depth at 150 ms, zero again after 450 ms.
+  EXPECT_EQ(p.nodDegrees()[29], 0.0f);
+  EXPECT_NEAR(p.nodDegrees()[30 + 4], nods[0].degrees * 0.9, nods[0].degrees * 0.15);  // 133 ms: nearly down
+  EXPECT_NEAR(p.nodDegrees()[30 + 5], nods[0].degrees, 0.02 * nods[0].degrees);        // 167 ms: just past the apex
+  EXPECT_EQ(p.nodDegrees()[30 + 14], 0.0f);                                            // 467 ms
+}
+
+TEST(Performance, BurstsInsideTheCooldownGiveOneNod) {
+  Rig r;
+  audio::FeatureTrack t = speech(3.0);
+  burst(t, 1.0);
+  burst(t, 1.3);  // 300 ms later, inside the 500 ms cooldown
+  burst(t, 1.7);  // 700 ms after the first: a second nod
+  const auto nods = eventsOf(r.make(t), "nod");
+  ASSERT_EQ(nods.size(), 2u);
+  EXPECT_GE(nods[1].start - nods[0].start, 0.5);
+}
+
+TEST(Performance, EmphasisTrainGivesSpacedGesturesNeverTheSameTwice) {
+  Rig r;
+  audio::FeatureTrack t = speech(30.0);
+  for (double at = 0.5; at < 29.5; at += 0.4) burst(t, at, true);
+  const auto p = r.make(t, 11);
+  const auto gestures = eventsOf(p, "gesture");
+  ASSERT_GE(gestures.size(), 6u);
+  for (size_t i = 1; i < gestures.size(); ++i) {
+    EXPECT_GE(gestures[i].start - gestures[i - 1].start, 2.0 - 1e-9);
+    EXPECT_NE(gestures[i].name, gestures[i - 1].name);
+    EXPECT_GE(gestures[i].peak - gestures[i].start, 0.1 - 1e-9);  // ease in 100..200 ms
+    EXPECT_LE(gestures[i].peak - gestures[i].start, 0.2 + 1e-9);
+    EXPECT_GE(gestures[i].end - gestures[i].peak, 0.7 - 1e-9);    // hold 300..500 + ease out 400..600
+    EXPECT_LE(gestures[i].end - gestures[i].peak, 1.1 + 1e-9);
   }
-  EXPECT_TRUE(blinksDiffer);
+  // This train is dense (2.5 peaks/s): the cooldown lengthens towards 4 s.
+  EXPECT_GT((gestures.back().start - gestures.front().start) / double(gestures.size() - 1), 3.0);
+  for (size_t w = 0; w + 10 < 30; ++w) {
+    int inWindow = 0;
+    for (const auto& g : gestures) inWindow += g.start >= double(w) && g.start < double(w) + 10.0;
+    EXPECT_LE(inWindow, 5);
+  }
 }
 
-TEST(Performance, MouthClosedInSilenceOpenInSpeech) {
-  Fixture f;
-  const auto p = f.make(speechLike());
-  EXPECT_EQ(p.mouthOpen()[30], 0.0f);
-  EXPECT_EQ(p.mouthOpen()[299], 0.0f);
-  float maxOpen = 0.0f;
-  for (size_t i = 60; i < 240; ++i) maxOpen = std::max(maxOpen, p.mouthOpen()[i]);
-  EXPECT_GT(maxOpen, 0.8f);
-}
-
-TEST(Performance, BreathingStaysWithinTheMethodsRangeAndHalvesInSpeech) {
-  Fixture f;
-  const auto p = f.make(speechLike());
-  std::vector<anim::Transform> local(f.c.skeleton.size());
-  std::vector<float> w(f.c.morphChannels.size());
-  const size_t chest = size_t(f.rig[anim::Bone::Chest]);
+TEST(Performance, SilenceIsBreathingOnlyAtFullAmplitude) {
+  Rig r;
+  const auto p = r.make(silence(8.0));
+  EXPECT_TRUE(eventsOf(p, "nod").empty());
+  EXPECT_TRUE(eventsOf(p, "tilt").empty());
+  EXPECT_TRUE(eventsOf(p, "gesture").empty());
+  for (float a : p.breathAmplitude()) EXPECT_FLOAT_EQ(a, 1.0f);
+  std::vector<anim::Transform> local(r.c.skeleton.size());
+  std::vector<float> w(r.c.morphChannels.size());
   float lo = 2.0f, hi = 0.0f;
-  for (uint32_t i = 0; i < 300; ++i) {
+  const size_t chest = size_t(r.rig[anim::Bone::Chest]);
+  for (uint32_t i = 0; i < p.frameCount(); ++i) {
     p.evaluate(i, local, w);
     lo = std::min(lo, local[chest].scale.y);
     hi = std::max(hi, local[chest].scale.y);
+    EXPECT_EQ(p.mouthOpen()[i], 0.0f);
   }
   EXPECT_GE(lo, 1.0f);
-  EXPECT_LE(hi, 1.02f + 1e-6f);
-  EXPECT_GT(hi, 1.015f);  // full inhale reached in the opening silence (1.5 s into the line)
-  EXPECT_NEAR(p.breathAmplitude()[20], 1.0f, 1e-3f);
-  EXPECT_NEAR(p.breathAmplitude()[200], 0.5f, 0.02f);
+  EXPECT_NEAR(hi, 1.02f, 1e-4f);  // full inhale
+  // The head holds still: only the fixed gaze base, and the sway below it.
+  EXPECT_LT(degreesBetween(r.head(p, 10), r.head(p, 200)), 1e-3f);
+}
+
+TEST(Performance, BreathingHalvesInSpeech) {
+  Rig r;
+  const auto p = r.make(speech(6.0));
+  EXPECT_NEAR(p.breathAmplitude()[150], 0.5f, 0.01f);
+}
+
+TEST(Performance, RisingThenFallingPitchGivesAlternatingTilts) {
+  Rig r;
+  audio::FeatureTrack t = speech(12.0);
+  auto setPitch = [&](double from, double to, float semitones) {
+    for (size_t i = size_t(from * kFps); i < size_t(to * kFps); ++i) t.frames[i].semitones = semitones;
+  };
+  setPitch(1.0, 3.0, 5.0f);    // rise
+  setPitch(3.0, 5.0, -5.0f);   // fall
+  setPitch(5.0, 5.5, 0.0f);
+  setPitch(6.0, 8.0, 5.0f);    // rise again
+  setPitch(8.0, 10.0, -5.0f);  // fall again
+  const auto p = r.make(t);
+  std::vector<anim::PerformanceEvent> tilts;
+  for (const auto& e : eventsOf(p, "tilt"))
+    if (e.name != "neutral") tilts.push_back(e);
+  ASSERT_EQ(tilts.size(), 4u);
+  for (const auto& e : tilts) {
+    EXPECT_GE(std::abs(e.degrees), 2.0);
+    EXPECT_LE(std::abs(e.degrees), 4.0);
+  }
+  EXPECT_LT(tilts[0].degrees * tilts[1].degrees, 0.0);  // a fall tilts the other way
+  EXPECT_LT(tilts[0].degrees * tilts[2].degrees, 0.0);  // the next rise alternates the side
+  // Heavy smoothing: the head drifts, it does not snap; no frame moves the tilt more than 0.4 degrees.
+  for (size_t i = 1; i < p.tiltDegrees().size(); ++i) EXPECT_LT(std::abs(p.tiltDegrees()[i] - p.tiltDegrees()[i - 1]), 0.4f);
+  float peak = 0.0f;
+  for (float d : p.tiltDegrees()) peak = std::max(peak, std::abs(d));
+  EXPECT_LE(peak, 4.0f);
+  EXPECT_GT(peak, 1.5f);
+}
+
+TEST(Performance, PausesReturnTheHeadToNeutralWithinASecond) {
+  Rig r;
+  audio::FeatureTrack t = speech(8.0);
+  for (size_t i = size_t(1.0 * kFps); i < size_t(3.0 * kFps); ++i) t.frames[i].semitones = 6.0f;
+  burst(t, 2.9);
+  for (size_t i = size_t(3.0 * kFps); i < size_t(6.0 * kFps); ++i) t.frames[i].pause = t.frames[i].phraseBreak = true;
+  const auto p = r.make(t);
+  EXPECT_GT(std::abs(p.tiltDegrees()[size_t(2.9 * kFps)]), 1.5f);
+  EXPECT_LT(std::abs(p.tiltDegrees()[size_t(4.0 * kFps)]), 1.0f);
+  EXPECT_EQ(p.nodDegrees()[size_t(4.0 * kFps)], 0.0f);
+}
+
+TEST(Performance, GazeIsTheBaseAndTheNodIsAddedOnTop) {
+  Rig r;
+  audio::FeatureTrack t = speech(3.0);
+  burst(t, 1.0);
+  // A target to the character's left and above: the head's base turns towards it.
+  const auto p = r.make(t, 7, glm::vec3(1.5f, 2.2f, 2.5f));
+  const glm::quat neutral = r.head(p, 10), apex = r.head(p, 35);
+  EXPECT_GT(degreesBetween(neutral, glm::identity<glm::quat>()), 3.0f);  // gaze base
+  // The difference between apex and neutral is the nod alone, about the character's x axis.
+  const glm::quat delta = apex * glm::inverse(neutral);
+  const glm::vec3 axis = glm::normalize(glm::axis(delta));
+  EXPECT_GT(std::abs(axis.x), 0.99f);
+  EXPECT_NEAR(degreesBetween(apex, neutral), p.nodDegrees()[35], 0.05f);
+}
+
+TEST(Performance, SameInputsSamePosesBitForBit) {
+  Rig r;
+  audio::FeatureTrack t = speech(10.0);
+  for (double at = 0.5; at < 9.5; at += 0.7) burst(t, at, true);
+  const auto a = r.make(t, 3), b = r.make(t, 3), c = r.make(t, 4);
+  std::vector<anim::Transform> la(r.c.skeleton.size()), lb(la.size());
+  std::vector<float> wa(r.c.morphChannels.size()), wb(wa.size());
+  bool seedMatters = false;
+  for (uint32_t i = 0; i < a.frameCount(); ++i) {
+    a.evaluate(i, la, wa);
+    b.evaluate(i, lb, wb);
+    ASSERT_EQ(0, std::memcmp(la.data(), lb.data(), la.size() * sizeof(anim::Transform))) << i;
+    ASSERT_EQ(wa, wb);
+    seedMatters = seedMatters || a.blinkClosure(i) != c.blinkClosure(i) || a.gestureWeight(i) != c.gestureWeight(i);
+  }
+  EXPECT_TRUE(seedMatters);
+}
+
+TEST(Performance, ARigWithoutBonesWarnsAndStillPoses) {
+  anim::Skeleton s;
+  s.names = {"root", "mesh"};
+  s.parents = {anim::kNoParent, 0};
+  s.rest.resize(2);
+  audio::FeatureTrack t = speech(2.0);
+  burst(t, 1.0, true);
+  anim::PerformanceContext ctx;
+  const anim::Performance p(s, anim::resolveHumanoid(s), {}, 0, t, {}, ctx);
+  EXPECT_FALSE(p.warnings().empty());
+  std::vector<anim::Transform> local(2);
+  std::vector<float> w;
+  for (uint32_t i = 0; i < p.frameCount(); ++i) p.evaluate(i, local, w);
+  EXPECT_EQ(local[1].rotation, glm::identity<glm::quat>());
 }
 
 TEST(Performance, BlinksAtARestingRate) {
-  Fixture f;
-  const auto p = f.make(std::vector<float>(1800, 0.0f));  // one minute
+  Rig r;
+  const auto p = r.make(silence(60.0));
   int blinks = 0;
-  for (uint32_t i = 1; i < 1800; ++i) blinks += p.blinkClosure(i) > 0.0f && p.blinkClosure(i - 1) == 0.0f;
+  for (uint32_t i = 1; i < p.frameCount(); ++i) blinks += p.blinkClosure(i) > 0.0f && p.blinkClosure(i - 1) == 0.0f;
   EXPECT_GE(blinks, 10);
   EXPECT_LE(blinks, 30);
+}
+
+TEST(Performance, StylesStayInsideTheMethodsRanges) {
+  for (const std::string& name : anim::styleNames()) {
+    const anim::PerformanceParams p = anim::styleParams(name);
+    EXPECT_GE(p.nodMinDegrees, 2.0) << name;
+    EXPECT_LE(p.nodMaxDegrees, 5.0) << name;
+    EXPECT_GE(p.nodCooldownSeconds, 0.4) << name;
+    EXPECT_LE(p.nodCooldownSeconds, 0.6) << name;
+    EXPECT_GE(p.tiltMinDegrees, 2.0) << name;
+    EXPECT_LE(p.tiltMaxDegrees, 4.0) << name;
+    EXPECT_GE(p.swayDegrees, 1.0) << name;
+    EXPECT_LE(p.swayDegrees, 2.0) << name;
+    EXPECT_GE(p.swayPeriodSeconds, 6.0) << name;
+    EXPECT_LE(p.swayPeriodSeconds, 10.0) << name;
+    EXPECT_GE(p.gestureCooldownSeconds[0], 2.0) << name;
+    EXPECT_LE(p.gestureCooldownSeconds[1], 4.0) << name;
+  }
+  EXPECT_THROW(anim::styleParams("frantic"), std::invalid_argument);
 }

@@ -1,0 +1,54 @@
+// Every number of the method, as one documented set of defaults (audio-driven-animation.txt), plus
+// named styles that stay inside the method's ranges. Angles in degrees here because the method
+// speaks degrees; the layers convert once.
+#pragma once
+
+#include <optional>
+#include <string>
+#include <string_view>
+#include <vector>
+
+namespace prosody::anim {
+
+struct PerformanceParams {
+  // Breathing: "a 4 second cycle, 1.5 s inhale, 2.5 s exhale, chest Y scale 1.0 to 1.02, halved
+  // during speech, full in phrase breaks".
+  double breathCycleSeconds = 4.0;
+  double inhaleSeconds = 1.5;
+  double breathScale = 0.02;
+  double speechBreathFactor = 0.5;
+  // Hip sway: "period 6 to 10 s, 1 to 2 degrees".
+  double swayPeriodSeconds = 8.0;
+  double swayDegrees = 1.5;
+  // Nods: "2 to 5 degrees of forward pitch over 150 ms, back over 300 ms, 400 to 600 ms cooldown".
+  double nodMinDegrees = 2.0, nodMaxDegrees = 5.0;
+  double nodAttackSeconds = 0.15, nodReleaseSeconds = 0.30;
+  double nodCooldownSeconds = 0.5;
+  double nodMinStrength = 1.3;  // peak ratio (RMS / moving average) that gives the smallest nod...
+  double nodFullStrength = 2.5; // ...and the ratio that gives the deepest
+  // Tilts: "2 to 4 degrees when pitch rises against the baseline, the other way when it falls,
+  // alternate, heavy smoothing (blend 0.05 to 0.1)".
+  double tiltMinDegrees = 2.0, tiltMaxDegrees = 4.0;
+  double tiltSemitones = 2.0;   // contour this far above/below the baseline counts as a rise/fall
+  double tiltBlend = 0.08;      // per 30 fps frame
+  // Pauses: "RMS below 0.05 for more than 300 ms returns the head to neutral with the same smoothing".
+  double pauseBlend = 0.08;
+  // Gestures: "ease in 100-200 ms, hold 300-500 ms, ease out 400-600 ms, one every 2 to 4 s; longer
+  // for fast dialogue, shorter for slow".
+  double gestureEaseInSeconds[2] = {0.10, 0.20};
+  double gestureHoldSeconds[2] = {0.30, 0.50};
+  double gestureEaseOutSeconds[2] = {0.40, 0.60};
+  double gestureCooldownSeconds[2] = {2.0, 4.0};
+  double gestureScale = 1.0;    // amplitude of the authored poses
+  std::vector<double> gestureWeights = {1.0, 1.0, 1.0, 1.0, 1.0};  // palm raise, lean, point, spread, shrug
+  // Gaze: eyes on the target with small saccades.
+  double saccadeDegrees = 1.5;
+  double saccadeIntervalSeconds[2] = {0.6, 2.2};
+  double headFollowsGaze = 0.25;  // share of the gaze direction the head turns, the rest is the eyes
+};
+
+// "calm", "default", "animated". Throws std::invalid_argument naming the valid styles otherwise.
+PerformanceParams styleParams(std::string_view style);
+const std::vector<std::string>& styleNames();
+
+}  // namespace prosody::anim
