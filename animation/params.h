@@ -26,6 +26,9 @@ struct PerformanceParams {
   double nodCooldownSeconds = 0.5;
   double nodMinStrength = 1.3;  // peak ratio (RMS / moving average) that gives the smallest nod...
   double nodFullStrength = 2.5; // ...and the ratio that gives the deepest
+  // "Once per stressed word or phrase rather than on every syllable": a peak nods only if it is
+  // also loud for this line, at least this share of the 90th percentile of speech loudness.
+  double nodStressLoudness = 0.9;
   // Tilts: "2 to 4 degrees when pitch rises against the baseline, the other way when it falls,
   // alternate, heavy smoothing (blend 0.05 to 0.1)".
   double tiltMinDegrees = 2.0, tiltMaxDegrees = 4.0;

@@ -120,11 +120,15 @@ Performance::Performance(const Skeleton& skeleton, const HumanoidRig& rig, FaceC
 
 void Performance::planNods(const audio::FeatureTrack& f) {
   const double fps = context_.fps, p = params_.nodCooldownSeconds;
+  std::vector<float> speech;
+  for (const audio::FeatureFrame& fr : f.frames)
+    if (!fr.pause) speech.push_back(fr.loudness);
+  const double stressed = params_.nodStressLoudness * audio::quantile(speech, 0.9);
   double last = -1e9;
   for (size_t i = 0; i < f.frames.size(); ++i) {
     const audio::FeatureFrame& fr = f.frames[i];
     const double t = double(i) / fps;
-    if (!fr.peak || fr.pause || t - last < p) continue;
+    if (!fr.peak || fr.pause || t - last < p || fr.loudness < stressed) continue;
     last = t;
     // Deeper for stronger peaks: the ratio of loudness to its moving average.
     const double ratio = fr.rmsAverage > 0.0f ? fr.loudness / fr.rmsAverage : params_.nodFullStrength;
@@ -184,12 +188,17 @@ void Performance::planGestures(const audio::FeatureTrack& f, uint64_t seed) {
   // cooldown towards its maximum, slow speech shortens it towards its minimum.
   std::vector<int> peakPrefix(f.frames.size() + 1, 0);
   for (size_t i = 0; i < f.frames.size(); ++i) peakPrefix[i + 1] = peakPrefix[i] + (f.frames[i].peak && !f.frames[i - (i > 0)].peak);
-  double nextAllowed = 0.0;
+  // The cooldown runs in speech time: "one gesture every 2 to 4 seconds" of talking, so a pause does
+  // not use it up and the next phrase does not open with a gesture by default.
+  // The first gesture waits for the speaker to get going (a second of speech), as people rarely
+  // gesture on their first syllable.
+  double speechClock = 0.0, nextAllowed = 1.0;
   int previous = -1;
   for (size_t i = 0; i < f.frames.size(); ++i) {
     const audio::FeatureFrame& fr = f.frames[i];
     const double t = double(i) / fps;
-    if (!fr.emphasis || fr.pause || t < nextAllowed) continue;
+    if (!fr.pause) speechClock += 1.0 / fps;
+    if (!fr.emphasis || fr.pause || speechClock < nextAllowed) continue;
     double total = 0.0;
     for (size_t g = 0; g < pool.size(); ++g)
       if (int(g) != previous) total += g < params_.gestureWeights.size() ? std::max(0.0, params_.gestureWeights[g]) : 1.0;
@@ -215,7 +224,7 @@ void Performance::planGestures(const audio::FeatureTrack& f, uint64_t seed) {
     const double rate = double(peakPrefix[hi] - peakPrefix[lo]) / (double(hi - lo) / fps);  // peaks per second
     const double density = std::clamp((rate - 1.0) / 2.0, 0.0, 1.0);                      // 1/s slow .. 3/s fast
     const double cooldown = params_.gestureCooldownSeconds[0] + density * (params_.gestureCooldownSeconds[1] - params_.gestureCooldownSeconds[0]);
-    nextAllowed = t + std::max(cooldown, a.easeIn + a.hold + a.easeOut);
+    nextAllowed = speechClock + std::max(cooldown, a.easeIn + a.hold + a.easeOut);
   }
 }
 
@@ -252,6 +261,19 @@ float Performance::gestureWeight(uint32_t frame) const {
     return static_cast<float>(1.0 - smoothstep((dt - g.easeIn - g.hold) / g.easeOut));
   }
   return 0.0f;
+}
+
+float Performance::headOffsetDegrees(uint32_t frame) const {
+  const uint32_t i = std::min(frame, frameCount() - 1);
+  glm::quat q = characterRotation({nodDegrees_[i], 0.0f, tiltDegrees_[i]});
+  const float g = gestureWeight(frame) * static_cast<float>(params_.gestureScale);
+  const double t = frame / context_.fps;
+  for (const ActiveGesture& a : gestures_) {
+    if (t < a.start || t > a.start + a.easeIn + a.hold + a.easeOut) continue;
+    for (const GestureKey& key : gesturePool()[a.pool].keys)
+      if (key.bone == Bone::Head) q = characterRotation(key.degrees * g) * q;
+  }
+  return glm::degrees(2.0f * std::acos(std::clamp(std::abs(q.w), 0.0f, 1.0f)));
 }
 
 // Adds a rotation given in character space about the joint's own pivot: conjugating by the parent's

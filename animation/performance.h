@@ -63,6 +63,8 @@ class Performance {
   std::span<const float> tiltDegrees() const { return tiltDegrees_; }
   float blinkClosure(uint32_t frame) const;
   float gestureWeight(uint32_t frame) const;  // 0..1 envelope of the active gesture
+  // How far nod, tilt and gesture turn the head from its gaze-neutral pose (degrees).
+  float headOffsetDegrees(uint32_t frame) const;
 
  private:
   struct ActiveGesture {

@@ -16,6 +16,9 @@ add_library(prosody_jobs STATIC
   commands.cpp
   bench.cpp
   analyze.cpp
+  params_json.cpp
+  bake.cpp
+  motion_report.cpp
   timeline_plot.cpp)
 target_include_directories(prosody_jobs PUBLIC ${PROJECT_SOURCE_DIR})
 target_link_libraries(prosody_jobs

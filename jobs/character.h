@@ -37,6 +37,7 @@ struct Character {
   std::string source;  // file name, for messages
   anim::Skeleton skeleton;
   std::vector<uint8_t> isSkinJoint;  // per skeleton joint: 1 if some skin deforms with it
+  std::vector<int32_t> jointNode;    // per skeleton joint: its node index in the glTF file
   std::vector<anim::SkinBinding> skins;
   std::vector<Primitive> primitives;
   std::vector<render::TextureData> textures;

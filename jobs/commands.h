@@ -2,6 +2,7 @@
 #pragma once
 
 #include <string>
+#include <vector>
 
 #include "jobs/render_line.h"
 
@@ -28,6 +29,9 @@ struct BenchOptions {
   bool featuresOnly = false;  // time the audio analysis alone
 };
 int runBench(const BenchOptions& options);
+
+// The method's measured targets on the given clips, as a Markdown table (stdout, and `out` if set).
+int runMotionReport(const std::vector<std::string>& audioFiles, const std::string& out, const std::string& style);
 
 // Writes mono 16-bit PCM WAV atomically (for the demo line and the benchmark's synthetic line).
 void writeWav(const std::string& path, const std::vector<float>& samples, int sampleRate);

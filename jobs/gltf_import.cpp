@@ -130,6 +130,7 @@ class Importer {
     }
     if (order.size() != n) badData(file_, "/nodes: the node hierarchy has a cycle");
     for (size_t j = 0; j < order.size(); ++j) nodeToJoint_[size_t(order[j])] = static_cast<int32_t>(j);
+    c.jointNode.assign(order.begin(), order.end());
     for (int node : order) {
       const tinygltf::Node& nd = m_.nodes[size_t(node)];
       c.skeleton.names.push_back(nd.name.empty() ? "node" + std::to_string(node) : nd.name);

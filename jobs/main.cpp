@@ -12,14 +12,24 @@ extern "C" {
 #include "jobs/analyze.h"
 #include "jobs/commands.h"
 #include "jobs/error.h"
+#include "jobs/params_json.h"
 #include "renderer/renderer.h"
 
 using namespace prosody::jobs;
 
 namespace {
 
-void addRenderOptions(CLI::App* cmd, RenderRequest& req, std::string& camera, std::string& character, std::string& analysis) {
-  cmd->add_option("--analysis", analysis, "audio features: robust, or faithful (Web Audio AnalyserNode)")->capture_default_str();
+struct LineOptions {
+  std::string camera = "medium", character, analysis = "robust", params;
+};
+
+void addRenderOptions(CLI::App* cmd, RenderRequest& req, LineOptions& line) {
+  std::string& camera = line.camera;
+  std::string& character = line.character;
+  cmd->add_option("--analysis", line.analysis, "audio features: robust, or faithful (Web Audio AnalyserNode)")->capture_default_str();
+  cmd->add_option("--style", req.style, "performance style: calm, default or animated")->capture_default_str();
+  cmd->add_option("--params", line.params, "JSON file of performance parameter overrides (README, \"Performance parameters\")");
+  cmd->add_option("--events", req.events, "write every nod, tilt, gesture, pause and phrase break to this JSON file");
   cmd->add_option("--character", character, "glTF/GLB/VRM character (default: the built-in mannequin)");
   cmd->add_option("--width", req.width, "image width in pixels")->capture_default_str();
   cmd->add_option("--height", req.height, "image height in pixels")->capture_default_str();
@@ -30,6 +40,13 @@ void addRenderOptions(CLI::App* cmd, RenderRequest& req, std::string& camera, st
   cmd->add_option("--samples", req.samples, "MSAA samples, 1 or 4")->capture_default_str();
   cmd->add_option("--x264-preset", req.x264Preset, "x264 speed preset for MP4 output")->capture_default_str();
   cmd->add_flag("--validation", req.validation, "enable the Vulkan validation layer");
+}
+
+void applyLineOptions(RenderRequest& req, const LineOptions& line) {
+  req.camera = parseCamera(line.camera);
+  req.analysis = parseAnalysisMode(line.analysis);
+  req.params = loadParams(req.style, line.params);
+  if (!line.character.empty()) req.character = line.character;
 }
 
 }  // namespace
@@ -51,11 +68,12 @@ int main(int argc, char** argv) {
   app.add_flag("-q,--quiet", style.quiet, "no progress output");
 
   RenderRequest render;
-  std::string renderCamera = "medium", renderCharacter, renderAudio, renderAnalysis = "robust";
+  std::string renderAudio;
+  LineOptions renderLineOptions;
   CLI::App* renderCmd = app.add_subcommand("render", "render one dialogue line to an MP4 or an EXR/PNG sequence");
   renderCmd->add_option("--audio", renderAudio, "the line's audio (any format ffmpeg reads)")->required();
-  renderCmd->add_option("--out", render.out, "out.mp4, frames/%05d.exr, frames/%05d.png or a folder (EXR)")->required();
-  addRenderOptions(renderCmd, render, renderCamera, renderCharacter, renderAnalysis);
+  renderCmd->add_option("--out", render.out, "out.mp4, frames/%05d.exr, frames/%05d.png, a folder (EXR), or line.glb (baked animation)")->required();
+  addRenderOptions(renderCmd, render, renderLineOptions);
 
   std::string characterOut;
   CLI::App* characterCmd = app.add_subcommand("character", "write the built-in mannequin as a GLB");
@@ -69,13 +87,13 @@ int main(int argc, char** argv) {
 
   RenderRequest demo;
   demo.out = "prosody-demo.mp4";
-  std::string demoCamera = "medium", demoCharacter, demoAnalysis = "robust";
+  LineOptions demoLineOptions;
   std::string demoText =
       "Hello. I am the Prosody mannequin. Give me any line of dialogue, and I will perform it for you, in sync.";
   CLI::App* demoCmd = app.add_subcommand("demo", "speak a line with espeak-ng and render it with the built-in character");
   demoCmd->add_option("--out", demo.out, "output path")->capture_default_str();
   demoCmd->add_option("--text", demoText, "what to say");
-  addRenderOptions(demoCmd, demo, demoCamera, demoCharacter, demoAnalysis);
+  addRenderOptions(demoCmd, demo, demoLineOptions);
 
   AnalyzeOptions analyze;
   std::string analyzeMode = "robust";
@@ -85,6 +103,13 @@ int main(int argc, char** argv) {
   analyzeCmd->add_option("--plot", analyze.plot, "timeline.png: waveform, RMS, peaks, pitch, bands, pauses");
   analyzeCmd->add_option("--mode", analyzeMode, "faithful (Web Audio AnalyserNode) or robust")->capture_default_str();
   analyzeCmd->add_option("--fps", analyze.fps, "frames per second of the table")->capture_default_str();
+
+  std::vector<std::string> reportAudio;
+  std::string reportOut, reportStyle = "default";
+  CLI::App* reportCmd = app.add_subcommand("motion-report", "measure the performance against the method's targets on speech clips");
+  reportCmd->add_option("audio", reportAudio, "speech clips")->required();
+  reportCmd->add_option("--out", reportOut, "also write the table to this Markdown file");
+  reportCmd->add_option("--style", reportStyle, "performance style")->capture_default_str();
 
   BenchOptions bench;
   CLI::App* benchCmd = app.add_subcommand("bench", "measure render, encode and end-to-end speed on this machine");
@@ -114,21 +139,18 @@ int main(int argc, char** argv) {
   try {
     if (*renderCmd) {
       render.audio = renderAudio;
-      render.camera = parseCamera(renderCamera);
-      render.analysis = parseAnalysisMode(renderAnalysis);
-      if (!renderCharacter.empty()) render.character = renderCharacter;
+      applyLineOptions(render, renderLineOptions);
       return runRender(render, style);
     }
     if (*characterCmd) return runCharacter(characterOut);
     if (*inspectCmd) return runInspect(inspectPath);
     if (*devicesCmd) return runDevices();
     if (*demoCmd) {
-      demo.camera = parseCamera(demoCamera);
-      demo.analysis = parseAnalysisMode(demoAnalysis);
-      if (!demoCharacter.empty()) demo.character = demoCharacter;
+      applyLineOptions(demo, demoLineOptions);
       return runDemo(demo, demoText, style);
     }
     if (*benchCmd) return runBench(bench);
+    if (*reportCmd) return runMotionReport(reportAudio, reportOut, reportStyle);
     if (*analyzeCmd) {
       analyze.mode = parseAnalysisMode(analyzeMode);
       return runAnalyze(analyze);

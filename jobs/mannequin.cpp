@@ -142,7 +142,12 @@ class GltfWriter {
                                         TINYGLTF_COMPONENT_TYPE_FLOAT, TINYGLTF_TARGET_ARRAY_BUFFER, true);
     p.attributes["NORMAL"] = accessor(m.normals.data(), m.normals.size(), TINYGLTF_TYPE_VEC3, TINYGLTF_COMPONENT_TYPE_FLOAT,
                                       TINYGLTF_TARGET_ARRAY_BUFFER);
-    p.attributes["JOINTS_0"] = accessor(m.joints.data(), m.joints.size(), TINYGLTF_TYPE_VEC4,
+    // Unused influence slots point at joint 0, as the glTF validator asks (ACCESSOR_JOINTS_USED_ZERO_WEIGHT).
+    std::vector<glm::u16vec4> joints = m.joints;
+    for (size_t i = 0; i < joints.size(); ++i)
+      for (int k = 0; k < 4; ++k)
+        if (m.weights[i][k] == 0.0f) joints[i][k] = 0;
+    p.attributes["JOINTS_0"] = accessor(joints.data(), joints.size(), TINYGLTF_TYPE_VEC4,
                                         TINYGLTF_COMPONENT_TYPE_UNSIGNED_SHORT, TINYGLTF_TARGET_ARRAY_BUFFER);
     p.attributes["WEIGHTS_0"] = accessor(m.weights.data(), m.weights.size(), TINYGLTF_TYPE_VEC4,
                                          TINYGLTF_COMPONENT_TYPE_FLOAT, TINYGLTF_TARGET_ARRAY_BUFFER);

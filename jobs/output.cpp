@@ -60,6 +60,7 @@ OutputTarget parseOutput(const std::string& out) {
     if (out.find('%') != std::string::npos) throw Error(Exit::Usage, "--out " + out + ": a video path cannot hold a frame pattern");
     return {OutputKind::Mp4, p};
   }
+  if (ext == ".glb") return {OutputKind::Glb, p};
   if (ext == ".exr" || ext == ".png") {
     // Exactly one frame-number field in the file name: %d or %0Nd.
     static const std::regex field(R"(%0?[0-9]*d)");
@@ -70,7 +71,7 @@ OutputTarget parseOutput(const std::string& out) {
       throw Error(Exit::Usage, "--out " + out + ": a sequence needs one frame-number field in the file name, e.g. frames/%05d" + ext);
     return {ext == ".exr" ? OutputKind::Exr : OutputKind::Png, p};
   }
-  throw Error(Exit::Usage, "--out " + out + ": unknown output kind; use .mp4, a frames/%05d.exr or frames/%05d.png pattern, or a folder");
+  throw Error(Exit::Usage, "--out " + out + ": unknown output kind; use .mp4, .glb, a frames/%05d.exr or frames/%05d.png pattern, or a folder");
 }
 
 }  // namespace prosody::jobs

@@ -12,14 +12,14 @@
 
 namespace prosody::jobs {
 
-enum class OutputKind { Mp4, Exr, Png };
+enum class OutputKind { Mp4, Exr, Png, Glb };
 
 struct OutputTarget {
   OutputKind kind = OutputKind::Mp4;
   std::filesystem::path path;  // the .mp4 file, or the printf-style frame pattern (frames/%05d.exr)
 };
 
-// From the --out argument: "x.mp4" is a video; "dir/%05d.exr", "dir/%04d.png" are sequences; an
+// From the --out argument: "x.mp4" is a video; "x.glb" the character with the performance baked in; "dir/%05d.exr", "dir/%04d.png" are sequences; an
 // existing or slash-terminated folder means "<folder>/%05d.exr". Throws Error(Usage) otherwise.
 OutputTarget parseOutput(const std::string& out);
 

@@ -5,6 +5,7 @@
 
 #include "animation/rig.h"
 #include "jobs/audio_decode.h"
+#include "jobs/bake.h"
 #include "jobs/error.h"
 #include "jobs/mannequin.h"
 
@@ -71,6 +72,18 @@ RenderResult renderLine(const RenderRequest& req) {
   const LinePlan plan = planLine(character, audio, planOptions);
   const audio::FrameClock& clock = plan.clock;
   const anim::Performance& performance = *plan.performance;
+  const BakeInfo bake{req.audio.filename().string(), req.fps, clock.frameCount, req.style};
+  if (target.kind == OutputKind::Glb) {
+    writeAnimatedGlb(target.path, req.character, character, performance, bake);
+    if (!req.events.empty()) writeEvents(req.events, performance, req.params, bake);
+    RenderResult glb;
+    glb.frames = clock.frameCount;
+    glb.audioSeconds = audio.seconds();
+    glb.device = "none (baked animation)";
+    glb.output = target;
+    glb.wallSeconds = since(start);
+    return glb;
+  }
 
   render::RendererOptions options;
   options.width = req.width;
@@ -122,6 +135,7 @@ RenderResult renderLine(const RenderRequest& req) {
   const Clock::time_point t2 = Clock::now();
   sink->finish();
   result.writeSeconds += since(t2);
+  if (!req.events.empty()) writeEvents(req.events, performance, req.params, bake);
   result.validationMessages = renderer->validationMessages();
   result.wallSeconds = since(start);
   return result;

@@ -25,6 +25,7 @@ struct RenderRequest {
   uint64_t seed = 1;
   audio::AnalysisMode analysis = audio::AnalysisMode::Robust;
   anim::PerformanceParams params;  // a style's defaults with any overrides applied
+  std::string style = "default";   // the style `params` started from, for the record
   std::string events;              // where to write the event log (JSON), or empty
   std::string device;       // renderer device override
   bool validation = false;  // Vulkan validation layer (the test suite turns it on)

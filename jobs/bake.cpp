@@ -1,0 +1,161 @@
+#include "jobs/bake.h"
+
+#include <map>
+#include <sstream>
+
+#include <nlohmann/json.hpp>
+#include <tiny_gltf.h>
+
+#include "jobs/error.h"
+#include "jobs/mannequin.h"
+#include "jobs/output.h"
+#include "jobs/params_json.h"
+
+namespace prosody::jobs {
+namespace {
+
+int appendAccessor(tinygltf::Model& m, const std::vector<float>& data, int type, bool minMax) {
+  if (m.buffers.empty()) m.buffers.emplace_back();
+  std::vector<unsigned char>& buf = m.buffers[0].data;
+  while (buf.size() % 4) buf.push_back(0);
+  tinygltf::BufferView view;
+  view.buffer = 0;
+  view.byteOffset = buf.size();
+  view.byteLength = data.size() * sizeof(float);
+  const auto* bytes = reinterpret_cast<const unsigned char*>(data.data());
+  buf.insert(buf.end(), bytes, bytes + view.byteLength);
+  m.bufferViews.push_back(view);
+  tinygltf::Accessor a;
+  a.bufferView = static_cast<int>(m.bufferViews.size() - 1);
+  a.componentType = TINYGLTF_COMPONENT_TYPE_FLOAT;
+  a.type = type;
+  const size_t comps = size_t(tinygltf::GetNumComponentsInType(static_cast<uint32_t>(type)));
+  a.count = data.size() / comps;
+  if (minMax) {  // glTF requires bounds on animation inputs
+    a.minValues = {data.front()};
+    a.maxValues = {data.back()};
+  }
+  m.accessors.push_back(a);
+  return static_cast<int>(m.accessors.size() - 1);
+}
+
+}  // namespace
+
+void writeEvents(const std::filesystem::path& path, const anim::Performance& p, const anim::PerformanceParams& params,
+                 const BakeInfo& info) {
+  nlohmann::ordered_json doc;
+  doc["audio"] = info.audio;
+  doc["fps"] = info.fps;
+  doc["frames"] = info.frames;
+  doc["style"] = info.style;
+  std::map<std::string, int> counts;
+  nlohmann::ordered_json events = nlohmann::ordered_json::array();
+  for (const anim::PerformanceEvent& e : p.events()) {
+    ++counts[e.kind];
+    nlohmann::ordered_json j;
+    j["kind"] = e.kind;
+    if (!e.name.empty()) j["name"] = e.name;
+    j["start"] = e.start;
+    j["peak"] = e.peak;
+    j["end"] = e.end;
+    if (e.kind == "nod" || e.kind == "tilt") j["degrees"] = e.degrees;
+    j["trigger"] = {{"loudness", e.loudness}, {"movingAverage", e.average}, {"broadband", e.broadband}, {"semitones", e.semitones}};
+    events.push_back(std::move(j));
+  }
+  doc["counts"] = counts;
+  doc["warnings"] = p.warnings();
+  doc["params"] = paramsToJson(params);
+  doc["events"] = std::move(events);
+  const std::string text = doc.dump(1) + "\n";
+  writeFileAtomically(path, text.data(), text.size());
+}
+
+void writeAnimatedGlb(const std::filesystem::path& path, const std::optional<std::filesystem::path>& source,
+                      const Character& c, const anim::Performance& p, const BakeInfo& info) {
+  tinygltf::TinyGLTF loader;
+  tinygltf::Model model;
+  std::string err, warn;
+  bool ok;
+  if (!source) {
+    const std::vector<uint8_t> glb = mannequinGlb();
+    ok = loader.LoadBinaryFromMemory(&model, &err, &warn, glb.data(), static_cast<unsigned>(glb.size()));
+  } else if (source->extension() == ".gltf") {
+    ok = loader.LoadASCIIFromFile(&model, &err, &warn, source->string());
+  } else {
+    ok = loader.LoadBinaryFromFile(&model, &err, &warn, source->string());
+  }
+  if (!ok) throw Error(Exit::DataErr, (source ? source->string() : std::string("mannequin")) + ": " + err);
+
+  // Bake every frame's pose.
+  const uint32_t frames = info.frames;
+  std::vector<anim::Transform> local(c.skeleton.size());
+  std::vector<float> weights(c.morphChannels.size());
+  std::vector<std::vector<anim::Transform>> poses(frames);
+  std::vector<std::vector<float>> channelWeights(frames);
+  for (uint32_t f = 0; f < frames; ++f) {
+    p.evaluate(f, local, weights);
+    poses[f] = local;
+    channelWeights[f] = weights;
+  }
+  std::vector<float> times(frames);
+  for (uint32_t f = 0; f < frames; ++f) times[f] = static_cast<float>(double(f) / info.fps);
+
+  tinygltf::Animation anim;
+  anim.name = "prosody";
+  const int input = appendAccessor(model, times, TINYGLTF_TYPE_SCALAR, true);
+  auto addChannel = [&](int node, const char* pathName, const std::vector<float>& values, int type) {
+    tinygltf::AnimationSampler sampler;
+    sampler.input = input;
+    sampler.output = appendAccessor(model, values, type, false);
+    sampler.interpolation = "LINEAR";
+    anim.samplers.push_back(sampler);
+    tinygltf::AnimationChannel channel;
+    channel.sampler = static_cast<int>(anim.samplers.size() - 1);
+    channel.target_node = node;
+    channel.target_path = pathName;
+    anim.channels.push_back(channel);
+  };
+  for (size_t j = 0; j < c.skeleton.size(); ++j) {
+    const anim::Transform& rest = c.skeleton.rest[j];
+    bool rotates = false, scales = false;
+    for (const auto& pose : poses) {
+      rotates = rotates || pose[j].rotation != rest.rotation;
+      scales = scales || pose[j].scale != rest.scale;
+    }
+    if (rotates) {
+      std::vector<float> q;
+      for (const auto& pose : poses) q.insert(q.end(), {pose[j].rotation.x, pose[j].rotation.y, pose[j].rotation.z, pose[j].rotation.w});
+      addChannel(c.jointNode[j], "rotation", q, TINYGLTF_TYPE_VEC4);
+    }
+    if (scales) {
+      std::vector<float> s;
+      for (const auto& pose : poses) s.insert(s.end(), {pose[j].scale.x, pose[j].scale.y, pose[j].scale.z});
+      addChannel(c.jointNode[j], "scale", s, TINYGLTF_TYPE_VEC3);
+    }
+  }
+  // Morph weights: one curve per mesh node, its targets in the mesh's order.
+  std::map<int, const Primitive*> meshNodes;
+  for (const Primitive& prim : c.primitives)
+    if (prim.morphCount > 0 && prim.node >= 0) meshNodes.emplace(c.jointNode[size_t(prim.node)], &prim);
+  for (const auto& [node, prim] : meshNodes) {
+    std::vector<float> w;
+    bool moves = false;
+    for (uint32_t f = 0; f < frames; ++f)
+      for (uint32_t t = 0; t < prim->morphCount; ++t) {
+        const float v = channelWeights[f][size_t(prim->morphChannels[t])];
+        moves = moves || v != 0.0f;
+        w.push_back(v);
+      }
+    if (moves) addChannel(node, "weights", w, TINYGLTF_TYPE_SCALAR);
+  }
+  model.animations = {anim};
+  model.asset.generator = "Prosody (performance baked from " + info.audio + ")";
+
+  std::ostringstream out;
+  if (!loader.WriteGltfSceneToStream(&model, out, false, true))
+    throw Error(Exit::Software, path.string() + ": tinygltf could not write the GLB");
+  const std::string bytes = out.str();
+  writeFileAtomically(path, bytes.data(), bytes.size());
+}
+
+}  // namespace prosody::jobs

@@ -1,0 +1,31 @@
+// Writes what a line's performance did: the event log (JSON) and the character with the performance
+// baked in as a glTF animation (GLB) for Blender, Maya or Unreal.
+#pragma once
+
+#include <filesystem>
+#include <optional>
+#include <string>
+
+#include "animation/performance.h"
+#include "jobs/character.h"
+
+namespace prosody::jobs {
+
+struct BakeInfo {
+  std::string audio;  // the line's audio file, for the record
+  double fps = 30.0;
+  uint32_t frames = 0;
+  std::string style;
+};
+
+void writeEvents(const std::filesystem::path& path, const anim::Performance& performance, const anim::PerformanceParams& params,
+                 const BakeInfo& info);
+
+// The source file (or the built-in mannequin when `source` is empty) with one animation, "prosody":
+// rotation and scale curves for every joint the performance moves and morph-weight curves for every
+// mesh with targets, sampled at the video rate with LINEAR interpolation. Any animations the file
+// had are replaced. Written atomically.
+void writeAnimatedGlb(const std::filesystem::path& path, const std::optional<std::filesystem::path>& source,
+                      const Character& character, const anim::Performance& performance, const BakeInfo& info);
+
+}  // namespace prosody::jobs

@@ -1,0 +1,145 @@
+// `prosody motion-report`: the method's measured targets for the performance on real speech, one
+// row per clip, as a Markdown table. Pure computation (no rendering), so it runs in seconds.
+#include <cmath>
+#include <complex>
+#include <cstdio>
+#include <numbers>
+#include <sstream>
+
+#include "animation/rig.h"
+#include "jobs/commands.h"
+#include "jobs/error.h"
+#include "jobs/output.h"
+#include "jobs/render_line.h"
+
+namespace prosody::jobs {
+namespace {
+
+struct ClipReport {
+  std::string name;
+  double seconds = 0.0, speechSeconds = 0.0;
+  int gestures = 0, maxGesturesIn10s = 0, nods = 0, peakOnsets = 0, pauses = 0, pausesNeutral = 0;
+  double minNodGap = 0.0, worstPauseDegrees = 0.0, highPowerShare = 0.0, fastFrameShare = 0.0;
+};
+
+// Head orientation per frame in model space, from the full pose (all layers).
+std::vector<glm::quat> headTrack(const Character& c, const anim::Performance& p) {
+  const anim::HumanoidRig rig = anim::resolveHumanoid(c.skeleton, c.isSkinJoint);
+  std::vector<glm::quat> out;
+  if (!rig.has(anim::Bone::Head)) return out;
+  std::vector<anim::Transform> local(c.skeleton.size());
+  std::vector<float> w(c.morphChannels.size());
+  std::vector<glm::mat4> model(c.skeleton.size());
+  for (uint32_t f = 0; f < p.frameCount(); ++f) {
+    p.evaluate(f, local, w);
+    anim::localToModel(c.skeleton, local, model);
+    out.push_back(glm::normalize(glm::quat_cast(glm::mat3(model[size_t(rig[anim::Bone::Head])]))));
+  }
+  return out;
+}
+
+ClipReport measure(const std::string& audioPath, const Character& character, double fps, const std::string& style) {
+  const DecodedAudio audio = decodeAudio(audioPath);
+  PlanOptions o;
+  o.fps = fps;
+  o.params = anim::styleParams(style);
+  o.gazeTarget = glm::vec3(glm::inverse(frameCamera(character, CameraPreset::Medium, 16.0f / 9.0f).view)[3]);
+  const LinePlan plan = planLine(character, audio, o);
+  const anim::Performance& p = *plan.performance;
+  const auto& frames = plan.features.frames;
+
+  ClipReport r;
+  r.name = std::filesystem::path(audioPath).filename().string();
+  r.seconds = audio.seconds();
+  for (size_t i = 0; i < frames.size(); ++i) {
+    r.speechSeconds += frames[i].pause ? 0.0 : 1.0 / fps;
+    r.peakOnsets += frames[i].peak && (i == 0 || !frames[i - 1].peak);
+  }
+  std::vector<double> gestureTimes, nodTimes;
+  for (const anim::PerformanceEvent& e : p.events()) {
+    if (e.kind == "gesture") gestureTimes.push_back(e.start);
+    if (e.kind == "nod") nodTimes.push_back(e.start);
+    if (e.kind == "pause" && e.end - e.start > 0.3 + 1e-9) {
+      // Within 1 s of the start of a pause the head must be within 1 degree of gaze-neutral.
+      ++r.pauses;
+      const auto at = static_cast<uint32_t>(std::lround(std::min(e.start + 1.0, e.end) * fps));
+      const double off = p.headOffsetDegrees(std::min(at, p.frameCount() - 1));
+      r.worstPauseDegrees = std::max(r.worstPauseDegrees, off);
+      r.pausesNeutral += off <= 1.0;
+    }
+  }
+  r.gestures = int(gestureTimes.size());
+  r.nods = int(nodTimes.size());
+  for (double start : gestureTimes) {
+    int n = 0;
+    for (double t : gestureTimes) n += t >= start && t < start + 10.0;
+    r.maxGesturesIn10s = std::max(r.maxGesturesIn10s, n);
+  }
+  r.minNodGap = nodTimes.size() > 1 ? 1e9 : 0.0;
+  for (size_t i = 1; i < nodTimes.size(); ++i) r.minNodGap = std::min(r.minNodGap, nodTimes[i] - nodTimes[i - 1]);
+
+  // Head angular velocity (deg/s) per frame, its share of power above 3 Hz, and how often it
+  // exceeds 10 deg/s.
+  const std::vector<glm::quat> head = headTrack(character, p);
+  std::vector<glm::vec3> omega;
+  for (size_t i = 1; i < head.size(); ++i) {
+    glm::quat d = head[i] * glm::inverse(head[i - 1]);
+    if (d.w < 0.0f) d = -d;
+    const float angle = 2.0f * std::acos(std::clamp(d.w, -1.0f, 1.0f));
+    const glm::vec3 axis = angle > 1e-7f ? glm::normalize(glm::vec3(d.x, d.y, d.z)) : glm::vec3(0.0f);
+    omega.push_back(axis * glm::degrees(angle) * float(fps));
+  }
+  if (!omega.empty()) {
+    size_t fast = 0;
+    for (const glm::vec3& w : omega) fast += glm::length(w) > 10.0f;
+    r.fastFrameShare = double(fast) / double(omega.size());
+    double high = 0.0, total = 0.0;
+    const size_t n = omega.size();
+    for (size_t k = 1; k <= n / 2; ++k) {
+      const double hz = double(k) * fps / double(n);
+      double power = 0.0;
+      for (int axis = 0; axis < 3; ++axis) {
+        std::complex<double> x = 0.0;
+        for (size_t i = 0; i < n; ++i) x += double(omega[i][axis]) * std::polar(1.0, -2.0 * std::numbers::pi * double(k) * double(i) / double(n));
+        power += std::norm(x);
+      }
+      total += power;
+      if (hz > 3.0) high += power;
+    }
+    r.highPowerShare = total > 0.0 ? high / total : 0.0;
+  }
+  return r;
+}
+
+}  // namespace
+
+int runMotionReport(const std::vector<std::string>& audioFiles, const std::string& out, const std::string& style) {
+  if (audioFiles.empty()) throw Error(Exit::Usage, "motion-report: give one or more audio files");
+  const Character character = loadCharacter(std::nullopt);
+  std::ostringstream md;
+  md << "| clip | length (s) | speech (s) | gestures | per 10 s of speech | most in any 10 s | nods | closest nods (s) | "
+        "nods per peak | pauses > 300 ms neutral within 1 s | head power above 3 Hz | frames head > 10 deg/s |\n"
+        "|---|---|---|---|---|---|---|---|---|---|---|---|\n";
+  double totalGestures = 0.0, totalSpeech = 0.0;
+  for (const std::string& file : audioFiles) {
+    const ClipReport r = measure(file, character, 30.0, style);
+    char row[512];
+    std::snprintf(row, sizeof(row), "| %s | %.1f | %.1f | %d | %.2f | %d | %d | %.2f | %.2f | %d/%d (worst %.2f deg) | %.1f%% | %.1f%% |\n",
+                  r.name.c_str(), r.seconds, r.speechSeconds, r.gestures, r.speechSeconds > 0 ? 10.0 * r.gestures / r.speechSeconds : 0.0,
+                  r.maxGesturesIn10s, r.nods, r.minNodGap, r.peakOnsets ? double(r.nods) / r.peakOnsets : 0.0, r.pausesNeutral,
+                  r.pauses, r.worstPauseDegrees, 100.0 * r.highPowerShare, 100.0 * r.fastFrameShare);
+    md << row;
+    totalGestures += r.gestures;
+    totalSpeech += r.speechSeconds;
+  }
+  char total[160];
+  std::snprintf(total, sizeof(total), "\nAll clips: %.2f gestures per 10 s of speech (style %s, 30 fps, built-in mannequin).\n",
+                totalSpeech > 0 ? 10.0 * totalGestures / totalSpeech : 0.0, style.c_str());
+  md << total;
+  const std::string text = md.str();
+  std::fputs(text.c_str(), stdout);
+  if (!out.empty()) writeFileAtomically(out, text.data(), text.size());
+  return 0;
+}
+
+}  // namespace prosody::jobs

@@ -1,0 +1,22 @@
+// Performance parameters from JSON: a style's defaults with any field overridden, every field
+// checked. The same object appears per job and per line in job files.
+#pragma once
+
+#include <nlohmann/json_fwd.hpp>
+#include <string>
+
+#include "animation/params.h"
+
+namespace prosody::jobs {
+
+// Applies the fields of `overrides` (an object) to `params`. Unknown fields, wrong types and values
+// outside a field's range throw Error(DataErr) "<where>: <field>: expected ...".
+void applyParams(anim::PerformanceParams& params, const nlohmann::json& overrides, const std::string& where);
+
+// A style ("calm", "default", "animated") plus an optional JSON file of overrides.
+anim::PerformanceParams loadParams(const std::string& style, const std::string& overridesFile);
+
+// The parameter set as JSON (every field), for the event log and `--help-params`.
+nlohmann::json paramsToJson(const anim::PerformanceParams& params);
+
+}  // namespace prosody::jobs
