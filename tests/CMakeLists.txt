@@ -6,12 +6,13 @@ set(PROSODY_SHARED_DATA "${PROJECT_SOURCE_DIR}/../shared/data")
 
 add_library(prosody_test_support STATIC support.cpp)
 target_include_directories(prosody_test_support PUBLIC ${PROJECT_SOURCE_DIR})
-target_link_libraries(prosody_test_support PUBLIC prosody_jobs GTest::gtest PkgConfig::OIIO PRIVATE prosody_warnings)
+target_link_libraries(prosody_test_support PUBLIC prosody_jobs GTest::gtest PkgConfig::OIIO nlohmann_json::nlohmann_json PRIVATE prosody_warnings)
 target_compile_definitions(prosody_test_support PUBLIC
   PROSODY_SHARED_DATA="${PROSODY_SHARED_DATA}"
   PROSODY_GOLDEN_DIR="${CMAKE_CURRENT_SOURCE_DIR}/golden"
   PROSODY_TEST_OUTPUT="${CMAKE_CURRENT_BINARY_DIR}/output"
-  PROSODY_BINARY="$<TARGET_FILE:prosody>")
+  PROSODY_BINARY="$<TARGET_FILE:prosody>"
+  PROSODY_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
 add_dependencies(prosody_test_support prosody)
 
 function(prosody_test name env)

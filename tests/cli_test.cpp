@@ -5,6 +5,7 @@
 #include <OpenImageIO/imageio.h>
 
 #include <cmath>
+#include <cstring>
 #include <fstream>
 #include <set>
 
@@ -14,6 +15,8 @@ extern "C" {
 #include <libavcodec/avcodec.h>
 #include <libavformat/avformat.h>
 }
+
+#include <nlohmann/json.hpp>
 
 #include "jobs/audio_decode.h"
 #include "tests/support.h"
@@ -257,6 +260,111 @@ TEST(Cli, AnalyzeWritesTablesAndATimeline) {
   EXPECT_EQ(test::runProsody({"analyze", "--audio", audio.string(), "--out", (dir / "x.txt").string()}).exitCode, 64);
   EXPECT_EQ(test::runProsody({"analyze", "--audio", audio.string(), "--out", csv.string(), "--mode", "browser"}).exitCode, 64);
   EXPECT_EQ(test::runProsody({"analyze", "--audio", (dir / "none.wav").string(), "--out", csv.string()}).exitCode, 66);
+}
+
+namespace {
+
+nlohmann::json glbJson(const std::filesystem::path& path) {
+  std::ifstream in(path, std::ios::binary);
+  std::vector<char> bytes((std::istreambuf_iterator<char>(in)), std::istreambuf_iterator<char>());
+  uint32_t length = 0;
+  std::memcpy(&length, bytes.data() + 12, 4);
+  return nlohmann::json::parse(bytes.begin() + 20, bytes.begin() + 20 + length);
+}
+
+nlohmann::json readJson(const std::filesystem::path& path) {
+  std::ifstream in(path);
+  return nlohmann::json::parse(in);
+}
+
+}  // namespace
+
+TEST(Cli, RenderWithEventsMeetsTheMethodsTargets) {
+  const auto audio = test::sharedData("audio/ljspeech_LJ001-0001_female_en.wav");
+  PROSODY_REQUIRE_DATA(audio);
+  const auto dir = test::scratchDir("cli_events");
+  const auto r = test::runProsody({"render", "--audio", audio.string(), "--out", (dir / "lj.mp4").string(), "--events",
+                                   (dir / "events.json").string(), "--width", "64", "--height", "36", "-q"});
+  ASSERT_EQ(r.exitCode, 0) << r.err;
+  const nlohmann::json doc = readJson(dir / "events.json");
+  std::vector<double> nods, gestures;
+  std::string previousGesture;
+  for (const auto& e : doc["events"]) {
+    if (e["kind"] == "nod") nods.push_back(e["start"].get<double>());
+    if (e["kind"] == "gesture") {
+      gestures.push_back(e["start"].get<double>());
+      EXPECT_NE(e["name"].get<std::string>(), previousGesture);
+      previousGesture = e["name"].get<std::string>();
+    }
+    EXPECT_TRUE(e.contains("trigger"));
+  }
+  // 9.7 s of read speech: 2 or 3 gestures (the method: two to three per 10 s, never more than five).
+  EXPECT_GE(gestures.size(), 2u);
+  EXPECT_LE(gestures.size(), 4u);
+  for (size_t i = 1; i < gestures.size(); ++i) EXPECT_GE(gestures[i] - gestures[i - 1], 2.0);
+  ASSERT_GE(nods.size(), 3u);
+  for (size_t i = 1; i < nods.size(); ++i) EXPECT_GE(nods[i] - nods[i - 1], 0.5 - 1e-9);
+  EXPECT_LT(double(nods.size()) / 9.655, 2.0);  // not on every syllable
+  EXPECT_GE(doc["counts"]["pause"].get<int>(), 1);
+}
+
+TEST(Cli, BakesThePerformanceIntoAGlb) {
+  const auto audio = test::sharedData("audio/cmu_arctic_aew_a0002_male_en.wav");
+  PROSODY_REQUIRE_DATA(audio);
+  const auto dir = test::scratchDir("cli_glb");
+  const auto glb = dir / "line.glb";
+  ASSERT_EQ(test::runProsody({"render", "--audio", audio.string(), "--out", glb.string(), "--style", "animated"}).exitCode, 0);
+  EXPECT_TRUE(onlyExpectedFiles(dir, {"line.glb"}));
+  const nlohmann::json doc = glbJson(glb);
+  ASSERT_EQ(doc["animations"].size(), 1u);
+  const auto& anim = doc["animations"][0];
+  EXPECT_EQ(anim["name"], "prosody");
+  std::set<std::string> paths;
+  for (const auto& c : anim["channels"]) paths.insert(c["target"]["path"].get<std::string>());
+  EXPECT_EQ(paths, (std::set<std::string>{"rotation", "scale", "weights"}));
+  const int input = anim["samplers"][0]["input"].get<int>();
+  EXPECT_EQ(doc["accessors"][input]["count"].get<int>(), 121);  // ceil(4.02 s x 30 fps) keys
+  EXPECT_NEAR(doc["accessors"][input]["max"][0].get<double>(), 4.0, 1e-6);
+  // It is still a character Prosody (and anything else) can read.
+  const auto inspect = test::runProsody({"inspect", glb.string()});
+  EXPECT_EQ(inspect.exitCode, 0) << inspect.err;
+  EXPECT_NE(inspect.out.find("1 animation(s) ignored"), std::string::npos);
+
+  // The Khronos glTF validator, when Node.js and the npm registry are there (CI has both).
+  if (std::system("command -v node > /dev/null && command -v npm > /dev/null") != 0) GTEST_SKIP() << "no node/npm for the glTF validator";
+  const auto nodeDir = std::filesystem::path(PROSODY_TEST_OUTPUT) / "node";
+  if (!std::filesystem::exists(nodeDir / "node_modules/gltf-validator")) {
+    std::filesystem::create_directories(nodeDir);
+    if (std::system(("npm install --silent --prefix '" + nodeDir.string() + "' gltf-validator > /dev/null 2>&1").c_str()) != 0)
+      GTEST_SKIP() << "npm could not install gltf-validator";
+  }
+  ASSERT_EQ(test::runProsody({"character", "--out", (dir / "mannequin.glb").string()}).exitCode, 0);
+  for (const auto& file : {glb, dir / "mannequin.glb"}) {
+    const std::string cmd = "NODE_PATH='" + (nodeDir / "node_modules").string() + "' node '" PROSODY_SOURCE_DIR "/tests/validate_gltf.js' '" +
+                            file.string() + "' > '" + (dir / "validator.json").string() + "'";
+    EXPECT_EQ(std::system(cmd.c_str()), 0) << file;
+    const nlohmann::json report = readJson(dir / "validator.json");
+    EXPECT_EQ(report["errors"].get<int>(), 0) << report.dump();
+    EXPECT_EQ(report["warnings"].get<int>(), 0) << report.dump();
+  }
+}
+
+TEST(Cli, BadParametersAreClearErrors) {
+  const auto audio = test::sharedData("audio/cmu_arctic_aew_a0002_male_en.wav");
+  PROSODY_REQUIRE_DATA(audio);
+  const auto dir = test::scratchDir("cli_params");
+  std::ofstream(dir / "wrong_type.json") << R"({"nodMaxDegrees": "big"})";
+  std::ofstream(dir / "unknown.json") << R"({"nodDepth": 3})";
+  std::ofstream(dir / "range.json") << R"({"gestureCooldownSeconds": [4, 2]})";
+  for (const char* file : {"wrong_type.json", "unknown.json", "range.json"}) {
+    const auto r = test::runProsody({"render", "--audio", audio.string(), "--out", (dir / "x.glb").string(), "--params", (dir / file).string()});
+    EXPECT_EQ(r.exitCode, 65) << file << ": " << r.err;
+    EXPECT_NE(r.err.find(file), std::string::npos) << r.err;
+  }
+  std::ofstream(dir / "ok.json") << R"({"nodMaxDegrees": 3.5, "gestureWeights": [1, 0, 1, 1, 2]})";
+  EXPECT_EQ(test::runProsody({"render", "--audio", audio.string(), "--out", (dir / "ok.glb").string(), "--params", (dir / "ok.json").string()}).exitCode, 0);
+  EXPECT_EQ(test::runProsody({"render", "--audio", audio.string(), "--out", (dir / "x.glb").string(), "--style", "frantic"}).exitCode, 64);
+  EXPECT_FALSE(std::filesystem::exists(dir / "x.glb"));
 }
 
 TEST(Cli, InterruptedRenderLeavesNothingBehind) {
