@@ -15,44 +15,49 @@ struct RoleAliases {
 
 const std::vector<RoleAliases>& roles() {
   static const std::vector<RoleAliases> kRoles = {
-      {Bone::Hips, 0, {"hips", "hip", "pelvis", "root"}},
-      {Bone::Spine, 0, {"spine", "abdomen", "spine01", "spine1"}},
-      {Bone::Chest, 0, {"chest", "upperchest", "spine2", "spine02", "torso", "spine1", "spine03"}},
-      {Bone::Neck, 0, {"neck", "neck01", "neck1"}},
-      {Bone::Head, 0, {"head"}},
+      // CesiumMan-style COLLADA names ("Skeleton_torso_joint_1"...) come last in each list.
+      {Bone::Hips, 0, {"hips", "hip", "pelvis", "root", "torsojoint1"}},
+      {Bone::Spine, 0, {"spine", "abdomen", "spine01", "spine1", "torsojoint2"}},
+      {Bone::Chest, 0, {"chest", "upperchest", "spine2", "spine02", "torso", "spine1", "spine03", "torsojoint3"}},
+      {Bone::Neck, 0, {"neck", "neck01", "neck1", "neckjoint1"}},
+      {Bone::Head, 0, {"head", "neckjoint2"}},
       {Bone::Jaw, 0, {"jaw", "jawbone", "lowerjaw", "jawroot"}},
       {Bone::LeftEye, 1, {"eye"}},
       {Bone::RightEye, 2, {"eye"}},
-      {Bone::LeftShoulder, 1, {"shoulder", "clavicle"}},
-      {Bone::LeftUpperArm, 1, {"upperarm", "arm"}},
-      {Bone::LeftLowerArm, 1, {"lowerarm", "forearm"}},
+      {Bone::LeftShoulder, 1, {"shoulder", "clavicle", "armjoint@1"}},
+      {Bone::LeftUpperArm, 1, {"upperarm", "arm", "armjoint@2"}},
+      {Bone::LeftLowerArm, 1, {"lowerarm", "forearm", "armjoint@3"}},
       {Bone::LeftHand, 1, {"hand", "palm"}},
-      {Bone::RightShoulder, 2, {"shoulder", "clavicle"}},
-      {Bone::RightUpperArm, 2, {"upperarm", "arm"}},
-      {Bone::RightLowerArm, 2, {"lowerarm", "forearm"}},
+      {Bone::RightShoulder, 2, {"shoulder", "clavicle", "armjoint@1"}},
+      {Bone::RightUpperArm, 2, {"upperarm", "arm", "armjoint@2"}},
+      {Bone::RightLowerArm, 2, {"lowerarm", "forearm", "armjoint@3"}},
       {Bone::RightHand, 2, {"hand", "palm"}},
-      {Bone::LeftUpperLeg, 1, {"upperleg", "upleg", "thigh"}},
-      {Bone::LeftLowerLeg, 1, {"lowerleg", "leg", "shin", "calf"}},
-      {Bone::LeftFoot, 1, {"foot"}},
-      {Bone::RightUpperLeg, 2, {"upperleg", "upleg", "thigh"}},
-      {Bone::RightLowerLeg, 2, {"lowerleg", "leg", "shin", "calf"}},
-      {Bone::RightFoot, 2, {"foot"}},
+      {Bone::LeftUpperLeg, 1, {"upperleg", "upleg", "thigh", "legjoint@1"}},
+      {Bone::LeftLowerLeg, 1, {"lowerleg", "leg", "shin", "calf", "legjoint@2"}},
+      {Bone::LeftFoot, 1, {"foot", "legjoint@3"}},
+      {Bone::RightUpperLeg, 2, {"upperleg", "upleg", "thigh", "legjoint@1"}},
+      {Bone::RightLowerLeg, 2, {"lowerleg", "leg", "shin", "calf", "legjoint@2"}},
+      {Bone::RightFoot, 2, {"foot", "legjoint@3"}},
   };
   return kRoles;
 }
 
 // Spellings of a sided name: "leftarm", "arml", "larm", "armleft".
+// "@" in an alias marks where the side goes ("armjoint@1" -> "armjointl1").
 std::vector<std::string> sidedSpellings(std::string_view base, int side) {
   if (side == 0) return {std::string(base)};
   const std::string word = side == 1 ? "left" : "right";
   const std::string letter = side == 1 ? "l" : "r";
   const std::string b(base);
+  if (const size_t at = b.find('@'); at != std::string::npos)
+    return {b.substr(0, at) + letter + b.substr(at + 1), b.substr(0, at) + word + b.substr(at + 1)};
   return {word + b, b + word, b + letter, letter + b};
 }
 
 }  // namespace
 
 std::string_view boneName(Bone bone) {
+  // The VRM humanoid bone names (VRM 0.x and 1.0 share these).
   static constexpr std::array<std::string_view, kBoneCount> kNames = {
       "hips", "spine", "chest", "neck", "head", "jaw", "leftEye", "rightEye",
       "leftShoulder", "leftUpperArm", "leftLowerArm", "leftHand",
@@ -62,7 +67,7 @@ std::string_view boneName(Bone bone) {
 }
 
 std::string normalizeJointName(std::string_view name) {
-  for (std::string_view prefix : {"mixamorig:", "mixamorig_", "J_Bip_C_", "J_Bip_", "DEF-", "Bip01 ", "Bip01_"}) {
+  for (std::string_view prefix : {"mixamorig:", "mixamorig_", "J_Bip_C_", "J_Bip_", "DEF-", "Bip01 ", "Bip01_", "Skeleton_"}) {
     if (name.size() > prefix.size() && name.substr(0, prefix.size()) == prefix) {
       name.remove_prefix(prefix.size());
       break;
@@ -73,6 +78,16 @@ std::string normalizeJointName(std::string_view name) {
     if (std::isalnum(static_cast<unsigned char>(c))) out += static_cast<char>(std::tolower(static_cast<unsigned char>(c)));
   }
   return out;
+}
+
+bool boneFromName(std::string_view name, Bone& bone) {
+  for (size_t b = 0; b < kBoneCount; ++b) {
+    if (boneName(static_cast<Bone>(b)) == name) {
+      bone = static_cast<Bone>(b);
+      return true;
+    }
+  }
+  return false;
 }
 
 HumanoidRig resolveHumanoid(const Skeleton& skeleton, std::span<const uint8_t> isSkinJoint) {

@@ -38,6 +38,9 @@ struct HumanoidRig {
 // their name (RobotExpressive has a mesh node "Head" beside the joint "Head").
 HumanoidRig resolveHumanoid(const Skeleton& skeleton, std::span<const uint8_t> isSkinJoint = {});
 
+// The role named as boneName() spells it ("leftUpperArm"), which is also the VRM humanoid's name.
+bool boneFromName(std::string_view name, Bone& bone);
+
 // Lower-case alphanumerics of a joint name with known rig prefixes removed ("mixamorig:Head" -> "head").
 std::string normalizeJointName(std::string_view name);
 

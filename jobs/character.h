@@ -9,6 +9,7 @@
 #include <string>
 #include <vector>
 
+#include "animation/rig.h"
 #include "animation/skeleton.h"
 #include "renderer/renderer.h"
 
@@ -44,7 +45,15 @@ struct Character {
   std::vector<std::string> morphChannels;  // unique target names over all meshes
   glm::vec3 boundsMin{0.0f}, boundsMax{0.0f};  // world-space box of the rest pose (m)
   std::vector<std::string> warnings;       // things ignored, e.g. animations, point primitives
+  // Humanoid roles the file declares (VRM 0.x "VRM" or 1.0 "VRMC_vrm" humanoid), by VRM bone name.
+  std::vector<std::pair<std::string, int32_t>> declaredHumanoid;
 };
+
+// The character's humanoid roles: matched by joint name, then the file's own VRM humanoid map, then
+// `overrides` (role name -> joint name, from a job or --bone-map) on top. Throws Error(DataErr) for
+// an override naming an unknown role or joint.
+anim::HumanoidRig humanoidRig(const Character& character,
+                              const std::vector<std::pair<std::string, std::string>>& overrides = {});
 
 // Loads .glb / .gltf / .vrm. Throws Error: NoInput when the file cannot be read, DataErr naming the
 // file, the JSON pointer or byte offset, and what was expected when it is malformed or needs an

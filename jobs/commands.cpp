@@ -65,6 +65,7 @@ void writeWav(const std::string& path, const std::vector<float>& samples, int sa
 int runRender(RenderRequest request, const ProgressStyle& style) {
   request.progress = progressPrinter(style, request.label.empty() ? request.audio.filename().string() : request.label);
   const RenderResult r = renderLine(request);
+  for (const std::string& w : r.warnings) std::fprintf(stderr, "prosody: note: %s\n", w.c_str());
   if (!style.quiet)
     std::fprintf(stderr, "wrote %s: %u frames, %.2f s of audio, in %.2f s (render %.2f s, write %.2f s) on %s\n",
                  r.output.path.string().c_str(), r.frames, r.audioSeconds, r.wallSeconds, r.renderSeconds, r.writeSeconds,
@@ -94,7 +95,7 @@ int runInspect(const std::string& path) {
               c.skeleton.size(), c.skins.size(), c.primitives.size(), vertices, triangles, c.textures.size());
   std::printf("  bounds: (%.3f, %.3f, %.3f) .. (%.3f, %.3f, %.3f) m\n", c.boundsMin.x, c.boundsMin.y, c.boundsMin.z,
               c.boundsMax.x, c.boundsMax.y, c.boundsMax.z);
-  const anim::HumanoidRig rig = anim::resolveHumanoid(c.skeleton, c.isSkinJoint);
+  const anim::HumanoidRig rig = humanoidRig(c);
   std::printf("  humanoid:");
   for (size_t b = 0; b < anim::kBoneCount; ++b)
     if (rig.joints[b] >= 0)

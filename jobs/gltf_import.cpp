@@ -87,6 +87,7 @@ class Importer {
     buildSkins(c);
     buildMeshes(c);
     checkAnimations();
+    readVrmHumanoid(c);
     computeBounds(c);
     if (!m_.animations.empty()) c.warnings.push_back(std::to_string(m_.animations.size()) + " animation(s) ignored");
     return c;
@@ -461,6 +462,30 @@ class Importer {
     for (glm::vec3& n : p.normals) n = glm::length(n) > 0.0f ? glm::normalize(n) : glm::vec3(0, 1, 0);
   }
 
+  // VRM 0.x: extensions.VRM.humanoid.humanBones = [{bone, node}]; 1.0: extensions.VRMC_vrm.humanoid.
+  // humanBones = {bone: {node}}. Bad entries are skipped with a warning: the names still work.
+  void readVrmHumanoid(Character& c) const {
+    auto add = [&](const std::string& bone, const tinygltf::Value& node) {
+      if (!node.IsInt() || node.Get<int>() < 0 || size_t(node.Get<int>()) >= m_.nodes.size()) {
+        c.warnings.push_back("VRM humanoid bone " + bone + ": invalid node, ignored");
+        return;
+      }
+      c.declaredHumanoid.emplace_back(bone, nodeToJoint_[size_t(node.Get<int>())]);
+    };
+    if (auto it = m_.extensions.find("VRM"); it != m_.extensions.end() && it->second.Has("humanoid")) {
+      const tinygltf::Value& bones = it->second.Get("humanoid").Get("humanBones");
+      for (size_t i = 0; bones.IsArray() && i < bones.ArrayLen(); ++i) {
+        const tinygltf::Value& b = bones.Get(static_cast<int>(i));
+        if (b.Has("bone") && b.Get("bone").IsString()) add(b.Get("bone").Get<std::string>(), b.Get("node"));
+      }
+    }
+    if (auto it = m_.extensions.find("VRMC_vrm"); it != m_.extensions.end() && it->second.Has("humanoid")) {
+      const tinygltf::Value& bones = it->second.Get("humanoid").Get("humanBones");
+      if (bones.IsObject())
+        for (const std::string& key : bones.Keys()) add(key, bones.Get(key).Get("node"));
+    }
+  }
+
   void checkAnimations() const {
     for (size_t a = 0; a < m_.animations.size(); ++a) {
       const tinygltf::Animation& anim = m_.animations[a];
@@ -537,6 +562,20 @@ Character load(std::span<const uint8_t> bytes, const std::string& name, const st
 }
 
 }  // namespace
+
+anim::HumanoidRig humanoidRig(const Character& c, const std::vector<std::pair<std::string, std::string>>& overrides) {
+  anim::HumanoidRig rig = anim::resolveHumanoid(c.skeleton, c.isSkinJoint);
+  anim::Bone bone;
+  for (const auto& [name, joint] : c.declaredHumanoid)
+    if (anim::boneFromName(name, bone)) rig[bone] = joint;
+  for (const auto& [role, jointName] : overrides) {
+    if (!anim::boneFromName(role, bone)) badData(c.source, "bone map: " + role + ": not a humanoid role (hips, spine, chest, neck, head, jaw, leftEye, leftUpperArm, ...)");
+    const int32_t j = c.skeleton.find(jointName);
+    if (j < 0) badData(c.source, "bone map: " + role + ": no joint named '" + jointName + "'");
+    rig[bone] = j;
+  }
+  return rig;
+}
 
 Character importCharacter(const std::filesystem::path& path) {
   const std::string name = path.string();

@@ -20,7 +20,7 @@ using namespace prosody::jobs;
 namespace {
 
 struct LineOptions {
-  std::string camera = "medium", character, analysis = "robust", params;
+  std::string camera = "medium", character, analysis = "robust", params, boneMap;
 };
 
 void addRenderOptions(CLI::App* cmd, RenderRequest& req, LineOptions& line) {
@@ -30,6 +30,7 @@ void addRenderOptions(CLI::App* cmd, RenderRequest& req, LineOptions& line) {
   cmd->add_option("--style", req.style, "performance style: calm, default or animated")->capture_default_str();
   cmd->add_option("--params", line.params, "JSON file of performance parameter overrides (README, \"Performance parameters\")");
   cmd->add_option("--events", req.events, "write every nod, tilt, gesture, pause and phrase break to this JSON file");
+  cmd->add_option("--bone-map", line.boneMap, "JSON object of humanoid role -> joint name, e.g. {\"head\": \"Bip_Head\"}");
   cmd->add_option("--character", character, "glTF/GLB/VRM character (default: the built-in mannequin)");
   cmd->add_option("--width", req.width, "image width in pixels")->capture_default_str();
   cmd->add_option("--height", req.height, "image height in pixels")->capture_default_str();
@@ -47,6 +48,7 @@ void applyLineOptions(RenderRequest& req, const LineOptions& line) {
   req.analysis = parseAnalysisMode(line.analysis);
   req.params = loadParams(req.style, line.params);
   if (!line.character.empty()) req.character = line.character;
+  if (!line.boneMap.empty()) req.boneMap = loadBoneMap(line.boneMap);
 }
 
 }  // namespace

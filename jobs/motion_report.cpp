@@ -24,7 +24,7 @@ struct ClipReport {
 
 // Head orientation per frame in model space, from the full pose (all layers).
 std::vector<glm::quat> headTrack(const Character& c, const anim::Performance& p) {
-  const anim::HumanoidRig rig = anim::resolveHumanoid(c.skeleton, c.isSkinJoint);
+  const anim::HumanoidRig rig = humanoidRig(c);
   std::vector<glm::quat> out;
   if (!rig.has(anim::Bone::Head)) return out;
   std::vector<anim::Transform> local(c.skeleton.size());

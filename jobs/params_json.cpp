@@ -119,6 +119,24 @@ anim::PerformanceParams loadParams(const std::string& style, const std::string& 
   return params;
 }
 
+std::vector<std::pair<std::string, std::string>> loadBoneMap(const std::string& file) {
+  std::ifstream in(file);
+  if (!in) throw Error(Exit::NoInput, file + ": cannot open the bone map");
+  nlohmann::json doc;
+  try {
+    doc = nlohmann::json::parse(in);
+  } catch (const nlohmann::json::parse_error& e) {
+    badData(file, "byte " + std::to_string(e.byte) + ": invalid JSON");
+  }
+  if (!doc.is_object()) badData(file, "expected an object of humanoid role -> joint name");
+  std::vector<std::pair<std::string, std::string>> out;
+  for (const auto& [role, joint] : doc.items()) {
+    if (!joint.is_string()) badData(file, role + ": expected a joint name (string)");
+    out.emplace_back(role, joint.get<std::string>());
+  }
+  return out;
+}
+
 nlohmann::json paramsToJson(const anim::PerformanceParams& params) {
   nlohmann::json out = nlohmann::json::object();
   for (const auto& [key, field] : fields()) out[key] = field.get(params);

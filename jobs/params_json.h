@@ -4,6 +4,8 @@
 
 #include <nlohmann/json_fwd.hpp>
 #include <string>
+#include <utility>
+#include <vector>
 
 #include "animation/params.h"
 
@@ -15,6 +17,9 @@ void applyParams(anim::PerformanceParams& params, const nlohmann::json& override
 
 // A style ("calm", "default", "animated") plus an optional JSON file of overrides.
 anim::PerformanceParams loadParams(const std::string& style, const std::string& overridesFile);
+
+// A bone map file: a JSON object of humanoid role ("head", "leftUpperArm", ...) -> joint name.
+std::vector<std::pair<std::string, std::string>> loadBoneMap(const std::string& file);
 
 // The parameter set as JSON (every field), for the event log and `--help-params`.
 nlohmann::json paramsToJson(const anim::PerformanceParams& params);

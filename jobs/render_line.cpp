@@ -45,7 +45,7 @@ LinePlan planLine(const Character& character, const DecodedAudio& audio, const P
   context.fps = o.fps;
   context.seed = o.seed;
   context.gazeTarget = o.gazeTarget;
-  const anim::HumanoidRig rig = anim::resolveHumanoid(character.skeleton, character.isSkinJoint);
+  const anim::HumanoidRig rig = humanoidRig(character, o.boneMap);
   plan.performance = std::make_unique<anim::Performance>(character.skeleton, rig, anim::FaceChannels::resolve(character.morphChannels),
                                                          character.morphChannels.size(), plan.features, o.params, context);
   return plan;
@@ -68,6 +68,7 @@ RenderResult renderLine(const RenderRequest& req) {
   planOptions.seed = req.seed;
   planOptions.analysis = req.analysis;
   planOptions.params = req.params;
+  planOptions.boneMap = req.boneMap;
   planOptions.gazeTarget = glm::vec3(glm::inverse(camera.view)[3]);
   const LinePlan plan = planLine(character, audio, planOptions);
   const audio::FrameClock& clock = plan.clock;
@@ -77,6 +78,7 @@ RenderResult renderLine(const RenderRequest& req) {
     writeAnimatedGlb(target.path, req.character, character, performance, bake);
     if (!req.events.empty()) writeEvents(req.events, performance, req.params, bake);
     RenderResult glb;
+    glb.warnings = performance.warnings();
     glb.frames = clock.frameCount;
     glb.audioSeconds = audio.seconds();
     glb.device = "none (baked animation)";
@@ -114,6 +116,7 @@ RenderResult renderLine(const RenderRequest& req) {
   result.audioSeconds = audio.seconds();
   result.device = renderer->device().name;
   result.output = target;
+  result.warnings = performance.warnings();
   std::vector<anim::Transform> local(character.skeleton.size());
   std::vector<float> weights(character.morphChannels.size());
   std::vector<std::byte> pixels(renderer->frameBytes());

@@ -26,6 +26,7 @@ struct RenderRequest {
   audio::AnalysisMode analysis = audio::AnalysisMode::Robust;
   anim::PerformanceParams params;  // a style's defaults with any overrides applied
   std::string style = "default";   // the style `params` started from, for the record
+  std::vector<std::pair<std::string, std::string>> boneMap;  // humanoid role -> joint name, overriding the name match
   std::string events;              // where to write the event log (JSON), or empty
   std::string device;       // renderer device override
   bool validation = false;  // Vulkan validation layer (the test suite turns it on)
@@ -44,6 +45,7 @@ struct RenderResult {
   std::string device;
   uint32_t validationMessages = 0;
   OutputTarget output;
+  std::vector<std::string> warnings;  // the character's and the performance's (skipped layers)
 };
 
 CameraPreset parseCamera(const std::string& name);  // closeup | medium | full; throws Error(Usage)
@@ -68,6 +70,7 @@ struct PlanOptions {
   audio::AnalysisMode analysis = audio::AnalysisMode::Robust;
   anim::PerformanceParams params;
   glm::vec3 gazeTarget{0.0f, 1.6f, 3.0f};  // world space: the camera
+  std::vector<std::pair<std::string, std::string>> boneMap;  // role -> joint name overrides
 };
 LinePlan planLine(const Character& character, const DecodedAudio& audio, const PlanOptions& options);
 

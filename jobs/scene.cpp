@@ -16,7 +16,7 @@ render::Camera frameCamera(const Character& c, CameraPreset preset, float aspect
   // Head height from the skeleton where it has a head; else the top eighth of the figure.
   std::vector<glm::mat4> model(c.skeleton.size());
   anim::localToModel(c.skeleton, c.skeleton.rest, model);
-  const anim::HumanoidRig rig = anim::resolveHumanoid(c.skeleton, c.isSkinJoint);
+  const anim::HumanoidRig rig = humanoidRig(c);
   float headBase = top - 0.13f * height;
   if (rig.has(anim::Bone::Head)) {
     const float y = model[size_t(rig[anim::Bone::Head])][3].y;

@@ -129,3 +129,22 @@ TEST(Import, MissingFileIsNoInput) {
     EXPECT_EQ(e.code(), jobs::Exit::NoInput);
   }
 }
+
+TEST(Import, HumanoidRolesFromNamesAndTheVrmMap) {
+  const auto cesium = test::sharedData("characters/CesiumMan.glb");
+  const auto vrm = test::sharedData("characters/vrm/cryptovoxels_vrm0x.vrm");
+  PROSODY_REQUIRE_DATA(cesium);
+  using anim::Bone;
+  const jobs::Character c = jobs::importCharacter(cesium);
+  const anim::HumanoidRig cr = jobs::humanoidRig(c);
+  EXPECT_EQ(c.skeleton.names[size_t(cr[Bone::Head])], "Skeleton_neck_joint_2");
+  EXPECT_TRUE(cr.has(Bone::LeftUpperArm) && cr.has(Bone::RightLowerLeg));
+  const jobs::Character v = jobs::importCharacter(vrm);
+  EXPECT_FALSE(v.declaredHumanoid.empty());
+  const anim::HumanoidRig vr = jobs::humanoidRig(v);
+  EXPECT_EQ(v.skeleton.names[size_t(vr[Bone::LeftLowerArm])], "Left elbow");  // only the VRM map says so
+  // An explicit map wins; a wrong one is a clear error.
+  EXPECT_EQ(jobs::humanoidRig(v, {{"head", "Neck"}})[Bone::Head], v.skeleton.find("Neck"));
+  EXPECT_THROW(jobs::humanoidRig(v, {{"tail", "Neck"}}), jobs::Error);
+  EXPECT_THROW(jobs::humanoidRig(v, {{"head", "NoSuchJoint"}}), jobs::Error);
+}
