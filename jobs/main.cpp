@@ -21,6 +21,7 @@ namespace {
 
 struct LineOptions {
   std::string camera = "medium", character, analysis = "robust", params, boneMap;
+  std::vector<float> gaze;
 };
 
 void addRenderOptions(CLI::App* cmd, RenderRequest& req, LineOptions& line) {
@@ -30,6 +31,7 @@ void addRenderOptions(CLI::App* cmd, RenderRequest& req, LineOptions& line) {
   cmd->add_option("--style", req.style, "performance style: calm, default or animated")->capture_default_str();
   cmd->add_option("--params", line.params, "JSON file of performance parameter overrides (README, \"Performance parameters\")");
   cmd->add_option("--events", req.events, "write every nod, tilt, gesture, pause and phrase break to this JSON file");
+  cmd->add_option("--gaze", line.gaze, "where the eyes look: X Y Z in metres, character space (default: the camera)")->expected(3);
   cmd->add_option("--bone-map", line.boneMap, "JSON object of humanoid role -> joint name, e.g. {\"head\": \"Bip_Head\"}");
   cmd->add_option("--character", character, "glTF/GLB/VRM character (default: the built-in mannequin)");
   cmd->add_option("--width", req.width, "image width in pixels")->capture_default_str();
@@ -49,6 +51,7 @@ void applyLineOptions(RenderRequest& req, const LineOptions& line) {
   req.params = loadParams(req.style, line.params);
   if (!line.character.empty()) req.character = line.character;
   if (!line.boneMap.empty()) req.boneMap = loadBoneMap(line.boneMap);
+  if (line.gaze.size() == 3) req.gazeTarget = glm::vec3(line.gaze[0], line.gaze[1], line.gaze[2]);
 }
 
 }  // namespace

@@ -69,7 +69,7 @@ RenderResult renderLine(const RenderRequest& req) {
   planOptions.analysis = req.analysis;
   planOptions.params = req.params;
   planOptions.boneMap = req.boneMap;
-  planOptions.gazeTarget = glm::vec3(glm::inverse(camera.view)[3]);
+  planOptions.gazeTarget = req.gazeTarget ? *req.gazeTarget : glm::vec3(glm::inverse(camera.view)[3]);
   const LinePlan plan = planLine(character, audio, planOptions);
   const audio::FrameClock& clock = plan.clock;
   const anim::Performance& performance = *plan.performance;

@@ -27,6 +27,7 @@ struct RenderRequest {
   anim::PerformanceParams params;  // a style's defaults with any overrides applied
   std::string style = "default";   // the style `params` started from, for the record
   std::vector<std::pair<std::string, std::string>> boneMap;  // humanoid role -> joint name, overriding the name match
+  std::optional<glm::vec3> gazeTarget;  // world metres; none: the camera
   std::string events;              // where to write the event log (JSON), or empty
   std::string device;       // renderer device override
   bool validation = false;  // Vulkan validation layer (the test suite turns it on)

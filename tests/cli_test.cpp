@@ -349,6 +349,20 @@ TEST(Cli, BakesThePerformanceIntoAGlb) {
   }
 }
 
+TEST(Cli, ThirdPartyRigsPerformWithNotesForMissingBones) {
+  const auto audio = test::sharedData("audio/cmu_arctic_aew_a0002_male_en.wav");
+  PROSODY_REQUIRE_DATA(audio);
+  const auto dir = test::scratchDir("cli_rigs");
+  for (const char* character : {"CesiumMan.glb", "RobotExpressive.glb", "vrm/cryptovoxels_vrm0x.vrm"}) {
+    const auto r = test::runProsody({"render", "--audio", audio.string(), "--character", test::sharedData(std::string("characters/") + character).string(),
+                                     "--out", (dir / "x.mp4").string(), "--width", "64", "--height", "64", "--camera", "closeup",
+                                     "--gaze", "0.5", "1.5", "2", "--events", (dir / "e.json").string(), "--validation"});
+    EXPECT_EQ(r.exitCode, 0) << character << ": " << r.err;
+    EXPECT_NE(r.err.find("note: no leftEye joint"), std::string::npos) << character << ": " << r.err;
+    EXPECT_GE(readJson(dir / "e.json")["counts"]["nod"].get<int>(), 1) << character;
+  }
+}
+
 TEST(Cli, BadParametersAreClearErrors) {
   const auto audio = test::sharedData("audio/cmu_arctic_aew_a0002_male_en.wav");
   PROSODY_REQUIRE_DATA(audio);
