@@ -40,3 +40,11 @@ add_test(NAME layering COMMAND ${CMAKE_COMMAND} -DSOURCE_DIR=${PROJECT_SOURCE_DI
 
 # .ci/run must run the README's test command, word for word.
 add_test(NAME ci_runs_readme_command COMMAND ${CMAKE_COMMAND} -DSOURCE_DIR=${PROJECT_SOURCE_DIR} -P ${CMAKE_CURRENT_SOURCE_DIR}/check_ci.cmake)
+
+# Where Blender is installed (not in CI), check that it imports a baked performance with its animation.
+find_program(BLENDER blender)
+if(BLENDER)
+  add_test(NAME blender_imports_baked_glb
+           COMMAND sh -c "'$<TARGET_FILE:prosody>' render --audio '${PROSODY_SHARED_DATA}/audio/cmu_arctic_aew_a0002_male_en.wav' --out '${CMAKE_CURRENT_BINARY_DIR}/output/blender.glb' -q && '${BLENDER}' -b --factory-startup --python '${CMAKE_CURRENT_SOURCE_DIR}/blender_import.py' -- '${CMAKE_CURRENT_BINARY_DIR}/output/blender.glb'")
+  set_tests_properties(blender_imports_baked_glb PROPERTIES TIMEOUT 300)
+endif()
