@@ -363,6 +363,23 @@ TEST(Cli, ThirdPartyRigsPerformWithNotesForMissingBones) {
   }
 }
 
+TEST(Cli, TheSameJobWritesTheSameBytes) {
+  const auto audio = test::sharedData("audio/aishell1_BAC009S0724W0121_zh.wav");
+  PROSODY_REQUIRE_DATA(audio);
+  const auto dir = test::scratchDir("cli_determinism");
+  auto slurp = [](const std::filesystem::path& p) {
+    std::ifstream in(p, std::ios::binary);
+    return std::string((std::istreambuf_iterator<char>(in)), std::istreambuf_iterator<char>());
+  };
+  for (const char* name : {"a.mp4", "b.mp4"})
+    ASSERT_EQ(test::runProsody({"render", "--audio", audio.string(), "--out", (dir / name).string(), "--width", "64", "--height", "36",
+                                "--seed", "9", "-q"}).exitCode, 0);
+  EXPECT_EQ(slurp(dir / "a.mp4"), slurp(dir / "b.mp4"));
+  ASSERT_EQ(test::runProsody({"render", "--audio", audio.string(), "--out", (dir / "c.mp4").string(), "--width", "64", "--height", "36",
+                              "--seed", "10", "-q"}).exitCode, 0);
+  EXPECT_NE(slurp(dir / "a.mp4"), slurp(dir / "c.mp4"));  // another seed, another performance
+}
+
 TEST(Cli, BadParametersAreClearErrors) {
   const auto audio = test::sharedData("audio/cmu_arctic_aew_a0002_male_en.wav");
   PROSODY_REQUIRE_DATA(audio);
