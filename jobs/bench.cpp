@@ -140,7 +140,7 @@ int runBench(const BenchOptions& o) {
   // 4. End to end, as `prosody render` runs it.
   RenderRequest req;
   req.audio = audioPath;
-  req.out = (dir / "line.mp4").string();
+  req.outputs = {(dir / "line.mp4").string()};
   req.width = o.width;
   req.height = o.height;
   req.fps = o.fps;

@@ -68,7 +68,7 @@ int runRender(RenderRequest request, const ProgressStyle& style) {
   for (const std::string& w : r.warnings) std::fprintf(stderr, "prosody: note: %s\n", w.c_str());
   if (!style.quiet)
     std::fprintf(stderr, "wrote %s: %u frames, %.2f s of audio, in %.2f s (render %.2f s, write %.2f s) on %s\n",
-                 r.output.path.string().c_str(), r.frames, r.audioSeconds, r.wallSeconds, r.renderSeconds, r.writeSeconds,
+                 r.outputs.front().path.string().c_str(), r.frames, r.audioSeconds, r.wallSeconds, r.renderSeconds, r.writeSeconds,
                  r.device.c_str());
   if (request.validation && r.validationMessages > 0) {
     std::fprintf(stderr, "prosody: %u Vulkan validation messages\n", r.validationMessages);

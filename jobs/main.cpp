@@ -73,11 +73,11 @@ int main(int argc, char** argv) {
   app.add_flag("-q,--quiet", style.quiet, "no progress output");
 
   RenderRequest render;
-  std::string renderAudio;
+  std::string renderAudio, renderOut;
   LineOptions renderLineOptions;
   CLI::App* renderCmd = app.add_subcommand("render", "render one dialogue line to an MP4 or an EXR/PNG sequence");
   renderCmd->add_option("--audio", renderAudio, "the line's audio (any format ffmpeg reads)")->required();
-  renderCmd->add_option("--out", render.out, "out.mp4, frames/%05d.exr, frames/%05d.png, a folder (EXR), or line.glb (baked animation)")->required();
+  renderCmd->add_option("--out", renderOut, "out.mp4, frames/%05d.exr, frames/%05d.png, a folder (EXR), or line.glb (baked animation)")->required();
   addRenderOptions(renderCmd, render, renderLineOptions);
 
   std::string characterOut;
@@ -91,12 +91,12 @@ int main(int argc, char** argv) {
   CLI::App* devicesCmd = app.add_subcommand("devices", "list the Vulkan devices Prosody can render on");
 
   RenderRequest demo;
-  demo.out = "prosody-demo.mp4";
+  std::string demoOut = "prosody-demo.mp4";
   LineOptions demoLineOptions;
   std::string demoText =
       "Hello. I am the Prosody mannequin. Give me any line of dialogue, and I will perform it for you, in sync.";
   CLI::App* demoCmd = app.add_subcommand("demo", "speak a line with espeak-ng and render it with the built-in character");
-  demoCmd->add_option("--out", demo.out, "output path")->capture_default_str();
+  demoCmd->add_option("--out", demoOut, "output path")->capture_default_str();
   demoCmd->add_option("--text", demoText, "what to say");
   addRenderOptions(demoCmd, demo, demoLineOptions);
 
@@ -144,6 +144,7 @@ int main(int argc, char** argv) {
   try {
     if (*renderCmd) {
       render.audio = renderAudio;
+      render.outputs = {renderOut};
       applyLineOptions(render, renderLineOptions);
       return runRender(render, style);
     }
@@ -152,6 +153,7 @@ int main(int argc, char** argv) {
     if (*devicesCmd) return runDevices();
     if (*demoCmd) {
       applyLineOptions(demo, demoLineOptions);
+      demo.outputs = {demoOut};
       return runDemo(demo, demoText, style);
     }
     if (*benchCmd) return runBench(bench);

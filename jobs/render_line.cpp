@@ -56,7 +56,9 @@ RenderResult renderLine(const RenderRequest& req) {
   if (req.width == 0 || req.height == 0 || req.width > 8192 || req.height > 8192)
     throw Error(Exit::Usage, "--width/--height: expected 1..8192 pixels");
   if (!(req.fps >= 1.0 && req.fps <= 240.0)) throw Error(Exit::Usage, "--fps: expected 1..240 frames per second");
-  const OutputTarget target = parseOutput(req.out);
+  if (req.outputs.empty()) throw Error(Exit::Usage, "--out: no output given");
+  std::vector<OutputTarget> targets;
+  for (const std::string& out : req.outputs) targets.push_back(parseOutput(out));
 
   const DecodedAudio audio = decodeAudio(req.audio);
   const Character character = loadCharacter(req.character);
@@ -74,72 +76,69 @@ RenderResult renderLine(const RenderRequest& req) {
   const audio::FrameClock& clock = plan.clock;
   const anim::Performance& performance = *plan.performance;
   const BakeInfo bake{req.audio.filename().string(), req.fps, clock.frameCount, req.style};
-  if (target.kind == OutputKind::Glb) {
-    writeAnimatedGlb(target.path, req.character, character, performance, bake);
-    if (!req.events.empty()) writeEvents(req.events, performance, req.params, bake);
-    RenderResult glb;
-    glb.warnings = performance.warnings();
-    glb.frames = clock.frameCount;
-    glb.audioSeconds = audio.seconds();
-    glb.device = "none (baked animation)";
-    glb.output = target;
-    glb.wallSeconds = since(start);
-    return glb;
-  }
-
-  render::RendererOptions options;
-  options.width = req.width;
-  options.height = req.height;
-  options.format = target.kind == OutputKind::Exr ? render::PixelFormat::LinearHalf : render::PixelFormat::Srgb8;
-  options.samples = req.samples;
-  options.device = req.device;
-  options.validation = req.validation;
-  std::unique_ptr<render::Renderer> renderer;
-  try {
-    renderer = std::make_unique<render::Renderer>(options);
-  } catch (const render::RenderError& e) {
-    throw Error(e.deviceLost() ? Exit::TempFail : Exit::Unavailable, std::string("renderer: ") + e.what());
-  }
-  CharacterInstance instance(character, *renderer);
-  const render::Stage stage = stageFor(character);
-
-  std::unique_ptr<FrameSink> sink;
-  if (target.kind == OutputKind::Mp4) {
-    VideoSettings video{req.width, req.height, req.fps, req.x264Preset, 18};
-    sink = openMp4(target.path, video, audio);
-  } else {
-    sink = openSequence(target, req.width, req.height, clock.frameCount);
-  }
 
   RenderResult result;
   result.frames = clock.frameCount;
   result.audioSeconds = audio.seconds();
-  result.device = renderer->device().name;
-  result.output = target;
+  result.outputs = targets;
   result.warnings = performance.warnings();
-  std::vector<anim::Transform> local(character.skeleton.size());
-  std::vector<float> weights(character.morphChannels.size());
-  std::vector<std::byte> pixels(renderer->frameBytes());
-  for (uint32_t f = 0; f < clock.frameCount; ++f) {
-    if (gStop.load()) throw Error(Exit::TempFail, target.path.string() + ": interrupted at frame " + std::to_string(f) + "; nothing written");
-    performance.evaluate(f, local, weights);
-    const Clock::time_point t0 = Clock::now();
-    try {
-      renderer->render(camera, stage, instance.pose(local, weights), pixels);
-    } catch (const render::RenderError& e) {
-      throw Error(e.deviceLost() ? Exit::TempFail : Exit::Software, std::string("renderer: ") + e.what());
-    }
-    const Clock::time_point t1 = Clock::now();
-    sink->write(f, pixels);
-    result.renderSeconds += std::chrono::duration<double>(t1 - t0).count();
-    result.writeSeconds += since(t1);
-    if (req.progress) req.progress(f + 1, clock.frameCount);
+  result.device = "none (baked animation)";
+
+  // One render pass per pixel format: sRGB for video and PNG, linear half floats for EXR.
+  std::vector<std::vector<OutputTarget>> passes(2);
+  for (const OutputTarget& t : targets) {
+    if (t.kind == OutputKind::Glb) writeAnimatedGlb(t.path, req.character, character, performance, bake);
+    else passes[t.kind == OutputKind::Exr ? 1 : 0].push_back(t);
   }
-  const Clock::time_point t2 = Clock::now();
-  sink->finish();
-  result.writeSeconds += since(t2);
+  const uint32_t totalFrames = clock.frameCount * uint32_t(!passes[0].empty() + !passes[1].empty());
+  uint32_t framesDone = 0;
+  for (size_t pass = 0; pass < passes.size(); ++pass) {
+    if (passes[pass].empty()) continue;
+    render::RendererOptions options;
+    options.width = req.width;
+    options.height = req.height;
+    options.format = pass == 1 ? render::PixelFormat::LinearHalf : render::PixelFormat::Srgb8;
+    options.samples = req.samples;
+    options.device = req.device;
+    options.validation = req.validation;
+    std::unique_ptr<render::Renderer> renderer;
+    try {
+      renderer = std::make_unique<render::Renderer>(options);
+    } catch (const render::RenderError& e) {
+      throw Error(e.deviceLost() ? Exit::TempFail : Exit::Unavailable, std::string("renderer: ") + e.what());
+    }
+    CharacterInstance instance(character, *renderer);
+    const render::Stage stage = stageFor(character);
+    std::vector<std::unique_ptr<FrameSink>> sinks;
+    for (const OutputTarget& t : passes[pass]) {
+      if (t.kind == OutputKind::Mp4) sinks.push_back(openMp4(t.path, VideoSettings{req.width, req.height, req.fps, req.x264Preset, 18}, audio));
+      else sinks.push_back(openSequence(t, req.width, req.height, clock.frameCount));
+    }
+    result.device = renderer->device().name;
+    std::vector<anim::Transform> local(character.skeleton.size());
+    std::vector<float> weights(character.morphChannels.size());
+    std::vector<std::byte> pixels(renderer->frameBytes());
+    for (uint32_t f = 0; f < clock.frameCount; ++f) {
+      if (gStop.load()) throw Error(Exit::TempFail, req.outputs.front() + ": interrupted at frame " + std::to_string(f) + "; nothing written");
+      performance.evaluate(f, local, weights);
+      const Clock::time_point t0 = Clock::now();
+      try {
+        renderer->render(camera, stage, instance.pose(local, weights), pixels);
+      } catch (const render::RenderError& e) {
+        throw Error(e.deviceLost() ? Exit::TempFail : Exit::Software, std::string("renderer: ") + e.what());
+      }
+      const Clock::time_point t1 = Clock::now();
+      for (auto& sink : sinks) sink->write(f, pixels);
+      result.renderSeconds += std::chrono::duration<double>(t1 - t0).count();
+      result.writeSeconds += since(t1);
+      if (req.progress) req.progress(++framesDone, totalFrames);
+    }
+    const Clock::time_point t2 = Clock::now();
+    for (auto& sink : sinks) sink->finish();
+    result.writeSeconds += since(t2);
+    result.validationMessages += renderer->validationMessages();
+  }
   if (!req.events.empty()) writeEvents(req.events, performance, req.params, bake);
-  result.validationMessages = renderer->validationMessages();
   result.wallSeconds = since(start);
   return result;
 }

@@ -17,7 +17,7 @@ namespace prosody::jobs {
 
 struct RenderRequest {
   std::filesystem::path audio;
-  std::string out;                                  // see parseOutput()
+  std::vector<std::string> outputs;                 // one or more, see parseOutput(); all from one performance
   std::optional<std::filesystem::path> character;   // none: the built-in mannequin
   uint32_t width = 1280, height = 720;
   double fps = 30.0;
@@ -45,7 +45,7 @@ struct RenderResult {
   double writeSeconds = 0.0;   // encode/mux or image writes
   std::string device;
   uint32_t validationMessages = 0;
-  OutputTarget output;
+  std::vector<OutputTarget> outputs;
   std::vector<std::string> warnings;  // the character's and the performance's (skipped layers)
 };
 
