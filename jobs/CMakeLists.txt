@@ -19,6 +19,8 @@ add_library(prosody_jobs STATIC
   params_json.cpp
   bake.cpp
   motion_report.cpp
+  job_file.cpp
+  bake_job.cpp
   timeline_plot.cpp)
 target_include_directories(prosody_jobs PUBLIC ${PROJECT_SOURCE_DIR})
 target_link_libraries(prosody_jobs

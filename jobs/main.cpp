@@ -10,6 +10,7 @@ extern "C" {
 }
 
 #include "jobs/analyze.h"
+#include "jobs/bake_job.h"
 #include "jobs/commands.h"
 #include "jobs/error.h"
 #include "jobs/params_json.h"
@@ -116,6 +117,25 @@ int main(int argc, char** argv) {
   reportCmd->add_option("--out", reportOut, "also write the table to this Markdown file");
   reportCmd->add_option("--style", reportStyle, "performance style")->capture_default_str();
 
+  std::string jobFile;
+  BakeOptions bakeOptions;
+  std::string onlyList;
+  long taskIndex = -1;
+  CLI::App* bakeCmd = app.add_subcommand("bake", "render every line of a job file: parallel, resumable, with a report");
+  bakeCmd->add_option("job", jobFile, "job file (JSON, see README)")->required();
+  bakeCmd->add_option("--workers", bakeOptions.workers, "lines rendered at once (default: half the cores)");
+  bakeCmd->add_option("--only", onlyList, "comma-separated line ids");
+  bakeCmd->add_flag("--force", bakeOptions.force, "re-render lines that are up to date");
+  bakeCmd->add_option("--out-dir", bakeOptions.outDir, "output folder (default: the job's outDir)");
+  bakeCmd->add_option("--task-index", taskIndex, "run only this line (plan order); default from SLURM_ARRAY_TASK_ID or JOB_COMPLETION_INDEX");
+  bakeCmd->add_flag("--machine-readable", bakeOptions.machineReadable, "openjd_progress / openjd_status lines on stdout");
+  CLI::App* planCmd = app.add_subcommand("plan", "print a job's task list: index and line id");
+  planCmd->add_option("job", jobFile, "job file")->required();
+  std::string statusOut;
+  CLI::App* statusCmd = app.add_subcommand("status", "summarise a job's done, missing, stale and failed lines from its manifests");
+  statusCmd->add_option("job", jobFile, "job file")->required();
+  statusCmd->add_option("--out-dir", statusOut, "output folder (default: the job's outDir)");
+
   BenchOptions bench;
   CLI::App* benchCmd = app.add_subcommand("bench", "measure render, encode and end-to-end speed on this machine");
   benchCmd->add_option("--seconds", bench.seconds, "line length")->capture_default_str();
@@ -158,6 +178,18 @@ int main(int argc, char** argv) {
     }
     if (*benchCmd) return runBench(bench);
     if (*reportCmd) return runMotionReport(reportAudio, reportOut, reportStyle);
+    if (*planCmd) return runPlan(jobFile);
+    if (*statusCmd) return runStatus(jobFile, statusOut);
+    if (*bakeCmd) {
+      for (size_t at = 0; !onlyList.empty() && at != std::string::npos;) {
+        const size_t comma = onlyList.find(',', at);
+        bakeOptions.only.push_back(onlyList.substr(at, comma == std::string::npos ? comma : comma - at));
+        at = comma == std::string::npos ? comma : comma + 1;
+      }
+      if (taskIndex >= 0) bakeOptions.taskIndex = size_t(taskIndex);
+      bakeOptions.quiet = style.quiet;
+      return runBake(jobFile, bakeOptions);
+    }
     if (*analyzeCmd) {
       analyze.mode = parseAnalysisMode(analyzeMode);
       return runAnalyze(analyze);

@@ -1,0 +1,331 @@
+#include "jobs/bake_job.h"
+
+#include <unistd.h>
+
+#include <algorithm>
+#include <atomic>
+#include <chrono>
+#include <cstdio>
+#include <cstdlib>
+#include <fstream>
+#include <map>
+#include <mutex>
+#include <thread>
+
+#include <nlohmann/json.hpp>
+
+#include "jobs/error.h"
+#include "jobs/job_file.h"
+#include "jobs/mannequin.h"
+#include "jobs/output.h"
+
+namespace prosody::jobs {
+namespace {
+
+using nlohmann::json;
+using Clock = std::chrono::steady_clock;
+constexpr const char* kVersion = "0.1.0";
+
+// FNV-1a, 64 bit: change detection for manifests, not security.
+struct Fnv {
+  uint64_t h = 0xcbf29ce484222325ull;
+  void add(const void* data, size_t n) {
+    const auto* p = static_cast<const uint8_t*>(data);
+    for (size_t i = 0; i < n; ++i) h = (h ^ p[i]) * 0x100000001b3ull;
+  }
+  void add(const std::string& s) { add(s.data(), s.size()); }
+  std::string hex() const {
+    char buf[17];
+    std::snprintf(buf, sizeof(buf), "%016llx", static_cast<unsigned long long>(h));
+    return buf;
+  }
+};
+
+std::string fileHash(const std::filesystem::path& p) {
+  std::ifstream in(p, std::ios::binary);
+  if (!in) return "missing";
+  Fnv f;
+  std::vector<char> buf(1 << 16);
+  while (in) {
+    in.read(buf.data(), std::streamsize(buf.size()));
+    f.add(buf.data(), size_t(in.gcount()));
+  }
+  return f.hex();
+}
+
+// The manifest's key: the audio and character bytes, the line's effective settings and the version.
+json inputsOf(const JobLine& line) {
+  static const std::string builtin = [] {
+    const std::vector<uint8_t> glb = mannequinGlb();
+    Fnv f;
+    f.add(glb.data(), glb.size());
+    return f.hex();
+  }();
+  Fnv settings;
+  settings.add(line.effective.dump());
+  return {{"audio", fileHash(line.request.audio)},
+          {"character", line.characterFile.empty() ? "builtin:" + builtin : fileHash(line.characterFile)},
+          {"settings", settings.hex()},
+          {"version", kVersion}};
+}
+
+std::vector<std::filesystem::path> outputsOf(const Job& job, const JobLine& line) {
+  std::vector<std::filesystem::path> out;
+  for (LineOutput k : line.outputs) {
+    const std::filesystem::path p = outputPath(job, line, k);
+    out.push_back(k == LineOutput::Exr || k == LineOutput::Png ? p.parent_path() : p);
+  }
+  return out;
+}
+
+std::optional<json> readJson(const std::filesystem::path& p) {
+  std::ifstream in(p);
+  if (!in) return std::nullopt;
+  try {
+    return json::parse(in);
+  } catch (const json::exception&) {
+    return std::nullopt;  // a torn or foreign file counts as absent
+  }
+}
+
+bool isDone(const Job& job, const JobLine& line, const json& inputs) {
+  const auto manifest = readJson(manifestPath(job, line));
+  if (!manifest || manifest->value("inputs", json()) != inputs) return false;
+  for (const auto& p : outputsOf(job, line))
+    if (!std::filesystem::exists(p)) return false;
+  return true;
+}
+
+// Temporaries a killed run left for this line: ".<id>.partial-..." and ".<id>_exr.partial-..." in the
+// output folder. Only this line's worker touches them, so removing them is safe.
+void removeStale(const Job& job, const JobLine& line) {
+  std::error_code ec;
+  if (!std::filesystem::is_directory(job.outDir, ec)) return;
+  for (const auto& e : std::filesystem::directory_iterator(job.outDir, ec)) {
+    const std::string name = e.path().filename().string();
+    const bool mine = name.rfind("." + line.id + ".", 0) == 0 || name.rfind("." + line.id + "_", 0) == 0;
+    if (mine && name.find(".partial-") != std::string::npos) std::filesystem::remove_all(e.path(), ec);
+  }
+}
+
+void writeJsonAtomically(const std::filesystem::path& p, const json& doc) {
+  const std::string text = doc.dump(1) + "\n";
+  writeFileAtomically(p, text.data(), text.size());
+}
+
+struct LineResult {
+  std::string id, status = "pending";  // done, skipped, failed
+  int code = 0;
+  std::string error;
+  double seconds = 0.0, audioSeconds = 0.0;
+  uint32_t frames = 0;
+  std::vector<std::string> outputs;
+};
+
+class Progress {
+ public:
+  Progress(size_t lines, bool machine, bool quiet) : lines_(lines), machine_(machine), quiet_(quiet), tty_(::isatty(STDERR_FILENO) != 0) {}
+
+  void frame(const std::string& id, uint32_t done, uint32_t total) {
+    std::lock_guard lock(mutex_);
+    active_[id] = double(done) / total;
+    report(id, done, total);
+  }
+  void finished(const std::string& id, const std::string& status) {
+    std::lock_guard lock(mutex_);
+    active_.erase(id);
+    ++finished_;
+    if (machine_) std::printf("openjd_status: %s %s (%zu/%zu lines)\n", id.c_str(), status.c_str(), finished_, lines_);
+    report(id, 0, 0);
+    if (machine_) std::fflush(stdout);
+  }
+
+ private:
+  void report(const std::string& id, uint32_t done, uint32_t total) {
+    double sum = double(finished_);
+    for (const auto& [k, v] : active_) sum += v;
+    const int percent = static_cast<int>(100.0 * sum / double(std::max<size_t>(lines_, 1)));
+    if (machine_ && percent != lastPercent_) {
+      std::printf("openjd_progress: %d\n", percent);
+      std::fflush(stdout);
+    }
+    if (!quiet_ && total > 0) {
+      if (tty_) {
+        std::string active;
+        for (const auto& [k, v] : active_) active += " " + k + " " + std::to_string(int(100 * v)) + "%";
+        std::fprintf(stderr, "\r[%zu/%zu lines, %d%%]%s   ", finished_, lines_, percent, active.c_str());
+      } else if ((done * 10 / total) != ((done - 1) * 10 / total) || done == total) {
+        std::fprintf(stderr, "progress: %s %u/%u frames; job %d%% (%zu/%zu lines done)\n", id.c_str(), done, total, percent, finished_, lines_);
+      }
+    }
+    lastPercent_ = percent;
+  }
+
+  std::mutex mutex_;
+  size_t lines_, finished_ = 0;
+  bool machine_, quiet_, tty_;
+  int lastPercent_ = -1;
+  std::map<std::string, double> active_;
+};
+
+int exitCodeFor(const std::vector<LineResult>& results) {
+  bool retry = false, bad = false, missing = false, internal = false;
+  for (const LineResult& r : results) {
+    if (r.status != "failed") continue;
+    retry = retry || r.code == int(Exit::TempFail) || r.code == int(Exit::IoErr);
+    bad = bad || r.code == int(Exit::DataErr) || r.code == int(Exit::Usage);
+    missing = missing || r.code == int(Exit::NoInput);
+    internal = internal || r.code == int(Exit::Software) || r.code == int(Exit::Unavailable);
+  }
+  if (retry) return int(Exit::TempFail);
+  if (bad) return int(Exit::DataErr);
+  if (missing) return int(Exit::NoInput);
+  if (internal) return int(Exit::Software);
+  return 0;
+}
+
+std::optional<size_t> taskIndexFromEnvironment() {
+  for (const char* name : {"SLURM_ARRAY_TASK_ID", "JOB_COMPLETION_INDEX"}) {
+    const char* v = std::getenv(name);
+    if (v && *v) {
+      char* end = nullptr;
+      const unsigned long long n = std::strtoull(v, &end, 10);
+      if (end && *end == '\0') return size_t(n);
+      throw Error(Exit::Usage, std::string(name) + "=" + v + ": expected a task index");
+    }
+  }
+  return std::nullopt;
+}
+
+}  // namespace
+
+int runPlan(const std::string& jobFile) {
+  const Job job = loadJob(jobFile);
+  for (size_t i = 0; i < job.lines.size(); ++i) std::printf("%zu\t%s\n", i, job.lines[i].id.c_str());
+  return 0;
+}
+
+int runStatus(const std::string& jobFile, const std::string& outDir) {
+  const Job job = loadJob(jobFile, outDir);
+  std::map<std::string, int> counts;
+  for (const JobLine& line : job.lines) {
+    std::string state = "missing";
+    if (isDone(job, line, inputsOf(line))) state = "done";
+    else if (const auto err = readJson(job.outDir / (line.id + ".error.json"))) state = "failed: " + err->value("error", std::string());
+    else if (std::filesystem::exists(manifestPath(job, line))) state = "stale (inputs changed)";
+    std::printf("%-24s %s\n", line.id.c_str(), state.c_str());
+    ++counts[state.substr(0, state.find(':'))];
+  }
+  std::printf("%zu lines: %d done, %d missing, %d failed, %d stale\n", job.lines.size(), counts["done"], counts["missing"], counts["failed"],
+              counts["stale (inputs changed)"]);
+  return counts["done"] == int(job.lines.size()) ? 0 : int(Exit::TempFail);
+}
+
+int runBake(const std::string& jobFile, BakeOptions o) {
+  const Job job = loadJob(jobFile, o.outDir);
+  if (!o.taskIndex) o.taskIndex = taskIndexFromEnvironment();
+  std::vector<const JobLine*> todo;
+  if (o.taskIndex) {
+    if (*o.taskIndex >= job.lines.size())
+      throw Error(Exit::Usage, "task index " + std::to_string(*o.taskIndex) + ": the job has " + std::to_string(job.lines.size()) + " lines (0.." +
+                                   std::to_string(job.lines.size() - 1) + ")");
+    todo.push_back(&job.lines[*o.taskIndex]);
+  } else {
+    for (const std::string& id : o.only)
+      if (std::none_of(job.lines.begin(), job.lines.end(), [&](const JobLine& l) { return l.id == id; }))
+        throw Error(Exit::Usage, "--only " + id + ": no line with this id in " + jobFile);
+    for (const JobLine& line : job.lines)
+      if (o.only.empty() || std::find(o.only.begin(), o.only.end(), line.id) != o.only.end()) todo.push_back(&line);
+  }
+  std::error_code ec;
+  std::filesystem::create_directories(job.outDir, ec);
+  if (!std::filesystem::is_directory(job.outDir)) throw Error(Exit::IoErr, job.outDir.string() + ": cannot create the output folder");
+
+  // Each worker owns a renderer (Vulkan queues are not shared across threads); lavapipe spreads
+  // each over every core anyway, so two workers on a small machine mostly overlap decode and encode.
+  const unsigned cores = std::max(1u, std::thread::hardware_concurrency());
+  const size_t workers = std::clamp<size_t>(o.workers > 0 ? size_t(o.workers) : std::max(1u, cores / 2), 1, std::max<size_t>(todo.size(), 1));
+  Progress progress(todo.size(), o.machineReadable, o.quiet);
+  std::vector<LineResult> results(todo.size());
+  std::atomic<size_t> next{0};
+  auto work = [&]() {
+    for (size_t i; (i = next++) < todo.size();) {
+      const JobLine& line = *todo[i];
+      LineResult& r = results[i];
+      r.id = line.id;
+      const Clock::time_point t0 = Clock::now();
+      try {
+        removeStale(job, line);
+        const json inputs = inputsOf(line);
+        for (const auto& p : outputsOf(job, line)) r.outputs.push_back(p.string());
+        if (!o.force && isDone(job, line, inputs)) {
+          r.status = "skipped";
+          progress.finished(line.id, "skipped (up to date)");
+          continue;
+        }
+        std::filesystem::remove(manifestPath(job, line), ec);  // the old manifest no longer describes what is there
+        RenderRequest request = line.request;
+        request.label = line.id;
+        request.progress = [&progress, id = line.id](uint32_t done, uint32_t total) { progress.frame(id, done, total); };
+        const RenderResult done = renderLine(request);
+        r.frames = done.frames;
+        r.audioSeconds = done.audioSeconds;
+        r.seconds = std::chrono::duration<double>(Clock::now() - t0).count();
+        writeJsonAtomically(manifestPath(job, line), {{"id", line.id}, {"inputs", inputs}, {"outputs", r.outputs}, {"frames", r.frames},
+                                                       {"audioSeconds", r.audioSeconds}});
+        std::filesystem::remove(job.outDir / (line.id + ".error.json"), ec);
+        r.status = "done";
+      } catch (const Error& e) {
+        r.status = "failed";
+        r.code = int(e.code());
+        r.error = e.what();
+      } catch (const std::exception& e) {
+        r.status = "failed";
+        r.code = int(Exit::Software);
+        r.error = std::string("internal error: ") + e.what();
+      }
+      r.seconds = std::chrono::duration<double>(Clock::now() - t0).count();
+      if (r.status == "failed") {
+        try {
+          writeJsonAtomically(job.outDir / (line.id + ".error.json"), {{"id", line.id}, {"code", r.code}, {"error", r.error}});
+        } catch (const Error&) {
+        }
+        if (!o.quiet) std::fprintf(stderr, "%sprosody: line %s failed: %s\n", ::isatty(STDERR_FILENO) ? "\n" : "", line.id.c_str(), r.error.c_str());
+      }
+      progress.finished(line.id, r.status);
+    }
+  };
+  std::vector<std::thread> pool;
+  for (size_t w = 1; w < workers; ++w) pool.emplace_back(work);
+  work();
+  for (std::thread& t : pool) t.join();
+
+  // Summary and report.json.
+  json lines = json::array();
+  double audio = 0.0;
+  int done = 0, skipped = 0, failed = 0;
+  for (const LineResult& r : results) {
+    lines.push_back({{"id", r.id}, {"status", r.status}, {"code", r.code}, {"error", r.error}, {"frames", r.frames},
+                     {"audioSeconds", r.audioSeconds}, {"seconds", r.seconds}, {"outputs", r.outputs}});
+    audio += r.audioSeconds;
+    done += r.status == "done";
+    skipped += r.status == "skipped";
+    failed += r.status == "failed";
+  }
+  const int code = exitCodeFor(results);
+  writeJsonAtomically(job.outDir / "report.json", {{"job", job.file.string()}, {"exitCode", code}, {"workers", workers},
+                                                   {"done", done}, {"skipped", skipped}, {"failed", failed}, {"lines", lines}});
+  if (!o.quiet) {
+    if (::isatty(STDERR_FILENO)) std::fprintf(stderr, "\n");
+    std::fprintf(stderr, "%-24s %-8s %7s %8s  %s\n", "line", "status", "frames", "seconds", "outputs / error");
+    for (const LineResult& r : results)
+      std::fprintf(stderr, "%-24s %-8s %7u %8.1f  %s\n", r.id.c_str(), r.status.c_str(), r.frames, r.seconds,
+                   r.status == "failed" ? r.error.c_str() : (r.outputs.empty() ? "" : r.outputs.front().c_str()));
+    std::fprintf(stderr, "%d done, %d skipped (up to date), %d failed; %.1f s of dialogue; report: %s\n", done, skipped, failed, audio,
+                 (job.outDir / "report.json").string().c_str());
+  }
+  if (o.machineReadable && code != 0) std::printf("openjd_fail: %d line(s) failed\n", failed);
+  return code;
+}
+
+}  // namespace prosody::jobs

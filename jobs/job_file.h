@@ -1,0 +1,42 @@
+// Job files: a `defaults` block and a list of dialogue `lines`, each a full render request once the
+// defaults are applied. The format is documented in README.md and described by jobs/job.schema.json;
+// this loader enforces the same rules and names the line and field of anything wrong.
+#pragma once
+
+#include <filesystem>
+#include <string>
+#include <vector>
+
+#include <nlohmann/json.hpp>
+
+#include "jobs/render_line.h"
+
+namespace prosody::jobs {
+
+enum class LineOutput { Mp4, Exr, Png, Glb, Events };
+
+struct JobLine {
+  std::string id;
+  RenderRequest request;                 // audio, character, size, fps, camera, style, params, seed...
+  std::vector<LineOutput> outputs;
+  std::filesystem::path characterFile;   // empty: the built-in mannequin
+  std::string transcript;                // kept for the lip-sync layer
+  nlohmann::json effective;              // the line's settings after defaults, for the manifest hash
+};
+
+struct Job {
+  std::filesystem::path file;
+  std::filesystem::path outDir;
+  std::vector<JobLine> lines;
+};
+
+// Throws Error(NoInput) when the file is missing, Error(DataErr) for syntax errors, unknown fields,
+// wrong types and bad values ("<file>: lines[2] (id "a"): fps: expected 1..240, got -5").
+Job loadJob(const std::filesystem::path& file, const std::filesystem::path& outDirOverride = {});
+
+// Where a line's outputs go: <outDir>/<id>.mp4, <id>_exr/%05d.exr, <id>_png/%05d.png, <id>.glb,
+// <id>.events.json; the manifest <id>.manifest.json is written last.
+std::filesystem::path outputPath(const Job& job, const JobLine& line, LineOutput kind);
+std::filesystem::path manifestPath(const Job& job, const JobLine& line);
+
+}  // namespace prosody::jobs
