@@ -177,6 +177,7 @@ int exitCodeFor(const std::vector<LineResult>& results) {
     missing = missing || r.code == int(Exit::NoInput);
     internal = internal || r.code == int(Exit::Software) || r.code == int(Exit::Unavailable);
   }
+  for (const LineResult& r : results) retry = retry || r.status == "pending";
   if (retry) return int(Exit::TempFail);
   if (bad) return int(Exit::DataErr);
   if (missing) return int(Exit::NoInput);
@@ -240,6 +241,8 @@ int runBake(const std::string& jobFile, BakeOptions o) {
   std::error_code ec;
   std::filesystem::create_directories(job.outDir, ec);
   if (!std::filesystem::is_directory(job.outDir)) throw Error(Exit::IoErr, job.outDir.string() + ": cannot create the output folder");
+  for (const auto& e : std::filesystem::directory_iterator(job.outDir, ec))  // a killed run's report
+    if (e.path().filename().string().rfind(".report.partial-", 0) == 0) std::filesystem::remove(e.path(), ec);
 
   // Each worker owns a renderer (Vulkan queues are not shared across threads); lavapipe spreads
   // each over every core anyway, so two workers on a small machine mostly overlap decode and encode.
@@ -253,6 +256,11 @@ int runBake(const std::string& jobFile, BakeOptions o) {
       const JobLine& line = *todo[i];
       LineResult& r = results[i];
       r.id = line.id;
+      if (stopRequested()) {  // SIGINT/SIGTERM: lines not started stay pending for the rerun
+        r.status = "pending";
+        r.code = int(Exit::TempFail);
+        continue;
+      }
       const Clock::time_point t0 = Clock::now();
       try {
         removeStale(job, line);
@@ -285,6 +293,8 @@ int runBake(const std::string& jobFile, BakeOptions o) {
         r.error = std::string("internal error: ") + e.what();
       }
       r.seconds = std::chrono::duration<double>(Clock::now() - t0).count();
+      const bool interrupted = r.status == "failed" && stopRequested();
+      if (interrupted) r.status = "pending";  // not a failure of the line: the rerun renders it
       if (r.status == "failed") {
         try {
           writeJsonAtomically(job.outDir / (line.id + ".error.json"), {{"id", line.id}, {"code", r.code}, {"error", r.error}});
@@ -303,7 +313,7 @@ int runBake(const std::string& jobFile, BakeOptions o) {
   // Summary and report.json.
   json lines = json::array();
   double audio = 0.0;
-  int done = 0, skipped = 0, failed = 0;
+  int done = 0, skipped = 0, failed = 0, pending = 0;
   for (const LineResult& r : results) {
     lines.push_back({{"id", r.id}, {"status", r.status}, {"code", r.code}, {"error", r.error}, {"frames", r.frames},
                      {"audioSeconds", r.audioSeconds}, {"seconds", r.seconds}, {"outputs", r.outputs}});
@@ -311,18 +321,19 @@ int runBake(const std::string& jobFile, BakeOptions o) {
     done += r.status == "done";
     skipped += r.status == "skipped";
     failed += r.status == "failed";
+    pending += r.status == "pending";
   }
   const int code = exitCodeFor(results);
   writeJsonAtomically(job.outDir / "report.json", {{"job", job.file.string()}, {"exitCode", code}, {"workers", workers},
-                                                   {"done", done}, {"skipped", skipped}, {"failed", failed}, {"lines", lines}});
+                                                   {"done", done}, {"skipped", skipped}, {"failed", failed}, {"pending", pending}, {"lines", lines}});
   if (!o.quiet) {
     if (::isatty(STDERR_FILENO)) std::fprintf(stderr, "\n");
     std::fprintf(stderr, "%-24s %-8s %7s %8s  %s\n", "line", "status", "frames", "seconds", "outputs / error");
     for (const LineResult& r : results)
       std::fprintf(stderr, "%-24s %-8s %7u %8.1f  %s\n", r.id.c_str(), r.status.c_str(), r.frames, r.seconds,
                    r.status == "failed" ? r.error.c_str() : (r.outputs.empty() ? "" : r.outputs.front().c_str()));
-    std::fprintf(stderr, "%d done, %d skipped (up to date), %d failed; %.1f s of dialogue; report: %s\n", done, skipped, failed, audio,
-                 (job.outDir / "report.json").string().c_str());
+    std::fprintf(stderr, "%d done, %d skipped (up to date), %d failed, %d not finished (interrupted); %.1f s of dialogue; report: %s\n",
+                 done, skipped, failed, pending, audio, (job.outDir / "report.json").string().c_str());
   }
   if (o.machineReadable && code != 0) std::printf("openjd_fail: %d line(s) failed\n", failed);
   return code;

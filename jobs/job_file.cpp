@@ -162,6 +162,11 @@ Job loadJob(const std::filesystem::path& file, const std::filesystem::path& outD
   return job;
 }
 
+const std::vector<std::string>& jobSettingNames() {
+  static const std::vector<std::string> kNames(kSettings.begin(), kSettings.end());
+  return kNames;
+}
+
 std::filesystem::path outputPath(const Job& job, const JobLine& line, LineOutput kind) {
   switch (kind) {
     case LineOutput::Mp4: return job.outDir / (line.id + ".mp4");

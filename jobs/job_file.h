@@ -34,6 +34,9 @@ struct Job {
 // wrong types and bad values ("<file>: lines[2] (id "a"): fps: expected 1..240, got -5").
 Job loadJob(const std::filesystem::path& file, const std::filesystem::path& outDirOverride = {});
 
+// The fields a line (or `defaults`) may have; jobs/job.schema.json lists the same.
+const std::vector<std::string>& jobSettingNames();
+
 // Where a line's outputs go: <outDir>/<id>.mp4, <id>_exr/%05d.exr, <id>_png/%05d.png, <id>.glb,
 // <id>.events.json; the manifest <id>.manifest.json is written last.
 std::filesystem::path outputPath(const Job& job, const JobLine& line, LineOutput kind);

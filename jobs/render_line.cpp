@@ -21,6 +21,7 @@ std::atomic<bool> gStop{false};
 }  // namespace
 
 void requestStop() { gStop.store(true); }
+bool stopRequested() { return gStop.load(); }
 
 CameraPreset parseCamera(const std::string& name) {
   if (name == "closeup") return CameraPreset::Closeup;

@@ -57,6 +57,7 @@ RenderResult renderLine(const RenderRequest& request);
 
 // Async-signal-safe: asks running renders to stop at the next frame (SIGINT/SIGTERM handlers).
 void requestStop();
+bool stopRequested();
 
 // Everything computed before a line's first frame: the frame clock, the per-frame loudness and the
 // performance, which refers to `character` (it must outlive the result).

@@ -1,0 +1,196 @@
+// The job runner through the real binary: bad job files, mixed good and bad lines, resume after
+// kill -9, skip when done and re-render when changed, determinism, plan, status and task indices.
+#include <gtest/gtest.h>
+
+#include <fcntl.h>
+#include <signal.h>
+#include <spawn.h>
+#include <sys/wait.h>
+#include <unistd.h>
+
+#include <chrono>
+#include <fstream>
+#include <set>
+#include <thread>
+
+#include <nlohmann/json.hpp>
+
+#include "jobs/job_file.h"
+#include "tests/support.h"
+
+extern char** environ;
+
+using namespace prosody;
+using nlohmann::json;
+
+namespace {
+
+std::string slurp(const std::filesystem::path& p) {
+  std::ifstream in(p, std::ios::binary);
+  return std::string((std::istreambuf_iterator<char>(in)), std::istreambuf_iterator<char>());
+}
+
+void writeJob(const std::filesystem::path& p, const json& doc) { std::ofstream(p) << doc.dump(1); }
+
+json smallJob(const std::vector<std::pair<std::string, std::string>>& lines) {
+  json doc = {{"version", 1}, {"outDir", "out"},
+              {"defaults", {{"width", 64}, {"height", 36}, {"fps", 12}, {"camera", "closeup"}, {"outputs", {"mp4", "events"}}}}};
+  for (const auto& [id, audio] : lines) doc["lines"].push_back({{"id", id}, {"audio", audio}});
+  return doc;
+}
+
+std::string audioFile(const std::string& name) { return test::sharedData("audio/" + name).string(); }
+
+std::set<std::string> strays(const std::filesystem::path& dir) {
+  std::set<std::string> out;
+  for (const auto& e : std::filesystem::recursive_directory_iterator(dir))
+    if (e.path().filename().string().find(".partial-") != std::string::npos) out.insert(e.path().string());
+  return out;
+}
+
+}  // namespace
+
+TEST(Job, SchemaAndLoaderAgreeOnTheFields) {
+  const json schema = json::parse(slurp(std::filesystem::path(PROSODY_SOURCE_DIR) / "jobs/job.schema.json"));
+  std::set<std::string> inSchema;
+  for (const auto& [key, value] : schema["$defs"]["settings"]["properties"].items()) inSchema.insert(key);
+  const std::set<std::string> inLoader(jobs::jobSettingNames().begin(), jobs::jobSettingNames().end());
+  EXPECT_EQ(inSchema, inLoader);
+}
+
+TEST(Job, BadJobFilesNameTheLineAndTheField) {
+  const auto dir = test::scratchDir("job_bad");
+  struct Case {
+    std::string name, text, expect;
+    int code;
+  };
+  const std::vector<Case> cases = {
+      {"syntax.json", R"({"lines": [ {"id": "a", "audio": "x.wav"} )", "invalid JSON", 65},
+      {"unknown.json", R"({"lines": [{"id": "a", "audio": "x.wav", "colour": "red"}]})", "lines[0]: colour: unknown field", 65},
+      {"noaudio.json", R"({"lines": [{"id": "a"}]})", "lines[0] (id \"a\"): audio: required", 65},
+      {"type.json", R"({"lines": [{"id": "a", "audio": "x.wav", "width": "wide"}]})", "(id \"a\"): width: expected an integer", 65},
+      {"fps.json", R"({"lines": [{"id": "a", "audio": "x.wav", "fps": -5}]})", "(id \"a\"): fps: expected a number 1..240", 65},
+      {"dup.json", R"({"lines": [{"id": "a", "audio": "x.wav"}, {"id": "a", "audio": "y.wav"}]})", "lines[1]: id: \"a\" is used", 65},
+      {"params.json", R"({"lines": [{"id": "a", "audio": "x.wav", "params": {"nodDepth": 3}}]})", "params: nodDepth: unknown parameter", 65},
+      {"output.json", R"({"lines": [{"id": "a", "audio": "x.wav", "outputs": ["avi"]}]})", "outputs: unknown output avi", 65},
+      {"empty.json", R"({"lines": []})", "lines: expected a non-empty array", 65},
+  };
+  for (const Case& c : cases) {
+    std::ofstream(dir / c.name) << c.text;
+    const auto r = test::runProsody({"bake", (dir / c.name).string()});
+    EXPECT_EQ(r.exitCode, c.code) << c.name << ": " << r.err;
+    EXPECT_NE(r.err.find(c.expect), std::string::npos) << c.name << ": " << r.err;
+    EXPECT_NE(r.err.find(c.name), std::string::npos) << c.name << ": " << r.err;
+  }
+  EXPECT_EQ(test::runProsody({"bake", (dir / "none.json").string()}).exitCode, 66);
+}
+
+TEST(Job, MixedJobCompletesTheGoodLinesAndReportsTheBad) {
+  PROSODY_REQUIRE_DATA(test::sharedData("audio"));
+  const auto dir = test::scratchDir("job_mixed");
+  std::ofstream(dir / "broken.wav") << "not audio";
+  json doc = smallJob({{"good1", audioFile("cmu_arctic_aew_a0002_male_en.wav")}, {"missing", "nope.wav"}, {"broken", "broken.wav"},
+                       {"good2", audioFile("aishell1_BAC009S0724W0121_zh.wav")}});
+  doc["lines"].push_back({{"id", "badchar"}, {"audio", audioFile("cmu_arctic_aew_a0002_male_en.wav")},
+                          {"character", test::sharedData("characters/edge_cases/glb/invalid_magic.glb").string()}});
+  writeJob(dir / "job.json", doc);
+  const auto r = test::runProsody({"bake", (dir / "job.json").string(), "--workers", "2"});
+  EXPECT_EQ(r.exitCode, 65) << r.err;  // bad input in some lines
+  const json report = json::parse(slurp(dir / "out/report.json"));
+  std::map<std::string, json> byId;
+  for (const auto& l : report["lines"]) byId[l["id"]] = l;
+  EXPECT_EQ(byId["good1"]["status"], "done");
+  EXPECT_EQ(byId["good2"]["status"], "done");
+  EXPECT_EQ(byId["missing"]["code"], 66);
+  EXPECT_EQ(byId["broken"]["code"], 65);
+  EXPECT_EQ(byId["badchar"]["code"], 65);
+  EXPECT_NE(byId["badchar"]["error"].get<std::string>().find("invalid_magic.glb"), std::string::npos);
+  EXPECT_TRUE(std::filesystem::exists(dir / "out/good1.mp4"));
+  EXPECT_TRUE(std::filesystem::exists(dir / "out/good2.events.json"));
+  EXPECT_FALSE(std::filesystem::exists(dir / "out/missing.mp4"));
+  EXPECT_TRUE(strays(dir).empty());
+  const auto status = test::runProsody({"status", (dir / "job.json").string()});
+  EXPECT_NE(status.out.find("2 done, 0 missing, 3 failed"), std::string::npos) << status.out;
+}
+
+TEST(Job, SkipsWhatIsDoneAndRerendersWhatChanged) {
+  PROSODY_REQUIRE_DATA(test::sharedData("audio"));
+  const auto dir = test::scratchDir("job_resume");
+  std::filesystem::copy_file(audioFile("cmu_arctic_aew_a0002_male_en.wav"), dir / "a.wav");
+  json doc = smallJob({{"a", "a.wav"}, {"b", audioFile("aishell1_BAC009S0724W0121_zh.wav")}});
+  writeJob(dir / "job.json", doc);
+  ASSERT_EQ(test::runProsody({"bake", (dir / "job.json").string(), "-q"}).exitCode, 0);
+  const std::string firstA = slurp(dir / "out/a.mp4");
+  auto statusOf = [&](const std::string& id) {
+    const json report = json::parse(slurp(dir / "out/report.json"));  // keep it alive while iterating
+    for (const auto& l : report["lines"])
+      if (l["id"] == id) return l["status"].get<std::string>();
+    return std::string();
+  };
+  ASSERT_EQ(test::runProsody({"bake", (dir / "job.json").string(), "-q"}).exitCode, 0);
+  EXPECT_EQ(statusOf("a"), "skipped");
+  EXPECT_EQ(statusOf("b"), "skipped");
+  doc["lines"][1]["seed"] = 5;  // b's settings change
+  writeJob(dir / "job.json", doc);
+  ASSERT_EQ(test::runProsody({"bake", (dir / "job.json").string(), "-q"}).exitCode, 0);
+  EXPECT_EQ(statusOf("a"), "skipped");
+  EXPECT_EQ(statusOf("b"), "done");
+  std::filesystem::copy_file(audioFile("librispeech_1995-1837-0001_female_en.wav"), dir / "a.wav",
+                             std::filesystem::copy_options::overwrite_existing);  // a's audio changes
+  ASSERT_EQ(test::runProsody({"bake", (dir / "job.json").string(), "-q"}).exitCode, 0);
+  EXPECT_EQ(statusOf("a"), "done");
+  EXPECT_NE(slurp(dir / "out/a.mp4"), firstA);
+  ASSERT_EQ(test::runProsody({"bake", (dir / "job.json").string(), "--force", "--only", "b", "-q"}).exitCode, 0);
+  EXPECT_EQ(statusOf("b"), "done");
+}
+
+TEST(Job, ResumesAfterKillMinus9WithTheSameOutputs) {
+  PROSODY_REQUIRE_DATA(test::sharedData("audio"));
+  const auto dir = test::scratchDir("job_kill");
+  const json doc = smallJob({{"long", audioFile("derived/gb0_excerpt_0-28.7s_16k_mono.wav")},
+                             {"short", audioFile("cmu_arctic_aew_a0002_male_en.wav")},
+                             {"zh", audioFile("aishell1_BAC009S0724W0121_zh.wav")}});
+  std::filesystem::create_directories(dir / "killed");
+  std::filesystem::create_directories(dir / "clean");
+  writeJob(dir / "killed/job.json", doc);
+  writeJob(dir / "clean/job.json", doc);
+  ASSERT_EQ(test::runProsody({"bake", (dir / "clean/job.json").string(), "-q"}).exitCode, 0);
+
+  // Start a bake, let it get into its first lines, then SIGKILL it: no handler runs.
+  std::string job = (dir / "killed/job.json").string();
+  std::vector<char*> argv = {const_cast<char*>(PROSODY_BINARY), const_cast<char*>("bake"), job.data(), const_cast<char*>("-q"), nullptr};
+  pid_t pid;
+  ASSERT_EQ(posix_spawn(&pid, PROSODY_BINARY, nullptr, nullptr, argv.data(), environ), 0);
+  std::this_thread::sleep_for(std::chrono::milliseconds(1500));
+  kill(pid, SIGKILL);
+  int status = 0;
+  waitpid(pid, &status, 0);
+  ASSERT_TRUE(WIFSIGNALED(status)) << "the bake finished before it could be killed";
+
+  const auto r = test::runProsody({"bake", job, "-q"});
+  EXPECT_EQ(r.exitCode, 0) << r.err;
+  EXPECT_TRUE(strays(dir / "killed").empty());
+  for (const char* id : {"long", "short", "zh"}) {
+    EXPECT_EQ(slurp(dir / "killed/out" / (std::string(id) + ".mp4")), slurp(dir / "clean/out" / (std::string(id) + ".mp4"))) << id;
+    EXPECT_EQ(slurp(dir / "killed/out" / (std::string(id) + ".events.json")), slurp(dir / "clean/out" / (std::string(id) + ".events.json")))
+        << id;
+  }
+}
+
+TEST(Job, PlanAndTaskIndexRunExactlyOneLine) {
+  PROSODY_REQUIRE_DATA(test::sharedData("audio"));
+  const auto dir = test::scratchDir("job_index");
+  writeJob(dir / "job.json", smallJob({{"first", audioFile("cmu_arctic_aew_a0002_male_en.wav")},
+                                       {"second", audioFile("aishell1_BAC009S0724W0121_zh.wav")}}));
+  const auto plan = test::runProsody({"plan", (dir / "job.json").string()});
+  EXPECT_EQ(plan.out, "0\tfirst\n1\tsecond\n");
+  ASSERT_EQ(test::runProsody({"bake", (dir / "job.json").string(), "--task-index", "1", "-q"}).exitCode, 0);
+  EXPECT_FALSE(std::filesystem::exists(dir / "out/first.mp4"));
+  EXPECT_TRUE(std::filesystem::exists(dir / "out/second.mp4"));
+  EXPECT_EQ(test::runProsody({"bake", (dir / "job.json").string(), "--task-index", "2"}).exitCode, 64);
+  EXPECT_EQ(test::runProsody({"status", (dir / "job.json").string()}).exitCode, 75);  // first is missing
+  const auto machine = test::runProsody({"bake", (dir / "job.json").string(), "--machine-readable", "-q"});
+  EXPECT_NE(machine.out.find("openjd_progress: 100"), std::string::npos) << machine.out;
+  EXPECT_NE(machine.out.find("openjd_status: first done"), std::string::npos) << machine.out;
+  EXPECT_EQ(test::runProsody({"status", (dir / "job.json").string()}).exitCode, 0);
+}
