@@ -49,3 +49,11 @@ if(BLENDER)
            COMMAND sh -c "'$<TARGET_FILE:prosody>' render --audio '${PROSODY_SHARED_DATA}/audio/cmu_arctic_aew_a0002_male_en.wav' --out '${CMAKE_CURRENT_BINARY_DIR}/output/blender.glb' -q && '${BLENDER}' -b --factory-startup --python '${CMAKE_CURRENT_SOURCE_DIR}/blender_import.py' -- '${CMAKE_CURRENT_BINARY_DIR}/output/blender.glb'")
   set_tests_properties(blender_imports_baked_glb PROPERTIES TIMEOUT 300)
 endif()
+
+# A real Slurm cluster on localhost (slurm-wlm and munge from setup.sh): the job as an array gives the
+# local bake's bytes. Skipped (exit 77) where Slurm is not installed or not root.
+add_test(NAME slurm_array_matches_local_bake
+         COMMAND sh ${CMAKE_CURRENT_SOURCE_DIR}/slurm_array_test.sh $<TARGET_FILE:prosody> ${PROJECT_SOURCE_DIR}
+                 ${PROSODY_SHARED_DATA} ${CMAKE_CURRENT_BINARY_DIR}/output/slurm)
+set_tests_properties(slurm_array_matches_local_bake PROPERTIES TIMEOUT 600 SKIP_RETURN_CODE 77 RUN_SERIAL TRUE
+                     ENVIRONMENT "${PROSODY_DEVICE_TEST_ENV}")

@@ -1,0 +1,89 @@
+#!/bin/sh
+# A real Slurm cluster on localhost, from Debian's slurm-wlm and munge, with two slurmd "nodes"
+# sharing this host. Bakes a 4-line job as a Slurm array through jobs/templates/slurm.sbatch and
+# checks that the outputs are byte-identical to a local `prosody bake` of the same job. Every daemon
+# started here is stopped by its PID on exit.
+#   slurm_array_test.sh PROSODY_BINARY SOURCE_DIR SHARED_DATA WORK_DIR
+set -eu
+prosody=$1 src=$2 data=$3 work=$4
+
+for tool in slurmctld slurmd munged sbatch sinfo; do
+  command -v "$tool" > /dev/null || { echo "SKIP: $tool not installed (apt-get install slurm-wlm munge)"; exit 77; }
+done
+[ "$(id -u)" -eq 0 ] || { echo "SKIP: the self-contained cluster runs its daemons as root"; exit 77; }
+
+rm -rf "$work" && mkdir -p "$work/spool" "$work/state" "$work/log"
+pids=""
+cleanup() {
+  for p in $pids; do kill "$p" 2> /dev/null || true; done
+  for f in "$work"/*.pid; do [ -f "$f" ] && kill "$(cat "$f")" 2> /dev/null || true; done
+}
+trap cleanup EXIT INT TERM
+
+# munge with its own key and socket.
+dd if=/dev/urandom of="$work/munge.key" bs=1024 count=1 2> /dev/null
+chmod 600 "$work/munge.key"
+munged --force --key-file="$work/munge.key" --socket="$work/munge.socket" --pid-file="$work/munged.pid" \
+  --log-file="$work/log/munged.log" --seed-file="$work/munge.seed"
+host=$(hostname -s)
+cat > "$work/slurm.conf" << CONF
+ClusterName=prosody-ci
+SlurmctldHost=$host
+SlurmUser=root
+AuthType=auth/munge
+AuthInfo=socket=$work/munge.socket
+CredType=cred/munge
+MpiDefault=none
+ProctrackType=proctrack/linuxproc
+TaskPlugin=task/none
+SelectType=select/cons_tres
+SelectTypeParameters=CR_Core
+ReturnToService=2
+SlurmctldPort=16817
+StateSaveLocation=$work/state
+SlurmdSpoolDir=$work/spool/%n
+SlurmctldPidFile=$work/slurmctld.pid
+SlurmdPidFile=$work/slurmd-%n.pid
+SlurmctldLogFile=$work/log/slurmctld.log
+SlurmdLogFile=$work/log/slurmd-%n.log
+AccountingStorageType=accounting_storage/none
+JobCompType=jobcomp/none
+NodeName=n1 NodeHostname=$host Port=16818 CPUs=2 State=UNKNOWN
+NodeName=n2 NodeHostname=$host Port=16819 CPUs=2 State=UNKNOWN
+PartitionName=ci Nodes=n1,n2 Default=YES MaxTime=INFINITE State=UP OverSubscribe=NO
+CONF
+export SLURM_CONF="$work/slurm.conf"
+slurmctld -f "$SLURM_CONF"
+slurmd -f "$SLURM_CONF" -N n1
+slurmd -f "$SLURM_CONF" -N n2
+i=0
+until [ "$(sinfo -h -o '%t' 2> /dev/null | grep -c idle)" -ge 1 ]; do
+  i=$((i + 1)); [ $i -le 60 ] || { echo "FAIL: the cluster did not come up"; cat "$work"/log/*.log; exit 1; }
+  sleep 0.5
+done
+sinfo
+
+# The job: four short lines, rendered small.
+mkdir -p "$work/local" "$work/slurm"
+cat > "$work/job.json" << JOB
+{"version": 1,
+ "defaults": {"width": 64, "height": 36, "fps": 12, "camera": "closeup", "outputs": ["mp4", "events"]},
+ "lines": [
+  {"id": "aew", "audio": "$data/audio/cmu_arctic_aew_a0002_male_en.wav"},
+  {"id": "zh", "audio": "$data/audio/aishell1_BAC009S0724W0121_zh.wav"},
+  {"id": "lj", "audio": "$data/audio/ljspeech_LJ001-0001_female_en.wav", "style": "calm"},
+  {"id": "jfk", "audio": "$data/audio/jfk_inaugural_1961_male_en.wav", "seed": 3}]}
+JOB
+"$prosody" bake "$work/job.json" --out-dir "$work/local" -q
+n=$("$prosody" plan "$work/job.json" | wc -l)
+bindir=$(dirname "$prosody")
+# The template bakes the job file given as its argument; --out-dir rides along in its environment.
+sed "s|exec prosody bake \"\$1\"|exec prosody bake \"\$1\" --out-dir $work/slurm|" "$src/jobs/templates/slurm.sbatch" > "$work/bake.sbatch"
+PATH="$bindir:$PATH" sbatch --wait --array=0-$((n - 1)) --chdir="$work" --output="$work/log/task-%a.log" "$work/bake.sbatch" "$work/job.json"
+for id in aew zh lj jfk; do
+  cmp "$work/local/$id.mp4" "$work/slurm/$id.mp4"
+  cmp "$work/local/$id.events.json" "$work/slurm/$id.events.json"
+done
+grep -h "openjd_progress: 100" "$work"/log/task-*.log > /dev/null
+"$prosody" status "$work/job.json" --out-dir "$work/slurm"
+echo "PASS: $n array tasks, outputs identical to the local bake"
