@@ -56,14 +56,7 @@ std::filesystem::path resolve(const std::filesystem::path& base, const std::stri
 
 Job loadJob(const std::filesystem::path& file, const std::filesystem::path& outDirOverride) {
   const Reader r(file.string());
-  std::ifstream in(file);
-  if (!in) throw Error(Exit::NoInput, file.string() + ": cannot open the job file");
-  json doc;
-  try {
-    doc = json::parse(in);
-  } catch (const json::parse_error& e) {
-    badData(file.string(), "byte " + std::to_string(e.byte) + ": invalid JSON");
-  }
+  const json doc = readJsonFile(file.string(), "job file");
   if (!doc.is_object()) r.fail("/", "", "expected an object with \"lines\"");
   for (const auto& [key, value] : doc.items())
     if (key != "version" && key != "outDir" && key != "defaults" && key != "lines") r.fail("/", key, "unknown field");

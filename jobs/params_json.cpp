@@ -86,6 +86,16 @@ const std::map<std::string, Field>& fields() {
 
 }  // namespace
 
+nlohmann::json readJsonFile(const std::string& file, const std::string& what) {
+  std::ifstream in(file);
+  if (!in) throw Error(Exit::NoInput, file + ": cannot open the " + what);
+  try {
+    return nlohmann::json::parse(in);
+  } catch (const nlohmann::json::parse_error& e) {
+    badData(file, "byte " + std::to_string(e.byte) + ": invalid JSON");
+  }
+}
+
 void applyParams(anim::PerformanceParams& params, const nlohmann::json& overrides, const std::string& where) {
   if (!overrides.is_object()) badData(where, "expected an object of parameter overrides");
   for (const auto& [key, value] : overrides.items()) {
@@ -107,27 +117,12 @@ anim::PerformanceParams loadParams(const std::string& style, const std::string& 
     throw Error(Exit::Usage, std::string("--style: ") + e.what());
   }
   if (overridesFile.empty()) return params;
-  std::ifstream in(overridesFile);
-  if (!in) throw Error(Exit::NoInput, overridesFile + ": cannot open the parameter file");
-  nlohmann::json doc;
-  try {
-    doc = nlohmann::json::parse(in);
-  } catch (const nlohmann::json::parse_error& e) {
-    badData(overridesFile, "byte " + std::to_string(e.byte) + ": invalid JSON");
-  }
-  applyParams(params, doc, overridesFile);
+  applyParams(params, readJsonFile(overridesFile, "parameter file"), overridesFile);
   return params;
 }
 
 std::vector<std::pair<std::string, std::string>> loadBoneMap(const std::string& file) {
-  std::ifstream in(file);
-  if (!in) throw Error(Exit::NoInput, file + ": cannot open the bone map");
-  nlohmann::json doc;
-  try {
-    doc = nlohmann::json::parse(in);
-  } catch (const nlohmann::json::parse_error& e) {
-    badData(file, "byte " + std::to_string(e.byte) + ": invalid JSON");
-  }
+  const nlohmann::json doc = readJsonFile(file, "bone map");
   if (!doc.is_object()) badData(file, "expected an object of humanoid role -> joint name");
   std::vector<std::pair<std::string, std::string>> out;
   for (const auto& [role, joint] : doc.items()) {

@@ -21,6 +21,9 @@ anim::PerformanceParams loadParams(const std::string& style, const std::string& 
 // A bone map file: a JSON object of humanoid role ("head", "leftUpperArm", ...) -> joint name.
 std::vector<std::pair<std::string, std::string>> loadBoneMap(const std::string& file);
 
+// A JSON file: Error(NoInput) when it cannot be opened, Error(DataErr) with the byte offset when invalid.
+nlohmann::json readJsonFile(const std::string& file, const std::string& what);
+
 // The parameter set as JSON (every field), for the event log and `--help-params`.
 nlohmann::json paramsToJson(const anim::PerformanceParams& params);
 
