@@ -177,6 +177,23 @@ TEST(Job, ResumesAfterKillMinus9WithTheSameOutputs) {
   }
 }
 
+TEST(Job, SigtermStopsCleanlyAndTheRerunFinishes) {
+  PROSODY_REQUIRE_DATA(test::sharedData("audio"));
+  const auto dir = test::scratchDir("job_sigterm");
+  writeJob(dir / "job.json", smallJob({{"long", audioFile("derived/gb0_excerpt_0-28.7s_16k_mono.wav")},
+                                       {"short", audioFile("cmu_arctic_aew_a0002_male_en.wav")}}));
+  const std::string cmd = "timeout --preserve-status -s TERM 1.5 '" PROSODY_BINARY "' bake '" + (dir / "job.json").string() + "' --workers 1 -q";
+  const auto started = std::chrono::steady_clock::now();
+  const int status = std::system(cmd.c_str());
+  EXPECT_LT(std::chrono::steady_clock::now() - started, std::chrono::seconds(6));  // stops within a few seconds
+  EXPECT_EQ(WEXITSTATUS(status), 75);
+  EXPECT_TRUE(strays(dir).empty());
+  EXPECT_FALSE(std::filesystem::exists(dir / "out/long.mp4"));
+  EXPECT_FALSE(std::filesystem::exists(dir / "out/long.error.json"));  // interrupted, not failed
+  EXPECT_EQ(test::runProsody({"bake", (dir / "job.json").string(), "-q"}).exitCode, 0);
+  EXPECT_TRUE(std::filesystem::exists(dir / "out/long.mp4"));
+}
+
 TEST(Job, PlanAndTaskIndexRunExactlyOneLine) {
   PROSODY_REQUIRE_DATA(test::sharedData("audio"));
   const auto dir = test::scratchDir("job_index");
