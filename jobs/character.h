@@ -59,6 +59,7 @@ anim::HumanoidRig humanoidRig(const Character& character,
 // file, the JSON pointer or byte offset, and what was expected when it is malformed or needs an
 // extension Prosody does not support.
 Character importCharacter(const std::filesystem::path& path);
-Character importCharacterFromMemory(std::span<const uint8_t> glb, const std::string& name);
+// From memory: a GLB (binary) or glTF JSON with embedded (data URI) buffers.
+Character importCharacterFromMemory(std::span<const uint8_t> bytes, const std::string& name, bool binary = true);
 
 }  // namespace prosody::jobs

@@ -37,6 +37,8 @@ void checkJson(std::span<const uint8_t> json, const std::string& file) {
     doc = nlohmann::json::parse(json.begin(), json.end());
   } catch (const nlohmann::json::parse_error& e) {
     badData(file, "byte " + std::to_string(e.byte > 0 ? e.byte - 1 : 0) + ": invalid JSON, expected a glTF object");
+  } catch (const nlohmann::json::exception& e) {  // e.g. a number too large for a double (found by fuzzing)
+    badData(file, std::string("invalid JSON: ") + e.what());
   }
   if (!doc.is_object()) badData(file, "/: the JSON root is " + std::string(doc.type_name()) + ", expected an object");
   if (auto it = doc.find("extensionsRequired"); it != doc.end() && it->is_array()) {
@@ -591,6 +593,8 @@ Character importCharacter(const std::filesystem::path& path) {
   return load(bytes, name, base.empty() ? "." : base, ext == ".glb" || ext == ".vrm");
 }
 
-Character importCharacterFromMemory(std::span<const uint8_t> glb, const std::string& name) { return load(glb, name, "", true); }
+Character importCharacterFromMemory(std::span<const uint8_t> bytes, const std::string& name, bool binary) {
+  return load(bytes, name, "", binary);
+}
 
 }  // namespace prosody::jobs

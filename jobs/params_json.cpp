@@ -93,6 +93,8 @@ nlohmann::json readJsonFile(const std::string& file, const std::string& what) {
     return nlohmann::json::parse(in);
   } catch (const nlohmann::json::parse_error& e) {
     badData(file, "byte " + std::to_string(e.byte) + ": invalid JSON");
+  } catch (const nlohmann::json::exception& e) {  // out_of_range for numbers such as 1e999
+    badData(file, std::string("invalid JSON: ") + e.what());
   }
 }
 

@@ -57,3 +57,12 @@ add_test(NAME slurm_array_matches_local_bake
                  ${PROSODY_SHARED_DATA} ${CMAKE_CURRENT_BINARY_DIR}/output/slurm)
 set_tests_properties(slurm_array_matches_local_bake PROPERTIES TIMEOUT 600 SKIP_RETURN_CODE 77 RUN_SERIAL TRUE
                      ENVIRONMENT "${PROSODY_DEVICE_TEST_ENV}")
+
+# libFuzzer targets (clang only): cmake -DCMAKE_CXX_COMPILER=clang++ -DPROSODY_FUZZ=ON
+option(PROSODY_FUZZ "Build the libFuzzer targets" OFF)
+if(PROSODY_FUZZ)
+  add_executable(fuzz_character fuzz/fuzz_character.cpp)
+  target_compile_options(fuzz_character PRIVATE -fsanitize=fuzzer,address,undefined)
+  target_link_options(fuzz_character PRIVATE -fsanitize=fuzzer,address,undefined)
+  target_link_libraries(fuzz_character PRIVATE prosody_jobs)
+endif()

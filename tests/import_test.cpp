@@ -148,3 +148,15 @@ TEST(Import, HumanoidRolesFromNamesAndTheVrmMap) {
   EXPECT_THROW(jobs::humanoidRig(v, {{"tail", "Neck"}}), jobs::Error);
   EXPECT_THROW(jobs::humanoidRig(v, {{"head", "NoSuchJoint"}}), jobs::Error);
 }
+
+TEST(Import, NumbersTooLargeForADoubleAreADataError) {  // found by tests/fuzz/fuzz_character.cpp
+  const std::string text = R"({"asset": {"version": "2.0"}, "nodes": [{"translation": [1e999, 0, 0]}]})";
+  const std::vector<uint8_t> bytes(text.begin(), text.end());
+  try {
+    jobs::importCharacterFromMemory(bytes, "huge.gltf", false);
+    FAIL();
+  } catch (const jobs::Error& e) {
+    EXPECT_EQ(e.code(), jobs::Exit::DataErr);
+    EXPECT_EQ(std::string(e.what()).rfind("huge.gltf: ", 0), 0u) << e.what();
+  }
+}
