@@ -17,6 +17,10 @@ add_library(prosody_warnings INTERFACE)
 target_compile_options(prosody_warnings INTERFACE -Wall -Wextra -Wshadow -Wconversion -Wno-sign-conversion
                                                   -Wno-missing-field-initializers
                                                   $<$<BOOL:${PROSODY_WERROR}>:-Werror>)
+option(PROSODY_FUZZ "Build the libFuzzer targets (clang), with coverage instrumentation everywhere" OFF)
+if(PROSODY_FUZZ)
+  add_compile_options(-fsanitize=fuzzer-no-link)
+endif()
 if(PROSODY_SANITIZE)
   add_compile_options(-fsanitize=${PROSODY_SANITIZE} -fno-omit-frame-pointer)
   add_link_options(-fsanitize=${PROSODY_SANITIZE})
@@ -33,6 +37,8 @@ find_package(PkgConfig REQUIRED)
 pkg_check_modules(LIBAV REQUIRED IMPORTED_TARGET libavformat libavcodec libavutil libswscale libswresample)
 # OpenImageIO's CMake config demands OpenCV headers on Debian 12; pkg-config does not.
 pkg_check_modules(OIIO REQUIRED IMPORTED_TARGET OpenImageIO)
+pkg_check_modules(WEBP REQUIRED IMPORTED_TARGET libwebp)
+find_package(meshoptimizer CONFIG REQUIRED)
 find_program(GLSLANG_VALIDATOR glslangValidator REQUIRED)
 
 # GLM conventions fixed once for every target: Vulkan depth range, radians, explicit quaternion ctor.

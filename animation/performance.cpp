@@ -44,17 +44,23 @@ glm::quat characterRotation(glm::vec3 degrees) {
 }  // namespace
 
 FaceChannels FaceChannels::resolve(std::span<const std::string> names) {
+  // Oculus / ReadyPlayerMe and ARKit names first, then Rocketbox/VALID ("h_expressions.AE_AA_h"),
+  // matched on the part after the last '.'.
   FaceChannels f;
-  for (size_t i = 0; i < names.size(); ++i) {
-    const auto idx = static_cast<int32_t>(i);
-    const std::string& n = names[i];
-    if (n == "jawOpen") f.jawOpen = idx;
-    if (n == "viseme_sil") f.visemeSil = idx;
-    if (n == "viseme_aa") f.visemeAa = idx;
-    if (n == "viseme_O") f.visemeO = idx;
-    if (n == "eyeBlinkLeft" || n == "eyeBlink_L") f.blinkLeft = idx;
-    if (n == "eyeBlinkRight" || n == "eyeBlink_R") f.blinkRight = idx;
-  }
+  auto match = [&](int32_t& slot, std::initializer_list<std::string_view> aliases) {
+    for (std::string_view alias : aliases)
+      for (size_t i = 0; i < names.size() && slot < 0; ++i) {
+        const std::string& n = names[i];
+        const std::string_view tail = std::string_view(n).substr(n.find_last_of('.') == std::string::npos ? 0 : n.find_last_of('.') + 1);
+        if (n == alias || tail == alias) slot = static_cast<int32_t>(i);
+      }
+  };
+  match(f.jawOpen, {"jawOpen", "MouthOpen_h", "mouthOpen"});
+  match(f.visemeSil, {"viseme_sil"});
+  match(f.visemeAa, {"viseme_aa", "AE_AA_h", "aa"});
+  match(f.visemeO, {"viseme_O", "AO_a_h", "oh"});
+  match(f.blinkLeft, {"eyeBlinkLeft", "eyeBlink_L", "LeyeClose_h", "blinkLeft"});
+  match(f.blinkRight, {"eyeBlinkRight", "eyeBlink_R", "ReyeClose_h", "blinkRight"});
   return f;
 }
 
@@ -68,7 +74,7 @@ Performance::Performance(const Skeleton& skeleton, const HumanoidRig& rig, FaceC
   localToModel(skeleton, skeleton.rest, model);
   parentRest_.assign(skeleton.size(), glm::identity<glm::quat>());
   for (size_t j = 0; j < skeleton.size(); ++j)
-    if (skeleton.parents[j] != kNoParent) parentRest_[j] = glm::normalize(glm::quat_cast(glm::mat3(model[size_t(skeleton.parents[j])])));
+    if (skeleton.parents[j] != kNoParent) parentRest_[j] = rotationOf(model[size_t(skeleton.parents[j])]);
 
   for (Bone b : {Bone::Chest, Bone::Hips, Bone::Head, Bone::LeftEye, Bone::RightEye})
     if (!rig.has(b)) warnings_.push_back("no " + std::string(boneName(b)) + " joint: its layer is skipped");
@@ -346,7 +352,7 @@ void Performance::evaluate(uint32_t frame, std::span<Transform> local, std::span
       const int32_t j = rig_[eye];
       if (j < 0) continue;
       // Rest forward is the character's +Z; the head's motion since rest carried it to `now`.
-      const glm::quat sinceRest = glm::normalize(glm::quat_cast(glm::mat3(model[size_t(j)]))) *
+      const glm::quat sinceRest = rotationOf(model[size_t(j)]) *
                                   glm::inverse(glm::normalize(parentRest_[size_t(j)] * skeleton_->rest[size_t(j)].rotation));
       const glm::vec3 now = sinceRest * glm::vec3(0, 0, 1);
       glm::vec3 want = glm::normalize(context_.gazeTarget - glm::vec3(model[size_t(j)][3]));
@@ -358,7 +364,7 @@ void Performance::evaluate(uint32_t frame, std::span<Transform> local, std::span
       // Into the eye's parent frame as it is posed now.
       const glm::quat parentNow = skeleton_->parents[size_t(j)] == kNoParent
                                       ? glm::identity<glm::quat>()
-                                      : glm::normalize(glm::quat_cast(glm::mat3(model[size_t(skeleton_->parents[size_t(j)])])));
+                                      : rotationOf(model[size_t(skeleton_->parents[size_t(j)])]);
       local[size_t(j)].rotation = glm::normalize(glm::inverse(parentNow) * turn * parentNow * local[size_t(j)].rotation);
     }
   }

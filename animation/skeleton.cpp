@@ -20,6 +20,15 @@ int32_t Skeleton::find(std::string_view name) const {
   return -1;
 }
 
+glm::quat rotationOf(const glm::mat4& model) {
+  glm::mat3 r(model);
+  for (int c = 0; c < 3; ++c) {
+    const float len = glm::length(r[c]);
+    if (len > 0.0f) r[c] /= len;
+  }
+  return glm::normalize(glm::quat_cast(r));
+}
+
 void localToModel(const Skeleton& skeleton, std::span<const Transform> local, std::span<glm::mat4> model) {
   assert(local.size() == skeleton.size() && model.size() == skeleton.size());
   for (size_t i = 0; i < skeleton.size(); ++i) {

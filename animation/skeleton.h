@@ -34,6 +34,10 @@ struct SkinBinding {
 // Model-space matrices from local transforms. local.size() and model.size() equal skeleton.size().
 void localToModel(const Skeleton& skeleton, std::span<const Transform> local, std::span<glm::mat4> model);
 
+// The rotation part of a model matrix, with any scale removed first (rigs exported in centimetres
+// carry a 0.01 scale, and quat_cast of a scaled matrix is not the rotation).
+glm::quat rotationOf(const glm::mat4& model);
+
 // Joint-matrix palette for one skin. palette.size() equals skin.joints.size().
 void skinPalette(const SkinBinding& skin, std::span<const glm::mat4> model, std::span<glm::mat4> palette);
 

@@ -1,6 +1,7 @@
 # The only module that touches files and media libraries: CLI, glTF import, audio decode, outputs.
 add_library(prosody_jobs STATIC
   glb_container.cpp
+  gltf_meshopt.cpp
   gltf_accessors.cpp
   gltf_import.cpp
   mesh_builder.cpp
@@ -25,7 +26,7 @@ add_library(prosody_jobs STATIC
 target_include_directories(prosody_jobs PUBLIC ${PROJECT_SOURCE_DIR})
 target_link_libraries(prosody_jobs
   PUBLIC prosody_animation prosody_renderer
-  PRIVATE TinyGLTF::TinyGLTF nlohmann_json::nlohmann_json PkgConfig::LIBAV PkgConfig::OIIO Threads::Threads prosody_warnings)
+  PRIVATE TinyGLTF::TinyGLTF meshoptimizer::meshoptimizer PkgConfig::WEBP nlohmann_json::nlohmann_json PkgConfig::LIBAV PkgConfig::OIIO Threads::Threads prosody_warnings)
 
 add_executable(prosody main.cpp)
 target_link_libraries(prosody PRIVATE prosody_jobs CLI11::CLI11 PkgConfig::LIBAV prosody_warnings)

@@ -10,17 +10,47 @@
 #include <glm/gtx/matrix_decompose.hpp>
 #include <nlohmann/json.hpp>
 #include <tiny_gltf.h>
+#include <webp/decode.h>
 
 #include "jobs/character.h"
 #include "jobs/error.h"
 #include "jobs/glb_container.h"
 #include "jobs/gltf_accessors.h"
+#include "jobs/gltf_meshopt.h"
 
 namespace prosody::jobs {
 namespace {
 
 // Extensions a file may require. Others are refused by name before loading.
-const std::vector<std::string> kSupportedRequired = {"KHR_mesh_quantization"};
+const std::vector<std::string> kSupportedRequired = {"KHR_mesh_quantization", "EXT_meshopt_compression", "EXT_texture_webp"};
+
+// Image decoding for tinygltf: WebP (EXT_texture_webp) through libwebp, everything else through
+// tinygltf's own stb_image loader. A failure leaves the image empty; the importer then draws the
+// material untextured with a note rather than refusing the character.
+bool loadImage(tinygltf::Image* image, const int index, std::string* err, std::string* warn, int w, int h,
+               const unsigned char* bytes, int size, void* user) {
+  if (size >= 12 && std::memcmp(bytes, "RIFF", 4) == 0 && std::memcmp(bytes + 8, "WEBP", 4) == 0) {
+    int width = 0, height = 0;
+    uint8_t* rgba = WebPDecodeRGBA(bytes, static_cast<size_t>(size), &width, &height);
+    if (!rgba) {
+      if (warn) *warn += "image " + std::to_string(index) + ": WebP data does not decode\n";
+      return true;
+    }
+    image->width = width;
+    image->height = height;
+    image->component = 4;
+    image->bits = 8;
+    image->pixel_type = TINYGLTF_COMPONENT_TYPE_UNSIGNED_BYTE;
+    image->image.assign(rgba, rgba + size_t(width) * size_t(height) * 4);
+    WebPFree(rgba);
+    return true;
+  }
+  if (!tinygltf::LoadImageData(image, index, err, warn, w, h, bytes, size, user)) {
+    if (warn) *warn += "image " + std::to_string(index) + " does not decode\n";
+    if (err) err->clear();
+  }
+  return true;
+}
 
 std::string firstLine(const std::string& s) {
   std::string line = s.substr(0, s.find('\n'));
@@ -49,7 +79,7 @@ void checkJson(std::span<const uint8_t> json, const std::string& file) {
       const std::string name = ext.get<std::string>();
       if (std::find(kSupportedRequired.begin(), kSupportedRequired.end(), name) != kSupportedRequired.end()) continue;
       unsupported += (unsupported.empty() ? "" : ", ") + name;
-      compressed = compressed || name == "EXT_meshopt_compression" || name == "KHR_draco_mesh_compression";
+      compressed = compressed || name == "KHR_draco_mesh_compression";
     }
     if (!unsupported.empty())
       badData(file, "/extensionsRequired: requires " + unsupported + ", which Prosody does not support" +
@@ -235,7 +265,11 @@ class Importer {
 
   int32_t textureFor(Character& c, int textureIndex) {
     if (textureIndex < 0 || size_t(textureIndex) >= m_.textures.size()) return -1;
-    const int source = m_.textures[size_t(textureIndex)].source;
+    const tinygltf::Texture& texture = m_.textures[size_t(textureIndex)];
+    int source = texture.source;
+    if (auto webp = texture.extensions.find("EXT_texture_webp"); webp != texture.extensions.end() && webp->second.Has("source") &&
+                                                                   webp->second.Get("source").IsInt())
+      source = webp->second.Get("source").Get<int>();
     if (source < 0 || size_t(source) >= m_.images.size()) return -1;
     if (auto it = textureCache_.find(source); it != textureCache_.end()) return it->second;
     const tinygltf::Image& img = m_.images[size_t(source)];
@@ -547,13 +581,16 @@ class Importer {
 Character load(std::span<const uint8_t> bytes, const std::string& name, const std::string& baseDir, bool binary) {
   if (bytes.empty()) badData(name, "byte 0: the file is empty, expected glTF JSON or a GLB container");
   tinygltf::TinyGLTF loader;
+  loader.SetImageLoader(loadImage, nullptr);
   tinygltf::Model model;
   std::string err, warn;
   bool ok;
   if (binary || looksLikeGlb(bytes)) {
     const GlbChunks chunks = checkGlb(bytes, name);
     checkJson(chunks.json, name);
-    ok = loader.LoadBinaryFromMemory(&model, &err, &warn, bytes.data(), static_cast<unsigned>(bytes.size()), baseDir);
+    const std::vector<uint8_t> plain = decompressMeshopt(bytes, name);
+    const std::span<const uint8_t> glb = plain.empty() ? bytes : std::span<const uint8_t>(plain);
+    ok = loader.LoadBinaryFromMemory(&model, &err, &warn, glb.data(), static_cast<unsigned>(glb.size()), baseDir);
   } else {
     checkJson(bytes, name);
     ok = loader.LoadASCIIFromString(&model, &err, &warn, reinterpret_cast<const char*>(bytes.data()),

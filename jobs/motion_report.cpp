@@ -33,7 +33,7 @@ std::vector<glm::quat> headTrack(const Character& c, const anim::Performance& p)
   for (uint32_t f = 0; f < p.frameCount(); ++f) {
     p.evaluate(f, local, w);
     anim::localToModel(c.skeleton, local, model);
-    out.push_back(glm::normalize(glm::quat_cast(glm::mat3(model[size_t(rig[anim::Bone::Head])]))));
+    out.push_back(anim::rotationOf(model[size_t(rig[anim::Bone::Head])]));
   }
   return out;
 }

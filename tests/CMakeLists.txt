@@ -59,7 +59,6 @@ set_tests_properties(slurm_array_matches_local_bake PROPERTIES TIMEOUT 600 SKIP_
                      ENVIRONMENT "${PROSODY_DEVICE_TEST_ENV}")
 
 # libFuzzer targets (clang only): cmake -DCMAKE_CXX_COMPILER=clang++ -DPROSODY_FUZZ=ON
-option(PROSODY_FUZZ "Build the libFuzzer targets" OFF)
 if(PROSODY_FUZZ)
   add_executable(fuzz_character fuzz/fuzz_character.cpp)
   target_compile_options(fuzz_character PRIVATE -fsanitize=fuzzer,address,undefined)

@@ -125,6 +125,13 @@ TEST(Golden, RobotExpressiveMorphs) {
   EXPECT_TRUE(test::matchesGolden("robot_closeup_surprised", s.render(jobs::CameraPreset::Closeup), kW, kH));
 }
 
+TEST(Golden, ValidAvatarTexturedFromMeshopt) {
+  const auto path = test::sharedData("characters/VALID_Black_M_1_Default.glb");
+  PROSODY_REQUIRE_DATA(path);
+  Scene s(jobs::importCharacter(path));
+  EXPECT_TRUE(test::matchesGolden("valid_closeup", s.render(jobs::CameraPreset::Closeup), kW, kH));
+}
+
 TEST(Render, GpuSkinningMovesTheArm) {
   Scene s(mannequin());
   const auto rest = s.render(jobs::CameraPreset::Full);

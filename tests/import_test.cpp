@@ -2,6 +2,7 @@
 
 #include "jobs/character.h"
 #include "jobs/error.h"
+#include "animation/performance.h"
 #include "jobs/mannequin.h"
 #include "tests/support.h"
 
@@ -80,15 +81,31 @@ TEST(Import, MorphTestModelsKeepTheirTargetNames) {
     EXPECT_NO_THROW(jobs::importCharacter(test::sharedData(std::string("characters/morph_tests/") + p))) << p;
 }
 
-TEST(Import, ValidAvatarNamesTheUnsupportedExtension) {
+TEST(Import, ValidAvatarWithMeshoptGeometryAndWebpTextures) {
   const auto path = test::sharedData("characters/VALID_Black_M_1_Default.glb");
   PROSODY_REQUIRE_DATA(path);
+  const jobs::Character c = jobs::importCharacter(path);  // EXT_meshopt_compression, KHR_mesh_quantization, EXT_texture_webp
+  EXPECT_EQ(c.skins.size(), 7u);
+  EXPECT_GE(c.textures.size(), 1u);
+  for (const auto& t : c.textures) EXPECT_GT(t.width, 0u);
+  EXPECT_GE(c.morphChannels.size(), 65u);
+  EXPECT_NEAR(c.boundsMax.y - c.boundsMin.y, 1.79, 0.05);  // decoded, dequantized positions: a 1.79 m man
+  const anim::FaceChannels face = anim::FaceChannels::resolve(c.morphChannels);
+  EXPECT_GE(face.visemeAa, 0);
+  EXPECT_GE(face.blinkLeft, 0);
+  const anim::HumanoidRig rig = jobs::humanoidRig(c);
+  EXPECT_TRUE(rig.has(anim::Bone::Head) && rig.has(anim::Bone::LeftEye) && rig.has(anim::Bone::RightEye));
+}
+
+TEST(Import, DracoIsRefusedByName) {
+  const std::string text = R"({"asset": {"version": "2.0"}, "extensionsRequired": ["KHR_draco_mesh_compression"]})";
+  const std::vector<uint8_t> bytes(text.begin(), text.end());
   try {
-    jobs::importCharacter(path);
-    FAIL() << "imported a meshopt-compressed file";
+    jobs::importCharacterFromMemory(bytes, "draco.gltf", false);
+    FAIL();
   } catch (const jobs::Error& e) {
     EXPECT_EQ(e.code(), jobs::Exit::DataErr);
-    EXPECT_NE(std::string(e.what()).find("EXT_meshopt_compression"), std::string::npos) << e.what();
+    EXPECT_NE(std::string(e.what()).find("KHR_draco_mesh_compression"), std::string::npos) << e.what();
   }
 }
 
