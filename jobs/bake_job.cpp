@@ -251,7 +251,10 @@ int runBake(const std::string& jobFile, BakeOptions o) {
   Progress progress(todo.size(), o.machineReadable, o.quiet);
   std::vector<LineResult> results(todo.size());
   std::atomic<size_t> next{0};
+  std::atomic<uint32_t> renderersCreated{0};
+  const auto characters = RenderContext::makeSharedCharacters();
   auto work = [&]() {
+    RenderContext context(characters);  // this worker's renderers, reused from line to line
     for (size_t i; (i = next++) < todo.size();) {
       const JobLine& line = *todo[i];
       LineResult& r = results[i];
@@ -274,6 +277,7 @@ int runBake(const std::string& jobFile, BakeOptions o) {
         std::filesystem::remove(manifestPath(job, line), ec);  // the old manifest no longer describes what is there
         RenderRequest request = line.request;
         request.label = line.id;
+        request.context = &context;
         request.progress = [&progress, id = line.id](uint32_t done, uint32_t total) { progress.frame(id, done, total); };
         const RenderResult done = renderLine(request);
         r.frames = done.frames;
@@ -304,6 +308,7 @@ int runBake(const std::string& jobFile, BakeOptions o) {
       }
       progress.finished(line.id, r.status);
     }
+    renderersCreated += context.renderersCreated();
   };
   std::vector<std::thread> pool;
   for (size_t w = 1; w < workers; ++w) pool.emplace_back(work);
@@ -325,7 +330,8 @@ int runBake(const std::string& jobFile, BakeOptions o) {
   }
   const int code = exitCodeFor(results);
   writeJsonAtomically(job.outDir / "report.json", {{"job", job.file.string()}, {"exitCode", code}, {"workers", workers},
-                                                   {"done", done}, {"skipped", skipped}, {"failed", failed}, {"pending", pending}, {"lines", lines}});
+                                                   {"done", done}, {"skipped", skipped}, {"failed", failed}, {"pending", pending},
+                                                   {"renderersCreated", renderersCreated.load()}, {"lines", lines}});
   if (!o.quiet) {
     if (::isatty(STDERR_FILENO)) std::fprintf(stderr, "\n");
     std::fprintf(stderr, "%-24s %-8s %7s %8s  %s\n", "line", "status", "frames", "seconds", "outputs / error");

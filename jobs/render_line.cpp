@@ -30,6 +30,61 @@ CameraPreset parseCamera(const std::string& name) {
   throw Error(Exit::Usage, "--camera " + name + ": expected closeup, medium or full");
 }
 
+struct RenderContext::SharedCharacters {
+  std::mutex mutex;
+  std::map<std::string, std::shared_ptr<const Character>> loaded;  // "" = the built-in mannequin
+};
+
+struct RenderContext::Slot {
+  render::RendererOptions options;
+  std::unique_ptr<render::Renderer> renderer;
+  std::map<const Character*, std::unique_ptr<CharacterInstance>> instances;
+  std::vector<std::shared_ptr<const Character>> keepAlive;  // the characters the instances point at
+};
+
+RenderContext::RenderContext(std::shared_ptr<SharedCharacters> characters) : characters_(std::move(characters)) {}
+RenderContext::~RenderContext() = default;
+std::shared_ptr<RenderContext::SharedCharacters> RenderContext::makeSharedCharacters() { return std::make_shared<SharedCharacters>(); }
+
+std::shared_ptr<const Character> RenderContext::character(const std::optional<std::filesystem::path>& path) {
+  const std::string key = path ? std::filesystem::absolute(*path).lexically_normal().string() : std::string();
+  {
+    std::lock_guard lock(characters_->mutex);
+    if (auto it = characters_->loaded.find(key); it != characters_->loaded.end()) return it->second;
+  }
+  // Loaded outside the lock so workers import different characters at once; a bad file throws here
+  // each time it is asked for and is never cached.
+  auto loaded = std::make_shared<const Character>(loadCharacter(path));
+  std::lock_guard lock(characters_->mutex);
+  return characters_->loaded.emplace(key, std::move(loaded)).first->second;
+}
+
+std::pair<render::Renderer*, CharacterInstance*> RenderContext::renderer(const render::RendererOptions& o, const Character& c) {
+  Slot* slot = nullptr;
+  for (auto& s : slots_) {
+    const render::RendererOptions& k = s->options;
+    if (k.width == o.width && k.height == o.height && k.format == o.format && k.samples == o.samples && k.device == o.device &&
+        k.validation == o.validation)
+      slot = s.get();
+  }
+  if (!slot) {
+    auto fresh = std::make_unique<Slot>();
+    fresh->options = o;
+    fresh->renderer = std::make_unique<render::Renderer>(o);
+    ++created_;
+    slots_.push_back(std::move(fresh));
+    slot = slots_.back().get();
+  }
+  auto& instance = slot->instances[&c];
+  if (!instance) {
+    instance = std::make_unique<CharacterInstance>(c, *slot->renderer);
+    std::lock_guard lock(characters_->mutex);
+    for (const auto& [key, loaded] : characters_->loaded)
+      if (loaded.get() == &c) slot->keepAlive.push_back(loaded);
+  }
+  return {slot->renderer.get(), instance.get()};
+}
+
 Character loadCharacter(const std::optional<std::filesystem::path>& path) {
   if (path) return importCharacter(*path);
   return importCharacterFromMemory(mannequinGlb(), "built-in mannequin");
@@ -62,7 +117,9 @@ RenderResult renderLine(const RenderRequest& req) {
   for (const std::string& out : req.outputs) targets.push_back(parseOutput(out));
 
   const DecodedAudio audio = decodeAudio(req.audio);
-  const Character character = loadCharacter(req.character);
+  std::shared_ptr<const Character> sharedCharacter =
+      req.context ? req.context->character(req.character) : std::make_shared<const Character>(loadCharacter(req.character));
+  const Character& character = *sharedCharacter;
 
   // Features and performance: all tracks are computed up front, so frame i is a pure function of i.
   const render::Camera camera = frameCamera(character, req.camera, float(req.width) / float(req.height));
@@ -102,13 +159,23 @@ RenderResult renderLine(const RenderRequest& req) {
     options.samples = req.samples;
     options.device = req.device;
     options.validation = req.validation;
-    std::unique_ptr<render::Renderer> renderer;
+    std::unique_ptr<render::Renderer> ownRenderer;
+    std::unique_ptr<CharacterInstance> ownInstance;
+    render::Renderer* renderer = nullptr;
+    CharacterInstance* instance = nullptr;
     try {
-      renderer = std::make_unique<render::Renderer>(options);
+      if (req.context) {
+        std::tie(renderer, instance) = req.context->renderer(options, character);
+      } else {
+        ownRenderer = std::make_unique<render::Renderer>(options);
+        ownInstance = std::make_unique<CharacterInstance>(character, *ownRenderer);
+        renderer = ownRenderer.get();
+        instance = ownInstance.get();
+      }
     } catch (const render::RenderError& e) {
       throw Error(e.deviceLost() ? Exit::TempFail : Exit::Unavailable, std::string("renderer: ") + e.what());
     }
-    CharacterInstance instance(character, *renderer);
+    const uint32_t validationBefore = renderer->validationMessages();
     const render::Stage stage = stageFor(character);
     std::vector<std::unique_ptr<FrameSink>> sinks;
     for (const OutputTarget& t : passes[pass]) {
@@ -124,7 +191,7 @@ RenderResult renderLine(const RenderRequest& req) {
       performance.evaluate(f, local, weights);
       const Clock::time_point t0 = Clock::now();
       try {
-        renderer->render(camera, stage, instance.pose(local, weights), pixels);
+        renderer->render(camera, stage, instance->pose(local, weights), pixels);
       } catch (const render::RenderError& e) {
         throw Error(e.deviceLost() ? Exit::TempFail : Exit::Software, std::string("renderer: ") + e.what());
       }
@@ -137,7 +204,7 @@ RenderResult renderLine(const RenderRequest& req) {
     const Clock::time_point t2 = Clock::now();
     for (auto& sink : sinks) sink->finish();
     result.writeSeconds += since(t2);
-    result.validationMessages += renderer->validationMessages();
+    result.validationMessages += renderer->validationMessages() - validationBefore;
   }
   if (!req.events.empty()) writeEvents(req.events, performance, req.params, bake);
   result.wallSeconds = since(start);

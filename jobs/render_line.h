@@ -5,6 +5,9 @@
 #include <filesystem>
 #include <functional>
 #include <optional>
+#include <map>
+#include <memory>
+#include <mutex>
 #include <string>
 
 #include "animation/audio/features.h"
@@ -14,6 +17,28 @@
 #include "jobs/scene.h"
 
 namespace prosody::jobs {
+
+// What consecutive lines on one worker can share: loaded characters (read-only, so shared by all
+// workers) and, per worker, renderers (a Vulkan device each) with the characters' meshes uploaded.
+// A bake keeps one per worker; a single render needs none.
+class RenderContext {
+ public:
+  struct SharedCharacters;  // thread-safe cache of loaded characters, one per bake
+  explicit RenderContext(std::shared_ptr<SharedCharacters> characters);
+  ~RenderContext();
+  static std::shared_ptr<SharedCharacters> makeSharedCharacters();
+
+  std::shared_ptr<const Character> character(const std::optional<std::filesystem::path>& path);
+  // A renderer for these options, created on first use and kept; the character's meshes uploaded once.
+  std::pair<render::Renderer*, CharacterInstance*> renderer(const render::RendererOptions& options, const Character& character);
+  uint32_t renderersCreated() const { return created_; }
+
+ private:
+  struct Slot;
+  std::shared_ptr<SharedCharacters> characters_;
+  std::vector<std::unique_ptr<Slot>> slots_;
+  uint32_t created_ = 0;
+};
 
 struct RenderRequest {
   std::filesystem::path audio;
@@ -35,6 +60,7 @@ struct RenderRequest {
   std::string x264Preset = "veryfast";
   std::string label;                                            // names the line in progress output
   std::function<void(uint32_t done, uint32_t total)> progress;  // called after each frame
+  RenderContext* context = nullptr;  // share characters and renderers across lines (bake); null: local
 };
 
 struct RenderResult {

@@ -119,8 +119,10 @@ TEST(Job, SkipsWhatIsDoneAndRerendersWhatChanged) {
   std::filesystem::copy_file(audioFile("cmu_arctic_aew_a0002_male_en.wav"), dir / "a.wav");
   json doc = smallJob({{"a", "a.wav"}, {"b", audioFile("aishell1_BAC009S0724W0121_zh.wav")}});
   writeJob(dir / "job.json", doc);
-  ASSERT_EQ(test::runProsody({"bake", (dir / "job.json").string(), "-q"}).exitCode, 0);
+  ASSERT_EQ(test::runProsody({"bake", (dir / "job.json").string(), "--workers", "1", "-q"}).exitCode, 0);
   const std::string firstA = slurp(dir / "out/a.mp4");
+  // One worker, two lines with the same settings: one Vulkan device, reused.
+  EXPECT_EQ(json::parse(slurp(dir / "out/report.json"))["renderersCreated"], 1);
   auto statusOf = [&](const std::string& id) {
     const json report = json::parse(slurp(dir / "out/report.json"));  // keep it alive while iterating
     for (const auto& l : report["lines"])
