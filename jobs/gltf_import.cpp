@@ -59,7 +59,8 @@ std::string firstLine(const std::string& s) {
 }
 
 // JSON-level checks with byte offsets, before tinygltf: BOM, syntax, root type, required extensions.
-void checkJson(std::span<const uint8_t> json, const std::string& file) {
+// Returns the parsed document for the steps that rewrite the file before tinygltf reads it.
+nlohmann::json checkJson(std::span<const uint8_t> json, const std::string& file) {
   if (json.size() >= 3 && json[0] == 0xEF && json[1] == 0xBB && json[2] == 0xBF)
     badData(file, "byte 0: JSON starts with a UTF-8 byte order mark, which glTF forbids");
   nlohmann::json doc;
@@ -85,6 +86,7 @@ void checkJson(std::span<const uint8_t> json, const std::string& file) {
       badData(file, "/extensionsRequired: requires " + unsupported + ", which Prosody does not support" +
                         (compressed ? " (decompress the file first, e.g. with gltf-transform copy)" : ""));
   }
+  return doc;
 }
 
 std::string ptr(const char* kind, size_t i) { return std::string("/") + kind + "/" + std::to_string(i); }
@@ -587,8 +589,7 @@ Character load(std::span<const uint8_t> bytes, const std::string& name, const st
   bool ok;
   if (binary || looksLikeGlb(bytes)) {
     const GlbChunks chunks = checkGlb(bytes, name);
-    checkJson(chunks.json, name);
-    const std::vector<uint8_t> plain = decompressMeshopt(bytes, name);
+    const std::vector<uint8_t> plain = decompressMeshopt(chunks, checkJson(chunks.json, name), name);
     const std::span<const uint8_t> glb = plain.empty() ? bytes : std::span<const uint8_t>(plain);
     ok = loader.LoadBinaryFromMemory(&model, &err, &warn, glb.data(), static_cast<unsigned>(glb.size()), baseDir);
   } else {

@@ -6,7 +6,6 @@
 #include <nlohmann/json.hpp>
 
 #include "jobs/error.h"
-#include "jobs/glb_container.h"
 
 namespace prosody::jobs {
 namespace {
@@ -28,14 +27,7 @@ void eraseName(nlohmann::json& doc, const char* list) {
 
 }  // namespace
 
-std::vector<uint8_t> decompressMeshopt(std::span<const uint8_t> glb, const std::string& name) {
-  const GlbChunks chunks = checkGlb(glb, name);
-  nlohmann::json doc;
-  try {
-    doc = nlohmann::json::parse(chunks.json.begin(), chunks.json.end());
-  } catch (const nlohmann::json::exception&) {
-    return {};  // the importer's own checks report it
-  }
+std::vector<uint8_t> decompressMeshopt(const GlbChunks& chunks, nlohmann::json doc, const std::string& name) {
   const auto used = doc.value("extensionsUsed", nlohmann::json::array());
   if (!used.is_array() || std::find(used.begin(), used.end(), kExtension) == used.end()) return {};
 

@@ -3,15 +3,19 @@
 #pragma once
 
 #include <cstdint>
-#include <span>
 #include <string>
 #include <vector>
 
+#include <nlohmann/json_fwd.hpp>
+
+#include "jobs/glb_container.h"
+
 namespace prosody::jobs {
 
-// Returns the GLB with every compressed buffer view decoded into the BIN chunk and the extension
-// removed, or an empty vector when the file does not use the extension. Throws Error(DataErr)
-// naming the buffer view when the compressed data is inconsistent.
-std::vector<uint8_t> decompressMeshopt(std::span<const uint8_t> glb, const std::string& name);
+// Given a checked GLB (its chunks and its parsed JSON), returns the GLB with every compressed buffer
+// view decoded into the BIN chunk and the extension removed, or an empty vector when the file does
+// not use the extension. Throws Error(DataErr) naming the buffer view when the compressed data is
+// inconsistent.
+std::vector<uint8_t> decompressMeshopt(const GlbChunks& chunks, nlohmann::json doc, const std::string& name);
 
 }  // namespace prosody::jobs
