@@ -14,17 +14,6 @@ TEST(Loudness, FrameCountIsCeilOfDurationTimesFps) {
   EXPECT_EQ(frameCountFor(48000, 48000, 29.97), 30u);
 }
 
-TEST(Loudness, RmsOfAFullScaleSineIsOneOverRootTwo) {
-  const int rate = 48000;
-  std::vector<float> s(rate);
-  for (int i = 0; i < rate; ++i) s[size_t(i)] = static_cast<float>(std::sin(2 * std::numbers::pi * 440.0 * i / rate));
-  const FrameClock clock{double(rate), 30.0, 30};
-  const std::vector<float> rms = frameRms(s, clock, 2048.0 / rate);
-  ASSERT_EQ(rms.size(), 30u);
-  EXPECT_FLOAT_EQ(rms[0], 0.0f);  // the window ending at t = 0 holds only silence before the start
-  for (size_t i = 2; i < rms.size(); ++i) EXPECT_NEAR(rms[i], 1.0 / std::sqrt(2.0), 0.01) << i;
-}
-
 TEST(Loudness, AttackIsFasterThanRelease) {
   std::vector<float> step(60, 0.0f);
   for (size_t i = 10; i < 30; ++i) step[i] = 1.0f;

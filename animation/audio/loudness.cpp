@@ -12,23 +12,6 @@ uint32_t frameCountFor(size_t sampleCount, double sampleRate, double fps) {
   return static_cast<uint32_t>(std::max(1.0, frames));
 }
 
-std::vector<float> frameRms(std::span<const float> samples, const FrameClock& clock, double windowSeconds) {
-  std::vector<float> out(clock.frameCount, 0.0f);
-  const auto window = static_cast<int64_t>(std::max(1.0, std::round(windowSeconds * clock.sampleRate)));
-  const auto n = static_cast<int64_t>(samples.size());
-  for (uint32_t i = 0; i < clock.frameCount; ++i) {
-    const auto end = static_cast<int64_t>(std::llround(i / clock.fps * clock.sampleRate));
-    const int64_t begin = end - window;
-    double sum = 0.0;
-    for (int64_t s = std::max<int64_t>(begin, 0); s < std::min(end, n); ++s) {
-      const double v = samples[static_cast<size_t>(s)];
-      sum += v * v;
-    }
-    out[i] = static_cast<float>(std::sqrt(sum / static_cast<double>(window)));
-  }
-  return out;
-}
-
 std::vector<float> attackRelease(std::span<const float> track, double fps, double attackSeconds,
                                  double releaseSeconds) {
   std::vector<float> out(track.size());

@@ -1,5 +1,5 @@
-// Per-video-frame loudness of a mono signal: the minimal feature the core needs for breathing and
-// the jaw. The full feature set of the method (moving average, peaks, pitch, bands) builds on this.
+// Small per-frame helpers shared by the feature extraction and the performance: frame counts,
+// attack/release followers and quantiles.
 #pragma once
 
 #include <cstdint>
@@ -17,11 +17,6 @@ struct FrameClock {
 
 // Number of video frames that cover `sampleCount` samples: ceil(duration * fps), at least 1.
 uint32_t frameCountFor(size_t sampleCount, double sampleRate, double fps);
-
-// RMS of samples (float, -1..1) in a window of `windowSeconds` ending at each frame time, as an
-// analyser reading the most recent samples would see it. Samples before 0 count as silence.
-// Result: clock.frameCount values, each >= 0.
-std::vector<float> frameRms(std::span<const float> samples, const FrameClock& clock, double windowSeconds);
 
 // One-pole attack/release follower over a per-frame track; constants in seconds. Pure function of
 // the whole track, so any frame can be evaluated alone afterwards.
