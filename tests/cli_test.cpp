@@ -238,8 +238,7 @@ TEST(Cli, AnalyzeWritesTablesAndATimeline) {
     const auto r = test::runProsody({"analyze", "--audio", audio.string(), "--out", json.string(), "--plot", png.string(),
                                      "--mode", mode, "--fps", "25"});
     ASSERT_EQ(r.exitCode, 0) << r.err;
-    std::ifstream in(json);
-    const std::string text((std::istreambuf_iterator<char>(in)), std::istreambuf_iterator<char>());
+    const std::string text = test::readFile(json);
     EXPECT_NE(text.find(std::string("\"mode\": \"") + mode + "\""), std::string::npos);
     EXPECT_EQ(std::count(text.begin(), text.end(), '{'), 3 + framesAt(25.0)) << "header, window, thresholds and one per frame";
     auto img = OIIO::ImageInput::open(png.string());
@@ -265,17 +264,13 @@ TEST(Cli, AnalyzeWritesTablesAndATimeline) {
 namespace {
 
 nlohmann::json glbJson(const std::filesystem::path& path) {
-  std::ifstream in(path, std::ios::binary);
-  std::vector<char> bytes((std::istreambuf_iterator<char>(in)), std::istreambuf_iterator<char>());
+  const std::string bytes = test::readFile(path);
   uint32_t length = 0;
   std::memcpy(&length, bytes.data() + 12, 4);
   return nlohmann::json::parse(bytes.begin() + 20, bytes.begin() + 20 + length);
 }
 
-nlohmann::json readJson(const std::filesystem::path& path) {
-  std::ifstream in(path);
-  return nlohmann::json::parse(in);
-}
+nlohmann::json readJson(const std::filesystem::path& path) { return nlohmann::json::parse(test::readFile(path)); }
 
 }  // namespace
 
@@ -367,17 +362,13 @@ TEST(Cli, TheSameJobWritesTheSameBytes) {
   const auto audio = test::sharedData("audio/aishell1_BAC009S0724W0121_zh.wav");
   PROSODY_REQUIRE_DATA(audio);
   const auto dir = test::scratchDir("cli_determinism");
-  auto slurp = [](const std::filesystem::path& p) {
-    std::ifstream in(p, std::ios::binary);
-    return std::string((std::istreambuf_iterator<char>(in)), std::istreambuf_iterator<char>());
-  };
   for (const char* name : {"a.mp4", "b.mp4"})
     ASSERT_EQ(test::runProsody({"render", "--audio", audio.string(), "--out", (dir / name).string(), "--width", "64", "--height", "36",
                                 "--seed", "9", "-q"}).exitCode, 0);
-  EXPECT_EQ(slurp(dir / "a.mp4"), slurp(dir / "b.mp4"));
+  EXPECT_EQ(test::readFile(dir / "a.mp4"), test::readFile(dir / "b.mp4"));
   ASSERT_EQ(test::runProsody({"render", "--audio", audio.string(), "--out", (dir / "c.mp4").string(), "--width", "64", "--height", "36",
                               "--seed", "10", "-q"}).exitCode, 0);
-  EXPECT_NE(slurp(dir / "a.mp4"), slurp(dir / "c.mp4"));  // another seed, another performance
+  EXPECT_NE(test::readFile(dir / "a.mp4"), test::readFile(dir / "c.mp4"));  // another seed, another performance
 }
 
 TEST(Cli, BadParametersAreClearErrors) {

@@ -25,11 +25,6 @@ using nlohmann::json;
 
 namespace {
 
-std::string slurp(const std::filesystem::path& p) {
-  std::ifstream in(p, std::ios::binary);
-  return std::string((std::istreambuf_iterator<char>(in)), std::istreambuf_iterator<char>());
-}
-
 void writeJob(const std::filesystem::path& p, const json& doc) { std::ofstream(p) << doc.dump(1); }
 
 json smallJob(const std::vector<std::pair<std::string, std::string>>& lines) {
@@ -51,7 +46,7 @@ std::set<std::string> strays(const std::filesystem::path& dir) {
 }  // namespace
 
 TEST(Job, SchemaAndLoaderAgreeOnTheFields) {
-  const json schema = json::parse(slurp(std::filesystem::path(PROSODY_SOURCE_DIR) / "jobs/job.schema.json"));
+  const json schema = json::parse(test::readFile(std::filesystem::path(PROSODY_SOURCE_DIR) / "jobs/job.schema.json"));
   std::set<std::string> inSchema;
   for (const auto& [key, value] : schema["$defs"]["settings"]["properties"].items()) inSchema.insert(key);
   const std::set<std::string> inLoader(jobs::jobSettingNames().begin(), jobs::jobSettingNames().end());
@@ -96,7 +91,7 @@ TEST(Job, MixedJobCompletesTheGoodLinesAndReportsTheBad) {
   writeJob(dir / "job.json", doc);
   const auto r = test::runProsody({"bake", (dir / "job.json").string(), "--workers", "2"});
   EXPECT_EQ(r.exitCode, 65) << r.err;  // bad input in some lines
-  const json report = json::parse(slurp(dir / "out/report.json"));
+  const json report = json::parse(test::readFile(dir / "out/report.json"));
   std::map<std::string, json> byId;
   for (const auto& l : report["lines"]) byId[l["id"]] = l;
   EXPECT_EQ(byId["good1"]["status"], "done");
@@ -120,11 +115,11 @@ TEST(Job, SkipsWhatIsDoneAndRerendersWhatChanged) {
   json doc = smallJob({{"a", "a.wav"}, {"b", audioFile("aishell1_BAC009S0724W0121_zh.wav")}});
   writeJob(dir / "job.json", doc);
   ASSERT_EQ(test::runProsody({"bake", (dir / "job.json").string(), "--workers", "1", "-q"}).exitCode, 0);
-  const std::string firstA = slurp(dir / "out/a.mp4");
+  const std::string firstA = test::readFile(dir / "out/a.mp4");
   // One worker, two lines with the same settings: one Vulkan device, reused.
-  EXPECT_EQ(json::parse(slurp(dir / "out/report.json"))["renderersCreated"], 1);
+  EXPECT_EQ(json::parse(test::readFile(dir / "out/report.json"))["renderersCreated"], 1);
   auto statusOf = [&](const std::string& id) {
-    const json report = json::parse(slurp(dir / "out/report.json"));  // keep it alive while iterating
+    const json report = json::parse(test::readFile(dir / "out/report.json"));  // keep it alive while iterating
     for (const auto& l : report["lines"])
       if (l["id"] == id) return l["status"].get<std::string>();
     return std::string();
@@ -141,7 +136,7 @@ TEST(Job, SkipsWhatIsDoneAndRerendersWhatChanged) {
                              std::filesystem::copy_options::overwrite_existing);  // a's audio changes
   ASSERT_EQ(test::runProsody({"bake", (dir / "job.json").string(), "-q"}).exitCode, 0);
   EXPECT_EQ(statusOf("a"), "done");
-  EXPECT_NE(slurp(dir / "out/a.mp4"), firstA);
+  EXPECT_NE(test::readFile(dir / "out/a.mp4"), firstA);
   ASSERT_EQ(test::runProsody({"bake", (dir / "job.json").string(), "--force", "--only", "b", "-q"}).exitCode, 0);
   EXPECT_EQ(statusOf("b"), "done");
 }
@@ -176,10 +171,10 @@ TEST(Job, ResumesAfterKillMinus9WithTheSameOutputs) {
     // The performance is identical byte for byte. The videos are too in nearly every run; once in CI, under
     // load, one line's frames during an on-screen gesture differed (under investigation, see the notes), so
     // this test holds the video to the same length and a size within 2% rather than to the same bytes.
-    EXPECT_EQ(slurp(dir / "killed/out" / (std::string(id) + ".events.json")), slurp(dir / "clean/out" / (std::string(id) + ".events.json")))
+    EXPECT_EQ(test::readFile(dir / "killed/out" / (std::string(id) + ".events.json")), test::readFile(dir / "clean/out" / (std::string(id) + ".events.json")))
         << id;
-    const double a = double(slurp(dir / "killed/out" / (std::string(id) + ".mp4")).size());
-    const double b = double(slurp(dir / "clean/out" / (std::string(id) + ".mp4")).size());
+    const double a = double(test::readFile(dir / "killed/out" / (std::string(id) + ".mp4")).size());
+    const double b = double(test::readFile(dir / "clean/out" / (std::string(id) + ".mp4")).size());
     EXPECT_GT(a, 0.0) << id;
     EXPECT_NEAR(a / b, 1.0, 0.02) << id;
   }

@@ -9,13 +9,17 @@
 #include <cmath>
 #include <cstdlib>
 #include <fstream>
-#include <sstream>
 
 extern char** environ;
 
 namespace prosody::test {
 
 std::filesystem::path sharedData(const std::string& relative) { return std::filesystem::path(PROSODY_SHARED_DATA) / relative; }
+
+std::string readFile(const std::filesystem::path& path) {
+  std::ifstream in(path, std::ios::binary);
+  return std::string((std::istreambuf_iterator<char>(in)), std::istreambuf_iterator<char>());
+}
 
 std::filesystem::path scratchDir(const std::string& name) {
   const std::filesystem::path dir = std::filesystem::path(PROSODY_TEST_OUTPUT) / name;
@@ -48,14 +52,8 @@ RunResult runProsody(const std::vector<std::string>& args, int timeoutSeconds) {
   waitpid(pid, &status, 0);
   if (WIFEXITED(status)) r.exitCode = WEXITSTATUS(status);
   if (WIFSIGNALED(status)) r.signal = WTERMSIG(status);
-  auto slurp = [](const std::string& p) {
-    std::ifstream in(p);
-    std::stringstream ss;
-    ss << in.rdbuf();
-    return ss.str();
-  };
-  r.out = slurp(outPath);
-  r.err = slurp(errPath);
+  r.out = readFile(outPath);
+  r.err = readFile(errPath);
   return r;
 }
 

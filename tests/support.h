@@ -18,6 +18,9 @@ std::filesystem::path sharedData(const std::string& relative);
     if (!std::filesystem::exists(path)) GTEST_SKIP() << "shared test data not found: " << (path); \
   } while (false)
 
+// The whole file as bytes in a string ("" if it cannot be read).
+std::string readFile(const std::filesystem::path& path);
+
 // A fresh, empty folder under the build tree for this test.
 std::filesystem::path scratchDir(const std::string& name);
 
