@@ -38,6 +38,17 @@ pkg_check_modules(LIBAV REQUIRED IMPORTED_TARGET libavformat libavcodec libavuti
 # OpenImageIO's CMake config demands OpenCV headers on Debian 12; pkg-config does not.
 pkg_check_modules(OIIO REQUIRED IMPORTED_TARGET OpenImageIO)
 pkg_check_modules(WEBP REQUIRED IMPORTED_TARGET libwebp)
+# Debian's pocketsphinx.pc names /usr/include/sphinxbase, which the multiarch package does not
+# ship (the headers are under the triplet directory); keep only the include paths that exist.
+pkg_check_modules(SPHINX REQUIRED pocketsphinx)
+pkg_get_variable(SPHINX_MODELDIR pocketsphinx modeldir)
+add_library(prosody_sphinx INTERFACE)
+foreach(dir IN LISTS SPHINX_INCLUDE_DIRS)
+  if(EXISTS "${dir}")
+    target_include_directories(prosody_sphinx SYSTEM INTERFACE "${dir}")
+  endif()
+endforeach()
+target_link_libraries(prosody_sphinx INTERFACE ${SPHINX_LINK_LIBRARIES})
 find_package(meshoptimizer CONFIG REQUIRED)
 find_program(GLSLANG_VALIDATOR glslangValidator REQUIRED)
 

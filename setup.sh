@@ -8,7 +8,7 @@ packages="build-essential cmake pkg-config ninja-build
   libglm-dev libtinygltf-dev libstb-dev nlohmann-json3-dev libcli11-dev libgtest-dev
   libavformat-dev libavcodec-dev libavutil-dev libswscale-dev libswresample-dev
   libopenimageio-dev openimageio-tools ffmpeg espeak-ng libkissfft-dev fonts-dejavu-core
-  libmeshoptimizer-dev libwebp-dev slurm-wlm munge"
+  libmeshoptimizer-dev libwebp-dev libpocketsphinx-dev pocketsphinx-en-us slurm-wlm munge"
 
 missing=""
 for p in $packages; do

@@ -4,7 +4,8 @@ add_library(prosody_audio_features STATIC
   audio/fft.cpp
   audio/analyser_node.cpp
   audio/pitch.cpp
-  audio/features.cpp)
+  audio/features.cpp
+  audio/speech_frames.cpp)
 target_include_directories(prosody_audio_features PUBLIC ${PROJECT_SOURCE_DIR})
 target_link_libraries(prosody_audio_features PRIVATE kissfft::kissfft-float prosody_warnings)
 
@@ -13,6 +14,8 @@ add_library(prosody_animation STATIC
   rig.cpp
   params.cpp
   gestures.cpp
+  lipsync.cpp
+  face_map.cpp
   performance.cpp)
 target_include_directories(prosody_animation PUBLIC ${PROJECT_SOURCE_DIR})
 target_link_libraries(prosody_animation PUBLIC prosody_glm prosody_audio_features PRIVATE prosody_warnings)

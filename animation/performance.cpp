@@ -43,30 +43,11 @@ glm::quat characterRotation(glm::vec3 degrees) {
 
 }  // namespace
 
-FaceChannels FaceChannels::resolve(std::span<const std::string> names) {
-  // Oculus / ReadyPlayerMe and ARKit names first, then Rocketbox/VALID ("h_expressions.AE_AA_h"),
-  // matched on the part after the last '.'.
-  FaceChannels f;
-  auto match = [&](int32_t& slot, std::initializer_list<std::string_view> aliases) {
-    for (std::string_view alias : aliases)
-      for (size_t i = 0; i < names.size() && slot < 0; ++i) {
-        const std::string& n = names[i];
-        const std::string_view tail = std::string_view(n).substr(n.find_last_of('.') == std::string::npos ? 0 : n.find_last_of('.') + 1);
-        if (n == alias || tail == alias) slot = static_cast<int32_t>(i);
-      }
-  };
-  match(f.jawOpen, {"jawOpen", "MouthOpen_h", "mouthOpen"});
-  match(f.visemeSil, {"viseme_sil"});
-  match(f.visemeAa, {"viseme_aa", "AE_AA_h", "aa"});
-  match(f.visemeO, {"viseme_O", "AO_a_h", "oh"});
-  match(f.blinkLeft, {"eyeBlinkLeft", "eyeBlink_L", "LeyeClose_h", "blinkLeft"});
-  match(f.blinkRight, {"eyeBlinkRight", "eyeBlink_R", "ReyeClose_h", "blinkRight"});
-  return f;
-}
-
-Performance::Performance(const Skeleton& skeleton, const HumanoidRig& rig, FaceChannels face, size_t morphChannelCount,
-                         const audio::FeatureTrack& features, const PerformanceParams& params, const PerformanceContext& context)
-    : skeleton_(&skeleton), rig_(rig), face_(face), morphChannelCount_(morphChannelCount), params_(params), context_(context) {
+Performance::Performance(const Skeleton& skeleton, const HumanoidRig& rig, FaceMap face, size_t morphChannelCount,
+                         const audio::FeatureTrack& features, VisemeTrack visemes, const PerformanceParams& params,
+                         const PerformanceContext& context)
+    : skeleton_(&skeleton), rig_(rig), face_(std::move(face)), visemes_(std::move(visemes)), morphChannelCount_(morphChannelCount),
+      params_(params), context_(context) {
   const double fps = context.fps;
   const size_t n = std::max<size_t>(features.frames.size(), 1);
 
@@ -79,19 +60,12 @@ Performance::Performance(const Skeleton& skeleton, const HumanoidRig& rig, FaceC
   for (Bone b : {Bone::Chest, Bone::Hips, Bone::Head, Bone::LeftEye, Bone::RightEye})
     if (!rig.has(b)) warnings_.push_back("no " + std::string(boneName(b)) + " joint: its layer is skipped");
 
-  // Lip sync (minimal, until the lip-sync layer): mouth opening from loudness relative to this line's
-  // loud frames; fast attack, slower release so the jaw does not chatter.
-  std::vector<float> loudness(features.frames.size());
-  for (size_t i = 0; i < loudness.size(); ++i) loudness[i] = features.frames[i].loudness;
-  const float reference = std::max(audio::quantile(loudness, 0.95), 1e-4f);
-  std::vector<float> target(loudness.size());
-  for (size_t i = 0; i < loudness.size(); ++i) {
-    const float gated = loudness[i] < 0.4f * features.settings.speechThreshold ? 0.0f : loudness[i];
-    target[i] = std::pow(std::clamp(gated / reference, 0.0f, 1.0f), 0.8f);
-  }
-  mouthOpen_ = audio::attackRelease(target, fps, 0.03, 0.08);
-  for (float& m : mouthOpen_) m = m < 1e-3f ? 0.0f : m;  // the follower decays forever; silence is closed
-  mouthOpen_.resize(n, 0.0f);
+  // Lip sync: the viseme track, one entry per video frame, as long as the features.
+  visemes_.frames.resize(n, VisemeWeights{1.0f});
+  visemes_.aperture.resize(n, 0.0f);
+  visemes_.openWeight.resize(n, 0.0f);
+  mouthOpen_ = visemes_.aperture;
+  if (!face_.hasMouth()) warnings_.push_back("no mouth morph targets or jaw joint: lip sync is skipped");
 
   // Breathing amplitude: halved in speech, full in phrase breaks, blended at 0.1 per 30 fps frame.
   breathAmplitude_.assign(n, 1.0f);
@@ -369,19 +343,13 @@ void Performance::evaluate(uint32_t frame, std::span<Transform> local, std::span
     }
   }
   const float blink = blinkClosure(frame);
-  if (face_.blinkLeft >= 0) weights[size_t(face_.blinkLeft)] = blink;
-  if (face_.blinkRight >= 0) weights[size_t(face_.blinkRight)] = blink;
+  for (const std::vector<MorphBind>* binds : {&face_.blinkLeft, &face_.blinkRight})
+    for (const MorphBind& b : *binds)
+      if (size_t(b.channel) < weights.size()) weights[size_t(b.channel)] = blink * b.weight;
 
-  // 5. Lip sync: mouth opening from loudness onto jaw and open-vowel shapes (the lip-sync issue
-  // replaces this with visemes).
-  const float open = mouthOpen_[i];
-  if (face_.visemeAa >= 0) weights[size_t(face_.visemeAa)] = open;
-  if (face_.visemeSil >= 0) weights[size_t(face_.visemeSil)] = 1.0f - open;
-  if (face_.jawOpen >= 0) {
-    weights[size_t(face_.jawOpen)] = 0.35f * open;
-  } else if (rig_.has(Bone::Jaw)) {
-    addRotation(local, rig_[Bone::Jaw], characterRotation({14.0f * open, 0.0f, 0.0f}));
-  }
+  // 5. Lip sync: visemes onto the face map's morphs, or the aperture onto the jaw.
+  applyVisemes(face_, visemes_.frames[i], weights);
+  if (face_.jaw && rig_.has(Bone::Jaw)) addRotation(local, rig_[Bone::Jaw], characterRotation({14.0f * mouthOpen_[i], 0.0f, 0.0f}));
 }
 
 }  // namespace prosody::anim

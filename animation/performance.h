@@ -15,17 +15,13 @@
 #include <vector>
 
 #include "animation/audio/features.h"
+#include "animation/face_map.h"
+#include "animation/lipsync.h"
 #include "animation/params.h"
 #include "animation/rig.h"
 #include "animation/skeleton.h"
 
 namespace prosody::anim {
-
-// Morph channels the performance writes, resolved once by name from the character's channel list.
-struct FaceChannels {
-  int32_t jawOpen = -1, visemeSil = -1, visemeAa = -1, visemeO = -1, blinkLeft = -1, blinkRight = -1;
-  static FaceChannels resolve(std::span<const std::string> channelNames);
-};
 
 struct PerformanceContext {
   double fps = 30.0;
@@ -44,8 +40,10 @@ struct PerformanceEvent {
 
 class Performance {
  public:
-  Performance(const Skeleton& skeleton, const HumanoidRig& rig, FaceChannels face, size_t morphChannelCount,
-              const audio::FeatureTrack& features, const PerformanceParams& params, const PerformanceContext& context);
+  // `visemes` is the lip-sync track (lipSyncFromAudio / lipSyncFromPhones); empty keeps the mouth shut.
+  Performance(const Skeleton& skeleton, const HumanoidRig& rig, FaceMap face, size_t morphChannelCount,
+              const audio::FeatureTrack& features, VisemeTrack visemes, const PerformanceParams& params,
+              const PerformanceContext& context);
 
   uint32_t frameCount() const { return static_cast<uint32_t>(mouthOpen_.size()); }
 
@@ -57,7 +55,9 @@ class Performance {
   const std::vector<std::string>& warnings() const { return warnings_; }  // layers skipped for missing bones
 
   // Tracks, for tests, plots and the motion report.
-  std::span<const float> mouthOpen() const { return mouthOpen_; }
+  std::span<const float> mouthOpen() const { return mouthOpen_; }  // the lip-sync aperture, 0..1
+  const VisemeTrack& visemes() const { return visemes_; }
+  const FaceMap& face() const { return face_; }
   std::span<const float> breathAmplitude() const { return breathAmplitude_; }
   std::span<const float> nodDegrees() const { return nodDegrees_; }
   std::span<const float> tiltDegrees() const { return tiltDegrees_; }
@@ -79,7 +79,8 @@ class Performance {
 
   const Skeleton* skeleton_;
   HumanoidRig rig_;
-  FaceChannels face_;
+  FaceMap face_;
+  VisemeTrack visemes_;
   size_t morphChannelCount_;
   PerformanceParams params_;
   PerformanceContext context_;

@@ -22,11 +22,16 @@ add_library(prosody_jobs STATIC
   motion_report.cpp
   job_file.cpp
   bake_job.cpp
-  timeline_plot.cpp)
+  timeline_plot.cpp
+  phoneme_align.cpp
+  lipsync_command.cpp)
 target_include_directories(prosody_jobs PUBLIC ${PROJECT_SOURCE_DIR})
 target_link_libraries(prosody_jobs
   PUBLIC prosody_animation prosody_renderer
-  PRIVATE TinyGLTF::TinyGLTF meshoptimizer::meshoptimizer PkgConfig::WEBP nlohmann_json::nlohmann_json PkgConfig::LIBAV PkgConfig::OIIO Threads::Threads prosody_warnings)
+  PRIVATE TinyGLTF::TinyGLTF meshoptimizer::meshoptimizer PkgConfig::WEBP nlohmann_json::nlohmann_json PkgConfig::LIBAV PkgConfig::OIIO prosody_sphinx Threads::Threads prosody_warnings)
+
+# The acoustic model and dictionary of Debian's pocketsphinx-en-us, where pkg-config says they are.
+set_source_files_properties(phoneme_align.cpp PROPERTIES COMPILE_DEFINITIONS "PROSODY_SPHINX_MODELDIR=\"${SPHINX_MODELDIR}\"")
 
 add_executable(prosody main.cpp)
 target_link_libraries(prosody PRIVATE prosody_jobs CLI11::CLI11 PkgConfig::LIBAV prosody_warnings)

@@ -9,6 +9,7 @@
 #include <string>
 #include <vector>
 
+#include "animation/face_map.h"
 #include "animation/rig.h"
 #include "animation/skeleton.h"
 #include "renderer/renderer.h"
@@ -47,6 +48,9 @@ struct Character {
   std::vector<std::string> warnings;       // things ignored, e.g. animations, point primitives
   // Humanoid roles the file declares (VRM 0.x "VRM" or 1.0 "VRMC_vrm" humanoid), by VRM bone name.
   std::vector<std::pair<std::string, int32_t>> declaredHumanoid;
+  // Expressions the file declares (VRM 1.0 "VRMC_vrm" expressions, 0.x blend-shape groups), by preset
+  // name, bound to morph channels: lip sync and blinks use them before any name match.
+  std::vector<anim::Expression> expressions;
 };
 
 // The character's humanoid roles: matched by joint name, then the file's own VRM humanoid map, then

@@ -33,6 +33,20 @@ int runBench(const BenchOptions& options);
 // The method's measured targets on the given clips, as a Markdown table (stdout, and `out` if set).
 int runMotionReport(const std::vector<std::string>& audioFiles, const std::string& out, const std::string& style);
 
+struct LipSyncOptions {
+  std::string audio, transcript;  // transcript text; empty: from the audio alone
+  std::string out;                // visemes.json: per-frame weights, cues, words, metrics
+  std::string cues;               // Rhubarb mouth cues: .tsv or .json
+  double fps = 30.0;
+};
+int runLipSync(const LipSyncOptions& options);
+// The lip-sync targets per clip (Markdown); with a GRID video and its .align file, also the
+// transcript-driven track and its word onsets against the reference.
+int runLipSyncReport(const std::vector<std::string>& audioFiles, const std::string& gridVideo, const std::string& gridAlign,
+                     const std::string& out);
+// The text of a transcript file; Error(NoInput) when it cannot be read.
+std::string readTranscriptFile(const std::string& file);
+
 // Writes mono 16-bit PCM WAV atomically (for the demo line and the benchmark's synthetic line).
 void writeWav(const std::string& path, const std::vector<float>& samples, int sampleRate);
 

@@ -15,7 +15,7 @@ namespace {
 using nlohmann::json;
 
 const std::set<std::string> kSettings = {"id", "audio", "transcript", "character", "camera", "width", "height", "fps", "outputs",
-                                         "style", "params", "boneMap", "analysis", "seed", "samples"};
+                                         "style", "params", "boneMap", "visemeMap", "analysis", "seed", "samples"};
 
 class Reader {
  public:
@@ -95,7 +95,7 @@ Job loadJob(const std::filesystem::path& file, const std::filesystem::path& outD
       line.characterFile = resolve(base, text(r, s["character"], where, "character"));
       q.character = line.characterFile;
     }
-    if (s.contains("transcript")) line.transcript = text(r, s["transcript"], where, "transcript");
+    if (s.contains("transcript")) q.transcript = text(r, s["transcript"], where, "transcript");
     if (s.contains("camera")) {
       const std::string c = text(r, s["camera"], where, "camera");
       if (c != "closeup" && c != "medium" && c != "full") r.fail(where, "camera", "expected closeup, medium or full, got \"" + c + "\"");
@@ -130,6 +130,7 @@ Job loadJob(const std::filesystem::path& file, const std::filesystem::path& outD
       if (!s["boneMap"].is_object()) r.fail(where, "boneMap", "expected an object of role -> joint name");
       for (const auto& [role, joint] : s["boneMap"].items()) q.boneMap.emplace_back(role, text(r, joint, where, "boneMap"));
     }
+    if (s.contains("visemeMap")) q.visemeMap = parseVisemeMap(s["visemeMap"], file.string() + ": " + where + ": visemeMap");
     const json outs = s.value("outputs", json::array({"mp4"}));
     if (!outs.is_array() || outs.empty()) r.fail(where, "outputs", "expected a non-empty array of mp4, exr, png, glb, events");
     for (const json& o : outs) {

@@ -20,7 +20,6 @@ struct JobLine {
   RenderRequest request;                 // audio, character, size, fps, camera, style, params, seed...
   std::vector<LineOutput> outputs;
   std::filesystem::path characterFile;   // empty: the built-in mannequin
-  std::string transcript;                // kept for the lip-sync layer
   nlohmann::json effective;              // the line's settings after defaults, for the manifest hash
 };
 

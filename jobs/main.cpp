@@ -21,7 +21,7 @@ using namespace prosody::jobs;
 namespace {
 
 struct LineOptions {
-  std::string camera = "medium", character, analysis = "robust", params, boneMap;
+  std::string camera = "medium", character, analysis = "robust", params, boneMap, visemeMap, transcriptFile;
   std::vector<float> gaze;
 };
 
@@ -34,6 +34,9 @@ void addRenderOptions(CLI::App* cmd, RenderRequest& req, LineOptions& line) {
   cmd->add_option("--events", req.events, "write every nod, tilt, gesture, pause and phrase break to this JSON file");
   cmd->add_option("--gaze", line.gaze, "where the eyes look: X Y Z in metres, character space (default: the camera)")->expected(3);
   cmd->add_option("--bone-map", line.boneMap, "JSON object of humanoid role -> joint name, e.g. {\"head\": \"Bip_Head\"}");
+  cmd->add_option("--transcript", req.transcript, "what the line says (English): lip sync from its aligned phones");
+  cmd->add_option("--transcript-file", line.transcriptFile, "the transcript from a text file");
+  cmd->add_option("--viseme-map", line.visemeMap, "JSON object of viseme -> morph target name(s), e.g. {\"aa\": \"MouthA\"}");
   cmd->add_option("--character", character, "glTF/GLB/VRM character (default: the built-in mannequin)");
   cmd->add_option("--width", req.width, "image width in pixels")->capture_default_str();
   cmd->add_option("--height", req.height, "image height in pixels")->capture_default_str();
@@ -52,6 +55,8 @@ void applyLineOptions(RenderRequest& req, const LineOptions& line) {
   req.params = loadParams(req.style, line.params);
   if (!line.character.empty()) req.character = line.character;
   if (!line.boneMap.empty()) req.boneMap = loadBoneMap(line.boneMap);
+  if (!line.visemeMap.empty()) req.visemeMap = loadVisemeMap(line.visemeMap);
+  if (!line.transcriptFile.empty()) req.transcript = readTranscriptFile(line.transcriptFile);
   if (line.gaze.size() == 3) req.gazeTarget = glm::vec3(line.gaze[0], line.gaze[1], line.gaze[2]);
 }
 
@@ -117,6 +122,23 @@ int main(int argc, char** argv) {
   reportCmd->add_option("--out", reportOut, "also write the table to this Markdown file");
   reportCmd->add_option("--style", reportStyle, "performance style")->capture_default_str();
 
+  LipSyncOptions lipsync;
+  std::string lipsyncTranscriptFile;
+  CLI::App* lipsyncCmd = app.add_subcommand("lipsync", "write a line's per-frame visemes (JSON) and Rhubarb mouth cues (TSV/JSON)");
+  lipsyncCmd->add_option("--audio", lipsync.audio, "the line's audio (any format ffmpeg reads)")->required();
+  lipsyncCmd->add_option("--transcript", lipsync.transcript, "what the line says (English): phones aligned to the audio");
+  lipsyncCmd->add_option("--transcript-file", lipsyncTranscriptFile, "the transcript from a text file");
+  lipsyncCmd->add_option("--out", lipsync.out, "visemes.json: 15 Oculus viseme weights per frame, cues, words, metrics");
+  lipsyncCmd->add_option("--cues", lipsync.cues, "mouth cues in Rhubarb's shapes A-H, X: cues.tsv or cues.json");
+  lipsyncCmd->add_option("--fps", lipsync.fps, "frames per second")->capture_default_str();
+
+  std::vector<std::string> lipsyncReportAudio, grid;
+  std::string lipsyncReportOut;
+  CLI::App* lipsyncReportCmd = app.add_subcommand("lipsync-report", "measure lip sync against its targets on speech clips");
+  lipsyncReportCmd->add_option("audio", lipsyncReportAudio, "speech clips");
+  lipsyncReportCmd->add_option("--grid", grid, "a GRID video and its .align file: transcript alignment against the word timings")->expected(2);
+  lipsyncReportCmd->add_option("--out", lipsyncReportOut, "also write the table to this Markdown file");
+
   std::string jobFile;
   BakeOptions bakeOptions;
   std::string onlyList;
@@ -173,11 +195,18 @@ int main(int argc, char** argv) {
     if (*devicesCmd) return runDevices();
     if (*demoCmd) {
       applyLineOptions(demo, demoLineOptions);
+      if (demo.transcript.empty()) demo.transcript = demoText;  // the demo knows what it says
       demo.outputs = {demoOut};
       return runDemo(demo, demoText, style);
     }
     if (*benchCmd) return runBench(bench);
     if (*reportCmd) return runMotionReport(reportAudio, reportOut, reportStyle);
+    if (*lipsyncCmd) {
+      if (!lipsyncTranscriptFile.empty()) lipsync.transcript = readTranscriptFile(lipsyncTranscriptFile);
+      if (lipsync.out.empty() && lipsync.cues.empty()) throw Error(Exit::Usage, "lipsync: give --out and/or --cues");
+      return runLipSync(lipsync);
+    }
+    if (*lipsyncReportCmd) return runLipSyncReport(lipsyncReportAudio, grid.empty() ? "" : grid[0], grid.empty() ? "" : grid[1], lipsyncReportOut);
     if (*planCmd) return runPlan(jobFile);
     if (*statusCmd) return runStatus(jobFile, statusOut);
     if (*bakeCmd) {

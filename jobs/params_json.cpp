@@ -134,6 +134,37 @@ std::vector<std::pair<std::string, std::string>> loadBoneMap(const std::string& 
   return out;
 }
 
+anim::VisemeMapSpec parseVisemeMap(const nlohmann::json& map, const std::string& where) {
+  if (!map.is_object()) badData(where, "expected an object of viseme -> morph target name(s)");
+  anim::VisemeMapSpec out;
+  for (const auto& [key, value] : map.items()) {
+    anim::Viseme v;
+    if (!anim::visemeFromName(key, v) && key != "blinkLeft" && key != "blinkRight")
+      badData(where, key + ": unknown viseme; expected sil PP FF TH DD kk CH SS nn RR aa E I O U, blinkLeft or blinkRight");
+    std::vector<std::pair<std::string, float>> binds;
+    if (value.is_string()) {
+      binds.emplace_back(value.get<std::string>(), 1.0f);
+    } else if (value.is_array()) {
+      for (const auto& name : value) {
+        if (!name.is_string()) badData(where, key + ": expected morph target names (strings), got " + name.dump());
+        binds.emplace_back(name.get<std::string>(), 1.0f);
+      }
+    } else if (value.is_object()) {
+      for (const auto& [name, weight] : value.items()) {
+        if (!weight.is_number() || weight.get<double>() < 0.0 || weight.get<double>() > 1.0)
+          badData(where, key + ": " + name + ": expected a weight 0..1, got " + weight.dump());
+        binds.emplace_back(name, weight.get<float>());
+      }
+    } else {
+      badData(where, key + ": expected a morph target name, a list of names or an object of name -> weight");
+    }
+    out.emplace_back(key, std::move(binds));
+  }
+  return out;
+}
+
+anim::VisemeMapSpec loadVisemeMap(const std::string& file) { return parseVisemeMap(readJsonFile(file, "viseme map"), file); }
+
 nlohmann::json paramsToJson(const anim::PerformanceParams& params) {
   nlohmann::json out = nlohmann::json::object();
   for (const auto& [key, field] : fields()) out[key] = field.get(params);

@@ -7,6 +7,7 @@
 #include <utility>
 #include <vector>
 
+#include "animation/face_map.h"
 #include "animation/params.h"
 
 namespace prosody::jobs {
@@ -20,6 +21,11 @@ anim::PerformanceParams loadParams(const std::string& style, const std::string& 
 
 // A bone map file: a JSON object of humanoid role ("head", "leftUpperArm", ...) -> joint name.
 std::vector<std::pair<std::string, std::string>> loadBoneMap(const std::string& file);
+
+// A viseme map: an object of viseme ("aa", "PP", ..., "blinkLeft") -> a morph name, a list of names,
+// or an object of name -> weight (0..1). Throws Error(DataErr) "<where>: <viseme>: expected ...".
+anim::VisemeMapSpec parseVisemeMap(const nlohmann::json& map, const std::string& where);
+anim::VisemeMapSpec loadVisemeMap(const std::string& file);
 
 // A JSON file: Error(NoInput) when it cannot be opened, Error(DataErr) with the byte offset when invalid.
 nlohmann::json readJsonFile(const std::string& file, const std::string& what);

@@ -102,8 +102,30 @@ LinePlan planLine(const Character& character, const DecodedAudio& audio, const P
   context.seed = o.seed;
   context.gazeTarget = o.gazeTarget;
   const anim::HumanoidRig rig = humanoidRig(character, o.boneMap);
-  plan.performance = std::make_unique<anim::Performance>(character.skeleton, rig, anim::FaceChannels::resolve(character.morphChannels),
-                                                         character.morphChannels.size(), plan.features, o.params, context);
+
+  // Lip sync: phones of the transcript where one is given and aligns, else the audio's own cues.
+  plan.speech = audio::analyzeSpeech(audio.mono, audio.sampleRate);
+  anim::VisemeTrack visemes;
+  if (!o.transcript.empty()) {
+    try {
+      Alignment alignment = alignTranscript(audio.mono, audio.sampleRate, o.transcript);
+      visemes = anim::lipSyncFromPhones(alignment.phones, plan.speech, o.fps, plan.clock.frameCount);
+      plan.words = std::move(alignment.words);
+      for (const std::string& w : alignment.guessed) plan.warnings.push_back("transcript: \"" + w + "\" is not in the dictionary; spelled by letter rules");
+    } catch (const Error& e) {
+      if (e.code() != Exit::DataErr) throw;
+      plan.warnings.push_back(std::string(e.what()) + "; lip sync falls back to the audio alone");
+    }
+  }
+  if (visemes.frames.empty()) visemes = anim::lipSyncFromAudio(plan.speech, o.fps, plan.clock.frameCount);
+  anim::FaceMap face;
+  try {
+    face = anim::resolveFaceMap(character.morphChannels, character.expressions, o.visemeMap, rig.has(anim::Bone::Jaw));
+  } catch (const std::invalid_argument& e) {
+    throw Error(Exit::DataErr, character.source + ": " + e.what());
+  }
+  plan.performance = std::make_unique<anim::Performance>(character.skeleton, rig, std::move(face), character.morphChannels.size(),
+                                                         plan.features, std::move(visemes), o.params, context);
   return plan;
 }
 
@@ -129,6 +151,8 @@ RenderResult renderLine(const RenderRequest& req) {
   planOptions.analysis = req.analysis;
   planOptions.params = req.params;
   planOptions.boneMap = req.boneMap;
+  planOptions.transcript = req.transcript;
+  planOptions.visemeMap = req.visemeMap;
   planOptions.gazeTarget = req.gazeTarget ? *req.gazeTarget : glm::vec3(glm::inverse(camera.view)[3]);
   const LinePlan plan = planLine(character, audio, planOptions);
   const audio::FrameClock& clock = plan.clock;
@@ -140,6 +164,7 @@ RenderResult renderLine(const RenderRequest& req) {
   result.audioSeconds = audio.seconds();
   result.outputs = targets;
   result.warnings = performance.warnings();
+  result.warnings.insert(result.warnings.end(), plan.warnings.begin(), plan.warnings.end());
   result.device = "none (baked animation)";
 
   // One render pass per pixel format: sRGB for video and PNG, linear half floats for EXR.

@@ -14,6 +14,7 @@
 #include "animation/audio/loudness.h"
 #include "animation/performance.h"
 #include "jobs/output.h"
+#include "jobs/phoneme_align.h"
 #include "jobs/scene.h"
 
 namespace prosody::jobs {
@@ -53,6 +54,8 @@ struct RenderRequest {
   std::string style = "default";   // the style `params` started from, for the record
   std::vector<std::pair<std::string, std::string>> boneMap;  // humanoid role -> joint name, overriding the name match
   std::optional<glm::vec3> gazeTarget;  // world metres; none: the camera
+  std::string transcript;          // what the line says (English): phone-accurate lip sync; empty: audio only
+  anim::VisemeMapSpec visemeMap;   // viseme -> morph names for characters no built-in scheme fits
   std::string events;              // where to write the event log (JSON), or empty
   std::string device;       // renderer device override
   bool validation = false;  // Vulkan validation layer (the test suite turns it on)
@@ -90,6 +93,9 @@ bool stopRequested();
 struct LinePlan {
   audio::FrameClock clock;
   audio::FeatureTrack features;
+  audio::SpeechAnalysis speech;           // the 100 Hz frames lip sync read
+  std::vector<AlignedWord> words;         // the transcript's words as aligned, empty without one
+  std::vector<std::string> warnings;      // e.g. words spelled by rules, an alignment that failed
   std::unique_ptr<anim::Performance> performance;
 };
 struct PlanOptions {
@@ -99,6 +105,8 @@ struct PlanOptions {
   anim::PerformanceParams params;
   glm::vec3 gazeTarget{0.0f, 1.6f, 3.0f};  // world space: the camera
   std::vector<std::pair<std::string, std::string>> boneMap;  // role -> joint name overrides
+  std::string transcript;         // empty: lip sync from the audio alone
+  anim::VisemeMapSpec visemeMap;  // empty: the character's own names and expressions
 };
 LinePlan planLine(const Character& character, const DecodedAudio& audio, const PlanOptions& options);
 

@@ -90,9 +90,10 @@ TEST(Import, ValidAvatarWithMeshoptGeometryAndWebpTextures) {
   for (const auto& t : c.textures) EXPECT_GT(t.width, 0u);
   EXPECT_GE(c.morphChannels.size(), 65u);
   EXPECT_NEAR(c.boundsMax.y - c.boundsMin.y, 1.79, 0.05);  // decoded, dequantized positions: a 1.79 m man
-  const anim::FaceChannels face = anim::FaceChannels::resolve(c.morphChannels);
-  EXPECT_GE(face.visemeAa, 0);
-  EXPECT_GE(face.blinkLeft, 0);
+  const anim::FaceMap face = anim::resolveFaceMap(c.morphChannels);
+  EXPECT_EQ(face.scheme, "rocketbox");
+  EXPECT_FALSE(face.visemes[size_t(anim::Viseme::aa)].empty());
+  EXPECT_FALSE(face.blinkLeft.empty());
   const anim::HumanoidRig rig = jobs::humanoidRig(c);
   EXPECT_TRUE(rig.has(anim::Bone::Head) && rig.has(anim::Bone::LeftEye) && rig.has(anim::Bone::RightEye));
 }

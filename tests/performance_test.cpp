@@ -54,7 +54,7 @@ struct Rig {
     ctx.fps = kFps;
     ctx.seed = seed;
     ctx.gazeTarget = gaze;
-    return anim::Performance(c.skeleton, rig, anim::FaceChannels::resolve(c.morphChannels), c.morphChannels.size(), t, params, ctx);
+    return anim::Performance(c.skeleton, rig, anim::resolveFaceMap(c.morphChannels), c.morphChannels.size(), t, {}, params, ctx);
   }
   glm::quat head(const anim::Performance& p, uint32_t frame) const {
     std::vector<anim::Transform> local(c.skeleton.size());
@@ -243,7 +243,7 @@ TEST(Performance, ARigWithoutBonesWarnsAndStillPoses) {
   audio::FeatureTrack t = speech(2.0);
   burst(t, 1.0, true);
   anim::PerformanceContext ctx;
-  const anim::Performance p(s, anim::resolveHumanoid(s), {}, 0, t, {}, ctx);
+  const anim::Performance p(s, anim::resolveHumanoid(s), {}, 0, t, {}, {}, ctx);
   EXPECT_FALSE(p.warnings().empty());
   std::vector<anim::Transform> local(2);
   std::vector<float> w;

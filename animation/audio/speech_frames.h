@@ -1,0 +1,36 @@
+// Short-time speech analysis for lip sync: every 10 ms, the level, the voicing, the first two
+// formants and where the spectrum's energy sits. Mouth shapes change faster than the method's
+// per-video-frame features resolve (a plosive closure lasts 30-100 ms), so the lip-sync layer reads
+// these 100 Hz frames and resamples its result to the video rate.
+#pragma once
+
+#include <span>
+#include <vector>
+
+namespace prosody::audio {
+
+struct SpeechFrame {
+  float db = -120.0f;      // RMS level of the 25 ms window, dBFS
+  float clarity = 0.0f;    // McLeod periodicity 0..1 (60-500 Hz): above ~0.6 the frame is voiced
+  float f1 = 0.0f;         // first formant, Hz (LPC envelope peak in 200-1100 Hz), 0 when none
+  float f2 = 0.0f;         // second formant, Hz (next peak, 600-3000 Hz), 0 when none
+  float highShare = 0.0f;  // share of 0-8 kHz power above 4 kHz (fricatives /s/ /sh/ are high)
+  float centroidHz = 0.0f; // power-weighted mean frequency of 0-8 kHz
+};
+
+struct SpeechAnalysis {
+  static constexpr double kHopSeconds = 0.01;  // frame k is centred on t = k * kHopSeconds
+  std::vector<SpeechFrame> frames;
+  float speechDb = -120.0f;  // the clip's loud speech: 95th percentile of frame levels
+  float noiseDb = -120.0f;   // its floor: 10th percentile
+};
+
+// Analyses a mono signal (-1..1) at `sampleRate` Hz (8 kHz or more). Cost: about 0.4% of real time on
+// one core (README, "Lip sync"). Deterministic: a pure function of the samples.
+SpeechAnalysis analyzeSpeech(std::span<const float> samples, double sampleRate);
+
+// Formants of one pre-emphasised window by linear prediction (autocorrelation method, Levinson-Durbin,
+// `order` poles): peaks of the all-pole envelope 1/|A(e^jw)|. Exposed for tests.
+void lpcFormants(std::span<const float> window, double sampleRate, int order, float& f1, float& f2);
+
+}  // namespace prosody::audio

@@ -1,0 +1,55 @@
+// Which of a character's morph targets show each viseme and the blinks, found once from the names and
+// expressions the file carries. Detection order (first that gives a mouth wins):
+//   1. a map from the job or --viseme-map (viseme -> morph names and weights);
+//   2. VRM expressions: 1.0 presets aa ih ou ee oh, 0.x blend-shape groups a i u e o (binds, not names);
+//   3. Oculus / ReadyPlayerMe "viseme_aa" or VRChat "vrc.v_aa" names;
+//   4. Microsoft Rocketbox / VALID names ("AE_AA_h", "MPB_Up_h", ...; teeth "t_*" shapes follow);
+//   5. ARKit blendshapes (jawOpen, mouthClose, mouthFunnel, mouthPucker, mouthStretch*, ...);
+//   6. a lone "mouthOpen"-like target;
+//   7. no mouth morphs but a jaw bone: the jaw rotates with the aperture.
+// The tables (README.md, "Lip sync") are our own starting weights after the research's section 3.1.
+#pragma once
+
+#include <array>
+#include <cstdint>
+#include <span>
+#include <string>
+#include <utility>
+#include <vector>
+
+#include "animation/lipsync.h"
+
+namespace prosody::anim {
+
+struct MorphBind {
+  int32_t channel = -1;  // index into the character's morph channels
+  float weight = 1.0f;   // channel weight at full viseme weight
+};
+
+// A named expression from the file (VRM): what it sets when fully on.
+struct Expression {
+  std::string name;  // preset name as the file spells it ("aa", "a", "blink", "blink_l", ...)
+  std::vector<MorphBind> binds;
+};
+
+// A user's map: viseme name ("aa", "PP", ..., or "blinkLeft" / "blinkRight") -> morph names, weights.
+using VisemeMapSpec = std::vector<std::pair<std::string, std::vector<std::pair<std::string, float>>>>;
+
+struct FaceMap {
+  std::string scheme = "none";  // "map", "vrm", "oculus", "rocketbox", "arkit", "open", "jaw", "none"
+  std::array<std::vector<MorphBind>, kVisemeCount> visemes;
+  std::vector<MorphBind> blinkLeft, blinkRight;
+  bool jaw = false;  // no mouth morphs: lip sync turns the jaw bone
+  bool hasMouth() const;
+};
+
+// `channels`: the character's morph channel names ("mesh.target" tails are matched too).
+// Throws std::invalid_argument naming the entry for a map with an unknown viseme or morph name.
+FaceMap resolveFaceMap(std::span<const std::string> channels, std::span<const Expression> expressions = {},
+                       const VisemeMapSpec& map = {}, bool hasJawBone = false);
+
+// Morph weights for one frame: weights[channel] = max over visemes of viseme weight x bind weight,
+// summed per channel and clamped to 1. `weights` is not cleared; untouched channels keep their value.
+void applyVisemes(const FaceMap& map, const VisemeWeights& visemes, std::span<float> weights);
+
+}  // namespace prosody::anim
