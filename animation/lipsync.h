@@ -45,7 +45,7 @@ struct LipSyncSettings {
   double minClosureSeconds = 0.03;    // a closure (PP) may be as short as a real one
   double holdGapSeconds = 0.12;       // quieter gaps shorter than this hold the shape (Rhubarb: 120 ms)
   double attackSeconds = 0.04;        // a shape forms in ~40 ms (research 3.6: 40-80 ms)...
-  double closureAttackSeconds = 0.02; // ...lips meet faster, so closures are not lost in the blend
+  double closureAttackSeconds = 0.025;  // ...lips meet faster, so closures are not lost in the blend
   double releaseSeconds = 0.035;      // and hands over to the next within two video frames;
   double silenceReleaseSeconds = 0.015;  // at the end of speech the lips close in ~50 ms
   double leadSeconds = 0.02;          // the mouth moves ahead of the sound (sound lagging picture is tolerated to ~125 ms, ITU-R BT.1359)

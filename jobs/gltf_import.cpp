@@ -122,6 +122,7 @@ class Importer {
     buildMeshes(c);
     checkAnimations();
     readVrmHumanoid(c);
+    readVrmExpressions(c);
     computeBounds(c);
     if (!m_.animations.empty()) c.warnings.push_back(std::to_string(m_.animations.size()) + " animation(s) ignored");
     return c;
@@ -258,6 +259,18 @@ class Importer {
     return out;
   }
 
+  // A morph channel's name: the mesh's extras.targetNames entry (the Blender/three.js convention),
+  // else "<mesh name>.target<t>". Meshes sharing names share a channel.
+  std::string targetName(size_t mesh, size_t t) const {
+    const tinygltf::Mesh& m = m_.meshes[mesh];
+    if (m.extras.Has("targetNames") && m.extras.Get("targetNames").IsArray()) {
+      const tinygltf::Value& names = m.extras.Get("targetNames");
+      if (t < names.ArrayLen() && names.Get(int(t)).IsString() && !names.Get(int(t)).Get<std::string>().empty())
+        return names.Get(int(t)).Get<std::string>();
+    }
+    return (m.name.empty() ? "mesh" + std::to_string(mesh) : m.name) + ".target" + std::to_string(t);
+  }
+
   int32_t channelFor(Character& c, const std::string& name) {
     auto it = std::find(c.morphChannels.begin(), c.morphChannels.end(), name);
     if (it != c.morphChannels.end()) return static_cast<int32_t>(it - c.morphChannels.begin());
@@ -326,12 +339,6 @@ class Importer {
       if (nd.skin >= 0 && size_t(nd.skin) >= m_.skins.size()) badData(file_, nodeWhere + "/skin: skin " + std::to_string(nd.skin) + " does not exist");
       const tinygltf::Mesh& mesh = m_.meshes[size_t(nd.mesh)];
       const std::string meshWhere = ptr("meshes", size_t(nd.mesh));
-      std::vector<std::string> targetNames;
-      if (mesh.extras.Has("targetNames") && mesh.extras.Get("targetNames").IsArray()) {
-        const tinygltf::Value& names = mesh.extras.Get("targetNames");
-        for (size_t i = 0; i < names.ArrayLen(); ++i)
-          targetNames.push_back(names.Get(static_cast<int>(i)).IsString() ? names.Get(static_cast<int>(i)).Get<std::string>() : "");
-      }
       for (size_t p = 0; p < mesh.primitives.size(); ++p) {
         const tinygltf::Primitive& prim = mesh.primitives[p];
         const std::string where = meshWhere + "/primitives/" + std::to_string(p);
@@ -346,10 +353,7 @@ class Importer {
         Primitive out = buildPrimitive(c, nd, prim, where, node);
         out.name = (mesh.name.empty() ? "mesh" + std::to_string(nd.mesh) : mesh.name) + "/" + std::to_string(p);
         for (size_t t = 0; t < out.morphCount; ++t) {
-          std::string name = t < targetNames.size() && !targetNames[t].empty()
-                                 ? targetNames[t]
-                                 : (mesh.name.empty() ? "mesh" + std::to_string(nd.mesh) : mesh.name) + ".target" + std::to_string(t);
-          out.morphChannels.push_back(channelFor(c, name));
+          out.morphChannels.push_back(channelFor(c, targetName(size_t(nd.mesh), t)));
         }
         c.primitives.push_back(std::move(out));
       }
@@ -521,6 +525,74 @@ class Importer {
       const tinygltf::Value& bones = it->second.Get("humanoid").Get("humanBones");
       if (bones.IsObject())
         for (const std::string& key : bones.Keys()) add(key, bones.Get(key).Get("node"));
+    }
+  }
+
+  // VRM expressions, bound to morph channels. 0.x: extensions.VRM.blendShapeMaster.blendShapeGroups
+  // [{presetName, binds: [{mesh, index, weight 0..100}]}]; 1.0: extensions.VRMC_vrm.expressions.preset
+  // .<name>.morphTargetBinds [{node, index, weight 0..1}]. Binds to meshes no node draws, or to
+  // targets that do not exist, are skipped with a warning.
+  void readVrmExpressions(Character& c) const {
+    auto bind = [&](anim::Expression& e, size_t mesh, const tinygltf::Value& index, double weight, const std::string& where) {
+      if (!index.IsInt() || index.Get<int>() < 0 || m_.meshes[mesh].primitives.empty() ||
+          size_t(index.Get<int>()) >= m_.meshes[mesh].primitives[0].targets.size()) {
+        c.warnings.push_back(where + ": no such morph target, ignored");
+        return;
+      }
+      const std::string name = targetName(mesh, size_t(index.Get<int>()));
+      const auto it = std::find(c.morphChannels.begin(), c.morphChannels.end(), name);
+      if (it == c.morphChannels.end()) {
+        c.warnings.push_back(where + ": the mesh is not drawn, ignored");
+        return;
+      }
+      e.binds.push_back({int32_t(it - c.morphChannels.begin()), float(std::clamp(weight, 0.0, 1.0))});
+    };
+    auto number = [](const tinygltf::Value& v, double fallback) { return v.IsNumber() ? v.GetNumberAsDouble() : fallback; };
+    if (auto it = m_.extensions.find("VRM"); it != m_.extensions.end() && it->second.Has("blendShapeMaster")) {
+      const tinygltf::Value& groups = it->second.Get("blendShapeMaster").Get("blendShapeGroups");
+      for (size_t g = 0; groups.IsArray() && g < groups.ArrayLen(); ++g) {
+        const tinygltf::Value& group = groups.Get(int(g));
+        anim::Expression e;
+        const tinygltf::Value& preset = group.Get("presetName");
+        e.name = preset.IsString() && preset.Get<std::string>() != "unknown" ? preset.Get<std::string>()
+                 : group.Get("name").IsString()                                  ? group.Get("name").Get<std::string>()
+                                                                                 : "";
+        const tinygltf::Value& binds = group.Get("binds");
+        for (size_t b = 0; binds.IsArray() && b < binds.ArrayLen(); ++b) {
+          const tinygltf::Value& bd = binds.Get(int(b));
+          const std::string where = "/extensions/VRM/blendShapeMaster/blendShapeGroups/" + std::to_string(g) + "/binds/" + std::to_string(b);
+          const tinygltf::Value& mesh = bd.Get("mesh");
+          if (!mesh.IsInt() || mesh.Get<int>() < 0 || size_t(mesh.Get<int>()) >= m_.meshes.size()) {
+            c.warnings.push_back(where + ": no such mesh, ignored");
+            continue;
+          }
+          bind(e, size_t(mesh.Get<int>()), bd.Get("index"), number(bd.Get("weight"), 100.0) / 100.0, where);
+        }
+        if (!e.name.empty()) c.expressions.push_back(std::move(e));
+      }
+    }
+    if (auto it = m_.extensions.find("VRMC_vrm"); it != m_.extensions.end() && it->second.Has("expressions")) {
+      for (const char* kind : {"preset", "custom"}) {
+        const tinygltf::Value& set = it->second.Get("expressions").Get(kind);
+        if (!set.IsObject()) continue;
+        for (const std::string& key : set.Keys()) {
+          anim::Expression e;
+          e.name = key;
+          const tinygltf::Value& binds = set.Get(key).Get("morphTargetBinds");
+          for (size_t b = 0; binds.IsArray() && b < binds.ArrayLen(); ++b) {
+            const tinygltf::Value& bd = binds.Get(int(b));
+            const std::string where = "/extensions/VRMC_vrm/expressions/" + std::string(kind) + "/" + key + "/morphTargetBinds/" + std::to_string(b);
+            const tinygltf::Value& node = bd.Get("node");
+            if (!node.IsInt() || node.Get<int>() < 0 || size_t(node.Get<int>()) >= m_.nodes.size() || m_.nodes[size_t(node.Get<int>())].mesh < 0 ||
+                size_t(m_.nodes[size_t(node.Get<int>())].mesh) >= m_.meshes.size()) {
+              c.warnings.push_back(where + ": no mesh node, ignored");
+              continue;
+            }
+            bind(e, size_t(m_.nodes[size_t(node.Get<int>())].mesh), bd.Get("index"), number(bd.Get("weight"), 1.0), where);
+          }
+          c.expressions.push_back(std::move(e));
+        }
+      }
     }
   }
 

@@ -166,7 +166,10 @@ Alignment alignTranscript(std::span<const float> mono, double sampleRate, const 
   err_set_logfp(nullptr);  // PocketSphinx logs every setting to stderr otherwise
   const std::string hmm = kModelDir + "/en-us/en-us";
   std::unique_ptr<cmd_ln_t, ConfigDeleter> config(cmd_ln_init(nullptr, ps_args(), TRUE, "-hmm", hmm.c_str(), "-dict", "/dev/null",
-                                                              "-remove_silence", "no", "-bestpath", "no", nullptr));
+                                                              "-remove_silence", "no", "-bestpath", "no",
+                                                              // Wide beams: with the defaults a single misheard word
+                                                              // prunes every path to the grammar's end.
+                                                              "-beam", "1e-80", "-pbeam", "1e-80", "-wbeam", "1e-60", "-maxhmmpf", "-1", nullptr));
   if (!config) throw Error(Exit::Software, hmm + ": cannot configure PocketSphinx");
   std::unique_ptr<ps_decoder_t, DecoderDeleter> ps(ps_init(config.get()));
   if (!ps) throw Error(Exit::Software, hmm + ": cannot load the acoustic model (install pocketsphinx-en-us)");

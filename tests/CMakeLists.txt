@@ -31,6 +31,7 @@ endif()
 
 prosody_test(unit_tests "" math_test.cpp rig_test.cpp loudness_test.cpp performance_test.cpp output_test.cpp)
 prosody_test(import_tests "" import_test.cpp)
+prosody_test(lipsync_tests "" lipsync_test.cpp)
 prosody_test(audio_tests "" audio_decode_test.cpp features_test.cpp)
 prosody_test(render_tests "${PROSODY_DEVICE_TEST_ENV}" golden_test.cpp)
 prosody_test(cli_tests "${PROSODY_DEVICE_TEST_ENV}" cli_test.cpp)

@@ -8,6 +8,7 @@
 #include <cstring>
 #include <fstream>
 #include <set>
+#include <sstream>
 
 #include <sys/wait.h>
 
@@ -135,7 +136,7 @@ bool onlyExpectedFiles(const std::filesystem::path& dir, const std::set<std::str
 }  // namespace
 
 TEST(Cli, HelpOnEverySubcommand) {
-  for (const char* sub : {"render", "character", "inspect", "devices", "demo", "bench"}) {
+  for (const char* sub : {"render", "character", "inspect", "devices", "demo", "bench", "lipsync", "lipsync-report"}) {
     const auto r = test::runProsody({sub, "--help"});
     EXPECT_EQ(r.exitCode, 0) << sub;
     EXPECT_NE(r.out.find("Usage"), std::string::npos) << sub << ": " << r.out;
@@ -447,4 +448,63 @@ TEST(Cli, EveryMalformedCharacterExitsNonZeroWithoutCrashing) {
     EXPECT_EQ(r.exitCode, 65) << e.path() << ": " << r.err;
     EXPECT_EQ(r.err.rfind("prosody: " + e.path().string(), 0), 0u) << r.err;
   }
+}
+
+TEST(Cli, LipsyncWritesVisemesAndRhubarbCues) {
+  const auto video = test::sharedData("video/grid/grid_id2_vcd_swwp2s.mpg");
+  PROSODY_REQUIRE_DATA(video);
+  const auto dir = test::scratchDir("lipsync");
+  const auto r = test::runProsody({"lipsync", "--audio", video.string(), "--transcript", "set white with p two soon", "--out",
+                                   (dir / "v.json").string(), "--cues", (dir / "cues.tsv").string()});
+  ASSERT_EQ(r.exitCode, 0) << r.err;
+  const nlohmann::json doc = nlohmann::json::parse(test::readFile(dir / "v.json"));
+  EXPECT_EQ(doc["source"], "transcript");
+  EXPECT_EQ(doc["visemes"].size(), 15u);
+  EXPECT_EQ(doc["words"].size(), 6u);
+  EXPECT_EQ(doc["words"][5]["word"], "soon");
+  EXPECT_GE(doc["metrics"]["closedInPauses"].get<double>(), 0.95);
+  for (const auto& row : doc["frames"]) ASSERT_EQ(row.size(), 15u);
+  // Rhubarb TSV: increasing times, shapes from A-H and X, starting and ending at rest.
+  std::istringstream tsv(test::readFile(dir / "cues.tsv"));
+  std::string line, last;
+  double previous = -1.0;
+  int rows = 0;
+  while (std::getline(tsv, line)) {
+    const size_t tab = line.find('\t');
+    ASSERT_NE(tab, std::string::npos) << line;
+    const double t = std::stod(line.substr(0, tab));
+    EXPECT_GT(t, previous);
+    previous = t;
+    last = line.substr(tab + 1);
+    EXPECT_NE(std::string("ABCDEFGHX").find(last), std::string::npos) << line;
+    if (rows++ == 0) {
+      EXPECT_EQ(last, "X");
+    }
+  }
+  EXPECT_GT(rows, 5);
+  EXPECT_EQ(last, "X");
+
+  // JSON cues and the audio-only path; an unreadable transcript file is a missing input.
+  ASSERT_EQ(test::runProsody({"lipsync", "--audio", video.string(), "--cues", (dir / "cues.json").string()}).exitCode, 0);
+  EXPECT_FALSE(nlohmann::json::parse(test::readFile(dir / "cues.json"))["mouthCues"].empty());
+  EXPECT_EQ(test::runProsody({"lipsync", "--audio", video.string(), "--transcript-file", (dir / "none.txt").string(), "--out",
+                              (dir / "x.json").string()}).exitCode, 66);
+  EXPECT_EQ(test::runProsody({"lipsync", "--audio", video.string()}).exitCode, 64);
+}
+
+TEST(Cli, RenderWithATranscriptAndABadVisemeMap) {
+  const auto video = test::sharedData("video/grid/grid_id2_vcd_swwp2s.mpg");
+  PROSODY_REQUIRE_DATA(video);
+  const auto dir = test::scratchDir("render_transcript");
+  const auto map = dir / "map.json";
+  std::ofstream(map) << R"({"aa": "noSuchMorph"})";
+  const auto bad = test::runProsody({"render", "--audio", video.string(), "--viseme-map", map.string(), "--width", "64", "--height", "48",
+                                     "--out", (dir / "bad.mp4").string(), "-q"});
+  EXPECT_EQ(bad.exitCode, 65);
+  EXPECT_NE(bad.err.find("noSuchMorph"), std::string::npos) << bad.err;
+  EXPECT_FALSE(std::filesystem::exists(dir / "bad.mp4"));
+  const auto ok = test::runProsody({"render", "--audio", video.string(), "--transcript", "set white with p two soon", "--width", "64",
+                                    "--height", "48", "--out", (dir / "ok.mp4").string(), "-q"});
+  EXPECT_EQ(ok.exitCode, 0) << ok.err;
+  EXPECT_TRUE(std::filesystem::exists(dir / "ok.mp4"));
 }

@@ -8,6 +8,7 @@
 #include "animation/rig.h"
 #include "jobs/character.h"
 #include "jobs/mannequin.h"
+#include "jobs/render_line.h"
 #include "jobs/scene.h"
 #include "renderer/renderer.h"
 #include "tests/support.h"
@@ -187,4 +188,28 @@ TEST(Render, LinearHalfMatchesSrgbOutput) {
     ++total;
   }
   EXPECT_GT(double(close) / double(total), 0.97);
+}
+
+TEST(Golden, LipSyncClosedInAPauseOpenOnAVowel) {
+  // The GRID clip with its transcript through the whole plan (features, alignment, visemes, face
+  // map), posed at the most open frame and in the pause before the speech.
+  const auto path = test::sharedData("video/grid/grid_id2_vcd_swwp2s.mpg");
+  PROSODY_REQUIRE_DATA(path);
+  Scene s(mannequin());
+  jobs::PlanOptions o;
+  o.transcript = "set white with p two soon";
+  const jobs::LinePlan plan = jobs::planLine(s.character, jobs::decodeAudio(path), o);
+  const anim::Performance& p = *plan.performance;
+  ASSERT_EQ(p.visemes().source, "transcript");
+  const auto open = std::max_element(p.mouthOpen().begin(), p.mouthOpen().end()) - p.mouthOpen().begin();
+  const uint32_t closed = 8;  // 0.27 s: before "set" at 0.49 s
+  ASSERT_LT(p.visemes().openWeight[closed], 0.01f);
+  ASSERT_GT(p.mouthOpen()[size_t(open)], 0.5f);
+  p.evaluate(closed, s.local, s.weights);
+  const auto closedPixels = s.render(jobs::CameraPreset::Closeup);
+  p.evaluate(uint32_t(open), s.local, s.weights);
+  const auto openPixels = s.render(jobs::CameraPreset::Closeup);
+  EXPECT_GT(differingPixels(closedPixels, openPixels), 20u);  // the mouth visibly moves
+  EXPECT_TRUE(test::matchesGolden("lipsync_closed", closedPixels, kW, kH));
+  EXPECT_TRUE(test::matchesGolden("lipsync_open", openPixels, kW, kH));
 }

@@ -93,22 +93,34 @@ void lpcFormants(std::span<const float> window, double sampleRate, int order, fl
     for (int k = 0; k <= order; ++k) A += a[size_t(k)] * std::polar(1.0, -w * k);
     env[b] = -std::log(std::norm(A) + 1e-30);
   }
-  std::vector<double> peaks;
+  // Peaks with their prominence (height over the higher of the two valleys beside them): an
+  // over-fitted all-pole model also puts small bumps on single harmonics, which are not formants.
+  struct Peak {
+    double hz, height;
+    size_t bin;
+  };
+  std::vector<Peak> peaks;
   for (size_t b = 1; b + 1 < bins; ++b)
     if (env[b] > env[b - 1] && env[b] >= env[b + 1]) {
       const double d = env[b - 1] - 2.0 * env[b] + env[b + 1];
       const double delta = d != 0.0 ? 0.5 * (env[b - 1] - env[b + 1]) / d : 0.0;
-      peaks.push_back((double(b) + delta) * kStep);
+      peaks.push_back({(double(b) + delta) * kStep, env[b], b});
     }
-  for (double p : peaks)
-    if (p >= 200.0 && p <= 1100.0) {
-      f1 = float(p);
+  auto prominent = [&](size_t i) {
+    double left = peaks[i].height, right = peaks[i].height;
+    for (size_t b = i > 0 ? peaks[i - 1].bin : 0; b < peaks[i].bin; ++b) left = std::min(left, env[b]);
+    for (size_t b = peaks[i].bin; b < (i + 1 < peaks.size() ? peaks[i + 1].bin : bins); ++b) right = std::min(right, env[b]);
+    return peaks[i].height - std::max(left, right) > 0.7;  // 3 dB in natural-log power
+  };
+  for (size_t i = 0; i < peaks.size(); ++i)
+    if (peaks[i].hz >= 200.0 && peaks[i].hz <= 1100.0 && prominent(i)) {
+      f1 = float(peaks[i].hz);
       break;
     }
   if (f1 <= 0.0f) return;
-  for (double p : peaks)
-    if (p >= std::max(600.0, f1 + 150.0) && p <= 3000.0) {
-      f2 = float(p);
+  for (size_t i = 0; i < peaks.size(); ++i)
+    if (peaks[i].hz >= std::max(600.0, f1 + 150.0) && peaks[i].hz <= 3000.0 && prominent(i)) {
+      f2 = float(peaks[i].hz);
       break;
     }
 }
