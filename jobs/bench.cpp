@@ -10,6 +10,7 @@
 
 #include "animation/audio/features.h"
 #include "animation/audio/loudness.h"
+#include "animation/lipsync.h"
 #include "jobs/commands.h"
 #include "jobs/error.h"
 #include "jobs/output.h"
@@ -77,6 +78,19 @@ int runBench(const BenchOptions& o) {
     std::sort(runs.begin(), runs.end());
     std::printf("  features (%s) for %.1f s of audio at %.0f fps: %.3f s, %.3f%% of the duration\n",
                 std::string(audio::modeName(mode)).c_str(), audio.seconds(), o.fps, runs[2], 100.0 * runs[2] / audio.seconds());
+  }
+  // Lip sync from the audio: speech analysis (10 ms frames, LPC formants) and the viseme track.
+  {
+    std::vector<double> runs;
+    const uint32_t frames = audio::frameCountFor(audio.mono.size(), audio.sampleRate, o.fps);
+    for (int r = 0; r < 5; ++r) {
+      const Clock::time_point a0 = Clock::now();
+      const anim::VisemeTrack track = anim::lipSyncFromAudio(audio::analyzeSpeech(audio.mono, audio.sampleRate), o.fps, frames);
+      runs.push_back(std::chrono::duration<double>(Clock::now() - a0).count());
+    }
+    std::sort(runs.begin(), runs.end());
+    std::printf("  lip sync (audio) for %.1f s of audio: %.3f s, %.3f%% of the duration\n", audio.seconds(), runs[2],
+                100.0 * runs[2] / audio.seconds());
   }
   if (o.featuresOnly) return 0;
   const Character character = loadCharacter(std::nullopt);

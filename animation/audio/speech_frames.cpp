@@ -89,8 +89,10 @@ void lpcFormants(std::span<const float> window, double sampleRate, int order, fl
   std::vector<double> env(bins);
   for (size_t b = 0; b < bins; ++b) {
     const double w = 2.0 * std::numbers::pi * double(b) * kStep / sampleRate;
-    std::complex<double> A = 0.0;
-    for (int k = 0; k <= order; ++k) A += a[size_t(k)] * std::polar(1.0, -w * k);
+    // Horner in z^-1 = e^{-jw}: one complex exponential per bin.
+    const std::complex<double> zInv = std::polar(1.0, -w);
+    std::complex<double> A = a[size_t(order)];
+    for (int k = order - 1; k >= 0; --k) A = A * zInv + a[size_t(k)];
     env[b] = -std::log(std::norm(A) + 1e-30);
   }
   // Peaks with their prominence (height over the higher of the two valleys beside them): an

@@ -25,7 +25,7 @@ struct SpeechAnalysis {
   float noiseDb = -120.0f;   // its floor: 10th percentile
 };
 
-// Analyses a mono signal (-1..1) at `sampleRate` Hz (8 kHz or more). Cost: about 0.4% of real time on
+// Analyses a mono signal (-1..1) at `sampleRate` Hz (8 kHz or more). Cost: about 0.6% of real time on
 // one core (README, "Lip sync"). Deterministic: a pure function of the samples.
 SpeechAnalysis analyzeSpeech(std::span<const float> samples, double sampleRate);
 
