@@ -1,5 +1,6 @@
 #include "jobs/bake.h"
 
+#include <cmath>
 #include <map>
 #include <sstream>
 
@@ -66,6 +67,11 @@ void writeEvents(const std::filesystem::path& path, const anim::Performance& p, 
   doc["warnings"] = p.warnings();
   doc["params"] = paramsToJson(params);
   doc["events"] = std::move(events);
+  // Lip sync: where the shapes came from, which face scheme took them, and the shape sequence.
+  nlohmann::ordered_json cues = nlohmann::ordered_json::array();
+  for (const anim::VisemeCue& c : p.visemes().cues)
+    cues.push_back({{"viseme", anim::visemeName(c.viseme)}, {"start", std::round(c.start * 1000.0) / 1000.0}, {"end", std::round(c.end * 1000.0) / 1000.0}});
+  doc["lipSync"] = {{"source", p.visemes().source}, {"faceScheme", p.face().scheme}, {"cues", std::move(cues)}};
   const std::string text = doc.dump(1) + "\n";
   writeFileAtomically(path, text.data(), text.size());
 }

@@ -69,6 +69,9 @@ TEST(Job, BadJobFilesNameTheLineAndTheField) {
       {"params.json", R"({"lines": [{"id": "a", "audio": "x.wav", "params": {"nodDepth": 3}}]})", "params: nodDepth: unknown parameter", 65},
       {"output.json", R"({"lines": [{"id": "a", "audio": "x.wav", "outputs": ["avi"]}]})", "outputs: unknown output avi", 65},
       {"empty.json", R"({"lines": []})", "lines: expected a non-empty array", 65},
+      {"viseme.json", R"({"lines": [{"id": "a", "audio": "x.wav", "visemeMap": {"ah": "MouthA"}}]})", "visemeMap: ah: unknown viseme", 65},
+      {"visemew.json", R"({"lines": [{"id": "a", "audio": "x.wav", "visemeMap": {"aa": {"MouthA": 2}}}]})", "aa: MouthA: expected a weight 0..1", 65},
+      {"transcript.json", R"({"lines": [{"id": "a", "audio": "x.wav", "transcript": 7}]})", "transcript: expected a string", 65},
   };
   for (const Case& c : cases) {
     std::ofstream(dir / c.name) << c.text;
