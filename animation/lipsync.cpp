@@ -40,7 +40,11 @@ struct Label {
   VisemeWeights soft{};
 };
 
-float speechThreshold(const SpeechAnalysis& s) { return std::max(s.noiseDb + 10.0f, s.speechDb - 35.0f); }
+// Speech is within 35 dB of loud speech and 10 dB over the floor; on a clip of even level (floor and
+// speech alike) 6 dB under it; never below -70 dBFS, so digital silence is never speech.
+float speechThreshold(const SpeechAnalysis& s) {
+  return std::max(std::min(std::max(s.noiseDb + 10.0f, s.speechDb - 35.0f), s.speechDb - 6.0f), -70.0f);
+}
 
 // Activity at 100 Hz: above the threshold, runs under 50 ms dropped (clicks).
 std::vector<uint8_t> activity(const SpeechAnalysis& s) {
@@ -402,6 +406,18 @@ VisemeTrack lipSyncFromPhones(std::span<const PhoneTiming> phones, const SpeechA
     }
   }
   holdShortGaps(labels, voiced, settings);
+  // The aligner may stretch a word over a pause; the audio knows better. Quiet runs longer than
+  // holdGapSeconds close the mouth, keeping only a closure in their last 60 ms (before a "p").
+  const std::vector<uint8_t> on = activity(s);
+  const size_t maxGap = size_t(std::lround(settings.holdGapSeconds / kHop));
+  for (size_t k = 0; k < labels.size();) {
+    size_t end = k;
+    while (end < labels.size() && on[end] == on[k]) ++end;
+    if (!on[k] && end - k > maxGap)
+      for (size_t j = k; j < end; ++j)
+        if (!(labels[j].viseme == Viseme::PP && j + 6 >= end)) labels[j] = Label{};
+    k = end;
+  }
   return blend(std::move(labels), fps, frameCount, settings, "transcript");
 }
 

@@ -169,7 +169,7 @@ Alignment alignTranscript(std::span<const float> mono, double sampleRate, const 
                                                               "-remove_silence", "no", "-bestpath", "no",
                                                               // Wide beams: with the defaults a single misheard word
                                                               // prunes every path to the grammar's end.
-                                                              "-beam", "1e-80", "-pbeam", "1e-80", "-wbeam", "1e-60", "-maxhmmpf", "-1", nullptr));
+                                                              "-beam", "1e-150", "-pbeam", "1e-150", "-wbeam", "1e-120", "-maxhmmpf", "-1", nullptr));
   if (!config) throw Error(Exit::Software, hmm + ": cannot configure PocketSphinx");
   std::unique_ptr<ps_decoder_t, DecoderDeleter> ps(ps_init(config.get()));
   if (!ps) throw Error(Exit::Software, hmm + ": cannot load the acoustic model (install pocketsphinx-en-us)");
