@@ -261,8 +261,9 @@ float Performance::headOffsetDegrees(uint32_t frame) const {
 void Performance::addRotation(std::span<Transform> local, int32_t joint, const glm::quat& characterSpace) const {
   if (joint < 0) return;
   const glm::quat& p = parentRest_[size_t(joint)];
+  const glm::quat modelSpace = context_.facing * characterSpace * glm::inverse(context_.facing);
   Transform& t = local[size_t(joint)];
-  t.rotation = glm::normalize(glm::inverse(p) * characterSpace * p * t.rotation);
+  t.rotation = glm::normalize(glm::inverse(p) * modelSpace * p * t.rotation);
 }
 
 void Performance::evaluate(uint32_t frame, std::span<Transform> local, std::span<float> weights) const {
@@ -292,7 +293,7 @@ void Performance::evaluate(uint32_t frame, std::span<Transform> local, std::span
     model.resize(skeleton_->size());
     localToModel(*skeleton_, local, model);
     const glm::vec3 headPos(model[size_t(rig_[Bone::Head])][3]);
-    const glm::vec3 d = context_.gazeTarget - headPos;
+    const glm::vec3 d = glm::inverse(context_.facing) * (context_.gazeTarget - headPos);  // in character space
     const float yaw = std::atan2(d.x, d.z), pitch = -std::atan2(d.y, std::sqrt(d.x * d.x + d.z * d.z));
     const auto share = static_cast<float>(params_.headFollowsGaze);
     gazeBase = glm::angleAxis(yaw * share, glm::vec3(0, 1, 0)) * glm::angleAxis(pitch * share, glm::vec3(1, 0, 0));
@@ -325,12 +326,12 @@ void Performance::evaluate(uint32_t frame, std::span<Transform> local, std::span
     for (Bone eye : {Bone::LeftEye, Bone::RightEye}) {
       const int32_t j = rig_[eye];
       if (j < 0) continue;
-      // Rest forward is the character's +Z; the head's motion since rest carried it to `now`.
+      // Rest forward is the character's facing; the head's motion since rest carried it to `now`.
       const glm::quat sinceRest = rotationOf(model[size_t(j)]) *
                                   glm::inverse(glm::normalize(parentRest_[size_t(j)] * skeleton_->rest[size_t(j)].rotation));
-      const glm::vec3 now = sinceRest * glm::vec3(0, 0, 1);
+      const glm::vec3 now = sinceRest * (context_.facing * glm::vec3(0, 0, 1));
       glm::vec3 want = glm::normalize(context_.gazeTarget - glm::vec3(model[size_t(j)][3]));
-      want = characterRotation({-saccade.y, saccade.x, 0.0f}) * want;
+      want = context_.facing * characterRotation({-saccade.y, saccade.x, 0.0f}) * glm::inverse(context_.facing) * want;
       const float angle = std::acos(std::clamp(glm::dot(now, want), -1.0f, 1.0f));
       if (angle < 1e-5f) continue;
       const glm::vec3 axis = glm::normalize(glm::cross(now, want));

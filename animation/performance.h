@@ -27,6 +27,9 @@ struct PerformanceContext {
   double fps = 30.0;
   uint64_t seed = 1;
   glm::vec3 gazeTarget{0.0f, 1.6f, 3.0f};  // model space, metres: where the eyes look (the camera)
+  // From character space (x its left, y up, z its forward) to model space: every layer's deltas are
+  // authored facing +Z and turned with the character (VRM 0.x faces -Z, for one).
+  glm::quat facing = glm::identity<glm::quat>();
 };
 
 struct PerformanceEvent {

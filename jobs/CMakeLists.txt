@@ -24,7 +24,8 @@ add_library(prosody_jobs STATIC
   bake_job.cpp
   timeline_plot.cpp
   phoneme_align.cpp
-  lipsync_command.cpp)
+  lipsync_command.cpp
+  inspect.cpp)
 target_include_directories(prosody_jobs PUBLIC ${PROJECT_SOURCE_DIR})
 target_link_libraries(prosody_jobs
   PUBLIC prosody_animation prosody_renderer

@@ -35,6 +35,16 @@ struct Primitive {
   int32_t texture = -1;  // index into Character::textures
 };
 
+// A material as the file declares it, for `prosody inspect`. The renderer draws every material
+// opaque and lit with its base colour and texture.
+struct MaterialInfo {
+  std::string name;
+  std::string alphaMode = "OPAQUE";  // OPAQUE, MASK, BLEND
+  bool doubleSided = false;
+  bool textured = false;
+  std::vector<std::string> extensions;  // e.g. KHR_materials_unlit, KHR_texture_transform (on its textures)
+};
+
 struct Character {
   std::string source;  // file name, for messages
   anim::Skeleton skeleton;
@@ -51,6 +61,8 @@ struct Character {
   // Expressions the file declares (VRM 1.0 "VRMC_vrm" expressions, 0.x blend-shape groups), by preset
   // name, bound to morph channels: lip sync and blinks use them before any name match.
   std::vector<anim::Expression> expressions;
+  std::vector<MaterialInfo> materials;
+  std::vector<std::string> extensionsUsed, extensionsRequired;  // as the file lists them
 };
 
 // The character's humanoid roles: matched by joint name, then the file's own VRM humanoid map, then

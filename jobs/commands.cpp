@@ -84,29 +84,6 @@ int runCharacter(const std::string& out) {
   return 0;
 }
 
-int runInspect(const std::string& path) {
-  const Character c = importCharacter(path);
-  size_t vertices = 0, triangles = 0;
-  for (const Primitive& p : c.primitives) {
-    vertices += p.positions.size();
-    triangles += p.indices.size() / 3;
-  }
-  std::printf("%s\n  joints: %zu, skins: %zu, primitives: %zu, vertices: %zu, triangles: %zu, textures: %zu\n", path.c_str(),
-              c.skeleton.size(), c.skins.size(), c.primitives.size(), vertices, triangles, c.textures.size());
-  std::printf("  bounds: (%.3f, %.3f, %.3f) .. (%.3f, %.3f, %.3f) m\n", c.boundsMin.x, c.boundsMin.y, c.boundsMin.z,
-              c.boundsMax.x, c.boundsMax.y, c.boundsMax.z);
-  const anim::HumanoidRig rig = humanoidRig(c);
-  std::printf("  humanoid:");
-  for (size_t b = 0; b < anim::kBoneCount; ++b)
-    if (rig.joints[b] >= 0)
-      std::printf(" %s=%s", std::string(anim::boneName(static_cast<anim::Bone>(b))).c_str(), c.skeleton.names[size_t(rig.joints[b])].c_str());
-  std::printf("\n  morph targets (%zu):", c.morphChannels.size());
-  for (const std::string& m : c.morphChannels) std::printf(" %s", m.c_str());
-  std::printf("\n");
-  for (const std::string& w : c.warnings) std::printf("  note: %s\n", w.c_str());
-  return 0;
-}
-
 int runDevices() {
   const std::vector<render::DeviceInfo> devices = render::listDevices();
   if (devices.empty()) {

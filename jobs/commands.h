@@ -14,7 +14,9 @@ struct ProgressStyle {
 
 int runRender(RenderRequest request, const ProgressStyle& style);
 int runCharacter(const std::string& out);
-int runInspect(const std::string& path);
+// Prints the skeleton tree, humanoid and face maps, materials and extensions; with `sheet`, also
+// renders a contact sheet PNG there.
+int runInspect(const std::string& path, const std::string& sheet = "");
 int runDevices();
 int runDemo(RenderRequest request, const std::string& text, const ProgressStyle& style);
 

@@ -123,6 +123,7 @@ class Importer {
     checkAnimations();
     readVrmHumanoid(c);
     readVrmExpressions(c);
+    readMaterials(c);
     computeBounds(c);
     if (!m_.animations.empty()) c.warnings.push_back(std::to_string(m_.animations.size()) + " animation(s) ignored");
     return c;
@@ -596,6 +597,20 @@ class Importer {
     }
   }
 
+  void readMaterials(Character& c) const {
+    for (size_t i = 0; i < m_.materials.size(); ++i) {
+      const tinygltf::Material& mat = m_.materials[i];
+      MaterialInfo info;
+      info.name = mat.name.empty() ? "material " + std::to_string(i) : mat.name;
+      info.alphaMode = mat.alphaMode.empty() ? "OPAQUE" : mat.alphaMode;
+      info.doubleSided = mat.doubleSided;
+      info.textured = mat.pbrMetallicRoughness.baseColorTexture.index >= 0;
+      for (const auto& [ext, value] : mat.extensions) info.extensions.push_back(ext);
+      for (const auto& [ext, value] : mat.pbrMetallicRoughness.baseColorTexture.extensions) info.extensions.push_back(ext);
+      c.materials.push_back(std::move(info));
+    }
+  }
+
   void checkAnimations() const {
     for (size_t a = 0; a < m_.animations.size(); ++a) {
       const tinygltf::Animation& anim = m_.animations[a];
@@ -659,18 +674,26 @@ Character load(std::span<const uint8_t> bytes, const std::string& name, const st
   tinygltf::Model model;
   std::string err, warn;
   bool ok;
+  nlohmann::json doc;
   if (binary || looksLikeGlb(bytes)) {
     const GlbChunks chunks = checkGlb(bytes, name);
-    const std::vector<uint8_t> plain = decompressMeshopt(chunks, checkJson(chunks.json, name), name);
+    doc = checkJson(chunks.json, name);
+    const std::vector<uint8_t> plain = decompressMeshopt(chunks, doc, name);
     const std::span<const uint8_t> glb = plain.empty() ? bytes : std::span<const uint8_t>(plain);
     ok = loader.LoadBinaryFromMemory(&model, &err, &warn, glb.data(), static_cast<unsigned>(glb.size()), baseDir);
   } else {
-    checkJson(bytes, name);
+    doc = checkJson(bytes, name);
     ok = loader.LoadASCIIFromString(&model, &err, &warn, reinterpret_cast<const char*>(bytes.data()),
                                     static_cast<unsigned>(bytes.size()), baseDir);
   }
   if (!ok) badData(name, firstLine(err.empty() ? "tinygltf could not load the file" : err));
-  return Importer(model, name).run();
+  Character c = Importer(model, name).run();
+  // From the file as written: the meshopt step removes its own extension before tinygltf reads it.
+  for (const auto& [key, list] : {std::pair{"extensionsUsed", &c.extensionsUsed}, std::pair{"extensionsRequired", &c.extensionsRequired}})
+    if (auto it = doc.find(key); it != doc.end() && it->is_array())
+      for (const auto& e : *it)
+        if (e.is_string()) list->push_back(e.get<std::string>());
+  return c;
 }
 
 }  // namespace

@@ -90,9 +90,10 @@ int main(int argc, char** argv) {
   CLI::App* characterCmd = app.add_subcommand("character", "write the built-in mannequin as a GLB");
   characterCmd->add_option("--out", characterOut, "path of the .glb to write")->required();
 
-  std::string inspectPath;
-  CLI::App* inspectCmd = app.add_subcommand("inspect", "import a character and print its skeleton, meshes and morph targets");
+  std::string inspectPath, inspectSheet;
+  CLI::App* inspectCmd = app.add_subcommand("inspect", "print a character's skeleton, humanoid and face maps, materials; render a contact sheet");
   inspectCmd->add_option("character", inspectPath, "glTF/GLB/VRM file")->required();
+  inspectCmd->add_option("--sheet", inspectSheet, "sheet.png: front and three-quarter views, the mouth at aa, O, PP and a blink");
 
   CLI::App* devicesCmd = app.add_subcommand("devices", "list the Vulkan devices Prosody can render on");
 
@@ -191,7 +192,7 @@ int main(int argc, char** argv) {
       return runRender(render, style);
     }
     if (*characterCmd) return runCharacter(characterOut);
-    if (*inspectCmd) return runInspect(inspectPath);
+    if (*inspectCmd) return runInspect(inspectPath, inspectSheet);
     if (*devicesCmd) return runDevices();
     if (*demoCmd) {
       applyLineOptions(demo, demoLineOptions);

@@ -101,6 +101,7 @@ LinePlan planLine(const Character& character, const DecodedAudio& audio, const P
   context.fps = o.fps;
   context.seed = o.seed;
   context.gazeTarget = o.gazeTarget;
+  context.facing = characterFacing(character);
   const anim::HumanoidRig rig = humanoidRig(character, o.boneMap);
 
   // Lip sync: phones of the transcript where one is given and aligns, else the audio's own cues.

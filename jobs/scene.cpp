@@ -9,10 +9,38 @@
 
 namespace prosody::jobs {
 
-render::Camera frameCamera(const Character& c, CameraPreset preset, float aspect) {
-  const glm::vec3 lo = c.boundsMin, hi = c.boundsMax;
-  const float height = std::max(hi.y - lo.y, 1e-3f);
-  const float top = hi.y;
+glm::quat characterFacing(const Character& c) {
+  const anim::HumanoidRig rig = humanoidRig(c);
+  std::vector<glm::mat4> model(c.skeleton.size());
+  anim::localToModel(c.skeleton, c.skeleton.rest, model);
+  using anim::Bone;
+  for (auto [l, r] : {std::pair{Bone::LeftUpperArm, Bone::RightUpperArm}, std::pair{Bone::LeftShoulder, Bone::RightShoulder},
+                      std::pair{Bone::LeftUpperLeg, Bone::RightUpperLeg}, std::pair{Bone::LeftEye, Bone::RightEye}}) {
+    if (!rig.has(l) || !rig.has(r)) continue;
+    glm::vec3 left = glm::vec3(model[size_t(rig[l])][3]) - glm::vec3(model[size_t(rig[r])][3]);
+    left.y = 0.0f;
+    if (glm::length(left) < 1e-6f) continue;
+    const glm::vec3 forward = glm::cross(glm::normalize(left), glm::vec3(0, 1, 0));
+    return glm::angleAxis(std::atan2(forward.x, forward.z), glm::vec3(0, 1, 0));
+  }
+  return glm::identity<glm::quat>();
+}
+
+render::Camera frameCamera(const Character& c, CameraPreset preset, float aspect, float azimuthDegrees) {
+  // Work in the character's frame (x its left, y up, z its forward): the bounds' corners turned
+  // into it give its width and how far its front reaches.
+  const glm::quat facing = characterFacing(c);
+  const glm::vec3 center = (c.boundsMin + c.boundsMax) * 0.5f;
+  glm::vec3 lo(1e30f), hi(-1e30f);
+  for (int k = 0; k < 8; ++k) {
+    const glm::vec3 corner((k & 1) ? c.boundsMax.x : c.boundsMin.x, (k & 2) ? c.boundsMax.y : c.boundsMin.y, (k & 4) ? c.boundsMax.z : c.boundsMin.z);
+    const glm::vec3 local = glm::inverse(facing) * (corner - center);
+    lo = glm::min(lo, local);
+    hi = glm::max(hi, local);
+  }
+  const float bottom = c.boundsMin.y;
+  const float height = std::max(c.boundsMax.y - bottom, 1e-3f);
+  const float top = c.boundsMax.y;
   // Head height from the skeleton where it has a head; else the top eighth of the figure.
   std::vector<glm::mat4> model(c.skeleton.size());
   anim::localToModel(c.skeleton, c.skeleton.rest, model);
@@ -20,7 +48,7 @@ render::Camera frameCamera(const Character& c, CameraPreset preset, float aspect
   float headBase = top - 0.13f * height;
   if (rig.has(anim::Bone::Head)) {
     const float y = model[size_t(rig[anim::Bone::Head])][3].y;
-    if (y > lo.y + 0.5f * height && y < top) headBase = y;
+    if (y > bottom + 0.5f * height && y < top) headBase = y;
   }
   const float headSize = top - headBase;
 
@@ -31,25 +59,33 @@ render::Camera frameCamera(const Character& c, CameraPreset preset, float aspect
       centerY = headBase + headSize * 0.30f;
       break;
     case CameraPreset::Medium:  // from the waist up
-      span = (top - (lo.y + 0.56f * height)) * 1.12f;
+      span = (top - (bottom + 0.56f * height)) * 1.12f;
       centerY = top + 0.04f * span - span * 0.5f;
       break;
     case CameraPreset::Full:
     default:
       span = height * 1.12f;
-      centerY = lo.y + height * 0.5f;
+      centerY = bottom + height * 0.5f;
       break;
   }
+  // Something flat (a prop on the floor, a test plane) is seen from 35 degrees above, sized by its
+  // footprint, instead of edge-on.
+  const float footprint = std::max(hi.x - lo.x, hi.z - lo.z);
+  const bool flat = height < 0.25f * footprint;
+  if (flat && preset == CameraPreset::Full) span = std::max(span, footprint * 0.9f);
   const float fovY = glm::radians(28.0f);
   const float halfTan = std::tan(fovY / 2);
   const float width = hi.x - lo.x;
   float distance = (span / 2) / halfTan;
   if (preset == CameraPreset::Full) distance = std::max(distance, (width * 0.6f) / (halfTan * aspect));
-  const glm::vec3 target((lo.x + hi.x) / 2, centerY, (lo.z + hi.z) / 2);
-  const glm::vec3 eye = target + glm::vec3(0.0f, span * 0.04f, distance + (hi.z - target.z));
+  const glm::vec3 target(center.x, centerY, center.z);
+  const glm::quat orbit = facing * glm::angleAxis(glm::radians(azimuthDegrees), glm::vec3(0, 1, 0));
+  const float elevation = flat && preset == CameraPreset::Full ? glm::radians(35.0f) : std::atan(0.04f * span / distance);
+  const glm::vec3 eye = target + orbit * glm::vec3(0.0f, distance * std::sin(elevation), distance * std::cos(elevation) + hi.z);
   render::Camera cam;
   cam.view = glm::lookAt(eye, target, glm::vec3(0, 1, 0));
-  cam.projection = glm::perspective(fovY, aspect, std::max(distance * 0.02f, 0.01f), distance * 20.0f + height * 4.0f);
+  // Near and far follow the framing, so a toy is not clipped and a giant not lost.
+  cam.projection = glm::perspective(fovY, aspect, std::max(distance * 0.02f, 1e-4f), distance * 20.0f + height * 4.0f);
   return cam;
 }
 

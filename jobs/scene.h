@@ -13,9 +13,16 @@ namespace prosody::jobs {
 
 enum class CameraPreset { Closeup, Medium, Full };
 
+// Which way the character faces, as a turn about the vertical (model space): from its left/right
+// pairs (upper arms, shoulders, upper legs, eyes), forward = left x up. glTF says +Z, but VRM 0.x
+// faces -Z and exporters vary. Identity when the rig has no pair.
+glm::quat characterFacing(const Character& character);
+
 // Camera framing the character's rest pose: close-up (head and shoulders), medium (waist up) or full
-// body, for an image of the given aspect ratio (width / height). Looks at the character's front (+Z).
-render::Camera frameCamera(const Character& character, CameraPreset preset, float aspect);
+// body, for an image of the given aspect ratio (width / height). Sizes come from the bounds and the
+// head joint, so a 20 cm toy and a 2 m figure fill the frame alike; the camera looks at the
+// character's front (characterFacing), turned `azimuthDegrees` about it (positive: towards its left).
+render::Camera frameCamera(const Character& character, CameraPreset preset, float aspect, float azimuthDegrees = 0.0f);
 // Floor and contact shadow under the character.
 render::Stage stageFor(const Character& character);
 

@@ -508,3 +508,53 @@ TEST(Cli, RenderWithATranscriptAndABadVisemeMap) {
   EXPECT_EQ(ok.exitCode, 0) << ok.err;
   EXPECT_TRUE(std::filesystem::exists(dir / "ok.mp4"));
 }
+
+TEST(Cli, EveryHumanoidCharacterPerformsALine) {
+  // The GRID line with its transcript on every humanoid in the shared data: the head moves on the
+  // nods and, where there is a face, the mouth takes the visemes.
+  const auto video = test::sharedData("video/grid/grid_id2_vcd_swwp2s.mpg");
+  PROSODY_REQUIRE_DATA(video);
+  struct Case {
+    std::string character;  // "" for the built-in mannequin
+    std::string scheme;
+  };
+  const std::vector<Case> cases = {{"", "oculus"},
+                                   {"characters/VALID_Black_M_1_Default.glb", "rocketbox"},
+                                   {"characters/CesiumMan.glb", "none"},
+                                   {"characters/RiggedFigure.glb", "none"},
+                                   {"characters/RobotExpressive.glb", "none"},
+                                   {"characters/vrm/cryptovoxels_vrm0x.vrm", "none"}};
+  for (const Case& c : cases) {
+    const std::string name = c.character.empty() ? "mannequin" : std::filesystem::path(c.character).stem().string();
+    const auto dir = test::scratchDir("perform_" + name);
+    std::vector<std::string> args = {"render", "--audio", video.string(), "--transcript", "set white with p two soon", "--camera", "closeup",
+                                     "--width", "96", "--height", "72", "--out", (dir / "%04d.png").string(), "--events",
+                                     (dir / "events.json").string(), "-q"};
+    if (!c.character.empty()) args.insert(args.end(), {"--character", test::sharedData(c.character).string()});
+    const auto r = test::runProsody(args);
+    ASSERT_EQ(r.exitCode, 0) << name << ": " << r.err;
+    const nlohmann::json events = nlohmann::json::parse(test::readFile(dir / "events.json"));
+    EXPECT_GE(events["counts"].value("nod", 0), 1) << name;
+    EXPECT_EQ(events["lipSync"]["faceScheme"], c.scheme) << name;
+    EXPECT_EQ(events["lipSync"]["source"], "transcript") << name;
+    // Frames in the pause before the speech and on it differ: the figure moves.
+    auto pixels = [&](int frame) {
+      char file[16];
+      std::snprintf(file, sizeof(file), "%04d.png", frame);
+      auto in = OIIO::ImageInput::open((dir / file).string());
+      EXPECT_TRUE(in) << name << " " << file;
+      std::vector<uint8_t> px(96 * 72 * 4);
+      if (in) in->read_image(0, 0, 0, 4, OIIO::TypeDesc::UINT8, px.data());
+      return px;
+    };
+    const std::vector<uint8_t> still = pixels(8);
+    size_t most = 0;
+    for (int f : {30, 36, 42, 48, 54}) {
+      const std::vector<uint8_t> moving = pixels(f);
+      size_t n = 0;
+      for (size_t p = 0; p < still.size(); p += 4) n += std::abs(int(still[p]) - int(moving[p])) > 12;
+      most = std::max(most, n);
+    }
+    EXPECT_GT(most, 40u) << name << ": the performance shows";
+  }
+}

@@ -213,3 +213,42 @@ TEST(Golden, LipSyncClosedInAPauseOpenOnAVowel) {
   EXPECT_TRUE(test::matchesGolden("lipsync_closed", closedPixels, kW, kH));
   EXPECT_TRUE(test::matchesGolden("lipsync_open", openPixels, kW, kH));
 }
+
+TEST(Golden, EverySharedCharacterAtRest) {
+  struct Case {
+    const char* file;
+    const char* golden;
+    jobs::CameraPreset camera;
+  };
+  const Case cases[] = {{"characters/RiggedFigure.glb", "rest_riggedfigure", jobs::CameraPreset::Full},
+                        {"characters/vrm/cryptovoxels_vrm0x.vrm", "rest_vrm0", jobs::CameraPreset::Full},
+                        {"characters/RobotExpressive.glb", "rest_robot", jobs::CameraPreset::Full},
+                        {"characters/VALID_Black_M_1_Default.glb", "rest_valid", jobs::CameraPreset::Full},
+                        {"characters/skin_tests/simple_skin_assimp.gltf", "rest_simple_skin", jobs::CameraPreset::Full},
+                        {"characters/morph_tests/MorphStressTest/MorphStressTest.gltf", "rest_morph_stress", jobs::CameraPreset::Full},
+                        {"characters/morph_tests/MorphPrimitivesTest/MorphPrimitivesTest.gltf", "rest_morph_primitives", jobs::CameraPreset::Full},
+                        {"characters/morph_tests/AnimatedMorphCube/AnimatedMorphCube.gltf", "rest_morph_cube", jobs::CameraPreset::Full},
+                        {"characters/morph_tests/SimpleMorph/SimpleMorph.gltf", "rest_simple_morph", jobs::CameraPreset::Full}};
+  for (const Case& c : cases) {
+    const auto path = test::sharedData(c.file);
+    PROSODY_REQUIRE_DATA(path);
+    Scene s(jobs::importCharacter(path));
+    EXPECT_TRUE(test::matchesGolden(c.golden, s.render(c.camera), kW, kH)) << c.file;
+  }
+}
+
+TEST(Render, FramingIsScaleFreeAndFindsTheFront) {
+  // A 17.6 cm toy of the mannequin frames like the 1.76 m one; one turned to face -Z is filmed from
+  // its front, so it looks as the original does, mirrored lighting aside.
+  Scene human(mannequin()), toy(jobs::importCharacterFromMemory(test::transformedMannequin(0.1f, 0.0f), "toy"));
+  for (jobs::CameraPreset preset : {jobs::CameraPreset::Full, jobs::CameraPreset::Closeup}) {
+    const auto a = human.render(preset), b = toy.render(preset);
+    EXPECT_LT(differingPixels(a, b, 24), size_t(kW * kH / 50)) << int(preset);
+  }
+  Scene turned(jobs::importCharacterFromMemory(test::transformedMannequin(1.0f, 180.0f), "turned"));
+  const glm::vec3 eye = glm::inverse(jobs::frameCamera(turned.character, jobs::CameraPreset::Medium, 4.0f / 3.0f).view)[3];
+  EXPECT_LT(eye.z, -1.0f) << "the camera stands in front of a character facing -Z";
+  // Seen from the front, the eyes are in view: the face region differs little from the original's.
+  const auto front = human.render(jobs::CameraPreset::Closeup), turnedFront = turned.render(jobs::CameraPreset::Closeup);
+  EXPECT_LT(differingPixels(front, turnedFront, 48), size_t(kW * kH / 4));
+}

@@ -313,34 +313,22 @@ TEST(Align, TranscriptEdgeCases) {
 
 TEST(Import, VrmExpressionsBindMorphTargets) {
   // The built-in mannequin with a VRM 0.x extension whose blend-shape groups point at its targets.
-  std::vector<uint8_t> glb = jobs::mannequinGlb();
-  const uint32_t jsonLength = uint32_t(glb[12]) | uint32_t(glb[13]) << 8 | uint32_t(glb[14]) << 16 | uint32_t(glb[15]) << 24;
-  nlohmann::json doc = nlohmann::json::parse(glb.begin() + 20, glb.begin() + 20 + jsonLength);
   int mesh = -1, aa = -1, blink = -1;
-  for (size_t m = 0; m < doc["meshes"].size() && mesh < 0; ++m) {
-    const auto& names = doc["meshes"][m]["extras"]["targetNames"];
-    for (size_t t = 0; t < names.size(); ++t) {
-      if (names[t] == "viseme_aa") aa = int(t), mesh = int(m);
-      if (names[t] == "eyeBlinkLeft") blink = int(t);
+  const std::vector<uint8_t> out = test::editGlbJson(jobs::mannequinGlb(), [&](nlohmann::json& doc) {
+    for (size_t m = 0; m < doc["meshes"].size() && mesh < 0; ++m) {
+      const auto& names = doc["meshes"][m]["extras"]["targetNames"];
+      for (size_t t = 0; t < names.size(); ++t) {
+        if (names[t] == "viseme_aa") aa = int(t), mesh = int(m);
+        if (names[t] == "eyeBlinkLeft") blink = int(t);
+      }
     }
-  }
+    doc["extensionsUsed"].push_back("VRM");
+    doc["extensions"]["VRM"]["blendShapeMaster"]["blendShapeGroups"] = {
+        {{"name", "A"}, {"presetName", "a"}, {"binds", {{{"mesh", mesh}, {"index", aa}, {"weight", 100}}}}},
+        {{"name", "Blink"}, {"presetName", "blink"}, {"binds", {{{"mesh", mesh}, {"index", blink}, {"weight", 50}}}}},
+        {{"name", "Broken"}, {"presetName", "o"}, {"binds", {{{"mesh", 99}, {"index", 0}, {"weight", 100}}}}}};
+  });
   ASSERT_GE(aa, 0);
-  doc["extensionsUsed"].push_back("VRM");
-  doc["extensions"]["VRM"]["blendShapeMaster"]["blendShapeGroups"] = {
-      {{"name", "A"}, {"presetName", "a"}, {"binds", {{{"mesh", mesh}, {"index", aa}, {"weight", 100}}}}},
-      {{"name", "Blink"}, {"presetName", "blink"}, {"binds", {{{"mesh", mesh}, {"index", blink}, {"weight", 50}}}}},
-      {{"name", "Broken"}, {"presetName", "o"}, {"binds", {{{"mesh", 99}, {"index", 0}, {"weight", 100}}}}}};
-  std::string json = doc.dump();
-  while (json.size() % 4) json += ' ';
-  std::vector<uint8_t> out(glb.begin(), glb.begin() + 12);
-  const uint32_t n = uint32_t(json.size());
-  for (int k = 0; k < 4; ++k) out.push_back(uint8_t(n >> (8 * k)));
-  for (char ch : std::string("JSON")) out.push_back(uint8_t(ch));
-  out.insert(out.end(), json.begin(), json.end());
-  out.insert(out.end(), glb.begin() + 20 + jsonLength, glb.end());
-  const uint32_t total = uint32_t(out.size());
-  for (int k = 0; k < 4; ++k) out[8 + size_t(k)] = uint8_t(total >> (8 * k));
-
   const jobs::Character c = jobs::importCharacterFromMemory(out, "vrm0.vrm");
   ASSERT_GE(c.expressions.size(), 2u);
   EXPECT_EQ(c.expressions[0].name, "a");

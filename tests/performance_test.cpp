@@ -7,6 +7,8 @@
 #include "animation/performance.h"
 #include "jobs/character.h"
 #include "jobs/mannequin.h"
+#include "jobs/scene.h"
+#include "tests/support.h"
 
 using namespace prosody;
 using audio::FeatureFrame;
@@ -277,4 +279,41 @@ TEST(Performance, StylesStayInsideTheMethodsRanges) {
     EXPECT_LE(p.gestureCooldownSeconds[1], 4.0) << name;
   }
   EXPECT_THROW(anim::styleParams("frantic"), std::invalid_argument);
+}
+
+TEST(Performance, ACharacterFacingMinusZNodsTowardsItsOwnFront) {
+  // The mannequin turned 180 degrees (as VRM 0.x files face): the same nod must dip the head towards
+  // where the character looks, not throw it back.
+  for (float yaw : {0.0f, 180.0f, 90.0f}) {
+    const jobs::Character c = jobs::importCharacterFromMemory(test::transformedMannequin(1.0f, yaw), "turned");
+    const anim::HumanoidRig rig = jobs::humanoidRig(c);
+    anim::PerformanceContext ctx;
+    ctx.fps = kFps;
+    ctx.facing = jobs::characterFacing(c);
+    const glm::vec3 forward = ctx.facing * glm::vec3(0, 0, 1);
+    EXPECT_NEAR(forward.x, std::sin(glm::radians(yaw)), 1e-3) << yaw;
+    EXPECT_NEAR(forward.z, std::cos(glm::radians(yaw)), 1e-3) << yaw;
+    ctx.gazeTarget = glm::vec3(0.0f, 1.62f, 0.0f) + 3.0f * forward;  // the camera, in front of it
+    audio::FeatureTrack t = speech(3.0);
+    burst(t, 1.0);
+    const anim::Performance p(c.skeleton, rig, anim::resolveFaceMap(c.morphChannels), c.morphChannels.size(), t, {}, {}, ctx);
+    ASSERT_EQ(eventsOf(p, "nod").size(), 1u);
+    std::vector<anim::Transform> local(c.skeleton.size());
+    std::vector<float> w(c.morphChannels.size());
+    std::vector<glm::mat4> model(c.skeleton.size());
+    auto headForward = [&](uint32_t frame) {
+      p.evaluate(frame, local, w);
+      anim::localToModel(c.skeleton, local, model);
+      const glm::quat sinceRest = anim::rotationOf(model[size_t(rig[anim::Bone::Head])]) *
+                                  glm::inverse(anim::rotationOf([&] {
+                                    std::vector<glm::mat4> rest(c.skeleton.size());
+                                    anim::localToModel(c.skeleton, c.skeleton.rest, rest);
+                                    return rest[size_t(rig[anim::Bone::Head])];
+                                  }()));
+      return sinceRest * forward;
+    };
+    const glm::vec3 before = headForward(29), apex = headForward(35);
+    EXPECT_LT(apex.y, before.y - std::sin(glm::radians(1.5f))) << "yaw " << yaw << ": the head dips at the nod";
+    EXPECT_GT(glm::dot(apex, forward), 0.9f) << yaw;  // and still looks ahead
+  }
 }

@@ -9,6 +9,9 @@
 #include <cmath>
 #include <cstdlib>
 #include <fstream>
+#include <numbers>
+
+#include "jobs/mannequin.h"
 
 extern char** environ;
 
@@ -112,6 +115,37 @@ bool writePng(const std::filesystem::path& path, const uint8_t* rgba, uint32_t w
   return ::testing::AssertionFailure() << name << ": " << bad << " pixels (" << 100.0 * fraction << "%) differ by more than "
                                        << maxChannelDiff << " (worst " << worst << "); allowed " << 100.0 * maxBadFraction
                                        << "%. Wrote " << (dir / (name + ".actual.png")) << " and the diff beside it.";
+}
+
+std::vector<uint8_t> editGlbJson(const std::vector<uint8_t>& glb, const std::function<void(nlohmann::json&)>& edit) {
+  const auto u32 = [&](size_t at) { return uint32_t(glb[at]) | uint32_t(glb[at + 1]) << 8 | uint32_t(glb[at + 2]) << 16 | uint32_t(glb[at + 3]) << 24; };
+  const uint32_t jsonLength = u32(12);
+  nlohmann::json doc = nlohmann::json::parse(glb.begin() + 20, glb.begin() + 20 + jsonLength);
+  edit(doc);
+  std::string json = doc.dump();
+  while (json.size() % 4) json += ' ';
+  std::vector<uint8_t> out(glb.begin(), glb.begin() + 12);
+  const auto put = [&](uint32_t v) {
+    for (int k = 0; k < 4; ++k) out.push_back(uint8_t(v >> (8 * k)));
+  };
+  put(uint32_t(json.size()));
+  put(0x4E4F534Au);  // "JSON"
+  out.insert(out.end(), json.begin(), json.end());
+  out.insert(out.end(), glb.begin() + 20 + jsonLength, glb.end());
+  const uint32_t total = uint32_t(out.size());
+  for (int k = 0; k < 4; ++k) out[8 + size_t(k)] = uint8_t(total >> (8 * k));
+  return out;
+}
+
+std::vector<uint8_t> transformedMannequin(float scale, float yawDegrees) {
+  return editGlbJson(jobs::mannequinGlb(), [&](nlohmann::json& doc) {
+    auto& scene = doc["scenes"][doc.value("scene", 0)];
+    const double half = yawDegrees * std::numbers::pi / 360.0;
+    nlohmann::json root = {{"name", "transform"}, {"children", scene["nodes"]}, {"scale", {scale, scale, scale}},
+                           {"rotation", {0.0, std::sin(half), 0.0, std::cos(half)}}};
+    doc["nodes"].push_back(root);
+    scene["nodes"] = {doc["nodes"].size() - 1};
+  });
 }
 
 }  // namespace prosody::test

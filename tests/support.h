@@ -5,9 +5,12 @@
 
 #include <cstdint>
 #include <filesystem>
+#include <functional>
 #include <span>
 #include <string>
 #include <vector>
+
+#include <nlohmann/json.hpp>
 
 namespace prosody::test {
 
@@ -38,5 +41,11 @@ RunResult runProsody(const std::vector<std::string>& args, int timeoutSeconds = 
 // PROSODY_UPDATE_GOLDENS=1 rewrites the golden instead.
 ::testing::AssertionResult matchesGolden(const std::string& name, std::span<const std::byte> rgba, uint32_t width,
                                          uint32_t height, int maxChannelDiff = 16, double maxBadFraction = 0.005);
+
+// A GLB with its JSON chunk rewritten by `edit` (the binary chunk kept), for variants of real files.
+std::vector<uint8_t> editGlbJson(const std::vector<uint8_t>& glb, const std::function<void(nlohmann::json&)>& edit);
+
+// The built-in mannequin under a new root node with this scale and turn about Y (degrees).
+std::vector<uint8_t> transformedMannequin(float scale, float yawDegrees);
 
 }  // namespace prosody::test
