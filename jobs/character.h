@@ -30,13 +30,17 @@ struct Primitive {
   std::vector<glm::vec3> morphPositions;  // morphCount * vertex count, target-major
   std::vector<glm::vec3> morphNormals;    // same size or empty
   std::vector<int32_t> morphChannels;     // per target: index into Character::morphChannels
+  std::vector<glm::vec4> colors;     // COLOR_0, linear; empty when the primitive has none
   glm::vec4 baseColor{1.0f};
   float roughness = 0.6f;
   int32_t texture = -1;  // index into Character::textures
+  render::AlphaMode alphaMode = render::AlphaMode::Opaque;
+  float alphaCutoff = 0.5f;
+  bool unlit = false;                 // KHR_materials_unlit
+  glm::mat3 uvTransform{1.0f};        // KHR_texture_transform of the base colour texture
 };
 
-// A material as the file declares it, for `prosody inspect`. The renderer draws every material
-// opaque and lit with its base colour and texture.
+// A material as the file declares it, for `prosody inspect`.
 struct MaterialInfo {
   std::string name;
   std::string alphaMode = "OPAQUE";  // OPAQUE, MASK, BLEND

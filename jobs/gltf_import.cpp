@@ -22,7 +22,8 @@ namespace prosody::jobs {
 namespace {
 
 // Extensions a file may require. Others are refused by name before loading.
-const std::vector<std::string> kSupportedRequired = {"KHR_mesh_quantization", "EXT_meshopt_compression", "EXT_texture_webp"};
+const std::vector<std::string> kSupportedRequired = {"KHR_mesh_quantization", "EXT_meshopt_compression", "EXT_texture_webp",
+                                                     "KHR_texture_transform", "KHR_materials_unlit"};
 
 // Image decoding for tinygltf: WebP (EXT_texture_webp) through libwebp, everything else through
 // tinygltf's own stb_image loader. A failure leaves the image empty; the importer then draws the
@@ -394,6 +395,16 @@ class Importer {
       out.uvs.resize(v);
       std::memcpy(out.uvs.data(), uv.data(), uv.size() * sizeof(float));
     }
+    if (attr("COLOR_0") >= 0) {  // VEC3 or VEC4, float or normalized integers, linear
+      const auto& a = m_.accessors[size_t(attr("COLOR_0"))];
+      const int components = a.type == TINYGLTF_TYPE_VEC3 ? 3 : 4;
+      const std::vector<float> col = reader_.floats(attr("COLOR_0"), attrWhere + "/COLOR_0", components);
+      sameCount(col, components, "COLOR_0");
+      out.colors.resize(v);
+      for (size_t i = 0; i < v; ++i)
+        out.colors[i] = glm::vec4(col[i * size_t(components)], col[i * size_t(components) + 1], col[i * size_t(components) + 2],
+                                  components == 4 ? col[i * 4 + 3] : 1.0f);
+    }
 
     // Indices, converted to a triangle list.
     std::vector<uint32_t> idx;
@@ -491,6 +502,10 @@ class Importer {
       out.roughness = static_cast<float>(mat.pbrMetallicRoughness.roughnessFactor);
       out.texture = textureFor(c, mat.pbrMetallicRoughness.baseColorTexture.index);
       if (out.texture >= 0 && out.uvs.empty()) out.texture = -1;
+      out.alphaMode = mat.alphaMode == "MASK" ? render::AlphaMode::Mask : mat.alphaMode == "BLEND" ? render::AlphaMode::Blend : render::AlphaMode::Opaque;
+      out.alphaCutoff = static_cast<float>(mat.alphaCutoff);
+      out.unlit = mat.extensions.count("KHR_materials_unlit") > 0;
+      out.uvTransform = textureTransform(mat.pbrMetallicRoughness.baseColorTexture.extensions);
     }
     return out;
   }
@@ -595,6 +610,23 @@ class Importer {
         }
       }
     }
+  }
+
+  // KHR_texture_transform: uv' = T(offset) R(rotation) S(scale) uv, as the extension defines it.
+  static glm::mat3 textureTransform(const tinygltf::ExtensionMap& extensions) {
+    const auto it = extensions.find("KHR_texture_transform");
+    if (it == extensions.end() || !it->second.IsObject()) return glm::mat3(1.0f);
+    auto pair = [&](const char* key, glm::vec2 fallback) {
+      const tinygltf::Value& v = it->second.Get(key);
+      if (!v.IsArray() || v.ArrayLen() != 2 || !v.Get(0).IsNumber() || !v.Get(1).IsNumber()) return fallback;
+      return glm::vec2(float(v.Get(0).GetNumberAsDouble()), float(v.Get(1).GetNumberAsDouble()));
+    };
+    const glm::vec2 offset = pair("offset", glm::vec2(0.0f)), scale = pair("scale", glm::vec2(1.0f));
+    const tinygltf::Value& r = it->second.Get("rotation");
+    const float rotation = r.IsNumber() ? float(r.GetNumberAsDouble()) : 0.0f;
+    const float cs = std::cos(rotation), sn = std::sin(rotation);
+    // Column-major: columns are the images of u, v and the offset.
+    return glm::mat3(glm::vec3(cs * scale.x, -sn * scale.x, 0.0f), glm::vec3(sn * scale.y, cs * scale.y, 0.0f), glm::vec3(offset, 1.0f));
   }
 
   void readMaterials(Character& c) const {

@@ -202,7 +202,7 @@ int runInspect(const std::string& path, const std::string& sheet) {
     traits.insert(traits.end(), m.extensions.begin(), m.extensions.end());
     std::printf(" %s [%s]", m.name.c_str(), join(traits).c_str());
   }
-  std::printf("%s\n", c.materials.empty() ? "" : " (drawn opaque, lit, with base colour and texture)");
+  std::printf("\n");
 
   size_t found = 0;
   std::vector<std::string> missing;

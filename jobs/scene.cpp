@@ -106,6 +106,11 @@ CharacterInstance::CharacterInstance(const Character& c, render::Renderer& rende
     m.joints = p.joints;
     m.weights = p.weights;
     m.indices = p.indices;
+    m.colors = p.colors;
+    m.alphaMode = p.alphaMode;
+    m.alphaCutoff = p.alphaCutoff;
+    m.unlit = p.unlit;
+    m.uvTransform = p.uvTransform;
     m.morphTargetCount = p.morphCount;
     m.morphPositions = p.morphPositions;
     m.morphNormals = p.morphNormals;

@@ -37,6 +37,7 @@ struct PipelineDesc {
   VkShaderModule frag;
   bool vertexInput;
   bool depthWrite;  // the character writes depth; the backdrop only tests against it
+  bool blend = false;  // premultiplied-free "over": src alpha, one minus src alpha
 };
 
 VkPipeline createPipeline(const Context& ctx, VkPipelineLayout layout, const PipelineDesc& desc, VkFormat colorFormat,
@@ -48,12 +49,13 @@ VkPipeline createPipeline(const Context& ctx, VkPipelineLayout layout, const Pip
                "main", nullptr};
 
   const VkVertexInputBindingDescription binding{0, sizeof(Vertex), VK_VERTEX_INPUT_RATE_VERTEX};
-  const std::array<VkVertexInputAttributeDescription, 5> attributes{{
+  const std::array<VkVertexInputAttributeDescription, 6> attributes{{
       {0, 0, VK_FORMAT_R32G32B32_SFLOAT, offsetof(Vertex, position)},
       {1, 0, VK_FORMAT_R32G32B32_SFLOAT, offsetof(Vertex, normal)},
       {2, 0, VK_FORMAT_R32G32_SFLOAT, offsetof(Vertex, uv)},
       {3, 0, VK_FORMAT_R16G16B16A16_UINT, offsetof(Vertex, joints)},
       {4, 0, VK_FORMAT_R32G32B32A32_SFLOAT, offsetof(Vertex, weights)},
+      {5, 0, VK_FORMAT_R32G32B32A32_SFLOAT, offsetof(Vertex, color)},
   }};
   VkPipelineVertexInputStateCreateInfo vertexInput{VK_STRUCTURE_TYPE_PIPELINE_VERTEX_INPUT_STATE_CREATE_INFO};
   if (desc.vertexInput) {
@@ -77,8 +79,17 @@ VkPipeline createPipeline(const Context& ctx, VkPipelineLayout layout, const Pip
   VkPipelineDepthStencilStateCreateInfo depth{VK_STRUCTURE_TYPE_PIPELINE_DEPTH_STENCIL_STATE_CREATE_INFO};
   depth.depthTestEnable = VK_TRUE;
   depth.depthWriteEnable = desc.depthWrite;
-  depth.depthCompareOp = desc.depthWrite ? VK_COMPARE_OP_LESS : VK_COMPARE_OP_LESS_OR_EQUAL;
+  depth.depthCompareOp = desc.depthWrite || desc.blend ? VK_COMPARE_OP_LESS : VK_COMPARE_OP_LESS_OR_EQUAL;
   VkPipelineColorBlendAttachmentState blendAttachment{};
+  if (desc.blend) {
+    blendAttachment.blendEnable = VK_TRUE;
+    blendAttachment.srcColorBlendFactor = VK_BLEND_FACTOR_SRC_ALPHA;
+    blendAttachment.dstColorBlendFactor = VK_BLEND_FACTOR_ONE_MINUS_SRC_ALPHA;
+    blendAttachment.colorBlendOp = VK_BLEND_OP_ADD;
+    blendAttachment.srcAlphaBlendFactor = VK_BLEND_FACTOR_ONE;
+    blendAttachment.dstAlphaBlendFactor = VK_BLEND_FACTOR_ONE_MINUS_SRC_ALPHA;
+    blendAttachment.alphaBlendOp = VK_BLEND_OP_ADD;
+  }
   blendAttachment.colorWriteMask =
       VK_COLOR_COMPONENT_R_BIT | VK_COLOR_COMPONENT_G_BIT | VK_COLOR_COMPONENT_B_BIT | VK_COLOR_COMPONENT_A_BIT;
   VkPipelineColorBlendStateCreateInfo blend{VK_STRUCTURE_TYPE_PIPELINE_COLOR_BLEND_STATE_CREATE_INFO};
@@ -143,12 +154,14 @@ Pipelines createPipelines(const Context& ctx, VkFormat colorFormat, VkFormat dep
   VkShaderModule characterFrag = createModule(ctx, kSpirv_character_frag);
   p.backdrop = createPipeline(ctx, p.layout, {backdropVert, backdropFrag, false, false}, colorFormat, depthFormat, samples);
   p.character = createPipeline(ctx, p.layout, {characterVert, characterFrag, true, true}, colorFormat, depthFormat, samples);
+  p.characterBlend = createPipeline(ctx, p.layout, {characterVert, characterFrag, true, false, true}, colorFormat, depthFormat, samples);
   for (VkShaderModule m : {backdropVert, backdropFrag, characterVert, characterFrag}) vkDestroyShaderModule(ctx.device, m, nullptr);
   return p;
 }
 
 void destroyPipelines(const Context& ctx, Pipelines& p) {
   if (p.character) vkDestroyPipeline(ctx.device, p.character, nullptr);
+  if (p.characterBlend) vkDestroyPipeline(ctx.device, p.characterBlend, nullptr);
   if (p.backdrop) vkDestroyPipeline(ctx.device, p.backdrop, nullptr);
   if (p.layout) vkDestroyPipelineLayout(ctx.device, p.layout, nullptr);
   if (p.meshLayout) vkDestroyDescriptorSetLayout(ctx.device, p.meshLayout, nullptr);

@@ -5,15 +5,16 @@
 
 namespace prosody::render {
 
-// Interleaved vertex as the character pipeline reads it (56 bytes).
+// Interleaved vertex as the character pipeline reads it (72 bytes).
 struct Vertex {
   glm::vec3 position;
   glm::vec3 normal;
   glm::vec2 uv;
   glm::u16vec4 joints;
   glm::vec4 weights;
+  glm::vec4 color;  // COLOR_0, linear; white when the mesh has none
 };
-static_assert(sizeof(Vertex) == 56);
+static_assert(sizeof(Vertex) == 72);
 
 struct Pipelines {
   VkDescriptorSetLayout frameLayout = VK_NULL_HANDLE;
@@ -21,6 +22,7 @@ struct Pipelines {
   VkPipelineLayout layout = VK_NULL_HANDLE;
   VkPipeline backdrop = VK_NULL_HANDLE;
   VkPipeline character = VK_NULL_HANDLE;
+  VkPipeline characterBlend = VK_NULL_HANDLE;  // alphaMode BLEND: blended over what is drawn, no depth writes
 };
 
 Pipelines createPipelines(const Context& ctx, VkFormat colorFormat, VkFormat depthFormat, VkSampleCountFlagBits samples);

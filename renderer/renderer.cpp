@@ -34,6 +34,10 @@ struct GpuMesh {
   glm::vec4 baseColor{1.0f};
   float roughness = 0.6f;
   bool textured = false;
+  AlphaMode alphaMode = AlphaMode::Opaque;
+  float alphaCutoff = 0.5f;
+  bool unlit = false;
+  glm::mat3 uvTransform{1.0f};
 };
 
 // Light rig in camera space (x right, y up, z towards the viewer), so every framing is lit the same:
@@ -242,7 +246,7 @@ struct Renderer::Impl {
     const size_t v = m.positions.size();
     auto sized = [v](size_t n, bool optional) { return n == v || (optional && n == 0); };
     if (v == 0 || m.indices.empty() || m.indices.size() % 3 != 0) throw std::invalid_argument("mesh has no triangles");
-    if (!sized(m.normals.size(), false) || !sized(m.uvs.size(), true) || !sized(m.joints.size(), true) ||
+    if (!sized(m.normals.size(), false) || !sized(m.uvs.size(), true) || !sized(m.joints.size(), true) || !sized(m.colors.size(), true) ||
         m.weights.size() != m.joints.size())
       throw std::invalid_argument("mesh attribute counts differ from the position count");
     if (m.morphPositions.size() != size_t(m.morphTargetCount) * v ||
@@ -258,13 +262,17 @@ struct Renderer::Impl {
     g.morphCount = m.morphTargetCount;
     g.baseColor = m.baseColor;
     g.roughness = m.roughness;
+    g.alphaMode = m.alphaMode;
+    g.alphaCutoff = m.alphaCutoff;
+    g.unlit = m.unlit;
+    g.uvTransform = m.uvTransform;
     try {
       g.vertices = createBuffer(ctx, v * sizeof(Vertex), VK_BUFFER_USAGE_VERTEX_BUFFER_BIT);
       auto* out = static_cast<Vertex*>(g.vertices.mapped);
       for (size_t i = 0; i < v; ++i) {
         Vertex vert{m.positions[i], m.normals[i], m.uvs.empty() ? glm::vec2(0.0f) : m.uvs[i],
                     m.joints.empty() ? glm::u16vec4(0) : m.joints[i],
-                    m.weights.empty() ? glm::vec4(1, 0, 0, 0) : m.weights[i]};
+                    m.weights.empty() ? glm::vec4(1, 0, 0, 0) : m.weights[i], m.colors.empty() ? glm::vec4(1.0f) : m.colors[i]};
         for (int k = 0; k < 4; ++k) {
           if (vert.weights[k] > 0.0f) g.maxJoint = std::max<uint32_t>(g.maxJoint, vert.joints[k]);
           else vert.joints[k] = 0;  // unweighted slots must not point past a short palette
@@ -355,7 +363,10 @@ struct Renderer::Impl {
       constants[i].weightOffset = static_cast<uint32_t>(weightScratch.size());
       constants[i].morphCount = m.morphCount;
       constants[i].vertexCount = m.vertexCount;
-      constants[i].material = glm::vec4(m.roughness, m.textured ? 1.0f : 0.0f, 0.0f, 0.0f);
+      constants[i].material = glm::vec4(m.roughness, m.textured ? 1.0f : 0.0f, 0.0f, m.unlit ? 1.0f : 0.0f);
+      const glm::mat3& uv = m.uvTransform;  // column-major: uv[col][row]
+      constants[i].uvRow0 = glm::vec4(uv[0][0], uv[1][0], uv[2][0], m.alphaCutoff);
+      constants[i].uvRow1 = glm::vec4(uv[0][1], uv[1][1], uv[2][1], float(int(m.alphaMode)));
       paletteScratch.insert(paletteScratch.end(), d.palette.begin(), d.palette.end());
       weightScratch.insert(weightScratch.end(), d.morphWeights.begin(), d.morphWeights.begin() + m.morphCount);
     }
@@ -425,21 +436,27 @@ struct Renderer::Impl {
     vkCmdSetViewport(cmd, 0, 1, &viewport);
     vkCmdSetScissor(cmd, 0, 1, &scissor);
     vkCmdBindDescriptorSets(cmd, VK_PIPELINE_BIND_POINT_GRAPHICS, pipelines.layout, PROSODY_SET_FRAME, 1, &frameSet, 0, nullptr);
+    auto drawMeshes = [&](bool blended) {
+      for (size_t i = 0; i < draws.size(); ++i) {
+        const GpuMesh& m = meshes[draws[i].mesh];
+        if ((m.alphaMode == AlphaMode::Blend) != blended) continue;
+        const VkDeviceSize offset = 0;
+        vkCmdBindVertexBuffers(cmd, 0, 1, &m.vertices.buffer, &offset);
+        vkCmdBindIndexBuffer(cmd, m.indices.buffer, 0, VK_INDEX_TYPE_UINT32);
+        vkCmdBindDescriptorSets(cmd, VK_PIPELINE_BIND_POINT_GRAPHICS, pipelines.layout, PROSODY_SET_MESH, 1, &m.set, 0, nullptr);
+        vkCmdPushConstants(cmd, pipelines.layout, VK_SHADER_STAGE_VERTEX_BIT | VK_SHADER_STAGE_FRAGMENT_BIT, 0,
+                           sizeof(gpu::DrawConstants), &constants[i]);
+        vkCmdDrawIndexed(cmd, m.indexCount, 1, 0, 0, 0);
+      }
+    };
     vkCmdBindPipeline(cmd, VK_PIPELINE_BIND_POINT_GRAPHICS, pipelines.character);
-    for (size_t i = 0; i < draws.size(); ++i) {
-      const GpuMesh& m = meshes[draws[i].mesh];
-      const VkDeviceSize offset = 0;
-      vkCmdBindVertexBuffers(cmd, 0, 1, &m.vertices.buffer, &offset);
-      vkCmdBindIndexBuffer(cmd, m.indices.buffer, 0, VK_INDEX_TYPE_UINT32);
-      vkCmdBindDescriptorSets(cmd, VK_PIPELINE_BIND_POINT_GRAPHICS, pipelines.layout, PROSODY_SET_MESH, 1, &m.set, 0, nullptr);
-      vkCmdPushConstants(cmd, pipelines.layout, VK_SHADER_STAGE_VERTEX_BIT | VK_SHADER_STAGE_FRAGMENT_BIT, 0,
-                         sizeof(gpu::DrawConstants), &constants[i]);
-      vkCmdDrawIndexed(cmd, m.indexCount, 1, 0, 0, 0);
-    }
-    // The backdrop goes last, at the far plane with a depth test, so the pixels the character
-    // covers never run its shader.
+    drawMeshes(false);
+    // The backdrop goes after the opaque meshes, at the far plane with a depth test, so the pixels
+    // they cover never run its shader; blended meshes (hair cards, glasses) go over both.
     vkCmdBindPipeline(cmd, VK_PIPELINE_BIND_POINT_GRAPHICS, pipelines.backdrop);
     vkCmdDraw(cmd, 3, 1, 0, 0);
+    vkCmdBindPipeline(cmd, VK_PIPELINE_BIND_POINT_GRAPHICS, pipelines.characterBlend);
+    drawMeshes(true);
     vkCmdEndRendering(cmd);
 
     VkImageMemoryBarrier2 toCopy = imageBarrier(resolved.image, VK_IMAGE_ASPECT_COLOR_BIT, colorStage,

@@ -52,6 +52,10 @@ struct TextureData {
   bool srgb = true;
 };
 
+// glTF material alpha modes. Blend meshes are drawn after the opaque ones and the backdrop, in draw
+// order, blended over them without writing depth (order them back to front where it matters).
+enum class AlphaMode { Opaque, Mask, Blend };
+
 // One drawable mesh in bind space. The renderer copies everything; spans need only outlive addMesh.
 struct MeshData {
   std::span<const glm::vec3> positions;    // required, V entries
@@ -63,9 +67,14 @@ struct MeshData {
   uint32_t morphTargetCount = 0;
   std::span<const glm::vec3> morphPositions;  // morphTargetCount * V deltas, target-major
   std::span<const glm::vec3> morphNormals;    // same size, or empty
+  std::span<const glm::vec4> colors;          // V linear RGBA vertex colours (COLOR_0), or empty
   glm::vec4 baseColor{1.0f};                  // linear RGBA factor
   float roughness = 0.6f;
   const TextureData* baseColorTexture = nullptr;  // optional
+  AlphaMode alphaMode = AlphaMode::Opaque;
+  float alphaCutoff = 0.5f;                   // Mask: fragments with less alpha are not drawn
+  bool unlit = false;                         // KHR_materials_unlit: base colour without lighting
+  glm::mat3 uvTransform{1.0f};                // KHR_texture_transform, applied to uvs (column-major)
 };
 
 using MeshId = uint32_t;

@@ -12,6 +12,7 @@ layout(push_constant) uniform DrawBlock {
 layout(location = 0) in vec3 inWorldPosition;
 layout(location = 1) in vec3 inWorldNormal;
 layout(location = 2) in vec2 inUv;
+layout(location = 3) in vec4 inColor;
 layout(location = 0) out vec4 outColor;
 
 // Wrapped Lambert: light reaches a little past the terminator, which reads softer, like skin or clay.
@@ -20,8 +21,15 @@ float wrapDiffuse(vec3 n, vec3 l, float wrap) {
 }
 
 void main() {
-  vec4 base = draw.baseColor;
+  vec4 base = draw.baseColor * inColor;
   if (draw.material.y > 0.5) base *= texture(baseColorTexture, inUv);
+  float alphaMode = draw.uvRow1.w;
+  if (alphaMode == PROSODY_ALPHA_MASK && base.a < draw.uvRow0.w) discard;
+  float alpha = alphaMode == PROSODY_ALPHA_BLEND ? base.a : 1.0;
+  if (draw.material.w > 0.5) {  // KHR_materials_unlit: the colour as authored
+    outColor = vec4(base.rgb, alpha);
+    return;
+  }
 
   vec3 n = normalize(inWorldNormal);
   vec3 v = normalize(scene.cameraPosition.xyz - inWorldPosition);
@@ -47,6 +55,5 @@ void main() {
 
   float up = n.y * 0.5 + 0.5;
   color += base.rgb * mix(scene.groundAmbient.rgb, scene.skyAmbient.rgb, up);
-  color += base.rgb * draw.material.z;
-  outColor = vec4(color, 1.0);
+  outColor = vec4(color, alpha);
 }

@@ -9,6 +9,7 @@ layout(location = 1) in vec3 inNormal;
 layout(location = 2) in vec2 inUv;
 layout(location = 3) in uvec4 inJoints;
 layout(location = 4) in vec4 inWeights;
+layout(location = 5) in vec4 inColor;
 
 layout(set = PROSODY_SET_FRAME, binding = PROSODY_BINDING_PALETTE, std430) readonly buffer PaletteBlock {
   mat4 palette[];
@@ -27,6 +28,7 @@ layout(push_constant) uniform DrawBlock {
 layout(location = 0) out vec3 outWorldPosition;
 layout(location = 1) out vec3 outWorldNormal;
 layout(location = 2) out vec2 outUv;
+layout(location = 3) out vec4 outColor;
 
 void main() {
   vec3 position = inPosition;
@@ -50,6 +52,7 @@ void main() {
   mat3 normalMatrix = transpose(inverse(mat3(skin)));
   outWorldPosition = world.xyz;
   outWorldNormal = normalMatrix * normal;
-  outUv = inUv;
+  outUv = vec2(dot(draw.uvRow0.xy, inUv) + draw.uvRow0.z, dot(draw.uvRow1.xy, inUv) + draw.uvRow1.z);
+  outColor = inColor;
   gl_Position = scene.viewProj * world;
 }

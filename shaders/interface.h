@@ -46,19 +46,26 @@ PROSODY_STRUCT(SceneUniforms) {
   vec4 floorParams;    // x floor height (m), y floor visible (0/1), z shadow strength 0..1, w fade distance (m)
 };
 
-// Per draw (push constants, 48 bytes of the 128 every device guarantees).
+// Alpha modes (DrawConstants.uvRow1.w), as glTF's material.alphaMode.
+#define PROSODY_ALPHA_OPAQUE 0.0
+#define PROSODY_ALPHA_MASK 1.0
+#define PROSODY_ALPHA_BLEND 2.0
+
+// Per draw (push constants, 80 bytes of the 128 every device guarantees).
 PROSODY_STRUCT(DrawConstants) {
-  vec4 baseColor;   // linear RGBA factor, multiplied with the texture
+  vec4 baseColor;   // linear RGBA factor, multiplied with the texture and the vertex colour
   uint jointOffset;  // first palette matrix of this draw
   uint weightOffset; // first morph weight of this draw
   uint morphCount;   // morph targets of this mesh
   uint vertexCount;  // vertices of this mesh (stride of the morph delta array)
-  vec4 material;     // x roughness 0..1, y has texture (0/1), z unlit emissive boost, w unused
+  vec4 material;     // x roughness 0..1, y has texture (0/1), z unused, w unlit (0/1)
+  vec4 uvRow0;       // KHR_texture_transform: u' = dot(xy, uv) + z; w alpha cutoff (MASK)
+  vec4 uvRow1;       // v' = dot(xy, uv) + z; w alpha mode
 };
 
 #ifdef __cplusplus
 static_assert(sizeof(SceneUniforms) == 2 * 64 + 14 * 16);
-static_assert(sizeof(DrawConstants) == 48);
+static_assert(sizeof(DrawConstants) == 80);
 }  // namespace prosody::render::gpu
 #endif
 #undef PROSODY_STRUCT

@@ -5,6 +5,8 @@
 #include <cmath>
 #include <cstring>
 
+#include <nlohmann/json.hpp>
+
 #include "animation/rig.h"
 #include "jobs/character.h"
 #include "jobs/mannequin.h"
@@ -251,4 +253,109 @@ TEST(Render, FramingIsScaleFreeAndFindsTheFront) {
   // Seen from the front, the eyes are in view: the face region differs little from the original's.
   const auto front = human.render(jobs::CameraPreset::Closeup), turnedFront = turned.render(jobs::CameraPreset::Closeup);
   EXPECT_LT(differingPixels(front, turnedFront, 48), size_t(kW * kH / 4));
+}
+
+namespace {
+
+std::string base64(const std::vector<uint8_t>& bytes) {
+  static const char* kAlphabet = "ABCDEFGHIJKLMNOPQRSTUVWXYZabcdefghijklmnopqrstuvwxyz0123456789+/";
+  std::string out;
+  for (size_t i = 0; i < bytes.size(); i += 3) {
+    const uint32_t n = uint32_t(bytes[i]) << 16 | (i + 1 < bytes.size() ? uint32_t(bytes[i + 1]) << 8 : 0u) |
+                       (i + 2 < bytes.size() ? uint32_t(bytes[i + 2]) : 0u);
+    out += kAlphabet[(n >> 18) & 63];
+    out += kAlphabet[(n >> 12) & 63];
+    out += i + 1 < bytes.size() ? kAlphabet[(n >> 6) & 63] : '=';
+    out += i + 2 < bytes.size() ? kAlphabet[n & 63] : '=';
+  }
+  return out;
+}
+
+// A 1 m quad facing +Z, with per-vertex colours and UVs, and the given material (glTF JSON).
+jobs::Character quad(const nlohmann::json& material, std::vector<float> color = {1, 1, 1, 1}) {
+  const std::vector<float> positions = {-0.5f, 0, 0, 0.5f, 0, 0, 0.5f, 1, 0, -0.5f, 1, 0};
+  const std::vector<float> uvs = {0, 1, 1, 1, 1, 0, 0, 0};
+  std::vector<float> colors;
+  for (int k = 0; k < 4; ++k) colors.insert(colors.end(), color.begin(), color.end());
+  const std::vector<uint16_t> indices = {0, 1, 2, 0, 2, 3};
+  std::vector<uint8_t> bin;
+  auto append = [&](const void* data, size_t size) {
+    const auto* p = static_cast<const uint8_t*>(data);
+    bin.insert(bin.end(), p, p + size);
+  };
+  append(positions.data(), positions.size() * 4);
+  append(uvs.data(), uvs.size() * 4);
+  append(colors.data(), colors.size() * 4);
+  append(indices.data(), indices.size() * 2);
+  // A 4x1 texture: red on the left half, green on the right, as an uncompressed 24-bit BMP (the
+  // smallest format stb_image reads; rows are BGR).
+  const std::vector<uint8_t> bmp = {'B', 'M', 66, 0, 0, 0, 0, 0, 0, 0, 54, 0, 0, 0, 40, 0, 0, 0, 4, 0, 0, 0, 1, 0, 0, 0, 1, 0, 24, 0,
+                                    0, 0, 0, 0, 12, 0, 0, 0, 0, 0, 0, 0, 0, 0, 0, 0, 0, 0, 0, 0, 0, 0, 0, 0,
+                                    0, 0, 255, 0, 0, 255, 0, 255, 0, 0, 255, 0};
+  nlohmann::json doc = {
+      {"asset", {{"version", "2.0"}}},
+      {"extensionsUsed", {"KHR_texture_transform", "KHR_materials_unlit"}},
+      {"scene", 0},
+      {"scenes", {{{"nodes", {0}}}}},
+      {"nodes", {{{"mesh", 0}}}},
+      {"meshes", {{{"primitives", {{{"attributes", {{"POSITION", 0}, {"TEXCOORD_0", 1}, {"COLOR_0", 2}}}, {"indices", 3}, {"material", 0}}}}}}},
+      {"materials", {material}},
+      {"textures", {{{"source", 0}}}},
+      {"images", {{{"uri", "data:image/bmp;base64," + base64(bmp)}}}},
+      {"buffers", {{{"byteLength", bin.size()}, {"uri", "data:application/octet-stream;base64," + base64(bin)}}}},
+      {"bufferViews", {{{"buffer", 0}, {"byteOffset", 0}, {"byteLength", 48}},
+                       {{"buffer", 0}, {"byteOffset", 48}, {"byteLength", 32}},
+                       {{"buffer", 0}, {"byteOffset", 80}, {"byteLength", 64}},
+                       {{"buffer", 0}, {"byteOffset", 144}, {"byteLength", 12}}}},
+      {"accessors", {{{"bufferView", 0}, {"componentType", 5126}, {"count", 4}, {"type", "VEC3"}, {"min", {-0.5, 0, 0}}, {"max", {0.5, 1, 0}}},
+                     {{"bufferView", 1}, {"componentType", 5126}, {"count", 4}, {"type", "VEC2"}},
+                     {{"bufferView", 2}, {"componentType", 5126}, {"count", 4}, {"type", "VEC4"}},
+                     {{"bufferView", 3}, {"componentType", 5123}, {"count", 6}, {"type", "SCALAR"}}}}};
+  const std::string text = doc.dump();
+  return jobs::importCharacterFromMemory(std::vector<uint8_t>(text.begin(), text.end()), "quad.gltf", false);
+}
+
+// RGB a quarter of the quad in from its left and from its right edge.
+std::array<int, 6> probe(Scene& s) {
+  const auto px = s.render(jobs::CameraPreset::Full);
+  auto at = [&](uint32_t x, uint32_t y, int c) { return int(px[(size_t(y) * kW + x) * 4 + size_t(c)]); };
+  return {at(kW / 2 - 25, kH / 2, 0), at(kW / 2 - 25, kH / 2, 1), at(kW / 2 - 25, kH / 2, 2),
+          at(kW / 2 + 25, kH / 2, 0), at(kW / 2 + 25, kH / 2, 1), at(kW / 2 + 25, kH / 2, 2)};
+}
+
+}  // namespace
+
+TEST(Render, MaterialsVertexColourAlphaUnlitAndTextureTransform) {
+  const nlohmann::json plain = {{"pbrMetallicRoughness", {{"baseColorFactor", {1, 1, 1, 1}}}}};
+  const nlohmann::json textured = {{"pbrMetallicRoughness", {{"baseColorTexture", {{"index", 0}}}}}, {"extensions", {{"KHR_materials_unlit", nlohmann::json::object()}}}};
+  // Vertex colour: a blue COLOR_0 makes a blue quad.
+  {
+    Scene s(quad(plain, {0, 0, 1, 1}));
+    const auto p = probe(s);
+    EXPECT_GT(p[2], p[0] + 60) << "blue over red";
+    EXPECT_GT(p[2], p[1] + 60) << "blue over green";
+  }
+  // Unlit texture: exactly the texels, red left and green right.
+  Scene texturedScene(quad(textured));
+  const auto t = probe(texturedScene);
+  EXPECT_GT(t[0], 240);
+  EXPECT_LT(t[1], 15);
+  EXPECT_GT(t[4], 240);
+  EXPECT_LT(t[3], 15);
+  // KHR_texture_transform offset by half a texture: the halves swap.
+  nlohmann::json shifted = textured;
+  shifted["pbrMetallicRoughness"]["baseColorTexture"]["extensions"]["KHR_texture_transform"] = {{"offset", {0.5, 0}}};
+  Scene shiftedScene(quad(shifted));
+  const auto sh = probe(shiftedScene);
+  EXPECT_GT(sh[1], 240) << "left is green now";
+  EXPECT_GT(sh[3], 240) << "right is red now";
+  // MASK below the cutoff is not drawn: the backdrop shows; BLEND at half alpha mixes with it.
+  Scene backdrop(quad({{"pbrMetallicRoughness", {{"baseColorFactor", {1, 0, 0, 0.2}}}}, {"alphaMode", "MASK"}}));
+  const auto masked = probe(backdrop);
+  EXPECT_LT(std::abs(masked[0] - masked[1]), 12) << "grey backdrop, no red";
+  Scene blended(quad({{"pbrMetallicRoughness", {{"baseColorFactor", {1, 0, 0, 0.5}}}}, {"alphaMode", "BLEND"}, {"extensions", {{"KHR_materials_unlit", nlohmann::json::object()}}}}));
+  const auto b = probe(blended);
+  EXPECT_GT(b[0], masked[0] + 20) << "redder than the backdrop";
+  EXPECT_LT(b[0], 250) << "but not opaque red";
+  EXPECT_NEAR(b[1], masked[1] * 0.5 * 1.2, 40) << "half the backdrop's green";  // sRGB-encoded, so only roughly half
 }
