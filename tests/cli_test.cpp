@@ -558,3 +558,38 @@ TEST(Cli, EveryHumanoidCharacterPerformsALine) {
     EXPECT_GT(most, 40u) << name << ": the performance shows";
   }
 }
+
+TEST(Cli, InspectPrintsTheMapsAndRendersAContactSheet) {
+  const auto valid = test::sharedData("characters/VALID_Black_M_1_Default.glb");
+  PROSODY_REQUIRE_DATA(valid);
+  const auto dir = test::scratchDir("inspect");
+  const auto r = test::runProsody({"inspect", valid.string(), "--sheet", (dir / "sheet.png").string()});
+  ASSERT_EQ(r.exitCode, 0) << r.err;
+  for (const char* expect : {"face: rocketbox", "PP  h_expressions.MPB_Up_h", "extensions used: EXT_texture_webp", "skeleton (* deforms",
+                             "Head * [head]", "humanoid (21 of 22 roles)", "missing: jaw"})
+    EXPECT_NE(r.out.find(expect), std::string::npos) << expect << "\n" << r.out.substr(0, 3000);
+  auto in = OIIO::ImageInput::open((dir / "sheet.png").string());
+  ASSERT_TRUE(in);
+  EXPECT_EQ(in->spec().width, 960);
+  EXPECT_EQ(in->spec().height, 696);
+  // The sheet is not blank: the aa and PP tiles differ where the mouth is.
+  std::vector<uint8_t> px(size_t(960) * 696 * size_t(in->spec().nchannels));
+  in->read_image(0, 0, 0, -1, OIIO::TypeDesc::UINT8, px.data());
+  const int ch = in->spec().nchannels;
+  size_t differ = 0;
+  for (int y = 56 + 40; y < 56 + 300; ++y)
+    for (int x = 0; x < 320; ++x) {
+      const size_t aa = (size_t(y) * 960 + size_t(640 + x)) * size_t(ch), pp = (size_t(y + 320) * 960 + size_t(320 + x)) * size_t(ch);
+      differ += std::abs(int(px[aa]) - int(px[pp])) > 20;
+    }
+  EXPECT_GT(differ, 200u);
+
+  // A VRM 0.x avatar without a face: inspect says so and the sheet still renders.
+  const auto vrm = test::sharedData("characters/vrm/cryptovoxels_vrm0x.vrm");
+  const auto v = test::runProsody({"inspect", vrm.string(), "--sheet", (dir / "vrm.png").string()});
+  ASSERT_EQ(v.exitCode, 0) << v.err;
+  EXPECT_NE(v.out.find("facing (-0.00, 0.00, -1.00)"), std::string::npos) << v.out.substr(0, 600);
+  EXPECT_NE(v.out.find("face: none"), std::string::npos);
+  EXPECT_TRUE(std::filesystem::exists(dir / "vrm.png"));
+  EXPECT_EQ(test::runProsody({"inspect", (dir / "missing.glb").string()}).exitCode, 66);
+}
