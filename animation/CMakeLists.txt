@@ -16,6 +16,7 @@ add_library(prosody_animation STATIC
   gestures.cpp
   lipsync.cpp
   face_map.cpp
+  review_metrics.cpp
   performance.cpp)
 target_include_directories(prosody_animation PUBLIC ${PROJECT_SOURCE_DIR})
 target_link_libraries(prosody_animation PUBLIC prosody_glm prosody_audio_features PRIVATE prosody_warnings)

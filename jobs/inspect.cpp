@@ -1,14 +1,12 @@
 // `prosody inspect CHARACTER [--sheet sheet.png]`: what Prosody found in a character and what each
 // layer will do with it, as text, and a contact sheet rendered through the real renderer (front and
 // three-quarter views at rest, the mouth at aa, O and PP, a blink) so a person sees it in one glance.
-#include <OpenImageIO/imagebuf.h>
-#include <OpenImageIO/imagebufalgo.h>
-
 #include <cstdio>
 #include <functional>
 #include <map>
 
 #include "animation/face_map.h"
+#include "jobs/canvas.h"
 #include "jobs/commands.h"
 #include "jobs/error.h"
 #include "jobs/output.h"
@@ -124,49 +122,28 @@ void writeSheet(const std::string& path, const std::string& source, const Charac
   options.width = options.height = kTile;
   render::Renderer renderer(options);
   CharacterInstance instance(c, renderer);
-  const int width = kTile * kColumns, height = kHeader + kTile * kRows;
-  std::vector<uint8_t> sheet(size_t(width) * size_t(height) * 3, 236);
+  Canvas sheet(kTile * kColumns, kHeader + kTile * kRows, {0.925f, 0.925f, 0.93f});
   std::vector<std::byte> pixels(renderer.frameBytes());
   for (size_t i = 0; i < tiles.size(); ++i) {
     const Tile& t = tiles[i];
     renderer.render(frameCamera(c, t.camera, 1.0f, t.azimuth), stageFor(c), instance.pose(t.local, t.weights), pixels);
-    const int x0 = int(i % kColumns) * kTile, y0 = kHeader + int(i / kColumns) * kTile;
-    for (int y = 0; y < kTile; ++y)
-      for (int x = 0; x < kTile; ++x)
-        for (int ch = 0; ch < 3; ++ch)
-          sheet[(size_t(y0 + y) * size_t(width) + size_t(x0 + x)) * 3 + size_t(ch)] = uint8_t(pixels[(size_t(y) * kTile + size_t(x)) * 4 + size_t(ch)]);
+    sheet.paste(int(i % kColumns) * kTile, kHeader + int(i / kColumns) * kTile, reinterpret_cast<const uint8_t*>(pixels.data()), kTile, kTile);
   }
-
-  OIIO::ImageBuf buf(OIIO::ImageSpec(width, height, 3, OIIO::TypeDesc::UINT8), sheet.data());
-  bool textOk = true;
-  auto text = [&](int x, int y, const std::string& s, int size, float grey) {
-    if (textOk) textOk = OIIO::ImageBufAlgo::render_text(buf, x, y, s, size, "DejaVuSans", {grey, grey, grey});
-  };
   size_t roles = 0;
   for (int32_t j : rig.joints) roles += j >= 0;
   char summary[256];
   std::snprintf(summary, sizeof(summary), "%zu joints, %zu morph targets, %zu of %zu humanoid roles, face: %s, %.2f m tall", c.skeleton.size(),
                 c.morphChannels.size(), roles, anim::kBoneCount, face.scheme.c_str(), double(c.boundsMax.y - c.boundsMin.y));
-  text(10, 24, source, 18, 0.1f);
-  text(10, 46, summary, 14, 0.25f);
+  sheet.text(10, 24, source, 18, {0.1f, 0.1f, 0.1f});
+  sheet.text(10, 46, summary, 14, {0.25f, 0.25f, 0.25f});
   for (size_t i = 0; i < tiles.size(); ++i) {
     const int x0 = int(i % kColumns) * kTile, y0 = kHeader + int(i / kColumns) * kTile;
-    text(x0 + 8, y0 + 20, tiles[i].title, 16, 0.05f);
+    sheet.text(x0 + 8, y0 + 20, tiles[i].title, 16, {0.05f, 0.05f, 0.05f});
     std::string caption = tiles[i].caption;
     if (caption.size() > 44) caption = caption.substr(0, 41) + "...";
-    text(x0 + 8, y0 + kTile - 10, caption, 12, 0.15f);
+    sheet.text(x0 + 8, y0 + kTile - 10, caption, 12, {0.15f, 0.15f, 0.15f});
   }
-  const std::filesystem::path temp = temporaryBeside(path);
-  if (!buf.write(temp.string(), OIIO::TypeDesc::UINT8, "png")) {
-    std::error_code ec;
-    std::filesystem::remove(temp, ec);
-    throw Error(Exit::IoErr, path + ": " + buf.geterror());
-  }
-  syncPath(temp);
-  std::error_code ec;
-  std::filesystem::rename(temp, path, ec);
-  if (ec) throw Error(Exit::IoErr, path + ": cannot move into place (" + ec.message() + ")");
-  if (!textOk) std::fprintf(stderr, "prosody: note: no DejaVuSans font found, the sheet has no labels (apt-get install fonts-dejavu-core)\n");
+  sheet.writePng(path);
 }
 
 }  // namespace

@@ -9,37 +9,18 @@
 #include <cstdio>
 
 #include "jobs/analyze.h"
+#include "jobs/canvas.h"
 #include "jobs/error.h"
 #include "jobs/output.h"
 
 namespace prosody::jobs {
 namespace {
 
-using Color = std::array<float, 3>;
 constexpr Color kBackground{1.0f, 1.0f, 1.0f}, kPanel{0.975f, 0.975f, 0.98f}, kGrid{0.86f, 0.86f, 0.88f},
     kText{0.15f, 0.15f, 0.18f}, kWave{0.72f, 0.78f, 0.88f}, kRms{0.10f, 0.30f, 0.70f}, kAverage{0.95f, 0.55f, 0.10f},
     kPeak{0.95f, 0.55f, 0.10f}, kEmphasis{0.85f, 0.10f, 0.15f}, kPitch{0.10f, 0.55f, 0.25f},
     kPause{0.90f, 0.90f, 0.92f}, kBreak{0.95f, 0.95f, 0.965f}, kLow{0.55f, 0.20f, 0.60f}, kMid{0.10f, 0.55f, 0.60f},
     kHigh{0.85f, 0.45f, 0.10f};
-constexpr const char* kFont = "DejaVuSans";
-
-struct Canvas {
-  OIIO::ImageBuf buf;
-  int width, height;
-  bool textOk = true;
-
-  Canvas(int w, int h) : buf(OIIO::ImageSpec(w, h, 3, OIIO::TypeDesc::FLOAT)), width(w), height(h) {
-    OIIO::ImageBufAlgo::fill(buf, {kBackground[0], kBackground[1], kBackground[2]});
-  }
-  void rect(int x0, int y0, int x1, int y1, Color c) {
-    x0 = std::clamp(x0, 0, width), x1 = std::clamp(x1, 0, width), y0 = std::clamp(y0, 0, height), y1 = std::clamp(y1, 0, height);
-    if (x1 > x0 && y1 > y0) OIIO::ImageBufAlgo::fill(buf, {c[0], c[1], c[2]}, OIIO::ROI(x0, x1, y0, y1));
-  }
-  void line(int x0, int y0, int x1, int y1, Color c) { OIIO::ImageBufAlgo::render_line(buf, x0, y0, x1, y1, {c[0], c[1], c[2]}); }
-  void text(int x, int y, const std::string& s, int size, Color c) {
-    if (textOk) textOk = OIIO::ImageBufAlgo::render_text(buf, x, y, s, size, kFont, {c[0], c[1], c[2]});
-  }
-};
 
 struct Panel {
   int top, bottom;
@@ -63,7 +44,7 @@ void writeTimeline(const std::filesystem::path& path, const audio::FeatureTrack&
   constexpr int kLeft = 150, kRight = 30;
   const int plotWidth = std::clamp(static_cast<int>(duration * 110.0), 900, 7000);
   const int width = kLeft + plotWidth + kRight, height = 820;
-  Canvas c(width, height);
+  Canvas c(width, height, kBackground);
   auto x = [&](double seconds) { return kLeft + static_cast<int>(std::lround(seconds / duration * plotWidth)); };
   auto frameX = [&](size_t i) { return x(double(i) / fps); };
 
@@ -151,17 +132,7 @@ void writeTimeline(const std::filesystem::path& path, const audio::FeatureTrack&
   c.text(8, bands.top + 76, "high", 13, kHigh);
   c.text(8, bands.top + 94, "(each / max)", 12, kText);
 
-  // Write 8-bit PNG atomically.
-  const std::filesystem::path temp = temporaryBeside(path);
-  if (!c.buf.write(temp.string(), OIIO::TypeDesc::UINT8, "png")) {
-    std::error_code ec;
-    std::filesystem::remove(temp, ec);
-    throw Error(Exit::IoErr, path.string() + ": " + c.buf.geterror());
-  }
-  std::error_code ec;
-  std::filesystem::rename(temp, path, ec);
-  if (ec) throw Error(Exit::IoErr, path.string() + ": cannot move into place (" + ec.message() + ")");
-  if (!c.textOk) std::fprintf(stderr, "prosody: note: no %s font found, the timeline has no labels (apt-get install fonts-dejavu-core)\n", kFont);
+  c.writePng(path);
 }
 
 }  // namespace prosody::jobs
