@@ -25,7 +25,9 @@ add_library(prosody_jobs STATIC
   timeline_plot.cpp
   phoneme_align.cpp
   lipsync_command.cpp
-  inspect.cpp)
+  inspect.cpp
+  video_decode.cpp
+  review.cpp)
 target_include_directories(prosody_jobs PUBLIC ${PROJECT_SOURCE_DIR})
 target_link_libraries(prosody_jobs
   PUBLIC prosody_animation prosody_renderer

@@ -42,8 +42,24 @@ int appendAccessor(tinygltf::Model& m, const std::vector<float>& data, int type,
 
 }  // namespace
 
+// The review metrics as the event log and the bake report carry them.
+nlohmann::ordered_json reviewJson(const ReviewMetrics& r) {
+  auto r3 = [](double x) { return std::round(x * 1000.0) / 1000.0; };
+  nlohmann::ordered_json j;
+  j["audioSeconds"] = r3(r.audioSeconds);
+  j["referenceSeconds"] = r3(r.referenceSeconds);
+  j["outputSeconds"] = r3(r.outputSeconds);
+  j["gesturesPer10s"] = r3(r.gesturesPer10s);
+  j["nodsPer10s"] = r3(r.nodsPer10s);
+  j["stillness"] = {{"render", r3(r.renderStillness)}, {"actor", r3(r.actorStillness)}};
+  j["motionCorrelation"] = r3(r.motionCorrelation);
+  j["bestLag"] = {{"seconds", r3(r.bestLagSeconds)}, {"correlation", r3(r.bestLagCorrelation)}};
+  j["beatAlignment"] = {{"render", r3(r.renderBeatAlignment)}, {"actor", r3(r.actorBeatAlignment)}};
+  return j;
+}
+
 void writeEvents(const std::filesystem::path& path, const anim::Performance& p, const anim::PerformanceParams& params,
-                 const BakeInfo& info) {
+                 const BakeInfo& info, const ReviewMetrics* review) {
   nlohmann::ordered_json doc;
   doc["audio"] = info.audio;
   doc["fps"] = info.fps;
@@ -72,6 +88,7 @@ void writeEvents(const std::filesystem::path& path, const anim::Performance& p, 
   for (const anim::VisemeCue& c : p.visemes().cues)
     cues.push_back({{"viseme", anim::visemeName(c.viseme)}, {"start", std::round(c.start * 1000.0) / 1000.0}, {"end", std::round(c.end * 1000.0) / 1000.0}});
   doc["lipSync"] = {{"source", p.visemes().source}, {"faceScheme", p.face().scheme}, {"cues", std::move(cues)}};
+  if (review) doc["review"] = reviewJson(*review);
   const std::string text = doc.dump(1) + "\n";
   writeFileAtomically(path, text.data(), text.size());
 }

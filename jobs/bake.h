@@ -3,11 +3,14 @@
 #pragma once
 
 #include <filesystem>
+
+#include <nlohmann/json.hpp>
 #include <optional>
 #include <string>
 
 #include "animation/performance.h"
 #include "jobs/character.h"
+#include "jobs/review.h"
 
 namespace prosody::jobs {
 
@@ -18,8 +21,12 @@ struct BakeInfo {
   std::string style;
 };
 
+// The review metrics as JSON (event log, bake report).
+nlohmann::ordered_json reviewJson(const ReviewMetrics& review);
+
 void writeEvents(const std::filesystem::path& path, const anim::Performance& performance, const anim::PerformanceParams& params,
-                 const BakeInfo& info);
+                 const BakeInfo& info,
+                 const ReviewMetrics* review = nullptr);
 
 // The source file (or the built-in mannequin when `source` is empty) with one animation, "prosody":
 // rotation and scale curves for every joint the performance moves and morph-weight curves for every

@@ -82,8 +82,12 @@ int main(int argc, char** argv) {
   std::string renderAudio, renderOut;
   LineOptions renderLineOptions;
   CLI::App* renderCmd = app.add_subcommand("render", "render one dialogue line to an MP4 or an EXR/PNG sequence");
-  renderCmd->add_option("--audio", renderAudio, "the line's audio (any format ffmpeg reads)")->required();
-  renderCmd->add_option("--out", renderOut, "out.mp4, frames/%05d.exr, frames/%05d.png, a folder (EXR), or line.glb (baked animation)")->required();
+  std::string renderReference;
+  renderCmd->add_option("--audio", renderAudio, "the line's audio (any format ffmpeg reads); default with --reference: its audio");
+  renderCmd->add_option("--out", renderOut, "out.mp4, out.mov (ProRes 422), frames/%05d.exr, frames/%05d.png, a folder (EXR), or line.glb")->required();
+  renderCmd->add_option("--reference", renderReference, "the actor's video: the output shows it beside the render, with burn-ins");
+  renderCmd->add_flag("--stacked", render.stacked, "with --reference: the actor above the render instead of to its left");
+  renderCmd->add_option("--review-sheet", render.reviewSheet, "with --reference: a one-page review PNG (moments, timeline, motion vs the actor)");
   addRenderOptions(renderCmd, render, renderLineOptions);
 
   std::string characterOut;
@@ -187,6 +191,7 @@ int main(int argc, char** argv) {
   try {
     if (*renderCmd) {
       render.audio = renderAudio;
+      render.reference = renderReference;
       render.outputs = {renderOut};
       applyLineOptions(render, renderLineOptions);
       return runRender(render, style);

@@ -1,6 +1,7 @@
 // MP4 muxing after FFmpeg's doc/examples/mux.c: time base 1/fps with pts = frame index, packets
 // rescaled to the stream time base, audio written ahead of each video frame so the muxer can
 // interleave, both encoders flushed, then the trailer (+faststart moves the index to the front).
+#include <algorithm>
 #include <cmath>
 #include <cstring>
 
@@ -26,7 +27,8 @@ class Mp4Sink final : public FrameSink {
     std::error_code ec;
     if (!path.parent_path().empty()) std::filesystem::create_directories(path.parent_path(), ec);
     AVFormatContext* raw = nullptr;
-    av::check(avformat_alloc_output_context2(&raw, nullptr, "mp4", temp_.c_str()), "avformat_alloc_output_context2", file_, Exit::Software);
+    av::check(avformat_alloc_output_context2(&raw, nullptr, video.prores ? "mov" : "mp4", temp_.c_str()), "avformat_alloc_output_context2",
+              file_, Exit::Software);
     out_.reset(raw);
     openVideo();
     openAudio();
@@ -78,8 +80,10 @@ class Mp4Sink final : public FrameSink {
 
  private:
   void openVideo() {
-    const AVCodec* codec = avcodec_find_encoder_by_name("libx264");
-    if (!codec) throw Error(Exit::Unavailable, "libx264 is not available in this FFmpeg build");
+    const char* encoder = video_.prores ? "prores_ks" : "libx264";
+    const AVCodec* codec = avcodec_find_encoder_by_name(encoder);
+    if (!codec) throw Error(Exit::Unavailable, std::string(encoder) + " is not available in this FFmpeg build");
+    const AVPixelFormat format = video_.prores ? AV_PIX_FMT_YUV422P10LE : AV_PIX_FMT_YUV420P;
     videoStream_ = avformat_new_stream(out_.get(), nullptr);
     videoCodec_.reset(avcodec_alloc_context3(codec));
     AVCodecContext* c = videoCodec_.get();
@@ -88,16 +92,21 @@ class Mp4Sink final : public FrameSink {
     c->height = static_cast<int>(video_.height);
     c->framerate = rate;
     c->time_base = av_inv_q(rate);
-    c->pix_fmt = AV_PIX_FMT_YUV420P;
+    c->pix_fmt = format;
     c->gop_size = static_cast<int>(std::lround(video_.fps * 2));  // a keyframe every 2 s for scrubbing in review
     c->color_primaries = AVCOL_PRI_BT709;
     c->color_trc = AVCOL_TRC_BT709;
     c->colorspace = AVCOL_SPC_BT709;
     c->color_range = AVCOL_RANGE_MPEG;
     if (out_->oformat->flags & AVFMT_GLOBALHEADER) c->flags |= AV_CODEC_FLAG_GLOBAL_HEADER;
-    av_opt_set(c->priv_data, "preset", video_.preset.c_str(), 0);
-    av_opt_set_int(c->priv_data, "crf", video_.crf, 0);
-    av::check(avcodec_open2(c, codec, nullptr), "avcodec_open2(libx264)", file_, Exit::Software);
+    if (video_.prores) {
+      av_opt_set(c->priv_data, "profile", "standard", 0);  // ProRes 422, what editorial expects
+      av_opt_set(c->priv_data, "vendor", "apl0", 0);       // the vendor tag players and NLEs know
+    } else {
+      av_opt_set(c->priv_data, "preset", video_.preset.c_str(), 0);
+      av_opt_set_int(c->priv_data, "crf", video_.crf, 0);
+    }
+    av::check(avcodec_open2(c, codec, nullptr), (std::string("avcodec_open2(") + encoder + ")").c_str(), file_, Exit::Software);
     av::check(avcodec_parameters_from_context(videoStream_->codecpar, c), "avcodec_parameters_from_context", file_, Exit::Software);
     videoStream_->time_base = c->time_base;
     videoStream_->avg_frame_rate = rate;
@@ -108,7 +117,7 @@ class Mp4Sink final : public FrameSink {
     picture_->height = c->height;
     av::check(av_frame_get_buffer(picture_.get(), 0), "av_frame_get_buffer", file_, Exit::Software);
     // The renderer's pixels are full-range sRGB; BT.709 limited-range Y'CbCr is what players expect.
-    sws_.reset(sws_getContext(c->width, c->height, AV_PIX_FMT_RGBA, c->width, c->height, AV_PIX_FMT_YUV420P,
+    sws_.reset(sws_getContext(c->width, c->height, AV_PIX_FMT_RGBA, c->width, c->height, format,
                               SWS_BILINEAR | SWS_ACCURATE_RND, nullptr, nullptr, nullptr));
     if (!sws_) throw Error(Exit::Software, "sws_getContext failed");
     sws_setColorspaceDetails(sws_.get(), sws_getCoefficients(SWS_CS_ITU709), 1, sws_getCoefficients(SWS_CS_ITU709), 0, 0,
@@ -117,18 +126,19 @@ class Mp4Sink final : public FrameSink {
 
   void openAudio() {
     if (audio_.mux.empty()) return;
-    const AVCodec* codec = avcodec_find_encoder(AV_CODEC_ID_AAC);
-    if (!codec) throw Error(Exit::Unavailable, "no AAC encoder in this FFmpeg build");
+    // AAC in MP4; 16-bit PCM beside ProRes, as editorial masters carry it.
+    const AVCodec* codec = avcodec_find_encoder(video_.prores ? AV_CODEC_ID_PCM_S16LE : AV_CODEC_ID_AAC);
+    if (!codec) throw Error(Exit::Unavailable, "no audio encoder for this container in this FFmpeg build");
     audioStream_ = avformat_new_stream(out_.get(), nullptr);
     audioCodec_.reset(avcodec_alloc_context3(codec));
     AVCodecContext* c = audioCodec_.get();
-    c->sample_fmt = AV_SAMPLE_FMT_FLTP;
+    c->sample_fmt = video_.prores ? AV_SAMPLE_FMT_S16 : AV_SAMPLE_FMT_FLTP;
     c->sample_rate = audio_.muxRate;
     av_channel_layout_default(&c->ch_layout, audio_.muxChannels);
     c->bit_rate = 96000 * audio_.muxChannels;
     c->time_base = AVRational{1, audio_.muxRate};
     if (out_->oformat->flags & AVFMT_GLOBALHEADER) c->flags |= AV_CODEC_FLAG_GLOBAL_HEADER;
-    av::check(avcodec_open2(c, codec, nullptr), "avcodec_open2(aac)", file_, Exit::Software);
+    av::check(avcodec_open2(c, codec, nullptr), "avcodec_open2(audio)", file_, Exit::Software);
     av::check(avcodec_parameters_from_context(audioStream_->codecpar, c), "avcodec_parameters_from_context", file_, Exit::Software);
     audioStream_->time_base = c->time_base;
     samples_.reset(av_frame_alloc());
@@ -147,9 +157,15 @@ class Mp4Sink final : public FrameSink {
     while (audioPos_ < until || (seconds > 1e29 && audioPos_ < total)) {
       const size_t n = std::min<size_t>(size_t(samples_->nb_samples), total - audioPos_);
       av::check(av_frame_make_writable(samples_.get()), "av_frame_make_writable", file_, Exit::Software);
-      for (size_t ch = 0; ch < channels; ++ch) {
-        auto* dst = reinterpret_cast<float*>(samples_->data[ch]);
-        for (size_t i = 0; i < n; ++i) dst[i] = audio_.mux[(audioPos_ + i) * channels + ch];
+      if (samples_->format == AV_SAMPLE_FMT_S16) {  // interleaved
+        auto* dst = reinterpret_cast<int16_t*>(samples_->data[0]);
+        for (size_t i = 0; i < n * channels; ++i)
+          dst[i] = int16_t(std::lround(std::clamp(audio_.mux[audioPos_ * channels + i], -1.0f, 1.0f) * 32767.0f));
+      } else {
+        for (size_t ch = 0; ch < channels; ++ch) {
+          auto* dst = reinterpret_cast<float*>(samples_->data[ch]);
+          for (size_t i = 0; i < n; ++i) dst[i] = audio_.mux[(audioPos_ + i) * channels + ch];
+        }
       }
       samples_->nb_samples = static_cast<int>(n);
       samples_->pts = static_cast<int64_t>(audioPos_);

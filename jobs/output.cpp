@@ -56,9 +56,9 @@ OutputTarget parseOutput(const std::string& out) {
   if (out.back() == '/' || std::filesystem::is_directory(p, ec)) return {OutputKind::Exr, p / "%05d.exr"};
   std::string ext = p.extension().string();
   for (char& c : ext) c = static_cast<char>(std::tolower(static_cast<unsigned char>(c)));
-  if (ext == ".mp4" || ext == ".m4v") {
+  if (ext == ".mp4" || ext == ".m4v" || ext == ".mov") {
     if (out.find('%') != std::string::npos) throw Error(Exit::Usage, "--out " + out + ": a video path cannot hold a frame pattern");
-    return {OutputKind::Mp4, p};
+    return {ext == ".mov" ? OutputKind::Mov : OutputKind::Mp4, p};
   }
   if (ext == ".glb") return {OutputKind::Glb, p};
   if (ext == ".exr" || ext == ".png") {
@@ -71,7 +71,7 @@ OutputTarget parseOutput(const std::string& out) {
       throw Error(Exit::Usage, "--out " + out + ": a sequence needs one frame-number field in the file name, e.g. frames/%05d" + ext);
     return {ext == ".exr" ? OutputKind::Exr : OutputKind::Png, p};
   }
-  throw Error(Exit::Usage, "--out " + out + ": unknown output kind; use .mp4, .glb, a frames/%05d.exr or frames/%05d.png pattern, or a folder");
+  throw Error(Exit::Usage, "--out " + out + ": unknown output kind; use .mp4, .mov (ProRes), .glb, a frames/%05d.exr or frames/%05d.png pattern, or a folder");
 }
 
 }  // namespace prosody::jobs

@@ -12,14 +12,14 @@
 
 namespace prosody::jobs {
 
-enum class OutputKind { Mp4, Exr, Png, Glb };
+enum class OutputKind { Mp4, Mov, Exr, Png, Glb };
 
 struct OutputTarget {
   OutputKind kind = OutputKind::Mp4;
   std::filesystem::path path;  // the .mp4 file, or the printf-style frame pattern (frames/%05d.exr)
 };
 
-// From the --out argument: "x.mp4" is a video; "x.glb" the character with the performance baked in; "dir/%05d.exr", "dir/%04d.png" are sequences; an
+// From the --out argument: "x.mp4" is a video (H.264), "x.mov" a ProRes 422 video for editorial; "x.glb" the character with the performance baked in; "dir/%05d.exr", "dir/%04d.png" are sequences; an
 // existing or slash-terminated folder means "<folder>/%05d.exr". Throws Error(Usage) otherwise.
 OutputTarget parseOutput(const std::string& out);
 
@@ -28,6 +28,7 @@ struct VideoSettings {
   double fps = 30.0;
   std::string preset = "veryfast";  // x264 preset
   int crf = 18;                     // x264 constant rate factor: 18 is visually lossless for review
+  bool prores = false;              // ProRes 422 (prores_ks, yuv422p10le) + PCM in a MOV instead
 };
 
 class FrameSink {
@@ -39,7 +40,8 @@ class FrameSink {
   virtual void finish() = 0;
 };
 
-// H.264 (libx264, yuv420p, BT.709) + AAC of `audio`, +faststart. Expects Srgb8 pixels.
+// H.264 (libx264, yuv420p, BT.709) + AAC of `audio` in MP4, or ProRes 422 + 16-bit PCM in MOV
+// (video.prores), +faststart. Expects Srgb8 pixels.
 std::unique_ptr<FrameSink> openMp4(const std::filesystem::path& path, const VideoSettings& video, const DecodedAudio& audio);
 // EXR (half RGBA, linear, zip) from LinearHalf pixels, or PNG (8-bit RGB, sRGB) from Srgb8 pixels.
 std::unique_ptr<FrameSink> openSequence(const OutputTarget& target, uint32_t width, uint32_t height, uint32_t frameCount);

@@ -139,7 +139,22 @@ RenderResult renderLine(const RenderRequest& req) {
   std::vector<OutputTarget> targets;
   for (const std::string& out : req.outputs) targets.push_back(parseOutput(out));
 
-  const DecodedAudio audio = decodeAudio(req.audio);
+  // With a reference and no separate audio, the line's audio is the reference's own track.
+  if (req.audio.empty() && req.reference.empty()) throw Error(Exit::Usage, "--audio: required (or give --reference with its own audio)");
+  if (!req.reviewSheet.empty() && req.reference.empty()) throw Error(Exit::Usage, "--review-sheet: needs --reference, the actor's video");
+  std::unique_ptr<Review> review;
+  if (!req.reference.empty()) {
+    ReviewRequest rr{req.reference, req.stacked, req.reviewSheet, req.label.empty() ? (req.audio.empty() ? req.reference : req.audio).stem().string() : req.label};
+    review = std::make_unique<Review>(rr, req.width, req.height, req.fps);
+  }
+  DecodedAudio audio;
+  try {
+    audio = decodeAudio(req.audio.empty() ? req.reference : req.audio);
+  } catch (const Error& e) {
+    if (req.audio.empty() && e.code() == Exit::DataErr)
+      throw Error(Exit::DataErr, req.reference.string() + ": the reference has no usable audio track (" + e.what() + "); give the line's audio with --audio");
+    throw;
+  }
   std::shared_ptr<const Character> sharedCharacter =
       req.context ? req.context->character(req.character) : std::make_shared<const Character>(loadCharacter(req.character));
   const Character& character = *sharedCharacter;
@@ -156,9 +171,17 @@ RenderResult renderLine(const RenderRequest& req) {
   planOptions.visemeMap = req.visemeMap;
   planOptions.gazeTarget = req.gazeTarget ? *req.gazeTarget : glm::vec3(glm::inverse(camera.view)[3]);
   const LinePlan plan = planLine(character, audio, planOptions);
-  const audio::FrameClock& clock = plan.clock;
+  audio::FrameClock clock = plan.clock;
+  if (review) {
+    // Aligned on the audio, both from 0; the longer of the two sets the length, never cut: the
+    // character holds its last pose, the actor's last frame holds, the audio is padded with silence.
+    clock.frameCount = std::max(clock.frameCount, uint32_t(std::ceil(review->referenceSeconds() * req.fps - 1e-6)));
+    const size_t want = size_t(std::ceil(double(clock.frameCount) / req.fps * audio.muxRate)) * size_t(audio.muxChannels);
+    if (audio.mux.size() < want) audio.mux.resize(want, 0.0f);
+    review->begin(plan, character, clock.frameCount, audio.seconds());
+  }
   const anim::Performance& performance = *plan.performance;
-  const BakeInfo bake{req.audio.filename().string(), req.fps, clock.frameCount, req.style};
+  const BakeInfo bake{(req.audio.empty() ? req.reference : req.audio).filename().string(), req.fps, clock.frameCount, req.style};
 
   RenderResult result;
   result.frames = clock.frameCount;
@@ -166,6 +189,14 @@ RenderResult renderLine(const RenderRequest& req) {
   result.outputs = targets;
   result.warnings = performance.warnings();
   result.warnings.insert(result.warnings.end(), plan.warnings.begin(), plan.warnings.end());
+  if (review && std::abs(review->referenceSeconds() - audio.seconds()) > 0.5 / req.fps) {
+    char note[200];
+    std::snprintf(note, sizeof(note), "reference %.2f s, audio %.2f s: %s to %.2f s", review->referenceSeconds(), audio.seconds(),
+                  review->referenceSeconds() > audio.seconds() ? "the render holds its last pose and the audio is padded with silence"
+                                                               : "the actor's last frame holds",
+                  clock.frameCount / req.fps);
+    result.warnings.push_back(note);
+  }
   result.device = "none (baked animation)";
 
   // One render pass per pixel format: sRGB for video and PNG, linear half floats for EXR.
@@ -174,6 +205,7 @@ RenderResult renderLine(const RenderRequest& req) {
     if (t.kind == OutputKind::Glb) writeAnimatedGlb(t.path, req.character, character, performance, bake);
     else passes[t.kind == OutputKind::Exr ? 1 : 0].push_back(t);
   }
+  if (review && passes[0].empty()) throw Error(Exit::Usage, "--reference: needs a video or PNG output to compose the review into");
   const uint32_t totalFrames = clock.frameCount * uint32_t(!passes[0].empty() + !passes[1].empty());
   uint32_t framesDone = 0;
   for (size_t pass = 0; pass < passes.size(); ++pass) {
@@ -204,9 +236,13 @@ RenderResult renderLine(const RenderRequest& req) {
     const uint32_t validationBefore = renderer->validationMessages();
     const render::Stage stage = stageFor(character);
     std::vector<std::unique_ptr<FrameSink>> sinks;
+    // With a reference, the sRGB outputs get the composed review frame; EXR keeps the render alone.
+    const bool composed = review && pass == 0;
+    const uint32_t outW = composed ? review->width() : req.width, outH = composed ? review->height() : req.height;
     for (const OutputTarget& t : passes[pass]) {
-      if (t.kind == OutputKind::Mp4) sinks.push_back(openMp4(t.path, VideoSettings{req.width, req.height, req.fps, req.x264Preset, 18}, audio));
-      else sinks.push_back(openSequence(t, req.width, req.height, clock.frameCount));
+      if (t.kind == OutputKind::Mp4 || t.kind == OutputKind::Mov)
+        sinks.push_back(openMp4(t.path, VideoSettings{outW, outH, req.fps, req.x264Preset, 18, t.kind == OutputKind::Mov}, audio));
+      else sinks.push_back(openSequence(t, outW, outH, clock.frameCount));
     }
     result.device = renderer->device().name;
     std::vector<anim::Transform> local(character.skeleton.size());
@@ -222,7 +258,8 @@ RenderResult renderLine(const RenderRequest& req) {
         throw Error(e.deviceLost() ? Exit::TempFail : Exit::Software, std::string("renderer: ") + e.what());
       }
       const Clock::time_point t1 = Clock::now();
-      for (auto& sink : sinks) sink->write(f, pixels);
+      const std::span<const std::byte> out = composed ? review->compose(f, pixels) : std::span<const std::byte>(pixels);
+      for (auto& sink : sinks) sink->write(f, out);
       result.renderSeconds += std::chrono::duration<double>(t1 - t0).count();
       result.writeSeconds += since(t1);
       if (req.progress) req.progress(++framesDone, totalFrames);
@@ -232,7 +269,8 @@ RenderResult renderLine(const RenderRequest& req) {
     result.writeSeconds += since(t2);
     result.validationMessages += renderer->validationMessages() - validationBefore;
   }
-  if (!req.events.empty()) writeEvents(req.events, performance, req.params, bake);
+  if (review) result.review = review->finish();
+  if (!req.events.empty()) writeEvents(req.events, performance, req.params, bake, result.review ? &*result.review : nullptr);
   result.wallSeconds = since(start);
   return result;
 }

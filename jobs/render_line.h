@@ -15,6 +15,7 @@
 #include "animation/performance.h"
 #include "jobs/output.h"
 #include "jobs/phoneme_align.h"
+#include "jobs/review.h"
 #include "jobs/scene.h"
 
 namespace prosody::jobs {
@@ -42,7 +43,7 @@ class RenderContext {
 };
 
 struct RenderRequest {
-  std::filesystem::path audio;
+  std::filesystem::path audio;                      // empty with a reference: the reference's own audio
   std::vector<std::string> outputs;                 // one or more, see parseOutput(); all from one performance
   std::optional<std::filesystem::path> character;   // none: the built-in mannequin
   uint32_t width = 1280, height = 720;
@@ -56,6 +57,9 @@ struct RenderRequest {
   std::optional<glm::vec3> gazeTarget;  // world metres; none: the camera
   std::string transcript;          // what the line says (English): phone-accurate lip sync; empty: audio only
   anim::VisemeMapSpec visemeMap;   // viseme -> morph names for characters no built-in scheme fits
+  std::filesystem::path reference;  // the actor's video: video outputs become side-by-side reviews
+  bool stacked = false;             // the actor above the render instead of to its left
+  std::string reviewSheet;          // review sheet PNG (needs a reference), or empty
   std::string events;              // where to write the event log (JSON), or empty
   std::string device;       // renderer device override
   bool validation = false;  // Vulkan validation layer (the test suite turns it on)
@@ -76,6 +80,7 @@ struct RenderResult {
   uint32_t validationMessages = 0;
   std::vector<OutputTarget> outputs;
   std::vector<std::string> warnings;  // the character's and the performance's (skipped layers)
+  std::optional<ReviewMetrics> review;  // with a reference
 };
 
 CameraPreset parseCamera(const std::string& name);  // closeup | medium | full; throws Error(Usage)

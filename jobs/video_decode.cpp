@@ -21,6 +21,7 @@ struct VideoReader::Impl {
   std::vector<uint8_t> scaled;
   uint32_t scaledWidth = 0, scaledHeight = 0;
   bool scaledValid = false;
+  uint64_t number = 0;
 
   double timeOf(const AVFrame* f) const {
     const int64_t pts = f->best_effort_timestamp != AV_NOPTS_VALUE ? f->best_effort_timestamp : f->pts;
@@ -96,6 +97,7 @@ uint32_t VideoReader::height() const { return impl_->displayHeight; }
 double VideoReader::seconds() const { return impl_->duration; }
 double VideoReader::fps() const { return impl_->rate; }
 bool VideoReader::ended() const { return impl_->ended; }
+uint64_t VideoReader::frameNumber() const { return impl_->number; }
 
 const std::vector<uint8_t>& VideoReader::frameAt(double t, uint32_t width, uint32_t height) {
   Impl& m = *impl_;
@@ -104,6 +106,7 @@ const std::vector<uint8_t>& VideoReader::frameAt(double t, uint32_t width, uint3
     std::swap(m.frame, m.pending);
     m.frameTime = m.pendingTime;
     m.scaledValid = false;
+    ++m.number;
     m.havePending = m.decodeNext();
   }
   m.ended = !m.havePending && t >= m.frameTime + 1.0 / m.rate - 1e-9;

@@ -27,6 +27,7 @@ class VideoReader {
   // mid-file: a decode error ends the stream there, and the last good frame holds.
   const std::vector<uint8_t>& frameAt(double t, uint32_t width, uint32_t height);
   bool ended() const;  // frameAt has run past the last frame
+  uint64_t frameNumber() const;  // which decoded frame frameAt returned last (0 = the first)
 
  private:
   struct Impl;

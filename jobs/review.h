@@ -1,0 +1,64 @@
+// Review against the actor: each frame of the render composed beside the actor's footage of the
+// same line (aligned on the audio, both starting at 0), with burn-ins (line id, frame, timecode) and
+// a strip of the speech envelope with the nods and gestures as they fire; and, at the end, the
+// motion metrics and a one-page review sheet. See README.md, "Review against the actor".
+#pragma once
+
+#include <cstdint>
+#include <filesystem>
+#include <memory>
+#include <span>
+#include <string>
+#include <vector>
+
+#include "jobs/character.h"
+
+namespace prosody::jobs {
+
+struct LinePlan;
+
+struct ReviewRequest {
+  std::filesystem::path reference;  // the actor's video
+  bool stacked = false;             // actor above the render instead of to its left
+  std::filesystem::path sheet;      // review sheet PNG, or empty
+  std::string lineId;               // burned in; the audio file's stem by default
+};
+
+struct ReviewMetrics {
+  double audioSeconds = 0.0, referenceSeconds = 0.0, outputSeconds = 0.0;
+  double gesturesPer10s = 0.0, nodsPer10s = 0.0;  // per 10 s of speech (non-pause frames)
+  double renderStillness = 0.0, actorStillness = 0.0;
+  double motionCorrelation = 0.0;   // render vs actor motion at lag 0
+  double bestLagCorrelation = 0.0;  // the best over +-1 s
+  double bestLagSeconds = 0.0;      // > 0: the render moves later than the actor
+  double renderBeatAlignment = 0.0, actorBeatAlignment = 0.0;
+};
+
+class Review {
+ public:
+  // Opens the reference (Error NoInput / DataErr naming it). renderWidth x renderHeight is the
+  // character's picture; the composed frame is width() x height().
+  Review(const ReviewRequest& request, uint32_t renderWidth, uint32_t renderHeight, double fps);
+  ~Review();
+  Review(const Review&) = delete;
+  Review& operator=(const Review&) = delete;
+
+  double referenceSeconds() const;
+  uint32_t width() const;
+  uint32_t height() const;
+  uint32_t actorWidth() const;  // the actor's picture, scaled to the render's height (or width, stacked)
+  uint32_t actorHeight() const;
+
+  // Before the first frame: the performance's tracks for the strip, the motion curve and the sheet.
+  void begin(const LinePlan& plan, const Character& character, uint32_t frameCount, double audioSeconds);
+  // Frame i composed from the render's Srgb8 pixels; valid until the next call.
+  std::span<const std::byte> compose(uint32_t frame, std::span<const std::byte> render);
+  // After the last frame: the metrics, and the sheet written if one was asked for.
+  ReviewMetrics finish();
+
+ private:
+  struct Impl;
+  std::unique_ptr<Impl> impl_;
+};
+
+}  // namespace prosody::jobs
