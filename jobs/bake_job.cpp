@@ -1,4 +1,5 @@
 #include "jobs/bake_job.h"
+#include "jobs/bake.h"
 
 #include <unistd.h>
 
@@ -63,10 +64,12 @@ json inputsOf(const JobLine& line) {
   }();
   Fnv settings;
   settings.add(line.effective.dump());
-  return {{"audio", fileHash(line.request.audio)},
-          {"character", line.characterFile.empty() ? "builtin:" + builtin : fileHash(line.characterFile)},
-          {"settings", settings.hex()},
-          {"version", kVersion}};
+  json inputs = {{"audio", fileHash(line.request.audio.empty() ? line.request.reference : line.request.audio)},
+                 {"character", line.characterFile.empty() ? "builtin:" + builtin : fileHash(line.characterFile)},
+                 {"settings", settings.hex()},
+                 {"version", kVersion}};
+  if (!line.request.reference.empty()) inputs["reference"] = fileHash(line.request.reference);
+  return inputs;
 }
 
 std::vector<std::filesystem::path> outputsOf(const Job& job, const JobLine& line) {
@@ -120,6 +123,7 @@ struct LineResult {
   double seconds = 0.0, audioSeconds = 0.0;
   uint32_t frames = 0;
   std::vector<std::string> outputs;
+  json review;  // the review metrics, for a line with a reference
 };
 
 class Progress {
@@ -282,6 +286,7 @@ int runBake(const std::string& jobFile, BakeOptions o) {
         const RenderResult done = renderLine(request);
         r.frames = done.frames;
         r.audioSeconds = done.audioSeconds;
+        if (done.review) r.review = reviewJson(*done.review);
         r.seconds = std::chrono::duration<double>(Clock::now() - t0).count();
         writeJsonAtomically(manifestPath(job, line), {{"id", line.id}, {"inputs", inputs}, {"outputs", r.outputs}, {"frames", r.frames},
                                                        {"audioSeconds", r.audioSeconds}});
@@ -322,6 +327,7 @@ int runBake(const std::string& jobFile, BakeOptions o) {
   for (const LineResult& r : results) {
     lines.push_back({{"id", r.id}, {"status", r.status}, {"code", r.code}, {"error", r.error}, {"frames", r.frames},
                      {"audioSeconds", r.audioSeconds}, {"seconds", r.seconds}, {"outputs", r.outputs}});
+    if (!r.review.is_null()) lines.back()["review"] = r.review;
     audio += r.audioSeconds;
     done += r.status == "done";
     skipped += r.status == "skipped";

@@ -15,7 +15,8 @@ namespace {
 using nlohmann::json;
 
 const std::set<std::string> kSettings = {"id", "audio", "transcript", "character", "camera", "width", "height", "fps", "outputs",
-                                         "style", "params", "boneMap", "visemeMap", "analysis", "seed", "samples"};
+                                         "style", "params", "boneMap", "visemeMap", "analysis", "seed", "samples",
+                                         "reference", "layout"};
 
 class Reader {
  public:
@@ -85,12 +86,17 @@ Job loadJob(const std::filesystem::path& file, const std::filesystem::path& outD
     if (!std::regex_match(line.id, idPattern)) r.fail(where, "id", "expected letters, digits, '_', '-', '.' (it names output files)");
     if (!ids.insert(line.id).second) r.fail(where, "id", "\"" + line.id + "\" is used by an earlier line");
     where += " (id \"" + line.id + "\")";
-    if (!raw.contains("audio")) r.fail(where, "audio", "required");
-
     json s = defaults;
     for (const auto& [key, value] : raw.items()) s[key] = value;
+    if (!s.contains("audio") && !s.contains("reference")) r.fail(where, "audio", "required (or a reference video with its own audio)");
     RenderRequest& q = line.request;
-    q.audio = resolve(base, text(r, s["audio"], where, "audio"));
+    if (s.contains("audio")) q.audio = resolve(base, text(r, s["audio"], where, "audio"));
+    if (s.contains("reference")) q.reference = resolve(base, text(r, s["reference"], where, "reference"));
+    if (s.contains("layout")) {
+      const std::string l = text(r, s["layout"], where, "layout");
+      if (l != "side" && l != "stacked") r.fail(where, "layout", "expected side or stacked, got \"" + l + "\"");
+      q.stacked = l == "stacked";
+    }
     if (s.contains("character")) {
       line.characterFile = resolve(base, text(r, s["character"], where, "character"));
       q.character = line.characterFile;
@@ -135,14 +141,18 @@ Job loadJob(const std::filesystem::path& file, const std::filesystem::path& outD
     if (!outs.is_array() || outs.empty()) r.fail(where, "outputs", "expected a non-empty array of mp4, exr, png, glb, events");
     for (const json& o : outs) {
       const std::string kind = o.is_string() ? o.get<std::string>() : o.dump();
-      const LineOutput k = kind == "mp4" ? LineOutput::Mp4 : kind == "exr" ? LineOutput::Exr : kind == "png" ? LineOutput::Png
-                         : kind == "glb" ? LineOutput::Glb : kind == "events" ? LineOutput::Events
-                                         : (r.fail(where, "outputs", "unknown output " + kind + "; expected mp4, exr, png, glb, events"), LineOutput::Mp4);
+      const LineOutput k = kind == "mp4" ? LineOutput::Mp4 : kind == "mov" ? LineOutput::Mov : kind == "exr" ? LineOutput::Exr
+                         : kind == "png" ? LineOutput::Png : kind == "glb" ? LineOutput::Glb : kind == "events" ? LineOutput::Events
+                         : kind == "sheet" ? LineOutput::Sheet
+                                           : (r.fail(where, "outputs", "unknown output " + kind + "; expected mp4, mov, exr, png, glb, events, sheet"), LineOutput::Mp4);
+      if (k == LineOutput::Sheet && !s.contains("reference")) r.fail(where, "outputs", "sheet needs a reference video to review against");
       if (std::find(line.outputs.begin(), line.outputs.end(), k) != line.outputs.end()) r.fail(where, "outputs", kind + " listed twice");
       line.outputs.push_back(k);
     }
-    if (std::find(line.outputs.begin(), line.outputs.end(), LineOutput::Mp4) != line.outputs.end() && (q.width % 2 || q.height % 2))
-      r.fail(where, "width", "mp4 output needs an even width and height");
+    const bool video = std::find(line.outputs.begin(), line.outputs.end(), LineOutput::Mp4) != line.outputs.end() ||
+                       std::find(line.outputs.begin(), line.outputs.end(), LineOutput::Mov) != line.outputs.end();
+    if (video && (q.width % 2 || q.height % 2))
+      r.fail(where, "width", "mp4 and mov output need an even width and height");
     line.effective = s;
     line.effective.erase("id");
     job.lines.push_back(std::move(line));
@@ -150,6 +160,7 @@ Job loadJob(const std::filesystem::path& file, const std::filesystem::path& outD
   for (JobLine& line : job.lines) {
     for (LineOutput k : line.outputs) {
       if (k == LineOutput::Events) line.request.events = outputPath(job, line, k).string();
+      else if (k == LineOutput::Sheet) line.request.reviewSheet = outputPath(job, line, k).string();
       else line.request.outputs.push_back(outputPath(job, line, k).string());
     }
   }
@@ -164,6 +175,8 @@ const std::vector<std::string>& jobSettingNames() {
 std::filesystem::path outputPath(const Job& job, const JobLine& line, LineOutput kind) {
   switch (kind) {
     case LineOutput::Mp4: return job.outDir / (line.id + ".mp4");
+    case LineOutput::Mov: return job.outDir / (line.id + ".mov");
+    case LineOutput::Sheet: return job.outDir / (line.id + ".review.png");
     case LineOutput::Exr: return job.outDir / (line.id + "_exr") / "%05d.exr";
     case LineOutput::Png: return job.outDir / (line.id + "_png") / "%05d.png";
     case LineOutput::Glb: return job.outDir / (line.id + ".glb");

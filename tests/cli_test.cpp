@@ -20,6 +20,7 @@ extern "C" {
 #include <nlohmann/json.hpp>
 
 #include "jobs/audio_decode.h"
+#include "jobs/commands.h"
 #include "tests/support.h"
 
 using namespace prosody;
@@ -592,4 +593,103 @@ TEST(Cli, InspectPrintsTheMapsAndRendersAContactSheet) {
   EXPECT_NE(v.out.find("face: none"), std::string::npos);
   EXPECT_TRUE(std::filesystem::exists(dir / "vrm.png"));
   EXPECT_EQ(test::runProsody({"inspect", (dir / "missing.glb").string()}).exitCode, 66);
+}
+
+TEST(Cli, ReviewPutsTheActorBesideTheRender) {
+  for (const char* clip : {"video/grid/grid_id2_vcd_swwp2s.mpg", "video/grid/grid_bbaf2n.mpg"}) {
+    const auto video = test::sharedData(clip);
+    PROSODY_REQUIRE_DATA(video);
+    const auto dir = test::scratchDir(std::string("review_") + video.stem().string());
+    const auto r = test::runProsody({"render", "--reference", video.string(), "--width", "160", "--height", "120", "--camera", "closeup",
+                                     "--out", (dir / "review.mp4").string(), "--review-sheet", (dir / "sheet.png").string(), "--events",
+                                     (dir / "events.json").string(), "-q"});
+    ASSERT_EQ(r.exitCode, 0) << clip << ": " << r.err;
+    // GRID is 360x288 (5:4): scaled to the render's 120 px it is 150 px wide; a 28 px strip below.
+    const Probe p = probe(dir / "review.mp4");
+    EXPECT_EQ(p.width, 150 + 160) << clip;
+    EXPECT_EQ(p.height, 120 + 28) << clip;
+    EXPECT_EQ(p.audioStreams, 1) << "the reference's own audio";
+    EXPECT_EQ(p.videoFrames, 90) << "3.0 s at 30 fps: the longer of video (3.00 s) and audio (2.95 s)";
+    EXPECT_NEAR(p.audioSeconds, 3.0, 0.05);
+    auto in = OIIO::ImageInput::open((dir / "sheet.png").string());
+    ASSERT_TRUE(in) << clip;
+    EXPECT_EQ(in->spec().width, 1280);
+    const nlohmann::json events = nlohmann::json::parse(test::readFile(dir / "events.json"));
+    const auto& review = events["review"];
+    EXPECT_NEAR(review["referenceSeconds"].get<double>(), 3.0, 0.01);
+    for (const char* key : {"motionCorrelation"}) EXPECT_LE(std::abs(review[key].get<double>()), 1.0) << key;
+    EXPECT_LE(std::abs(review["bestLag"]["seconds"].get<double>()), 1.0);
+    for (const char* who : {"render", "actor"}) {
+      EXPECT_GE(review["beatAlignment"][who].get<double>(), 0.0);
+      EXPECT_LE(review["stillness"][who].get<double>(), 1.0);
+    }
+  }
+  // Stacked: the actor above, scaled to the render's width.
+  const auto video = test::sharedData("video/grid/grid_id2_vcd_swwp2s.mpg");
+  const auto dir = test::scratchDir("review_stacked");
+  ASSERT_EQ(test::runProsody({"render", "--reference", video.string(), "--stacked", "--width", "160", "--height", "120", "--out",
+                              (dir / "review.mp4").string(), "-q"}).exitCode, 0);
+  const Probe p = probe(dir / "review.mp4");
+  EXPECT_EQ(p.width, 160);
+  EXPECT_EQ(p.height, 128 + 120 + 28);
+}
+
+TEST(Cli, ReviewHandlesOtherLengthsMissingAudioAndBadReferences) {
+  const auto video = test::sharedData("video/grid/grid_id2_vcd_swwp2s.mpg");
+  const auto longer = test::sharedData("audio/cmu_arctic_aew_a0002_male_en.wav");  // 4.02 s
+  PROSODY_REQUIRE_DATA(video);
+  const auto dir = test::scratchDir("review_edges");
+  const std::vector<std::string> small = {"--width", "96", "--height", "72", "-q"};
+  auto render = [&](std::vector<std::string> args) {
+    args.insert(args.begin(), "render");
+    args.insert(args.end(), small.begin(), small.end());
+    return test::runProsody(args);
+  };
+  // Audio longer than the reference: nothing is cut, the actor's last frame holds.
+  auto r = render({"--reference", video.string(), "--audio", longer.string(), "--out", (dir / "long.mp4").string()});
+  ASSERT_EQ(r.exitCode, 0) << r.err;
+  EXPECT_NE(r.err.find("actor's last frame holds"), std::string::npos) << r.err;
+  Probe p = probe(dir / "long.mp4");
+  EXPECT_EQ(p.videoFrames, 121);
+  EXPECT_NEAR(p.audioSeconds, 4.02, 0.05);
+  // Audio shorter: the video runs to the reference's end, the audio padded with silence.
+  std::vector<float> tone(size_t(1.5 * 16000));
+  for (size_t i = 0; i < tone.size(); ++i) tone[i] = 0.3f * float(std::sin(2.0 * 3.14159265 * 180.0 * double(i) / 16000.0));
+  jobs::writeWav((dir / "short.wav").string(), tone, 16000);
+  r = render({"--reference", video.string(), "--audio", (dir / "short.wav").string(), "--out", (dir / "short.mp4").string()});
+  ASSERT_EQ(r.exitCode, 0) << r.err;
+  EXPECT_NE(r.err.find("padded with silence"), std::string::npos) << r.err;
+  p = probe(dir / "short.mp4");
+  EXPECT_EQ(p.videoFrames, 90);
+  EXPECT_NEAR(p.audioSeconds, 3.0, 0.05);
+  // A reference without audio (a still): a clear error, unless the line's audio is given.
+  {
+    std::vector<uint8_t> grey(64 * 48 * 3, 128);
+    auto out = OIIO::ImageOutput::create((dir / "still.png").string());
+    ASSERT_TRUE(out);
+    out->open((dir / "still.png").string(), OIIO::ImageSpec(64, 48, 3, OIIO::TypeDesc::UINT8));
+    out->write_image(OIIO::TypeDesc::UINT8, grey.data());
+    out->close();
+  }
+  r = render({"--reference", (dir / "still.png").string(), "--out", (dir / "still.mp4").string()});
+  EXPECT_EQ(r.exitCode, 65);
+  EXPECT_NE(r.err.find("still.png: the reference has no usable audio track"), std::string::npos) << r.err;
+  EXPECT_FALSE(std::filesystem::exists(dir / "still.mp4"));
+  r = render({"--reference", (dir / "still.png").string(), "--audio", longer.string(), "--out", (dir / "still.mp4").string()});
+  EXPECT_EQ(r.exitCode, 0) << r.err;
+  // Unreadable and missing references: one line, nothing written.
+  std::ofstream(dir / "garbage.mp4") << "this is not a video";
+  r = render({"--reference", (dir / "garbage.mp4").string(), "--out", (dir / "g.mp4").string()});
+  EXPECT_EQ(r.exitCode, 65);
+  EXPECT_NE(r.err.find("garbage.mp4"), std::string::npos) << r.err;
+  EXPECT_FALSE(std::filesystem::exists(dir / "g.mp4"));
+  EXPECT_EQ(render({"--reference", (dir / "none.mp4").string(), "--out", (dir / "n.mp4").string()}).exitCode, 66);
+  EXPECT_EQ(render({"--review-sheet", (dir / "s.png").string(), "--audio", longer.string(), "--out", (dir / "s.mp4").string()}).exitCode, 64);
+  // ProRes 422 for editorial: 10-bit 4:2:2 with PCM audio in a MOV.
+  r = render({"--reference", video.string(), "--out", (dir / "review.mov").string()});
+  ASSERT_EQ(r.exitCode, 0) << r.err;
+  p = probe(dir / "review.mov");
+  EXPECT_EQ(p.videoCodec, "prores");
+  EXPECT_EQ(p.audioCodec, "pcm_s16le");
+  EXPECT_EQ(p.videoFrames, 90);
 }

@@ -217,3 +217,37 @@ TEST(Job, PlanAndTaskIndexRunExactlyOneLine) {
   EXPECT_NE(machine.out.find("openjd_status: first done"), std::string::npos) << machine.out;
   EXPECT_EQ(test::runProsody({"status", (dir / "job.json").string()}).exitCode, 0);
 }
+
+TEST(Job, LinesReviewAgainstTheirReferenceAndABadOneFailsAlone) {
+  const auto video = test::sharedData("video/grid/grid_id2_vcd_swwp2s.mpg");
+  PROSODY_REQUIRE_DATA(video);
+  const auto dir = test::scratchDir("job_review");
+  std::ofstream(dir / "broken.mp4") << "not a video";
+  json doc = {{"version", 1},
+              {"outDir", "out"},
+              {"defaults", {{"width", 96}, {"height", 72}, {"camera", "closeup"}, {"outputs", {"mp4", "sheet", "events"}}}},
+              {"lines",
+               {{{"id", "grid"}, {"reference", video.string()}, {"transcript", "set white with p two soon"}},
+                {{"id", "broken"}, {"reference", "broken.mp4"}, {"audio", audioFile("cmu_arctic_aew_a0002_male_en.wav")}}}}};
+  writeJob(dir / "job.json", doc);
+  const auto r = test::runProsody({"bake", (dir / "job.json").string(), "-q"});
+  EXPECT_EQ(r.exitCode, 65) << r.err;
+  const auto out = dir / "out";
+  EXPECT_TRUE(std::filesystem::exists(out / "grid.mp4"));
+  EXPECT_TRUE(std::filesystem::exists(out / "grid.review.png"));
+  EXPECT_TRUE(std::filesystem::exists(out / "grid.manifest.json"));
+  EXPECT_TRUE(std::filesystem::exists(out / "broken.error.json"));
+  EXPECT_FALSE(std::filesystem::exists(out / "broken.mp4"));
+  const json report = json::parse(test::readFile(out / "report.json"));
+  ASSERT_EQ(report["lines"].size(), 2u);
+  EXPECT_EQ(report["lines"][0]["status"], "done");
+  EXPECT_TRUE(report["lines"][0]["review"].contains("motionCorrelation"));
+  EXPECT_EQ(report["lines"][1]["status"], "failed");
+  EXPECT_NE(report["lines"][1]["error"].get<std::string>().find("broken.mp4"), std::string::npos);
+  // A sheet without a reference is a job error naming the line.
+  doc["lines"] = {{{"id", "nosheet"}, {"audio", audioFile("cmu_arctic_aew_a0002_male_en.wav")}}};
+  writeJob(dir / "bad.json", doc);
+  const auto bad = test::runProsody({"bake", (dir / "bad.json").string(), "-q"});
+  EXPECT_EQ(bad.exitCode, 65);
+  EXPECT_NE(bad.err.find("sheet needs a reference"), std::string::npos) << bad.err;
+}
