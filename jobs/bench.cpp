@@ -12,6 +12,7 @@
 #include "animation/audio/loudness.h"
 #include "animation/lipsync.h"
 #include "jobs/commands.h"
+#include "jobs/review.h"
 #include "jobs/error.h"
 #include "jobs/output.h"
 #include "jobs/render_line.h"
@@ -151,6 +152,31 @@ int runBench(const BenchOptions& o) {
     sink->finish();
   }
 
+  // 3b. With a reference: the review composition (actor decode and scale, copy, burn-ins, strip),
+  // then H.264 and ProRes encodes of the composed frames.
+  double composeSeconds = 0.0, reviewEncodeSeconds = 0.0, proresSeconds = 0.0;
+  uint32_t reviewWidth = 0, reviewHeight = 0;
+  if (!o.reference.empty()) {
+    Review review(ReviewRequest{o.reference, false, {}, "bench"}, o.width, o.height, o.fps);
+    review.begin(plan, character, frames, audio.seconds());
+    reviewWidth = review.width();
+    reviewHeight = review.height();
+    std::vector<std::vector<std::byte>> composed;
+    const Clock::time_point c0 = Clock::now();
+    for (uint32_t f = 0; f < frames; ++f) {
+      const std::span<const std::byte> out = review.compose(f, kept[f % kept.size()]);
+      if (composed.size() < 30) composed.emplace_back(out.begin(), out.end());
+    }
+    composeSeconds = std::chrono::duration<double>(Clock::now() - c0).count();
+    for (bool prores : {false, true}) {
+      const Clock::time_point v0 = Clock::now();
+      auto sink = openMp4(dir / (prores ? "review.mov" : "review.mp4"), VideoSettings{reviewWidth, reviewHeight, o.fps, o.preset, 18, prores}, audio);
+      for (uint32_t f = 0; f < frames; ++f) sink->write(f, composed[f % composed.size()]);
+      sink->finish();
+      (prores ? proresSeconds : reviewEncodeSeconds) = std::chrono::duration<double>(Clock::now() - v0).count();
+    }
+  }
+
   // 4. End to end, as `prosody render` runs it.
   RenderRequest req;
   req.audio = audioPath;
@@ -171,6 +197,11 @@ int runBench(const BenchOptions& o) {
               1000.0 * encodeSeconds / frames);
   std::printf("  EXR write only (half RGBA, zip, OpenImageIO):   %7.1f fps  (%.2f ms/frame)\n", exrFrames / exrSeconds,
               1000.0 * exrSeconds / exrFrames);
+  if (!o.reference.empty()) {
+    std::printf("  review compose (actor decode + scale, burn-ins): %6.1f fps  (%.2f ms/frame, %ux%u)\n", frames / composeSeconds,
+                1000.0 * composeSeconds / frames, reviewWidth, reviewHeight);
+    std::printf("  review encode, H.264 / ProRes 422:              %7.1f / %.1f fps\n", frames / reviewEncodeSeconds, frames / proresSeconds);
+  }
   std::printf("  end to end (decode ... MP4):                    %7.2f s wall, %.2fx real time (%.2f s of audio)\n",
               e2e.wallSeconds, audio.seconds() / e2e.wallSeconds, audio.seconds());
   std::printf("  peak memory (RSS):                              %7.0f MiB\n", peakRssMiB());

@@ -29,6 +29,7 @@ struct BenchOptions {
   std::string preset = "veryfast";
   uint32_t samples = 4;
   bool featuresOnly = false;  // time the audio analysis alone
+  std::string reference;      // also time the review composition against this video
 };
 int runBench(const BenchOptions& options);
 

@@ -102,6 +102,9 @@ class Mp4Sink final : public FrameSink {
     if (video_.prores) {
       av_opt_set(c->priv_data, "profile", "standard", 0);  // ProRes 422, what editorial expects
       av_opt_set(c->priv_data, "vendor", "apl0", 0);       // the vendor tag players and NLEs know
+      // Slices are coded independently, so slice threads give the same bytes on any core count.
+      c->thread_type = FF_THREAD_SLICE;
+      c->thread_count = 0;
     } else {
       av_opt_set(c->priv_data, "preset", video_.preset.c_str(), 0);
       av_opt_set_int(c->priv_data, "crf", video_.crf, 0);
