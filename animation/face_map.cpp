@@ -163,31 +163,18 @@ void resolveBlinks(FaceMap& m, const Names& names, std::span<const Expression> e
 
 }  // namespace
 
-bool FaceMap::hasMouth() const {
-  return jaw || std::any_of(visemes.begin(), visemes.end(), [](const std::vector<MorphBind>& b) { return !b.empty(); });
+bool FaceMap::hasMouthMorphs() const {
+  return std::any_of(visemes.begin(), visemes.end(), [](const std::vector<MorphBind>& b) { return !b.empty(); });
 }
+
+bool FaceMap::hasMouth() const { return jaw || hasMouthMorphs(); }
 
 FaceMap resolveFaceMap(std::span<const std::string> channels, std::span<const Expression> expressions, const VisemeMapSpec& spec,
                        bool hasJawBone) {
   FaceMap m;
   const Names names(channels);
 
-  if (!spec.empty()) {
-    for (const auto& [key, binds] : spec) {
-      Viseme v;
-      std::vector<MorphBind>* slot = nullptr;
-      if (key == "blinkLeft") slot = &m.blinkLeft;
-      else if (key == "blinkRight") slot = &m.blinkRight;
-      else if (visemeFromName(key, v)) slot = &m.visemes[size_t(v)];
-      else throw std::invalid_argument("viseme map: unknown viseme \"" + key + "\" (expected sil PP FF TH DD kk CH SS nn RR aa E I O U, blinkLeft, blinkRight)");
-      for (const auto& [morph, weight] : binds) {
-        const std::vector<int32_t> found = names.find(morph);
-        if (found.empty()) throw std::invalid_argument("viseme map: " + key + ": the character has no morph target \"" + morph + "\"");
-        bindAll(*slot, found, weight);
-      }
-    }
-    m.scheme = "map";
-  } else if (fromVrm(m, expressions)) {
+  if (fromVrm(m, expressions)) {
     m.scheme = "vrm";
   } else if (names.has("viseme_aa") || names.has("vrc.v_aa")) {
     for (size_t v = 1; v < kVisemeCount; ++v) {
@@ -213,6 +200,28 @@ FaceMap resolveFaceMap(std::span<const std::string> channels, std::span<const Ex
       m.jaw = true;
       m.scheme = "jaw";
     }
+  }
+  if (!spec.empty()) {
+    std::array<bool, kVisemeCount> replaced{};
+    bool blinkLeftReplaced = false, blinkRightReplaced = false;
+    for (const auto& [key, binds] : spec) {
+      Viseme v;
+      std::vector<MorphBind>* slot = nullptr;
+      bool* fresh = nullptr;
+      if (key == "blinkLeft") slot = &m.blinkLeft, fresh = &blinkLeftReplaced;
+      else if (key == "blinkRight") slot = &m.blinkRight, fresh = &blinkRightReplaced;
+      else if (visemeFromName(key, v)) slot = &m.visemes[size_t(v)], fresh = &replaced[size_t(v)];
+      else throw std::invalid_argument("viseme map: unknown viseme \"" + key + "\" (expected sil PP FF TH DD kk CH SS nn RR aa E I O U, blinkLeft, blinkRight)");
+      if (!*fresh) slot->clear();  // the map's entry replaces what detection found
+      *fresh = true;
+      for (const auto& [morph, weight] : binds) {
+        const std::vector<int32_t> found = names.find(morph);
+        if (found.empty()) throw std::invalid_argument("viseme map: " + key + ": the character has no morph target \"" + morph + "\"");
+        bindAll(*slot, found, weight);
+      }
+    }
+    m.scheme = "map";
+    m.jaw = m.jaw && !m.hasMouthMorphs();
   }
   resolveBlinks(m, names, expressions);
   return m;

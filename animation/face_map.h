@@ -1,12 +1,13 @@
 // Which of a character's morph targets show each viseme and the blinks, found once from the names and
 // expressions the file carries. Detection order (first that gives a mouth wins):
-//   1. a map from the job or --viseme-map (viseme -> morph names and weights);
-//   2. VRM expressions: 1.0 presets aa ih ou ee oh, 0.x blend-shape groups a i u e o (binds, not names);
-//   3. Oculus / ReadyPlayerMe "viseme_aa" or VRChat "vrc.v_aa" names;
-//   4. Microsoft Rocketbox / VALID names ("AE_AA_h", "MPB_Up_h", ...; teeth "t_*" shapes follow);
-//   5. ARKit blendshapes (jawOpen, mouthClose, mouthFunnel, mouthPucker, mouthStretch*, ...);
-//   6. a lone "mouthOpen"-like target;
-//   7. no mouth morphs but a jaw bone: the jaw rotates with the aperture.
+//   1. VRM expressions: 1.0 presets aa ih ou ee oh, 0.x blend-shape groups a i u e o (binds, not names);
+//   2. Oculus / ReadyPlayerMe "viseme_aa" or VRChat "vrc.v_aa" names;
+//   3. Microsoft Rocketbox / VALID names ("AE_AA_h", "MPB_Up_h", ...; teeth "t_*" shapes follow);
+//   4. ARKit blendshapes (jawOpen, mouthClose, mouthFunnel, mouthPucker, mouthStretch*, ...);
+//   5. a lone "mouthOpen"-like target;
+//   6. no mouth morphs but a jaw bone: the jaw rotates with the aperture.
+// A map from the job or --viseme-map (viseme -> morph names and weights) then replaces the entries
+// it names; the visemes it leaves out keep what detection found.
 // The tables (README.md, "Lip sync") are our own starting weights after the research's section 3.1.
 #pragma once
 
@@ -36,11 +37,12 @@ struct Expression {
 using VisemeMapSpec = std::vector<std::pair<std::string, std::vector<std::pair<std::string, float>>>>;
 
 struct FaceMap {
-  std::string scheme = "none";  // "map", "vrm", "oculus", "rocketbox", "arkit", "open", "jaw", "none"
+  std::string scheme = "none";  // "vrm", "oculus", "rocketbox", "arkit", "open", "jaw", "none"; "map" with a map
   std::array<std::vector<MorphBind>, kVisemeCount> visemes;
   std::vector<MorphBind> blinkLeft, blinkRight;
   bool jaw = false;  // no mouth morphs: lip sync turns the jaw bone
-  bool hasMouth() const;
+  bool hasMouthMorphs() const;  // some viseme binds a morph target
+  bool hasMouth() const;        // morphs or the jaw
 };
 
 // `channels`: the character's morph channel names ("mesh.target" tails are matched too).
@@ -48,8 +50,8 @@ struct FaceMap {
 FaceMap resolveFaceMap(std::span<const std::string> channels, std::span<const Expression> expressions = {},
                        const VisemeMapSpec& map = {}, bool hasJawBone = false);
 
-// Morph weights for one frame: weights[channel] = max over visemes of viseme weight x bind weight,
-// summed per channel and clamped to 1. `weights` is not cleared; untouched channels keep their value.
+// Morph weights for one frame: each bound channel gets the sum over visemes of viseme weight x bind
+// weight, clamped to 0..1. Channels no viseme binds keep their value (blinks, expressions).
 void applyVisemes(const FaceMap& map, const VisemeWeights& visemes, std::span<float> weights);
 
 }  // namespace prosody::anim

@@ -41,7 +41,7 @@ struct PhoneTiming {
 bool visemesForPhone(std::string_view arpabet, Viseme& first, Viseme& second);
 
 struct LipSyncSettings {
-  double minShapeSeconds = 0.08;      // no shape held for less than ~60 ms (issue 5); Rhubarb: 70 ms
+  double minShapeSeconds = 0.08;      // shapes held under ~60 ms read as flicker; Rhubarb uses 70 ms
   double minClosureSeconds = 0.03;    // a closure (PP) may be as short as a real one
   double holdGapSeconds = 0.12;       // quieter gaps shorter than this hold the shape (Rhubarb: 120 ms)
   double attackSeconds = 0.04;        // a shape forms in ~40 ms (research 3.6: 40-80 ms)...

@@ -340,3 +340,13 @@ TEST(Import, VrmExpressionsBindMorphTargets) {
   const anim::FaceMap m = anim::resolveFaceMap(c.morphChannels, c.expressions);
   EXPECT_EQ(m.scheme, "vrm");  // the extension wins over the names
 }
+
+TEST(FaceMap, AMapReplacesOnlyTheVisemesItNames) {
+  const jobs::Character c = jobs::importCharacterFromMemory(jobs::mannequinGlb(), "mannequin");
+  const anim::FaceMap m = anim::resolveFaceMap(c.morphChannels, {}, {{"aa", {{"jawOpen", 0.5f}}}});
+  EXPECT_EQ(m.scheme, "map");
+  ASSERT_EQ(m.visemes[size_t(Viseme::aa)].size(), 1u);
+  EXPECT_EQ(c.morphChannels[size_t(m.visemes[size_t(Viseme::aa)][0].channel)], "jawOpen");
+  ASSERT_EQ(m.visemes[size_t(Viseme::O)].size(), 1u);
+  EXPECT_EQ(c.morphChannels[size_t(m.visemes[size_t(Viseme::O)][0].channel)], "viseme_O");  // still detected
+}
