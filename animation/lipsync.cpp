@@ -142,14 +142,14 @@ VisemeTrack blend(std::vector<Label> labels, double fps, uint32_t frameCount, co
     VisemeWeights target{};
     const Label& l = labels[k];
     if (l.viseme != Viseme::Sil) {
-      // The dominant shape carries 70%, the frame's soft vowel estimate the rest: shapes lean toward
-      // their neighbours in formant space instead of switching wholesale.
+      // A vowel carries 70%, its frame's soft vowel estimate the rest, so shapes lean toward their
+      // neighbours in formant space; an anticipating consonant carries 60%, the coming vowel 40%.
       const bool vowel = isVowel(l.viseme);
       float softSum = 0.0f;
       for (float w : l.soft) softSum += w;
-      const float main = vowel && softSum > 0.0f ? 0.7f : 1.0f;
+      const float main = softSum > 0.0f ? (vowel ? 0.7f : 0.6f) : 1.0f;
       target[size_t(l.viseme)] += main * l.strength;
-      if (vowel && softSum > 0.0f)
+      if (softSum > 0.0f)
         for (size_t v = 0; v < kVisemeCount; ++v) target[v] += (1.0f - main) * l.strength * l.soft[v] / softSum;
     }
     for (size_t v = 1; v < kVisemeCount; ++v) {
@@ -403,6 +403,20 @@ VisemeTrack lipSyncFromPhones(std::span<const PhoneTiming> phones, const SpeechA
       labels[k].viseme = v;
       labels[k].strength = isClosure(v) ? 1.0f : isVowel(v) ? std::max(open, 0.4f) : std::max(open, 0.5f) * 0.8f;
       voiced[k] = 1;
+    }
+  }
+  // Vowel anticipation (Rhubarb's rule): consonants that leave the lips free (t d k g n l s z h r)
+  // already take on the next vowel's shape, up to 200 ms ahead of it.
+  const size_t reach = size_t(std::lround(0.2 / kHop));
+  for (size_t k = labels.size(); k-- > 0;) {
+    const Viseme v = labels[k].viseme;
+    if (!isVowel(v)) continue;
+    for (size_t j = k; j-- > 0 && k - j <= reach;) {
+      const Viseme c = labels[j].viseme;
+      if (isVowel(c)) break;
+      if (c == Viseme::Sil || c == Viseme::PP || c == Viseme::FF || c == Viseme::TH || c == Viseme::CH || c == Viseme::U) break;
+      labels[j].soft = {};
+      labels[j].soft[size_t(v)] = 1.0f;
     }
   }
   holdShortGaps(labels, voiced, settings);

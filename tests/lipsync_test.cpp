@@ -350,3 +350,16 @@ TEST(FaceMap, AMapReplacesOnlyTheVisemesItNames) {
   ASSERT_EQ(m.visemes[size_t(Viseme::O)].size(), 1u);
   EXPECT_EQ(c.morphChannels[size_t(m.visemes[size_t(Viseme::O)][0].channel)], "viseme_O");  // still detected
 }
+
+TEST(LipSync, ConsonantsAnticipateTheNextVowel) {
+  // "saw": S AO. The S frames already lean toward the O shape; a "p" before the vowel would not.
+  const std::vector<anim::PhoneTiming> phones = {{"SIL", 0.0, 0.3, -1}, {"S", 0.3, 0.5, 0}, {"AO", 0.5, 0.9, 0}, {"SIL", 0.9, 1.5, -1}};
+  const audio::SpeechAnalysis speech = audio::analyzeSpeech(vowel(1.5, 700, 1200), kRate);
+  const anim::VisemeTrack t = anim::lipSyncFromPhones(phones, speech, kFps, 45);
+  const size_t mid = size_t(0.42 * kFps);  // inside the S, before the vowel
+  EXPECT_EQ(dominant(t.frames[mid]), size_t(Viseme::SS));
+  EXPECT_GT(t.frames[mid][size_t(Viseme::O)], 0.15f) << "the lips round before the vowel";
+  const std::vector<anim::PhoneTiming> pa = {{"SIL", 0.0, 0.3, -1}, {"P", 0.3, 0.5, 0}, {"AO", 0.5, 0.9, 0}, {"SIL", 0.9, 1.5, -1}};
+  const anim::VisemeTrack q = anim::lipSyncFromPhones(pa, speech, kFps, 45);
+  EXPECT_LT(q.frames[mid][size_t(Viseme::O)], 0.05f) << "a closure keeps the lips shut";
+}
