@@ -169,6 +169,10 @@ bool FaceMap::hasMouthMorphs() const {
 
 bool FaceMap::hasMouth() const { return jaw || hasMouthMorphs(); }
 
+bool FaceMap::hasLook() const {
+  return std::any_of(look.begin(), look.end(), [](const std::vector<MorphBind>& b) { return !b.empty(); });
+}
+
 FaceMap resolveFaceMap(std::span<const std::string> channels, std::span<const Expression> expressions, const VisemeMapSpec& spec,
                        bool hasJawBone) {
   FaceMap m;
@@ -224,6 +228,9 @@ FaceMap resolveFaceMap(std::span<const std::string> channels, std::span<const Ex
     m.jaw = m.jaw && !m.hasMouthMorphs();
   }
   resolveBlinks(m, names, expressions);
+  const std::array<std::string_view, 4> looks = {"lookUp", "lookDown", "lookLeft", "lookRight"};
+  for (size_t k = 0; k < looks.size(); ++k)
+    if (const Expression* e = findExpression(expressions, looks[k])) m.look[k] = e->binds;
   return m;
 }
 

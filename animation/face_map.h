@@ -40,9 +40,15 @@ struct FaceMap {
   std::string scheme = "none";  // "vrm", "oculus", "rocketbox", "arkit", "open", "jaw", "none"; "map" with a map
   std::array<std::vector<MorphBind>, kVisemeCount> visemes;
   std::vector<MorphBind> blinkLeft, blinkRight;
+  // Eyes moved by expressions instead of bones (VRM lookAt type "expression"): lookUp, lookDown,
+  // lookLeft, lookRight (0.x: lookup ...), full at lookRangeDegrees (up, down, left, right) off the
+  // head's forward, as the file's lookAt range maps say (VRM's default: 90).
+  std::array<std::vector<MorphBind>, 4> look;
+  std::array<float, 4> lookRangeDegrees{90.0f, 90.0f, 90.0f, 90.0f};
   bool jaw = false;  // no mouth morphs: lip sync turns the jaw bone
   bool hasMouthMorphs() const;  // some viseme binds a morph target
   bool hasMouth() const;        // morphs or the jaw
+  bool hasLook() const;
 };
 
 // `channels`: the character's morph channel names ("mesh.target" tails are matched too).

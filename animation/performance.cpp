@@ -343,6 +343,27 @@ void Performance::evaluate(uint32_t frame, std::span<Transform> local, std::span
       local[size_t(j)].rotation = glm::normalize(glm::inverse(parentNow) * turn * parentNow * local[size_t(j)].rotation);
     }
   }
+  if (!rig_.has(Bone::LeftEye) && !rig_.has(Bone::RightEye) && face_.hasLook() && rig_.has(Bone::Head)) {
+    // No eye bones, but look expressions (VRM lookAt "expression"): the angle between where the head
+    // points and the target, plus the saccade, onto lookUp/Down/Left/Right.
+    model.resize(skeleton_->size());
+    localToModel(*skeleton_, local, model);
+    const int32_t h = rig_[Bone::Head];
+    const glm::quat sinceRest = rotationOf(model[size_t(h)]) * glm::inverse(glm::normalize(parentRest_[size_t(h)] * skeleton_->rest[size_t(h)].rotation));
+    const glm::vec3 ahead = glm::inverse(context_.facing) * (sinceRest * (context_.facing * glm::vec3(0, 0, 1)));
+    const glm::vec3 want = glm::inverse(context_.facing) * (context_.gazeTarget - glm::vec3(model[size_t(h)][3]));
+    glm::vec2 saccade(0.0f);
+    for (const auto& [start, offset] : saccades_)
+      if (start <= t) saccade = offset;
+    const float yaw = glm::degrees(std::atan2(want.x, want.z) - std::atan2(ahead.x, ahead.z)) + saccade.x;
+    const float pitch = glm::degrees(std::atan2(want.y, glm::length(glm::vec2(want.x, want.z))) -
+                                     std::atan2(ahead.y, glm::length(glm::vec2(ahead.x, ahead.z)))) + saccade.y;
+    const std::array<float, 4> amount = {std::max(pitch, 0.0f), std::max(-pitch, 0.0f), std::max(yaw, 0.0f), std::max(-yaw, 0.0f)};
+    for (size_t k = 0; k < 4; ++k)
+      for (const MorphBind& b : face_.look[k])
+        if (size_t(b.channel) < weights.size())
+          weights[size_t(b.channel)] = std::clamp(amount[k] / std::max(face_.lookRangeDegrees[k], 1.0f), 0.0f, 1.0f) * b.weight;
+  }
   const float blink = blinkClosure(frame);
   for (const std::vector<MorphBind>* binds : {&face_.blinkLeft, &face_.blinkRight})
     for (const MorphBind& b : *binds)

@@ -3,6 +3,7 @@
 // both arrive here through importCharacter().
 #pragma once
 
+#include <array>
 #include <cstdint>
 #include <filesystem>
 #include <span>
@@ -66,6 +67,8 @@ struct Character {
   // name, bound to morph channels: lip sync and blinks use them before any name match.
   std::vector<anim::Expression> expressions;
   std::vector<MaterialInfo> materials;
+  // VRM lookAt range maps: degrees at which the look expressions are full (up, down, left, right).
+  std::array<float, 4> lookRangeDegrees{90.0f, 90.0f, 90.0f, 90.0f};
   std::vector<std::string> extensionsUsed, extensionsRequired;  // as the file lists them
 };
 

@@ -587,6 +587,25 @@ class Importer {
         if (!e.name.empty()) c.expressions.push_back(std::move(e));
       }
     }
+    // lookAt range maps: 1.0 VRMC_vrm.lookAt.rangeMap{HorizontalOuter, VerticalUp, VerticalDown}
+    // .inputMaxValue; 0.x VRM.firstPerson.lookAt{HorizontalOuter, VerticalUp, VerticalDown}.xRange.
+    auto range = [&](const tinygltf::Value& map, const char* key, size_t slot) {
+      if (map.IsObject() && map.Get(key).IsNumber() && map.Get(key).GetNumberAsDouble() > 0.0) c.lookRangeDegrees[slot] = float(map.Get(key).GetNumberAsDouble());
+    };
+    if (auto it = m_.extensions.find("VRMC_vrm"); it != m_.extensions.end() && it->second.Has("lookAt")) {
+      const tinygltf::Value& look = it->second.Get("lookAt");
+      range(look.Get("rangeMapVerticalUp"), "inputMaxValue", 0);
+      range(look.Get("rangeMapVerticalDown"), "inputMaxValue", 1);
+      range(look.Get("rangeMapHorizontalOuter"), "inputMaxValue", 2);
+      range(look.Get("rangeMapHorizontalOuter"), "inputMaxValue", 3);
+    }
+    if (auto it = m_.extensions.find("VRM"); it != m_.extensions.end() && it->second.Has("firstPerson")) {
+      const tinygltf::Value& fp = it->second.Get("firstPerson");
+      range(fp.Get("lookAtVerticalUp"), "xRange", 0);
+      range(fp.Get("lookAtVerticalDown"), "xRange", 1);
+      range(fp.Get("lookAtHorizontalOuter"), "xRange", 2);
+      range(fp.Get("lookAtHorizontalOuter"), "xRange", 3);
+    }
     if (auto it = m_.extensions.find("VRMC_vrm"); it != m_.extensions.end() && it->second.Has("expressions")) {
       for (const char* kind : {"preset", "custom"}) {
         const tinygltf::Value& set = it->second.Get("expressions").Get(kind);

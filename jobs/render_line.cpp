@@ -122,6 +122,7 @@ LinePlan planLine(const Character& character, const DecodedAudio& audio, const P
   anim::FaceMap face;
   try {
     face = anim::resolveFaceMap(character.morphChannels, character.expressions, o.visemeMap, rig.has(anim::Bone::Jaw));
+    face.lookRangeDegrees = character.lookRangeDegrees;
   } catch (const std::invalid_argument& e) {
     throw Error(Exit::DataErr, character.source + ": " + e.what());
   }

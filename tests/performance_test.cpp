@@ -317,3 +317,34 @@ TEST(Performance, ACharacterFacingMinusZNodsTowardsItsOwnFront) {
     EXPECT_GT(glm::dot(apex, forward), 0.9f) << yaw;  // and still looks ahead
   }
 }
+
+TEST(Performance, WithoutEyeBonesLookExpressionsFollowTheTarget) {
+  // VRM lookAt "expression": no eye joints, the eyes are morph targets. A target to the character's
+  // left and above turns lookLeft and lookUp on, the others stay off.
+  Rig r;
+  anim::HumanoidRig rig = r.rig;
+  rig[anim::Bone::LeftEye] = rig[anim::Bone::RightEye] = -1;
+  anim::FaceMap face = anim::resolveFaceMap(r.c.morphChannels);
+  const std::array<std::string, 4> names = {"browInnerUp", "viseme_U", "eyeBlinkLeft", "eyeBlinkRight"};  // stand-ins
+  face.blinkLeft.clear();
+  face.blinkRight.clear();
+  for (size_t k = 0; k < 4; ++k) {
+    const auto it = std::find(r.c.morphChannels.begin(), r.c.morphChannels.end(), names[k]);
+    ASSERT_NE(it, r.c.morphChannels.end());
+    face.look[k] = {{int32_t(it - r.c.morphChannels.begin()), 1.0f}};
+    face.visemes[size_t(anim::Viseme::U)].clear();
+  }
+  face.lookRangeDegrees = {20.0f, 20.0f, 20.0f, 20.0f};
+  anim::PerformanceContext ctx;
+  ctx.fps = kFps;
+  ctx.gazeTarget = {1.5f, 2.4f, 3.0f};  // left (+x) and above the head
+  const anim::Performance p(r.c.skeleton, rig, face, r.c.morphChannels.size(), silence(2.0), {}, {}, ctx);
+  std::vector<anim::Transform> local(r.c.skeleton.size());
+  std::vector<float> w(r.c.morphChannels.size());
+  p.evaluate(10, local, w);
+  auto weight = [&](size_t k) { return w[size_t(face.look[k][0].channel)]; };
+  EXPECT_GT(weight(0), 0.2f) << "lookUp";
+  EXPECT_EQ(weight(1), 0.0f) << "lookDown";
+  EXPECT_GT(weight(2), 0.2f) << "lookLeft";
+  EXPECT_EQ(weight(3), 0.0f) << "lookRight";
+}
