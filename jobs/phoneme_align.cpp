@@ -12,6 +12,8 @@
 extern "C" {
 #include <pocketsphinx.h>
 #include <sphinxbase/err.h>
+#include <sphinxbase/fsg_model.h>
+#include <sphinxbase/jsgf.h>
 }
 
 #include "jobs/av_util.h"
@@ -113,6 +115,9 @@ struct DecoderDeleter {
 struct ConfigDeleter {
   void operator()(cmd_ln_t* c) const { cmd_ln_free_r(c); }
 };
+struct JsgfDeleter {
+  void operator()(jsgf_t* g) const { jsgf_grammar_free(g); }
+};
 
 // Grammar tokens are unique per (word, pronunciation, phone): "w3a0p2" is the third phone of the
 // first pronunciation of word 3, so the decoder's path reads back as words and phones.
@@ -200,8 +205,14 @@ Alignment alignTranscript(std::span<const float> mono, double sampleRate, const 
   for (size_t i = 0; i < order.size(); ++i)
     if (ps_add_word(ps.get(), order[i].c_str(), tokens[order[i]].phone.c_str(), i + 1 == order.size()) < 0)
       throw Error(Exit::DataErr, "transcript: "" + words[tokens[order[i]].word] + "": phone " + tokens[order[i]].phone + " is not in the acoustic model");
-  if (ps_set_jsgf_string(ps.get(), "align", grammar.c_str()) < 0 || ps_set_search(ps.get(), "align") < 0)
-    throw Error(Exit::Software, "transcript: PocketSphinx rejected the alignment grammar");
+  // The grammar built here rather than through ps_set_jsgf_string, which in 5prealpha never frees
+  // the parsed JSGF (about 20 KB a line, found by LeakSanitizer).
+  std::unique_ptr<jsgf_t, JsgfDeleter> jsgf(jsgf_parse_string(grammar.c_str(), nullptr));
+  jsgf_rule_t* rule = jsgf ? jsgf_get_public_rule(jsgf.get()) : nullptr;
+  fsg_model_t* fsg = rule ? jsgf_build_fsg(jsgf.get(), rule, ps_get_logmath(ps.get()), float(cmd_ln_float32_r(config.get(), "-lw"))) : nullptr;
+  const bool set = fsg && ps_set_fsg(ps.get(), "align", fsg) >= 0;
+  if (fsg) fsg_model_free(fsg);  // the search holds its own reference
+  if (!set || ps_set_search(ps.get(), "align") < 0) throw Error(Exit::Software, "transcript: PocketSphinx rejected the alignment grammar");
 
   const std::vector<int16_t> pcm = to16k(mono, sampleRate);
   ps_start_utt(ps.get());
