@@ -592,19 +592,18 @@ class Importer {
     auto range = [&](const tinygltf::Value& map, const char* key, size_t slot) {
       if (map.IsObject() && map.Get(key).IsNumber() && map.Get(key).GetNumberAsDouble() > 0.0) c.lookRangeDegrees[slot] = float(map.Get(key).GetNumberAsDouble());
     };
-    if (auto it = m_.extensions.find("VRMC_vrm"); it != m_.extensions.end() && it->second.Has("lookAt")) {
-      const tinygltf::Value& look = it->second.Get("lookAt");
-      range(look.Get("rangeMapVerticalUp"), "inputMaxValue", 0);
-      range(look.Get("rangeMapVerticalDown"), "inputMaxValue", 1);
-      range(look.Get("rangeMapHorizontalOuter"), "inputMaxValue", 2);
-      range(look.Get("rangeMapHorizontalOuter"), "inputMaxValue", 3);
-    }
-    if (auto it = m_.extensions.find("VRM"); it != m_.extensions.end() && it->second.Has("firstPerson")) {
-      const tinygltf::Value& fp = it->second.Get("firstPerson");
-      range(fp.Get("lookAtVerticalUp"), "xRange", 0);
-      range(fp.Get("lookAtVerticalDown"), "xRange", 1);
-      range(fp.Get("lookAtHorizontalOuter"), "xRange", 2);
-      range(fp.Get("lookAtHorizontalOuter"), "xRange", 3);
+    struct RangeSource {
+      const char *extension, *parent, *up, *down, *side, *field;
+    };
+    for (const RangeSource& src : {RangeSource{"VRMC_vrm", "lookAt", "rangeMapVerticalUp", "rangeMapVerticalDown", "rangeMapHorizontalOuter", "inputMaxValue"},
+                                   RangeSource{"VRM", "firstPerson", "lookAtVerticalUp", "lookAtVerticalDown", "lookAtHorizontalOuter", "xRange"}}) {
+      const auto it = m_.extensions.find(src.extension);
+      if (it == m_.extensions.end() || !it->second.Has(src.parent)) continue;
+      const tinygltf::Value& look = it->second.Get(src.parent);
+      range(look.Get(src.up), src.field, 0);
+      range(look.Get(src.down), src.field, 1);
+      range(look.Get(src.side), src.field, 2);  // outer range for both sides: the eyes turn alike
+      range(look.Get(src.side), src.field, 3);
     }
     if (auto it = m_.extensions.find("VRMC_vrm"); it != m_.extensions.end() && it->second.Has("expressions")) {
       for (const char* kind : {"preset", "custom"}) {

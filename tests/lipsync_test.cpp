@@ -327,6 +327,8 @@ TEST(Import, VrmExpressionsBindMorphTargets) {
         {{"name", "A"}, {"presetName", "a"}, {"binds", {{{"mesh", mesh}, {"index", aa}, {"weight", 100}}}}},
         {{"name", "Blink"}, {"presetName", "blink"}, {"binds", {{{"mesh", mesh}, {"index", blink}, {"weight", 50}}}}},
         {{"name", "Broken"}, {"presetName", "o"}, {"binds", {{{"mesh", 99}, {"index", 0}, {"weight", 100}}}}}};
+    doc["extensions"]["VRM"]["firstPerson"]["lookAtHorizontalOuter"] = {{"xRange", 30}, {"yRange", 1}};
+    doc["extensions"]["VRM"]["firstPerson"]["lookAtVerticalUp"] = {{"xRange", 12}, {"yRange", 1}};
   });
   ASSERT_GE(aa, 0);
   const jobs::Character c = jobs::importCharacterFromMemory(out, "vrm0.vrm");
@@ -339,6 +341,8 @@ TEST(Import, VrmExpressionsBindMorphTargets) {
             c.warnings.end());
   const anim::FaceMap m = anim::resolveFaceMap(c.morphChannels, c.expressions);
   EXPECT_EQ(m.scheme, "vrm");  // the extension wins over the names
+  // Look-at range maps: up 12 degrees, down the default 90, left and right 30.
+  EXPECT_EQ(c.lookRangeDegrees, (std::array<float, 4>{12.0f, 90.0f, 30.0f, 30.0f}));
 }
 
 TEST(FaceMap, AMapReplacesOnlyTheVisemesItNames) {
