@@ -16,6 +16,7 @@
 #include <nlohmann/json.hpp>
 
 #include "jobs/error.h"
+#include "jobs/fnv.h"
 #include "jobs/job_file.h"
 #include "jobs/mannequin.h"
 #include "jobs/output.h"
@@ -28,19 +29,6 @@ using Clock = std::chrono::steady_clock;
 constexpr const char* kVersion = "0.1.0";
 
 // FNV-1a, 64 bit: change detection for manifests, not security.
-struct Fnv {
-  uint64_t h = 0xcbf29ce484222325ull;
-  void add(const void* data, size_t n) {
-    const auto* p = static_cast<const uint8_t*>(data);
-    for (size_t i = 0; i < n; ++i) h = (h ^ p[i]) * 0x100000001b3ull;
-  }
-  void add(const std::string& s) { add(s.data(), s.size()); }
-  std::string hex() const {
-    char buf[17];
-    std::snprintf(buf, sizeof(buf), "%016llx", static_cast<unsigned long long>(h));
-    return buf;
-  }
-};
 
 std::string fileHash(const std::filesystem::path& p) {
   std::ifstream in(p, std::ios::binary);

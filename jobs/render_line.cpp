@@ -2,11 +2,13 @@
 
 #include <atomic>
 #include <chrono>
+#include <cstdlib>
 
 #include "animation/rig.h"
 #include "jobs/audio_decode.h"
 #include "jobs/bake.h"
 #include "jobs/error.h"
+#include "jobs/fnv.h"
 #include "jobs/mannequin.h"
 
 namespace prosody::jobs {
@@ -249,6 +251,11 @@ RenderResult renderLine(const RenderRequest& req) {
     std::vector<anim::Transform> local(character.skeleton.size());
     std::vector<float> weights(character.morphChannels.size());
     std::vector<std::byte> pixels(renderer->frameBytes());
+    // PROSODY_FRAME_HASHES=DIR records an FNV-1a hash of every rendered frame (before any review
+    // composition or encoding) in DIR/<line>.framehashes, to tell a renderer difference from an
+    // encoder one when two renders of a line disagree.
+    const char* hashDir = pass == 0 ? std::getenv("PROSODY_FRAME_HASHES") : nullptr;
+    std::string hashes;
     for (uint32_t f = 0; f < clock.frameCount; ++f) {
       if (gStop.load()) throw Error(Exit::TempFail, req.outputs.front() + ": interrupted at frame " + std::to_string(f) + "; nothing written");
       performance.evaluate(f, local, weights);
@@ -259,11 +266,20 @@ RenderResult renderLine(const RenderRequest& req) {
         throw Error(e.deviceLost() ? Exit::TempFail : Exit::Software, std::string("renderer: ") + e.what());
       }
       const Clock::time_point t1 = Clock::now();
+      if (hashDir) {
+        Fnv h;
+        h.add(pixels.data(), pixels.size());
+        hashes += std::to_string(f) + " " + h.hex() + "\n";
+      }
       const std::span<const std::byte> out = composed ? review->compose(f, pixels) : std::span<const std::byte>(pixels);
       for (auto& sink : sinks) sink->write(f, out);
       result.renderSeconds += std::chrono::duration<double>(t1 - t0).count();
       result.writeSeconds += since(t1);
       if (req.progress) req.progress(++framesDone, totalFrames);
+    }
+    if (hashDir && *hashDir) {
+      const std::string name = req.label.empty() ? (req.audio.empty() ? req.reference : req.audio).stem().string() : req.label;
+      writeFileAtomically(std::filesystem::path(hashDir) / (name + ".framehashes"), hashes.data(), hashes.size());
     }
     const Clock::time_point t2 = Clock::now();
     for (auto& sink : sinks) sink->finish();

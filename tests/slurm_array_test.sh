@@ -77,12 +77,15 @@ cat > "$work/job.json" << JOB
   {"id": "lj", "audio": "$data/audio/ljspeech_LJ001-0001_female_en.wav", "style": "calm"},
   {"id": "jfk", "audio": "$data/audio/jfk_inaugural_1961_male_en.wav", "seed": 3}]}
 JOB
-"$prosody" bake "$work/job.json" --out-dir "$work/local" -q
+# Frame hashes of what the renderer produced, so a differing video says whether its pixels or its
+# encoding differed.
+mkdir -p "$work/hashes/local" "$work/hashes/slurm"
+PROSODY_FRAME_HASHES="$work/hashes/local" "$prosody" bake "$work/job.json" --out-dir "$work/local" -q
 n=$("$prosody" plan "$work/job.json" | wc -l)
 bindir=$(dirname "$prosody")
 # The template bakes the job file given as its argument; --out-dir rides along in its environment.
 sed "s|exec prosody bake \"\$1\"|exec prosody bake \"\$1\" --out-dir $work/slurm|" "$src/jobs/templates/slurm.sbatch" > "$work/bake.sbatch"
-PATH="$bindir:$PATH" sbatch --wait --array=0-$((n - 1)) --chdir="$work" --output="$work/log/task-%a.log" "$work/bake.sbatch" "$work/job.json"
+PROSODY_FRAME_HASHES="$work/hashes/slurm" PATH="$bindir:$PATH" sbatch --wait --array=0-$((n - 1)) --chdir="$work" --output="$work/log/task-%a.log" "$work/bake.sbatch" "$work/job.json"
 # Event logs must match byte for byte. Videos should too; a rare byte difference under heavy load
 # is known and not yet explained (README, "Known issues"), so a video that differs must still have
 # the same frame count and be visually identical (PSNR of at least 40 dB), and the test says so.
@@ -95,7 +98,9 @@ for id in aew zh lj jfk; do
     [ "$(frames "$work/local/$id.mp4")" -eq "$(frames "$work/slurm/$id.mp4")" ] || { echo "FAIL: $id.mp4 frame counts differ"; exit 1; }
     psnr=$(ffmpeg -nostdin -v info -i "$work/local/$id.mp4" -i "$work/slurm/$id.mp4" -lavfi "[0:v][1:v]psnr" -f null - 2>&1 |
            sed -n 's/.*PSNR.* average:\([0-9.inf]*\).*/\1/p' | tail -1)
-    echo "NOTE: $id.mp4 differs in bytes from the local bake; PSNR $psnr dB"
+    first=$(diff "$work/hashes/local/$id.framehashes" "$work/hashes/slurm/$id.framehashes" | sed -n 's/^< \([0-9]*\) .*/\1/p' | head -1)
+    if [ -n "$first" ]; then where="the rendered frames first differ at frame $first"; else where="the rendered frames are identical, so the encoder differed"; fi
+    echo "NOTE: $id.mp4 differs in bytes from the local bake; PSNR $psnr dB; $where"
     case "$psnr" in
       inf) ;;
       *) awk -v p="$psnr" 'BEGIN { exit !(p + 0 >= 40) }' || { echo "FAIL: $id.mp4 differs visibly (PSNR $psnr dB)"; exit 1; } ;;
