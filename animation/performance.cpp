@@ -64,7 +64,6 @@ Performance::Performance(const Skeleton& skeleton, const HumanoidRig& rig, FaceM
   visemes_.frames.resize(n, VisemeWeights{1.0f});
   visemes_.aperture.resize(n, 0.0f);
   visemes_.openWeight.resize(n, 0.0f);
-  mouthOpen_ = visemes_.aperture;
   if (!face_.hasMouth()) warnings_.push_back("no mouth morph targets or jaw joint: lip sync is skipped");
 
   // Breathing amplitude: halved in speech, full in phrase breaks, blended at 0.1 per 30 fps frame.
@@ -371,7 +370,7 @@ void Performance::evaluate(uint32_t frame, std::span<Transform> local, std::span
 
   // 5. Lip sync: visemes onto the face map's morphs, or the aperture onto the jaw.
   applyVisemes(face_, visemes_.frames[i], weights);
-  if (face_.jaw && rig_.has(Bone::Jaw)) addRotation(local, rig_[Bone::Jaw], characterRotation({14.0f * mouthOpen_[i], 0.0f, 0.0f}));
+  if (face_.jaw && rig_.has(Bone::Jaw)) addRotation(local, rig_[Bone::Jaw], characterRotation({14.0f * visemes_.aperture[i], 0.0f, 0.0f}));
 }
 
 }  // namespace prosody::anim

@@ -48,7 +48,7 @@ class Performance {
               const audio::FeatureTrack& features, VisemeTrack visemes, const PerformanceParams& params,
               const PerformanceContext& context);
 
-  uint32_t frameCount() const { return static_cast<uint32_t>(mouthOpen_.size()); }
+  uint32_t frameCount() const { return static_cast<uint32_t>(visemes_.frames.size()); }
 
   // Pose of one frame. local.size() == skeleton size, weights.size() == morphChannelCount.
   // Frames past the end hold the last frame's state.
@@ -58,7 +58,7 @@ class Performance {
   const std::vector<std::string>& warnings() const { return warnings_; }  // layers skipped for missing bones
 
   // Tracks, for tests, plots and the motion report.
-  std::span<const float> mouthOpen() const { return mouthOpen_; }  // the lip-sync aperture, 0..1
+  std::span<const float> mouthOpen() const { return visemes_.aperture; }  // the lip-sync aperture, 0..1
   const VisemeTrack& visemes() const { return visemes_; }
   const FaceMap& face() const { return face_; }
   std::span<const float> breathAmplitude() const { return breathAmplitude_; }
@@ -88,7 +88,7 @@ class Performance {
   PerformanceParams params_;
   PerformanceContext context_;
   std::vector<glm::quat> parentRest_;  // model-space rotation of each joint's parent at rest
-  std::vector<float> mouthOpen_, breathAmplitude_, nodDegrees_, tiltDegrees_;
+  std::vector<float> breathAmplitude_, nodDegrees_, tiltDegrees_;
   std::vector<ActiveGesture> gestures_;
   std::vector<double> blinkStarts_;
   std::vector<std::pair<double, glm::vec2>> saccades_;  // time, (yaw, pitch) offset in degrees

@@ -103,24 +103,23 @@ LinePlan planLine(const Character& character, const DecodedAudio& audio, const P
   context.fps = o.fps;
   context.seed = o.seed;
   context.gazeTarget = o.gazeTarget;
-  context.facing = characterFacing(character);
   const anim::HumanoidRig rig = humanoidRig(character, o.boneMap);
+  context.facing = characterFacing(character, rig);
 
   // Lip sync: phones of the transcript where one is given and aligns, else the audio's own cues.
-  plan.speech = audio::analyzeSpeech(audio.mono, audio.sampleRate);
+  const audio::SpeechAnalysis speech = audio::analyzeSpeech(audio.mono, audio.sampleRate);
   anim::VisemeTrack visemes;
   if (!o.transcript.empty()) {
     try {
       Alignment alignment = alignTranscript(audio.mono, audio.sampleRate, o.transcript);
-      visemes = anim::lipSyncFromPhones(alignment.phones, plan.speech, o.fps, plan.clock.frameCount);
-      plan.words = std::move(alignment.words);
+      visemes = anim::lipSyncFromPhones(alignment.phones, speech, o.fps, plan.clock.frameCount);
       for (const std::string& w : alignment.guessed) plan.warnings.push_back("transcript: \"" + w + "\" is not in the dictionary; spelled by letter rules");
     } catch (const Error& e) {
       if (e.code() != Exit::DataErr) throw;
       plan.warnings.push_back(std::string(e.what()) + "; lip sync falls back to the audio alone");
     }
   }
-  if (visemes.frames.empty()) visemes = anim::lipSyncFromAudio(plan.speech, o.fps, plan.clock.frameCount);
+  if (visemes.frames.empty()) visemes = anim::lipSyncFromAudio(speech, o.fps, plan.clock.frameCount);
   anim::FaceMap face;
   try {
     face = anim::resolveFaceMap(character.morphChannels, character.expressions, o.visemeMap, rig.has(anim::Bone::Jaw));

@@ -98,8 +98,6 @@ bool stopRequested();
 struct LinePlan {
   audio::FrameClock clock;
   audio::FeatureTrack features;
-  audio::SpeechAnalysis speech;           // the 100 Hz frames lip sync read
-  std::vector<AlignedWord> words;         // the transcript's words as aligned, empty without one
   std::vector<std::string> warnings;      // e.g. words spelled by rules, an alignment that failed
   std::unique_ptr<anim::Performance> performance;
 };

@@ -184,8 +184,6 @@ Review::~Review() = default;
 double Review::referenceSeconds() const { return impl_->reader.seconds(); }
 uint32_t Review::width() const { return impl_->width; }
 uint32_t Review::height() const { return impl_->height; }
-uint32_t Review::actorWidth() const { return impl_->actorW; }
-uint32_t Review::actorHeight() const { return impl_->actorH; }
 
 void Review::begin(const LinePlan& plan, const Character& character, uint32_t frameCount, double audioSeconds) {
   Impl& m = *impl_;

@@ -46,8 +46,6 @@ class Review {
   double referenceSeconds() const;
   uint32_t width() const;
   uint32_t height() const;
-  uint32_t actorWidth() const;  // the actor's picture, scaled to the render's height (or width, stacked)
-  uint32_t actorHeight() const;
 
   // Before the first frame: the performance's tracks for the strip, the motion curve and the sheet.
   void begin(const LinePlan& plan, const Character& character, uint32_t frameCount, double audioSeconds);

@@ -9,10 +9,9 @@
 
 namespace prosody::jobs {
 
-glm::quat characterFacing(const Character& c) {
-  const anim::HumanoidRig rig = humanoidRig(c);
-  std::vector<glm::mat4> model(c.skeleton.size());
-  anim::localToModel(c.skeleton, c.skeleton.rest, model);
+namespace {
+
+glm::quat facingOf(std::span<const glm::mat4> model, const anim::HumanoidRig& rig) {
   using anim::Bone;
   for (auto [l, r] : {std::pair{Bone::LeftUpperArm, Bone::RightUpperArm}, std::pair{Bone::LeftShoulder, Bone::RightShoulder},
                       std::pair{Bone::LeftUpperLeg, Bone::RightUpperLeg}, std::pair{Bone::LeftEye, Bone::RightEye}}) {
@@ -26,10 +25,24 @@ glm::quat characterFacing(const Character& c) {
   return glm::identity<glm::quat>();
 }
 
+std::vector<glm::mat4> restModel(const Character& c) {
+  std::vector<glm::mat4> model(c.skeleton.size());
+  anim::localToModel(c.skeleton, c.skeleton.rest, model);
+  return model;
+}
+
+}  // namespace
+
+glm::quat characterFacing(const Character& c) { return characterFacing(c, humanoidRig(c)); }
+
+glm::quat characterFacing(const Character& c, const anim::HumanoidRig& rig) { return facingOf(restModel(c), rig); }
+
 render::Camera frameCamera(const Character& c, CameraPreset preset, float aspect, float azimuthDegrees) {
   // Work in the character's frame (x its left, y up, z its forward): the bounds' corners turned
   // into it give its width and how far its front reaches.
-  const glm::quat facing = characterFacing(c);
+  const std::vector<glm::mat4> model = restModel(c);
+  const anim::HumanoidRig rig = humanoidRig(c);
+  const glm::quat facing = facingOf(model, rig);
   const glm::vec3 center = (c.boundsMin + c.boundsMax) * 0.5f;
   glm::vec3 lo(1e30f), hi(-1e30f);
   for (int k = 0; k < 8; ++k) {
@@ -42,9 +55,6 @@ render::Camera frameCamera(const Character& c, CameraPreset preset, float aspect
   const float height = std::max(c.boundsMax.y - bottom, 1e-3f);
   const float top = c.boundsMax.y;
   // Head height from the skeleton where it has a head; else the top eighth of the figure.
-  std::vector<glm::mat4> model(c.skeleton.size());
-  anim::localToModel(c.skeleton, c.skeleton.rest, model);
-  const anim::HumanoidRig rig = humanoidRig(c);
   float headBase = top - 0.13f * height;
   if (rig.has(anim::Bone::Head)) {
     const float y = model[size_t(rig[anim::Bone::Head])][3].y;

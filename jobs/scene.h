@@ -15,8 +15,10 @@ enum class CameraPreset { Closeup, Medium, Full };
 
 // Which way the character faces, as a turn about the vertical (model space): from its left/right
 // pairs (upper arms, shoulders, upper legs, eyes), forward = left x up. glTF says +Z, but VRM 0.x
-// faces -Z and exporters vary. Identity when the rig has no pair.
+// faces -Z and exporters vary. Identity when the rig has no pair. `rig`: the roles to use (with any
+// bone-map overrides); by default the character's own.
 glm::quat characterFacing(const Character& character);
+glm::quat characterFacing(const Character& character, const anim::HumanoidRig& rig);
 
 // Camera framing the character's rest pose: close-up (head and shoulders), medium (waist up) or full
 // body, for an image of the given aspect ratio (width / height). Sizes come from the bounds and the
