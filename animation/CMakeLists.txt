@@ -14,6 +14,7 @@ add_library(prosody_animation STATIC
   rig.cpp
   params.cpp
   gestures.cpp
+  base_pose.cpp
   lipsync.cpp
   face_map.cpp
   review_metrics.cpp

@@ -6,6 +6,7 @@
 #include <numbers>
 
 #include "animation/audio/loudness.h"
+#include "animation/base_pose.h"
 #include "animation/gestures.h"
 
 namespace prosody::anim {
@@ -36,11 +37,6 @@ double smoothstep(double x) {
 // A per-frame blend specified at 30 fps, for another frame rate: the same time constant.
 double blendAt(double blendPer30, double fps) { return 1.0 - std::pow(1.0 - blendPer30, 30.0 / fps); }
 
-glm::quat characterRotation(glm::vec3 degrees) {
-  const glm::vec3 r = glm::radians(degrees);
-  return glm::angleAxis(r.y, glm::vec3(0, 1, 0)) * glm::angleAxis(r.x, glm::vec3(1, 0, 0)) * glm::angleAxis(r.z, glm::vec3(0, 0, 1));
-}
-
 }  // namespace
 
 Performance::Performance(const Skeleton& skeleton, const HumanoidRig& rig, FaceMap face, size_t morphChannelCount,
@@ -51,8 +47,10 @@ Performance::Performance(const Skeleton& skeleton, const HumanoidRig& rig, FaceM
   const double fps = context.fps;
   const size_t n = std::max<size_t>(features.frames.size(), 1);
 
+  // Every layer plays from the base pose: its deltas are conjugated by the base pose's orientations.
+  base_ = context.basePose.size() == skeleton.size() ? context.basePose : skeleton.rest;
   std::vector<glm::mat4> model(skeleton.size());
-  localToModel(skeleton, skeleton.rest, model);
+  localToModel(skeleton, base_, model);
   parentRest_.assign(skeleton.size(), glm::identity<glm::quat>());
   for (size_t j = 0; j < skeleton.size(); ++j)
     if (skeleton.parents[j] != kNoParent) parentRest_[j] = rotationOf(model[size_t(skeleton.parents[j])]);
@@ -267,7 +265,7 @@ void Performance::addRotation(std::span<Transform> local, int32_t joint, const g
 
 void Performance::evaluate(uint32_t frame, std::span<Transform> local, std::span<float> weights) const {
   assert(local.size() == skeleton_->size() && weights.size() == morphChannelCount_);
-  std::copy(skeleton_->rest.begin(), skeleton_->rest.end(), local.begin());
+  std::copy(base_.begin(), base_.end(), local.begin());
   std::fill(weights.begin(), weights.end(), 0.0f);
   const uint32_t i = std::min(frame, frameCount() - 1);
   const double t = frame / context_.fps;
@@ -327,7 +325,7 @@ void Performance::evaluate(uint32_t frame, std::span<Transform> local, std::span
       if (j < 0) continue;
       // Rest forward is the character's facing; the head's motion since rest carried it to `now`.
       const glm::quat sinceRest = rotationOf(model[size_t(j)]) *
-                                  glm::inverse(glm::normalize(parentRest_[size_t(j)] * skeleton_->rest[size_t(j)].rotation));
+                                  glm::inverse(glm::normalize(parentRest_[size_t(j)] * base_[size_t(j)].rotation));
       const glm::vec3 now = sinceRest * (context_.facing * glm::vec3(0, 0, 1));
       glm::vec3 want = glm::normalize(context_.gazeTarget - glm::vec3(model[size_t(j)][3]));
       want = context_.facing * characterRotation({-saccade.y, saccade.x, 0.0f}) * glm::inverse(context_.facing) * want;
@@ -348,7 +346,7 @@ void Performance::evaluate(uint32_t frame, std::span<Transform> local, std::span
     model.resize(skeleton_->size());
     localToModel(*skeleton_, local, model);
     const int32_t h = rig_[Bone::Head];
-    const glm::quat sinceRest = rotationOf(model[size_t(h)]) * glm::inverse(glm::normalize(parentRest_[size_t(h)] * skeleton_->rest[size_t(h)].rotation));
+    const glm::quat sinceRest = rotationOf(model[size_t(h)]) * glm::inverse(glm::normalize(parentRest_[size_t(h)] * base_[size_t(h)].rotation));
     const glm::vec3 ahead = glm::inverse(context_.facing) * (sinceRest * (context_.facing * glm::vec3(0, 0, 1)));
     const glm::vec3 want = glm::inverse(context_.facing) * (context_.gazeTarget - glm::vec3(model[size_t(h)][3]));
     glm::vec2 saccade(0.0f);

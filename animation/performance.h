@@ -3,7 +3,8 @@
 // changes, gestures) is decided before the first frame from the whole line, so any frame can be
 // evaluated alone and the same inputs give bit-identical poses.
 //
-// Layers, in the method's order, each adding a delta rotation to the pose the previous left:
+// Layers, in the method's order, each adding a delta rotation to the pose the previous left, from
+// the character's base pose (base_pose.h: arms hanging, whatever pose the rig was authored in):
 //   1. breathing (chest Y scale) and hip sway   2. nod and tilt (head)   3. gestures (arms, torso)
 //   4. gaze (eyes on the target with saccades; the head's base turn)    5. lip sync (morphs, jaw)
 // On the head, gaze is the base rotation and nod and tilt are applied on top of it.
@@ -30,6 +31,8 @@ struct PerformanceContext {
   // From character space (x its left, y up, z its forward) to model space: every layer's deltas are
   // authored facing +Z and turned with the character (VRM 0.x faces -Z, for one).
   glm::quat facing = glm::identity<glm::quat>();
+  // The pose every layer starts from (computeBasePose), one transform per joint; empty: the rest pose.
+  std::vector<Transform> basePose;
 };
 
 struct PerformanceEvent {
@@ -87,7 +90,8 @@ class Performance {
   size_t morphChannelCount_;
   PerformanceParams params_;
   PerformanceContext context_;
-  std::vector<glm::quat> parentRest_;  // model-space rotation of each joint's parent at rest
+  std::vector<Transform> base_;        // the base pose every frame starts from
+  std::vector<glm::quat> parentRest_;  // model-space rotation of each joint's parent in the base pose
   std::vector<float> breathAmplitude_, nodDegrees_, tiltDegrees_;
   std::vector<ActiveGesture> gestures_;
   std::vector<double> blinkStarts_;

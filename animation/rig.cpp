@@ -1,5 +1,6 @@
 #include "animation/rig.h"
 
+#include <algorithm>
 #include <cctype>
 #include <unordered_map>
 #include <vector>
@@ -115,6 +116,28 @@ HumanoidRig resolveHumanoid(const Skeleton& skeleton, std::span<const uint8_t> i
       }
       if (rig.has(role.bone)) break;
     }
+  }
+  // Names can mislead where the hierarchy does not: CesiumMan's left arm runs "arm_joint_L__4_" >
+  // "__3_" > "__2_", the reverse of its right arm's numbering. A forearm above its upper arm swaps
+  // with it, a hand must hang below its forearm, and a clavicle no name matched is the upper arm's parent when that hangs off the torso.
+  const auto parentOf = [&](int32_t j) { return j >= 0 ? skeleton.parents[size_t(j)] : kNoParent; };
+  const auto isAncestor = [&](int32_t a, int32_t j) {
+    for (int32_t p = parentOf(j); p != kNoParent; p = parentOf(p))
+      if (p == a) return true;
+    return false;
+  };
+  for (auto [shoulder, upper, lower] : {std::array{Bone::LeftShoulder, Bone::LeftUpperArm, Bone::LeftLowerArm},
+                                        std::array{Bone::RightShoulder, Bone::RightUpperArm, Bone::RightLowerArm}}) {
+    if (rig.has(upper) && rig.has(lower) && isAncestor(rig[lower], rig[upper])) std::swap(rig[upper], rig[lower]);
+    // A "hand" outside its forearm is some other node of that name (RobotExpressive's hand meshes
+    // sit at the root beside its rig): the arm has no hand joint then.
+    const Bone hand = upper == Bone::LeftUpperArm ? Bone::LeftHand : Bone::RightHand;
+    if (rig.has(hand) && rig.has(lower) && !isAncestor(rig[lower], rig[hand])) rig[hand] = -1;
+    const int32_t clavicle = parentOf(rig[upper]);
+    if (rig.has(shoulder) || clavicle == kNoParent || std::find(rig.joints.begin(), rig.joints.end(), clavicle) != rig.joints.end()) continue;
+    const int32_t torso = parentOf(clavicle);
+    for (Bone b : {Bone::Chest, Bone::Spine, Bone::Neck})
+      if (torso != kNoParent && rig[b] == torso) rig[shoulder] = clavicle;
   }
   return rig;
 }

@@ -1,6 +1,7 @@
 // `prosody inspect CHARACTER [--sheet sheet.png]`: what Prosody found in a character and what each
 // layer will do with it, as text, and a contact sheet rendered through the real renderer (front and
-// three-quarter views at rest, the mouth at aa, O and PP, a blink) so a person sees it in one glance.
+// three-quarter views in the rest pose and the base pose, the mouth at aa, O and PP, a blink) so a
+// person sees it in one glance.
 #include <cstdio>
 #include <functional>
 #include <map>
@@ -71,8 +72,8 @@ void printTree(const Character& c, const anim::HumanoidRig& rig) {
   for (size_t r : roots) walk(r, 0);
 }
 
-// The contact sheet: 3 x 2 tiles of kTile pixels under a header.
-constexpr int kTile = 320, kHeader = 56, kColumns = 3, kRows = 2;
+// The contact sheet: 4 x 2 tiles of kTile pixels under a header.
+constexpr int kTile = 320, kHeader = 56, kColumns = 4, kRows = 2;
 
 struct Tile {
   std::string title, caption;
@@ -83,10 +84,13 @@ struct Tile {
 };
 
 void writeSheet(const std::string& path, const std::string& source, const Character& c, const anim::HumanoidRig& rig,
-                const anim::FaceMap& face) {
+                const anim::FaceMap& face, const anim::BasePose& base) {
   const std::vector<float> rest(c.morphChannels.size(), 0.0f);
-  std::vector<Tile> tiles = {{"front", "rest pose", CameraPreset::Full, 0.0f, rest, c.skeleton.rest},
-                             {"three-quarter", "rest pose", CameraPreset::Full, 35.0f, rest, c.skeleton.rest}};
+  const std::string baseCaption = "base pose, what every layer plays from";
+  std::vector<Tile> tiles = {{"front", "rest pose (" + std::string(anim::restPoseClassName(base.restClass)) + ")", CameraPreset::Full, 0.0f, rest, c.skeleton.rest},
+                             {"front", baseCaption, CameraPreset::Full, 0.0f, rest, base.local},
+                             {"three-quarter", "rest pose", CameraPreset::Full, 35.0f, rest, c.skeleton.rest},
+                             {"three-quarter", baseCaption, CameraPreset::Full, 35.0f, rest, base.local}};
   // The jaw scheme turns the jaw joint about the character's left axis, as the performance does.
   std::vector<glm::mat4> model(c.skeleton.size());
   anim::localToModel(c.skeleton, c.skeleton.rest, model);
@@ -148,7 +152,7 @@ void writeSheet(const std::string& path, const std::string& source, const Charac
 
 }  // namespace
 
-int runInspect(const std::string& path, const std::string& sheet) {
+int runInspect(const std::string& path, const std::string& sheet, const anim::BasePoseSpec& basePose) {
   const Character c = importCharacter(path);
   size_t vertices = 0, triangles = 0;
   for (const Primitive& p : c.primitives) {
@@ -209,9 +213,18 @@ int runInspect(const std::string& path, const std::string& sheet) {
   for (const std::string& m : c.morphChannels) std::printf(" %s", m.c_str());
   std::printf("\n  skeleton (* deforms a skin, [role]):\n");
   printTree(c, rig);
+  const anim::BasePose base = basePoseFor(c, rig, basePose);
+  const char* kind = basePose.kind == anim::BasePoseSpec::Kind::Natural ? "natural" : basePose.kind == anim::BasePoseSpec::Kind::Rest ? "rest" : "from the file";
+  std::printf("  rest pose: %s; base pose: %s\n", std::string(anim::restPoseClassName(base.restClass)).c_str(), kind);
+  for (const std::string& n : base.notes) std::printf("    %s\n", n.c_str());
+  const anim::PoseMeasure measured = anim::measurePose(c.skeleton, rig, characterFacing(c, rig), base.local, jointCentroids(c));
+  for (size_t a = 0; a < 2; ++a)
+    if (measured.arms[a].valid)
+      std::printf("    %s arm: %.0f deg from the spine, elbow %.0f deg, hand %.2f of the shoulder height below it\n", a == 0 ? "left" : "right",
+                  double(measured.arms[a].upperArmToSpineDegrees), double(measured.arms[a].elbowBendDegrees), double(measured.arms[a].handDrop));
   for (const std::string& w : c.warnings) std::printf("  note: %s\n", w.c_str());
   if (!sheet.empty()) {
-    writeSheet(sheet, std::filesystem::path(path).filename().string(), c, rig, face);
+    writeSheet(sheet, std::filesystem::path(path).filename().string(), c, rig, face, base);
     std::printf("  contact sheet: %s\n", sheet.c_str());
   }
   return 0;

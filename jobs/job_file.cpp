@@ -15,7 +15,7 @@ namespace {
 using nlohmann::json;
 
 const std::set<std::string> kSettings = {"id", "audio", "transcript", "character", "camera", "width", "height", "fps", "outputs",
-                                         "style", "params", "boneMap", "visemeMap", "analysis", "seed", "samples",
+                                         "style", "params", "boneMap", "basePose", "visemeMap", "analysis", "seed", "samples",
                                          "reference", "layout"};
 
 class Reader {
@@ -135,6 +135,13 @@ Job loadJob(const std::filesystem::path& file, const std::filesystem::path& outD
     if (s.contains("boneMap")) {
       if (!s["boneMap"].is_object()) r.fail(where, "boneMap", "expected an object of role -> joint name");
       for (const auto& [role, joint] : s["boneMap"].items()) q.boneMap.emplace_back(role, text(r, joint, where, "boneMap"));
+    }
+    if (s.contains("basePose")) {
+      // Inline, so the manifest's settings hash covers every degree of it.
+      const json& b = s["basePose"];
+      if (b.is_string() && (b == "natural" || b == "rest")) q.basePose = parseBasePose(b.get<std::string>());
+      else if (b.is_object()) q.basePose = parseBasePose(b, file.string() + ": " + where + ": basePose");
+      else r.fail(where, "basePose", "expected \"natural\", \"rest\" or an object of role -> [x, y, z] degrees, got " + b.dump());
     }
     if (s.contains("visemeMap")) q.visemeMap = parseVisemeMap(s["visemeMap"], file.string() + ": " + where + ": visemeMap");
     const json outs = s.value("outputs", json::array({"mp4"}));

@@ -21,7 +21,7 @@ using namespace prosody::jobs;
 namespace {
 
 struct LineOptions {
-  std::string camera = "medium", character, analysis = "robust", params, boneMap, visemeMap, transcriptFile;
+  std::string camera = "medium", character, analysis = "robust", params, boneMap, visemeMap, transcriptFile, basePose = "natural";
   std::vector<float> gaze;
 };
 
@@ -34,6 +34,8 @@ void addRenderOptions(CLI::App* cmd, RenderRequest& req, LineOptions& line) {
   cmd->add_option("--events", req.events, "write every nod, tilt, gesture, pause and phrase break to this JSON file");
   cmd->add_option("--gaze", line.gaze, "where the eyes look: X Y Z in metres, character space (default: the camera)")->expected(3);
   cmd->add_option("--bone-map", line.boneMap, "JSON object of humanoid role -> joint name, e.g. {\"head\": \"Bip_Head\"}");
+  cmd->add_option("--base-pose", line.basePose, "the stance every layer plays from: natural (arms hanging), rest (as authored) or a JSON file of role -> [x, y, z] degrees")
+      ->capture_default_str();
   cmd->add_option("--transcript", req.transcript, "what the line says (English): lip sync from its aligned phones");
   cmd->add_option("--transcript-file", line.transcriptFile, "the transcript from a text file");
   cmd->add_option("--viseme-map", line.visemeMap, "JSON object of viseme -> morph target name(s), e.g. {\"aa\": \"MouthA\"}");
@@ -55,6 +57,7 @@ void applyLineOptions(RenderRequest& req, const LineOptions& line) {
   req.params = loadParams(req.style, line.params);
   if (!line.character.empty()) req.character = line.character;
   if (!line.boneMap.empty()) req.boneMap = loadBoneMap(line.boneMap);
+  req.basePose = parseBasePose(line.basePose);
   if (!line.visemeMap.empty()) req.visemeMap = loadVisemeMap(line.visemeMap);
   if (!line.transcriptFile.empty()) req.transcript = readTranscriptFile(line.transcriptFile);
   if (line.gaze.size() == 3) req.gazeTarget = glm::vec3(line.gaze[0], line.gaze[1], line.gaze[2]);
@@ -94,10 +97,11 @@ int main(int argc, char** argv) {
   CLI::App* characterCmd = app.add_subcommand("character", "write the built-in mannequin as a GLB");
   characterCmd->add_option("--out", characterOut, "path of the .glb to write")->required();
 
-  std::string inspectPath, inspectSheet;
+  std::string inspectPath, inspectSheet, inspectBasePose = "natural";
   CLI::App* inspectCmd = app.add_subcommand("inspect", "print a character's skeleton, humanoid and face maps, materials; render a contact sheet");
   inspectCmd->add_option("character", inspectPath, "glTF/GLB/VRM file")->required();
-  inspectCmd->add_option("--sheet", inspectSheet, "sheet.png: front and three-quarter views, the mouth at aa, O, PP and a blink");
+  inspectCmd->add_option("--sheet", inspectSheet, "sheet.png: front and three-quarter views (rest and base pose), the mouth at aa, O, PP, a blink");
+  inspectCmd->add_option("--base-pose", inspectBasePose, "natural, rest or a JSON file of role -> [x, y, z] degrees")->capture_default_str();
 
   CLI::App* devicesCmd = app.add_subcommand("devices", "list the Vulkan devices Prosody can render on");
 
@@ -198,7 +202,7 @@ int main(int argc, char** argv) {
       return runRender(render, style);
     }
     if (*characterCmd) return runCharacter(characterOut);
-    if (*inspectCmd) return runInspect(inspectPath, inspectSheet);
+    if (*inspectCmd) return runInspect(inspectPath, inspectSheet, parseBasePose(inspectBasePose));
     if (*devicesCmd) return runDevices();
     if (*demoCmd) {
       applyLineOptions(demo, demoLineOptions);

@@ -1,5 +1,7 @@
 #include "jobs/params_json.h"
 
+#include <cmath>
+
 #include <fstream>
 #include <functional>
 #include <map>
@@ -164,6 +166,35 @@ anim::VisemeMapSpec parseVisemeMap(const nlohmann::json& map, const std::string&
 }
 
 anim::VisemeMapSpec loadVisemeMap(const std::string& file) { return parseVisemeMap(readJsonFile(file, "viseme map"), file); }
+
+anim::BasePoseSpec parseBasePose(const nlohmann::json& roles, const std::string& where) {
+  if (!roles.is_object()) badData(where, "expected an object of humanoid role -> [x, y, z] degrees");
+  anim::BasePoseSpec spec;
+  spec.kind = anim::BasePoseSpec::Kind::Custom;
+  for (const auto& [role, value] : roles.items()) {
+    anim::Bone bone;
+    if (!anim::boneFromName(role, bone)) badData(where, role + ": not a humanoid role (hips, spine, chest, neck, head, leftShoulder, leftUpperArm, ...)");
+    if (!value.is_array() || value.size() != 3) badData(where, role + ": expected [x, y, z] in degrees, got " + value.dump());
+    glm::vec3 degrees;
+    for (int k = 0; k < 3; ++k) {
+      if (!value[size_t(k)].is_number() || !(std::abs(value[size_t(k)].get<double>()) <= 180.0))
+        badData(where, role + ": expected degrees in -180..180, got " + value[size_t(k)].dump());
+      degrees[k] = value[size_t(k)].get<float>();
+    }
+    spec.degrees.emplace_back(bone, degrees);
+  }
+  return spec;
+}
+
+anim::BasePoseSpec parseBasePose(const std::string& value) {
+  anim::BasePoseSpec spec;
+  if (value == "natural" || value.empty()) return spec;
+  if (value == "rest") {
+    spec.kind = anim::BasePoseSpec::Kind::Rest;
+    return spec;
+  }
+  return parseBasePose(readJsonFile(value, "base pose"), value);
+}
 
 nlohmann::json paramsToJson(const anim::PerformanceParams& params) {
   nlohmann::json out = nlohmann::json::object();

@@ -7,6 +7,7 @@
 #include <utility>
 #include <vector>
 
+#include "animation/base_pose.h"
 #include "animation/face_map.h"
 #include "animation/params.h"
 
@@ -26,6 +27,12 @@ std::vector<std::pair<std::string, std::string>> loadBoneMap(const std::string& 
 // or an object of name -> weight (0..1). Throws Error(DataErr) "<where>: <viseme>: expected ...".
 anim::VisemeMapSpec parseVisemeMap(const nlohmann::json& map, const std::string& where);
 anim::VisemeMapSpec loadVisemeMap(const std::string& file);
+
+// A base pose: "natural", "rest", or a JSON file of humanoid role -> [x, y, z] degrees in character
+// space ({"leftUpperArm": [0, 0, -75]}) applied to the rest pose. Throws Error(DataErr) naming the
+// role and what was expected, Error(NoInput) for a file that cannot be read.
+anim::BasePoseSpec parseBasePose(const std::string& value);
+anim::BasePoseSpec parseBasePose(const nlohmann::json& roles, const std::string& where);
 
 // A JSON file: Error(NoInput) when it cannot be opened, Error(DataErr) with the byte offset when invalid.
 nlohmann::json readJsonFile(const std::string& file, const std::string& what);

@@ -105,6 +105,7 @@ LinePlan planLine(const Character& character, const DecodedAudio& audio, const P
   context.gazeTarget = o.gazeTarget;
   const anim::HumanoidRig rig = humanoidRig(character, o.boneMap);
   context.facing = characterFacing(character, rig);
+  context.basePose = basePoseFor(character, rig, o.basePose).local;
 
   // Lip sync: phones of the transcript where one is given and aligns, else the audio's own cues.
   const audio::SpeechAnalysis speech = audio::analyzeSpeech(audio.mono, audio.sampleRate);
@@ -169,6 +170,7 @@ RenderResult renderLine(const RenderRequest& req) {
   planOptions.analysis = req.analysis;
   planOptions.params = req.params;
   planOptions.boneMap = req.boneMap;
+  planOptions.basePose = req.basePose;
   planOptions.transcript = req.transcript;
   planOptions.visemeMap = req.visemeMap;
   planOptions.gazeTarget = req.gazeTarget ? *req.gazeTarget : glm::vec3(glm::inverse(camera.view)[3]);

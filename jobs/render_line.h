@@ -54,6 +54,7 @@ struct RenderRequest {
   anim::PerformanceParams params;  // a style's defaults with any overrides applied
   std::string style = "default";   // the style `params` started from, for the record
   std::vector<std::pair<std::string, std::string>> boneMap;  // humanoid role -> joint name, overriding the name match
+  anim::BasePoseSpec basePose;     // the stance every layer plays from: natural (default), rest, or a file's
   std::optional<glm::vec3> gazeTarget;  // world metres; none: the camera
   std::string transcript;          // what the line says (English): phone-accurate lip sync; empty: audio only
   anim::VisemeMapSpec visemeMap;   // viseme -> morph names for characters no built-in scheme fits
@@ -108,6 +109,7 @@ struct PlanOptions {
   anim::PerformanceParams params;
   glm::vec3 gazeTarget{0.0f, 1.6f, 3.0f};  // world space: the camera
   std::vector<std::pair<std::string, std::string>> boneMap;  // role -> joint name overrides
+  anim::BasePoseSpec basePose;    // natural: arms hanging whatever pose the rig was authored in
   std::string transcript;         // empty: lip sync from the audio alone
   anim::VisemeMapSpec visemeMap;  // empty: the character's own names and expressions
 };

@@ -2,6 +2,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <limits>
 
 #include <glm/gtc/matrix_transform.hpp>
 
@@ -36,6 +37,38 @@ std::vector<glm::mat4> restModel(const Character& c) {
 glm::quat characterFacing(const Character& c) { return characterFacing(c, humanoidRig(c)); }
 
 glm::quat characterFacing(const Character& c, const anim::HumanoidRig& rig) { return facingOf(restModel(c), rig); }
+
+std::vector<glm::vec3> jointCentroids(const Character& c) {
+  const std::vector<glm::mat4> model = restModel(c);
+  std::vector<glm::dvec3> sum(c.skeleton.size(), glm::dvec3(0.0));
+  std::vector<double> count(c.skeleton.size(), 0.0);
+  for (const Primitive& p : c.primitives) {
+    if (p.skin < 0 || p.joints.size() != p.positions.size() || p.weights.size() != p.positions.size()) continue;
+    const anim::SkinBinding& skin = c.skins[size_t(p.skin)];
+    for (size_t v = 0; v < p.positions.size(); ++v) {
+      glm::vec4 at(0.0f);
+      int strongest = 0;
+      for (int k = 0; k < 4; ++k) {
+        const size_t slot = p.joints[v][k];
+        if (slot >= skin.joints.size()) continue;
+        at += p.weights[v][k] * (model[size_t(skin.joints[slot])] * skin.inverseBind[slot] * glm::vec4(p.positions[v], 1.0f));
+        if (p.weights[v][k] > p.weights[v][strongest]) strongest = k;
+      }
+      const size_t slot = p.joints[v][strongest];
+      if (slot >= skin.joints.size()) continue;
+      sum[size_t(skin.joints[slot])] += glm::dvec3(at);
+      count[size_t(skin.joints[slot])] += 1.0;
+    }
+  }
+  std::vector<glm::vec3> out(c.skeleton.size(), glm::vec3(std::numeric_limits<float>::quiet_NaN()));
+  for (size_t j = 0; j < out.size(); ++j)
+    if (count[j] > 0.0) out[j] = glm::vec3(sum[j] / count[j]);
+  return out;
+}
+
+anim::BasePose basePoseFor(const Character& c, const anim::HumanoidRig& rig, const anim::BasePoseSpec& spec) {
+  return anim::computeBasePose(c.skeleton, rig, characterFacing(c, rig), jointCentroids(c), spec);
+}
 
 render::Camera frameCamera(const Character& c, CameraPreset preset, float aspect, float azimuthDegrees) {
   // Work in the character's frame (x its left, y up, z its forward): the bounds' corners turned

@@ -5,6 +5,7 @@
 #include <span>
 #include <vector>
 
+#include "animation/base_pose.h"
 #include "animation/skeleton.h"
 #include "jobs/character.h"
 #include "renderer/renderer.h"
@@ -19,6 +20,12 @@ enum class CameraPreset { Closeup, Medium, Full };
 // bone-map overrides); by default the character's own.
 glm::quat characterFacing(const Character& character);
 glm::quat characterFacing(const Character& character, const anim::HumanoidRig& rig);
+
+// Per joint: the rest model-space centroid of the skinned vertices it deforms most; NaN for joints
+// that deform none. Stands in for a missing hand joint when the base pose aims a forearm.
+std::vector<glm::vec3> jointCentroids(const Character& character);
+// The pose the performance starts from (animation/base_pose.h), for these roles.
+anim::BasePose basePoseFor(const Character& character, const anim::HumanoidRig& rig, const anim::BasePoseSpec& spec);
 
 // Camera framing the character's rest pose: close-up (head and shoulders), medium (waist up) or full
 // body, for an image of the given aspect ratio (width / height). Sizes come from the bounds and the
