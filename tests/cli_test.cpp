@@ -571,19 +571,29 @@ TEST(Cli, InspectPrintsTheMapsAndRendersAContactSheet) {
     EXPECT_NE(r.out.find(expect), std::string::npos) << expect << "\n" << r.out.substr(0, 3000);
   auto in = OIIO::ImageInput::open((dir / "sheet.png").string());
   ASSERT_TRUE(in);
-  EXPECT_EQ(in->spec().width, 960);
+  // The T-posed avatar: its rest-pose class and the arms' base pose, with their measures.
+  for (const char* expect : {"rest pose: T-pose; base pose: natural", "leftUpperArm: 94 deg from the spine -> 12", "20 finger joints curled",
+                             "left arm: 14 deg from the spine, elbow 15 deg"})
+    EXPECT_NE(r.out.find(expect), std::string::npos) << expect << "\n" << r.out.substr(r.out.find("rest pose:"));
+  EXPECT_EQ(in->spec().width, 1280);
   EXPECT_EQ(in->spec().height, 696);
-  // The sheet is not blank: the aa and PP tiles differ where the mouth is.
-  std::vector<uint8_t> px(size_t(960) * 696 * size_t(in->spec().nchannels));
+  // 4 x 2 tiles of 320 under a 56-pixel header: front rest, front base, three-quarter rest and base;
+  // aa, O, PP, blink. The sheet is not blank: the aa and PP tiles differ where the mouth is, and the
+  // rest and base tiles where the arms are.
+  std::vector<uint8_t> px(size_t(1280) * 696 * size_t(in->spec().nchannels));
   in->read_image(0, 0, 0, -1, OIIO::TypeDesc::UINT8, px.data());
   const int ch = in->spec().nchannels;
-  size_t differ = 0;
-  for (int y = 56 + 40; y < 56 + 300; ++y)
-    for (int x = 0; x < 320; ++x) {
-      const size_t aa = (size_t(y) * 960 + size_t(640 + x)) * size_t(ch), pp = (size_t(y + 320) * 960 + size_t(320 + x)) * size_t(ch);
-      differ += std::abs(int(px[aa]) - int(px[pp])) > 20;
-    }
-  EXPECT_GT(differ, 200u);
+  const auto differing = [&](int ax, int ay, int bx, int by) {
+    size_t n = 0;
+    for (int y = 40; y < 300; ++y)
+      for (int x = 0; x < 320; ++x) {
+        const size_t a = (size_t(ay + y) * 1280 + size_t(ax + x)) * size_t(ch), b = (size_t(by + y) * 1280 + size_t(bx + x)) * size_t(ch);
+        n += std::abs(int(px[a]) - int(px[b])) > 20;
+      }
+    return n;
+  };
+  EXPECT_GT(differing(0, 56 + 320, 640, 56 + 320), 200u) << "aa and PP";
+  EXPECT_GT(differing(0, 56, 320, 56), 1000u) << "the rest pose and the base pose";
 
   // A VRM 0.x avatar without a face: inspect says so and the sheet still renders.
   const auto vrm = test::sharedData("characters/vrm/cryptovoxels_vrm0x.vrm");

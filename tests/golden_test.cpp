@@ -239,6 +239,24 @@ TEST(Golden, EverySharedCharacterAtRest) {
   }
 }
 
+// The natural base pose (animation/base_pose.h) of every shared humanoid: the T-posed VALID avatar
+// and VRM and the A-posed CesiumMan and RiggedFigure hang their arms; the rest goldens above keep
+// what the files hold. New goldens with the base pose (issue 13); the mannequin's is its rest pose.
+TEST(Golden, EverySharedHumanoidInItsBasePose) {
+  const std::pair<const char*, const char*> cases[] = {{"characters/CesiumMan.glb", "base_cesiumman"},
+                                                       {"characters/RiggedFigure.glb", "base_riggedfigure"},
+                                                       {"characters/vrm/cryptovoxels_vrm0x.vrm", "base_vrm0"},
+                                                       {"characters/RobotExpressive.glb", "base_robot"},
+                                                       {"characters/VALID_Black_M_1_Default.glb", "base_valid"}};
+  for (const auto& [file, golden] : cases) {
+    const auto path = test::sharedData(file);
+    PROSODY_REQUIRE_DATA(path);
+    Scene s(jobs::importCharacter(path));
+    s.local = jobs::basePoseFor(s.character, jobs::humanoidRig(s.character), {}).local;
+    EXPECT_TRUE(test::matchesGolden(golden, s.render(jobs::CameraPreset::Full), kW, kH)) << file;
+  }
+}
+
 TEST(Render, FramingIsScaleFreeAndFindsTheFront) {
   // A 17.6 cm toy of the mannequin frames like the 1.76 m one; one turned to face -Z is filmed from
   // its front, so it looks as the original does, mirrored lighting aside.
