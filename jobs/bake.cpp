@@ -1,6 +1,8 @@
 #include "jobs/bake.h"
 
 #include <cmath>
+#include <fstream>
+#include <iterator>
 #include <map>
 #include <sstream>
 
@@ -8,12 +10,20 @@
 #include <tiny_gltf.h>
 
 #include "jobs/error.h"
+#include "jobs/glb_container.h"
+#include "jobs/gltf_meshopt.h"
 #include "jobs/mannequin.h"
 #include "jobs/output.h"
 #include "jobs/params_json.h"
 
 namespace prosody::jobs {
 namespace {
+
+std::string readWholeFile(const std::filesystem::path& path) {
+  std::ifstream in(path, std::ios::binary);
+  if (!in) throw Error(Exit::NoInput, path.string() + ": cannot open for reading");
+  return std::string((std::istreambuf_iterator<char>(in)), std::istreambuf_iterator<char>());
+}
 
 int appendAccessor(tinygltf::Model& m, const std::vector<float>& data, int type, bool minMax) {
   if (m.buffers.empty()) m.buffers.emplace_back();
@@ -96,6 +106,10 @@ void writeEvents(const std::filesystem::path& path, const anim::Performance& p, 
 void writeAnimatedGlb(const std::filesystem::path& path, const std::optional<std::filesystem::path>& source,
                       const Character& c, const anim::Performance& p, const BakeInfo& info) {
   tinygltf::TinyGLTF loader;
+  // Images pass through as the file stores them (a bufferView or a URI), never decoded: WebP and
+  // KTX2 textures need no decoder to be copied.
+  loader.SetImageLoader([](tinygltf::Image*, const int, std::string*, std::string*, int, int, const unsigned char*, int, void*) { return true; },
+                        nullptr);
   tinygltf::Model model;
   std::string err, warn;
   bool ok;
@@ -105,9 +119,31 @@ void writeAnimatedGlb(const std::filesystem::path& path, const std::optional<std
   } else if (source->extension() == ".gltf") {
     ok = loader.LoadASCIIFromFile(&model, &err, &warn, source->string());
   } else {
-    ok = loader.LoadBinaryFromFile(&model, &err, &warn, source->string());
+    // A GLB read as the importer reads it: meshopt-compressed buffer views decoded first (the
+    // written file carries them plain and drops EXT_meshopt_compression).
+    const std::string bytes = readWholeFile(*source);
+    const std::span<const uint8_t> file(reinterpret_cast<const uint8_t*>(bytes.data()), bytes.size());
+    const GlbChunks chunks = checkGlb(file, source->string());
+    const std::vector<uint8_t> plain = decompressMeshopt(chunks, nlohmann::json::parse(chunks.json.begin(), chunks.json.end()), source->string());
+    const std::span<const uint8_t> glb = plain.empty() ? file : std::span<const uint8_t>(plain);
+    ok = loader.LoadBinaryFromMemory(&model, &err, &warn, glb.data(), static_cast<unsigned>(glb.size()), source->parent_path().string());
   }
   if (!ok) throw Error(Exit::DataErr, (source ? source->string() : std::string("mannequin")) + ": " + err);
+  // One buffer, so the GLB's BIN chunk holds everything: tinygltf would write any second buffer
+  // (a decoded meshopt fallback, say) as a base64 data URI, a third larger and flagged by validators.
+  for (size_t b = 1; b < model.buffers.size(); ++b) {
+    std::vector<unsigned char>& bin = model.buffers[0].data;
+    while (bin.size() % 16) bin.push_back(0);
+    const size_t offset = bin.size();
+    bin.insert(bin.end(), model.buffers[b].data.begin(), model.buffers[b].data.end());
+    for (tinygltf::BufferView& v : model.bufferViews)
+      if (v.buffer == int(b)) {
+        v.buffer = 0;
+        v.byteOffset += offset;
+      }
+  }
+  if (model.buffers.size() > 1) model.buffers.resize(1);
+  model.buffers[0].uri.clear();
 
   // Bake every frame's pose.
   const uint32_t frames = info.frames;

@@ -7,6 +7,7 @@
 #include <cmath>
 #include <cstring>
 #include <fstream>
+#include <optional>
 #include <set>
 #include <sstream>
 
@@ -18,6 +19,9 @@ extern "C" {
 }
 
 #include <nlohmann/json.hpp>
+
+#include <glm/glm.hpp>
+#include <glm/gtc/quaternion.hpp>
 
 #include "jobs/audio_decode.h"
 #include "jobs/commands.h"
@@ -273,6 +277,24 @@ nlohmann::json glbJson(const std::filesystem::path& path) {
 }
 
 nlohmann::json readJson(const std::filesystem::path& path) { return nlohmann::json::parse(test::readFile(path)); }
+
+// The first rotation key an animation gives a node in a GLB (x, y, z, w), read from its BIN chunk.
+std::optional<glm::quat> firstRotationKey(const std::filesystem::path& path, int node) {
+  const std::string bytes = test::readFile(path);
+  const nlohmann::json doc = glbJson(path);
+  uint32_t jsonLength = 0;
+  std::memcpy(&jsonLength, bytes.data() + 12, 4);
+  const size_t bin = 20 + jsonLength + 8;
+  for (const auto& channel : doc["animations"][0]["channels"]) {
+    if (channel["target"]["node"] != node || channel["target"]["path"] != "rotation") continue;
+    const auto& accessor = doc["accessors"][channel.contains("sampler") ? doc["animations"][0]["samplers"][channel["sampler"].get<int>()]["output"].get<int>() : 0];
+    const auto& view = doc["bufferViews"][accessor["bufferView"].get<int>()];
+    float q[4];
+    std::memcpy(q, bytes.data() + bin + view.value("byteOffset", size_t(0)) + accessor.value("byteOffset", size_t(0)), sizeof(q));
+    return glm::quat(q[3], q[0], q[1], q[2]);
+  }
+  return std::nullopt;
+}
 
 }  // namespace
 
@@ -558,6 +580,58 @@ TEST(Cli, EveryHumanoidCharacterPerformsALine) {
     }
     EXPECT_GT(most, 40u) << name << ": the performance shows";
   }
+}
+
+// The animation export of every shared character, the meshopt-compressed VALID avatar included: a
+// GLB the Khronos validator passes without errors, whose first key holds the base pose (the T-posed
+// arms hang), and that Prosody reads back.
+TEST(Cli, EverySharedCharacterExportsAValidGlbInItsBasePose) {
+  const auto audio = test::sharedData("audio/cmu_arctic_aew_a0002_male_en.wav");
+  PROSODY_REQUIRE_DATA(audio);
+  const auto dir = test::scratchDir("cli_glb_characters");
+  const bool validator = std::system("command -v node > /dev/null") == 0 &&
+                         std::filesystem::exists(std::filesystem::path(PROSODY_TEST_OUTPUT) / "node/node_modules/gltf-validator");
+  for (const char* file : {"characters/VALID_Black_M_1_Default.glb", "characters/vrm/cryptovoxels_vrm0x.vrm", "characters/CesiumMan.glb",
+                           "characters/RiggedFigure.glb", "characters/RobotExpressive.glb"}) {
+    const auto character = test::sharedData(file);
+    PROSODY_REQUIRE_DATA(character);
+    const auto glb = dir / (character.stem().string() + ".glb");
+    const auto r = test::runProsody({"render", "--audio", audio.string(), "--character", character.string(), "--out", glb.string(), "-q"});
+    ASSERT_EQ(r.exitCode, 0) << file << ": " << r.err;
+    const auto inspect = test::runProsody({"inspect", glb.string()});
+    ASSERT_EQ(inspect.exitCode, 0) << inspect.err;
+    EXPECT_NE(inspect.out.find("1 animation(s) ignored"), std::string::npos) << file;
+    EXPECT_EQ(inspect.out.find("EXT_meshopt_compression"), std::string::npos) << file << ": the export carries its meshes decoded";
+    const nlohmann::json doc = glbJson(glb);
+    EXPECT_EQ(doc["buffers"].size(), 1u) << file << ": everything in the BIN chunk";
+    // The first key is the base pose: a T-posed upper arm starts some 80 degrees from its rest.
+    for (const char* arm : {"LeftArm", "Left arm"}) {
+      for (size_t n = 0; n < doc["nodes"].size(); ++n) {
+        if (doc["nodes"][n].value("name", "") != arm) continue;
+        const auto rest = doc["nodes"][n].value("rotation", std::vector<float>{0, 0, 0, 1});
+        const auto key = firstRotationKey(glb, int(n));
+        ASSERT_TRUE(key) << file << ": no rotation curve for " << arm;
+        const float turn = glm::degrees(2.0f * std::acos(std::min(1.0f, std::abs(glm::dot(*key, glm::quat(rest[3], rest[0], rest[1], rest[2]))))));
+        EXPECT_GT(turn, 60.0f) << file << ": " << arm;
+      }
+    }
+    if (validator) {
+      // No error the source does not have: RobotExpressive's own weights are not normalised (752
+      // errors in the file as published), and the export keeps its meshes as they are.
+      const auto validate = [&](const std::filesystem::path& f) {
+        const std::string cmd = "NODE_PATH='" + (std::filesystem::path(PROSODY_TEST_OUTPUT) / "node/node_modules").string() + "' node '" PROSODY_SOURCE_DIR
+                                "/tests/validate_gltf.js' '" + f.string() + "' > '" + (dir / "validator.json").string() + "'";
+        EXPECT_NE(WEXITSTATUS(std::system(cmd.c_str())), 2) << f;
+        return readJson(dir / "validator.json");
+      };
+      const nlohmann::json source = validate(character), exported = validate(glb);
+      EXPECT_LE(exported["errors"].get<int>(), source["errors"].get<int>()) << file << ": " << exported.dump() << "\nsource: " << source.dump();
+      if (source["errors"].get<int>() == 0) {
+        EXPECT_EQ(exported["errors"].get<int>(), 0) << file << ": " << exported.dump();
+      }
+    }
+  }
+  if (!validator) GTEST_SKIP() << "the glTF validator is not installed (Cli.BakesThePerformanceIntoAGlb installs it)";
 }
 
 TEST(Cli, InspectPrintsTheMapsAndRendersAContactSheet) {
