@@ -1,6 +1,7 @@
 #include "jobs/video_decode.h"
 
 #include <cmath>
+#include <cstring>
 
 #include "jobs/av_util.h"
 
@@ -13,6 +14,7 @@ struct VideoReader::Impl {
   av::FramePtr frame{av_frame_alloc()}, pending{av_frame_alloc()};
   av::PacketPtr packet{av_packet_alloc()};
   av::SwsPtr sws;
+  av::FramePtr rgba;  // swscale's destination: libav's alignment and padding
   int stream = -1;
   double timeBase = 0.0, start = 0.0, duration = 0.0, rate = 25.0;
   uint32_t displayWidth = 0, displayHeight = 0;
@@ -115,10 +117,21 @@ const std::vector<uint8_t>& VideoReader::frameAt(double t, uint32_t width, uint3
     m.sws.reset(sws_getCachedContext(m.sws.release(), f->width, f->height, AVPixelFormat(f->format), int(width), int(height),
                                      AV_PIX_FMT_RGBA, SWS_BICUBIC, nullptr, nullptr, nullptr));
     if (!m.sws) throw Error(Exit::Software, m.file + ": cannot scale the reference video");
-    m.scaled.assign(size_t(width) * height * 4, 0);
-    uint8_t* dst[1] = {m.scaled.data()};
-    const int dstStride[1] = {int(width * 4)};
-    sws_scale(m.sws.get(), f->data, f->linesize, 0, f->height, dst, dstStride);
+    // swscale writes whole SIMD blocks, past the end of a row whose width is not a multiple of
+    // them (an unscaled 360-pixel row of yuv420p to RGBA, for one): it gets a frame libav allocated,
+    // with aligned rows and padding, and the rows are copied out. Scaling straight into a tight
+    // vector corrupted the heap whenever the render's height equalled the reference's.
+    if (!m.rgba || m.rgba->width != int(width) || m.rgba->height != int(height)) {
+      m.rgba.reset(av_frame_alloc());
+      m.rgba->format = AV_PIX_FMT_RGBA;
+      m.rgba->width = int(width);
+      m.rgba->height = int(height);
+      av::check(av_frame_get_buffer(m.rgba.get(), 0), "av_frame_get_buffer", m.file, Exit::Software);
+    }
+    sws_scale(m.sws.get(), f->data, f->linesize, 0, f->height, m.rgba->data, m.rgba->linesize);
+    m.scaled.resize(size_t(width) * height * 4);
+    for (uint32_t y = 0; y < height; ++y)
+      std::memcpy(m.scaled.data() + size_t(y) * width * 4, m.rgba->data[0] + ptrdiff_t(y) * m.rgba->linesize[0], size_t(width) * 4);
     m.scaledWidth = width;
     m.scaledHeight = height;
     m.scaledValid = true;
