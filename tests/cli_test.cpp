@@ -777,3 +777,71 @@ TEST(Cli, ReviewHandlesOtherLengthsMissingAudioAndBadReferences) {
   EXPECT_EQ(p.audioCodec, "pcm_s16le");
   EXPECT_EQ(p.videoFrames, 90);
 }
+
+// Every image path at every size a stranger might ask for: the render at the reference's own width
+// or height (where a tight swscale destination once corrupted the heap), odd and tiny sizes, 4K,
+// stacked and side by side, with a review sheet, into MP4, MOV, PNG and EXR, against references of
+// odd size, rotated, with non-square pixels or tiny. glibc's checking allocator runs in every child
+// (GLIBC_TUNABLES=glibc.malloc.check=3 with libc_malloc_debug), so a stray write aborts the run.
+// Each case works, or fails with one clear line and a usage or data exit code; none crashes.
+TEST(Cli, EveryImagePathSurvivesEverySize) {
+  const auto grid = test::sharedData("video/grid/grid_id2_vcd_swwp2s.mpg");  // 360x288, 25 fps, 3 s
+  PROSODY_REQUIRE_DATA(grid);
+  const auto dir = test::scratchDir("size_sweep");
+  // References made from the real clip: odd-sized, rotated by its display matrix, anamorphic, tiny.
+  const std::pair<const char*, const char*> made[] = {
+      {"odd.mkv", "-vf scale=333:187 -c:v ffv1 -pix_fmt yuv444p"},
+      {"rotated.mp4", "-c:v libx264 -preset ultrafast -metadata:s:v:0 rotate=90"},
+      {"anamorphic.mp4", "-vf scale=352:288,setsar=12/11 -c:v libx264 -preset ultrafast"},
+      {"tiny.mkv", "-vf scale=16:12 -c:v ffv1"}};
+  for (const auto& [name, args] : made) {
+    const std::string cmd = "ffmpeg -v error -y -i '" + grid.string() + "' -t 1 " + args + " -c:a aac '" + (dir / name).string() + "'";
+    ASSERT_EQ(std::system(cmd.c_str()), 0) << cmd;
+  }
+  struct Case {
+    std::string reference;
+    uint32_t width, height;
+    std::string out;
+    std::vector<std::string> extra;
+  };
+  const std::string g = grid.string(), odd = (dir / "odd.mkv").string(), rotated = (dir / "rotated.mp4").string(),
+                    anamorphic = (dir / "anamorphic.mp4").string(), tiny = (dir / "tiny.mkv").string();
+  const std::vector<Case> cases = {
+      {g, 360, 288, "a.mp4", {}},                   // the reference's own size
+      {g, 480, 288, "b.mp4", {}},                   // its height
+      {g, 1280, 288, "c.mov", {}},                  // its height, ProRes
+      {g, 360, 720, "d.mp4", {"--stacked"}},        // its width, stacked
+      {g, 360, 200, "e.mp4", {"--stacked", "--review-sheet", (dir / "e.png").string()}},
+      {g, 17, 9, "f/%05d.png", {}},                 // odd and tiny
+      {g, 2, 2, "g.mp4", {}},
+      {g, 3840, 2160, "h.mp4", {"--review-sheet", (dir / "h.png").string()}},  // 4K
+      {g, 64, 64, "i/%05d.exr", {}},                // EXR keeps the render alone
+      {odd, 333, 187, "j/%05d.png", {}},
+      {odd, 334, 188, "k.mp4", {"--stacked"}},
+      {rotated, 288, 360, "l.mp4", {"--review-sheet", (dir / "l.png").string()}},
+      {anamorphic, 384, 288, "m.mp4", {}},
+      {tiny, 16, 12, "n.mp4", {}},
+      {tiny, 640, 360, "o.mov", {"--stacked"}},
+  };
+  const std::string preload = "/lib/x86_64-linux-gnu/libc_malloc_debug.so.0";
+  if (std::filesystem::exists(preload)) {
+    setenv("GLIBC_TUNABLES", "glibc.malloc.check=3", 1);
+    setenv("LD_PRELOAD", preload.c_str(), 1);
+  }
+  for (const Case& c : cases) {
+    std::vector<std::string> args = {"render", "--reference", c.reference, "--out", (dir / c.out).string(), "--width", std::to_string(c.width),
+                                     "--height", std::to_string(c.height), "--fps", "5", "--samples", "1", "-q"};
+    args.insert(args.end(), c.extra.begin(), c.extra.end());
+    std::filesystem::create_directories((dir / c.out).parent_path());
+    const auto r = test::runProsody(args, 240);
+    const std::string what = c.reference + " at " + std::to_string(c.width) + "x" + std::to_string(c.height) + " -> " + c.out;
+    EXPECT_EQ(r.signal, 0) << what;
+    if (r.exitCode == 0) continue;
+    EXPECT_TRUE(r.exitCode == 64 || r.exitCode == 65) << what << ": exit " << r.exitCode << "\n" << r.err;
+    EXPECT_EQ(std::count(r.err.begin(), r.err.end(), '\n'), 1) << what << ": one line\n" << r.err;
+    EXPECT_EQ(r.err.rfind("prosody: ", 0), 0u) << what << "\n" << r.err;
+    std::printf("%s: %s", what.c_str(), r.err.c_str());
+  }
+  unsetenv("LD_PRELOAD");
+  unsetenv("GLIBC_TUNABLES");
+}
