@@ -44,6 +44,56 @@ const tinygltf::Accessor& AccessorReader::get(int accessor, const std::string& p
 
 size_t AccessorReader::count(int accessor, const std::string& pointer) const { return get(accessor, pointer).count; }
 
+const uint8_t* AccessorReader::viewBytes(int viewIndex, size_t offset, size_t stride, size_t count, size_t elemBytes,
+                                         const std::string& where) const {
+  if (viewIndex < 0 || viewIndex >= static_cast<int>(model_.bufferViews.size()))
+    badData(file_, where + ": bufferView " + std::to_string(viewIndex) + " does not exist");
+  const tinygltf::BufferView& view = model_.bufferViews[static_cast<size_t>(viewIndex)];
+  if (view.buffer < 0 || view.buffer >= static_cast<int>(model_.buffers.size()))
+    badData(file_, "/bufferViews/" + std::to_string(viewIndex) + ": buffer " + std::to_string(view.buffer) + " does not exist");
+  const tinygltf::Buffer& buffer = model_.buffers[static_cast<size_t>(view.buffer)];
+  if (view.byteOffset > buffer.data.size() || view.byteLength > buffer.data.size() - view.byteOffset)
+    badData(file_, "/bufferViews/" + std::to_string(viewIndex) + ": byte range " + std::to_string(view.byteOffset) + "+" +
+                       std::to_string(view.byteLength) + " does not fit its buffer of " + std::to_string(buffer.data.size()) + " bytes");
+  if (count > 0 && (offset > view.byteLength || stride * (count - 1) + elemBytes > view.byteLength - offset))
+    badData(file_, where + ": " + std::to_string(count) + " elements do not fit bufferView " + std::to_string(viewIndex) + " (" +
+                       std::to_string(view.byteLength) + " bytes)");
+  return buffer.data.data() + view.byteOffset;
+}
+
+void AccessorReader::validate(int accessor, const std::string& pointer) const {
+  const tinygltf::Accessor& a = get(accessor, pointer);
+  const int n = tinygltf::GetNumComponentsInType(static_cast<uint32_t>(a.type));
+  const int size = componentSize(a.componentType);
+  if (n <= 0) badData(file_, pointer + "/type: not SCALAR, VEC2, VEC3, VEC4, MAT2, MAT3 or MAT4");
+  if (size == 0) badData(file_, pointer + "/componentType: " + std::to_string(a.componentType) + " is not a glTF component type");
+  if (a.count < 1) badData(file_, pointer + "/count: expected at least 1");
+  if (a.normalized && (size == 4))
+    badData(file_, pointer + "/normalized: only (unsigned) byte and short accessors can be normalized");
+  if (a.byteOffset % size_t(size) != 0)
+    badData(file_, pointer + "/byteOffset: " + std::to_string(a.byteOffset) + " is not a multiple of the component size " + std::to_string(size));
+  const size_t elementBytes = size_t(size) * size_t(n);
+  if (a.bufferView >= 0) {
+    const size_t stride = a.bufferView < int(model_.bufferViews.size()) && model_.bufferViews[size_t(a.bufferView)].byteStride
+                              ? model_.bufferViews[size_t(a.bufferView)].byteStride
+                              : elementBytes;
+    if (stride < elementBytes) badData(file_, pointer + ": byteStride is smaller than one element");
+    viewBytes(a.bufferView, a.byteOffset, stride, a.count, elementBytes, pointer);
+  }
+  if (a.sparse.isSparse) {
+    if (a.sparse.count < 1 || size_t(a.sparse.count) > a.count)
+      badData(file_, pointer + "/sparse/count: " + std::to_string(a.sparse.count) + ", expected 1.." + std::to_string(a.count));
+    const int indexSize = componentSize(a.sparse.indices.componentType);
+    if (indexSize == 0 || a.sparse.indices.componentType == TINYGLTF_COMPONENT_TYPE_FLOAT || a.sparse.indices.componentType == TINYGLTF_COMPONENT_TYPE_BYTE ||
+        a.sparse.indices.componentType == TINYGLTF_COMPONENT_TYPE_SHORT)
+      badData(file_, pointer + "/sparse/indices/componentType: expected an unsigned integer type");
+    viewBytes(a.sparse.indices.bufferView, size_t(a.sparse.indices.byteOffset), size_t(indexSize), size_t(a.sparse.count), size_t(indexSize),
+              pointer + "/sparse/indices");
+    viewBytes(a.sparse.values.bufferView, size_t(a.sparse.values.byteOffset), elementBytes, size_t(a.sparse.count), elementBytes,
+              pointer + "/sparse/values");
+  }
+}
+
 std::vector<double> AccessorReader::read(const tinygltf::Accessor& a, const std::string& pointer, int components,
                                          bool asInteger) const {
   const int n = tinygltf::GetNumComponentsInType(static_cast<uint32_t>(a.type));
@@ -55,23 +105,6 @@ std::vector<double> AccessorReader::read(const tinygltf::Accessor& a, const std:
   const size_t elementBytes = size_t(size) * size_t(n);
   std::vector<double> out(a.count * size_t(n), 0.0);
 
-  auto viewBytes = [&](int viewIndex, size_t offset, size_t stride, size_t count, size_t elemBytes,
-                       const std::string& where) -> const uint8_t* {
-    if (viewIndex < 0 || viewIndex >= static_cast<int>(model_.bufferViews.size()))
-      badData(file_, where + ": bufferView " + std::to_string(viewIndex) + " does not exist");
-    const tinygltf::BufferView& view = model_.bufferViews[static_cast<size_t>(viewIndex)];
-    if (view.buffer < 0 || view.buffer >= static_cast<int>(model_.buffers.size()))
-      badData(file_, "/bufferViews/" + std::to_string(viewIndex) + ": buffer " + std::to_string(view.buffer) + " does not exist");
-    const tinygltf::Buffer& buffer = model_.buffers[static_cast<size_t>(view.buffer)];
-    if (view.byteOffset > buffer.data.size() || view.byteLength > buffer.data.size() - view.byteOffset)
-      badData(file_, "/bufferViews/" + std::to_string(viewIndex) + ": byte range " + std::to_string(view.byteOffset) + "+" +
-                         std::to_string(view.byteLength) + " does not fit its buffer of " + std::to_string(buffer.data.size()) +
-                         " bytes");
-    if (count > 0 && (offset + stride * (count - 1) + elemBytes > view.byteLength))
-      badData(file_, where + ": " + std::to_string(count) + " elements do not fit bufferView " + std::to_string(viewIndex) +
-                         " (" + std::to_string(view.byteLength) + " bytes)");
-    return buffer.data.data() + view.byteOffset;
-  };
 
   if (a.bufferView >= 0) {
     if (a.bufferView >= static_cast<int>(model_.bufferViews.size()))

@@ -21,8 +21,13 @@ class AccessorReader {
   std::vector<uint32_t> uints(int accessor, const std::string& pointer, int components) const;
   // Element count of an accessor, after checking the reference.
   size_t count(int accessor, const std::string& pointer) const;
+  // Every check read() makes, without reading: type, component type, normalisation, alignment,
+  // the elements inside their buffer view, sparse indices and values inside theirs. For accessors
+  // nothing reads, which a file must still get right (the glTF validator's ACCESSOR_* errors).
+  void validate(int accessor, const std::string& pointer) const;
 
  private:
+  const uint8_t* viewBytes(int view, size_t offset, size_t stride, size_t count, size_t elementBytes, const std::string& where) const;
   const tinygltf::Accessor& get(int accessor, const std::string& pointer) const;
   std::vector<double> read(const tinygltf::Accessor& a, const std::string& pointer, int components, bool asInteger) const;
 

@@ -2,6 +2,7 @@
 // skins and meshes. Every reference is checked before use; nothing here may crash on bad input.
 #include <algorithm>
 #include <cctype>
+#include <cmath>
 #include <cstring>
 #include <fstream>
 #include <map>
@@ -73,6 +74,32 @@ nlohmann::json checkJson(std::span<const uint8_t> json, const std::string& file)
     badData(file, std::string("invalid JSON: ") + e.what());
   }
   if (!doc.is_object()) badData(file, "/: the JSON root is " + std::string(doc.type_name()) + ", expected an object");
+  // Nodes with a matrix and TRS (NODE_MATRIX_TRS): tinygltf would keep the matrix silently.
+  if (auto nodes = doc.find("nodes"); nodes != doc.end() && nodes->is_array())
+    for (size_t i = 0; i < nodes->size(); ++i) {
+      const nlohmann::json& n = (*nodes)[i];
+      if (n.is_object() && n.contains("matrix") && (n.contains("translation") || n.contains("rotation") || n.contains("scale")))
+        badData(file, "/nodes/" + std::to_string(i) + ": a matrix and translation/rotation/scale together; glTF allows one or the other");
+    }
+  // Images, before tinygltf (whose message names no JSON pointer): exactly one of uri and
+  // bufferView, an existing bufferView, and a mimeType beside it.
+  if (auto images = doc.find("images"); images != doc.end() && images->is_array()) {
+    const auto views = doc.find("bufferViews");
+    const size_t viewCount = views != doc.end() && views->is_array() ? views->size() : 0;
+    for (size_t i = 0; i < images->size(); ++i) {
+      const nlohmann::json& image = (*images)[i];
+      const std::string where = "/images/" + std::to_string(i);
+      if (!image.is_object()) badData(file, where + ": expected an object");
+      const bool uri = image.contains("uri"), view = image.contains("bufferView");
+      if (uri == view) badData(file, where + ": expected exactly one of uri and bufferView");
+      if (view) {
+        const nlohmann::json& v = image["bufferView"];
+        if (!v.is_number_integer() || v.get<int64_t>() < 0 || size_t(v.get<int64_t>()) >= viewCount)
+          badData(file, where + "/bufferView: bufferView " + v.dump() + " does not exist (file has " + std::to_string(viewCount) + ")");
+        if (!image.contains("mimeType")) badData(file, where + "/mimeType: required with a bufferView");
+      }
+    }
+  }
   if (auto it = doc.find("extensionsRequired"); it != doc.end() && it->is_array()) {
     std::string unsupported;
     bool compressed = false;
@@ -118,7 +145,9 @@ class Importer {
     Character c;
     c.source = file_;
     checkBufferViews();
+    checkReferences();
     buildSkeleton(c);
+    checkScenes(c);
     buildSkins(c);
     buildMeshes(c);
     checkAnimations();
@@ -143,6 +172,66 @@ class Importer {
                            std::to_string(v.byteOffset + v.byteLength) + " do not fit buffer " + std::to_string(v.buffer) + " of " +
                            std::to_string(size) + " bytes");
     }
+  }
+
+  // Every object's references and every accessor's bounds, used by the scene or not: a file that
+  // carries broken data is broken (the glTF validator reports these as errors wherever they are).
+  void checkReferences() const {
+    for (size_t i = 0; i < m_.accessors.size(); ++i) reader_.validate(int(i), ptr("accessors", i));
+    const auto index = [&](int value, size_t size, const std::string& where, const char* what) {
+      if (value >= 0 && size_t(value) >= size)
+        badData(file_, where + ": " + what + " " + std::to_string(value) + " does not exist (file has " + std::to_string(size) + ")");
+    };
+    for (size_t i = 0; i < m_.nodes.size(); ++i) {
+      const tinygltf::Node& n = m_.nodes[i];
+      index(n.mesh, m_.meshes.size(), ptr("nodes", i) + "/mesh", "mesh");
+      index(n.skin, m_.skins.size(), ptr("nodes", i) + "/skin", "skin");
+      index(n.camera, m_.cameras.size(), ptr("nodes", i) + "/camera", "camera");
+      if (n.rotation.size() == 4) {
+        const double len = std::sqrt(n.rotation[0] * n.rotation[0] + n.rotation[1] * n.rotation[1] + n.rotation[2] * n.rotation[2] +
+                                     n.rotation[3] * n.rotation[3]);
+        if (std::abs(len - 1.0) > 5e-4) badData(file_, ptr("nodes", i) + "/rotation: not a unit quaternion (length " + std::to_string(len) + ")");
+      }
+    }
+    index(m_.defaultScene, m_.scenes.size(), "/scene", "scene");
+    for (size_t i = 0; i < m_.textures.size(); ++i) {
+      index(m_.textures[i].source, m_.images.size(), ptr("textures", i) + "/source", "image");
+      index(m_.textures[i].sampler, m_.samplers.size(), ptr("textures", i) + "/sampler", "sampler");
+    }
+    for (size_t i = 0; i < m_.materials.size(); ++i) {
+      const tinygltf::Material& mat = m_.materials[i];
+      const std::string where = ptr("materials", i);
+      index(mat.pbrMetallicRoughness.baseColorTexture.index, m_.textures.size(), where + "/pbrMetallicRoughness/baseColorTexture/index", "texture");
+      index(mat.pbrMetallicRoughness.metallicRoughnessTexture.index, m_.textures.size(),
+            where + "/pbrMetallicRoughness/metallicRoughnessTexture/index", "texture");
+      index(mat.normalTexture.index, m_.textures.size(), where + "/normalTexture/index", "texture");
+      index(mat.occlusionTexture.index, m_.textures.size(), where + "/occlusionTexture/index", "texture");
+      index(mat.emissiveTexture.index, m_.textures.size(), where + "/emissiveTexture/index", "texture");
+    }
+    for (size_t mi = 0; mi < m_.meshes.size(); ++mi)
+      for (size_t p = 0; p < m_.meshes[mi].primitives.size(); ++p)
+        index(m_.meshes[mi].primitives[p].material, m_.materials.size(), ptr("meshes", mi) + "/primitives/" + std::to_string(p) + "/material",
+              "material");
+    for (size_t a = 0; a < m_.animations.size(); ++a)
+      for (size_t k = 0; k < m_.animations[a].samplers.size(); ++k) {
+        const tinygltf::AnimationSampler& sampler = m_.animations[a].samplers[k];
+        const std::string where = ptr("animations", a) + "/samplers/" + std::to_string(k);
+        for (auto [value, name] : {std::pair{sampler.input, "/input"}, std::pair{sampler.output, "/output"}})
+          if (value < 0 || size_t(value) >= m_.accessors.size())
+            badData(file_, where + name + ": accessor " + std::to_string(value) + " does not exist (file has " + std::to_string(m_.accessors.size()) + ")");
+      }
+  }
+
+  // Every scene lists existing root nodes (SCENE_NON_ROOT_NODE, UNRESOLVED_REFERENCE).
+  void checkScenes(const Character& c) const {
+    for (size_t s = 0; s < m_.scenes.size(); ++s)
+      for (size_t k = 0; k < m_.scenes[s].nodes.size(); ++k) {
+        const int n = m_.scenes[s].nodes[k];
+        const std::string where = ptr("scenes", s) + "/nodes/" + std::to_string(k);
+        if (n < 0 || size_t(n) >= m_.nodes.size()) badData(file_, where + ": node " + std::to_string(n) + " does not exist");
+        if (c.skeleton.parents[size_t(nodeToJoint_[size_t(n)])] != anim::kNoParent)
+          badData(file_, where + ": node " + std::to_string(n) + " is not a root node; a scene lists roots only");
+      }
   }
 
   // Every node, parents first. Roots are nodes nobody lists as a child.

@@ -161,6 +161,8 @@ RenderResult renderLine(const RenderRequest& req) {
   std::shared_ptr<const Character> sharedCharacter =
       req.context ? req.context->character(req.character) : std::make_shared<const Character>(loadCharacter(req.character));
   const Character& character = *sharedCharacter;
+  if (character.primitives.empty())
+    throw Error(Exit::DataErr, character.source + ": nothing to draw: the scene has no mesh with triangles (expected a character)");
 
   // Features and performance: all tracks are computed up front, so frame i is a pure function of i.
   const render::Camera camera = frameCamera(character, req.camera, float(req.width) / float(req.height));

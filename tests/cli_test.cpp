@@ -473,6 +473,23 @@ TEST(Cli, EveryMalformedCharacterExitsNonZeroWithoutCrashing) {
   }
 }
 
+// A valid file with nothing to draw (a skin and its joints, no mesh) loads for inspection but does
+// not render an empty stage: exit 65, one line, nothing written.
+TEST(Cli, ACharacterWithNothingToDrawIsRefused) {
+  const auto file = test::sharedData("characters/validator_ok/skin_valid.gltf");
+  const auto audio = test::sharedData("audio/cmu_arctic_aew_a0002_male_en.wav");
+  PROSODY_REQUIRE_DATA(file);
+  const auto dir = test::scratchDir("nothing_to_draw");
+  EXPECT_EQ(test::runProsody({"inspect", file.string()}).exitCode, 0);
+  for (const char* out : {"line.mp4", "line.glb", "frames/%05d.png"}) {
+    const auto r = test::runProsody({"render", "--audio", audio.string(), "--character", file.string(), "--out", (dir / out).string(), "-q"});
+    EXPECT_EQ(r.exitCode, 65) << out << ": " << r.err;
+    EXPECT_NE(r.err.find("nothing to draw"), std::string::npos) << r.err;
+    EXPECT_EQ(std::count(r.err.begin(), r.err.end(), '\n'), 1) << r.err;
+  }
+  EXPECT_TRUE(std::filesystem::is_empty(dir));
+}
+
 TEST(Cli, LipsyncWritesVisemesAndRhubarbCues) {
   const auto video = test::sharedData("video/grid/grid_id2_vcd_swwp2s.mpg");
   PROSODY_REQUIRE_DATA(video);

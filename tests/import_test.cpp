@@ -1,5 +1,9 @@
 #include <gtest/gtest.h>
 
+#include <functional>
+
+#include <nlohmann/json.hpp>
+
 #include "jobs/character.h"
 #include "jobs/error.h"
 #include "animation/performance.h"
@@ -118,25 +122,91 @@ TEST(Import, ValidatorOkFilesImport) {
   EXPECT_NO_THROW(jobs::importCharacter(test::sharedData("characters/skin_tests/simple_skin_assimp.gltf")));
 }
 
-TEST(Import, EveryEdgeCaseIsAClearDataError) {
-  const auto dir = test::sharedData("characters/edge_cases");
-  PROSODY_REQUIRE_DATA(dir);
-  int files = 0;
-  for (const auto& entry : std::filesystem::recursive_directory_iterator(dir)) {
-    const std::string ext = entry.path().extension().string();
-    if (ext != ".gltf" && ext != ".glb") continue;
-    ++files;
-    try {
-      jobs::importCharacter(entry.path());
-      ADD_FAILURE() << "accepted " << entry.path();
-    } catch (const jobs::Error& e) {
-      EXPECT_EQ(e.code(), jobs::Exit::DataErr) << entry.path() << ": " << e.what();
-      const std::string msg = e.what();
-      EXPECT_EQ(msg.find(entry.path().string()), 0u) << "message does not start with the file: " << msg;
-      EXPECT_EQ(msg.find('\n'), std::string::npos) << "message is not one line: " << msg;
+// Parity with the Khronos glTF validator on its own test files: every file whose report (beside
+// it, from the validator) has errors is refused with one line naming the file; every file whose
+// report has none loads.
+TEST(Import, EveryFileTheValidatorRefusesIsRefused) {
+  int refused = 0, loaded = 0;
+  for (const char* folder : {"characters/edge_cases", "characters/validator_ok"}) {
+    const auto dir = test::sharedData(folder);
+    PROSODY_REQUIRE_DATA(dir);
+    for (const auto& entry : std::filesystem::recursive_directory_iterator(dir)) {
+      const std::string name = entry.path().string();
+      if (name.size() < 12 || name.substr(name.size() - 12) != ".report.json") continue;
+      const std::filesystem::path file = name.substr(0, name.size() - 12);
+      const nlohmann::json report = nlohmann::json::parse(test::readFile(entry.path()));
+      const int errors = report["issues"]["numErrors"].get<int>();
+      try {
+        jobs::importCharacter(file);
+        EXPECT_EQ(errors, 0) << "accepted " << file << ", which the validator reports " << errors << " error(s) in";
+        ++loaded;
+      } catch (const jobs::Error& e) {
+        EXPECT_GT(errors, 0) << "refused " << file << ", which the validator passes: " << e.what();
+        EXPECT_EQ(e.code(), jobs::Exit::DataErr) << file << ": " << e.what();
+        const std::string msg = e.what();
+        EXPECT_EQ(msg.find(file.string()), 0u) << "message does not start with the file: " << msg;
+        EXPECT_EQ(msg.find('\n'), std::string::npos) << "message is not one line: " << msg;
+        ++refused;
+      }
     }
   }
-  EXPECT_GE(files, 25);
+  EXPECT_GE(refused, 28);
+  EXPECT_GE(loaded, 2);
+}
+
+// Broken objects the scene never uses are refused as the validator refuses them, with the JSON
+// pointer of the broken reference: each case edits the mannequin's JSON and keeps its binary chunk.
+TEST(Import, BrokenObjectsNothingUsesAreStillRefused) {
+  using nlohmann::json;
+  const std::vector<uint8_t> glb = jobs::mannequinGlb();
+  struct Case {
+    const char* code;     // the validator's name for it
+    const char* pointer;  // what the message must name
+    std::function<void(json&)> edit;
+  };
+  const std::vector<Case> cases = {
+      {"UNRESOLVED_REFERENCE", "/accessors/", [](json& d) { d["accessors"].push_back({{"bufferView", 999}, {"componentType", 5126}, {"count", 1}, {"type", "VEC3"}}); }},
+      {"ACCESSOR_TOO_LONG", "elements do not fit bufferView 0", [](json& d) { d["accessors"].push_back({{"bufferView", 0}, {"componentType", 5126}, {"count", 100000000}, {"type", "VEC3"}}); }},
+      {"ACCESSOR_OFFSET_ALIGNMENT", "/byteOffset: 3 is not a multiple", [](json& d) { d["accessors"].push_back({{"bufferView", 0}, {"byteOffset", 3}, {"componentType", 5126}, {"count", 1}, {"type", "SCALAR"}}); }},
+      {"ACCESSOR_NORMALIZED_INVALID", "/normalized", [](json& d) { d["accessors"].push_back({{"bufferView", 0}, {"componentType", 5126}, {"normalized", true}, {"count", 1}, {"type", "SCALAR"}}); }},
+      {"ACCESSOR_SPARSE_COUNT_OUT_OF_RANGE", "/sparse/count", [](json& d) {
+         d["accessors"].push_back({{"componentType", 5126}, {"count", 1}, {"type", "SCALAR"},
+                                   {"sparse", {{"count", 5}, {"indices", {{"bufferView", 0}, {"componentType", 5125}}}, {"values", {{"bufferView", 0}}}}}});
+       }},
+      {"UNRESOLVED_REFERENCE", "/mesh: mesh 42 does not exist", [](json& d) { d["nodes"].push_back({{"mesh", 42}}); }},
+      {"UNRESOLVED_REFERENCE", "/skin: skin 42 does not exist", [](json& d) { d["nodes"].push_back({{"skin", 42}}); }},
+      {"NODE_MATRIX_TRS", "a matrix and translation", [](json& d) {
+         d["nodes"].push_back({{"matrix", {1, 0, 0, 0, 0, 1, 0, 0, 0, 0, 1, 0, 0, 0, 0, 1}}, {"translation", {1, 0, 0}}});
+       }},
+      {"ROTATION_NON_UNIT", "/rotation: not a unit quaternion", [](json& d) { d["nodes"].push_back({{"rotation", {0, 0, 0, 2}}}); }},
+      {"UNRESOLVED_REFERENCE", "/scenes/1/nodes/0: node 999", [](json& d) { d["scenes"].push_back({{"nodes", {999}}}); }},
+      {"SCENE_NON_ROOT_NODE", "is not a root node", [](json& d) { d["scenes"].push_back({{"nodes", {1}}}); }},
+      {"UNRESOLVED_REFERENCE", "/scene: scene 7", [](json& d) { d["scene"] = 7; }},
+      {"UNRESOLVED_REFERENCE", "/textures/0/source: image 9", [](json& d) { d["textures"] = json::array({{{"source", 9}}}); }},
+      {"UNRESOLVED_REFERENCE", "baseColorTexture/index: texture 9", [](json& d) {
+         d["materials"].push_back({{"pbrMetallicRoughness", {{"baseColorTexture", {{"index", 9}}}}}});
+       }},
+      {"UNRESOLVED_REFERENCE", "/images/0/bufferView: bufferView 999", [](json& d) { d["images"] = json::array({{{"bufferView", 999}, {"mimeType", "image/png"}}}); }},
+      {"ONE_OF_MISMATCH", "/images/0: expected exactly one of uri and bufferView", [](json& d) { d["images"] = json::array({json::object()}); }},
+      {"UNRESOLVED_REFERENCE", "/meshes/", [](json& d) { d["meshes"].push_back({{"primitives", {{{"attributes", {{"POSITION", 999}}}}}}}); }},
+      {"UNRESOLVED_REFERENCE", "/skins/", [](json& d) { d["skins"].push_back({{"joints", {999}}}); }},
+      {"UNRESOLVED_REFERENCE", "/samplers/0/input", [](json& d) {
+         d["animations"] = json::array({{{"channels", json::array()}, {"samplers", {{{"input", 999}, {"output", 0}}}}}});
+       }},
+      {"UNRESOLVED_REFERENCE", "/bufferViews/", [](json& d) { d["bufferViews"].push_back({{"buffer", 9}, {"byteLength", 4}}); }},
+  };
+  for (const Case& c : cases) {
+    const std::vector<uint8_t> bytes = test::editGlbJson(glb, c.edit);
+    try {
+      jobs::importCharacterFromMemory(bytes, "edited.glb");
+      ADD_FAILURE() << c.code << " (" << c.pointer << ") accepted";
+    } catch (const jobs::Error& e) {
+      EXPECT_EQ(e.code(), jobs::Exit::DataErr) << c.code;
+      EXPECT_NE(std::string(e.what()).find(c.pointer), std::string::npos) << c.code << ": " << e.what();
+    }
+  }
+  // The unedited mannequin loads: the checks refuse only what is broken.
+  EXPECT_NO_THROW(jobs::importCharacterFromMemory(test::editGlbJson(glb, [](json&) {}), "unedited.glb"));
 }
 
 TEST(Import, MissingFileIsNoInput) {
