@@ -81,7 +81,9 @@ anim::HumanoidRig humanoidRig(const Character& character,
 // Loads .glb / .gltf / .vrm. Throws Error: NoInput when the file cannot be read, DataErr naming the
 // file, the JSON pointer or byte offset, and what was expected when it is malformed or needs an
 // extension Prosody does not support.
-Character importCharacter(const std::filesystem::path& path);
+// External buffer and image URIs must lead inside `assetRoot` (default: the file's own folder);
+// absolute paths and schemes other than data: are refused with the URI named.
+Character importCharacter(const std::filesystem::path& path, const std::filesystem::path& assetRoot = {});
 // From memory: a GLB (binary) or glTF JSON with embedded (data URI) buffers.
 Character importCharacterFromMemory(std::span<const uint8_t> bytes, const std::string& name, bool binary = true);
 

@@ -16,7 +16,7 @@ int runRender(RenderRequest request, const ProgressStyle& style);
 int runCharacter(const std::string& out);
 // Prints the skeleton tree, humanoid and face maps, materials and extensions; with `sheet`, also
 // renders a contact sheet PNG there.
-int runInspect(const std::string& path, const std::string& sheet = "", const anim::BasePoseSpec& basePose = {});
+int runInspect(const std::string& path, const std::string& sheet = "", const anim::BasePoseSpec& basePose = {}, const std::string& assetRoot = "");
 int runDevices();
 int runDemo(RenderRequest request, const std::string& text, const ProgressStyle& style);
 

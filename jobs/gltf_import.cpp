@@ -7,6 +7,7 @@
 #include <fstream>
 #include <map>
 #include <numeric>
+#include <regex>
 
 #include <glm/gtx/matrix_decompose.hpp>
 #include <nlohmann/json.hpp>
@@ -806,7 +807,52 @@ class Importer {
   std::map<int, int32_t> textureCache_;
 };
 
-Character load(std::span<const uint8_t> bytes, const std::string& name, const std::string& baseDir, bool binary) {
+std::string percentDecoded(const std::string& uri) {
+  std::string out;
+  for (size_t i = 0; i < uri.size(); ++i) {
+    if (uri[i] == '%' && i + 2 < uri.size() && std::isxdigit(static_cast<unsigned char>(uri[i + 1])) &&
+        std::isxdigit(static_cast<unsigned char>(uri[i + 2]))) {
+      out += static_cast<char>(std::stoi(uri.substr(i + 1, 2), nullptr, 16));
+      i += 2;
+    } else {
+      out += uri[i];
+    }
+  }
+  return out;
+}
+
+// External buffer and image URIs stay inside the asset root (the character's folder unless a job
+// names a shared texture tree): a file from outside must not read "../../etc/passwd" or whatever a
+// URI names. Data URIs are fine; other schemes and absolute paths are refused.
+void checkUris(const nlohmann::json& doc, const std::string& file, const std::string& baseDir, const std::filesystem::path& assetRoot) {
+  static const std::regex scheme("^[A-Za-z][A-Za-z0-9+.-]*:");
+  for (const char* kind : {"buffers", "images"}) {
+    const auto list = doc.find(kind);
+    if (list == doc.end() || !list->is_array()) continue;
+    for (size_t i = 0; i < list->size(); ++i) {
+      const nlohmann::json& item = (*list)[i];
+      if (!item.is_object() || !item.contains("uri")) continue;
+      const std::string where = std::string("/") + kind + "/" + std::to_string(i) + "/uri";
+      if (!item["uri"].is_string()) badData(file, where + ": expected a string");
+      const std::string uri = item["uri"].get<std::string>();
+      if (uri.rfind("data:", 0) == 0) continue;
+      if (std::regex_search(uri, scheme)) badData(file, where + ": \"" + uri.substr(0, 80) + "\" is not a relative path (only data: URIs and files beside the character are read)");
+      const std::filesystem::path relative(percentDecoded(uri));
+      if (relative.is_absolute() || uri.rfind("\\", 0) == 0) badData(file, where + ": \"" + uri.substr(0, 80) + "\" is an absolute path; expected one relative to the character");
+      if (baseDir.empty()) badData(file, where + ": \"" + uri.substr(0, 80) + "\" names a file, but the character was given from memory");
+      std::error_code ec;
+      const std::filesystem::path root = std::filesystem::weakly_canonical(assetRoot.empty() ? std::filesystem::path(baseDir) : assetRoot, ec);
+      const std::filesystem::path target = std::filesystem::weakly_canonical(std::filesystem::path(baseDir) / relative, ec);
+      const auto [r, t] = std::mismatch(root.begin(), root.end(), target.begin(), target.end());
+      if (r != root.end())
+        badData(file, where + ": \"" + uri.substr(0, 80) + "\" leads outside " + root.string() +
+                          (assetRoot.empty() ? " (give --asset-root DIR, or assetRoot in the job, for a shared texture tree)" : " (the asset root)"));
+    }
+  }
+}
+
+Character load(std::span<const uint8_t> bytes, const std::string& name, const std::string& baseDir, bool binary,
+               const std::filesystem::path& assetRoot = {}) {
   if (bytes.empty()) badData(name, "byte 0: the file is empty, expected glTF JSON or a GLB container");
   tinygltf::TinyGLTF loader;
   loader.SetImageLoader(loadImage, nullptr);
@@ -817,11 +863,13 @@ Character load(std::span<const uint8_t> bytes, const std::string& name, const st
   if (binary || looksLikeGlb(bytes)) {
     const GlbChunks chunks = checkGlb(bytes, name);
     doc = checkJson(chunks.json, name);
+    checkUris(doc, name, baseDir, assetRoot);
     const std::vector<uint8_t> plain = decompressMeshopt(chunks, doc, name);
     const std::span<const uint8_t> glb = plain.empty() ? bytes : std::span<const uint8_t>(plain);
     ok = loader.LoadBinaryFromMemory(&model, &err, &warn, glb.data(), static_cast<unsigned>(glb.size()), baseDir);
   } else {
     doc = checkJson(bytes, name);
+    checkUris(doc, name, baseDir, assetRoot);
     ok = loader.LoadASCIIFromString(&model, &err, &warn, reinterpret_cast<const char*>(bytes.data()),
                                     static_cast<unsigned>(bytes.size()), baseDir);
   }
@@ -851,7 +899,7 @@ anim::HumanoidRig humanoidRig(const Character& c, const std::vector<std::pair<st
   return rig;
 }
 
-Character importCharacter(const std::filesystem::path& path) {
+Character importCharacter(const std::filesystem::path& path, const std::filesystem::path& assetRoot) {
   const std::string name = path.string();
   std::error_code ec;
   if (!std::filesystem::is_regular_file(path, ec)) throw Error(Exit::NoInput, name + ": no such character file");
@@ -862,7 +910,7 @@ Character importCharacter(const std::filesystem::path& path) {
   std::string base = path.parent_path().string();
   std::string ext = path.extension().string();
   for (char& ch : ext) ch = static_cast<char>(std::tolower(static_cast<unsigned char>(ch)));
-  return load(bytes, name, base.empty() ? "." : base, ext == ".glb" || ext == ".vrm");
+  return load(bytes, name, base.empty() ? "." : base, ext == ".glb" || ext == ".vrm", assetRoot);
 }
 
 Character importCharacterFromMemory(std::span<const uint8_t> bytes, const std::string& name, bool binary) {

@@ -152,8 +152,8 @@ void writeSheet(const std::string& path, const std::string& source, const Charac
 
 }  // namespace
 
-int runInspect(const std::string& path, const std::string& sheet, const anim::BasePoseSpec& basePose) {
-  const Character c = importCharacter(path);
+int runInspect(const std::string& path, const std::string& sheet, const anim::BasePoseSpec& basePose, const std::string& assetRoot) {
+  const Character c = importCharacter(path, assetRoot);
   size_t vertices = 0, triangles = 0;
   for (const Primitive& p : c.primitives) {
     vertices += p.positions.size();

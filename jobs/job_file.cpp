@@ -15,7 +15,7 @@ namespace {
 using nlohmann::json;
 
 const std::set<std::string> kSettings = {"id", "audio", "transcript", "character", "camera", "width", "height", "fps", "outputs",
-                                         "style", "params", "boneMap", "basePose", "visemeMap", "analysis", "seed", "samples",
+                                         "style", "params", "boneMap", "basePose", "visemeMap", "assetRoot", "analysis", "seed", "samples",
                                          "reference", "layout"};
 
 class Reader {
@@ -101,6 +101,7 @@ Job loadJob(const std::filesystem::path& file, const std::filesystem::path& outD
       line.characterFile = resolve(base, text(r, s["character"], where, "character"));
       q.character = line.characterFile;
     }
+    if (s.contains("assetRoot")) q.assetRoot = resolve(base, text(r, s["assetRoot"], where, "assetRoot"));
     if (s.contains("transcript")) q.transcript = text(r, s["transcript"], where, "transcript");
     if (s.contains("camera")) {
       const std::string c = text(r, s["camera"], where, "camera");

@@ -40,6 +40,7 @@ void addRenderOptions(CLI::App* cmd, RenderRequest& req, LineOptions& line) {
   cmd->add_option("--transcript-file", line.transcriptFile, "the transcript from a text file");
   cmd->add_option("--viseme-map", line.visemeMap, "JSON object of viseme -> morph target name(s), e.g. {\"aa\": \"MouthA\"}");
   cmd->add_option("--character", character, "glTF/GLB/VRM character (default: the built-in mannequin)");
+  cmd->add_option("--asset-root", req.assetRoot, "folder the character's external buffers and textures may come from (default: the character's own)");
   cmd->add_option("--width", req.width, "image width in pixels")->capture_default_str();
   cmd->add_option("--height", req.height, "image height in pixels")->capture_default_str();
   cmd->add_option("--fps", req.fps, "video frames per second")->capture_default_str();
@@ -97,10 +98,11 @@ int main(int argc, char** argv) {
   CLI::App* characterCmd = app.add_subcommand("character", "write the built-in mannequin as a GLB");
   characterCmd->add_option("--out", characterOut, "path of the .glb to write")->required();
 
-  std::string inspectPath, inspectSheet, inspectBasePose = "natural";
+  std::string inspectPath, inspectSheet, inspectBasePose = "natural", inspectAssetRoot;
   CLI::App* inspectCmd = app.add_subcommand("inspect", "print a character's skeleton, humanoid and face maps, materials; render a contact sheet");
   inspectCmd->add_option("character", inspectPath, "glTF/GLB/VRM file")->required();
   inspectCmd->add_option("--sheet", inspectSheet, "sheet.png: front and three-quarter views (rest and base pose), the mouth at aa, O, PP, a blink");
+  inspectCmd->add_option("--asset-root", inspectAssetRoot, "folder its external buffers and textures may come from (default: its own)");
   inspectCmd->add_option("--base-pose", inspectBasePose, "natural, rest or a JSON file of role -> [x, y, z] degrees")->capture_default_str();
 
   CLI::App* devicesCmd = app.add_subcommand("devices", "list the Vulkan devices Prosody can render on");
@@ -202,7 +204,7 @@ int main(int argc, char** argv) {
       return runRender(render, style);
     }
     if (*characterCmd) return runCharacter(characterOut);
-    if (*inspectCmd) return runInspect(inspectPath, inspectSheet, parseBasePose(inspectBasePose));
+    if (*inspectCmd) return runInspect(inspectPath, inspectSheet, parseBasePose(inspectBasePose), inspectAssetRoot);
     if (*devicesCmd) return runDevices();
     if (*demoCmd) {
       applyLineOptions(demo, demoLineOptions);

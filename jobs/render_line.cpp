@@ -48,15 +48,15 @@ RenderContext::RenderContext(std::shared_ptr<SharedCharacters> characters) : cha
 RenderContext::~RenderContext() = default;
 std::shared_ptr<RenderContext::SharedCharacters> RenderContext::makeSharedCharacters() { return std::make_shared<SharedCharacters>(); }
 
-std::shared_ptr<const Character> RenderContext::character(const std::optional<std::filesystem::path>& path) {
-  const std::string key = path ? std::filesystem::absolute(*path).lexically_normal().string() : std::string();
+std::shared_ptr<const Character> RenderContext::character(const std::optional<std::filesystem::path>& path, const std::filesystem::path& assetRoot) {
+  const std::string key = path ? std::filesystem::absolute(*path).lexically_normal().string() + "\n" + assetRoot.string() : std::string();
   {
     std::lock_guard lock(characters_->mutex);
     if (auto it = characters_->loaded.find(key); it != characters_->loaded.end()) return it->second;
   }
   // Loaded outside the lock so workers import different characters at once; a bad file throws here
   // each time it is asked for and is never cached.
-  auto loaded = std::make_shared<const Character>(loadCharacter(path));
+  auto loaded = std::make_shared<const Character>(loadCharacter(path, assetRoot));
   std::lock_guard lock(characters_->mutex);
   return characters_->loaded.emplace(key, std::move(loaded)).first->second;
 }
@@ -87,8 +87,8 @@ std::pair<render::Renderer*, CharacterInstance*> RenderContext::renderer(const r
   return {slot->renderer.get(), instance.get()};
 }
 
-Character loadCharacter(const std::optional<std::filesystem::path>& path) {
-  if (path) return importCharacter(*path);
+Character loadCharacter(const std::optional<std::filesystem::path>& path, const std::filesystem::path& assetRoot) {
+  if (path) return importCharacter(*path, assetRoot);
   return importCharacterFromMemory(mannequinGlb(), "built-in mannequin");
 }
 
@@ -159,7 +159,7 @@ RenderResult renderLine(const RenderRequest& req) {
     throw;
   }
   std::shared_ptr<const Character> sharedCharacter =
-      req.context ? req.context->character(req.character) : std::make_shared<const Character>(loadCharacter(req.character));
+      req.context ? req.context->character(req.character, req.assetRoot) : std::make_shared<const Character>(loadCharacter(req.character, req.assetRoot));
   const Character& character = *sharedCharacter;
   if (character.primitives.empty())
     throw Error(Exit::DataErr, character.source + ": nothing to draw: the scene has no mesh with triangles (expected a character)");

@@ -30,7 +30,7 @@ class RenderContext {
   ~RenderContext();
   static std::shared_ptr<SharedCharacters> makeSharedCharacters();
 
-  std::shared_ptr<const Character> character(const std::optional<std::filesystem::path>& path);
+  std::shared_ptr<const Character> character(const std::optional<std::filesystem::path>& path, const std::filesystem::path& assetRoot = {});
   // A renderer for these options, created on first use and kept; the character's meshes uploaded once.
   std::pair<render::Renderer*, CharacterInstance*> renderer(const render::RendererOptions& options, const Character& character);
   uint32_t renderersCreated() const { return created_; }
@@ -46,6 +46,7 @@ struct RenderRequest {
   std::filesystem::path audio;                      // empty with a reference: the reference's own audio
   std::vector<std::string> outputs;                 // one or more, see parseOutput(); all from one performance
   std::optional<std::filesystem::path> character;   // none: the built-in mannequin
+  std::filesystem::path assetRoot;                  // external URIs stay inside it; empty: the character's folder
   uint32_t width = 1280, height = 720;
   double fps = 30.0;
   CameraPreset camera = CameraPreset::Medium;
@@ -116,6 +117,7 @@ struct PlanOptions {
 LinePlan planLine(const Character& character, const DecodedAudio& audio, const PlanOptions& options);
 
 // The character a request names: a file, or the built-in mannequin through the same importer.
-Character loadCharacter(const std::optional<std::filesystem::path>& path);
+// `assetRoot`: where its external buffers and images may come from (default: the file's folder).
+Character loadCharacter(const std::optional<std::filesystem::path>& path, const std::filesystem::path& assetRoot = {});
 
 }  // namespace prosody::jobs

@@ -1,5 +1,6 @@
 #include <gtest/gtest.h>
 
+#include <fstream>
 #include <functional>
 
 #include <nlohmann/json.hpp>
@@ -247,4 +248,45 @@ TEST(Import, NumbersTooLargeForADoubleAreADataError) {  // found by tests/fuzz/f
     EXPECT_EQ(e.code(), jobs::Exit::DataErr);
     EXPECT_EQ(std::string(e.what()).rfind("huge.gltf: ", 0), 0u) << e.what();
   }
+}
+
+// External URIs stay inside the character's folder (or the asset root a job names): a file cannot
+// read what lies outside it, by "..", an absolute path, a scheme, percent-encoding or a symlink.
+TEST(Import, ExternalUrisStayInsideTheAssetRoot) {
+  const auto source = test::sharedData("characters/morph_tests/SimpleMorph/SimpleMorph.gltf");
+  PROSODY_REQUIRE_DATA(source);
+  const auto dir = test::scratchDir("asset_root");
+  std::filesystem::create_directories(dir / "chars");
+  std::filesystem::copy_file(source.parent_path() / "simpleMorphGeometry.bin", dir / "outside.bin");
+  std::filesystem::copy_file(source.parent_path() / "simpleMorphGeometry.bin", dir / "chars" / "inside.bin");
+  std::filesystem::copy_file(source.parent_path() / "simpleMorphAnimation.bin", dir / "chars" / "simpleMorphAnimation.bin");
+  std::filesystem::create_directory_symlink(dir, dir / "chars" / "up");
+  const nlohmann::json doc = nlohmann::json::parse(test::readFile(source));
+  auto write = [&](const std::string& name, const std::string& uri) {
+    nlohmann::json d = doc;
+    d["buffers"][0]["uri"] = uri;
+    std::ofstream(dir / "chars" / name) << d.dump();
+    return dir / "chars" / name;
+  };
+  EXPECT_NO_THROW(jobs::importCharacter(write("ok.gltf", "inside.bin")));
+  const std::pair<const char*, const char*> refused[] = {{"../outside.bin", "leads outside"},
+                                                         {"..%2Foutside.bin", "leads outside"},
+                                                         {"up/outside.bin", "leads outside"},
+                                                         {"/etc/passwd", "is an absolute path"},
+                                                         {"file:///etc/passwd", "is not a relative path"},
+                                                         {"https://example.com/a.bin", "is not a relative path"}};
+  for (const auto& [uri, why] : refused) {
+    const auto file = write("bad.gltf", uri);
+    try {
+      jobs::importCharacter(file);
+      ADD_FAILURE() << uri << " was read";
+    } catch (const jobs::Error& e) {
+      EXPECT_EQ(e.code(), jobs::Exit::DataErr) << uri;
+      const std::string msg = e.what();
+      EXPECT_NE(msg.find("/buffers/0/uri: \"" + std::string(uri) + "\""), std::string::npos) << msg;
+      EXPECT_NE(msg.find(why), std::string::npos) << msg;
+    }
+  }
+  // A studio's shared tree: with the folder above as the asset root, ".." inside it is fine.
+  EXPECT_NO_THROW(jobs::importCharacter(write("shared.gltf", "../outside.bin"), dir));
 }
