@@ -15,6 +15,12 @@ for p in $packages; do
   dpkg-query -W -f='${Status}' "$p" 2>/dev/null | grep -q "install ok installed" || missing="$missing $p"
 done
 
+# Node.js and npm run the Khronos glTF validator in the tests (which npm-installs gltf-validator into
+# the build tree on first use). Any node will do: a machine with its own (nodesource, nvm) keeps it.
+if ! command -v node > /dev/null 2>&1 || ! command -v npm > /dev/null 2>&1; then
+  missing="$missing nodejs npm"
+fi
+
 if [ -n "$missing" ]; then
   sudo=""
   [ "$(id -u)" -eq 0 ] || sudo="sudo"

@@ -349,20 +349,10 @@ TEST(Cli, BakesThePerformanceIntoAGlb) {
   EXPECT_EQ(inspect.exitCode, 0) << inspect.err;
   EXPECT_NE(inspect.out.find("1 animation(s) ignored"), std::string::npos);
 
-  // The Khronos glTF validator, when Node.js and the npm registry are there (CI has both).
-  if (std::system("command -v node > /dev/null && command -v npm > /dev/null") != 0) GTEST_SKIP() << "no node/npm for the glTF validator";
-  const auto nodeDir = std::filesystem::path(PROSODY_TEST_OUTPUT) / "node";
-  if (!std::filesystem::exists(nodeDir / "node_modules/gltf-validator")) {
-    std::filesystem::create_directories(nodeDir);
-    if (std::system(("npm install --silent --prefix '" + nodeDir.string() + "' gltf-validator > /dev/null 2>&1").c_str()) != 0)
-      GTEST_SKIP() << "npm could not install gltf-validator";
-  }
+  // The Khronos glTF validator passes the export and the built-in character without a warning.
   ASSERT_EQ(test::runProsody({"character", "--out", (dir / "mannequin.glb").string()}).exitCode, 0);
   for (const auto& file : {glb, dir / "mannequin.glb"}) {
-    const std::string cmd = "NODE_PATH='" + (nodeDir / "node_modules").string() + "' node '" PROSODY_SOURCE_DIR "/tests/validate_gltf.js' '" +
-                            file.string() + "' > '" + (dir / "validator.json").string() + "'";
-    EXPECT_EQ(std::system(cmd.c_str()), 0) << file;
-    const nlohmann::json report = readJson(dir / "validator.json");
+    const nlohmann::json report = test::validateGltf(file);
     EXPECT_EQ(report["errors"].get<int>(), 0) << report.dump();
     EXPECT_EQ(report["warnings"].get<int>(), 0) << report.dump();
   }
@@ -606,8 +596,6 @@ TEST(Cli, EverySharedCharacterExportsAValidGlbInItsBasePose) {
   const auto audio = test::sharedData("audio/cmu_arctic_aew_a0002_male_en.wav");
   PROSODY_REQUIRE_DATA(audio);
   const auto dir = test::scratchDir("cli_glb_characters");
-  const bool validator = std::system("command -v node > /dev/null") == 0 &&
-                         std::filesystem::exists(std::filesystem::path(PROSODY_TEST_OUTPUT) / "node/node_modules/gltf-validator");
   for (const char* file : {"characters/VALID_Black_M_1_Default.glb", "characters/vrm/cryptovoxels_vrm0x.vrm", "characters/CesiumMan.glb",
                            "characters/RiggedFigure.glb", "characters/RobotExpressive.glb"}) {
     const auto character = test::sharedData(file);
@@ -632,23 +620,14 @@ TEST(Cli, EverySharedCharacterExportsAValidGlbInItsBasePose) {
         EXPECT_GT(turn, 60.0f) << file << ": " << arm;
       }
     }
-    if (validator) {
-      // No error the source does not have: RobotExpressive's own weights are not normalised (752
-      // errors in the file as published), and the export keeps its meshes as they are.
-      const auto validate = [&](const std::filesystem::path& f) {
-        const std::string cmd = "NODE_PATH='" + (std::filesystem::path(PROSODY_TEST_OUTPUT) / "node/node_modules").string() + "' node '" PROSODY_SOURCE_DIR
-                                "/tests/validate_gltf.js' '" + f.string() + "' > '" + (dir / "validator.json").string() + "'";
-        EXPECT_NE(WEXITSTATUS(std::system(cmd.c_str())), 2) << f;
-        return readJson(dir / "validator.json");
-      };
-      const nlohmann::json source = validate(character), exported = validate(glb);
-      EXPECT_LE(exported["errors"].get<int>(), source["errors"].get<int>()) << file << ": " << exported.dump() << "\nsource: " << source.dump();
-      if (source["errors"].get<int>() == 0) {
-        EXPECT_EQ(exported["errors"].get<int>(), 0) << file << ": " << exported.dump();
-      }
+    // No error the source does not have: RobotExpressive's own weights are not normalised (752
+    // errors in the file as published), and the export keeps its meshes as they are.
+    const nlohmann::json source = test::validateGltf(character), exported = test::validateGltf(glb);
+    EXPECT_LE(exported["errors"].get<int>(), source["errors"].get<int>()) << file << ": " << exported.dump() << "\nsource: " << source.dump();
+    if (source["errors"].get<int>() == 0) {
+      EXPECT_EQ(exported["errors"].get<int>(), 0) << file << ": " << exported.dump();
     }
   }
-  if (!validator) GTEST_SKIP() << "the glTF validator is not installed (Cli.BakesThePerformanceIntoAGlb installs it)";
 }
 
 TEST(Cli, InspectPrintsTheMapsAndRendersAContactSheet) {

@@ -8,7 +8,7 @@ set -eu
 prosody=$1 src=$2 data=$3 work=$4
 
 for tool in slurmctld slurmd munged sbatch sinfo; do
-  command -v "$tool" > /dev/null || { echo "SKIP: $tool not installed (apt-get install slurm-wlm munge)"; exit 77; }
+  command -v "$tool" > /dev/null || { echo "FAIL: $tool not installed (./setup.sh installs slurm-wlm and munge)"; exit 1; }
 done
 [ "$(id -u)" -eq 0 ] || { echo "SKIP: the self-contained cluster runs its daemons as root"; exit 77; }
 

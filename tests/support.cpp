@@ -149,3 +149,39 @@ std::vector<uint8_t> transformedMannequin(float scale, float yawDegrees) {
 }
 
 }  // namespace prosody::test
+
+namespace prosody::test {
+
+std::filesystem::path gltfValidatorModules() {
+  const auto nodeDir = std::filesystem::path(PROSODY_TEST_OUTPUT) / "node";
+  if (std::system("command -v node > /dev/null && command -v npm > /dev/null") != 0) {
+    ADD_FAILURE() << "node and npm are needed for the glTF validator (./setup.sh installs them)";
+    return {};
+  }
+  std::filesystem::create_directories(nodeDir);
+  const std::string install = "flock '" + (nodeDir / "lock").string() + "' sh -c '[ -d \"" + (nodeDir / "node_modules/gltf-validator").string() +
+                              "\" ] || npm install --silent --no-audit --no-fund --prefix \"" + nodeDir.string() + "\" gltf-validator' > '" +
+                              (nodeDir / "install.log").string() + "' 2>&1";
+  if (std::system(install.c_str()) != 0) {
+    ADD_FAILURE() << "npm could not install gltf-validator: " << readFile(nodeDir / "install.log");
+    return {};
+  }
+  return nodeDir / "node_modules";
+}
+
+nlohmann::json validateGltf(const std::filesystem::path& file) {
+  const std::filesystem::path modules = gltfValidatorModules();
+  if (modules.empty()) return nlohmann::json{{"errors", -1}, {"warnings", -1}};
+  static int counter = 0;
+  const auto report = std::filesystem::path(PROSODY_TEST_OUTPUT) / "node" / ("report-" + std::to_string(::getpid()) + "-" + std::to_string(counter++) + ".json");
+  const std::string cmd = "NODE_PATH='" + modules.string() + "' node '" PROSODY_SOURCE_DIR "/tests/validate_gltf.js' '" + file.string() + "' > '" +
+                          report.string() + "'";
+  const int status = std::system(cmd.c_str());
+  if (!WIFEXITED(status) || WEXITSTATUS(status) > 1) {
+    ADD_FAILURE() << "the validator did not run on " << file;
+    return nlohmann::json{{"errors", -1}, {"warnings", -1}};
+  }
+  return nlohmann::json::parse(readFile(report));
+}
+
+}  // namespace prosody::test

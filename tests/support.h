@@ -45,6 +45,15 @@ RunResult runProsody(const std::vector<std::string>& args, int timeoutSeconds = 
 // A GLB with its JSON chunk rewritten by `edit` (the binary chunk kept), for variants of real files.
 std::vector<uint8_t> editGlbJson(const std::vector<uint8_t>& glb, const std::function<void(nlohmann::json&)>& edit);
 
+// The Khronos glTF validator (npm's gltf-validator), installed under the build tree on first use
+// (one npm install for the whole suite, under a lock). Returns the node_modules folder for NODE_PATH;
+// an empty path, with the test failed, when node or npm is missing or the install fails: setup.sh
+// installs both, so a missing tool is an error, never a skip.
+std::filesystem::path gltfValidatorModules();
+
+// The validator's counts for a file ({"errors", "warnings", "messages"}), via tests/validate_gltf.js.
+nlohmann::json validateGltf(const std::filesystem::path& file);
+
 // The built-in mannequin under a new root node with this scale and turn about Y (degrees).
 std::vector<uint8_t> transformedMannequin(float scale, float yawDegrees);
 
