@@ -1,7 +1,9 @@
 // EXR and PNG sequences through OpenImageIO. Frames go to a hidden staging folder beside the
 // destination folder; finish() moves them in, so the destination never holds a partial sequence.
+#include <OpenImageIO/filesystem.h>
 #include <OpenImageIO/imageio.h>
 
+#include <algorithm>
 #include <cstdio>
 #include <vector>
 
@@ -42,6 +44,12 @@ class SequenceSink final : public FrameSink {
     const std::filesystem::path file = staging_ / frameName(frame);
     auto out = OIIO::ImageOutput::create(file.string());
     if (!out) throw Error(Exit::IoErr, file.string() + ": OpenImageIO cannot write this format");
+    // Encoded in memory and written by us: OpenImageIO's PNG writer does not report a failed write,
+    // so a full disk left truncated frames and exit 0.
+    encoded_.clear();
+    OIIO::Filesystem::IOVecOutput memory(encoded_);
+    if (!out->supports("ioproxy") || !out->set_ioproxy(&memory))
+      throw Error(Exit::Software, file.string() + ": OpenImageIO cannot encode this format in memory");
     const bool exr = target_.kind == OutputKind::Exr;
     OIIO::ImageSpec spec(int(width_), int(height_), exr ? 4 : 3, exr ? OIIO::TypeDesc::HALF : OIIO::TypeDesc::UINT8);
     if (exr) {
@@ -60,6 +68,12 @@ class SequenceSink final : public FrameSink {
                           pixelBytes * OIIO::stride_t(width_)) ||
         !out->close())
       throw Error(Exit::IoErr, file.string() + ": " + out->geterror());
+    try {
+      writeFileChecked(file, encoded_.data(), encoded_.size());
+    } catch (const Error& e) {  // named by where the frame was going, not the staging folder
+      const std::string why = e.what();
+      throw Error(e.code(), (finalDir_ / frameName(frame)).string() + why.substr(std::min(why.size(), file.string().size())));
+    }
     ++written_;
   }
 
@@ -82,6 +96,7 @@ class SequenceSink final : public FrameSink {
   OutputTarget target_;
   uint32_t width_, height_, frameCount_;
   uint32_t written_ = 0;
+  std::vector<unsigned char> encoded_;  // one frame's file, reused
   std::filesystem::path finalDir_, staging_;
 };
 

@@ -32,8 +32,8 @@ class Mp4Sink final : public FrameSink {
     out_.reset(raw);
     openVideo();
     openAudio();
-    if (avio_open(&out_->pb, temp_.c_str(), AVIO_FLAG_WRITE) < 0)
-      throw Error(Exit::IoErr, temp_.string() + ": cannot create the temporary output file");
+    if (const int err = avio_open(&out_->pb, temp_.c_str(), AVIO_FLAG_WRITE); err < 0)
+      throw Error(Exit::IoErr, file_ + ": cannot create its temporary beside it (" + av::errorText(err) + ")");
     opened_ = true;
     AVDictionary* opts = nullptr;
     av_dict_set(&opts, "movflags", "+faststart", 0);

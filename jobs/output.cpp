@@ -6,6 +6,8 @@
 #include <algorithm>
 #include <atomic>
 #include <cctype>
+#include <cerrno>
+#include <cstring>
 #include <fstream>
 #include <regex>
 
@@ -29,23 +31,44 @@ void syncPath(const std::filesystem::path& path) {
   if (rc != 0) throw Error(Exit::IoErr, path.string() + ": fsync failed");
 }
 
+void writeFileChecked(const std::filesystem::path& path, const void* data, size_t size) {
+  const int fd = ::open(path.c_str(), O_WRONLY | O_CREAT | O_TRUNC | O_CLOEXEC, 0644);
+  if (fd < 0) throw Error(Exit::IoErr, path.string() + ": cannot create (" + std::strerror(errno) + ")");
+  const auto* bytes = static_cast<const char*>(data);
+  size_t done = 0;
+  while (done < size) {
+    const ssize_t n = ::write(fd, bytes + done, size - done);
+    if (n < 0 && errno == EINTR) continue;
+    if (n <= 0) {
+      const int err = n < 0 ? errno : EIO;
+      ::close(fd);
+      throw Error(Exit::IoErr, path.string() + ": cannot write (" + std::strerror(err) + ")");
+    }
+    done += size_t(n);
+  }
+  // fsync and close report what a delayed write found (a full disk, a lost NFS server).
+  if (::fsync(fd) != 0) {
+    const int err = errno;
+    ::close(fd);
+    throw Error(Exit::IoErr, path.string() + ": cannot write (" + std::strerror(err) + ")");
+  }
+  if (::close(fd) != 0) throw Error(Exit::IoErr, path.string() + ": cannot write (" + std::strerror(errno) + ")");
+}
+
 void writeFileAtomically(const std::filesystem::path& path, const void* data, size_t size) {
   std::error_code ec;
   if (!path.parent_path().empty()) std::filesystem::create_directories(path.parent_path(), ec);
   const std::filesystem::path temp = temporaryBeside(path);
-  {
-    std::ofstream out(temp, std::ios::binary);
-    out.write(static_cast<const char*>(data), static_cast<std::streamsize>(size));
-    if (!out.flush()) {
-      std::filesystem::remove(temp, ec);
-      throw Error(Exit::IoErr, path.string() + ": cannot write");
-    }
+  try {
+    writeFileChecked(temp, data, size);
+  } catch (const Error& e) {
+    std::filesystem::remove(temp, ec);
+    throw Error(e.code(), path.string() + std::string(e.what()).substr(temp.string().size()));
   }
-  syncPath(temp);
   std::filesystem::rename(temp, path, ec);
   if (ec) {
     std::filesystem::remove(temp, ec);
-    throw Error(Exit::IoErr, path.string() + ": cannot move into place");
+    throw Error(Exit::IoErr, path.string() + ": cannot move into place (" + ec.message() + ")");
   }
 }
 

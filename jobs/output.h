@@ -48,7 +48,11 @@ std::unique_ptr<FrameSink> openSequence(const OutputTarget& target, uint32_t wid
 
 // A unique temporary name beside `path`: "<dir>/.<name>.partial-<pid>-<n><ext>".
 std::filesystem::path temporaryBeside(const std::filesystem::path& path);
-// Writes bytes to a temporary beside `path`, fsyncs, renames; throws Error(IoErr).
+// Writes bytes to `path` and fsyncs it; throws Error(IoErr) "<path>: cannot write (No space left on
+// device)" for a failed write, fsync or close, leaving whatever part was written for the caller.
+void writeFileChecked(const std::filesystem::path& path, const void* data, size_t size);
+// Writes bytes to a temporary beside `path`, fsyncs, renames; throws Error(IoErr) naming `path` and
+// the system's reason, and leaves nothing behind.
 void writeFileAtomically(const std::filesystem::path& path, const void* data, size_t size);
 // fsync a file or folder; throws Error(IoErr).
 void syncPath(const std::filesystem::path& path);

@@ -841,3 +841,58 @@ TEST(Cli, EveryImagePathSurvivesEverySize) {
   unsetenv("LD_PRELOAD");
   unsetenv("GLIBC_TUNABLES");
 }
+
+// A full disk (a 16 KiB tmpfs in a private mount namespace) and a read-only output folder give exit
+// 74 with one line naming the output and the system's reason, and leave nothing in the folder, for
+// every output kind; thin inputs get one clear line each.
+TEST(Cli, AFullDiskOrAReadOnlyFolderIsAnIoErrorAndLeavesNothing) {
+  const auto audio = test::sharedData("audio/cmu_arctic_aew_a0002_male_en.wav");
+  PROSODY_REQUIRE_DATA(audio);
+  const auto dir = test::scratchDir("full_disk");
+  const auto mnt = dir / "mnt";
+  std::filesystem::create_directories(mnt);
+  // unshare -m as root, -rm (a user namespace) otherwise: the mount is private to the child.
+  const std::string unshare = ::getuid() == 0 ? "unshare -m" : "unshare -rm";
+  auto run = [&](const std::string& mountOptions, const std::string& args) {
+    const std::string script = "mount -t tmpfs -o " + mountOptions + " tmpfs '" + mnt.string() + "' && '" PROSODY_BINARY "' render --audio '" +
+                               audio.string() + "' --width 64 --height 64 --samples 1 -q " + args + "; rc=\\$?; find '" + mnt.string() +
+                               "' -mindepth 1 > '" + (dir / "left.txt").string() + "'; exit \\$rc";
+    const int status = std::system((unshare + " sh -c \"" + script + "\" 2> '" + (dir / "err.txt").string() + "'").c_str());
+    return std::pair{WIFEXITED(status) ? WEXITSTATUS(status) : -1, test::readFile(dir / "err.txt")};
+  };
+  const std::string m = mnt.string();
+  for (const std::string& args : {"--out " + m + "/a.mp4", "--out " + m + "/a.mov", "--out " + m + "/f/%05d.png", "--out " + m + "/f/%05d.exr",
+                                  "--out " + m + "/a.glb", "--out " + m + "/a.glb --events " + m + "/a.events.json"}) {
+    for (const char* options : {"size=16k", "ro"}) {
+      const auto [code, err] = run(options, args);
+      EXPECT_EQ(code, 74) << args << " on a " << options << " tmpfs: " << err;
+      EXPECT_EQ(std::count(err.begin(), err.end(), '\n'), 1) << err;
+      EXPECT_EQ(err.rfind("prosody: " + m, 0), 0u) << err;
+      if (std::string(options) != "ro") {
+        EXPECT_NE(err.find("No space left on device"), std::string::npos) << err;
+      }
+      EXPECT_EQ(test::readFile(dir / "left.txt"), "") << args << " left files behind on a " << options << " tmpfs";
+    }
+  }
+  // Thin inputs: an empty file and a WAV header with no samples are data errors of one line; a
+  // reference that ends early holds its last frame and says so.
+  std::ofstream(dir / "empty.wav").close();
+  {
+    std::ofstream wav(dir / "header.wav", std::ios::binary);
+    const unsigned char header[44] = {'R', 'I', 'F', 'F', 36, 0, 0, 0, 'W', 'A', 'V', 'E', 'f', 'm', 't', ' ', 16, 0, 0, 0, 1, 0, 1, 0,
+                                      0x80, 0x3e, 0, 0, 0, 0x7d, 0, 0, 2, 0, 16, 0, 'd', 'a', 't', 'a', 0, 0, 0, 0};
+    wav.write(reinterpret_cast<const char*>(header), sizeof(header));
+  }
+  for (const char* file : {"empty.wav", "header.wav"}) {
+    const auto r = test::runProsody({"render", "--audio", (dir / file).string(), "--out", (dir / "x.mp4").string(), "-q"});
+    EXPECT_EQ(r.exitCode, 65) << file << ": " << r.err;
+    EXPECT_EQ(std::count(r.err.begin(), r.err.end(), '\n'), 1) << r.err;
+    EXPECT_EQ(r.err.rfind("prosody: " + (dir / file).string() + ": ", 0), 0u) << r.err;
+  }
+  const auto grid = test::sharedData("video/grid/grid_id2_vcd_swwp2s.mpg");
+  ASSERT_EQ(std::system(("ffmpeg -v error -y -i '" + grid.string() + "' -t 1 -c:v libx264 -preset ultrafast -an '" + (dir / "short.mp4").string() + "'").c_str()), 0);
+  const auto r = test::runProsody({"render", "--audio", audio.string(), "--reference", (dir / "short.mp4").string(), "--out", (dir / "r.mp4").string(),
+                                   "--width", "160", "--height", "120", "-q"});
+  EXPECT_EQ(r.exitCode, 0) << r.err;
+  EXPECT_NE(r.err.find("the actor's last frame holds"), std::string::npos) << r.err;
+}
