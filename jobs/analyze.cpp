@@ -34,6 +34,7 @@ void writeFeatureTable(const std::filesystem::path& path, const audio::FeatureTr
     doc["sampleRate"] = track.sampleRate;
     doc["frameCount"] = track.frames.size();
     doc["window"] = {{"samples", s.fftSize}, {"endOffsetSeconds", track.windowEndOffsetSeconds}};
+    if (s.mode == audio::AnalysisMode::Faithful) doc["polls"] = {{"rate", s.browserFrameRate}, {"renderQuantum", s.renderQuantum}};
     doc["pitchBaselineHz"] = track.pitchBaselineHz;
     doc["loudnessGain"] = track.loudnessGain;
     doc["thresholds"] = {{"movingAverageFrames", s.movingAverageFrames}, {"peakRatio", s.peakRatio},
@@ -48,6 +49,8 @@ void writeFeatureTable(const std::filesystem::path& path, const audio::FeatureTr
                         {"voiced", f.voiced}, {"pitchConfidence", f.pitchConfidence}, {"semitones", f.semitones},
                         {"low", f.low}, {"mid", f.mid}, {"high", f.high}, {"broadband", f.broadband},
                         {"pause", f.pause}, {"phraseBreak", f.phraseBreak}});
+      if (s.mode == audio::AnalysisMode::Faithful)
+        frames.back()["bandBytes"] = {{"low", f.bandBytes[0]}, {"mid", f.bandBytes[1]}, {"high", f.bandBytes[2]}};
     }
     doc["frames"] = std::move(frames);
     out << doc.dump(1) << "\n";
@@ -74,10 +77,14 @@ int runAnalyze(const AnalyzeOptions& o) {
   if (ext != ".json" && ext != ".csv") throw Error(Exit::Usage, "--out " + o.out + ": expected a .json or .csv file");
   if (!o.plot.empty() && std::filesystem::path(o.plot).extension() != ".png")
     throw Error(Exit::Usage, "--plot " + o.plot + ": expected a .png file");
-  const DecodedAudio decoded = decodeAudio(o.audio);
+  if (o.contextRate != 44100 && o.contextRate != 48000) throw Error(Exit::Usage, "--context-rate: expected 44100 or 48000");
+  if (!(o.pollRate >= o.fps && o.pollRate <= 1000.0)) throw Error(Exit::Usage, "--poll-rate: expected the frame rate .. 1000 polls per second");
+  DecodedAudio decoded = decodeAudio(o.audio, o.contextRate);
   audio::FeatureSettings settings;
   settings.mode = o.mode;
   settings.fps = o.fps;
+  settings.browserFrameRate = o.pollRate;
+  if (o.mode == audio::AnalysisMode::Faithful) toWebAudioPcm16(decoded);
   const auto t0 = std::chrono::steady_clock::now();
   const audio::FeatureTrack track = audio::analyzeFeatures(
       decoded.mono, decoded.sampleRate, audio::frameCountFor(decoded.mono.size(), decoded.sampleRate, o.fps), settings);

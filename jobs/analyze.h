@@ -23,6 +23,8 @@ struct AnalyzeOptions {
   std::string audio, out, plot;
   audio::AnalysisMode mode = audio::AnalysisMode::Robust;
   double fps = 30.0;
+  int contextRate = 48000;   // the AudioContext's rate the audio is resampled to (44100 or 48000)
+  double pollRate = 60.0;    // faithful: how often the page polls the analyser (requestAnimationFrame)
 };
 int runAnalyze(const AnalyzeOptions& options);
 

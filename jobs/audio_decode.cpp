@@ -1,6 +1,7 @@
 #include "jobs/audio_decode.h"
 
 #include <algorithm>
+#include <cmath>
 
 extern "C" {
 #include <libavutil/channel_layout.h>
@@ -99,6 +100,7 @@ DecodedAudio decodeAudio(const std::filesystem::path& path, int analysisRate, do
   result.sourceChannels = decoder->ch_layout.nb_channels;
   result.sourceRate = decoder->sample_rate;
   result.muxChannels = std::clamp(decoder->ch_layout.nb_channels, 1, 2);
+  result.pcm16Mono = decoder->codec_id == AV_CODEC_ID_PCM_S16LE && decoder->ch_layout.nb_channels == 1 && decoder->sample_rate == analysisRate;
 
   Converter mono, mux;
   av_channel_layout_default(&mono.outLayout, 1);
@@ -157,6 +159,13 @@ DecodedAudio decodeAudio(const std::filesystem::path& path, int analysisRate, do
     result.mux.resize(std::min(result.mux.size(), static_cast<size_t>(maxSeconds * result.muxRate) * size_t(result.muxChannels)));
   }
   return result;
+}
+
+void toWebAudioPcm16(DecodedAudio& audio) {
+  if (!audio.pcm16Mono) return;
+  const float positive = 1.0f / 32767.0f;
+  for (float& x : audio.mono)
+    if (x > 0.0f) x = static_cast<float>(std::lround(double(x) * 32768.0)) * positive;
 }
 
 }  // namespace prosody::jobs

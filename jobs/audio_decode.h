@@ -15,11 +15,17 @@ struct DecodedAudio {
   int muxRate = 48000;
   int sourceChannels = 0;
   int sourceRate = 0;
+  bool pcm16Mono = false;   // 16-bit PCM, one channel, at the analysis rate: `mono` is the samples / 32768
   double seconds() const { return sampleRate > 0 ? static_cast<double>(mono.size()) / sampleRate : 0.0; }
 };
 
 // Throws Error: NoInput if the file is missing, DataErr if it is empty, not media, has no audio
 // stream or no decodable samples. Decoding stops at `maxSeconds` (0 = whole file).
 DecodedAudio decodeAudio(const std::filesystem::path& path, int analysisRate = 48000, double maxSeconds = 0.0);
+
+// Web Audio's decodeAudioData maps 16-bit PCM asymmetrically (Chromium, measured on every sample of
+// ../shared/data/oracle): s / 32768 below zero, float(s * float(1 / 32767)) above. The faithful mode
+// remaps a pcm16Mono signal so; anything else is left as it is.
+void toWebAudioPcm16(DecodedAudio& audio);
 
 }  // namespace prosody::jobs

@@ -125,6 +125,8 @@ int main(int argc, char** argv) {
   analyzeCmd->add_option("--plot", analyze.plot, "timeline.png: waveform, RMS, peaks, pitch, bands, pauses");
   analyzeCmd->add_option("--mode", analyzeMode, "faithful (Web Audio AnalyserNode) or robust")->capture_default_str();
   analyzeCmd->add_option("--fps", analyze.fps, "frames per second of the table")->capture_default_str();
+  analyzeCmd->add_option("--context-rate", analyze.contextRate, "the AudioContext's sample rate: 44100 or 48000")->capture_default_str();
+  analyzeCmd->add_option("--poll-rate", analyze.pollRate, "faithful: how often a page polls the analyser (Hz)")->capture_default_str();
 
   std::vector<std::string> reportAudio;
   std::string reportOut, reportStyle = "default";

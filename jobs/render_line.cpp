@@ -98,7 +98,13 @@ LinePlan planLine(const Character& character, const DecodedAudio& audio, const P
   audio::FeatureSettings featureSettings;
   featureSettings.mode = o.analysis;
   featureSettings.fps = o.fps;
-  plan.features = audio::analyzeFeatures(audio.mono, audio.sampleRate, plan.clock.frameCount, featureSettings);
+  if (o.analysis == audio::AnalysisMode::Faithful && audio.pcm16Mono) {
+    DecodedAudio webAudio = audio;  // the browser's 16-bit mapping, for the faithful features only
+    toWebAudioPcm16(webAudio);
+    plan.features = audio::analyzeFeatures(webAudio.mono, audio.sampleRate, plan.clock.frameCount, featureSettings);
+  } else {
+    plan.features = audio::analyzeFeatures(audio.mono, audio.sampleRate, plan.clock.frameCount, featureSettings);
+  }
   anim::PerformanceContext context;
   context.fps = o.fps;
   context.seed = o.seed;

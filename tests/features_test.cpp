@@ -6,6 +6,8 @@
 #include <numbers>
 #include <random>
 
+#include <nlohmann/json.hpp>
+
 #include "animation/audio/analyser_node.h"
 #include "animation/audio/features.h"
 #include "animation/audio/loudness.h"
@@ -69,8 +71,9 @@ TEST(Features, FaithfulRmsIsTheMethodsByteRms) {
   const std::vector<float> s = sine(440.0, 0.3, 1.0);
   const auto t = analyze(s, AnalysisMode::Faithful);
   for (uint32_t i : {10u, 17u, 25u}) {
-    // The method, written out: the 2048 samples ending at the frame time, as bytes around 128.
-    const auto end = static_cast<long>(std::llround(i / 30.0 * kRate));
+    // The method, written out: the 2048 samples before the frame's poll, as bytes around 128. A
+    // browser's poll sees the context at the next 128-sample render-quantum boundary.
+    const auto end = static_cast<long>(128 * std::ceil(std::floor(i / 30.0 * kRate + 1e-9) / 128.0));
     double sum = 0.0;
     for (long k = end - 2048; k < end; ++k) {
       const double x = k >= 0 ? s[size_t(k)] : 0.0;
@@ -278,4 +281,37 @@ TEST(FeaturesOnSpeech, TheLongAddressAnalysesInBothModes) {
     EXPECT_EQ(t.frames.size(), 3821u);  // ceil(127.355 s x 30)
     EXPECT_GT(voicedFrames(t), 1000);
   }
+}
+
+// Chromium's own AnalyserNode on the same 48 kHz samples (../shared/data/oracle, its README says how
+// it was made): the faithful mode's RMS equals it within 1e-6 and each band's byte sum within 1 on
+// at least 99% of frames (measured: every frame, bands exact on 329 of 330).
+TEST(FeaturesOnSpeech, FaithfulModeMatchesChromiumsAnalyserNode) {
+  const auto oracleFile = test::sharedData("oracle/jfk_48k_30fps.json");
+  const auto source = test::sharedData("audio/jfk_inaugural_1961_male_en.wav");
+  PROSODY_REQUIRE_DATA(oracleFile);
+  const auto dir = test::scratchDir("oracle");
+  const std::string wav = (dir / "jfk_48k.wav").string();
+  ASSERT_EQ(std::system(("ffmpeg -v error -y -i '" + source.string() + "' -ar 48000 -ac 1 -c:a pcm_s16le -map_metadata -1 -fflags +bitexact "
+                         "-flags:a +bitexact '" + wav + "'").c_str()), 0);
+  const auto r = test::runProsody({"analyze", "--audio", wav, "--out", (dir / "f.json").string(), "--mode", "faithful", "--context-rate", "48000"});
+  ASSERT_EQ(r.exitCode, 0) << r.err;
+  const nlohmann::json oracle = nlohmann::json::parse(test::readFile(oracleFile));
+  const nlohmann::json ours = nlohmann::json::parse(test::readFile(dir / "f.json"));
+  ASSERT_EQ(ours["frames"].size(), oracle["frames"].size());
+  size_t rmsEqual = 0, bandsWithinOne = 0;
+  const size_t n = oracle["frames"].size();
+  for (size_t i = 0; i < n; ++i) {
+    const auto& a = oracle["frames"][i];
+    const auto& b = ours["frames"][i];
+    rmsEqual += std::abs(a["rms"].get<double>() - b["rms"].get<double>()) <= 1e-6;
+    bool within = true;
+    for (const char* band : {"low", "mid", "high"}) within = within && std::abs(a[band].get<int>() - b["bandBytes"][band].get<int>()) <= 1;
+    bandsWithinOne += within;
+  }
+  EXPECT_EQ(rmsEqual, n);
+  EXPECT_GE(double(bandsWithinOne), 0.99 * double(n));
+  // The poll timing the browser showed: frame i reads poll 2i at 60 Hz, on a render-quantum boundary.
+  EXPECT_EQ(ours["polls"]["rate"].get<double>(), 60.0);
+  EXPECT_EQ(test::runProsody({"analyze", "--audio", wav, "--out", (dir / "g.json").string(), "--context-rate", "22050"}).exitCode, 64);
 }

@@ -20,8 +20,11 @@ AnalyserNode::AnalyserNode(const AnalyserOptions& options)
 
 void AnalyserNode::byteTimeDomainData(std::span<const float> window, std::span<uint8_t> out) {
   assert(window.size() == out.size());
-  for (size_t i = 0; i < window.size(); ++i)
-    out[i] = static_cast<uint8_t>(std::clamp(std::floor(128.0 * (1.0 + double(window[i]))), 0.0, 255.0));
+  // As Chromium computes it: value + 1 in float, times 128, truncated.
+  for (size_t i = 0; i < window.size(); ++i) {
+    const double scaled = 128 * (window[i] + 1);
+    out[i] = static_cast<uint8_t>(std::clamp(scaled, 0.0, 255.0));
+  }
 }
 
 void AnalyserNode::byteFrequencyData(std::span<const float> window, std::span<uint8_t> out) {
@@ -30,15 +33,16 @@ void AnalyserNode::byteFrequencyData(std::span<const float> window, std::span<ui
   fft_.forward(scratch_, bins_);
   const double tau = options_.smoothingTimeConstant;
   const double n = static_cast<double>(options_.fftSize);
-  const double scale = 255.0 / (options_.maxDecibels - options_.minDecibels);
+  const double rangeScale = 1.0 / (options_.maxDecibels - options_.minDecibels);
   for (size_t k = 0; k < frequencyBinCount(); ++k) {
     // Bin 0 is |DC|: Chromium zeroes the packed Nyquist term that shares its slot.
     const double magnitude = k == 0 ? std::abs(double(bins_[0].real())) / n : std::abs(std::complex<double>(bins_[k])) / n;
     double s = tau * smoothed_[k] + (1.0 - tau) * magnitude;
     if (!std::isfinite(s)) s = 0.0;
     smoothed_[k] = static_cast<float>(s);
-    const double db = 20.0 * std::log10(s);  // -inf for 0, which the clamp maps to 0
-    const double byte = std::floor(scale * (db - options_.minDecibels));
+    // Chromium's LinearToDecibels is float: 20 log10f(x); -inf for 0, which the clamp maps to 0.
+    const double db = 20.0f * std::log10(smoothed_[k]);
+    const double byte = std::floor(255.0 * (db - options_.minDecibels) * rangeScale);
     out[k] = static_cast<uint8_t>(std::isfinite(byte) ? std::clamp(byte, 0.0, 255.0) : 0.0);
   }
 }

@@ -46,23 +46,38 @@ void flagRuns(std::vector<FeatureFrame>& frames, float threshold, double seconds
   }
 }
 
+// The browser's timing (measured against Chromium, ../shared/data/oracle): a page polls the analyser
+// at browserFrameRate; a poll at time t sees the context at the next render-quantum boundary,
+// sample_frame = 128 ceil(floor(t rate) / 128), and the window is the fftSize samples before it.
+int64_t pollSampleFrame(uint64_t poll, double pollRate, double sampleRate, int quantum) {
+  const double t = double(poll) / pollRate;
+  const auto sample = static_cast<int64_t>(std::floor(t * sampleRate + 1e-9));
+  return (sample + quantum - 1) / quantum * quantum;
+}
+
 void faithful(std::span<const float> samples, FeatureTrack& track) {
   const FeatureSettings& s = track.settings;
   const size_t n = s.fftSize;
-  // Smoothing applies per analyser call: a page calling at browserFrameRate smooths with tau per
-  // call, which at the video rate is tau^(browserFrameRate / fps).
+  // Smoothing runs at every poll, polls between video frames included, as in a page: the
+  // byte frequency data of a video frame is that of its poll, after every earlier poll's smoothing.
   AnalyserOptions options;
   options.fftSize = n;
-  options.smoothingTimeConstant = std::pow(s.smoothingTimeConstant, s.browserFrameRate / s.fps);
+  options.smoothingTimeConstant = s.smoothingTimeConstant;
   AnalyserNode analyser(options);
   MethodAutocorrelation acf(n);
   std::vector<float> window(n), byteSignal(n);
   std::vector<uint8_t> timeBytes(n), freqBytes(n / 2);
   const double binHz = track.sampleRate / double(n);
   PitchEstimate held;
+  uint64_t nextPoll = 0;
   for (uint32_t i = 0; i < track.frames.size(); ++i) {
     FeatureFrame& f = track.frames[i];
-    copyWindow(samples, frameSample(i, s.fps, track.sampleRate) - int64_t(n), window);
+    // The poll a video frame reads: the last one at or before its time.
+    const auto poll = static_cast<uint64_t>(std::floor(double(i) * s.browserFrameRate / s.fps + 1e-9));
+    for (; nextPoll <= poll; ++nextPoll) {
+      copyWindow(samples, pollSampleFrame(nextPoll, s.browserFrameRate, track.sampleRate, s.renderQuantum) - int64_t(n), window);
+      analyser.byteFrequencyData(window, freqBytes);
+    }
     AnalyserNode::byteTimeDomainData(window, timeBytes);
     double sum = 0.0;
     for (size_t k = 0; k < n; ++k) {
@@ -73,7 +88,6 @@ void faithful(std::span<const float> samples, FeatureTrack& track) {
     f.rms = static_cast<float>(std::sqrt(sum / double(n)) / 128.0);
     f.loudness = f.rms;
 
-    analyser.byteFrequencyData(window, freqBytes);
     double bands[4] = {0, 0, 0, 0};
     int counts[4] = {0, 0, 0, 0};
     for (size_t k = 0; k < freqBytes.size(); ++k) {
@@ -89,6 +103,7 @@ void faithful(std::span<const float> samples, FeatureTrack& track) {
     f.mid = mean(1);
     f.high = mean(2);
     f.broadband = mean(3);
+    f.bandBytes = {static_cast<uint32_t>(bands[0]), static_cast<uint32_t>(bands[1]), static_cast<uint32_t>(bands[2])};
 
     if (i % uint32_t(std::max(1, s.pitchEveryFrames)) == 0) held = acf.estimate(byteSignal, track.sampleRate);
     f.pitchConfidence = held.confidence;

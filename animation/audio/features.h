@@ -6,6 +6,7 @@
 // alone. See README.md, "Audio features", for each definition and unit.
 #pragma once
 
+#include <array>
 #include <cstdint>
 #include <span>
 #include <string_view>
@@ -32,7 +33,8 @@ struct FeatureSettings {
   float speechThreshold = 0.05f;    // phrase break: below this...
   double phraseBreakSeconds = 0.2;  // ...for more than 200 ms
   // faithful
-  double browserFrameRate = 60.0;   // the rate a page calls the analyser (requestAnimationFrame)
+  double browserFrameRate = 60.0;   // the rate a page polls the analyser (requestAnimationFrame); smoothing runs per poll
+  int renderQuantum = 128;          // a poll sees the context at the next multiple of this many samples
   double smoothingTimeConstant = 0.8;
   int pitchEveryFrames = 4;         // method: every 3..5 frames, held between updates
   // robust
@@ -55,6 +57,7 @@ struct FeatureFrame {
   float semitones = 0.0f;        // 12 log2(pitchHz / baseline) when voiced, else 0
   float low = 0.0f, mid = 0.0f, high = 0.0f;  // band energies (see README for units per mode)
   float broadband = 0.0f;
+  std::array<uint32_t, 3> bandBytes{};  // faithful: sums of getByteFrequencyData over the low, mid, high bins
   bool pause = false;        // loudness < pauseRms for more than pauseSeconds
   bool phraseBreak = false;  // loudness < speechThreshold for more than phraseBreakSeconds
 };
