@@ -246,7 +246,9 @@ TEST(Cli, AnalyzeWritesTablesAndATimeline) {
     ASSERT_EQ(r.exitCode, 0) << r.err;
     const std::string text = test::readFile(json);
     EXPECT_NE(text.find(std::string("\"mode\": \"") + mode + "\""), std::string::npos);
-    EXPECT_EQ(std::count(text.begin(), text.end(), '{'), 3 + framesAt(25.0)) << "header, window, thresholds and one per frame";
+    // Header, window, thresholds and one per frame; faithful adds its poll timing and each frame's band bytes.
+    const bool faithful = std::string(mode) == "faithful";
+    EXPECT_EQ(std::count(text.begin(), text.end(), '{'), (faithful ? 4 : 3) + framesAt(25.0) * (faithful ? 2 : 1));
     auto img = OIIO::ImageInput::open(png.string());
     ASSERT_TRUE(img) << png;
     EXPECT_GE(img->spec().width, 900);
