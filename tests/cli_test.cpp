@@ -409,11 +409,11 @@ TEST(Cli, InterruptedRenderLeavesNothingBehind) {
   const auto audio = test::sharedData("audio/gb0_bush_radio_address_2008_male_en_full.wav");
   PROSODY_REQUIRE_DATA(audio);
   const auto dir = test::scratchDir("cli_interrupt");
-  // SIGTERM after one second, from timeout(1): the render stops between frames with exit 75.
-  std::vector<std::string> args = {"timeout", "--preserve-status", "-s", "TERM", "1", PROSODY_BINARY, "render", "--audio", audio.string(),
-                                   "--out", (dir / "long.mp4").string(), "--width", "64", "--height", "48", "-q"};
-  std::string cmd;
-  for (const auto& a : args) cmd += "'" + a + "' ";
+  // SIGTERM once the render has begun (its temporary MP4 exists), not after a fixed delay that a
+  // slow start (a sanitizer build, a loaded machine) could outlast: it stops between frames, exit 75.
+  const std::string cmd = "'" PROSODY_BINARY "' render --audio '" + audio.string() + "' --out '" + (dir / "long.mp4").string() +
+                          "' --width 64 --height 48 -q & pid=$!; n=0; while ! ls -a '" + dir.string() +
+                          "' | grep -q partial && [ $n -lt 600 ]; do sleep 0.1; n=$((n+1)); done; kill -TERM $pid; wait $pid";
   const int status = std::system(cmd.c_str());
   EXPECT_EQ(WEXITSTATUS(status), 75);
   EXPECT_TRUE(onlyExpectedFiles(dir, {}));
@@ -821,8 +821,13 @@ TEST(Cli, EveryImagePathSurvivesEverySize) {
       {tiny, 16, 12, "n.mp4", {}},
       {tiny, 640, 360, "o.mov", {"--stacked"}},
   };
+  // Under AddressSanitizer its own allocator checks (and must come first), so no preload there.
+#if defined(__SANITIZE_ADDRESS__)
+  const std::string preload;
+#else
   const std::string preload = "/lib/x86_64-linux-gnu/libc_malloc_debug.so.0";
-  if (std::filesystem::exists(preload)) {
+#endif
+  if (!preload.empty() && std::filesystem::exists(preload)) {
     setenv("GLIBC_TUNABLES", "glibc.malloc.check=3", 1);
     setenv("LD_PRELOAD", preload.c_str(), 1);
   }

@@ -188,10 +188,14 @@ TEST(Job, SigtermStopsCleanlyAndTheRerunFinishes) {
   const auto dir = test::scratchDir("job_sigterm");
   writeJob(dir / "job.json", smallJob({{"long", audioFile("derived/gb0_excerpt_0-28.7s_16k_mono.wav")},
                                        {"short", audioFile("cmu_arctic_aew_a0002_male_en.wav")}}));
-  const std::string cmd = "timeout --preserve-status -s TERM 1.5 '" PROSODY_BINARY "' bake '" + (dir / "job.json").string() + "' --workers 1 -q";
-  const auto started = std::chrono::steady_clock::now();
+  // SIGTERM once the first line is rendering (its temporary exists), not after a fixed delay that a
+  // slow start (a sanitizer build: 1.8 s before main) could outlast.
+  const std::string out = (dir / "out").string();
+  const std::string cmd = "'" PROSODY_BINARY "' bake '" + (dir / "job.json").string() + "' --workers 1 -q & pid=$!; n=0; while ! ls -a '" + out +
+                          "' 2> /dev/null | grep -q partial && [ $n -lt 600 ]; do sleep 0.05; n=$((n+1)); done; t0=$(date +%s%N); kill -TERM $pid; wait $pid; rc=$?; "
+                          "echo $(( ($(date +%s%N) - t0) / 1000000 )) > '" + (dir / "stop_ms.txt").string() + "'; exit $rc";
   const int status = std::system(cmd.c_str());
-  EXPECT_LT(std::chrono::steady_clock::now() - started, std::chrono::seconds(6));  // stops within a few seconds
+  EXPECT_LT(std::stol(test::readFile(dir / "stop_ms.txt")), 6000) << "stops within a few seconds of the signal";
   EXPECT_EQ(WEXITSTATUS(status), 75);
   EXPECT_TRUE(strays(dir).empty());
   EXPECT_FALSE(std::filesystem::exists(dir / "out/long.mp4"));
