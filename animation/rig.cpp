@@ -119,7 +119,8 @@ HumanoidRig resolveHumanoid(const Skeleton& skeleton, std::span<const uint8_t> i
   }
   // Names can mislead where the hierarchy does not: CesiumMan's left arm runs "arm_joint_L__4_" >
   // "__3_" > "__2_", the reverse of its right arm's numbering. A forearm above its upper arm swaps
-  // with it, a hand must hang below its forearm, and a clavicle no name matched is the upper arm's parent when that hangs off the torso.
+  // with it, a hand must hang below its forearm, and a clavicle no name matched is the upper arm's
+  // parent when that hangs off the torso.
   const auto parentOf = [&](int32_t j) { return j >= 0 ? skeleton.parents[size_t(j)] : kNoParent; };
   const auto isAncestor = [&](int32_t a, int32_t j) {
     for (int32_t p = parentOf(j); p != kNoParent; p = parentOf(p))
