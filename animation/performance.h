@@ -58,6 +58,7 @@ class Performance {
   void evaluate(uint32_t frame, std::span<Transform> local, std::span<float> weights) const;
 
   const std::vector<PerformanceEvent>& events() const { return events_; }
+  std::span<const Transform> basePose() const { return base_; }  // what every frame starts from
   const std::vector<std::string>& warnings() const { return warnings_; }  // layers skipped for missing bones
 
   // Tracks, for tests, plots and the motion report.

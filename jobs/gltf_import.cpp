@@ -19,6 +19,7 @@
 #include "jobs/glb_container.h"
 #include "jobs/gltf_accessors.h"
 #include "jobs/gltf_meshopt.h"
+#include "jobs/scene.h"
 
 namespace prosody::jobs {
 namespace {
@@ -773,30 +774,9 @@ class Importer {
   }
 
   static void computeBounds(Character& c) {
-    std::vector<glm::mat4> model(c.skeleton.size());
-    anim::localToModel(c.skeleton, c.skeleton.rest, model);
-    glm::vec3 lo(1e30f), hi(-1e30f);
-    std::vector<glm::mat4> palette;
-    for (const Primitive& p : c.primitives) {
-      if (p.skin >= 0) {
-        palette.resize(c.skins[size_t(p.skin)].joints.size());
-        anim::skinPalette(c.skins[size_t(p.skin)], model, palette);
-      }
-      for (size_t i = 0; i < p.positions.size(); ++i) {
-        glm::mat4 m(0.0f);
-        if (p.skin >= 0) {
-          for (int k = 0; k < 4; ++k) m += p.weights[i][k] * palette[p.joints[i][k]];
-        } else {
-          m = model[size_t(p.node)];
-        }
-        const glm::vec3 w = glm::vec3(m * glm::vec4(p.positions[i], 1.0f));
-        lo = glm::min(lo, w);
-        hi = glm::max(hi, w);
-      }
-    }
-    if (lo.x > hi.x) lo = hi = glm::vec3(0.0f);
-    c.boundsMin = lo;
-    c.boundsMax = hi;
+    const PosedBounds b = posedBounds(c, c.skeleton.rest);
+    c.boundsMin = b.min;
+    c.boundsMax = b.max;
   }
 
   const tinygltf::Model& m_;

@@ -246,7 +246,8 @@ RenderResult renderLine(const RenderRequest& req) {
       throw Error(e.deviceLost() ? Exit::TempFail : Exit::Unavailable, std::string("renderer: ") + e.what());
     }
     const uint32_t validationBefore = renderer->validationMessages();
-    const render::Stage stage = stageFor(character);
+    // The contact shadow under the base pose: a T-posed rig's arms hang, and its shadow with them.
+    const render::Stage stage = stageFor(character, performance.basePose());
     std::vector<std::unique_ptr<FrameSink>> sinks;
     // With a reference, the sRGB outputs get the composed review frame; EXR keeps the render alone.
     const bool composed = review && pass == 0;

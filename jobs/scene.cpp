@@ -132,11 +132,52 @@ render::Camera frameCamera(const Character& c, CameraPreset preset, float aspect
   return cam;
 }
 
-render::Stage stageFor(const Character& c) {
+PosedBounds posedBounds(const Character& c, std::span<const anim::Transform> local) {
+  std::vector<glm::mat4> model(c.skeleton.size());
+  anim::localToModel(c.skeleton, local, model);
+  glm::vec3 lo(1e30f), hi(-1e30f);
+  std::vector<glm::mat4> palette;
+  for (const Primitive& p : c.primitives) {
+    if (p.skin >= 0) {
+      palette.resize(c.skins[size_t(p.skin)].joints.size());
+      anim::skinPalette(c.skins[size_t(p.skin)], model, palette);
+    }
+    for (size_t i = 0; i < p.positions.size(); ++i) {
+      glm::mat4 m(0.0f);
+      if (p.skin >= 0) {
+        for (int k = 0; k < 4; ++k) m += p.weights[i][k] * palette[p.joints[i][k]];
+      } else {
+        m = model[size_t(p.node)];
+      }
+      const glm::vec3 w = glm::vec3(m * glm::vec4(p.positions[i], 1.0f));
+      lo = glm::min(lo, w);
+      hi = glm::max(hi, w);
+    }
+  }
+  if (lo.x > hi.x) lo = hi = glm::vec3(0.0f);
+  return {lo, hi};
+}
+
+namespace {
+
+render::Stage stageOf(glm::vec3 lo, glm::vec3 hi) {
   render::Stage s;
+  s.floorHeight = lo.y;
+  s.contactCenter = glm::vec3((lo.x + hi.x) / 2, lo.y, (lo.z + hi.z) / 2);
+  s.contactRadius = std::max(0.25f * (hi.x - lo.x), 0.12f * (hi.y - lo.y));
+  return s;
+}
+
+}  // namespace
+
+render::Stage stageFor(const Character& c) { return stageOf(c.boundsMin, c.boundsMax); }
+
+render::Stage stageFor(const Character& c, std::span<const anim::Transform> pose) {
+  const PosedBounds b = posedBounds(c, pose);
+  // The floor stays where the rest pose stands: a pose's lowest vertex may differ by a sway.
+  render::Stage s = stageOf(b.min, b.max);
   s.floorHeight = c.boundsMin.y;
-  s.contactCenter = glm::vec3((c.boundsMin.x + c.boundsMax.x) / 2, c.boundsMin.y, (c.boundsMin.z + c.boundsMax.z) / 2);
-  s.contactRadius = std::max(0.25f * (c.boundsMax.x - c.boundsMin.x), 0.12f * (c.boundsMax.y - c.boundsMin.y));
+  s.contactCenter.y = c.boundsMin.y;
   return s;
 }
 

@@ -32,8 +32,16 @@ anim::BasePose basePoseFor(const Character& character, const anim::HumanoidRig& 
 // head joint, so a 20 cm toy and a 2 m figure fill the frame alike; the camera looks at the
 // character's front (characterFacing), turned `azimuthDegrees` about it (positive: towards its left).
 render::Camera frameCamera(const Character& character, CameraPreset preset, float aspect, float azimuthDegrees = 0.0f);
-// Floor and contact shadow under the character.
+// The world-space box of the skinned vertices in a pose (one transform per joint); zero without any.
+struct PosedBounds {
+  glm::vec3 min{0.0f}, max{0.0f};
+};
+PosedBounds posedBounds(const Character& character, std::span<const anim::Transform> local);
+
+// Floor and contact shadow under the character: sized from the rest pose's bounds, or from the
+// pose it performs in (a T-posed rig's arms hang in its base pose, and so does its shadow).
 render::Stage stageFor(const Character& character);
+render::Stage stageFor(const Character& character, std::span<const anim::Transform> pose);
 
 class CharacterInstance {
  public:

@@ -241,7 +241,8 @@ TEST(Golden, EverySharedCharacterAtRest) {
 
 // The natural base pose (animation/base_pose.h) of every shared humanoid: the T-posed VALID avatar
 // and VRM and the A-posed CesiumMan and RiggedFigure hang their arms; the rest goldens above keep
-// what the files hold. New goldens with the base pose (issue 13); the mannequin's is its rest pose.
+// what the files hold. New goldens with the base pose (issue 13), the contact shadow sized from it;
+// the mannequin's is its rest pose.
 TEST(Golden, EverySharedHumanoidInItsBasePose) {
   const std::pair<const char*, const char*> cases[] = {{"characters/CesiumMan.glb", "base_cesiumman"},
                                                        {"characters/RiggedFigure.glb", "base_riggedfigure"},
@@ -253,7 +254,12 @@ TEST(Golden, EverySharedHumanoidInItsBasePose) {
     PROSODY_REQUIRE_DATA(path);
     Scene s(jobs::importCharacter(path));
     s.local = jobs::basePoseFor(s.character, jobs::humanoidRig(s.character), {}).local;
-    EXPECT_TRUE(test::matchesGolden(golden, s.render(jobs::CameraPreset::Full), kW, kH)) << file;
+    // As renders stage it: the contact shadow sized from the base pose, not the outstretched rest.
+    std::vector<std::byte> px(s.renderer.frameBytes());
+    s.renderer.render(jobs::frameCamera(s.character, jobs::CameraPreset::Full, float(kW) / kH), jobs::stageFor(s.character, s.local),
+                      s.instance.pose(s.local, s.weights), px);
+    EXPECT_EQ(s.renderer.validationMessages(), 0u);
+    EXPECT_TRUE(test::matchesGolden(golden, px, kW, kH)) << file;
   }
 }
 
