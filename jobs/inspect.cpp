@@ -213,11 +213,13 @@ int runInspect(const std::string& path, const std::string& sheet, const anim::Ba
   for (const std::string& m : c.morphChannels) std::printf(" %s", m.c_str());
   std::printf("\n  skeleton (* deforms a skin, [role]):\n");
   printTree(c, rig);
-  const anim::BasePose base = basePoseFor(c, rig, basePose);
+  const glm::quat facing = characterFacing(c, rig);
+  const std::vector<glm::vec3> centroids = jointCentroids(c);
+  const anim::BasePose base = anim::computeBasePose(c.skeleton, rig, facing, centroids, basePose);
   const char* kind = basePose.kind == anim::BasePoseSpec::Kind::Natural ? "natural" : basePose.kind == anim::BasePoseSpec::Kind::Rest ? "rest" : "from the file";
   std::printf("  rest pose: %s; base pose: %s\n", std::string(anim::restPoseClassName(base.restClass)).c_str(), kind);
   for (const std::string& n : base.notes) std::printf("    %s\n", n.c_str());
-  const anim::PoseMeasure measured = anim::measurePose(c.skeleton, rig, characterFacing(c, rig), base.local, jointCentroids(c));
+  const anim::PoseMeasure measured = anim::measurePose(c.skeleton, rig, facing, base.local, centroids);
   for (size_t a = 0; a < 2; ++a)
     if (measured.arms[a].valid)
       std::printf("    %s arm: %.0f deg from the spine, elbow %.0f deg, hand %.2f of the shoulder height below it\n", a == 0 ? "left" : "right",
