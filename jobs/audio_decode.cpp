@@ -154,6 +154,11 @@ DecodedAudio decodeAudio(const std::filesystem::path& path, int analysisRate, do
   if (result.mono.empty())
     throw Error(Exit::DataErr, file + ": no decodable audio samples" +
                                    (badPackets ? " (" + std::to_string(badPackets) + " corrupt packets)" : std::string()));
+  // Float sources (pcm_f32/f64, some decoders' output) can hold overs past full scale and, when
+  // corrupt, NaN or infinity, which would poison every feature after them: a non-finite sample is
+  // silence, like a corrupt frame, and both signals are clipped to full scale as a DAC would.
+  for (std::vector<float>* signal : {&result.mono, &result.mux})
+    for (float& x : *signal) x = std::isfinite(x) ? std::clamp(x, -1.0f, 1.0f) : 0.0f;
   if (result.mono.size() > limit) {
     result.mono.resize(limit);
     result.mux.resize(std::min(result.mux.size(), static_cast<size_t>(maxSeconds * result.muxRate) * size_t(result.muxChannels)));

@@ -32,6 +32,7 @@ std::string timecode(uint32_t frame, double fps) {
 // Box-filtered copy of RGBA8 pixels at another size (thumbnails; the motion probe).
 std::vector<uint8_t> shrink(const uint8_t* src, uint32_t w, uint32_t h, uint32_t tw, uint32_t th) {
   std::vector<uint8_t> out(size_t(tw) * th * 4, 255);
+  if (w == 0 || h == 0) return out;  // nothing to sample
   for (uint32_t y = 0; y < th; ++y)
     for (uint32_t x = 0; x < tw; ++x) {
       const uint32_t x0 = x * w / tw, x1 = std::max(x0 + 1, (x + 1) * w / tw), y0 = y * h / th, y1 = std::max(y0 + 1, (y + 1) * h / th);
@@ -139,7 +140,7 @@ struct Review::Impl {
   // Mean absolute change of a 64x48 grey probe of the actor's face and upper body (the middle 60%
   // of the width, the top 90% of the height: talking-head framing), per frame.
   float actorMotion(const std::vector<uint8_t>& frame) {
-    const uint32_t x0 = actorW / 5, x1 = actorW - actorW / 5, y1 = actorH * 9 / 10;
+    const uint32_t x0 = actorW / 5, x1 = actorW - actorW / 5, y1 = std::max(1u, actorH * 9 / 10);
     std::vector<uint8_t> region(size_t(x1 - x0) * y1 * 4);
     for (uint32_t y = 0; y < y1; ++y)
       std::memcpy(&region[size_t(y) * (x1 - x0) * 4], &frame[(size_t(y) * actorW + x0) * 4], size_t(x1 - x0) * 4);

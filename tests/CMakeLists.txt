@@ -59,10 +59,44 @@ add_test(NAME slurm_array_matches_local_bake
 set_tests_properties(slurm_array_matches_local_bake PROPERTIES TIMEOUT 600 SKIP_RETURN_CODE 77 RUN_SERIAL TRUE
                      ENVIRONMENT "${PROSODY_DEVICE_TEST_ENV}")
 
-# libFuzzer targets (clang only): cmake -DCMAKE_CXX_COMPILER=clang++ -DPROSODY_FUZZ=ON
+# Fuzz targets, listed once in fuzz/targets.inc. Every build links them all into fuzz_replay and
+# replays each target's committed corpus (seeds and the inputs that once broke it) plus real files as
+# a test; a clang build with -DPROSODY_FUZZ=ON also makes each a libFuzzer binary, which
+# fuzz/run_fuzzers.sh runs (CI: 30 s each).
+file(STRINGS fuzz/targets.inc fuzz_lines REGEX "^PROSODY_FUZZ_TARGET")
+set(PROSODY_FUZZ_TARGETS "")
+foreach(line IN LISTS fuzz_lines)
+  string(REGEX REPLACE "^PROSODY_FUZZ_TARGET\\(([a-z_]+)\\)$" "\\1" name "${line}")
+  list(APPEND PROSODY_FUZZ_TARGETS ${name})
+endforeach()
+set(fuzz_objects "")
+foreach(name IN LISTS PROSODY_FUZZ_TARGETS)
+  add_library(${name}_replay OBJECT fuzz/${name}.cpp)
+  target_compile_definitions(${name}_replay PRIVATE LLVMFuzzerTestOneInput=${name} PROSODY_FUZZ_SHARED_DATA="${PROSODY_SHARED_DATA}")
+  target_link_libraries(${name}_replay PRIVATE prosody_jobs nlohmann_json::nlohmann_json prosody_warnings)
+  list(APPEND fuzz_objects $<TARGET_OBJECTS:${name}_replay>)
+  if(PROSODY_FUZZ)
+    add_executable(${name} fuzz/${name}.cpp)
+    target_compile_definitions(${name} PRIVATE PROSODY_FUZZ_SHARED_DATA="${PROSODY_SHARED_DATA}")
+    target_compile_options(${name} PRIVATE -fsanitize=fuzzer)
+    target_link_options(${name} PRIVATE -fsanitize=fuzzer)
+    target_link_libraries(${name} PRIVATE prosody_jobs nlohmann_json::nlohmann_json prosody_warnings)
+  endif()
+endforeach()
 if(PROSODY_FUZZ)
-  add_executable(fuzz_character fuzz/fuzz_character.cpp)
-  target_compile_options(fuzz_character PRIVATE -fsanitize=fuzzer,address,undefined)
-  target_link_options(fuzz_character PRIVATE -fsanitize=fuzzer,address,undefined)
-  target_link_libraries(fuzz_character PRIVATE prosody_jobs)
+  add_custom_target(fuzz_all DEPENDS ${PROSODY_FUZZ_TARGETS})
 endif()
+add_executable(fuzz_replay fuzz/replay.cpp ${fuzz_objects})
+target_include_directories(fuzz_replay PRIVATE ${PROJECT_SOURCE_DIR})
+target_link_libraries(fuzz_replay PRIVATE prosody_jobs nlohmann_json::nlohmann_json prosody_warnings)
+
+# What each target replays besides its corpus: the real files it is seeded with.
+set(fuzz_real_fuzz_character ${PROSODY_SHARED_DATA}/characters)
+set(fuzz_real_fuzz_glb ${PROSODY_SHARED_DATA}/characters)
+set(fuzz_real_fuzz_job ${PROJECT_SOURCE_DIR}/jobs/examples)
+set(fuzz_real_fuzz_audio ${PROSODY_SHARED_DATA}/audio)
+set(fuzz_real_fuzz_video ${PROSODY_SHARED_DATA}/video)
+foreach(name IN LISTS PROSODY_FUZZ_TARGETS)
+  add_test(NAME fuzz_replay_${name} COMMAND fuzz_replay ${name} ${CMAKE_CURRENT_SOURCE_DIR}/fuzz/corpus/${name} ${fuzz_real_${name}})
+  set_tests_properties(fuzz_replay_${name} PROPERTIES TIMEOUT 600 ENVIRONMENT "${PROSODY_DEVICE_TEST_ENV}")
+endforeach()

@@ -108,3 +108,49 @@ TEST(AudioDecode, BadFilesGetClearErrors) {
   std::ofstream(dir / "cut.wav", std::ios::binary).write(bytes.data(), std::streamsize(bytes.size()));
   EXPECT_NEAR(jobs::decodeAudio(dir / "cut.wav").seconds(), (100000 - 44) / 32000.0, 0.01);
 }
+
+namespace {
+
+// A WAV file of 32-bit float samples, as a DAW writes one (format 3, IEEE float).
+void writeFloatWav(const std::filesystem::path& path, const std::vector<float>& samples, uint32_t rate) {
+  std::ofstream out(path, std::ios::binary);
+  auto u32 = [&](uint32_t v) { out.write(reinterpret_cast<const char*>(&v), 4); };
+  auto u16 = [&](uint16_t v) { out.write(reinterpret_cast<const char*>(&v), 2); };
+  const auto bytes = uint32_t(samples.size() * 4);
+  out.write("RIFF", 4), u32(36 + bytes), out.write("WAVEfmt ", 8), u32(16), u16(3), u16(1), u32(rate), u32(rate * 4), u16(4), u16(32);
+  out.write("data", 4), u32(bytes), out.write(reinterpret_cast<const char*>(samples.data()), bytes);
+}
+
+}  // namespace
+
+// Found by fuzz_audio: float sources may hold overs and, corrupt, NaN or infinity; each would reach
+// the analysis (NaN features, an undefined float-to-int conversion). Non-finite samples are silence,
+// the rest is clipped to full scale.
+TEST(AudioDecode, FloatOversAndNonFiniteSamplesBecomeFullScaleAndSilence) {
+  const auto dir = test::scratchDir("float_audio");
+  std::vector<float> samples(48000, 0.25f);
+  samples[100] = 3.0f, samples[200] = -2.5f, samples[300] = std::nanf(""), samples[400] = INFINITY, samples[500] = -INFINITY;
+  writeFloatWav(dir / "overs.wav", samples, 48000);
+  const jobs::DecodedAudio audio = jobs::decodeAudio(dir / "overs.wav");
+  ASSERT_EQ(audio.mono.size(), samples.size());
+  EXPECT_EQ(audio.mono[100], 1.0f);
+  EXPECT_EQ(audio.mono[200], -1.0f);
+  EXPECT_EQ(audio.mono[300], 0.0f);
+  EXPECT_EQ(audio.mono[400], 0.0f);
+  EXPECT_EQ(audio.mono[500], 0.0f);
+  EXPECT_FLOAT_EQ(audio.mono[1000], 0.25f);
+  for (float x : audio.mux) ASSERT_TRUE(std::isfinite(x) && std::abs(x) <= 1.0f);
+}
+
+// A WAV whose header is complete but which holds no samples is refused in one line naming it.
+TEST(AudioDecode, AWavWithAHeaderAndNoSamplesIsRefused) {
+  const auto dir = test::scratchDir("empty_wav");
+  writeFloatWav(dir / "header_only.wav", {}, 48000);
+  EXPECT_EQ(codeOf(dir / "header_only.wav"), jobs::Exit::DataErr);
+  try {
+    jobs::decodeAudio(dir / "header_only.wav");
+  } catch (const jobs::Error& e) {
+    EXPECT_NE(std::string(e.what()).find("no decodable audio samples"), std::string::npos) << e.what();
+    EXPECT_EQ(std::string(e.what()).find('\n'), std::string::npos) << e.what();
+  }
+}

@@ -812,6 +812,8 @@ TEST(Cli, EveryImagePathSurvivesEverySize) {
       {g, 360, 200, "e.mp4", {"--stacked", "--review-sheet", (dir / "e.png").string()}},
       {g, 17, 9, "f/%05d.png", {}},                 // odd and tiny
       {g, 2, 2, "g.mp4", {}},
+      {g, 1, 1, "p/%05d.png", {"--review-sheet", (dir / "p.png").string()}},  // one pixel (fuzz_composition)
+      {g, 5, 1, "q.mp4", {"--stacked"}},
       {g, 3840, 2160, "h.mp4", {"--review-sheet", (dir / "h.png").string()}},  // 4K
       {g, 64, 64, "i/%05d.exr", {}},                // EXR keeps the render alone
       {odd, 333, 187, "j/%05d.png", {}},

@@ -1,21 +1,16 @@
 // libFuzzer target for the character importer: any bytes, as GLB or as glTF JSON, must give a
-// character or a jobs::Error, never a crash, a hang or a sanitizer report.
-//   cmake -S . -B build-fuzz -DCMAKE_CXX_COMPILER=clang++ -DPROSODY_FUZZ=ON && cmake --build build-fuzz --target fuzz_character
-//   build-fuzz/tests/fuzz_character -max_total_time=120 CORPUS_DIR ../shared/data/characters/edge_cases/*/
+// character or a refusal, never a crash, a hang or a sanitizer report. Seeds: the shared characters'
+// edge cases (tests/fuzz/run_fuzzers.sh).
 #include <cstddef>
 #include <cstdint>
 #include <span>
 
 #include "jobs/character.h"
-#include "jobs/error.h"
+#include "tests/fuzz/fuzz_support.h"
 
 extern "C" int LLVMFuzzerTestOneInput(const uint8_t* data, size_t size) {
   const std::span<const uint8_t> bytes(data, size);
-  for (bool binary : {true, false}) {
-    try {
-      prosody::jobs::importCharacterFromMemory(bytes, "fuzz", binary);
-    } catch (const prosody::jobs::Error&) {
-    }
-  }
+  for (bool binary : {true, false})
+    prosody::fuzz::refusalsOnly([&] { prosody::jobs::importCharacterFromMemory(bytes, "fuzz", binary); });
   return 0;
 }

@@ -1,0 +1,11 @@
+// Every fuzz target, once: tests/CMakeLists.txt builds each as a libFuzzer binary (clang, PROSODY_FUZZ)
+// and all of them into fuzz_replay (every build). Keep in step with PROSODY_FUZZ_TARGETS there.
+PROSODY_FUZZ_TARGET(fuzz_character)
+PROSODY_FUZZ_TARGET(fuzz_glb)
+PROSODY_FUZZ_TARGET(fuzz_job)
+PROSODY_FUZZ_TARGET(fuzz_params)
+PROSODY_FUZZ_TARGET(fuzz_maps)
+PROSODY_FUZZ_TARGET(fuzz_transcript)
+PROSODY_FUZZ_TARGET(fuzz_audio)
+PROSODY_FUZZ_TARGET(fuzz_video)
+PROSODY_FUZZ_TARGET(fuzz_composition)
