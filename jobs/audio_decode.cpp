@@ -95,6 +95,10 @@ DecodedAudio decodeAudio(const std::filesystem::path& path, int analysisRate, do
   decoder->pkt_timebase = input->streams[stream]->time_base;
   av::check(avcodec_open2(decoder.get(), codec, nullptr), "avcodec_open2", file, Exit::DataErr);
 
+  // A header can claim any rate; resampling from a corrupt one (a gigahertz, one hertz) takes
+  // minutes or means nothing. Real recordings lie between telephone narrowband and 768 kHz.
+  if (decoder->sample_rate < 1000 || decoder->sample_rate > 768000)
+    throw Error(Exit::DataErr, file + ": audio sample rate " + std::to_string(decoder->sample_rate) + " Hz: expected 1000..768000");
   DecodedAudio result;
   result.sampleRate = analysisRate;
   result.sourceChannels = decoder->ch_layout.nb_channels;

@@ -68,6 +68,17 @@ nlohmann::ordered_json reviewJson(const ReviewMetrics& r) {
   return j;
 }
 
+nlohmann::ordered_json alignmentJson(const AlignmentScore& j, bool used) {
+  auto round3 = [](double x) { return std::round(x * 1000.0) / 1000.0; };
+  nlohmann::ordered_json doc;
+  doc["score"] = round3(j.score);
+  doc["threshold"] = kAlignmentThreshold;
+  doc["acousticGap"] = round3(j.acousticGap);
+  doc["implausibleWords"] = round3(j.implausibleShare);
+  doc["used"] = used;
+  return doc;
+}
+
 void writeEvents(const std::filesystem::path& path, const anim::Performance& p, const anim::PerformanceParams& params,
                  const BakeInfo& info, const ReviewMetrics* review) {
   nlohmann::ordered_json doc;
@@ -90,7 +101,9 @@ void writeEvents(const std::filesystem::path& path, const anim::Performance& p, 
     events.push_back(std::move(j));
   }
   doc["counts"] = counts;
-  doc["warnings"] = p.warnings();
+  std::vector<std::string> warnings = p.warnings();
+  warnings.insert(warnings.end(), info.notes.begin(), info.notes.end());
+  doc["warnings"] = warnings;
   doc["params"] = paramsToJson(params);
   doc["events"] = std::move(events);
   // Lip sync: where the shapes came from, which face scheme took them, and the shape sequence.
@@ -98,6 +111,7 @@ void writeEvents(const std::filesystem::path& path, const anim::Performance& p, 
   for (const anim::VisemeCue& c : p.visemes().cues)
     cues.push_back({{"viseme", anim::visemeName(c.viseme)}, {"start", std::round(c.start * 1000.0) / 1000.0}, {"end", std::round(c.end * 1000.0) / 1000.0}});
   doc["lipSync"] = {{"source", p.visemes().source}, {"faceScheme", p.face().scheme}, {"cues", std::move(cues)}};
+  if (info.alignment) doc["lipSync"]["transcript"] = alignmentJson(*info.alignment, info.transcriptUsed);
   if (review) doc["review"] = reviewJson(*review);
   const std::string text = doc.dump(1) + "\n";
   writeFileAtomically(path, text.data(), text.size());

@@ -10,6 +10,7 @@
 
 #include "animation/performance.h"
 #include "jobs/character.h"
+#include "jobs/phoneme_align.h"
 #include "jobs/review.h"
 
 namespace prosody::jobs {
@@ -19,7 +20,14 @@ struct BakeInfo {
   double fps = 30.0;
   uint32_t frames = 0;
   std::string style;
+  std::vector<std::string> notes;           // the plan's warnings (transcript, dictionary)
+  std::optional<AlignmentScore> alignment;  // the transcript's judgment, when one aligned
+  bool transcriptUsed = false;
 };
+
+// A transcript's judgment as JSON (event log, `prosody lipsync`): score, threshold, the acoustic gap,
+// the implausible words' share and whether its phones drive the lip sync.
+nlohmann::ordered_json alignmentJson(const AlignmentScore& judged, bool used);
 
 // The review metrics as JSON (event log, bake report).
 nlohmann::ordered_json reviewJson(const ReviewMetrics& review);

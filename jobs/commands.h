@@ -41,6 +41,7 @@ struct LipSyncOptions {
   std::string out;                // visemes.json: per-frame weights, cues, words, metrics
   std::string cues;               // Rhubarb mouth cues: .tsv or .json
   double fps = 30.0;
+  double minAlignment = kAlignmentThreshold;  // a transcript scoring below it is refused (exit 65)
 };
 int runLipSync(const LipSyncOptions& options);
 // The lip-sync targets per clip (Markdown); with a GRID video and its .align file, also the

@@ -8,6 +8,7 @@
 #include <nlohmann/json.hpp>
 
 #include "animation/audio/features.h"
+#include "jobs/bake.h"
 #include "jobs/commands.h"
 #include "jobs/error.h"
 #include "jobs/output.h"
@@ -26,7 +27,7 @@ struct LineLipSync {
   double featureEnvelopeCorrelation = 0.0;
 };
 
-LineLipSync analyse(const std::string& audioPath, const std::string& transcript, double fps) {
+LineLipSync analyse(const std::string& audioPath, const std::string& transcript, double fps, double minAlignment = 0.0) {
   const DecodedAudio audio = decodeAudio(audioPath);
   LineLipSync out;
   const uint32_t frames = audio::frameCountFor(audio.mono.size(), audio.sampleRate, fps);
@@ -36,6 +37,8 @@ LineLipSync analyse(const std::string& audioPath, const std::string& transcript,
   out.speech = audio::analyzeSpeech(audio.mono, audio.sampleRate);
   if (!transcript.empty()) {
     out.alignment = alignTranscript(audio.mono, audio.sampleRate, transcript);
+    if (out.alignment.judged.score < minAlignment)
+      throw Error(Exit::DataErr, audioPath + ": " + transcriptMismatch(out.alignment.judged) + "; --min-alignment 0 accepts it");
     out.track = anim::lipSyncFromPhones(out.alignment.phones, out.speech, fps, frames);
   } else {
     out.track = anim::lipSyncFromAudio(out.speech, fps, frames);
@@ -84,6 +87,7 @@ std::string visemeJson(const LineLipSync& l, const std::string& audioPath) {
                     {"cues", cues},
                     {"words", words},
                     {"phones", phones},
+                    {"alignment", l.alignment.words.empty() ? nlohmann::json() : nlohmann::json(alignmentJson(l.alignment.judged, true))},
                     {"pauseFrames", pauses},
                     {"metrics",
                      {{"pauseFrames", l.metrics.pauseFrames},
@@ -149,10 +153,13 @@ std::string readTranscriptFile(const std::string& file) {
 }
 
 int runLipSync(const LipSyncOptions& o) {
-  const LineLipSync l = analyse(o.audio, o.transcript, o.fps);
+  const LineLipSync l = analyse(o.audio, o.transcript, o.fps, o.minAlignment);
   if (!o.out.empty()) writeText(o.out, visemeJson(l, o.audio));
   if (!o.cues.empty()) writeText(o.cues, cueText(anim::rhubarbCues(l.track), std::filesystem::path(o.cues).extension() == ".json", o.audio));
   for (const std::string& w : l.alignment.guessed) std::fprintf(stderr, "prosody: transcript: \"%s\" is not in the dictionary; spelled by letter rules\n", w.c_str());
+  if (!l.alignment.words.empty())
+    std::printf("%s: transcript aligned, score %.2f (threshold %.2f; acoustic gap %.2f nats per speech frame, %.0f%% of words at implausible speed)\n",
+                o.audio.c_str(), l.alignment.judged.score, kAlignmentThreshold, l.alignment.judged.acousticGap, 100.0 * l.alignment.judged.implausibleShare);
   std::printf("%s: %zu frames (%s), %zu shapes; pauses closed %.1f%% of %zu frames, opening-envelope r = %.2f, flicker %.1f%%\n",
               o.audio.c_str(), l.track.frames.size(), l.track.source.c_str(), l.track.cues.size(), 100.0 * l.metrics.closedInPauses,
               l.metrics.pauseFrames, l.metrics.envelopeCorrelation, 100.0 * l.metrics.flickerShare);

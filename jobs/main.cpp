@@ -144,6 +144,9 @@ int main(int argc, char** argv) {
   lipsyncCmd->add_option("--out", lipsync.out, "visemes.json: 15 Oculus viseme weights per frame, cues, words, metrics");
   lipsyncCmd->add_option("--cues", lipsync.cues, "mouth cues in Rhubarb's shapes A-H, X: cues.tsv or cues.json");
   lipsyncCmd->add_option("--fps", lipsync.fps, "frames per second")->capture_default_str();
+  lipsyncCmd->add_option("--min-alignment", lipsync.minAlignment, "refuse (exit 65) a transcript whose alignment scores below this (0 accepts any)")
+      ->capture_default_str()
+      ->check(CLI::Range(0.0, 1.0));
 
   std::vector<std::string> lipsyncReportAudio, grid;
   std::string lipsyncReportOut;

@@ -3,6 +3,7 @@
 #include <algorithm>
 #include <cctype>
 #include <cmath>
+#include <cstdio>
 #include <fstream>
 #include <map>
 #include <memory>
@@ -23,6 +24,11 @@ namespace prosody::jobs {
 namespace {
 
 const std::string kModelDir = PROSODY_SPHINX_MODELDIR;  // pkg-config pocketsphinx's modeldir
+
+// The acoustic model's 39 ARPAbet phones (cmudict-en-us's set, stress removed).
+constexpr const char* kPhones[] = {"AA", "AE", "AH", "AO", "AW", "AY", "B",  "CH", "D",  "DH", "EH", "ER", "EY",
+                                   "F",  "G",  "HH", "IH", "IY", "JH", "K",  "L",  "M",  "N",  "NG", "OW", "OY",
+                                   "P",  "R",  "S",  "SH", "T",  "TH", "UH", "UW", "V",  "W",  "Y",  "Z",  "ZH"};
 
 using Dictionary = std::map<std::string, std::vector<std::vector<std::string>>>;
 
@@ -162,6 +168,15 @@ std::vector<std::vector<std::string>> pronunciations(const std::string& word) {
   return it == dict.end() ? std::vector<std::vector<std::string>>{} : it->second;
 }
 
+std::string transcriptMismatch(const AlignmentScore& j) {
+  char text[320];
+  std::snprintf(text, sizeof(text),
+                "transcript: does not match the audio (alignment score %.2f < %.2f: its words fit %.2f nats per speech frame worse than "
+                "the audio's own phones, %.0f%% of them at implausible speed)",
+                j.score, kAlignmentThreshold, j.acousticGap, 100.0 * j.implausibleShare);
+  return text;
+}
+
 Alignment alignTranscript(std::span<const float> mono, double sampleRate, const std::string& transcript) {
   Alignment out;
   const std::vector<std::string> words = transcriptWords(transcript);
@@ -201,23 +216,69 @@ Alignment alignTranscript(std::span<const float> mono, double sampleRate, const 
     grammar += " )";
   }
   grammar += ";\n";
+  // The audio-only path: a loop over every phone, each a one-phone word, searched on the same
+  // features with the same beams. (PocketSphinx's allphone search does the same job thirty
+  // times slower here: 13 s against 0.4 s for a 4 s line.)
+  std::string loop = "#JSGF V1.0;\ngrammar free;\npublic <loop> = (";
+  for (size_t p = 0; p < std::size(kPhones); ++p) {
+    const std::string name = std::string("loop_") + kPhones[p];
+    loop += (p ? " | " : " ") + name;
+    order.push_back(name);
+  }
+  loop += " )+;\n";
   // Only the last word added rebuilds the search structures.
-  for (size_t i = 0; i < order.size(); ++i)
+  for (size_t i = 0; i < order.size(); ++i) {
+    if (order[i].rfind("loop_", 0) == 0) {
+      if (ps_add_word(ps.get(), order[i].c_str(), order[i].c_str() + 5, i + 1 == order.size()) < 0)
+        throw Error(Exit::Software, "transcript: phone " + order[i].substr(5) + " is not in the acoustic model");
+      continue;
+    }
     if (ps_add_word(ps.get(), order[i].c_str(), tokens[order[i]].phone.c_str(), i + 1 == order.size()) < 0)
-      throw Error(Exit::DataErr, "transcript: "" + words[tokens[order[i]].word] + "": phone " + tokens[order[i]].phone + " is not in the acoustic model");
-  // The grammar built here rather than through ps_set_jsgf_string, which in 5prealpha never frees
+      throw Error(Exit::DataErr, "transcript: \"" + words[tokens[order[i]].word] + "\": phone " + tokens[order[i]].phone + " is not in the acoustic model");
+  }
+  // The grammars built here rather than through ps_set_jsgf_string, which in 5prealpha never frees
   // the parsed JSGF (about 20 KB a line, found by LeakSanitizer).
-  std::unique_ptr<jsgf_t, JsgfDeleter> jsgf(jsgf_parse_string(grammar.c_str(), nullptr));
-  jsgf_rule_t* rule = jsgf ? jsgf_get_public_rule(jsgf.get()) : nullptr;
-  fsg_model_t* fsg = rule ? jsgf_build_fsg(jsgf.get(), rule, ps_get_logmath(ps.get()), float(cmd_ln_float32_r(config.get(), "-lw"))) : nullptr;
-  const bool set = fsg && ps_set_fsg(ps.get(), "align", fsg) >= 0;
-  if (fsg) fsg_model_free(fsg);  // the search holds its own reference
-  if (!set || ps_set_search(ps.get(), "align") < 0) throw Error(Exit::Software, "transcript: PocketSphinx rejected the alignment grammar");
+  auto setGrammar = [&](const std::string& text, const char* name) {
+    std::unique_ptr<jsgf_t, JsgfDeleter> jsgf(jsgf_parse_string(text.c_str(), nullptr));
+    jsgf_rule_t* rule = jsgf ? jsgf_get_public_rule(jsgf.get()) : nullptr;
+    fsg_model_t* fsg = rule ? jsgf_build_fsg(jsgf.get(), rule, ps_get_logmath(ps.get()), float(cmd_ln_float32_r(config.get(), "-lw"))) : nullptr;
+    const bool set = fsg && ps_set_fsg(ps.get(), name, fsg) >= 0;
+    if (fsg) fsg_model_free(fsg);  // the search holds its own reference
+    if (!set) throw Error(Exit::Software, std::string("transcript: PocketSphinx rejected the ") + name + " grammar");
+  };
+  setGrammar(grammar, "align");
+  setGrammar(loop, "free");
 
   const std::vector<int16_t> pcm = to16k(mono, sampleRate);
-  ps_start_utt(ps.get());
-  ps_process_raw(ps.get(), pcm.data(), pcm.size(), FALSE, TRUE);
-  ps_end_utt(ps.get());
+  // Per 10 ms frame of the best path of a search over the whole signal: its acoustic log-likelihood
+  // (each segment's spread evenly over its frames) and whether a word's phone (not silence or a
+  // filler) covers it. PocketSphinx keeps senone scores 10 bits down (SENSCR_SHIFT); scaled back
+  // they are nats.
+  struct Path {
+    std::vector<double> score;
+    std::vector<uint8_t> speech;
+  };
+  auto decode = [&](const char* search, bool phoneLoop) {
+    if (ps_set_search(ps.get(), search) < 0) throw Error(Exit::Software, std::string("transcript: PocketSphinx cannot select its ") + search + " search");
+    ps_start_utt(ps.get());
+    ps_process_raw(ps.get(), pcm.data(), pcm.size(), FALSE, TRUE);
+    ps_end_utt(ps.get());
+    Path path;
+    for (ps_seg_t* seg = ps_seg_iter(ps.get()); seg; seg = ps_seg_next(seg)) {
+      int32 a = 0, l = 0, b = 0, sf = 0, ef = 0;
+      ps_seg_prob(seg, &a, &l, &b);
+      ps_seg_frames(seg, &sf, &ef);
+      if (sf < 0 || ef < sf) continue;
+      if (path.score.size() < size_t(ef) + 1) path.score.resize(size_t(ef) + 1, 0.0), path.speech.resize(size_t(ef) + 1, 0);
+      const std::string name = ps_seg_word(seg);
+      const bool speech = phoneLoop ? name.rfind("loop_", 0) == 0 : tokens.count(name) > 0;
+      const double perFrame = 1024.0 * logmath_log_to_ln(ps_get_logmath(ps.get()), a) / double(ef - sf + 1);
+      for (int32 f = sf; f <= ef; ++f) path.score[size_t(f)] = perFrame, path.speech[size_t(f)] = speech;
+    }
+    return path;
+  };
+  // The alignment first: the acoustic model's running cepstral mean carries into the next utterance.
+  const Path aligned = decode("align", false);
 
   constexpr double kFrame = 0.01;  // PocketSphinx frames are 10 ms
   for (ps_seg_t* seg = ps_seg_iter(ps.get()); seg; seg = ps_seg_next(seg)) {
@@ -237,6 +298,25 @@ Alignment alignTranscript(std::span<const float> mono, double sampleRate, const 
   if (out.words.size() != words.size())
     throw Error(Exit::DataErr, "transcript: the audio could not be aligned to \"" + transcript.substr(0, 60) +
                                    "\" (the speech recogniser found no path through its words)");
+  const Path free = decode("free", true);
+
+  // The judgment over the frames the free loop calls speech (silence fits both paths alike).
+  AlignmentScore& j = out.judged;
+  const size_t frames = std::min(free.score.size(), aligned.score.size());
+  double gap = 0.0;
+  size_t speechFrames = 0;
+  for (size_t f = 0; f < frames; ++f)
+    if (free.speech[f]) ++speechFrames, gap += free.score[f] - aligned.score[f];
+  j.acousticGap = speechFrames ? gap / double(speechFrames) : 0.0;
+  size_t implausible = 0;
+  for (size_t w = 0; w < out.words.size(); ++w) {
+    size_t phones = 0;
+    for (const anim::PhoneTiming& p : out.phones) phones += p.word == int32_t(w);
+    const double perPhone = (out.words[w].end - out.words[w].start) / double(std::max<size_t>(phones, 1));
+    implausible += perPhone < kMinPhoneSeconds || perPhone > kMaxPhoneSeconds;
+  }
+  j.implausibleShare = double(implausible) / double(out.words.size());
+  j.score = std::clamp(0.5 - j.acousticGap / 2.0 - j.implausibleShare / 2.0, 0.0, 1.0);
   return out;
 }
 

@@ -119,8 +119,14 @@ LinePlan planLine(const Character& character, const DecodedAudio& audio, const P
   if (!o.transcript.empty()) {
     try {
       Alignment alignment = alignTranscript(audio.mono, audio.sampleRate, o.transcript);
-      visemes = anim::lipSyncFromPhones(alignment.phones, speech, o.fps, plan.clock.frameCount);
+      plan.alignment = alignment.judged;
       for (const std::string& w : alignment.guessed) plan.warnings.push_back("transcript: \"" + w + "\" is not in the dictionary; spelled by letter rules");
+      if (alignment.judged.score >= kAlignmentThreshold) {
+        visemes = anim::lipSyncFromPhones(alignment.phones, speech, o.fps, plan.clock.frameCount);
+        plan.transcriptUsed = true;
+      } else {
+        plan.warnings.push_back(transcriptMismatch(alignment.judged) + "; lip sync falls back to the audio alone");
+      }
     } catch (const Error& e) {
       if (e.code() != Exit::DataErr) throw;
       plan.warnings.push_back(std::string(e.what()) + "; lip sync falls back to the audio alone");
@@ -193,7 +199,8 @@ RenderResult renderLine(const RenderRequest& req) {
     review->begin(plan, character, clock.frameCount, audio.seconds());
   }
   const anim::Performance& performance = *plan.performance;
-  const BakeInfo bake{(req.audio.empty() ? req.reference : req.audio).filename().string(), req.fps, clock.frameCount, req.style};
+  const BakeInfo bake{(req.audio.empty() ? req.reference : req.audio).filename().string(), req.fps, clock.frameCount, req.style,
+                      plan.warnings, plan.alignment, plan.transcriptUsed};
 
   RenderResult result;
   result.frames = clock.frameCount;

@@ -101,6 +101,8 @@ struct LinePlan {
   audio::FrameClock clock;
   audio::FeatureTrack features;
   std::vector<std::string> warnings;      // e.g. words spelled by rules, an alignment that failed
+  std::optional<AlignmentScore> alignment;  // with a transcript that aligned: how well it fits the audio
+  bool transcriptUsed = false;            // its phones drive the lip sync (it aligned and passed the judgment)
   std::unique_ptr<anim::Performance> performance;
 };
 struct PlanOptions {

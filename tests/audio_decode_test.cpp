@@ -154,3 +154,20 @@ TEST(AudioDecode, AWavWithAHeaderAndNoSamplesIsRefused) {
     EXPECT_EQ(std::string(e.what()).find('\n'), std::string::npos) << e.what();
   }
 }
+
+// Found by fuzz_audio: a WAV header claiming a gigahertz sample rate took over 30 s to resample.
+// Rates outside 1 kHz..768 kHz are refused, naming the rate.
+TEST(AudioDecode, ASampleRateNoRecordingHasIsRefused) {
+  const auto dir = test::scratchDir("absurd_rate");
+  for (uint32_t rate : {1073757824u, 999u}) {
+    writeFloatWav(dir / "rate.wav", std::vector<float>(4000, 0.1f), rate);
+    EXPECT_EQ(codeOf(dir / "rate.wav"), jobs::Exit::DataErr) << rate;
+    try {
+      jobs::decodeAudio(dir / "rate.wav");
+    } catch (const jobs::Error& e) {
+      EXPECT_NE(std::string(e.what()).find("sample rate " + std::to_string(rate) + " Hz"), std::string::npos) << e.what();
+    }
+  }
+  writeFloatWav(dir / "ok.wav", std::vector<float>(8000, 0.1f), 8000);
+  EXPECT_NEAR(jobs::decodeAudio(dir / "ok.wav").seconds(), 1.0, 1e-3);
+}

@@ -541,6 +541,43 @@ TEST(Cli, RenderWithATranscriptAndABadVisemeMap) {
   EXPECT_TRUE(std::filesystem::exists(dir / "ok.mp4"));
 }
 
+// A transcript that is not what the audio says: `prosody lipsync` refuses it (65, one line, no
+// output) unless --min-alignment 0; a render warns, records the judgment in the event log and
+// falls back to the audio alone; the right transcript is recorded as used.
+TEST(Cli, AWrongTranscriptIsRefusedByLipsyncAndNotPerformedByARender) {
+  const auto jfk = test::sharedData("audio/jfk_inaugural_1961_male_en.wav");
+  PROSODY_REQUIRE_DATA(jfk);
+  const auto dir = test::scratchDir("wrong_transcript");
+  const auto refused = test::runProsody({"lipsync", "--audio", jfk.string(), "--transcript", "completely unrelated words", "--out", (dir / "v.json").string()});
+  EXPECT_EQ(refused.exitCode, 65);
+  EXPECT_EQ(std::count(refused.err.begin(), refused.err.end(), '\n'), 1) << refused.err;
+  EXPECT_NE(refused.err.find(jfk.string() + ": transcript: does not match the audio (alignment score"), std::string::npos) << refused.err;
+  EXPECT_FALSE(std::filesystem::exists(dir / "v.json"));
+  const auto forced = test::runProsody({"lipsync", "--audio", jfk.string(), "--transcript", "completely unrelated words", "--min-alignment", "0",
+                                        "--out", (dir / "v.json").string()});
+  EXPECT_EQ(forced.exitCode, 0) << forced.err;
+  EXPECT_LT(nlohmann::json::parse(test::readFile(dir / "v.json"))["alignment"]["score"].get<double>(), 0.5);
+
+  auto render = [&](const std::string& transcript, const std::string& name) {
+    const auto r = test::runProsody({"render", "--audio", jfk.string(), "--transcript", transcript, "--out", (dir / (name + ".glb")).string(),
+                                     "--events", (dir / (name + ".json")).string(), "-q"});
+    EXPECT_EQ(r.exitCode, 0) << r.err;
+    return std::pair{r.err, nlohmann::json::parse(test::readFile(dir / (name + ".json")))};
+  };
+  const auto [wrongErr, wrong] = render("completely unrelated words", "wrong");
+  EXPECT_NE(wrongErr.find("transcript: does not match the audio"), std::string::npos) << wrongErr;
+  EXPECT_EQ(wrong["lipSync"]["source"], "audio");
+  EXPECT_EQ(wrong["lipSync"]["transcript"]["used"], false);
+  EXPECT_LT(wrong["lipSync"]["transcript"]["score"].get<double>(), 0.5);
+  EXPECT_NE(wrong["warnings"].dump().find("does not match the audio"), std::string::npos);
+  const auto [rightErr, right] =
+      render("And so, my fellow Americans, ask not what your country can do for you, ask what you can do for your country.", "right");
+  EXPECT_EQ(rightErr.find("does not match"), std::string::npos) << rightErr;
+  EXPECT_EQ(right["lipSync"]["source"], "transcript");
+  EXPECT_EQ(right["lipSync"]["transcript"]["used"], true);
+  EXPECT_GE(right["lipSync"]["transcript"]["score"].get<double>(), 0.5);
+}
+
 TEST(Cli, EveryHumanoidCharacterPerformsALine) {
   // The GRID line with its transcript on every humanoid in the shared data: the head moves on the
   // nods and, where there is a face, the mouth takes the visemes.

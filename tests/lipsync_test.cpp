@@ -367,3 +367,43 @@ TEST(LipSync, ConsonantsAnticipateTheNextVowel) {
   const anim::VisemeTrack q = anim::lipSyncFromPhones(pa, speech, kFps, 45);
   EXPECT_LT(q.frames[mid][size_t(Viseme::O)], 0.05f) << "a closure keeps the lips shut";
 }
+
+// Every shared clip with a transcript, aligned to its own words and to every other clip's: its own
+// pass the judgment, every other is refused (scores below the threshold, or finds no path at all).
+TEST(Align, ATranscriptOfAnotherClipIsJudgedNotWhatTheAudioSays) {
+  const std::vector<std::pair<std::string, std::string>> clips = {
+      {"audio/jfk_inaugural_1961_male_en.wav", "And so, my fellow Americans, ask not what your country can do for you, ask what you can do for your country."},
+      {"audio/ljspeech_LJ001-0001_female_en.wav",
+       "Printing, in the only sense with which we are at present concerned, differs from most if not from all the arts and crafts represented in the Exhibition"},
+      {"audio/librispeech_1995-1837-0001_female_en.wav",
+       "it was the first great sorrow of his life it was not so much the loss of the cotton itself but the fantasy the hopes the dreams built around it"},
+      {"audio/cmu_arctic_aew_a0002_male_en.wav", "Not at this particular case, Tom, apologized Whittemore."},
+      {"video/grid/grid_id2_vcd_swwp2s.mpg", "Set white with P two soon."}};
+  std::vector<std::string> others;
+  for (const auto& [file, text] : clips) others.push_back(text);
+  others.push_back("completely unrelated words");
+  for (const auto& [file, own] : clips) {
+    const auto path = test::sharedData(file);
+    PROSODY_REQUIRE_DATA(path);
+    const jobs::DecodedAudio a = jobs::decodeAudio(path);
+    for (const std::string& text : others) {
+      double score = -1.0;
+      try {
+        score = jobs::alignTranscript(a.mono, a.sampleRate, text).judged.score;
+      } catch (const jobs::Error& e) {
+        EXPECT_EQ(e.code(), jobs::Exit::DataErr) << e.what();
+        EXPECT_NE(text, own) << file << ": its own transcript found no path";
+        continue;
+      }
+      if (text == own) EXPECT_GE(score, jobs::kAlignmentThreshold) << file << " with its own transcript";
+      else EXPECT_LT(score, jobs::kAlignmentThreshold) << file << " with \"" << text.substr(0, 40) << "\"";
+    }
+  }
+  // The score is graded: one wrong word in six ("zorbak" for "p") scores between the right words and
+  // unrelated ones (measured 0.34: below the threshold, as a sixth of the line is not what it says).
+  const jobs::DecodedAudio grid = jobs::decodeAudio(test::sharedData("video/grid/grid_id2_vcd_swwp2s.mpg"));
+  auto score = [&](const char* text) { return jobs::alignTranscript(grid.mono, grid.sampleRate, text).judged.score; };
+  const double right = score("set white with p two soon"), typo = score("set white with zorbak two soon"), unrelated = score("completely unrelated words");
+  EXPECT_GT(right, typo);
+  EXPECT_GT(typo, unrelated);
+}
