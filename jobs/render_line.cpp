@@ -268,9 +268,10 @@ RenderResult renderLine(const RenderRequest& req) {
     std::vector<anim::Transform> local(character.skeleton.size());
     std::vector<float> weights(character.morphChannels.size());
     std::vector<std::byte> pixels(renderer->frameBytes());
-    // PROSODY_FRAME_HASHES=DIR records an FNV-1a hash of every rendered frame (before any review
-    // composition or encoding) in DIR/<line>.framehashes, to tell a renderer difference from an
-    // encoder one when two renders of a line disagree.
+    // PROSODY_FRAME_HASHES=DIR records, per frame, an FNV-1a hash of the rendered pixels (before any
+    // review composition or encoding) and one of the pose handed to the renderer (joint transforms
+    // and morph weights) in DIR/<line>.framehashes ("frame pixels pose"), to tell an animation, a
+    // renderer and an encoder difference apart when two renders of a line disagree.
     const char* hashDir = pass == 0 ? std::getenv("PROSODY_FRAME_HASHES") : nullptr;
     std::string hashes;
     for (uint32_t f = 0; f < clock.frameCount; ++f) {
@@ -284,9 +285,11 @@ RenderResult renderLine(const RenderRequest& req) {
       }
       const Clock::time_point t1 = Clock::now();
       if (hashDir) {
-        Fnv h;
+        Fnv h, pose;
         h.add(pixels.data(), pixels.size());
-        hashes += std::to_string(f) + " " + h.hex() + "\n";
+        pose.add(local.data(), local.size() * sizeof(anim::Transform));
+        pose.add(weights.data(), weights.size() * sizeof(float));
+        hashes += std::to_string(f) + " " + h.hex() + " " + pose.hex() + "\n";
       }
       const std::span<const std::byte> out = composed ? review->compose(f, pixels) : std::span<const std::byte>(pixels);
       for (auto& sink : sinks) sink->write(f, out);

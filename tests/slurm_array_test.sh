@@ -99,7 +99,13 @@ for id in aew zh lj jfk; do
     psnr=$(ffmpeg -nostdin -v info -i "$work/local/$id.mp4" -i "$work/slurm/$id.mp4" -lavfi "[0:v][1:v]psnr" -f null - 2>&1 |
            sed -n 's/.*PSNR.* average:\([0-9.inf]*\).*/\1/p' | tail -1)
     first=$(diff "$work/hashes/local/$id.framehashes" "$work/hashes/slurm/$id.framehashes" | sed -n 's/^< \([0-9]*\) .*/\1/p' | head -1)
-    if [ -n "$first" ]; then where="the rendered frames first differ at frame $first"; else where="the rendered frames are identical, so the encoder differed"; fi
+    # Each line of a .framehashes file: frame, pixel hash, pose hash.
+    awk '{print $1, $3}' "$work/hashes/local/$id.framehashes" > "$work/hashes/$id.local.poses"
+    awk '{print $1, $3}' "$work/hashes/slurm/$id.framehashes" > "$work/hashes/$id.slurm.poses"
+    poses=$(diff "$work/hashes/$id.local.poses" "$work/hashes/$id.slurm.poses" | sed -n 's/^< \([0-9]*\) .*/\1/p' | head -1)
+    if [ -n "$poses" ]; then where="the poses first differ at frame $poses (the animation differed)"
+    elif [ -n "$first" ]; then where="the rendered frames first differ at frame $first with identical poses (the renderer differed)"
+    else where="the rendered frames are identical, so the encoder differed"; fi
     echo "NOTE: $id.mp4 differs in bytes from the local bake; PSNR $psnr dB; $where"
     case "$psnr" in
       inf) ;;
