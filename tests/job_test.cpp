@@ -9,10 +9,12 @@
 #include <unistd.h>
 
 #include <chrono>
+#include <cstdio>
 #include <fstream>
 #include <set>
 #include <thread>
 
+#include <OpenImageIO/imageio.h>
 #include <nlohmann/json.hpp>
 
 #include "jobs/job_file.h"
@@ -254,4 +256,77 @@ TEST(Job, LinesReviewAgainstTheirReferenceAndABadOneFailsAlone) {
   const auto bad = test::runProsody({"bake", (dir / "bad.json").string(), "-q"});
   EXPECT_EQ(bad.exitCode, 65);
   EXPECT_NE(bad.err.find("sheet needs a reference"), std::string::npos) << bad.err;
+}
+
+namespace {
+
+// "codec,frames" of a video's first video stream, as ffprobe (not our code) decodes it.
+std::string ffprobeVideo(const std::filesystem::path& file) {
+  const std::string cmd = "ffprobe -v error -count_frames -select_streams v:0 -show_entries stream=codec_name,nb_read_frames -of csv=p=0 '" +
+                          file.string() + "'";
+  std::string out;
+  if (FILE* p = popen(cmd.c_str(), "r")) {
+    char buf[256];
+    while (std::fgets(buf, sizeof(buf), p)) out += buf;
+    pclose(p);
+  }
+  while (!out.empty() && (out.back() == '\n' || out.back() == '\r')) out.pop_back();
+  return out;
+}
+
+}  // namespace
+
+// Every output kind for every shared character, from one job reviewed against a GRID clip (its own
+// audio): MP4 and MOV decode with ffprobe to every frame, the EXR and PNG sequences read back with
+// OpenImageIO at their sizes (EXR the render alone, PNG the composed review), the GLB passes the
+// Khronos validator, the event log and the review sheet are there, and each line has its manifest.
+TEST(Job, EverySharedCharacterWritesEveryOutputKind) {
+  const auto grid = test::sharedData("video/grid/grid_id2_vcd_swwp2s.mpg");  // 360x288, 3 s
+  PROSODY_REQUIRE_DATA(grid);
+  const auto dir = test::scratchDir("job_every_output");
+  const std::vector<std::pair<std::string, std::string>> characters = {{"mannequin", ""},
+                                                                       {"valid", "characters/VALID_Black_M_1_Default.glb"},
+                                                                       {"cesium", "characters/CesiumMan.glb"},
+                                                                       {"rigged", "characters/RiggedFigure.glb"},
+                                                                       {"robot", "characters/RobotExpressive.glb"},
+                                                                       {"vrm", "characters/vrm/cryptovoxels_vrm0x.vrm"}};
+  json doc = {{"version", 1},
+              {"outDir", "out"},
+              {"defaults",
+               {{"width", 64}, {"height", 48}, {"fps", 10}, {"reference", grid.string()}, {"outputs", {"mp4", "mov", "exr", "png", "glb", "events", "sheet"}}}}};
+  for (const auto& [id, file] : characters) {
+    json line = {{"id", id}};
+    if (!file.empty()) line["character"] = test::sharedData(file).string();
+    doc["lines"].push_back(line);
+  }
+  writeJob(dir / "job.json", doc);
+  const auto r = test::runProsody({"bake", (dir / "job.json").string(), "-q"}, 600);
+  ASSERT_EQ(r.exitCode, 0) << r.err;
+  const auto out = dir / "out";
+  const uint32_t frames = 30, reviewW = 64 + 60, reviewH = 48 + 28;  // the actor at 60x48 beside; the strip 28 high
+  for (const auto& [id, file] : characters) {
+    EXPECT_EQ(ffprobeVideo(out / (id + ".mp4")), "h264," + std::to_string(frames)) << id;
+    EXPECT_EQ(ffprobeVideo(out / (id + ".mov")), "prores," + std::to_string(frames)) << id;
+    for (const auto& [folder, size] : {std::pair{id + "_exr", std::pair{64u, 48u}}, std::pair{id + "_png", std::pair{reviewW, reviewH}}}) {
+      size_t count = 0;
+      for (const auto& e : std::filesystem::directory_iterator(out / folder)) count += e.is_regular_file();
+      EXPECT_EQ(count, frames) << folder;
+      for (uint32_t f : {0u, frames - 1}) {
+        char name[32];
+        std::snprintf(name, sizeof(name), "%05u.%s", f, folder.substr(folder.size() - 3).c_str());
+        auto in = OIIO::ImageInput::open((out / folder / name).string());
+        ASSERT_TRUE(in) << folder << "/" << name;
+        EXPECT_EQ(uint32_t(in->spec().width), size.first) << folder;
+        EXPECT_EQ(uint32_t(in->spec().height), size.second) << folder;
+      }
+    }
+    const json report = test::validateGltf(out / (id + ".glb"));
+    const json source = file.empty() ? json{{"errors", 0}} : test::validateGltf(test::sharedData(file));
+    EXPECT_LE(report["errors"].get<int>(), source["errors"].get<int>()) << id << ": " << report.dump();
+    EXPECT_FALSE(json::parse(test::readFile(out / (id + ".events.json")))["events"].empty()) << id;
+    auto sheet = OIIO::ImageInput::open((out / (id + ".review.png")).string());
+    EXPECT_TRUE(sheet) << id;
+    EXPECT_TRUE(std::filesystem::exists(out / (id + ".manifest.json"))) << id;
+  }
+  EXPECT_TRUE(strays(dir).empty());
 }
