@@ -13,6 +13,7 @@ add_library(prosody_jobs STATIC
   output.cpp
   image_sequence.cpp
   mp4_writer.cpp
+  frame_pipeline.cpp
   render_line.cpp
   commands.cpp
   bench.cpp

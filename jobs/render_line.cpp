@@ -9,6 +9,7 @@
 #include "jobs/bake.h"
 #include "jobs/error.h"
 #include "jobs/fnv.h"
+#include "jobs/frame_pipeline.h"
 #include "jobs/mannequin.h"
 
 namespace prosody::jobs {
@@ -267,16 +268,24 @@ RenderResult renderLine(const RenderRequest& req) {
     result.device = renderer->device().name;
     std::vector<anim::Transform> local(character.skeleton.size());
     std::vector<float> weights(character.morphChannels.size());
-    std::vector<std::byte> pixels(renderer->frameBytes());
     // PROSODY_FRAME_HASHES=DIR records, per frame, an FNV-1a hash of the rendered pixels (before any
     // review composition or encoding) and one of the pose handed to the renderer (joint transforms
     // and morph weights) in DIR/<line>.framehashes ("frame pixels pose"), to tell an animation, a
     // renderer and an encoder difference apart when two renders of a line disagree.
     const char* hashDir = pass == 0 ? std::getenv("PROSODY_FRAME_HASHES") : nullptr;
     std::string hashes;
+    // Frame f + 1 renders while the writer composes and encodes frame f (three buffers in flight).
+    FramePipeline pipeline(3, renderer->frameBytes(), [&](uint32_t f, std::span<const std::byte> pixels) {
+      const Clock::time_point t1 = Clock::now();
+      const std::span<const std::byte> out = composed ? review->compose(f, pixels) : pixels;
+      for (auto& sink : sinks) sink->write(f, out);
+      result.writeSeconds += since(t1);
+      if (req.progress) req.progress(++framesDone, totalFrames);
+    });
     for (uint32_t f = 0; f < clock.frameCount; ++f) {
       if (gStop.load()) throw Error(Exit::TempFail, req.outputs.front() + ": interrupted at frame " + std::to_string(f) + "; nothing written");
       performance.evaluate(f, local, weights);
+      const std::span<std::byte> pixels = pipeline.acquire();
       const Clock::time_point t0 = Clock::now();
       try {
         renderer->render(camera, stage, instance->pose(local, weights), pixels);
@@ -291,12 +300,10 @@ RenderResult renderLine(const RenderRequest& req) {
         pose.add(weights.data(), weights.size() * sizeof(float));
         hashes += std::to_string(f) + " " + h.hex() + " " + pose.hex() + "\n";
       }
-      const std::span<const std::byte> out = composed ? review->compose(f, pixels) : std::span<const std::byte>(pixels);
-      for (auto& sink : sinks) sink->write(f, out);
       result.renderSeconds += std::chrono::duration<double>(t1 - t0).count();
-      result.writeSeconds += since(t1);
-      if (req.progress) req.progress(++framesDone, totalFrames);
+      pipeline.submit(f);
     }
+    pipeline.finish();
     if (hashDir && *hashDir) {
       const std::string name = req.label.empty() ? (req.audio.empty() ? req.reference : req.audio).stem().string() : req.label;
       writeFileAtomically(std::filesystem::path(hashDir) / (name + ".framehashes"), hashes.data(), hashes.size());
