@@ -155,6 +155,8 @@ std::vector<std::string> transcriptWords(const std::string& text) {
   };
   for (char c : text) {
     const auto u = static_cast<unsigned char>(c);
+    // Digits and letters run together ("49ers", "p2") are separate words: the number is spelled.
+    if (!current.empty() && bool(std::isdigit(u)) != bool(std::isdigit(static_cast<unsigned char>(current.back())))) flush();
     if (std::isalnum(u) || c == '\'') current += char(std::tolower(u));
     else flush();
   }
@@ -201,6 +203,7 @@ Alignment alignTranscript(std::span<const float> mono, double sampleRate, const 
     std::vector<std::vector<std::string>> prons = pronunciations(words[w]);
     if (prons.empty()) {
       prons.push_back(spellByRules(words[w]));
+      if (prons.back().empty()) throw Error(Exit::DataErr, "transcript: \"" + words[w] + "\": no pronunciation (not in the dictionary, and no letters to spell)");
       out.guessed.push_back(words[w]);
     }
     grammar += " (";

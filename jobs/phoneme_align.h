@@ -43,7 +43,8 @@ struct Alignment {
   AlignmentScore judged;
 };
 
-// Lower-case words of a transcript: punctuation dropped, apostrophes kept, numbers 0-999 spelled.
+// Lower-case words of a transcript: punctuation dropped, apostrophes kept, numbers 0-999 spelled
+// (longer ones digit by digit), digits and letters run together split ("49ers": forty nine, ers).
 std::vector<std::string> transcriptWords(const std::string& text);
 
 // The dictionary pronunciations of a word (ARPAbet, stress digits removed); empty if unknown.

@@ -407,3 +407,20 @@ TEST(Align, ATranscriptOfAnotherClipIsJudgedNotWhatTheAudioSays) {
   EXPECT_GT(right, typo);
   EXPECT_GT(typo, unrelated);
 }
+
+// Found by fuzz_transcript: "49e" was one word that the letter rules spelled as nothing (a silent
+// final e), and the empty pronunciation broke the grammar (an internal error, 70). Digits and
+// letters run together are separate words now, and a word that cannot be pronounced is bad data.
+TEST(Align, DigitsRunIntoLettersAreSeparateWords) {
+  EXPECT_EQ(jobs::transcriptWords("49e p2 w6a"), (std::vector<std::string>{"forty", "nine", "e", "p", "two", "w", "six", "a"}));
+  const auto path = test::sharedData("audio/cmu_arctic_aew_a0002_male_en.wav");
+  PROSODY_REQUIRE_DATA(path);
+  const jobs::DecodedAudio a = jobs::decodeAudio(path);
+  for (const char* text : {"49e~", "Ask nowhwhat yourcoS w6a0p1can do foh  it? 49e~ white with  it? 99ST) "}) {
+    try {
+      jobs::alignTranscript(a.mono, a.sampleRate, text);
+    } catch (const jobs::Error& e) {
+      EXPECT_EQ(e.code(), jobs::Exit::DataErr) << text << ": " << e.what();
+    }
+  }
+}
