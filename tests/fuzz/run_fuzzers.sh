@@ -52,7 +52,7 @@ video vp9.webm '\000\043\021\002' -vf scale=36:18 -c:v libvpx-vp9 -deadline real
 refs=$(ls "$work"/seeds/refs/* | tr '\n' ':')
 
 failed=""
-printf '%-18s %10s %9s %8s  %s\n' target executions "exec/s" corpus result > "$work/summary.txt"
+table=$(printf '%-18s %10s %9s %8s  %s' target executions "exec/s" corpus result)
 for t in $targets; do
   bin=$build/tests/$t
   [ -x "$bin" ] || { echo "run_fuzzers: $bin: not built (cmake --build $build --target fuzz_all)" >&2; exit 66; }
@@ -76,7 +76,8 @@ for t in $targets; do
   rate=$(sed -n 's/^stat::average_exec_per_sec: *//p' "$log" | tail -1)
   size=$(ls "$work/corpus/$t" | wc -l)
   if [ $rc -eq 0 ]; then result=clean; else result="FAILED (exit $rc; $log)"; failed="$failed $t"; tail -40 "$log" >&2; fi
-  printf '%-18s %10s %9s %8s  %s\n' "$t" "${runs:-?}" "${rate:-?}" "$size" "$result" >> "$work/summary.txt"
+  table="$table
+$(printf '%-18s %10s %9s %8s  %s' "$t" "${runs:-?}" "${rate:-?}" "$size" "$result")"
 done
-cat "$work/summary.txt"
+echo "$table" | tee "$work/summary.txt"
 [ -z "$failed" ] || { echo "run_fuzzers: failed:$failed" >&2; exit 1; }
