@@ -52,24 +52,24 @@ int appendAccessor(tinygltf::Model& m, const std::vector<float>& data, int type,
 
 }  // namespace
 
+double round3(double x) { return std::round(x * 1000.0) / 1000.0; }
+
 // The review metrics as the event log and the bake report carry them.
 nlohmann::ordered_json reviewJson(const ReviewMetrics& r) {
-  auto r3 = [](double x) { return std::round(x * 1000.0) / 1000.0; };
   nlohmann::ordered_json j;
-  j["audioSeconds"] = r3(r.audioSeconds);
-  j["referenceSeconds"] = r3(r.referenceSeconds);
-  j["outputSeconds"] = r3(r.outputSeconds);
-  j["gesturesPer10s"] = r3(r.gesturesPer10s);
-  j["nodsPer10s"] = r3(r.nodsPer10s);
-  j["stillness"] = {{"render", r3(r.renderStillness)}, {"actor", r3(r.actorStillness)}};
-  j["motionCorrelation"] = r3(r.motionCorrelation);
-  j["bestLag"] = {{"seconds", r3(r.bestLagSeconds)}, {"correlation", r3(r.bestLagCorrelation)}};
-  j["beatAlignment"] = {{"render", r3(r.renderBeatAlignment)}, {"actor", r3(r.actorBeatAlignment)}};
+  j["audioSeconds"] = round3(r.audioSeconds);
+  j["referenceSeconds"] = round3(r.referenceSeconds);
+  j["outputSeconds"] = round3(r.outputSeconds);
+  j["gesturesPer10s"] = round3(r.gesturesPer10s);
+  j["nodsPer10s"] = round3(r.nodsPer10s);
+  j["stillness"] = {{"render", round3(r.renderStillness)}, {"actor", round3(r.actorStillness)}};
+  j["motionCorrelation"] = round3(r.motionCorrelation);
+  j["bestLag"] = {{"seconds", round3(r.bestLagSeconds)}, {"correlation", round3(r.bestLagCorrelation)}};
+  j["beatAlignment"] = {{"render", round3(r.renderBeatAlignment)}, {"actor", round3(r.actorBeatAlignment)}};
   return j;
 }
 
 nlohmann::ordered_json alignmentJson(const AlignmentScore& j, bool used) {
-  auto round3 = [](double x) { return std::round(x * 1000.0) / 1000.0; };
   nlohmann::ordered_json doc;
   doc["score"] = round3(j.score);
   doc["threshold"] = kAlignmentThreshold;
@@ -109,7 +109,7 @@ void writeEvents(const std::filesystem::path& path, const anim::Performance& p, 
   // Lip sync: where the shapes came from, which face scheme took them, and the shape sequence.
   nlohmann::ordered_json cues = nlohmann::ordered_json::array();
   for (const anim::VisemeCue& c : p.visemes().cues)
-    cues.push_back({{"viseme", anim::visemeName(c.viseme)}, {"start", std::round(c.start * 1000.0) / 1000.0}, {"end", std::round(c.end * 1000.0) / 1000.0}});
+    cues.push_back({{"viseme", anim::visemeName(c.viseme)}, {"start", round3(c.start)}, {"end", round3(c.end)}});
   doc["lipSync"] = {{"source", p.visemes().source}, {"faceScheme", p.face().scheme}, {"cues", std::move(cues)}};
   if (info.alignment) doc["lipSync"]["transcript"] = alignmentJson(*info.alignment, info.transcriptUsed);
   if (review) doc["review"] = reviewJson(*review);

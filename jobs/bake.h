@@ -25,6 +25,9 @@ struct BakeInfo {
   bool transcriptUsed = false;
 };
 
+// A number for JSON, to three decimals (event log, visemes.json, reports).
+double round3(double x);
+
 // A transcript's judgment as JSON (event log, `prosody lipsync`): score, threshold, the acoustic gap,
 // the implausible words' share and whether its phones drive the lip sync.
 nlohmann::ordered_json alignmentJson(const AlignmentScore& judged, bool used);

@@ -52,8 +52,6 @@ LineLipSync analyse(const std::string& audioPath, const std::string& transcript,
   return out;
 }
 
-double round3(double x) { return std::round(x * 1000.0) / 1000.0; }
-
 std::string visemeJson(const LineLipSync& l, const std::string& audioPath) {
   using nlohmann::json;
   json names = json::array();

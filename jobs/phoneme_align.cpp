@@ -222,22 +222,21 @@ Alignment alignTranscript(std::span<const float> mono, double sampleRate, const 
   // The audio-only path: a loop over every phone, each a one-phone word, searched on the same
   // features with the same beams. (PocketSphinx's allphone search does the same job thirty
   // times slower here: 13 s against 0.4 s for a 4 s line.)
+  const std::string kLoopWord = "loop_";  // the loop's words: loop_AA, loop_AE, ...
   std::string loop = "#JSGF V1.0;\ngrammar free;\npublic <loop> = (";
-  for (size_t p = 0; p < std::size(kPhones); ++p) {
-    const std::string name = std::string("loop_") + kPhones[p];
-    loop += (p ? " | " : " ") + name;
-    order.push_back(name);
-  }
+  for (size_t p = 0; p < std::size(kPhones); ++p) loop += std::string(p ? " | " : " ") + kLoopWord + kPhones[p];
   loop += " )+;\n";
-  // Only the last word added rebuilds the search structures.
-  for (size_t i = 0; i < order.size(); ++i) {
-    if (order[i].rfind("loop_", 0) == 0) {
-      if (ps_add_word(ps.get(), order[i].c_str(), order[i].c_str() + 5, i + 1 == order.size()) < 0)
-        throw Error(Exit::Software, "transcript: phone " + order[i].substr(5) + " is not in the acoustic model");
-      continue;
-    }
-    if (ps_add_word(ps.get(), order[i].c_str(), tokens[order[i]].phone.c_str(), i + 1 == order.size()) < 0)
-      throw Error(Exit::DataErr, "transcript: \"" + words[tokens[order[i]].word] + "\": phone " + tokens[order[i]].phone + " is not in the acoustic model");
+  // Every grammar word with its one phone, the transcript's then the loop's. Only the last word
+  // added rebuilds the search structures.
+  std::vector<std::pair<std::string, std::string>> entries;
+  for (const std::string& name : order) entries.emplace_back(name, tokens[name].phone);
+  for (const char* phone : kPhones) entries.emplace_back(kLoopWord + phone, phone);
+  for (size_t i = 0; i < entries.size(); ++i) {
+    const auto& [name, phone] = entries[i];
+    if (ps_add_word(ps.get(), name.c_str(), phone.c_str(), i + 1 == entries.size()) >= 0) continue;
+    const auto token = tokens.find(name);
+    if (token == tokens.end()) throw Error(Exit::Software, "transcript: phone " + phone + " is not in the acoustic model");
+    throw Error(Exit::DataErr, "transcript: \"" + words[token->second.word] + "\": phone " + phone + " is not in the acoustic model");
   }
   // The grammars built here rather than through ps_set_jsgf_string, which in 5prealpha never frees
   // the parsed JSGF (about 20 KB a line, found by LeakSanitizer).
@@ -261,7 +260,7 @@ Alignment alignTranscript(std::span<const float> mono, double sampleRate, const 
     std::vector<double> score;
     std::vector<uint8_t> speech;
   };
-  auto decode = [&](const char* search, bool phoneLoop) {
+  auto decode = [&](const char* search) {
     if (ps_set_search(ps.get(), search) < 0) throw Error(Exit::Software, std::string("transcript: PocketSphinx cannot select its ") + search + " search");
     ps_start_utt(ps.get());
     ps_process_raw(ps.get(), pcm.data(), pcm.size(), FALSE, TRUE);
@@ -274,14 +273,14 @@ Alignment alignTranscript(std::span<const float> mono, double sampleRate, const 
       if (sf < 0 || ef < sf) continue;
       if (path.score.size() < size_t(ef) + 1) path.score.resize(size_t(ef) + 1, 0.0), path.speech.resize(size_t(ef) + 1, 0);
       const std::string name = ps_seg_word(seg);
-      const bool speech = phoneLoop ? name.rfind("loop_", 0) == 0 : tokens.count(name) > 0;
+      const bool speech = tokens.count(name) > 0 || name.rfind(kLoopWord, 0) == 0;  // not silence or a filler
       const double perFrame = 1024.0 * logmath_log_to_ln(ps_get_logmath(ps.get()), a) / double(ef - sf + 1);
       for (int32 f = sf; f <= ef; ++f) path.score[size_t(f)] = perFrame, path.speech[size_t(f)] = speech;
     }
     return path;
   };
   // The alignment first: the acoustic model's running cepstral mean carries into the next utterance.
-  const Path aligned = decode("align", false);
+  const Path aligned = decode("align");
 
   constexpr double kFrame = 0.01;  // PocketSphinx frames are 10 ms
   for (ps_seg_t* seg = ps_seg_iter(ps.get()); seg; seg = ps_seg_next(seg)) {
@@ -301,7 +300,7 @@ Alignment alignTranscript(std::span<const float> mono, double sampleRate, const 
   if (out.words.size() != words.size())
     throw Error(Exit::DataErr, "transcript: the audio could not be aligned to \"" + transcript.substr(0, 60) +
                                    "\" (the speech recogniser found no path through its words)");
-  const Path free = decode("free", true);
+  const Path free = decode("free");
 
   // The judgment over the frames the free loop calls speech (silence fits both paths alike).
   AlignmentScore& j = out.judged;

@@ -228,6 +228,8 @@ RenderResult renderLine(const RenderRequest& req) {
   if (review && passes[0].empty()) throw Error(Exit::Usage, "--reference: needs a video or PNG output to compose the review into");
   const uint32_t totalFrames = clock.frameCount * uint32_t(!passes[0].empty() + !passes[1].empty());
   uint32_t framesDone = 0;
+  // The contact shadow under the base pose: a T-posed rig's arms hang, and its shadow with them.
+  const render::Stage stage = stageFor(character, performance.basePose());
   for (size_t pass = 0; pass < passes.size(); ++pass) {
     if (passes[pass].empty()) continue;
     render::RendererOptions options;
@@ -254,8 +256,6 @@ RenderResult renderLine(const RenderRequest& req) {
       throw Error(e.deviceLost() ? Exit::TempFail : Exit::Unavailable, std::string("renderer: ") + e.what());
     }
     const uint32_t validationBefore = renderer->validationMessages();
-    // The contact shadow under the base pose: a T-posed rig's arms hang, and its shadow with them.
-    const render::Stage stage = stageFor(character, performance.basePose());
     std::vector<std::unique_ptr<FrameSink>> sinks;
     // With a reference, the sRGB outputs get the composed review frame; EXR keeps the render alone.
     const bool composed = review && pass == 0;
