@@ -100,6 +100,7 @@ int runBench(const BenchOptions& o) {
   ro.height = o.height;
   ro.device = o.device;
   ro.samples = o.samples;
+  ro.cropToCharacter = !o.fullFrames;
   render::Renderer renderer(ro);
   CharacterInstance instance(character, renderer);
   PlanOptions planOptions;
@@ -115,13 +116,16 @@ int runBench(const BenchOptions& o) {
   std::vector<float> weights(character.morphChannels.size());
   std::vector<std::vector<std::byte>> kept;
   std::vector<std::byte> pixels(renderer.frameBytes());
+  double shadedPixels = 0.0;
   const Clock::time_point r0 = Clock::now();
   for (uint32_t f = 0; f < frames; ++f) {
     perf.evaluate(f, local, weights);
     renderer.render(camera, stage, instance.pose(local, weights), pixels);
+    shadedPixels += double(renderer.lastShaded().area());
     if (kept.size() < 30) kept.push_back(pixels);
   }
   const double renderSeconds = std::chrono::duration<double>(Clock::now() - r0).count();
+  const double shadedShare = shadedPixels / (double(frames) * o.width * o.height);
 
   // 2. Encode only: the same number of frames through swscale + x264 + AAC + mux.
   const Clock::time_point e0 = Clock::now();
@@ -191,8 +195,9 @@ int runBench(const BenchOptions& o) {
 
   std::printf("prosody bench: %.1f s line, %ux%u @ %.0f fps (%u frames), %ux MSAA, built-in mannequin, x264 %s, device: %s\n",
               audio.seconds(), o.width, o.height, o.fps, frames, o.samples, o.preset.c_str(), renderer.device().name.c_str());
-  std::printf("  render only (animate + skin + draw + readback): %7.1f fps  (%.2f ms/frame)\n", frames / renderSeconds,
-              1000.0 * renderSeconds / frames);
+  std::printf("  render only (animate + skin + draw + readback): %7.1f fps  (%.2f ms/frame; %.0f%% of the pixels shaded%s)\n",
+              frames / renderSeconds, 1000.0 * renderSeconds / frames, 100.0 * shadedShare,
+              o.fullFrames ? ", --full-frames" : ": the character's rectangle, the still stage kept");
   std::printf("  encode only (swscale + x264 + AAC + mux):       %7.1f fps  (%.2f ms/frame)\n", frames / encodeSeconds,
               1000.0 * encodeSeconds / frames);
   std::printf("  EXR write only (half RGBA, zip, OpenImageIO):   %7.1f fps  (%.2f ms/frame)\n", exrFrames / exrSeconds,

@@ -38,6 +38,7 @@ struct Primitive {
   render::AlphaMode alphaMode = render::AlphaMode::Opaque;
   float alphaCutoff = 0.5f;
   bool unlit = false;                 // KHR_materials_unlit
+  bool doubleSided = false;           // glTF material.doubleSided: otherwise back faces are culled
   glm::mat3 uvTransform{1.0f};        // KHR_texture_transform of the base colour texture
 };
 

@@ -596,6 +596,7 @@ class Importer {
       out.alphaMode = mat.alphaMode == "MASK" ? render::AlphaMode::Mask : mat.alphaMode == "BLEND" ? render::AlphaMode::Blend : render::AlphaMode::Opaque;
       out.alphaCutoff = static_cast<float>(mat.alphaCutoff);
       out.unlit = mat.extensions.count("KHR_materials_unlit") > 0;
+      out.doubleSided = mat.doubleSided;
       out.uvTransform = textureTransform(mat.pbrMetallicRoughness.baseColorTexture.extensions);
     }
     return out;

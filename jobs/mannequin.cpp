@@ -20,11 +20,12 @@ struct MaterialSpec {
   const char* name;
   glm::vec3 color;  // linear
   float roughness;
+  bool doubleSided = false;  // an open surface seen from either side: the mouth's bowl, from inside
 };
 constexpr MaterialSpec kMaterials[] = {
     {"skin", {0.56f, 0.40f, 0.31f}, 0.62f},    {"shirt", {0.12f, 0.19f, 0.31f}, 0.85f},
     {"trousers", {0.085f, 0.085f, 0.10f}, 0.85f}, {"shoes", {0.035f, 0.03f, 0.028f}, 0.45f},
-    {"lips", {0.40f, 0.16f, 0.14f}, 0.5f},     {"mouth", {0.05f, 0.012f, 0.012f}, 0.95f},
+    {"lips", {0.40f, 0.16f, 0.14f}, 0.5f},     {"mouth", {0.05f, 0.012f, 0.012f}, 0.95f, true},
     {"teeth", {0.78f, 0.76f, 0.70f}, 0.35f},    {"brows", {0.045f, 0.032f, 0.024f}, 0.9f},
     {"eyeWhite", {0.80f, 0.80f, 0.77f}, 0.2f}, {"iris", {0.045f, 0.027f, 0.016f}, 0.15f},
 };
@@ -128,6 +129,7 @@ class GltfWriter {
       mat.pbrMetallicRoughness.baseColorFactor = {m.color.r, m.color.g, m.color.b, 1.0};
       mat.pbrMetallicRoughness.metallicFactor = 0.0;
       mat.pbrMetallicRoughness.roughnessFactor = m.roughness;
+      mat.doubleSided = m.doubleSided;
       model.materials.push_back(mat);
       return static_cast<int>(model.materials.size() - 1);
     }

@@ -194,6 +194,7 @@ CharacterInstance::CharacterInstance(const Character& c, render::Renderer& rende
     m.alphaMode = p.alphaMode;
     m.alphaCutoff = p.alphaCutoff;
     m.unlit = p.unlit;
+    m.doubleSided = p.doubleSided;
     m.uvTransform = p.uvTransform;
     m.morphTargetCount = p.morphCount;
     m.morphPositions = p.morphPositions;

@@ -38,6 +38,7 @@ struct PipelineDesc {
   bool vertexInput;
   bool depthWrite;  // the character writes depth; the backdrop only tests against it
   bool blend = false;  // premultiplied-free "over": src alpha, one minus src alpha
+  int32_t alphaMode = PROSODY_ALPHA_OPAQUE;  // character.frag's specialisation constant
 };
 
 VkPipeline createPipeline(const Context& ctx, VkPipelineLayout layout, const PipelineDesc& desc, VkFormat colorFormat,
@@ -45,8 +46,10 @@ VkPipeline createPipeline(const Context& ctx, VkPipelineLayout layout, const Pip
   std::array<VkPipelineShaderStageCreateInfo, 2> stages{};
   stages[0] = {VK_STRUCTURE_TYPE_PIPELINE_SHADER_STAGE_CREATE_INFO, nullptr, 0, VK_SHADER_STAGE_VERTEX_BIT, desc.vert,
                "main", nullptr};
+  const VkSpecializationMapEntry alphaEntry{PROSODY_CONSTANT_ALPHA_MODE, 0, sizeof(int32_t)};
+  const VkSpecializationInfo specialization{1, &alphaEntry, sizeof(int32_t), &desc.alphaMode};
   stages[1] = {VK_STRUCTURE_TYPE_PIPELINE_SHADER_STAGE_CREATE_INFO, nullptr, 0, VK_SHADER_STAGE_FRAGMENT_BIT, desc.frag,
-               "main", nullptr};
+               "main", &specialization};
 
   const VkVertexInputBindingDescription binding{0, sizeof(Vertex), VK_VERTEX_INPUT_RATE_VERTEX};
   const std::array<VkVertexInputAttributeDescription, 6> attributes{{
@@ -71,7 +74,7 @@ VkPipeline createPipeline(const Context& ctx, VkPipelineLayout layout, const Pip
   viewport.scissorCount = 1;
   VkPipelineRasterizationStateCreateInfo raster{VK_STRUCTURE_TYPE_PIPELINE_RASTERIZATION_STATE_CREATE_INFO};
   raster.polygonMode = VK_POLYGON_MODE_FILL;
-  raster.cullMode = VK_CULL_MODE_NONE;  // glTF materials may be double-sided; the shader flips back faces
+  raster.cullMode = VK_CULL_MODE_NONE;  // dynamic: back faces are culled unless the material is double-sided
   raster.frontFace = VK_FRONT_FACE_COUNTER_CLOCKWISE;
   raster.lineWidth = 1.0f;
   VkPipelineMultisampleStateCreateInfo multisample{VK_STRUCTURE_TYPE_PIPELINE_MULTISAMPLE_STATE_CREATE_INFO};
@@ -95,7 +98,7 @@ VkPipeline createPipeline(const Context& ctx, VkPipelineLayout layout, const Pip
   VkPipelineColorBlendStateCreateInfo blend{VK_STRUCTURE_TYPE_PIPELINE_COLOR_BLEND_STATE_CREATE_INFO};
   blend.attachmentCount = 1;
   blend.pAttachments = &blendAttachment;
-  const std::array<VkDynamicState, 2> dynamicStates{VK_DYNAMIC_STATE_VIEWPORT, VK_DYNAMIC_STATE_SCISSOR};
+  const std::array<VkDynamicState, 3> dynamicStates{VK_DYNAMIC_STATE_VIEWPORT, VK_DYNAMIC_STATE_SCISSOR, VK_DYNAMIC_STATE_CULL_MODE};
   VkPipelineDynamicStateCreateInfo dynamic{VK_STRUCTURE_TYPE_PIPELINE_DYNAMIC_STATE_CREATE_INFO};
   dynamic.dynamicStateCount = static_cast<uint32_t>(dynamicStates.size());
   dynamic.pDynamicStates = dynamicStates.data();
@@ -154,13 +157,17 @@ Pipelines createPipelines(const Context& ctx, VkFormat colorFormat, VkFormat dep
   VkShaderModule characterFrag = createModule(ctx, kSpirv_character_frag);
   p.backdrop = createPipeline(ctx, p.layout, {backdropVert, backdropFrag, false, false}, colorFormat, depthFormat, samples);
   p.character = createPipeline(ctx, p.layout, {characterVert, characterFrag, true, true}, colorFormat, depthFormat, samples);
-  p.characterBlend = createPipeline(ctx, p.layout, {characterVert, characterFrag, true, false, true}, colorFormat, depthFormat, samples);
+  p.characterMask = createPipeline(ctx, p.layout, {characterVert, characterFrag, true, true, false, PROSODY_ALPHA_MASK}, colorFormat,
+                                   depthFormat, samples);
+  p.characterBlend = createPipeline(ctx, p.layout, {characterVert, characterFrag, true, false, true, PROSODY_ALPHA_BLEND}, colorFormat,
+                                    depthFormat, samples);
   for (VkShaderModule m : {backdropVert, backdropFrag, characterVert, characterFrag}) vkDestroyShaderModule(ctx.device, m, nullptr);
   return p;
 }
 
 void destroyPipelines(const Context& ctx, Pipelines& p) {
   if (p.character) vkDestroyPipeline(ctx.device, p.character, nullptr);
+  if (p.characterMask) vkDestroyPipeline(ctx.device, p.characterMask, nullptr);
   if (p.characterBlend) vkDestroyPipeline(ctx.device, p.characterBlend, nullptr);
   if (p.backdrop) vkDestroyPipeline(ctx.device, p.backdrop, nullptr);
   if (p.layout) vkDestroyPipelineLayout(ctx.device, p.layout, nullptr);

@@ -1,4 +1,4 @@
-// Internal: descriptor layouts and the two graphics pipelines (backdrop, character).
+// Internal: descriptor layouts and the graphics pipelines (backdrop; character per alpha mode).
 #pragma once
 
 #include "renderer/vk_util.h"
@@ -21,7 +21,8 @@ struct Pipelines {
   VkDescriptorSetLayout meshLayout = VK_NULL_HANDLE;
   VkPipelineLayout layout = VK_NULL_HANDLE;
   VkPipeline backdrop = VK_NULL_HANDLE;
-  VkPipeline character = VK_NULL_HANDLE;
+  VkPipeline character = VK_NULL_HANDLE;      // alphaMode OPAQUE: no discard, so depth is tested before shading
+  VkPipeline characterMask = VK_NULL_HANDLE;  // alphaMode MASK: fragments under the cutoff are discarded
   VkPipeline characterBlend = VK_NULL_HANDLE;  // alphaMode BLEND: blended over what is drawn, no depth writes
 };
 

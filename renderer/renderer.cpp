@@ -3,6 +3,8 @@
 #include <algorithm>
 #include <array>
 #include <cstring>
+#include <limits>
+#include <optional>
 #include <vector>
 
 #include <glm/gtc/matrix_transform.hpp>
@@ -37,7 +39,9 @@ struct GpuMesh {
   AlphaMode alphaMode = AlphaMode::Opaque;
   float alphaCutoff = 0.5f;
   bool unlit = false;
+  bool doubleSided = true;
   glm::mat3 uvTransform{1.0f};
+  SkinBounds bounds;
 };
 
 // Light rig in camera space (x right, y up, z towards the viewer), so every framing is lit the same:
@@ -78,6 +82,13 @@ struct Renderer::Impl {
   VkFence fence = VK_NULL_HANDLE;
   std::vector<glm::mat4> paletteScratch;
   std::vector<float> weightScratch;
+  // The still stage: the scene the last image was drawn with and the character's rectangle in it.
+  // Outside that rectangle the resolved image and the readback buffer hold the bare stage.
+  bool stageKept = false;
+  gpu::SceneUniforms keptScene{};
+  PixelRect keptCharacter;
+  PixelRect shaded;
+  VkImageLayout resolvedLayout = VK_IMAGE_LAYOUT_UNDEFINED;
 
   explicit Impl(const RendererOptions& o) : options(o) {
     if (o.width == 0 || o.height == 0 || o.width > 16384 || o.height > 16384)
@@ -265,7 +276,9 @@ struct Renderer::Impl {
     g.alphaMode = m.alphaMode;
     g.alphaCutoff = m.alphaCutoff;
     g.unlit = m.unlit;
+    g.doubleSided = m.doubleSided;
     g.uvTransform = m.uvTransform;
+    g.bounds = SkinBounds(m.positions, m.joints, m.weights, m.morphTargetCount, m.morphPositions);
     try {
       g.vertices = createBuffer(ctx, v * sizeof(Vertex), VK_BUFFER_USAGE_VERTEX_BUFFER_BIT);
       auto* out = static_cast<Vertex*>(g.vertices.mapped);
@@ -352,6 +365,7 @@ struct Renderer::Impl {
     paletteScratch.clear();
     weightScratch.clear();
     std::vector<gpu::DrawConstants> constants(draws.size());
+    std::vector<VkCullModeFlags> culls(draws.size(), VK_CULL_MODE_NONE);
     for (size_t i = 0; i < draws.size(); ++i) {
       const Draw& d = draws[i];
       if (d.mesh >= meshes.size()) throw std::invalid_argument("draw names an unknown mesh");
@@ -366,7 +380,8 @@ struct Renderer::Impl {
       constants[i].material = glm::vec4(m.roughness, m.textured ? 1.0f : 0.0f, 0.0f, m.unlit ? 1.0f : 0.0f);
       const glm::mat3& uv = m.uvTransform;  // column-major: uv[col][row]
       constants[i].uvRow0 = glm::vec4(uv[0][0], uv[1][0], uv[2][0], m.alphaCutoff);
-      constants[i].uvRow1 = glm::vec4(uv[0][1], uv[1][1], uv[2][1], float(int(m.alphaMode)));
+      constants[i].uvRow1 = glm::vec4(uv[0][1], uv[1][1], uv[2][1], 0.0f);
+      culls[i] = cullMode(m, d.palette);
       paletteScratch.insert(paletteScratch.end(), d.palette.begin(), d.palette.end());
       weightScratch.insert(weightScratch.end(), d.morphWeights.begin(), d.morphWeights.begin() + m.morphCount);
     }
@@ -377,15 +392,53 @@ struct Renderer::Impl {
     const gpu::SceneUniforms s = sceneUniforms(camera, stage);
     std::memcpy(scene.mapped, &s, sizeof(s));
 
-    record(draws, constants);
+    const PixelRect full{0, 0, options.width, options.height};
+    const std::optional<PixelRect> character = characterRect(s.viewProj, draws);
+    const bool sameStage = stageKept && std::memcmp(&s, &keptScene, sizeof(s)) == 0;
+    PixelRect area = full;
+    if (options.cropToCharacter && sameStage && character) area = unite(*character, keptCharacter);
+    if (area.empty()) area = {0, 0, 1, 1};  // nothing on screen: a render area cannot be empty
+    stageKept = false;  // until this frame has landed
+
+    record(draws, constants, culls, area);
 
     submit(ctx, cmd, fence);
     VK_CHECK(vkWaitForFences(ctx.device, 1, &fence, VK_TRUE, UINT64_MAX));
     VK_CHECK(vkResetFences(ctx.device, 1, &fence));
     std::memcpy(pixels.data(), readback.mapped, pixels.size());
+    shaded = area;
+    stageKept = options.cropToCharacter;
+    keptScene = s;
+    keptCharacter = character ? *character : full;
   }
 
-  void record(std::span<const Draw> draws, std::span<const gpu::DrawConstants> constants) {
+  // Where this frame's draws can land, with a margin for the MSAA samples' spread; nullopt when any
+  // mesh cannot be bounded.
+  std::optional<PixelRect> characterRect(const glm::mat4& viewProj, std::span<const Draw> draws) const {
+    glm::vec2 lo(std::numeric_limits<float>::max()), hi(std::numeric_limits<float>::lowest());
+    for (const Draw& d : draws) {
+      if (!meshes[d.mesh].bounds.extend(viewProj, d.palette, d.morphWeights, lo, hi)) return std::nullopt;
+    }
+    return pixelRect(lo, hi, options.width, options.height, 2);
+  }
+
+  // Back faces are culled unless the material is double-sided. A mirroring joint matrix turns the
+  // winding over (glTF 3.7.4: a negative determinant reverses the front face): all mirrored, the
+  // other side is culled; a mix of both, nothing is.
+  static VkCullModeFlags cullMode(const GpuMesh& m, std::span<const glm::mat4> palette) {
+    if (m.doubleSided) return VK_CULL_MODE_NONE;
+    bool positive = false, negative = false;
+    for (size_t j = 0; j <= m.maxJoint && j < palette.size(); ++j) {
+      const float det = glm::determinant(glm::mat3(palette[j]));
+      positive |= det > 0.0f;
+      negative |= det < 0.0f;
+    }
+    if (positive == negative) return VK_CULL_MODE_NONE;
+    return positive ? VK_CULL_MODE_BACK_BIT : VK_CULL_MODE_FRONT_BIT;
+  }
+
+  void record(std::span<const Draw> draws, std::span<const gpu::DrawConstants> constants, std::span<const VkCullModeFlags> culls,
+              const PixelRect& area) {
     VK_CHECK(vkResetCommandBuffer(cmd, 0));
     VkCommandBufferBeginInfo begin{VK_STRUCTURE_TYPE_COMMAND_BUFFER_BEGIN_INFO};
     begin.flags = VK_COMMAND_BUFFER_USAGE_ONE_TIME_SUBMIT_BIT;
@@ -394,9 +447,12 @@ struct Renderer::Impl {
     const bool msaa = samples != VK_SAMPLE_COUNT_1_BIT;
     const auto colorStage = VK_PIPELINE_STAGE_2_COLOR_ATTACHMENT_OUTPUT_BIT;
     const auto depthStages = VK_PIPELINE_STAGE_2_EARLY_FRAGMENT_TESTS_BIT | VK_PIPELINE_STAGE_2_LATE_FRAGMENT_TESTS_BIT;
+    const bool whole = area == PixelRect{0, 0, options.width, options.height};
     std::vector<VkImageMemoryBarrier2> before;
+    // A part of the image is redrawn: the rest is kept, so its layout is the real one, not UNDEFINED.
     before.push_back(imageBarrier(resolved.image, VK_IMAGE_ASPECT_COLOR_BIT, VK_PIPELINE_STAGE_2_COPY_BIT, 0,
-                                  VK_IMAGE_LAYOUT_UNDEFINED, colorStage, VK_ACCESS_2_COLOR_ATTACHMENT_WRITE_BIT,
+                                  whole ? VK_IMAGE_LAYOUT_UNDEFINED : resolvedLayout, colorStage,
+                                  VK_ACCESS_2_COLOR_ATTACHMENT_READ_BIT | VK_ACCESS_2_COLOR_ATTACHMENT_WRITE_BIT,
                                   VK_IMAGE_LAYOUT_COLOR_ATTACHMENT_OPTIMAL));
     if (msaa)
       before.push_back(imageBarrier(msaaColor.image, VK_IMAGE_ASPECT_COLOR_BIT, colorStage, 0, VK_IMAGE_LAYOUT_UNDEFINED,
@@ -424,7 +480,8 @@ struct Renderer::Impl {
     depthAttachment.storeOp = VK_ATTACHMENT_STORE_OP_DONT_CARE;
     depthAttachment.clearValue.depthStencil = {1.0f, 0};
     VkRenderingInfo rendering{VK_STRUCTURE_TYPE_RENDERING_INFO};
-    rendering.renderArea = {{0, 0}, {options.width, options.height}};
+    const VkRect2D rect{{int32_t(area.x0), int32_t(area.y0)}, {area.x1 - area.x0, area.y1 - area.y0}};
+    rendering.renderArea = rect;
     rendering.layerCount = 1;
     rendering.colorAttachmentCount = 1;
     rendering.pColorAttachments = &color;
@@ -432,14 +489,14 @@ struct Renderer::Impl {
     vkCmdBeginRendering(cmd, &rendering);
 
     const VkViewport viewport{0.0f, float(options.height), float(options.width), -float(options.height), 0.0f, 1.0f};
-    const VkRect2D scissor{{0, 0}, {options.width, options.height}};
     vkCmdSetViewport(cmd, 0, 1, &viewport);
-    vkCmdSetScissor(cmd, 0, 1, &scissor);
+    vkCmdSetScissor(cmd, 0, 1, &rect);
     vkCmdBindDescriptorSets(cmd, VK_PIPELINE_BIND_POINT_GRAPHICS, pipelines.layout, PROSODY_SET_FRAME, 1, &frameSet, 0, nullptr);
-    auto drawMeshes = [&](bool blended) {
+    auto drawMeshes = [&](AlphaMode mode) {
       for (size_t i = 0; i < draws.size(); ++i) {
         const GpuMesh& m = meshes[draws[i].mesh];
-        if ((m.alphaMode == AlphaMode::Blend) != blended) continue;
+        if (m.alphaMode != mode) continue;
+        vkCmdSetCullMode(cmd, culls[i]);
         const VkDeviceSize offset = 0;
         vkCmdBindVertexBuffers(cmd, 0, 1, &m.vertices.buffer, &offset);
         vkCmdBindIndexBuffer(cmd, m.indices.buffer, 0, VK_INDEX_TYPE_UINT32);
@@ -450,13 +507,16 @@ struct Renderer::Impl {
       }
     };
     vkCmdBindPipeline(cmd, VK_PIPELINE_BIND_POINT_GRAPHICS, pipelines.character);
-    drawMeshes(false);
+    drawMeshes(AlphaMode::Opaque);
+    vkCmdBindPipeline(cmd, VK_PIPELINE_BIND_POINT_GRAPHICS, pipelines.characterMask);
+    drawMeshes(AlphaMode::Mask);
     // The backdrop goes after the opaque meshes, at the far plane with a depth test, so the pixels
     // they cover never run its shader; blended meshes (hair cards, glasses) go over both.
     vkCmdBindPipeline(cmd, VK_PIPELINE_BIND_POINT_GRAPHICS, pipelines.backdrop);
+    vkCmdSetCullMode(cmd, VK_CULL_MODE_NONE);
     vkCmdDraw(cmd, 3, 1, 0, 0);
     vkCmdBindPipeline(cmd, VK_PIPELINE_BIND_POINT_GRAPHICS, pipelines.characterBlend);
-    drawMeshes(true);
+    drawMeshes(AlphaMode::Blend);
     vkCmdEndRendering(cmd);
 
     VkImageMemoryBarrier2 toCopy = imageBarrier(resolved.image, VK_IMAGE_ASPECT_COLOR_BIT, colorStage,
@@ -464,9 +524,14 @@ struct Renderer::Impl {
                                                 VK_PIPELINE_STAGE_2_COPY_BIT, VK_ACCESS_2_TRANSFER_READ_BIT,
                                                 VK_IMAGE_LAYOUT_TRANSFER_SRC_OPTIMAL);
     pipelineBarrier(cmd, &toCopy, 1);
+    // Only the redrawn rectangle travels; the readback buffer keeps the rest from the last frame.
     VkBufferImageCopy region{};
+    region.bufferOffset = (VkDeviceSize(area.y0) * options.width + area.x0) * bytesPerPixel(options.format);
+    region.bufferRowLength = options.width;
     region.imageSubresource = {VK_IMAGE_ASPECT_COLOR_BIT, 0, 0, 1};
-    region.imageExtent = {options.width, options.height, 1};
+    region.imageOffset = {int32_t(area.x0), int32_t(area.y0), 0};
+    region.imageExtent = {rect.extent.width, rect.extent.height, 1};
+    resolvedLayout = VK_IMAGE_LAYOUT_TRANSFER_SRC_OPTIMAL;
     vkCmdCopyImageToBuffer(cmd, resolved.image, VK_IMAGE_LAYOUT_TRANSFER_SRC_OPTIMAL, readback.buffer, 1, &region);
     VkBufferMemoryBarrier2 toHost{VK_STRUCTURE_TYPE_BUFFER_MEMORY_BARRIER_2};
     toHost.srcStageMask = VK_PIPELINE_STAGE_2_COPY_BIT;
@@ -494,6 +559,7 @@ MeshId Renderer::addMesh(const MeshData& mesh) { return impl_->addMesh(mesh); }
 void Renderer::render(const Camera& camera, const Stage& stage, std::span<const Draw> draws, std::span<std::byte> pixels) {
   impl_->render(camera, stage, draws, pixels);
 }
+PixelRect Renderer::lastShaded() const { return impl_->shaded; }
 uint32_t Renderer::validationMessages() const { return impl_->ctx.validationMessages; }
 
 }  // namespace prosody::render

@@ -16,6 +16,8 @@
 
 #include <glm/glm.hpp>
 
+#include "renderer/screen_bounds.h"
+
 namespace prosody::render {
 
 enum class PixelFormat {
@@ -31,6 +33,10 @@ struct RendererOptions {
   uint32_t samples = 4;     // MSAA samples: 1 or 4 (all lavapipe supports)
   std::string device;       // "" picks the best device; a number is an index; else a name substring
   bool validation = false;  // Khronos validation layer; messages are counted and printed to stderr
+  // While the camera and stage stay as they were, shade only the rectangle the character can cover
+  // this frame or covered last frame, and keep the rest of the last image (screen_bounds.h). The
+  // pixels are the same either way; false draws every pixel of every frame.
+  bool cropToCharacter = true;
 };
 
 struct DeviceInfo {
@@ -74,6 +80,7 @@ struct MeshData {
   AlphaMode alphaMode = AlphaMode::Opaque;
   float alphaCutoff = 0.5f;                   // Mask: fragments with less alpha are not drawn
   bool unlit = false;                         // KHR_materials_unlit: base colour without lighting
+  bool doubleSided = true;                    // false: back faces are culled (glTF's default material)
   glm::mat3 uvTransform{1.0f};                // KHR_texture_transform, applied to uvs (column-major)
 };
 
@@ -130,6 +137,9 @@ class Renderer {
   // Renders one frame into pixels (frameBytes() bytes, rows top to bottom, RGBA).
   // Throws std::invalid_argument if a draw's palette or weights are too short for its mesh.
   void render(const Camera& camera, const Stage& stage, std::span<const Draw> draws, std::span<std::byte> pixels);
+
+  // The pixels the last render() shaded: the whole image, or the character's rectangle.
+  PixelRect lastShaded() const;
 
   // Validation-layer warnings and errors seen so far (0 when validation is off).
   uint32_t validationMessages() const;

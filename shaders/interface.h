@@ -46,10 +46,12 @@ PROSODY_STRUCT(SceneUniforms) {
   vec4 floorParams;    // x floor height (m), y floor visible (0/1), z shadow strength 0..1, w fade distance (m)
 };
 
-// Alpha modes (DrawConstants.uvRow1.w), as glTF's material.alphaMode.
-#define PROSODY_ALPHA_OPAQUE 0.0
-#define PROSODY_ALPHA_MASK 1.0
-#define PROSODY_ALPHA_BLEND 2.0
+// Alpha modes, as glTF's material.alphaMode: the character.frag specialisation constant
+// PROSODY_CONSTANT_ALPHA_MODE, one pipeline per mode.
+#define PROSODY_CONSTANT_ALPHA_MODE 0
+#define PROSODY_ALPHA_OPAQUE 0
+#define PROSODY_ALPHA_MASK 1
+#define PROSODY_ALPHA_BLEND 2
 
 // Per draw (push constants, 80 bytes of the 128 every device guarantees).
 PROSODY_STRUCT(DrawConstants) {
@@ -60,7 +62,7 @@ PROSODY_STRUCT(DrawConstants) {
   uint vertexCount;  // vertices of this mesh (stride of the morph delta array)
   vec4 material;     // x roughness 0..1, y has texture (0/1), z unused, w unlit (0/1)
   vec4 uvRow0;       // KHR_texture_transform: u' = dot(xy, uv) + z; w alpha cutoff (MASK)
-  vec4 uvRow1;       // v' = dot(xy, uv) + z; w alpha mode
+  vec4 uvRow1;       // v' = dot(xy, uv) + z; w unused
 };
 
 #ifdef __cplusplus

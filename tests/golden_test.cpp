@@ -4,10 +4,14 @@
 
 #include <cmath>
 #include <cstring>
+#include <random>
+
+#include <glm/gtc/matrix_transform.hpp>
 
 #include <nlohmann/json.hpp>
 
 #include "animation/rig.h"
+#include "jobs/audio_decode.h"
 #include "jobs/character.h"
 #include "jobs/mannequin.h"
 #include "jobs/render_line.h"
@@ -382,4 +386,122 @@ TEST(Render, MaterialsVertexColourAlphaUnlitAndTextureTransform) {
   EXPECT_GT(b[0], masked[0] + 20) << "redder than the backdrop";
   EXPECT_LT(b[0], 250) << "but not opaque red";
   EXPECT_NEAR(b[1], masked[1] * 0.5 * 1.2, 40) << "half the backdrop's green";  // sRGB-encoded, so only roughly half
+}
+
+// Shading only the character's rectangle (renderer/screen_bounds.h) gives the pixels of drawing the
+// whole frame, byte for byte, through a real performance of every kind of shared character: skinned
+// and morphing, textured, meshopt-compressed, several meshes, at an odd size with MSAA and in both
+// pixel formats. A camera change in the middle redraws everything. The bound must also be useful:
+// most frames shade well under the whole image.
+TEST(Render, CroppedFramesAreTheWholeFrames) {
+  const auto audioPath = test::sharedData("audio/cmu_arctic_aew_a0002_male_en.wav");
+  PROSODY_REQUIRE_DATA(audioPath);
+  const jobs::DecodedAudio audio = jobs::decodeAudio(audioPath, 48000, 1.5);
+  struct Case {
+    const char* file;  // "" for the mannequin
+    render::PixelFormat format;
+    bool figure = true;  // a figure, narrower than the frame (MorphStressTest's strip fills it)
+  };
+  const Case cases[] = {{"", render::PixelFormat::Srgb8},
+                        {"", render::PixelFormat::LinearHalf},
+                        {"characters/CesiumMan.glb", render::PixelFormat::Srgb8},
+                        {"characters/RobotExpressive.glb", render::PixelFormat::Srgb8},
+                        {"characters/VALID_Black_M_1_Default.glb", render::PixelFormat::Srgb8},
+                        {"characters/vrm/cryptovoxels_vrm0x.vrm", render::PixelFormat::Srgb8},
+                        {"characters/morph_tests/MorphStressTest/MorphStressTest.gltf", render::PixelFormat::Srgb8, false}};
+  constexpr uint32_t w = 241, h = 135;  // odd, about 16:9
+  for (const Case& c : cases) {
+    SCOPED_TRACE(*c.file ? c.file : "mannequin");
+    const std::filesystem::path path = *c.file ? test::sharedData(c.file) : std::filesystem::path();
+    if (*c.file) PROSODY_REQUIRE_DATA(path);
+    const jobs::Character character = *c.file ? jobs::importCharacter(path) : mannequin();
+    render::RendererOptions o;
+    o.width = w;
+    o.height = h;
+    o.format = c.format;
+    o.validation = true;
+    render::Renderer cropped(o);
+    o.cropToCharacter = false;
+    render::Renderer whole(o);
+    jobs::CharacterInstance croppedInstance(character, cropped), wholeInstance(character, whole);
+    const jobs::LinePlan plan = jobs::planLine(character, audio, jobs::PlanOptions{});
+    const render::Stage stage = jobs::stageFor(character);
+    const render::Camera medium = jobs::frameCamera(character, jobs::CameraPreset::Medium, float(w) / h);
+    const render::Camera closeup = jobs::frameCamera(character, jobs::CameraPreset::Closeup, float(w) / h);
+    std::vector<anim::Transform> local(character.skeleton.size());
+    std::vector<float> weights(character.morphChannels.size());
+    std::vector<std::byte> a(cropped.frameBytes()), b(whole.frameBytes());
+    uint32_t frames = 0;
+    double shaded = 0.0;  // the share of the pixels shaded, summed over the frames that may crop
+    for (uint32_t f = 0; f < plan.clock.frameCount; f += 3, ++frames) {
+      plan.performance->evaluate(f, local, weights);
+      const render::Camera& camera = frames == 6 ? closeup : medium;
+      cropped.render(camera, stage, croppedInstance.pose(local, weights), a);
+      whole.render(camera, stage, wholeInstance.pose(local, weights), b);
+      ASSERT_TRUE(a == b) << "frame " << f << " differs; shaded " << cropped.lastShaded().x0 << "," << cropped.lastShaded().y0
+                          << " to " << cropped.lastShaded().x1 << "," << cropped.lastShaded().y1;
+      EXPECT_EQ(whole.lastShaded(), (render::PixelRect{0, 0, w, h}));
+      if (frames == 6 || frames == 7) {
+        EXPECT_EQ(cropped.lastShaded(), (render::PixelRect{0, 0, w, h})) << "a new camera redraws the whole frame";
+      }
+      if (frames != 0 && frames != 6 && frames != 7) shaded += double(cropped.lastShaded().area()) / (double(w) * h);
+    }
+    const double meanShaded = shaded / (frames - 3);
+    std::printf("  %s: %.0f%% of the pixels shaded\n", *c.file ? c.file : "mannequin", 100.0 * meanShaded);
+    if (c.figure) {
+      EXPECT_LT(meanShaded, 0.8);
+    }
+    EXPECT_EQ(cropped.validationMessages(), 0u);
+    EXPECT_EQ(whole.validationMessages(), 0u);
+  }
+}
+
+// The bound holds every skinned, morphed vertex: random poses of a random mesh, each vertex
+// skinned on the CPU the way the vertex shader does it, all land inside the rectangle.
+TEST(Render, SkinBoundsHoldEverySkinnedVertex) {
+  std::mt19937 rng(7);
+  std::uniform_real_distribution<float> u(-1.0f, 1.0f);
+  constexpr uint32_t v = 200, targets = 3, joints = 5;
+  std::vector<glm::vec3> positions(v), deltas(v * targets);
+  std::vector<glm::u16vec4> js(v);
+  std::vector<glm::vec4> ws(v);
+  for (uint32_t i = 0; i < v; ++i) {
+    positions[i] = glm::vec3(u(rng), u(rng) + 1.0f, u(rng)) * 0.3f;
+    for (int k = 0; k < 4; ++k) js[i][k] = uint16_t(rng() % joints);
+    glm::vec4 w(std::abs(u(rng)), std::abs(u(rng)), std::abs(u(rng)) * (i % 3 == 0), 0.0f);
+    ws[i] = w / (w.x + w.y + w.z + 1e-3f);  // not quite normalised, as files often are
+  }
+  for (auto& d : deltas) d = glm::vec3(u(rng), u(rng), u(rng)) * 0.05f;
+  const render::SkinBounds bounds(positions, js, ws, targets, deltas);
+  const glm::mat4 viewProj = glm::perspective(glm::radians(40.0f), 1.5f, 0.1f, 20.0f) *
+                             glm::lookAt(glm::vec3(0.3f, 1.2f, 2.5f), glm::vec3(0.0f, 1.0f, 0.0f), glm::vec3(0, 1, 0));
+  for (int trial = 0; trial < 50; ++trial) {
+    std::vector<glm::mat4> palette(joints);
+    for (auto& m : palette)
+      m = glm::translate(glm::mat4(1.0f), glm::vec3(u(rng), u(rng), u(rng)) * 0.2f) *
+          glm::rotate(glm::mat4(1.0f), u(rng) * 1.5f, glm::normalize(glm::vec3(u(rng), u(rng), u(rng)) + glm::vec3(0, 0, 0.01f))) *
+          glm::scale(glm::mat4(1.0f), glm::vec3(1.0f + 0.1f * u(rng)));
+    const std::vector<float> morph{u(rng), 1.5f * u(rng), 0.0f};
+    glm::vec2 lo(1e9f), hi(-1e9f);
+    ASSERT_TRUE(bounds.extend(viewProj, palette, morph, lo, hi));
+    const render::PixelRect rect = render::pixelRect(lo, hi, 300, 200, 0);
+    for (uint32_t i = 0; i < v; ++i) {
+      glm::vec3 p = positions[i];
+      for (uint32_t t = 0; t < targets; ++t) p += morph[t] * deltas[t * v + i];
+      glm::mat4 skin(0.0f);
+      for (int k = 0; k < 4; ++k) skin += ws[i][k] * palette[js[i][k]];
+      const glm::vec4 clip = viewProj * (skin * glm::vec4(p, 1.0f));
+      const glm::vec2 ndc = glm::vec2(clip) / clip.w;
+      const float x = (ndc.x * 0.5f + 0.5f) * 300.0f, y = (0.5f - ndc.y * 0.5f) * 200.0f;
+      if (x < 0 || x > 300 || y < 0 || y > 200) continue;  // off screen: clipped
+      EXPECT_TRUE(x >= float(rect.x0) - 1e-3f && x <= float(rect.x1) + 1e-3f && y >= float(rect.y0) - 1e-3f &&
+                  y <= float(rect.y1) + 1e-3f)
+          << "vertex " << i << " at " << x << "," << y << " outside " << rect.x0 << "," << rect.y0 << " to " << rect.x1 << "," << rect.y1;
+    }
+  }
+  // A negative weight cannot be bounded: the whole frame is drawn.
+  ws[3].x = -0.2f;
+  glm::vec2 lo(1e9f), hi(-1e9f);
+  const std::vector<glm::mat4> identity(joints, glm::mat4(1.0f));
+  EXPECT_FALSE(render::SkinBounds(positions, js, ws, targets, deltas).extend(viewProj, identity, std::vector<float>(3, 0.0f), lo, hi));
 }
