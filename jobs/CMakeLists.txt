@@ -28,11 +28,20 @@ add_library(prosody_jobs STATIC
   lipsync_command.cpp
   inspect.cpp
   video_decode.cpp
-  review.cpp)
+  review.cpp
+  imaging.cpp)
 target_include_directories(prosody_jobs PUBLIC ${PROJECT_SOURCE_DIR})
 target_link_libraries(prosody_jobs
   PUBLIC prosody_animation prosody_renderer
-  PRIVATE TinyGLTF::TinyGLTF meshoptimizer::meshoptimizer PkgConfig::WEBP nlohmann_json::nlohmann_json PkgConfig::LIBAV PkgConfig::OIIO prosody_sphinx Threads::Threads prosody_warnings)
+  PRIVATE TinyGLTF::TinyGLTF meshoptimizer::meshoptimizer PkgConfig::WEBP nlohmann_json::nlohmann_json PkgConfig::LIBAV prosody_sphinx Threads::Threads ${CMAKE_DL_LIBS} prosody_warnings)
+
+# OpenImageIO only in a module loaded on first use (jobs/imaging.h): linking it costs every process
+# about 0.5 s of start-up. Every executable finds it through its RUNPATH (CMAKE_BUILD_RPATH).
+add_library(prosody_imaging MODULE imaging_module.cpp)
+target_include_directories(prosody_imaging PRIVATE ${PROJECT_SOURCE_DIR})
+target_link_libraries(prosody_imaging PRIVATE PkgConfig::OIIO prosody_warnings)
+set_target_properties(prosody_imaging PROPERTIES PREFIX "lib" LIBRARY_OUTPUT_DIRECTORY ${PROSODY_MODULE_DIR})
+add_dependencies(prosody_jobs prosody_imaging)
 
 # The acoustic model and dictionary of Debian's pocketsphinx-en-us, where pkg-config says they are.
 set_source_files_properties(phoneme_align.cpp PROPERTIES COMPILE_DEFINITIONS "PROSODY_SPHINX_MODELDIR=\"${SPHINX_MODELDIR}\"")

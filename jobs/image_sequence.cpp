@@ -1,13 +1,12 @@
-// EXR and PNG sequences through OpenImageIO. Frames go to a hidden staging folder beside the
-// destination folder; finish() moves them in, so the destination never holds a partial sequence.
-#include <OpenImageIO/filesystem.h>
-#include <OpenImageIO/imageio.h>
-
+// EXR and PNG sequences, encoded by OpenImageIO in the image module (jobs/imaging.h). Frames go
+// to a hidden staging folder beside the destination folder; finish() moves them in, so the
+// destination never holds a partial sequence.
 #include <algorithm>
 #include <cstdio>
 #include <vector>
 
 #include "jobs/error.h"
+#include "jobs/imaging.h"
 #include "jobs/output.h"
 
 namespace prosody::jobs {
@@ -17,6 +16,7 @@ class SequenceSink final : public FrameSink {
  public:
   SequenceSink(const OutputTarget& target, uint32_t width, uint32_t height, uint32_t frameCount)
       : target_(target), width_(width), height_(height), frameCount_(frameCount) {
+    imaging::api();  // a missing image module fails here, before any frame is rendered
     finalDir_ = target.path.parent_path();
     if (finalDir_.empty()) finalDir_ = ".";
     std::error_code ec;
@@ -42,32 +42,10 @@ class SequenceSink final : public FrameSink {
 
   void write(uint32_t frame, std::span<const std::byte> pixels) override {
     const std::filesystem::path file = staging_ / frameName(frame);
-    auto out = OIIO::ImageOutput::create(file.string());
-    if (!out) throw Error(Exit::IoErr, file.string() + ": OpenImageIO cannot write this format");
     // Encoded in memory and written by us: OpenImageIO's PNG writer does not report a failed write,
     // so a full disk left truncated frames and exit 0.
-    encoded_.clear();
-    OIIO::Filesystem::IOVecOutput memory(encoded_);
-    if (!out->supports("ioproxy") || !out->set_ioproxy(&memory))
-      throw Error(Exit::Software, file.string() + ": OpenImageIO cannot encode this format in memory");
-    const bool exr = target_.kind == OutputKind::Exr;
-    OIIO::ImageSpec spec(int(width_), int(height_), exr ? 4 : 3, exr ? OIIO::TypeDesc::HALF : OIIO::TypeDesc::UINT8);
-    if (exr) {
-      spec.attribute("compression", "zip");  // lossless; ~37 ms per 720p frame on 2 cores (environment.md)
-      spec.attribute("oiio:ColorSpace", "Linear");
-    } else {
-      spec.attribute("oiio:ColorSpace", "sRGB");
-    }
-    spec.attribute("Software", "Prosody");
-    // OpenImageIO stamps EXRs with the wall clock unless DateTime is set; empty leaves it out, so the
-    // same job writes byte-identical frames.
-    spec.attribute("DateTime", "");
-    const OIIO::stride_t pixelBytes = exr ? 8 : 4;  // PNG drops the opaque alpha of RGBA8 input
-    if (!out->open(file.string(), spec) ||
-        !out->write_image(exr ? OIIO::TypeDesc::HALF : OIIO::TypeDesc::UINT8, pixels.data(), pixelBytes,
-                          pixelBytes * OIIO::stride_t(width_)) ||
-        !out->close())
-      throw Error(Exit::IoErr, file.string() + ": " + out->geterror());
+    const std::string failed = imaging::api().encodeFrame(target_.kind == OutputKind::Exr, width_, height_, pixels.data(), encoded_);
+    if (!failed.empty()) throw Error(Exit::IoErr, file.string() + ": " + failed);
     try {
       writeFileChecked(file, encoded_.data(), encoded_.size());
     } catch (const Error& e) {  // named by where the frame was going, not the staging folder

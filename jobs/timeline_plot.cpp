@@ -1,8 +1,6 @@
-// The feature timeline, drawn with OpenImageIO's ImageBufAlgo (rectangles, lines, text in DejaVu Sans
+// The feature timeline, drawn on a Canvas (jobs/canvas.h: rectangles, lines, text in DejaVu Sans
 // from Debian's fonts-dejavu-core). Four bands share one time axis, so a reader can line up a peak
 // mark with the waveform, the pitch and the spectrum above and below it.
-#include <OpenImageIO/imagebuf.h>
-#include <OpenImageIO/imagebufalgo.h>
 
 #include <algorithm>
 #include <cmath>
