@@ -3,6 +3,7 @@
 #include <atomic>
 #include <chrono>
 #include <cstdlib>
+#include <future>
 
 #include "animation/rig.h"
 #include "jobs/audio_decode.h"
@@ -158,6 +159,31 @@ RenderResult renderLine(const RenderRequest& req) {
   // With a reference and no separate audio, the line's audio is the reference's own track.
   if (req.audio.empty() && req.reference.empty()) throw Error(Exit::Usage, "--audio: required (or give --reference with its own audio)");
   if (!req.reviewSheet.empty() && req.reference.empty()) throw Error(Exit::Usage, "--review-sheet: needs --reference, the actor's video");
+  // One render pass per pixel format: sRGB for video and PNG, linear half floats for EXR.
+  std::vector<std::vector<OutputTarget>> passes(2);
+  for (const OutputTarget& t : targets)
+    if (t.kind != OutputKind::Glb) passes[t.kind == OutputKind::Exr ? 1 : 0].push_back(t);
+  auto passOptions = [&](size_t pass) {
+    render::RendererOptions options;
+    options.width = req.width;
+    options.height = req.height;
+    options.format = pass == 1 ? render::PixelFormat::LinearHalf : render::PixelFormat::Srgb8;
+    options.samples = req.samples;
+    options.device = req.device;
+    options.validation = req.validation;
+    return options;
+  };
+  // The device of the first pass starts and compiles its shaders (about 0.27 s on lavapipe) while
+  // the audio is decoded and analysed and the character loaded; a bake's context keeps its own.
+  std::future<std::unique_ptr<render::Renderer>> early;
+  const size_t firstPass = passes[0].empty() ? 1 : 0;
+  if (!req.context && !passes[firstPass].empty())
+    early = std::async(std::launch::async, [options = passOptions(firstPass)] {
+      auto renderer = std::make_unique<render::Renderer>(options);
+      renderer->prepare();
+      return renderer;
+    });
+
   std::unique_ptr<Review> review;
   if (!req.reference.empty()) {
     ReviewRequest rr{req.reference, req.stacked, req.reviewSheet, req.label.empty() ? (req.audio.empty() ? req.reference : req.audio).stem().string() : req.label};
@@ -219,12 +245,8 @@ RenderResult renderLine(const RenderRequest& req) {
   }
   result.device = "none (baked animation)";
 
-  // One render pass per pixel format: sRGB for video and PNG, linear half floats for EXR.
-  std::vector<std::vector<OutputTarget>> passes(2);
-  for (const OutputTarget& t : targets) {
+  for (const OutputTarget& t : targets)
     if (t.kind == OutputKind::Glb) writeAnimatedGlb(t.path, req.character, character, performance, bake);
-    else passes[t.kind == OutputKind::Exr ? 1 : 0].push_back(t);
-  }
   if (review && passes[0].empty()) throw Error(Exit::Usage, "--reference: needs a video or PNG output to compose the review into");
   const uint32_t totalFrames = clock.frameCount * uint32_t(!passes[0].empty() + !passes[1].empty());
   uint32_t framesDone = 0;
@@ -232,13 +254,7 @@ RenderResult renderLine(const RenderRequest& req) {
   const render::Stage stage = stageFor(character, performance.basePose());
   for (size_t pass = 0; pass < passes.size(); ++pass) {
     if (passes[pass].empty()) continue;
-    render::RendererOptions options;
-    options.width = req.width;
-    options.height = req.height;
-    options.format = pass == 1 ? render::PixelFormat::LinearHalf : render::PixelFormat::Srgb8;
-    options.samples = req.samples;
-    options.device = req.device;
-    options.validation = req.validation;
+    const render::RendererOptions options = passOptions(pass);
     std::unique_ptr<render::Renderer> ownRenderer;
     std::unique_ptr<CharacterInstance> ownInstance;
     render::Renderer* renderer = nullptr;
@@ -247,7 +263,7 @@ RenderResult renderLine(const RenderRequest& req) {
       if (req.context) {
         std::tie(renderer, instance) = req.context->renderer(options, character);
       } else {
-        ownRenderer = std::make_unique<render::Renderer>(options);
+        ownRenderer = pass == firstPass && early.valid() ? early.get() : std::make_unique<render::Renderer>(options);
         ownInstance = std::make_unique<CharacterInstance>(character, *ownRenderer);
         renderer = ownRenderer.get();
         instance = ownInstance.get();

@@ -127,6 +127,23 @@ VkPipeline createPipeline(const Context& ctx, VkPipelineLayout layout, const Pip
 
 }  // namespace
 
+VkPipeline characterPipeline(const Context& ctx, const Pipelines& p, int32_t alphaMode) {
+  VkShaderModule vert = createModule(ctx, kSpirv_character_vert);
+  VkShaderModule frag = createModule(ctx, kSpirv_character_frag);
+  const bool blend = alphaMode == PROSODY_ALPHA_BLEND;
+  VkPipeline pipeline = VK_NULL_HANDLE;
+  try {
+    pipeline = createPipeline(ctx, p.layout, {vert, frag, true, !blend, blend, alphaMode}, p.colorFormat, p.depthFormat, p.samples);
+  } catch (...) {
+    vkDestroyShaderModule(ctx.device, vert, nullptr);
+    vkDestroyShaderModule(ctx.device, frag, nullptr);
+    throw;
+  }
+  vkDestroyShaderModule(ctx.device, vert, nullptr);
+  vkDestroyShaderModule(ctx.device, frag, nullptr);
+  return pipeline;
+}
+
 Pipelines createPipelines(const Context& ctx, VkFormat colorFormat, VkFormat depthFormat, VkSampleCountFlagBits samples) {
   Pipelines p;
   const VkShaderStageFlags vf = VK_SHADER_STAGE_VERTEX_BIT | VK_SHADER_STAGE_FRAGMENT_BIT;
@@ -151,17 +168,14 @@ Pipelines createPipelines(const Context& ctx, VkFormat colorFormat, VkFormat dep
   layoutInfo.pPushConstantRanges = &push;
   VK_CHECK(vkCreatePipelineLayout(ctx.device, &layoutInfo, nullptr, &p.layout));
 
+  p.colorFormat = colorFormat;
+  p.depthFormat = depthFormat;
+  p.samples = samples;
   VkShaderModule backdropVert = createModule(ctx, kSpirv_backdrop_vert);
   VkShaderModule backdropFrag = createModule(ctx, kSpirv_backdrop_frag);
-  VkShaderModule characterVert = createModule(ctx, kSpirv_character_vert);
-  VkShaderModule characterFrag = createModule(ctx, kSpirv_character_frag);
   p.backdrop = createPipeline(ctx, p.layout, {backdropVert, backdropFrag, false, false}, colorFormat, depthFormat, samples);
-  p.character = createPipeline(ctx, p.layout, {characterVert, characterFrag, true, true}, colorFormat, depthFormat, samples);
-  p.characterMask = createPipeline(ctx, p.layout, {characterVert, characterFrag, true, true, false, PROSODY_ALPHA_MASK}, colorFormat,
-                                   depthFormat, samples);
-  p.characterBlend = createPipeline(ctx, p.layout, {characterVert, characterFrag, true, false, true, PROSODY_ALPHA_BLEND}, colorFormat,
-                                    depthFormat, samples);
-  for (VkShaderModule m : {backdropVert, backdropFrag, characterVert, characterFrag}) vkDestroyShaderModule(ctx.device, m, nullptr);
+  for (VkShaderModule m : {backdropVert, backdropFrag}) vkDestroyShaderModule(ctx.device, m, nullptr);
+  p.character = characterPipeline(ctx, p, PROSODY_ALPHA_OPAQUE);
   return p;
 }
 

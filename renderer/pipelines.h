@@ -24,9 +24,16 @@ struct Pipelines {
   VkPipeline character = VK_NULL_HANDLE;      // alphaMode OPAQUE: no discard, so depth is tested before shading
   VkPipeline characterMask = VK_NULL_HANDLE;  // alphaMode MASK: fragments under the cutoff are discarded
   VkPipeline characterBlend = VK_NULL_HANDLE;  // alphaMode BLEND: blended over what is drawn, no depth writes
+  // What the pipelines draw into: characterPipeline() makes MASK and BLEND when a mesh first needs
+  // them, so a character without such materials never compiles their shaders.
+  VkFormat colorFormat = VK_FORMAT_UNDEFINED;
+  VkFormat depthFormat = VK_FORMAT_UNDEFINED;
+  VkSampleCountFlagBits samples = VK_SAMPLE_COUNT_1_BIT;
 };
 
 Pipelines createPipelines(const Context& ctx, VkFormat colorFormat, VkFormat depthFormat, VkSampleCountFlagBits samples);
+// The character pipeline for one alpha mode (PROSODY_ALPHA_*).
+VkPipeline characterPipeline(const Context& ctx, const Pipelines& p, int32_t alphaMode);
 void destroyPipelines(const Context& ctx, Pipelines& p);
 
 }  // namespace prosody::render

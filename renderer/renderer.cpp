@@ -279,6 +279,10 @@ struct Renderer::Impl {
     g.doubleSided = m.doubleSided;
     g.uvTransform = m.uvTransform;
     g.bounds = SkinBounds(m.positions, m.joints, m.weights, m.morphTargetCount, m.morphPositions);
+    if (m.alphaMode == AlphaMode::Mask && !pipelines.characterMask)
+      pipelines.characterMask = characterPipeline(ctx, pipelines, PROSODY_ALPHA_MASK);
+    if (m.alphaMode == AlphaMode::Blend && !pipelines.characterBlend)
+      pipelines.characterBlend = characterPipeline(ctx, pipelines, PROSODY_ALPHA_BLEND);
     try {
       g.vertices = createBuffer(ctx, v * sizeof(Vertex), VK_BUFFER_USAGE_VERTEX_BUFFER_BIT);
       auto* out = static_cast<Vertex*>(g.vertices.mapped);
@@ -412,6 +416,44 @@ struct Renderer::Impl {
     keptCharacter = character ? *character : full;
   }
 
+  // llvmpipe compiles a pipeline's shaders at its first draw (about 0.1 s for these), so a renderer
+  // started early can do it off the critical path: a small opaque triangle and the backdrop, drawn
+  // and thrown away (MASK and BLEND pipelines are made when a mesh needs them, and compile then).
+  // The next frame is drawn whole, as the first one is.
+  void prepare() {
+    const std::array<glm::vec3, 3> positions{glm::vec3(-0.1f, -0.1f, 0.5f), glm::vec3(0.1f, -0.1f, 0.5f), glm::vec3(0.0f, 0.1f, 0.5f)};
+    const std::array<glm::vec3, 3> normals{glm::vec3(0, 0, 1), glm::vec3(0, 0, 1), glm::vec3(0, 0, 1)};
+    const std::array<uint32_t, 3> indices{0, 1, 2};
+    const size_t first = meshes.size();
+    std::vector<Draw> draws;
+    const glm::mat4 identity(1.0f);
+    MeshData m;
+    m.positions = positions;
+    m.normals = normals;
+    m.indices = indices;
+    draws.push_back({addMesh(m), std::span(&identity, 1), {}});
+    std::vector<std::byte> scratch(readback.size);
+    try {
+      render(Camera{}, Stage{}, draws, scratch);
+    } catch (...) {
+      dropMeshesFrom(first);
+      throw;
+    }
+    dropMeshesFrom(first);
+    stageKept = false;
+    shaded = {};
+  }
+
+  void dropMeshesFrom(size_t first) {
+    for (size_t i = first; i < meshes.size(); ++i) {  // their descriptor sets go back with the pool
+      destroyBuffer(ctx, meshes[i].vertices);
+      destroyBuffer(ctx, meshes[i].indices);
+      destroyBuffer(ctx, meshes[i].morphs);
+      destroyImage(ctx, meshes[i].texture);
+    }
+    meshes.resize(first);
+  }
+
   // Where this frame's draws can land, with a margin for the MSAA samples' spread; nullopt when any
   // mesh cannot be bounded.
   std::optional<PixelRect> characterRect(const glm::mat4& viewProj, std::span<const Draw> draws) const {
@@ -508,15 +550,19 @@ struct Renderer::Impl {
     };
     vkCmdBindPipeline(cmd, VK_PIPELINE_BIND_POINT_GRAPHICS, pipelines.character);
     drawMeshes(AlphaMode::Opaque);
-    vkCmdBindPipeline(cmd, VK_PIPELINE_BIND_POINT_GRAPHICS, pipelines.characterMask);
-    drawMeshes(AlphaMode::Mask);
+    if (pipelines.characterMask) {
+      vkCmdBindPipeline(cmd, VK_PIPELINE_BIND_POINT_GRAPHICS, pipelines.characterMask);
+      drawMeshes(AlphaMode::Mask);
+    }
     // The backdrop goes after the opaque meshes, at the far plane with a depth test, so the pixels
     // they cover never run its shader; blended meshes (hair cards, glasses) go over both.
     vkCmdBindPipeline(cmd, VK_PIPELINE_BIND_POINT_GRAPHICS, pipelines.backdrop);
     vkCmdSetCullMode(cmd, VK_CULL_MODE_NONE);
     vkCmdDraw(cmd, 3, 1, 0, 0);
-    vkCmdBindPipeline(cmd, VK_PIPELINE_BIND_POINT_GRAPHICS, pipelines.characterBlend);
-    drawMeshes(AlphaMode::Blend);
+    if (pipelines.characterBlend) {
+      vkCmdBindPipeline(cmd, VK_PIPELINE_BIND_POINT_GRAPHICS, pipelines.characterBlend);
+      drawMeshes(AlphaMode::Blend);
+    }
     vkCmdEndRendering(cmd);
 
     VkImageMemoryBarrier2 toCopy = imageBarrier(resolved.image, VK_IMAGE_ASPECT_COLOR_BIT, colorStage,
@@ -559,6 +605,7 @@ MeshId Renderer::addMesh(const MeshData& mesh) { return impl_->addMesh(mesh); }
 void Renderer::render(const Camera& camera, const Stage& stage, std::span<const Draw> draws, std::span<std::byte> pixels) {
   impl_->render(camera, stage, draws, pixels);
 }
+void Renderer::prepare() { impl_->prepare(); }
 PixelRect Renderer::lastShaded() const { return impl_->shaded; }
 uint32_t Renderer::validationMessages() const { return impl_->ctx.validationMessages; }
 

@@ -138,6 +138,11 @@ class Renderer {
   // Throws std::invalid_argument if a draw's palette or weights are too short for its mesh.
   void render(const Camera& camera, const Stage& stage, std::span<const Draw> draws, std::span<std::byte> pixels);
 
+  // Compiles the shaders now rather than at the first render() (llvmpipe compiles at first draw),
+  // so a renderer made on another thread while the line is analysed has them ready. Meshes added
+  // before are kept; the next render() draws the whole frame. Optional.
+  void prepare();
+
   // The pixels the last render() shaded: the whole image, or the character's rectangle.
   PixelRect lastShaded() const;
 

@@ -505,3 +505,28 @@ TEST(Render, SkinBoundsHoldEverySkinnedVertex) {
   const std::vector<glm::mat4> identity(joints, glm::mat4(1.0f));
   EXPECT_FALSE(render::SkinBounds(positions, js, ws, targets, deltas).extend(viewProj, identity, std::vector<float>(3, 0.0f), lo, hi));
 }
+
+// prepare() compiles the shaders early and leaves nothing behind: prepared before the character's
+// meshes are added (as renders do, on another thread) or after, the frames are those of a renderer
+// never prepared, and the first one is drawn whole.
+TEST(Render, PreparedRendererDrawsTheSamePixels) {
+  const jobs::Character character = mannequin();
+  render::RendererOptions o = Scene::options(render::PixelFormat::Srgb8);
+  render::Renderer plain(o), before(o);
+  before.prepare();
+  jobs::CharacterInstance plainInstance(character, plain), beforeInstance(character, before);
+  render::Renderer after(o);
+  jobs::CharacterInstance afterInstance(character, after);
+  after.prepare();
+  std::vector<anim::Transform> local(character.skeleton.rest);
+  std::vector<float> weights(character.morphChannels.size(), 0.0f);
+  const render::Camera camera = jobs::frameCamera(character, jobs::CameraPreset::Medium, float(kW) / kH);
+  std::vector<std::byte> a(plain.frameBytes()), b(a.size()), c(a.size());
+  plain.render(camera, jobs::stageFor(character), plainInstance.pose(local, weights), a);
+  before.render(camera, jobs::stageFor(character), beforeInstance.pose(local, weights), b);
+  after.render(camera, jobs::stageFor(character), afterInstance.pose(local, weights), c);
+  EXPECT_TRUE(a == b);
+  EXPECT_TRUE(a == c);
+  EXPECT_EQ(after.lastShaded(), (render::PixelRect{0, 0, kW, kH}));
+  for (const render::Renderer* r : {&plain, &before, &after}) EXPECT_EQ(r->validationMessages(), 0u);
+}
