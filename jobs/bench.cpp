@@ -6,16 +6,22 @@
 #include <chrono>
 #include <cmath>
 #include <cstdio>
+#include <cstring>
 #include <numbers>
+#include <thread>
+
+#include <nlohmann/json.hpp>
 
 #include "animation/audio/features.h"
 #include "animation/audio/loudness.h"
 #include "animation/lipsync.h"
+#include "jobs/bake.h"
 #include "jobs/commands.h"
 #include "jobs/review.h"
 #include "jobs/error.h"
 #include "jobs/output.h"
 #include "jobs/render_line.h"
+#include "jobs/video_encoder.h"
 
 namespace prosody::jobs {
 namespace {
@@ -64,6 +70,8 @@ int runBench(const BenchOptions& o) {
   }
   const DecodedAudio audio = decodeAudio(audioPath, 48000, o.audio.empty() ? o.seconds : 0.0);
 
+  nlohmann::json report;
+  report["line"] = {{"audio", o.audio.empty() ? "synthetic" : o.audio}, {"seconds", round3(audio.seconds())}};
   // Feature analysis, both modes: the median of five runs each.
   for (audio::AnalysisMode mode : {audio::AnalysisMode::Robust, audio::AnalysisMode::Faithful}) {
     std::vector<double> runs;
@@ -77,8 +85,10 @@ int runBench(const BenchOptions& o) {
       runs.push_back(std::chrono::duration<double>(Clock::now() - a0).count());
     }
     std::sort(runs.begin(), runs.end());
-    std::printf("  features (%s) for %.1f s of audio at %.0f fps: %.3f s, %.3f%% of the duration\n",
-                std::string(audio::modeName(mode)).c_str(), audio.seconds(), o.fps, runs[2], 100.0 * runs[2] / audio.seconds());
+    report["features"][std::string(audio::modeName(mode))] = {{"seconds", round3(runs[2])}, {"shareOfDuration", round3(runs[2] / audio.seconds())}};
+    if (!o.json)
+      std::printf("  features (%s) for %.1f s of audio at %.0f fps: %.3f s, %.3f%% of the duration\n",
+                  std::string(audio::modeName(mode)).c_str(), audio.seconds(), o.fps, runs[2], 100.0 * runs[2] / audio.seconds());
   }
   // Lip sync from the audio: speech analysis (10 ms frames, LPC formants) and the viseme track.
   {
@@ -90,10 +100,15 @@ int runBench(const BenchOptions& o) {
       runs.push_back(std::chrono::duration<double>(Clock::now() - a0).count());
     }
     std::sort(runs.begin(), runs.end());
-    std::printf("  lip sync (audio) for %.1f s of audio: %.3f s, %.3f%% of the duration\n", audio.seconds(), runs[2],
-                100.0 * runs[2] / audio.seconds());
+    report["lipSyncFromAudio"] = {{"seconds", round3(runs[2])}, {"shareOfDuration", round3(runs[2] / audio.seconds())}};
+    if (!o.json)
+      std::printf("  lip sync (audio) for %.1f s of audio: %.3f s, %.3f%% of the duration\n", audio.seconds(), runs[2],
+                  100.0 * runs[2] / audio.seconds());
   }
-  if (o.featuresOnly) return 0;
+  if (o.featuresOnly) {
+    if (o.json) std::printf("%s\n", report.dump(2).c_str());
+    return 0;
+  }
   const Character character = loadCharacter(std::nullopt);
   render::RendererOptions ro;
   ro.width = o.width;
@@ -127,7 +142,45 @@ int runBench(const BenchOptions& o) {
   const double renderSeconds = std::chrono::duration<double>(Clock::now() - r0).count();
   const double shadedShare = shadedPixels / (double(frames) * o.width * o.height);
 
-  // 2. Encode only: the same number of frames through swscale + x264 + AAC + mux.
+  // 1b. Readback's host side: the copy out of the mapped buffer every frame makes.
+  double copySeconds = 0.0;
+  {
+    std::vector<std::byte> to(pixels.size());
+    const Clock::time_point c0 = Clock::now();
+    for (uint32_t f = 0; f < frames; ++f) std::memcpy(to.data(), kept[f % kept.size()].data(), to.size());
+    copySeconds = std::chrono::duration<double>(Clock::now() - c0).count();
+  }
+
+  // 2a. Colour conversion alone (swscale, RGBA -> BT.709 yuv420p), then x264 alone on frames
+  // converted beforehand, packets dropped: the writer's own encoder (jobs/video_encoder.h).
+  double convertSeconds = 0.0, x264Seconds = 0.0;
+  {
+    const VideoSettings vs{o.width, o.height, o.fps, o.preset, 18};
+    VideoEncoder converter(vs, "bench", true);
+    std::vector<av::FramePtr> converted;
+    const Clock::time_point c0 = Clock::now();
+    for (uint32_t f = 0; f < frames; ++f) {
+      const AVFrame* picture = converter.convert(kept[f % kept.size()], f);
+      if (converted.size() < kept.size()) converted.emplace_back(av_frame_clone(picture));
+    }
+    convertSeconds = std::chrono::duration<double>(Clock::now() - c0).count();
+    VideoEncoder x264(vs, "bench", true);
+    size_t bytes = 0;
+    auto drop = [&](AVPacket* p) { bytes += size_t(p->size); };
+    av::FramePtr picture(av_frame_alloc());
+    const Clock::time_point x0 = Clock::now();
+    for (uint32_t f = 0; f < frames; ++f) {
+      av_frame_unref(picture.get());
+      av::check(av_frame_ref(picture.get(), converted[f % converted.size()].get()), "av_frame_ref", "bench", Exit::Software);
+      picture->pts = f;
+      x264.encode(picture.get(), drop);
+    }
+    x264.encode(nullptr, drop);
+    x264Seconds = std::chrono::duration<double>(Clock::now() - x0).count();
+    if (bytes == 0) throw Error(Exit::Software, "bench: x264 wrote nothing");
+  }
+
+  // 2b. Encode and mux: the same number of frames through swscale + x264 + AAC + mux.
   const Clock::time_point e0 = Clock::now();
   {
     auto sink = openMp4(dir / "encode.mp4", VideoSettings{o.width, o.height, o.fps, o.preset, 18}, audio);
@@ -193,23 +246,54 @@ int runBench(const BenchOptions& o) {
   req.samples = o.samples;
   const RenderResult e2e = renderLine(req);
 
-  std::printf("prosody bench: %.1f s line, %ux%u @ %.0f fps (%u frames), %ux MSAA, built-in mannequin, x264 %s, device: %s\n",
-              audio.seconds(), o.width, o.height, o.fps, frames, o.samples, o.preset.c_str(), renderer.device().name.c_str());
-  std::printf("  render only (animate + skin + draw + readback): %7.1f fps  (%.2f ms/frame; %.0f%% of the pixels shaded%s)\n",
-              frames / renderSeconds, 1000.0 * renderSeconds / frames, 100.0 * shadedShare,
-              o.fullFrames ? ", --full-frames" : ": the character's rectangle, the still stage kept");
-  std::printf("  encode only (swscale + x264 + AAC + mux):       %7.1f fps  (%.2f ms/frame)\n", frames / encodeSeconds,
-              1000.0 * encodeSeconds / frames);
-  std::printf("  EXR write only (half RGBA, zip, OpenImageIO):   %7.1f fps  (%.2f ms/frame)\n", exrFrames / exrSeconds,
-              1000.0 * exrSeconds / exrFrames);
-  if (!o.reference.empty()) {
-    std::printf("  review compose (actor decode + scale, burn-ins): %6.1f fps  (%.2f ms/frame, %ux%u)\n", frames / composeSeconds,
-                1000.0 * composeSeconds / frames, reviewWidth, reviewHeight);
-    std::printf("  review encode, H.264 / ProRes 422:              %7.1f / %.1f fps\n", frames / reviewEncodeSeconds, frames / proresSeconds);
+  // Per frame, in milliseconds, and what bounds the run.
+  auto ms = [&](double seconds, uint32_t n) { return 1000.0 * seconds / std::max<uint32_t>(n, 1); };
+  const double renderMs = ms(renderSeconds, frames), copyMs = ms(copySeconds, frames), convertMs = ms(convertSeconds, frames);
+  const double x264Ms = ms(x264Seconds, frames), encodeMs = ms(encodeSeconds, frames), e2eMs = ms(e2e.wallSeconds, frames);
+  // Render and encode overlap (frames in flight), so the slower of the two bounds a line when each
+  // has cores to itself; on lavapipe they share the same cores, and the sum is the honest limit.
+  const char* bound = renderMs >= encodeMs ? "render (lavapipe raster on the same cores as the encoder)" : "encode (x264)";
+  if (renderer.device().type != "cpu") bound = renderMs >= encodeMs ? "render" : "encode (x264)";
+  report["machine"] = {{"device", renderer.device().name}, {"deviceType", renderer.device().type}, {"cpus", std::thread::hardware_concurrency()}};
+  report["settings"] = {{"width", o.width}, {"height", o.height}, {"fps", o.fps}, {"frames", frames}, {"msaa", o.samples},
+                        {"x264Preset", o.preset}, {"x264Threads", 1}, {"fullFrames", o.fullFrames}, {"character", "built-in mannequin"}};
+  report["msPerFrame"] = {{"render", round3(renderMs)},       {"readbackHostCopy", round3(copyMs)}, {"colourConversion", round3(convertMs)},
+                          {"x264Alone", round3(x264Ms)},      {"encodeAndMux", round3(encodeMs)},  {"exrWrite", round3(ms(exrSeconds, exrFrames))},
+                          {"endToEnd", round3(e2eMs)}};
+  report["shadedShare"] = round3(shadedShare);
+  report["endToEnd"] = {{"wallSeconds", round3(e2e.wallSeconds)}, {"fps", round3(frames / e2e.wallSeconds)},
+                        {"realTimeFactor", round3(audio.seconds() / e2e.wallSeconds)}};
+  report["ratios"] = {{"endToEndOverRenderPlusX264", round3(e2eMs / (renderMs + x264Ms))}, {"endToEndOverX264", round3(e2eMs / x264Ms)}};
+  report["bound"] = bound;
+  report["peakRssMiB"] = round3(peakRssMiB());
+  if (!o.reference.empty())
+    report["review"] = {{"width", reviewWidth}, {"height", reviewHeight}, {"composeMsPerFrame", round3(ms(composeSeconds, frames))},
+                        {"h264Fps", round3(frames / reviewEncodeSeconds)}, {"proresFps", round3(frames / proresSeconds)}};
+  if (o.json) {
+    std::printf("%s\n", report.dump(2).c_str());
+    return 0;
   }
-  std::printf("  end to end (decode ... MP4):                    %7.2f s wall, %.2fx real time (%.2f s of audio)\n",
-              e2e.wallSeconds, audio.seconds() / e2e.wallSeconds, audio.seconds());
-  std::printf("  peak memory (RSS):                              %7.0f MiB\n", peakRssMiB());
+
+  std::printf("prosody bench: %.1f s line, %ux%u @ %.0f fps (%u frames), %ux MSAA, built-in mannequin, x264 %s (1 thread), %u CPUs, device: %s\n",
+              audio.seconds(), o.width, o.height, o.fps, frames, o.samples, o.preset.c_str(), std::thread::hardware_concurrency(),
+              renderer.device().name.c_str());
+  std::printf("  render (animate + skin + raster + readback):   %7.1f fps  (%6.2f ms/frame; %.0f%% of the pixels shaded%s)\n",
+              1000.0 / renderMs, renderMs, 100.0 * shadedShare, o.fullFrames ? ", --full-frames" : ": the character's rectangle, the still stage kept");
+  std::printf("    of which readback's host copy:               %7.1f fps  (%6.2f ms/frame)\n", 1000.0 / copyMs, copyMs);
+  std::printf("  colour conversion alone (swscale to yuv420p):  %7.1f fps  (%6.2f ms/frame)\n", 1000.0 / convertMs, convertMs);
+  std::printf("  x264 alone (converted frames, no mux):         %7.1f fps  (%6.2f ms/frame)\n", 1000.0 / x264Ms, x264Ms);
+  std::printf("  encode and mux (swscale + x264 + AAC + MP4):   %7.1f fps  (%6.2f ms/frame)\n", 1000.0 / encodeMs, encodeMs);
+  std::printf("  EXR write (half RGBA, zip, OpenImageIO):       %7.1f fps  (%6.2f ms/frame)\n", exrFrames / exrSeconds, ms(exrSeconds, exrFrames));
+  if (!o.reference.empty()) {
+    std::printf("  review compose (actor decode + scale, burn-ins): %5.1f fps  (%6.2f ms/frame, %ux%u)\n", frames / composeSeconds,
+                ms(composeSeconds, frames), reviewWidth, reviewHeight);
+    std::printf("  review encode, H.264 / ProRes 422:             %7.1f / %.1f fps\n", frames / reviewEncodeSeconds, frames / proresSeconds);
+  }
+  std::printf("  end to end (decode ... MP4, frames in flight): %7.1f fps  (%6.2f ms/frame; %.2f s wall, %.2fx real time)\n",
+              1000.0 / e2eMs, e2eMs, e2e.wallSeconds, audio.seconds() / e2e.wallSeconds);
+  std::printf("  end to end / (render + x264 alone): %.2f;  end to end / x264 alone: %.1f\n", e2eMs / (renderMs + x264Ms), e2eMs / x264Ms);
+  std::printf("  bound by: %s\n", bound);
+  std::printf("  peak memory (RSS): %.0f MiB\n", peakRssMiB());
   return 0;
 }
 

@@ -28,6 +28,7 @@ struct BenchOptions {
   std::string device;
   std::string preset = "veryfast";
   uint32_t samples = 4;
+  bool json = false;          // the report as JSON on stdout
   bool fullFrames = false;    // shade every pixel of every frame (the renderer's cropToCharacter off)
   bool featuresOnly = false;  // time the audio analysis alone
   std::string reference;      // also time the review composition against this video

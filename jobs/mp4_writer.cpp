@@ -12,6 +12,7 @@ extern "C" {
 
 #include "jobs/av_util.h"
 #include "jobs/output.h"
+#include "jobs/video_encoder.h"
 
 namespace prosody::jobs {
 namespace {
@@ -55,19 +56,14 @@ class Mp4Sink final : public FrameSink {
   void write(uint32_t frame, std::span<const std::byte> pixels) override {
     // Audio up to the end of this video frame first, so packets arrive roughly interleaved.
     writeAudioUntil((frame + 1) / video_.fps);
-    av::check(av_frame_make_writable(picture_.get()), "av_frame_make_writable", file_, Exit::Software);
-    const uint8_t* src[1] = {reinterpret_cast<const uint8_t*>(pixels.data())};
-    const int srcStride[1] = {static_cast<int>(video_.width * 4)};
-    sws_scale(sws_.get(), src, srcStride, 0, static_cast<int>(video_.height), picture_->data, picture_->linesize);
-    picture_->pts = frame;
-    encode(videoCodec_.get(), videoStream_, picture_.get());
+    encoder_->encode(encoder_->convert(pixels, frame), [&](AVPacket* p) { writePacket(p, encoder_->codec(), videoStream_); });
     frames_ = frame + 1;
   }
 
   void finish() override {
     writeAudioUntil(1e30);
     if (audioCodec_) encode(audioCodec_.get(), audioStream_, nullptr);
-    encode(videoCodec_.get(), videoStream_, nullptr);
+    encoder_->encode(nullptr, [&](AVPacket* p) { writePacket(p, encoder_->codec(), videoStream_); });
     av::check(av_write_trailer(out_.get()), "av_write_trailer", file_, Exit::IoErr);
     av::check(avio_closep(&out_->pb), "avio_closep", file_, Exit::IoErr);
     syncPath(temp_);
@@ -80,51 +76,12 @@ class Mp4Sink final : public FrameSink {
 
  private:
   void openVideo() {
-    const char* encoder = video_.prores ? "prores_ks" : "libx264";
-    const AVCodec* codec = avcodec_find_encoder_by_name(encoder);
-    if (!codec) throw Error(Exit::Unavailable, std::string(encoder) + " is not available in this FFmpeg build");
-    const AVPixelFormat format = video_.prores ? AV_PIX_FMT_YUV422P10LE : AV_PIX_FMT_YUV420P;
+    encoder_ = std::make_unique<VideoEncoder>(video_, file_, out_->oformat->flags & AVFMT_GLOBALHEADER);
     videoStream_ = avformat_new_stream(out_.get(), nullptr);
-    videoCodec_.reset(avcodec_alloc_context3(codec));
-    AVCodecContext* c = videoCodec_.get();
-    const AVRational rate = av_d2q(video_.fps, 1000000);
-    c->width = static_cast<int>(video_.width);
-    c->height = static_cast<int>(video_.height);
-    c->framerate = rate;
-    c->time_base = av_inv_q(rate);
-    c->pix_fmt = format;
-    c->gop_size = static_cast<int>(std::lround(video_.fps * 2));  // a keyframe every 2 s for scrubbing in review
-    c->color_primaries = AVCOL_PRI_BT709;
-    c->color_trc = AVCOL_TRC_BT709;
-    c->colorspace = AVCOL_SPC_BT709;
-    c->color_range = AVCOL_RANGE_MPEG;
-    if (out_->oformat->flags & AVFMT_GLOBALHEADER) c->flags |= AV_CODEC_FLAG_GLOBAL_HEADER;
-    if (video_.prores) {
-      av_opt_set(c->priv_data, "profile", "standard", 0);  // ProRes 422, what editorial expects
-      av_opt_set(c->priv_data, "vendor", "apl0", 0);       // the vendor tag players and NLEs know
-      // Slices are coded independently, so slice threads give the same bytes on any core count.
-      c->thread_type = FF_THREAD_SLICE;
-      c->thread_count = 0;
-    } else {
-      av_opt_set(c->priv_data, "preset", video_.preset.c_str(), 0);
-      av_opt_set_int(c->priv_data, "crf", video_.crf, 0);
-    }
-    av::check(avcodec_open2(c, codec, nullptr), (std::string("avcodec_open2(") + encoder + ")").c_str(), file_, Exit::Software);
+    AVCodecContext* c = encoder_->codec();
     av::check(avcodec_parameters_from_context(videoStream_->codecpar, c), "avcodec_parameters_from_context", file_, Exit::Software);
     videoStream_->time_base = c->time_base;
-    videoStream_->avg_frame_rate = rate;
-
-    picture_.reset(av_frame_alloc());
-    picture_->format = c->pix_fmt;
-    picture_->width = c->width;
-    picture_->height = c->height;
-    av::check(av_frame_get_buffer(picture_.get(), 0), "av_frame_get_buffer", file_, Exit::Software);
-    // The renderer's pixels are full-range sRGB; BT.709 limited-range Y'CbCr is what players expect.
-    sws_.reset(sws_getContext(c->width, c->height, AV_PIX_FMT_RGBA, c->width, c->height, format,
-                              SWS_BILINEAR | SWS_ACCURATE_RND, nullptr, nullptr, nullptr));
-    if (!sws_) throw Error(Exit::Software, "sws_getContext failed");
-    sws_setColorspaceDetails(sws_.get(), sws_getCoefficients(SWS_CS_ITU709), 1, sws_getCoefficients(SWS_CS_ITU709), 0, 0,
-                             1 << 16, 1 << 16);
+    videoStream_->avg_frame_rate = c->framerate;
   }
 
   void openAudio() {
@@ -183,10 +140,14 @@ class Mp4Sink final : public FrameSink {
       const int err = avcodec_receive_packet(codec, packet_.get());
       if (err == AVERROR(EAGAIN) || err == AVERROR_EOF) return;
       av::check(err, "avcodec_receive_packet", file_, Exit::Software);
-      av_packet_rescale_ts(packet_.get(), codec->time_base, stream->time_base);
-      packet_->stream_index = stream->index;
-      av::check(av_interleaved_write_frame(out_.get(), packet_.get()), "av_interleaved_write_frame", file_, Exit::IoErr);
+      writePacket(packet_.get(), codec, stream);
     }
+  }
+
+  void writePacket(AVPacket* packet, AVCodecContext* codec, AVStream* stream) {
+    av_packet_rescale_ts(packet, codec->time_base, stream->time_base);
+    packet->stream_index = stream->index;
+    av::check(av_interleaved_write_frame(out_.get(), packet), "av_interleaved_write_frame", file_, Exit::IoErr);
   }
 
   std::filesystem::path final_, temp_;
@@ -196,10 +157,10 @@ class Mp4Sink final : public FrameSink {
   av::OutputPtr out_;
   AVStream* videoStream_ = nullptr;
   AVStream* audioStream_ = nullptr;
-  av::CodecPtr videoCodec_, audioCodec_;
-  av::FramePtr picture_, samples_;
+  std::unique_ptr<VideoEncoder> encoder_;
+  av::CodecPtr audioCodec_;
+  av::FramePtr samples_;
   av::PacketPtr packet_{av_packet_alloc()};
-  av::SwsPtr sws_;
   size_t audioPos_ = 0;
   uint32_t frames_ = 0;
   bool opened_ = false;
@@ -207,6 +168,68 @@ class Mp4Sink final : public FrameSink {
 };
 
 }  // namespace
+
+VideoEncoder::VideoEncoder(const VideoSettings& video, const std::string& file, bool globalHeader) : video_(video), file_(file) {
+  const char* encoder = video_.prores ? "prores_ks" : "libx264";
+  const AVCodec* codec = avcodec_find_encoder_by_name(encoder);
+  if (!codec) throw Error(Exit::Unavailable, std::string(encoder) + " is not available in this FFmpeg build");
+  const AVPixelFormat format = video_.prores ? AV_PIX_FMT_YUV422P10LE : AV_PIX_FMT_YUV420P;
+  codec_.reset(avcodec_alloc_context3(codec));
+  AVCodecContext* c = codec_.get();
+  const AVRational rate = av_d2q(video_.fps, 1000000);
+  c->width = static_cast<int>(video_.width);
+  c->height = static_cast<int>(video_.height);
+  c->framerate = rate;
+  c->time_base = av_inv_q(rate);
+  c->pix_fmt = format;
+  c->gop_size = static_cast<int>(std::lround(video_.fps * 2));  // a keyframe every 2 s for scrubbing in review
+  c->color_primaries = AVCOL_PRI_BT709;
+  c->color_trc = AVCOL_TRC_BT709;
+  c->colorspace = AVCOL_SPC_BT709;
+  c->color_range = AVCOL_RANGE_MPEG;
+  if (globalHeader) c->flags |= AV_CODEC_FLAG_GLOBAL_HEADER;
+  if (video_.prores) {
+    av_opt_set(c->priv_data, "profile", "standard", 0);  // ProRes 422, what editorial expects
+    av_opt_set(c->priv_data, "vendor", "apl0", 0);       // the vendor tag players and NLEs know
+    // Slices are coded independently, so slice threads give the same bytes on any core count.
+    c->thread_type = FF_THREAD_SLICE;
+    c->thread_count = 0;
+  } else {
+    av_opt_set(c->priv_data, "preset", video_.preset.c_str(), 0);
+    av_opt_set_int(c->priv_data, "crf", video_.crf, 0);
+  }
+  av::check(avcodec_open2(c, codec, nullptr), (std::string("avcodec_open2(") + encoder + ")").c_str(), file_, Exit::Software);
+  picture_.reset(av_frame_alloc());
+  picture_->format = c->pix_fmt;
+  picture_->width = c->width;
+  picture_->height = c->height;
+  av::check(av_frame_get_buffer(picture_.get(), 0), "av_frame_get_buffer", file_, Exit::Software);
+  // The renderer's pixels are full-range sRGB; BT.709 limited-range Y'CbCr is what players expect.
+  sws_.reset(sws_getContext(c->width, c->height, AV_PIX_FMT_RGBA, c->width, c->height, format, SWS_BILINEAR | SWS_ACCURATE_RND,
+                            nullptr, nullptr, nullptr));
+  if (!sws_) throw Error(Exit::Software, "sws_getContext failed");
+  sws_setColorspaceDetails(sws_.get(), sws_getCoefficients(SWS_CS_ITU709), 1, sws_getCoefficients(SWS_CS_ITU709), 0, 0, 1 << 16,
+                           1 << 16);
+}
+
+const AVFrame* VideoEncoder::convert(std::span<const std::byte> rgba, int64_t frame) {
+  av::check(av_frame_make_writable(picture_.get()), "av_frame_make_writable", file_, Exit::Software);
+  const uint8_t* src[1] = {reinterpret_cast<const uint8_t*>(rgba.data())};
+  const int srcStride[1] = {static_cast<int>(video_.width * 4)};
+  sws_scale(sws_.get(), src, srcStride, 0, static_cast<int>(video_.height), picture_->data, picture_->linesize);
+  picture_->pts = frame;
+  return picture_.get();
+}
+
+void VideoEncoder::encode(const AVFrame* picture, const std::function<void(AVPacket*)>& packet) {
+  av::check(avcodec_send_frame(codec_.get(), picture), "avcodec_send_frame", file_, Exit::Software);
+  while (true) {
+    const int err = avcodec_receive_packet(codec_.get(), packet_.get());
+    if (err == AVERROR(EAGAIN) || err == AVERROR_EOF) return;
+    av::check(err, "avcodec_receive_packet", file_, Exit::Software);
+    packet(packet_.get());
+  }
+}
 
 std::unique_ptr<FrameSink> openMp4(const std::filesystem::path& path, const VideoSettings& video, const DecodedAudio& audio) {
   return std::make_unique<Mp4Sink>(path, video, audio);

@@ -151,6 +151,23 @@ TEST(Cli, HelpOnEverySubcommand) {
   EXPECT_EQ(test::runProsody({"frobnicate"}).exitCode, 64);
 }
 
+// The benchmark's machine-readable report has every stage, each a positive time, and ratios that
+// follow from them (a 1 s line at 160x90: the numbers themselves are for the README, not a test).
+TEST(Cli, BenchReportsEveryStageAsJson) {
+  const auto r = test::runProsody({"bench", "--seconds", "1", "--width", "160", "--height", "90", "--json"});
+  ASSERT_EQ(r.exitCode, 0) << r.err;
+  const nlohmann::json j = nlohmann::json::parse(r.out);
+  for (const char* stage : {"render", "readbackHostCopy", "colourConversion", "x264Alone", "encodeAndMux", "exrWrite", "endToEnd"})
+    EXPECT_GT(j["msPerFrame"][stage].get<double>(), 0.0) << stage;
+  EXPECT_EQ(j["settings"]["frames"], 30);
+  const double render = j["msPerFrame"]["render"], x264 = j["msPerFrame"]["x264Alone"], e2e = j["msPerFrame"]["endToEnd"];
+  EXPECT_NEAR(j["ratios"]["endToEndOverRenderPlusX264"].get<double>(), e2e / (render + x264), 0.01);
+  EXPECT_GT(j["peakRssMiB"].get<double>(), 10.0);
+  EXPECT_FALSE(j["bound"].get<std::string>().empty());
+  EXPECT_GT(j["shadedShare"].get<double>(), 0.0);
+  EXPECT_LE(j["shadedShare"].get<double>(), 1.0);
+}
+
 TEST(Cli, RendersJfkToAnMp4InSync) {
   const auto audio = test::sharedData("audio/jfk_inaugural_1961_male_en.wav");
   PROSODY_REQUIRE_DATA(audio);

@@ -1,0 +1,40 @@
+// The video half of the MP4/MOV writer, on its own so `prosody bench` can time its stages alone:
+// RGBA8 full-range sRGB frames -> BT.709 limited-range Y'CbCr (swscale) -> x264 or ProRes packets.
+// x264 runs with one thread (libavcodec's default) and ProRes with slice threads, so the bytes do
+// not depend on the machine's core count; llvmpipe's threads, which follow the cores, change only
+// how fast pixels arrive, never which.
+#pragma once
+
+#include <cstdint>
+#include <functional>
+#include <span>
+#include <string>
+
+#include "jobs/av_util.h"
+#include "jobs/output.h"
+
+namespace prosody::jobs {
+
+class VideoEncoder {
+ public:
+  // file: for messages. globalHeader: the container wants codec headers out of band (MP4, MOV).
+  VideoEncoder(const VideoSettings& video, const std::string& file, bool globalHeader);
+
+  AVCodecContext* codec() { return codec_.get(); }
+
+  // Colour-converts one frame into the encoder's picture (pts = frame index) and returns it.
+  const AVFrame* convert(std::span<const std::byte> rgba, int64_t frame);
+
+  // Sends a picture (nullptr: flush) and hands every packet that comes out to `packet`.
+  void encode(const AVFrame* picture, const std::function<void(AVPacket*)>& packet);
+
+ private:
+  VideoSettings video_;
+  std::string file_;
+  av::CodecPtr codec_;
+  av::FramePtr picture_;
+  av::PacketPtr packet_{av_packet_alloc()};
+  av::SwsPtr sws_;
+};
+
+}  // namespace prosody::jobs
