@@ -244,6 +244,9 @@ RenderResult renderLine(const RenderRequest& req) {
     result.warnings.push_back(note);
   }
   result.device = "none (baked animation)";
+  // The analysis signal has done its work (features, lip sync, alignment are planned): only the
+  // mux track goes on, so a long line holds its audio once, not twice.
+  std::vector<float>().swap(audio.mono);
 
   for (const OutputTarget& t : targets)
     if (t.kind == OutputKind::Glb) writeAnimatedGlb(t.path, req.character, character, performance, bake);
