@@ -244,6 +244,7 @@ int runBench(const BenchOptions& o) {
   req.device = o.device;
   req.x264Preset = o.preset;
   req.samples = o.samples;
+  req.fullFrames = o.fullFrames;
   const RenderResult e2e = renderLine(req);
 
   // Per frame, in milliseconds, and what bounds the run.

@@ -171,6 +171,7 @@ RenderResult renderLine(const RenderRequest& req) {
     options.samples = req.samples;
     options.device = req.device;
     options.validation = req.validation;
+    options.cropToCharacter = !req.fullFrames;
     return options;
   };
   // The device of the first pass starts and compiles its shaders (about 0.27 s on lavapipe) while

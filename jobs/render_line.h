@@ -65,6 +65,7 @@ struct RenderRequest {
   std::string events;              // where to write the event log (JSON), or empty
   std::string device;       // renderer device override
   bool validation = false;  // Vulkan validation layer (the test suite turns it on)
+  bool fullFrames = false;  // shade every pixel of every frame (`prosody bench --full-frames`)
   uint32_t samples = 4;
   std::string x264Preset = "veryfast";
   std::string label;                                            // names the line in progress output
