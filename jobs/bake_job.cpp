@@ -194,7 +194,13 @@ std::optional<size_t> taskIndexFromEnvironment() {
 
 int runPlan(const std::string& jobFile) {
   const Job job = loadJob(jobFile);
-  for (size_t i = 0; i < job.lines.size(); ++i) std::printf("%zu\t%s\n", i, job.lines[i].id.c_str());
+  // One row per array task: its index, then the ids of its lines, space-separated.
+  for (size_t task = 0; task < job.taskCount(); ++task) {
+    std::printf("%zu\t", task);
+    for (size_t i = task * job.chunk; i < std::min(job.lines.size(), (task + 1) * job.chunk); ++i)
+      std::printf("%s%s", i == task * job.chunk ? "" : " ", job.lines[i].id.c_str());
+    std::printf("\n");
+  }
   return 0;
 }
 
@@ -219,10 +225,12 @@ int runBake(const std::string& jobFile, BakeOptions o) {
   if (!o.taskIndex) o.taskIndex = taskIndexFromEnvironment();
   std::vector<const JobLine*> todo;
   if (o.taskIndex) {
-    if (*o.taskIndex >= job.lines.size())
-      throw Error(Exit::Usage, "task index " + std::to_string(*o.taskIndex) + ": the job has " + std::to_string(job.lines.size()) + " lines (0.." +
-                                   std::to_string(job.lines.size() - 1) + ")");
-    todo.push_back(&job.lines[*o.taskIndex]);
+    if (*o.taskIndex >= job.taskCount())
+      throw Error(Exit::Usage, "task index " + std::to_string(*o.taskIndex) + ": the job has " + std::to_string(job.taskCount()) +
+                                   (job.chunk > 1 ? " tasks of " + std::to_string(job.chunk) + " lines" : " lines") + " (0.." +
+                                   std::to_string(job.taskCount() - 1) + ")");
+    for (size_t i = *o.taskIndex * job.chunk; i < std::min(job.lines.size(), (*o.taskIndex + 1) * job.chunk); ++i)
+      todo.push_back(&job.lines[i]);
   } else {
     for (const std::string& id : o.only)
       if (std::none_of(job.lines.begin(), job.lines.end(), [&](const JobLine& l) { return l.id == id; }))

@@ -60,7 +60,7 @@ Job loadJob(const std::filesystem::path& file, const std::filesystem::path& outD
   const json doc = readJsonFile(file.string(), "job file");
   if (!doc.is_object()) r.fail("/", "", "expected an object with \"lines\"");
   for (const auto& [key, value] : doc.items())
-    if (key != "version" && key != "outDir" && key != "defaults" && key != "lines") r.fail("/", key, "unknown field");
+    if (key != "version" && key != "outDir" && key != "chunk" && key != "defaults" && key != "lines") r.fail("/", key, "unknown field");
   if (doc.contains("version") && doc["version"] != 1) r.fail("/", "version", "expected 1");
   const std::filesystem::path base = file.parent_path().empty() ? std::filesystem::path(".") : file.parent_path();
 
@@ -69,6 +69,7 @@ Job loadJob(const std::filesystem::path& file, const std::filesystem::path& outD
   job.outDir = !outDirOverride.empty() ? outDirOverride
                : doc.contains("outDir")  ? resolve(base, text(r, doc["outDir"], "/", "outDir"))
                                          : base;
+  if (doc.contains("chunk")) job.chunk = size_t(integer(r, doc["chunk"], "/", "chunk", 1, 100000));
   const json defaults = doc.value("defaults", json::object());
   checkSettingsObject(r, defaults, "defaults");
   if (defaults.contains("id") || defaults.contains("audio")) r.fail("defaults", defaults.contains("id") ? "id" : "audio", "belongs on each line");

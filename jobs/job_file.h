@@ -27,6 +27,11 @@ struct Job {
   std::filesystem::path file;
   std::filesystem::path outDir;
   std::vector<JobLine> lines;
+  // Lines per array task: task i bakes lines i*chunk .. i*chunk+chunk-1 in one process, so a farm of
+  // short lines pays start-up (device, shaders, character) once per chunk, not once per line.
+  size_t chunk = 1;
+
+  size_t taskCount() const { return (lines.size() + chunk - 1) / chunk; }
 };
 
 // Throws Error(NoInput) when the file is missing, Error(DataErr) for syntax errors, unknown fields,

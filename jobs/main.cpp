@@ -165,7 +165,7 @@ int main(int argc, char** argv) {
   bakeCmd->add_option("--only", onlyList, "comma-separated line ids");
   bakeCmd->add_flag("--force", bakeOptions.force, "re-render lines that are up to date");
   bakeCmd->add_option("--out-dir", bakeOptions.outDir, "output folder (default: the job's outDir)");
-  bakeCmd->add_option("--task-index", taskIndex, "run only this line (plan order); default from SLURM_ARRAY_TASK_ID or JOB_COMPLETION_INDEX");
+  bakeCmd->add_option("--task-index", taskIndex, "run only this task: one line, or the job's chunk of lines (plan order); default from SLURM_ARRAY_TASK_ID or JOB_COMPLETION_INDEX");
   bakeCmd->add_flag("--machine-readable", bakeOptions.machineReadable, "openjd_progress / openjd_status lines on stdout");
   CLI::App* planCmd = app.add_subcommand("plan", "print a job's task list: index and line id");
   planCmd->add_option("job", jobFile, "job file")->required();

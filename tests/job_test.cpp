@@ -224,6 +224,32 @@ TEST(Job, PlanAndTaskIndexRunExactlyOneLine) {
   EXPECT_EQ(test::runProsody({"status", (dir / "job.json").string()}).exitCode, 0);
 }
 
+// "chunk": N gives each array task N lines, baked by one process (start-up once); plan lists the
+// tasks and their lines, and a task index past the last chunk is a usage error.
+TEST(Job, ChunksGiveEachTaskSeveralLines) {
+  PROSODY_REQUIRE_DATA(test::sharedData("audio"));
+  const auto dir = test::scratchDir("job_chunks");
+  json doc = smallJob({{"a", audioFile("cmu_arctic_aew_a0002_male_en.wav")},
+                       {"b", audioFile("aishell1_BAC009S0724W0121_zh.wav")},
+                       {"c", audioFile("cmu_arctic_aew_a0002_male_en.wav")}});
+  doc["chunk"] = 2;
+  writeJob(dir / "job.json", doc);
+  const auto plan = test::runProsody({"plan", (dir / "job.json").string()});
+  EXPECT_EQ(plan.out, "0\ta b\n1\tc\n");
+  ASSERT_EQ(test::runProsody({"bake", (dir / "job.json").string(), "--task-index", "0", "-q"}).exitCode, 0);
+  EXPECT_TRUE(std::filesystem::exists(dir / "out/a.mp4"));
+  EXPECT_TRUE(std::filesystem::exists(dir / "out/b.mp4"));
+  EXPECT_FALSE(std::filesystem::exists(dir / "out/c.mp4"));
+  const auto late = test::runProsody({"bake", (dir / "job.json").string(), "--task-index", "2"});
+  EXPECT_EQ(late.exitCode, 64);
+  EXPECT_NE(late.err.find("2 tasks of 2 lines"), std::string::npos) << late.err;
+  doc["chunk"] = 0;
+  writeJob(dir / "job.json", doc);
+  const auto bad = test::runProsody({"plan", (dir / "job.json").string()});
+  EXPECT_EQ(bad.exitCode, 65);
+  EXPECT_NE(bad.err.find("chunk"), std::string::npos) << bad.err;
+}
+
 TEST(Job, LinesReviewAgainstTheirReferenceAndABadOneFailsAlone) {
   const auto video = test::sharedData("video/grid/grid_id2_vcd_swwp2s.mpg");
   PROSODY_REQUIRE_DATA(video);
