@@ -29,7 +29,8 @@ add_library(prosody_jobs STATIC
   inspect.cpp
   video_decode.cpp
   review.cpp
-  imaging.cpp)
+  imaging.cpp
+  image_quality.cpp)
 target_include_directories(prosody_jobs PUBLIC ${PROJECT_SOURCE_DIR})
 target_link_libraries(prosody_jobs
   PUBLIC prosody_animation prosody_renderer

@@ -16,6 +16,8 @@
 #include "animation/audio/loudness.h"
 #include "animation/lipsync.h"
 #include "jobs/bake.h"
+#include "jobs/canvas.h"
+#include "jobs/image_quality.h"
 #include "jobs/commands.h"
 #include "jobs/review.h"
 #include "jobs/error.h"
@@ -53,6 +55,48 @@ double peakRssMiB() {
 }
 
 }  // namespace
+
+// Antialiasing quality: one frame of the line at 1x and 4x MSAA against the same frame rendered
+// at twice the width and height with 4x MSAA and area-downscaled in linear light; PSNR over all
+// pixels and over edge pixels, and a crop of the three side by side, magnified 4x.
+int runAaQuality(const BenchOptions& o, const Character& character, const LinePlan& plan, const std::filesystem::path& crops) {
+  const uint32_t frame = std::min<uint32_t>(plan.clock.frameCount - 1, uint32_t(std::lround(o.fps * 3.0)));
+  std::vector<anim::Transform> local(character.skeleton.size());
+  std::vector<float> weights(character.morphChannels.size());
+  plan.performance->evaluate(frame, local, weights);
+  const render::Stage stage = stageFor(character, plan.performance->basePose());
+  auto renderAt = [&](uint32_t w, uint32_t h, uint32_t samples) {
+    render::RendererOptions ro;
+    ro.width = w;
+    ro.height = h;
+    ro.samples = samples;
+    ro.device = o.device;
+    render::Renderer renderer(ro);
+    CharacterInstance instance(character, renderer);
+    std::vector<std::byte> px(renderer.frameBytes());
+    renderer.render(frameCamera(character, CameraPreset::Medium, float(w) / float(h)), stage, instance.pose(local, weights), px);
+    return px;
+  };
+  const std::vector<std::byte> one = renderAt(o.width, o.height, 1), four = renderAt(o.width, o.height, 4);
+  const std::vector<std::byte> reference = downscale2x(renderAt(2 * o.width, 2 * o.height, 4), o.width, o.height);
+  const ImagePsnr p1 = imagePsnr(one, reference, o.width, o.height), p4 = imagePsnr(four, reference, o.width, o.height);
+  std::printf("antialiasing, frame %u at %ux%u against %ux%u with 4x MSAA, area-downscaled (%zu edge pixels):\n", frame, o.width, o.height,
+              2 * o.width, 2 * o.height, p1.edgePixels);
+  std::printf("  1x:      %.1f dB, edges %.1f dB\n  4x MSAA: %.1f dB, edges %.1f dB\n", p1.all, p1.edges, p4.all, p4.edges);
+  if (!crops.empty()) {
+    // An eighth of the frame each way, right of the centre a quarter down (chin, neck, shoulder), 4x.
+    const uint32_t cw = std::max(8u, o.width / 8), ch = std::max(8u, o.height / 8), zoom = 4, gap = 8;
+    const uint32_t x0 = o.width / 2 - cw / 2 + o.width / 16, y0 = o.height / 4;
+    const std::span<const std::byte> images[] = {one, four, reference};
+    std::vector<std::byte> side = sideBySideCrops(images, o.width, x0, y0, cw, ch, zoom, gap);
+    const uint32_t sw = sideBySideWidth(3, cw, zoom, gap);
+    Canvas sheet(int(sw), int(ch * zoom), {0.1f, 0.1f, 0.1f});
+    sheet.paste(0, 0, reinterpret_cast<const uint8_t*>(side.data()), int(sw), int(ch * zoom));
+    sheet.writePng(crops);
+    std::printf("  crops (1x, 4x MSAA, reference; %ux%u at (%u, %u), 4x): %s\n", cw, ch, x0, y0, crops.string().c_str());
+  }
+  return 0;
+}
 
 int runBench(const BenchOptions& o) {
   std::error_code ec;
@@ -125,6 +169,7 @@ int runBench(const BenchOptions& o) {
   const uint32_t frames = plan.clock.frameCount;
   const render::Camera camera = frameCamera(character, CameraPreset::Medium, float(o.width) / float(o.height));
   const render::Stage stage = stageFor(character);
+  if (o.aaQuality) return runAaQuality(o, character, plan, o.aaCrops);
 
   // 1. Render only (animation + GPU skinning + readback), keeping 30 frames for the encode test.
   std::vector<anim::Transform> local(character.skeleton.size());

@@ -29,6 +29,8 @@ struct BenchOptions {
   std::string preset = "veryfast";
   uint32_t samples = 4;
   bool json = false;          // the report as JSON on stdout
+  bool aaQuality = false;     // antialiasing quality (PSNR against a supersampled frame) instead of speed
+  std::string aaCrops;        // with aaQuality: a PNG of the three crops side by side
   bool fullFrames = false;    // shade every pixel of every frame (the renderer's cropToCharacter off)
   bool featuresOnly = false;  // time the audio analysis alone
   std::string reference;      // also time the review composition against this video

@@ -185,6 +185,8 @@ int main(int argc, char** argv) {
   benchCmd->add_option("--x264-preset", bench.preset)->capture_default_str();
   benchCmd->add_option("--samples", bench.samples, "MSAA samples, 1 or 4")->capture_default_str();
   benchCmd->add_option("--reference", bench.reference, "also time composing the review against this video, and its H.264 and ProRes encodes");
+  benchCmd->add_flag("--aa-quality", bench.aaQuality, "antialiasing quality: 1x and 4x MSAA against a frame rendered at twice the size, PSNR over all and edge pixels");
+  benchCmd->add_option("--aa-crops", bench.aaCrops, "with --aa-quality: write the three crops side by side to this PNG");
   benchCmd->add_flag("--json", bench.json, "print the report as JSON (stdout), for machines");
   benchCmd->add_flag("--full-frames", bench.fullFrames, "shade every pixel of every frame, as before the character's rectangle was cropped");
   benchCmd->add_flag("--features-only", bench.featuresOnly, "time the audio feature analysis (both modes) and stop");

@@ -13,6 +13,7 @@
 #include "animation/rig.h"
 #include "jobs/audio_decode.h"
 #include "jobs/character.h"
+#include "jobs/image_quality.h"
 #include "jobs/mannequin.h"
 #include "jobs/render_line.h"
 #include "jobs/scene.h"
@@ -529,4 +530,44 @@ TEST(Render, PreparedRendererDrawsTheSamePixels) {
   EXPECT_TRUE(a == c);
   EXPECT_EQ(after.lastShaded(), (render::PixelRect{0, 0, kW, kH}));
   for (const render::Renderer* r : {&plain, &before, &after}) EXPECT_EQ(r->validationMessages(), 0u);
+}
+
+// 4x MSAA against the same frame rendered at twice the size and area-downscaled (what `prosody bench
+// --aa-quality` measures at 720p): it must stay well above 1x overall and on edges, and the crops of
+// 1x, 4x and the reference side by side (the README shows them) match their golden.
+TEST(Render, MsaaEdgesAgainstASupersampledFrame) {
+  const auto audioPath = test::sharedData("audio/jfk_inaugural_1961_male_en.wav");
+  PROSODY_REQUIRE_DATA(audioPath);
+  const jobs::Character character = mannequin();
+  const jobs::LinePlan plan = jobs::planLine(character, jobs::decodeAudio(audioPath, 48000, 4.0), jobs::PlanOptions{});
+  std::vector<anim::Transform> local(character.skeleton.size());
+  std::vector<float> weights(character.morphChannels.size());
+  plan.performance->evaluate(90, local, weights);
+  constexpr uint32_t w = 640, h = 360;
+  auto renderAt = [&](uint32_t rw, uint32_t rh, uint32_t samples) {
+    render::RendererOptions o;
+    o.width = rw;
+    o.height = rh;
+    o.samples = samples;
+    o.validation = true;
+    render::Renderer renderer(o);
+    jobs::CharacterInstance instance(character, renderer);
+    std::vector<std::byte> px(renderer.frameBytes());
+    renderer.render(jobs::frameCamera(character, jobs::CameraPreset::Medium, float(rw) / float(rh)), jobs::stageFor(character, plan.performance->basePose()),
+                    instance.pose(local, weights), px);
+    EXPECT_EQ(renderer.validationMessages(), 0u);
+    return px;
+  };
+  const std::vector<std::byte> one = renderAt(w, h, 1), four = renderAt(w, h, 4);
+  const std::vector<std::byte> reference = jobs::downscale2x(renderAt(2 * w, 2 * h, 4), w, h);
+  const jobs::ImagePsnr p1 = jobs::imagePsnr(one, reference, w, h), p4 = jobs::imagePsnr(four, reference, w, h);
+  std::printf("  1x %.1f dB (edges %.1f), 4x %.1f dB (edges %.1f), %zu edge pixels\n", p1.all, p1.edges, p4.all, p4.edges, p4.edgePixels);
+  EXPECT_GT(p4.edgePixels, 2000u);
+  EXPECT_GT(p4.all, p1.all + 4.0);
+  EXPECT_GT(p4.edges, p1.edges + 5.0);
+  EXPECT_GT(p4.edges, 28.0);
+  const std::span<const std::byte> images[] = {one, four, reference};
+  const uint32_t cw = w / 8, ch = h / 8, zoom = 4, gap = 8;
+  const std::vector<std::byte> crops = jobs::sideBySideCrops(images, w, w / 2 - cw / 2 + w / 16, h / 4, cw, ch, zoom, gap);
+  EXPECT_TRUE(test::matchesGolden("aa_crops", crops, jobs::sideBySideWidth(3, cw, zoom, gap), ch * zoom));
 }
