@@ -37,7 +37,7 @@ target_link_libraries(prosody_jobs
   PRIVATE TinyGLTF::TinyGLTF meshoptimizer::meshoptimizer PkgConfig::WEBP nlohmann_json::nlohmann_json PkgConfig::LIBAV prosody_sphinx Threads::Threads ${CMAKE_DL_LIBS} prosody_warnings)
 
 # OpenImageIO only in a module loaded on first use (jobs/imaging.h): linking it costs every process
-# about 0.5 s of start-up. Every executable finds it through its RUNPATH (CMAKE_BUILD_RPATH).
+# about 0.5 s of start-up. Binaries find it beside themselves or one folder up (jobs/imaging.cpp).
 add_library(prosody_imaging MODULE imaging_module.cpp)
 target_include_directories(prosody_imaging PRIVATE ${PROJECT_SOURCE_DIR})
 target_link_libraries(prosody_imaging PRIVATE PkgConfig::OIIO prosody_warnings)

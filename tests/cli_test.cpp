@@ -233,6 +233,25 @@ TEST(Cli, WritesAnExrSequence) {
   EXPECT_LT(px[0], 0.5f);  // linear, not sRGB-encoded: the backdrop is a dark linear grey
 }
 
+// Without the image module (jobs/imaging.h) an image output is one clear line and exit 70 before
+// any frame renders, and nothing is left behind; an MP4 never needs the module.
+TEST(Cli, AMissingImageModuleIsAClearErrorAndMp4NeedsNone) {
+  const auto audio = test::sharedData("audio/cmu_arctic_aew_a0002_male_en.wav");
+  PROSODY_REQUIRE_DATA(audio);
+  const auto dir = test::scratchDir("cli_no_module");
+  ::setenv("PROSODY_IMAGING_MODULE", (dir / "absent/libprosody_imaging.so").c_str(), 1);
+  const auto png = test::runProsody({"render", "--audio", audio.string(), "--out", (dir / "frames/%05d.png").string(), "--width", "64",
+                                     "--height", "48", "--fps", "10", "-q"});
+  const auto mp4 = test::runProsody({"render", "--audio", audio.string(), "--out", (dir / "line.mp4").string(), "--width", "64",
+                                     "--height", "48", "--fps", "10", "-q"});
+  ::unsetenv("PROSODY_IMAGING_MODULE");
+  EXPECT_EQ(png.exitCode, 70) << png.err;
+  EXPECT_NE(png.err.find("image module"), std::string::npos) << png.err;
+  EXPECT_FALSE(std::filesystem::exists(dir / "frames"));
+  EXPECT_EQ(mp4.exitCode, 0) << mp4.err;
+  EXPECT_TRUE(onlyExpectedFiles(dir, {"line.mp4"}));
+}
+
 TEST(Cli, WritesAPngSequenceAndTheCharacter) {
   const auto dir = test::scratchDir("cli_png");
   ASSERT_EQ(test::runProsody({"character", "--out", (dir / "mannequin.glb").string()}).exitCode, 0);
