@@ -161,12 +161,7 @@ struct Renderer::Impl {
   void destroy() {
     if (ctx.device) vkDeviceWaitIdle(ctx.device);
     if (ctx.device) {
-      for (GpuMesh& m : meshes) {
-        destroyBuffer(ctx, m.vertices);
-        destroyBuffer(ctx, m.indices);
-        destroyBuffer(ctx, m.morphs);
-        destroyImage(ctx, m.texture);
-      }
+      for (GpuMesh& m : meshes) destroyMesh(m);
       for (VkDescriptorPool pool : meshPools) vkDestroyDescriptorPool(ctx.device, pool, nullptr);
       if (framePool) vkDestroyDescriptorPool(ctx.device, framePool, nullptr);
       if (fence) vkDestroyFence(ctx.device, fence, nullptr);
@@ -312,10 +307,7 @@ struct Renderer::Impl {
       }
       g.set = allocateMeshSet();
     } catch (...) {
-      destroyBuffer(ctx, g.vertices);
-      destroyBuffer(ctx, g.indices);
-      destroyBuffer(ctx, g.morphs);
-      destroyImage(ctx, g.texture);
+      destroyMesh(g);
       throw;
     }
     const VkDescriptorBufferInfo morphInfo{g.morphs.buffer, 0, g.morphs.size};
@@ -445,13 +437,15 @@ struct Renderer::Impl {
   }
 
   void dropMeshesFrom(size_t first) {
-    for (size_t i = first; i < meshes.size(); ++i) {  // their descriptor sets go back with the pool
-      destroyBuffer(ctx, meshes[i].vertices);
-      destroyBuffer(ctx, meshes[i].indices);
-      destroyBuffer(ctx, meshes[i].morphs);
-      destroyImage(ctx, meshes[i].texture);
-    }
+    for (size_t i = first; i < meshes.size(); ++i) destroyMesh(meshes[i]);  // their descriptor sets go back with the pool
     meshes.resize(first);
+  }
+
+  void destroyMesh(GpuMesh& m) {
+    destroyBuffer(ctx, m.vertices);
+    destroyBuffer(ctx, m.indices);
+    destroyBuffer(ctx, m.morphs);
+    destroyImage(ctx, m.texture);
   }
 
   // Where this frame's draws can land, with a margin for the MSAA samples' spread; nullopt when any

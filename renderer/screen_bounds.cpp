@@ -128,21 +128,21 @@ bool SkinBounds::extend(const glm::mat4& viewProj, std::span<const glm::mat4> pa
     glm::vec2 hullLo(std::numeric_limits<float>::max()), hullHi(std::numeric_limits<float>::lowest());
     // (2) Around the reference joint: M_d(B) grown by the other joints' shares of their pull.
     glm::vec2 growLo = hullLo, growHi = hullHi;
+    // M_d(B)'s corners serve both: projected into the hull, and boxed in world space for (2).
+    glm::vec3 wlo(std::numeric_limits<float>::max()), whi(std::numeric_limits<float>::lowest());
+    for (int c = 0; c < 8; ++c) {
+      const glm::vec3 w = glm::vec3(md * glm::vec4(corner(a, b, c), 1.0f));
+      if (!project(w, hullLo, hullHi)) return false;
+      wlo = glm::min(wlo, w);
+      whi = glm::max(whi, w);
+    }
     float grow = 0.0f;
-    for (int c = 0; c < 8; ++c)
-      if (!project(glm::vec3(md * glm::vec4(corner(a, b, c), 1.0f)), hullLo, hullHi)) return false;
     for (const Influence& other : g.others) {
       if (other.joint >= palette.size() || !affine(palette[other.joint])) return false;
       const glm::mat4& mj = palette[other.joint];
       grow += other.maxShare * longestImage(mj - md, a, b);
       for (int c = 0; c < 8; ++c)
         if (!project(glm::vec3(mj * glm::vec4(corner(a, b, c), 1.0f)), hullLo, hullHi)) return false;
-    }
-    glm::vec3 wlo(std::numeric_limits<float>::max()), whi(std::numeric_limits<float>::lowest());
-    for (int c = 0; c < 8; ++c) {
-      const glm::vec3 w = glm::vec3(md * glm::vec4(corner(a, b, c), 1.0f));
-      wlo = glm::min(wlo, w);
-      whi = glm::max(whi, w);
     }
     const glm::vec3 glo = wlo - glm::vec3(grow), ghi = whi + glm::vec3(grow);
     bool grown = true;
