@@ -12,6 +12,7 @@
 #include <map>
 #include <mutex>
 #include <thread>
+#include <utility>
 
 #include <nlohmann/json.hpp>
 
@@ -197,8 +198,8 @@ int runPlan(const std::string& jobFile) {
   // One row per array task: its index, then the ids of its lines, space-separated.
   for (size_t task = 0; task < job.taskCount(); ++task) {
     std::printf("%zu\t", task);
-    for (size_t i = task * job.chunk; i < std::min(job.lines.size(), (task + 1) * job.chunk); ++i)
-      std::printf("%s%s", i == task * job.chunk ? "" : " ", job.lines[i].id.c_str());
+    const char* gap = "";
+    for (const JobLine& line : job.taskLines(task)) std::printf("%s%s", std::exchange(gap, " "), line.id.c_str());
     std::printf("\n");
   }
   return 0;
@@ -229,8 +230,7 @@ int runBake(const std::string& jobFile, BakeOptions o) {
       throw Error(Exit::Usage, "task index " + std::to_string(*o.taskIndex) + ": the job has " + std::to_string(job.taskCount()) +
                                    (job.chunk > 1 ? " tasks of " + std::to_string(job.chunk) + " lines" : " lines") + " (0.." +
                                    std::to_string(job.taskCount() - 1) + ")");
-    for (size_t i = *o.taskIndex * job.chunk; i < std::min(job.lines.size(), (*o.taskIndex + 1) * job.chunk); ++i)
-      todo.push_back(&job.lines[i]);
+    for (const JobLine& line : job.taskLines(*o.taskIndex)) todo.push_back(&line);
   } else {
     for (const std::string& id : o.only)
       if (std::none_of(job.lines.begin(), job.lines.end(), [&](const JobLine& l) { return l.id == id; }))

@@ -154,6 +154,10 @@ int runBench(const BenchOptions& o) {
     return 0;
   }
   const Character character = loadCharacter(std::nullopt);
+  PlanOptions planOptions;
+  planOptions.fps = o.fps;
+  const LinePlan plan = planLine(character, audio, planOptions);
+  if (o.aaQuality) return runAaQuality(o, character, plan, o.aaCrops);
   render::RendererOptions ro;
   ro.width = o.width;
   ro.height = o.height;
@@ -162,14 +166,10 @@ int runBench(const BenchOptions& o) {
   ro.cropToCharacter = !o.fullFrames;
   render::Renderer renderer(ro);
   CharacterInstance instance(character, renderer);
-  PlanOptions planOptions;
-  planOptions.fps = o.fps;
-  const LinePlan plan = planLine(character, audio, planOptions);
   const anim::Performance& perf = *plan.performance;
   const uint32_t frames = plan.clock.frameCount;
   const render::Camera camera = frameCamera(character, CameraPreset::Medium, float(o.width) / float(o.height));
   const render::Stage stage = stageFor(character);
-  if (o.aaQuality) return runAaQuality(o, character, plan, o.aaCrops);
 
   // 1. Render only (animation + GPU skinning + readback), keeping 30 frames for the encode test.
   std::vector<anim::Transform> local(character.skeleton.size());

@@ -3,7 +3,9 @@
 // this loader enforces the same rules and names the line and field of anything wrong.
 #pragma once
 
+#include <algorithm>
 #include <filesystem>
+#include <span>
 #include <string>
 #include <vector>
 
@@ -32,6 +34,11 @@ struct Job {
   size_t chunk = 1;
 
   size_t taskCount() const { return (lines.size() + chunk - 1) / chunk; }
+  // The lines array task `task` bakes (task < taskCount()).
+  std::span<const JobLine> taskLines(size_t task) const {
+    const size_t first = task * chunk;
+    return std::span<const JobLine>(lines).subspan(first, std::min(chunk, lines.size() - first));
+  }
 };
 
 // Throws Error(NoInput) when the file is missing, Error(DataErr) for syntax errors, unknown fields,

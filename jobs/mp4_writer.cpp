@@ -56,14 +56,14 @@ class Mp4Sink final : public FrameSink {
   void write(uint32_t frame, std::span<const std::byte> pixels) override {
     // Audio up to the end of this video frame first, so packets arrive roughly interleaved.
     writeAudioUntil((frame + 1) / video_.fps);
-    encoder_->encode(encoder_->convert(pixels, frame), [&](AVPacket* p) { writePacket(p, encoder_->codec(), videoStream_); });
+    encodeVideo(encoder_->convert(pixels, frame));
     frames_ = frame + 1;
   }
 
   void finish() override {
     writeAudioUntil(1e30);
-    if (audioCodec_) encode(audioCodec_.get(), audioStream_, nullptr);
-    encoder_->encode(nullptr, [&](AVPacket* p) { writePacket(p, encoder_->codec(), videoStream_); });
+    if (audioCodec_) encodeAudio(nullptr);
+    encodeVideo(nullptr);
     av::check(av_write_trailer(out_.get()), "av_write_trailer", file_, Exit::IoErr);
     av::check(avio_closep(&out_->pb), "avio_closep", file_, Exit::IoErr);
     syncPath(temp_);
@@ -129,19 +129,16 @@ class Mp4Sink final : public FrameSink {
       }
       samples_->nb_samples = static_cast<int>(n);
       samples_->pts = static_cast<int64_t>(audioPos_);
-      encode(audioCodec_.get(), audioStream_, samples_.get());
+      encodeAudio(samples_.get());
       audioPos_ += n;
     }
   }
 
-  void encode(AVCodecContext* codec, AVStream* stream, const AVFrame* frame) {
-    av::check(avcodec_send_frame(codec, frame), "avcodec_send_frame", file_, Exit::Software);
-    while (true) {
-      const int err = avcodec_receive_packet(codec, packet_.get());
-      if (err == AVERROR(EAGAIN) || err == AVERROR_EOF) return;
-      av::check(err, "avcodec_receive_packet", file_, Exit::Software);
-      writePacket(packet_.get(), codec, stream);
-    }
+  void encodeAudio(const AVFrame* frame) {
+    encodeFrame(audioCodec_.get(), packet_.get(), frame, file_, [&](AVPacket* p) { writePacket(p, audioCodec_.get(), audioStream_); });
+  }
+  void encodeVideo(const AVFrame* picture) {
+    encoder_->encode(picture, [&](AVPacket* p) { writePacket(p, encoder_->codec(), videoStream_); });
   }
 
   void writePacket(AVPacket* packet, AVCodecContext* codec, AVStream* stream) {
@@ -221,14 +218,19 @@ const AVFrame* VideoEncoder::convert(std::span<const std::byte> rgba, int64_t fr
   return picture_.get();
 }
 
-void VideoEncoder::encode(const AVFrame* picture, const std::function<void(AVPacket*)>& packet) {
-  av::check(avcodec_send_frame(codec_.get(), picture), "avcodec_send_frame", file_, Exit::Software);
+void encodeFrame(AVCodecContext* codec, AVPacket* scratch, const AVFrame* frame, const std::string& file,
+                 const std::function<void(AVPacket*)>& packet) {
+  av::check(avcodec_send_frame(codec, frame), "avcodec_send_frame", file, Exit::Software);
   while (true) {
-    const int err = avcodec_receive_packet(codec_.get(), packet_.get());
+    const int err = avcodec_receive_packet(codec, scratch);
     if (err == AVERROR(EAGAIN) || err == AVERROR_EOF) return;
-    av::check(err, "avcodec_receive_packet", file_, Exit::Software);
-    packet(packet_.get());
+    av::check(err, "avcodec_receive_packet", file, Exit::Software);
+    packet(scratch);
   }
+}
+
+void VideoEncoder::encode(const AVFrame* picture, const std::function<void(AVPacket*)>& packet) {
+  encodeFrame(codec_.get(), packet_.get(), picture, file_, packet);
 }
 
 std::unique_ptr<FrameSink> openMp4(const std::filesystem::path& path, const VideoSettings& video, const DecodedAudio& audio) {

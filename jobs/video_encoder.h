@@ -15,6 +15,10 @@
 
 namespace prosody::jobs {
 
+// Sends `frame` (nullptr: flush) to an encoder and hands every packet that comes out to `packet`.
+void encodeFrame(AVCodecContext* codec, AVPacket* scratch, const AVFrame* frame, const std::string& file,
+                 const std::function<void(AVPacket*)>& packet);
+
 class VideoEncoder {
  public:
   // file: for messages. globalHeader: the container wants codec headers out of band (MP4, MOV).
