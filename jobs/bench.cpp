@@ -85,8 +85,9 @@ int runAaQuality(const BenchOptions& o, const Character& character, const LinePl
   std::printf("  1x:      %.1f dB, edges %.1f dB\n  4x MSAA: %.1f dB, edges %.1f dB\n", p1.all, p1.edges, p4.all, p4.edges);
   if (!crops.empty()) {
     // An eighth of the frame each way, right of the centre a quarter down (chin, neck, shoulder), 4x.
-    const uint32_t cw = std::max(8u, o.width / 8), ch = std::max(8u, o.height / 8), zoom = 4, gap = 8;
-    const uint32_t x0 = o.width / 2 - cw / 2 + o.width / 16, y0 = o.height / 4;
+    const uint32_t cw = std::min(o.width, std::max(8u, o.width / 8)), ch = std::min(o.height, std::max(8u, o.height / 8));
+    const uint32_t zoom = 4, gap = 8;
+    const uint32_t x0 = std::min(o.width - cw, o.width / 2 - cw / 2 + o.width / 16), y0 = std::min(o.height - ch, o.height / 4);
     const std::span<const std::byte> images[] = {one, four, reference};
     std::vector<std::byte> side = sideBySideCrops(images, o.width, x0, y0, cw, ch, zoom, gap);
     const uint32_t sw = sideBySideWidth(3, cw, zoom, gap);

@@ -168,6 +168,17 @@ TEST(Cli, BenchReportsEveryStageAsJson) {
   EXPECT_LE(j["shadedShare"].get<double>(), 1.0);
 }
 
+// The antialiasing comparison at a size smaller than its crop (8x8 pixels, a quarter down): the
+// crop is clamped into the frame, and the picture is written.
+TEST(Cli, BenchAaQualityAtATinySizeWritesItsCrops) {
+  const auto dir = test::scratchDir("cli_bench_aa");
+  const auto r = test::runProsody({"bench", "--seconds", "1", "--aa-quality", "--width", "10", "--height", "9", "--aa-crops",
+                                   (dir / "crops.png").string()});
+  ASSERT_EQ(r.exitCode, 0) << r.err;
+  EXPECT_NE(r.out.find("4x MSAA:"), std::string::npos) << r.out;
+  EXPECT_TRUE(std::filesystem::exists(dir / "crops.png"));
+}
+
 TEST(Cli, RendersJfkToAnMp4InSync) {
   const auto audio = test::sharedData("audio/jfk_inaugural_1961_male_en.wav");
   PROSODY_REQUIRE_DATA(audio);
