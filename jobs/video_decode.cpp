@@ -116,7 +116,14 @@ const std::vector<uint8_t>& VideoReader::frameAt(double t, uint32_t width, uint3
     const AVFrame* f = m.frame.get();
     m.sws.reset(sws_getCachedContext(m.sws.release(), f->width, f->height, AVPixelFormat(f->format), int(width), int(height),
                                      AV_PIX_FMT_RGBA, SWS_BICUBIC, nullptr, nullptr, nullptr));
-    if (!m.sws) throw Error(Exit::Software, m.file + ": cannot scale the reference video");
+    if (!m.sws) {
+      // The size asked for is ours and already checked; what swscale refuses is the frame the file
+      // decoded to (a pixel format it cannot read, or a picture size a corrupt header gave).
+      const char* format = av_get_pix_fmt_name(AVPixelFormat(f->format));
+      throw Error(Exit::DataErr, m.file + ": video frame " + std::to_string(m.number) + " is " + std::to_string(f->width) + "x" +
+                                     std::to_string(f->height) + " " + (format ? format : "(no pixel format)") +
+                                     ", which swscale cannot convert (expected a picture libav can scale to RGBA)");
+    }
     // swscale writes whole SIMD blocks, past the end of a row whose width is not a multiple of
     // them (an unscaled 360-pixel row of yuv420p to RGBA, for one): it gets a frame libav allocated,
     // with aligned rows and padding, and the rows are copied out. Scaling straight into a tight
