@@ -5,7 +5,8 @@ add_library(prosody_audio_features STATIC
   audio/analyser_node.cpp
   audio/pitch.cpp
   audio/features.cpp
-  audio/speech_frames.cpp)
+  audio/speech_frames.cpp
+  audio/voice_activity.cpp)
 target_include_directories(prosody_audio_features PUBLIC ${PROJECT_SOURCE_DIR})
 target_link_libraries(prosody_audio_features PRIVATE kissfft::kissfft-float prosody_warnings)
 

@@ -40,17 +40,13 @@ struct Label {
   VisemeWeights soft{};
 };
 
-// Speech is within 35 dB of loud speech and 10 dB over the floor; on a clip of even level (floor and
-// speech alike) 6 dB under it; never below -70 dBFS, so digital silence is never speech.
-float speechThreshold(const SpeechAnalysis& s) {
-  return std::max(std::min(std::max(s.noiseDb + 10.0f, s.speechDb - 35.0f), s.speechDb - 6.0f), -70.0f);
-}
-
-// Activity at 100 Hz: above the threshold, runs under 50 ms dropped (clicks).
-std::vector<uint8_t> activity(const SpeechAnalysis& s) {
-  const float threshold = speechThreshold(s);
+// Activity at 100 Hz: above the threshold (and speech, when voice activity gates), runs under 50 ms
+// dropped (clicks).
+std::vector<uint8_t> activity(const SpeechAnalysis& s, bool voiceActivity) {
+  const float threshold = activityThresholdDb(s);
   std::vector<uint8_t> on(s.frames.size());
-  for (size_t k = 0; k < on.size(); ++k) on[k] = s.frames[k].db > threshold;
+  const bool gate = voiceActivity && s.speech.size() == on.size();
+  for (size_t k = 0; k < on.size(); ++k) on[k] = s.frames[k].db > threshold && (!gate || s.speech[k]);
   for (size_t k = 0; k < on.size();) {
     size_t end = k;
     while (end < on.size() && on[end] == on[k]) ++end;
@@ -238,7 +234,7 @@ VisemeWeights vowelWeights(const SpeechFrame& f, const FormantNorm& norm) {
 std::vector<uint8_t> closures(const SpeechAnalysis& s, const LipSyncSettings& settings) {
   const size_t n = s.frames.size(), reach = 10;
   std::vector<uint8_t> low(n, 0), dip(n, 0);
-  const float threshold = speechThreshold(s);
+  const float threshold = activityThresholdDb(s);
   for (size_t k = 0; k < n; ++k) {
     float before = -200.0f;
     for (size_t j = k >= reach ? k - reach : 0; j < k; ++j) before = std::max(before, s.frames[j].db);
@@ -327,7 +323,7 @@ bool visemesForPhone(std::string_view p, Viseme& first, Viseme& second) {
 }
 
 VisemeTrack lipSyncFromAudio(const SpeechAnalysis& s, double fps, uint32_t frameCount, const LipSyncSettings& settings) {
-  const std::vector<uint8_t> on = activity(s);
+  const std::vector<uint8_t> on = activity(s, settings.voiceActivity);
   const std::vector<uint8_t> dip = closures(s, settings);
   const FormantNorm norm = formantNorm(s, on);
   std::vector<Label> labels(s.frames.size());
@@ -422,7 +418,7 @@ VisemeTrack lipSyncFromPhones(std::span<const PhoneTiming> phones, const SpeechA
   holdShortGaps(labels, voiced, settings);
   // The aligner may stretch a word over a pause; the audio knows better. Quiet runs longer than
   // holdGapSeconds close the mouth, keeping only a closure in their last 60 ms (before a "p").
-  const std::vector<uint8_t> on = activity(s);
+  const std::vector<uint8_t> on = activity(s, settings.voiceActivity);
   const size_t maxGap = size_t(std::lround(settings.holdGapSeconds / kHop));
   for (size_t k = 0; k < labels.size();) {
     size_t end = k;
@@ -448,7 +444,7 @@ std::vector<MouthCue> rhubarbCues(const VisemeTrack& track) {
 }
 
 std::vector<uint8_t> pauseFrames(const SpeechAnalysis& s, double fps, uint32_t frameCount, double minSeconds) {
-  const std::vector<uint8_t> on = activity(s);
+  const std::vector<uint8_t> on = activity(s, true);
   std::vector<uint8_t> quiet(on.size(), 0);
   for (size_t k = 0; k < on.size();) {
     size_t end = k;

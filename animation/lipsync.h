@@ -51,6 +51,7 @@ struct LipSyncSettings {
   double leadSeconds = 0.02;          // the mouth moves ahead of the sound (sound lagging picture is tolerated to ~125 ms, ITU-R BT.1359)
   float speechRangeDb = 30.0f;        // opening goes 0..1 over the 30 dB below loud speech
   float dipDb = 12.0f;                // a closure: this far below both sides within 120 ms
+  bool voiceActivity = true;          // the mouth moves only where the voice activity detector hears speech
 };
 
 struct VisemeCue {
@@ -86,8 +87,8 @@ struct MouthCue {
 };
 std::vector<MouthCue> rhubarbCues(const VisemeTrack& track);
 
-// Pause frames for the measurements: video frames inside quiet runs longer than `minSeconds`
-// (level below the speech threshold lipSyncFromAudio uses).
+// Pause frames for the measurements: video frames inside runs without speech longer than `minSeconds`
+// (below the level lipSyncFromAudio uses, or not speech to the voice activity detector).
 std::vector<uint8_t> pauseFrames(const audio::SpeechAnalysis& speech, double fps, uint32_t frameCount, double minSeconds = 0.2);
 
 // The speech amplitude envelope at the video rate: RMS of the 25 ms window (a low-pass of the

@@ -33,8 +33,8 @@ LineLipSync analyse(const std::string& audioPath, const std::string& transcript,
   const uint32_t frames = audio::frameCountFor(audio.mono.size(), audio.sampleRate, fps);
   audio::FeatureSettings settings;
   settings.fps = fps;
-  out.features = audio::analyzeFeatures(audio.mono, audio.sampleRate, frames, settings);
   out.speech = audio::analyzeSpeech(audio.mono, audio.sampleRate);
+  out.features = audio::analyzeFeatures(audio.mono, audio.sampleRate, frames, settings, &out.speech);
   if (!transcript.empty()) {
     out.alignment = alignTranscript(audio.mono, audio.sampleRate, transcript);
     if (out.alignment.judged.score < minAlignment)

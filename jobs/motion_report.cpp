@@ -52,7 +52,7 @@ ClipReport measure(const std::string& audioPath, const Character& character, dou
   r.name = std::filesystem::path(audioPath).filename().string();
   r.seconds = audio.seconds();
   for (size_t i = 0; i < frames.size(); ++i) {
-    r.speechSeconds += frames[i].pause ? 0.0 : 1.0 / fps;
+    r.speechSeconds += frames[i].speech ? 1.0 / fps : 0.0;
     r.peakOnsets += frames[i].peak && (i == 0 || !frames[i - 1].peak);
   }
   std::vector<double> gestureTimes, nodTimes;

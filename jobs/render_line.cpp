@@ -100,12 +100,14 @@ LinePlan planLine(const Character& character, const DecodedAudio& audio, const P
   audio::FeatureSettings featureSettings;
   featureSettings.mode = o.analysis;
   featureSettings.fps = o.fps;
+  // Speech frames and voice activity, for the features and the lip sync alike.
+  const audio::SpeechAnalysis speech = audio::analyzeSpeech(audio.mono, audio.sampleRate);
   if (o.analysis == audio::AnalysisMode::Faithful && audio.pcm16Mono) {
     DecodedAudio webAudio = audio;  // the browser's 16-bit mapping, for the faithful features only
     toWebAudioPcm16(webAudio);
-    plan.features = audio::analyzeFeatures(webAudio.mono, audio.sampleRate, plan.clock.frameCount, featureSettings);
+    plan.features = audio::analyzeFeatures(webAudio.mono, audio.sampleRate, plan.clock.frameCount, featureSettings, &speech);
   } else {
-    plan.features = audio::analyzeFeatures(audio.mono, audio.sampleRate, plan.clock.frameCount, featureSettings);
+    plan.features = audio::analyzeFeatures(audio.mono, audio.sampleRate, plan.clock.frameCount, featureSettings, &speech);
   }
   anim::PerformanceContext context;
   context.fps = o.fps;
@@ -115,8 +117,10 @@ LinePlan planLine(const Character& character, const DecodedAudio& audio, const P
   context.facing = characterFacing(character, rig);
   context.basePose = basePoseFor(character, rig, o.basePose).local;
 
-  // Lip sync: phones of the transcript where one is given and aligns, else the audio's own cues.
-  const audio::SpeechAnalysis speech = audio::analyzeSpeech(audio.mono, audio.sampleRate);
+  // Lip sync: phones of the transcript where one is given and aligns, else the audio's own cues. The
+  // faithful mode's mouth follows any sound, as its features do.
+  anim::LipSyncSettings lipSync;
+  lipSync.voiceActivity = o.analysis == audio::AnalysisMode::Robust;
   anim::VisemeTrack visemes;
   if (!o.transcript.empty()) {
     try {
@@ -124,7 +128,7 @@ LinePlan planLine(const Character& character, const DecodedAudio& audio, const P
       plan.alignment = alignment.judged;
       for (const std::string& w : alignment.guessed) plan.warnings.push_back("transcript: \"" + w + "\" is not in the dictionary; spelled by letter rules");
       if (alignment.judged.score >= kAlignmentThreshold) {
-        visemes = anim::lipSyncFromPhones(alignment.phones, speech, o.fps, plan.clock.frameCount);
+        visemes = anim::lipSyncFromPhones(alignment.phones, speech, o.fps, plan.clock.frameCount, lipSync);
         plan.transcriptUsed = true;
       } else {
         plan.warnings.push_back(transcriptMismatch(alignment.judged) + "; lip sync falls back to the audio alone");
@@ -134,7 +138,7 @@ LinePlan planLine(const Character& character, const DecodedAudio& audio, const P
       plan.warnings.push_back(std::string(e.what()) + "; lip sync falls back to the audio alone");
     }
   }
-  if (visemes.frames.empty()) visemes = anim::lipSyncFromAudio(speech, o.fps, plan.clock.frameCount);
+  if (visemes.frames.empty()) visemes = anim::lipSyncFromAudio(speech, o.fps, plan.clock.frameCount, lipSync);
   anim::FaceMap face;
   try {
     face = anim::resolveFaceMap(character.morphChannels, character.expressions, o.visemeMap, rig.has(anim::Bone::Jaw));

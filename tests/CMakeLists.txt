@@ -33,7 +33,7 @@ prosody_test(unit_tests "" math_test.cpp rig_test.cpp loudness_test.cpp performa
   frame_pipeline_test.cpp)
 prosody_test(import_tests "" import_test.cpp)
 prosody_test(lipsync_tests "" lipsync_test.cpp)
-prosody_test(audio_tests "" audio_decode_test.cpp features_test.cpp)
+prosody_test(audio_tests "" audio_decode_test.cpp features_test.cpp voice_activity_test.cpp)
 prosody_test(render_tests "${PROSODY_DEVICE_TEST_ENV}" golden_test.cpp)
 prosody_test(cli_tests "${PROSODY_DEVICE_TEST_ENV}" cli_test.cpp)
 prosody_test(job_tests "${PROSODY_DEVICE_TEST_ENV}" job_test.cpp)

@@ -47,10 +47,13 @@ bool insideSyllable(size_t frame, double fps) {
   return t > 0.06 && t < 0.19;  // clear of the burst edges by more than half a window
 }
 
+// Synthetic tones, bursts and clicks test the method's rules, not the voice activity detector (to
+// which a steady tone or a click is not speech): the gate is off here and tested on recordings.
 audio::FeatureTrack analyze(const std::vector<float>& s, AnalysisMode mode, double fps = 30.0) {
   audio::FeatureSettings settings;
   settings.mode = mode;
   settings.fps = fps;
+  settings.voiceActivity = false;
   return audio::analyzeFeatures(s, kRate, audio::frameCountFor(s.size(), kRate, fps), settings);
 }
 

@@ -52,8 +52,16 @@ void append(std::vector<float>& a, const std::vector<float>& b) { a.insert(a.end
 
 uint32_t frames(const std::vector<float>& x) { return uint32_t(std::ceil(double(x.size()) / kRate * kFps)); }
 
+// The synthetic vowels and bursts test the shape rules, not the voice activity detector: a steady
+// synthetic tone has no intonation, so to the detector it is not speech (LipSync.OnlySpeechMovesTheMouth).
+const anim::LipSyncSettings kRules = [] {
+  anim::LipSyncSettings s;
+  s.voiceActivity = false;
+  return s;
+}();
+
 anim::VisemeTrack fromAudio(const std::vector<float>& x) {
-  return anim::lipSyncFromAudio(audio::analyzeSpeech(x, kRate), kFps, frames(x));
+  return anim::lipSyncFromAudio(audio::analyzeSpeech(x, kRate), kFps, frames(x), kRules);
 }
 
 size_t dominant(const anim::VisemeWeights& w) { return size_t(std::max_element(w.begin() + 1, w.end()) - w.begin()); }
@@ -146,7 +154,7 @@ TEST(LipSync, PhonesBecomeVisemesWithDiphthongsAndAnticipation) {
   const std::vector<anim::PhoneTiming> phones = {{"SIL", 0.0, 0.3, -1}, {"B", 0.3, 0.38, 0},   {"AY", 0.38, 0.78, 0},
                                                  {"SIL", 0.78, 1.3, -1}, {"HH", 1.3, 1.42, 1}, {"AA", 1.42, 1.8, 1}};
   const audio::SpeechAnalysis speech = audio::analyzeSpeech(vowel(2.0, 700, 1200), kRate);
-  const anim::VisemeTrack t = anim::lipSyncFromPhones(phones, speech, kFps, 60);
+  const anim::VisemeTrack t = anim::lipSyncFromPhones(phones, speech, kFps, 60, kRules);
   std::vector<Viseme> shapes;
   for (const anim::VisemeCue& c : t.cues) shapes.push_back(c.viseme);
   const std::vector<Viseme> expected = {Viseme::Sil, Viseme::PP, Viseme::aa, Viseme::I, Viseme::Sil, Viseme::aa, Viseme::Sil};
@@ -359,12 +367,12 @@ TEST(LipSync, ConsonantsAnticipateTheNextVowel) {
   // "saw": S AO. The S frames already lean toward the O shape; a "p" before the vowel would not.
   const std::vector<anim::PhoneTiming> phones = {{"SIL", 0.0, 0.3, -1}, {"S", 0.3, 0.5, 0}, {"AO", 0.5, 0.9, 0}, {"SIL", 0.9, 1.5, -1}};
   const audio::SpeechAnalysis speech = audio::analyzeSpeech(vowel(1.5, 700, 1200), kRate);
-  const anim::VisemeTrack t = anim::lipSyncFromPhones(phones, speech, kFps, 45);
+  const anim::VisemeTrack t = anim::lipSyncFromPhones(phones, speech, kFps, 45, kRules);
   const size_t mid = size_t(0.42 * kFps);  // inside the S, before the vowel
   EXPECT_EQ(dominant(t.frames[mid]), size_t(Viseme::SS));
   EXPECT_GT(t.frames[mid][size_t(Viseme::O)], 0.15f) << "the lips round before the vowel";
   const std::vector<anim::PhoneTiming> pa = {{"SIL", 0.0, 0.3, -1}, {"P", 0.3, 0.5, 0}, {"AO", 0.5, 0.9, 0}, {"SIL", 0.9, 1.5, -1}};
-  const anim::VisemeTrack q = anim::lipSyncFromPhones(pa, speech, kFps, 45);
+  const anim::VisemeTrack q = anim::lipSyncFromPhones(pa, speech, kFps, 45, kRules);
   EXPECT_LT(q.frames[mid][size_t(Viseme::O)], 0.05f) << "a closure keeps the lips shut";
 }
 

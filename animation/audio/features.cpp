@@ -8,6 +8,7 @@
 #include "animation/audio/fft.h"
 #include "animation/audio/loudness.h"
 #include "animation/audio/pitch.h"
+#include "animation/audio/speech_frames.h"
 
 namespace prosody::audio {
 namespace {
@@ -25,17 +26,19 @@ int64_t frameSample(uint32_t frame, double fps, double sampleRate) {
   return static_cast<int64_t>(std::llround(frame / fps * sampleRate));
 }
 
-void flagRuns(std::vector<FeatureFrame>& frames, float threshold, double seconds, double fps, bool causal,
+// Flags runs of frames under `threshold` (or, gated, without speech) longer than `seconds`.
+void flagRuns(std::vector<FeatureFrame>& frames, float threshold, bool gated, double seconds, double fps, bool causal,
               bool FeatureFrame::*flag) {
   const double minFrames = seconds * fps;
+  const auto quiet = [&](const FeatureFrame& f) { return f.loudness < threshold || (gated && !f.speech); };
   size_t i = 0;
   while (i < frames.size()) {
-    if (frames[i].loudness >= threshold) {
+    if (!quiet(frames[i])) {
       ++i;
       continue;
     }
     size_t end = i;
-    while (end < frames.size() && frames[end].loudness < threshold) ++end;
+    while (end < frames.size() && quiet(frames[end])) ++end;
     if (causal) {
       // A live analyser knows of a pause only once it has lasted the threshold time.
       for (size_t k = i; k < end; ++k) frames[k].*flag = double(k - i + 1) > minFrames;
@@ -210,13 +213,31 @@ void robust(std::span<const float> samples, FeatureTrack& track) {
 std::string_view modeName(AnalysisMode mode) { return mode == AnalysisMode::Faithful ? "faithful" : "robust"; }
 
 FeatureTrack analyzeFeatures(std::span<const float> samples, double sampleRate, uint32_t frameCount,
-                             const FeatureSettings& settings) {
+                             const FeatureSettings& settings, const SpeechAnalysis* speech) {
   FeatureTrack track;
   track.settings = settings;
   track.sampleRate = sampleRate;
   track.frames.resize(frameCount);
+  SpeechAnalysis own;
+  if (!speech) {
+    own = analyzeSpeech(samples, sampleRate);
+    speech = &own;
+  }
+  // Frame i reads the 10 ms speech frame nearest t_i (both are centred on their time).
+  for (uint32_t i = 0; i < frameCount && !speech->speech.empty(); ++i) {
+    const size_t k = std::min(speech->speech.size() - 1, size_t(std::lround(double(i) / settings.fps / SpeechAnalysis::kHopSeconds)));
+    track.frames[i].speechProbability = speech->speechProbability[k];
+    track.frames[i].speech = speech->speech[k] != 0;
+  }
   if (settings.mode == AnalysisMode::Faithful) faithful(samples, track);
   else robust(samples, track);
+  const bool gated = settings.mode == AnalysisMode::Robust && settings.voiceActivity;
+  if (gated)
+    for (FeatureFrame& f : track.frames)
+      if (!f.speech) {
+        f.voiced = false;
+        f.pitchHz = 0.0f;
+      }
 
   // Moving average, peaks and emphasis: the method's rules, the same in both modes. The average is
   // over the previous frames only, so a peak is not diluted by itself.
@@ -228,7 +249,7 @@ FeatureTrack analyzeFeatures(std::span<const float> samples, double sampleRate, 
     for (size_t j = i - k; j < i; ++j) sum += track.frames[j].loudness;
     f.rmsAverage = k ? static_cast<float>(sum / double(k)) : f.loudness;
     if (settings.mode == AnalysisMode::Faithful) f.envelope = f.rmsAverage;
-    const bool loudEnough = !gate || f.loudness >= settings.speechThreshold;
+    const bool loudEnough = !gate || (f.loudness >= settings.speechThreshold && (!gated || f.speech));
     f.peak = k > 0 && loudEnough && f.loudness > settings.peakRatio * f.rmsAverage;
     const float previous = i > 0 ? track.frames[i - 1].broadband : 0.0f;
     // From silence (previous = 0) any broadband energy is an increase of more than 40%.
@@ -236,8 +257,8 @@ FeatureTrack analyzeFeatures(std::span<const float> samples, double sampleRate, 
                  f.broadband > (1.0f + settings.onsetRise) * previous && f.broadband > 1e-9f;
   }
   const bool causal = settings.mode == AnalysisMode::Faithful;
-  flagRuns(track.frames, settings.pauseRms, settings.pauseSeconds, settings.fps, causal, &FeatureFrame::pause);
-  flagRuns(track.frames, settings.speechThreshold, settings.phraseBreakSeconds, settings.fps, causal, &FeatureFrame::phraseBreak);
+  flagRuns(track.frames, settings.pauseRms, gated, settings.pauseSeconds, settings.fps, causal, &FeatureFrame::pause);
+  flagRuns(track.frames, settings.speechThreshold, gated, settings.phraseBreakSeconds, settings.fps, causal, &FeatureFrame::phraseBreak);
 
   std::vector<float> f0;
   for (const FeatureFrame& f : track.frames)

@@ -42,6 +42,7 @@ struct FeatureSettings {
   float voicingClarity = 0.7f;      // McLeod clarity needed for a voiced frame
   float speechLowEnergyShare = 0.15f;  // and at least this share of "low-energy" frames within +-0.75 s
   float loudnessTarget = 0.25f;     // the clip's 95th-percentile speech RMS is scaled to this
+  bool voiceActivity = true;        // peaks, emphasis, voicing, pauses and phrase breaks follow the voice activity detector
 };
 
 struct FeatureFrame {
@@ -60,6 +61,8 @@ struct FeatureFrame {
   std::array<uint32_t, 3> bandBytes{};  // faithful: sums of getByteFrequencyData over the low, mid, high bins
   bool pause = false;        // loudness < pauseRms for more than pauseSeconds
   bool phraseBreak = false;  // loudness < speechThreshold for more than phraseBreakSeconds
+  float speechProbability = 0.0f;  // voice activity at t_i, 0..1 (both modes; only robust is gated by it)
+  bool speech = false;             // someone is speaking at t_i
 };
 
 struct FeatureTrack {
@@ -71,8 +74,14 @@ struct FeatureTrack {
   std::vector<FeatureFrame> frames;
 };
 
-// Analyses `frameCount` frames of a mono signal (-1..1) at `sampleRate`.
+struct SpeechAnalysis;
+
+// Analyses `frameCount` frames of a mono signal (-1..1) at `sampleRate`. Voice activity comes from
+// `speech` (analyzeSpeech of the same samples) when given, else from analysing them here. In robust
+// mode with settings.voiceActivity, every speech cue is gated by it: peaks, emphasis and voicing
+// happen only in speech, and pauses and phrase breaks are runs without speech or under the level
+// thresholds. Faithful mode reports the detector and keeps the method's plain RMS rules.
 FeatureTrack analyzeFeatures(std::span<const float> samples, double sampleRate, uint32_t frameCount,
-                             const FeatureSettings& settings);
+                             const FeatureSettings& settings, const SpeechAnalysis* speech = nullptr);
 
 }  // namespace prosody::audio

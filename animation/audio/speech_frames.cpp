@@ -8,6 +8,7 @@
 #include "animation/audio/fft.h"
 #include "animation/audio/loudness.h"
 #include "animation/audio/pitch.h"
+#include "animation/audio/voice_activity.h"
 
 namespace prosody::audio {
 namespace {
@@ -51,6 +52,10 @@ void centredWindow(std::span<const float> x, int64_t centre, std::span<float> ou
 }
 
 }  // namespace
+
+float activityThresholdDb(const SpeechAnalysis& s) {
+  return std::max(std::min(std::max(s.noiseDb + 10.0f, s.speechDb - 35.0f), s.speechDb - 6.0f), -70.0f);
+}
 
 void lpcFormants(std::span<const float> window, double sampleRate, int order, float& f1, float& f2) {
   f1 = f2 = 0.0f;
@@ -180,7 +185,9 @@ SpeechAnalysis analyzeSpeech(std::span<const float> samples, double sampleRate) 
 
     const auto lowCentre = int64_t(std::llround(t * lowRate));
     centredWindow(low, lowCentre, pitchFrame);
-    f.clarity = mpm.estimate(pitchFrame, lowRate).confidence;
+    const PitchEstimate pitch = mpm.estimate(pitchFrame, lowRate);
+    f.clarity = pitch.confidence;
+    f.pitchHz = pitch.hz;
     centredWindow(low, lowCentre, lpcFrame);
     lpcFormants(lpcFrame, lowRate, order, f.f1, f.f2);
   }
@@ -189,6 +196,9 @@ SpeechAnalysis analyzeSpeech(std::span<const float> samples, double sampleRate) 
   for (size_t k = 0; k < count; ++k) levels[k] = out.frames[k].db;
   out.speechDb = quantile(levels, 0.95);
   out.noiseDb = quantile(levels, 0.10);
+  VoiceActivity voice = detectVoiceActivity(out);
+  out.speechProbability = std::move(voice.probability);
+  out.speech = std::move(voice.speech);
   return out;
 }
 

@@ -4,6 +4,7 @@
 // these 100 Hz frames and resamples its result to the video rate.
 #pragma once
 
+#include <cstdint>
 #include <span>
 #include <vector>
 
@@ -16,6 +17,7 @@ struct SpeechFrame {
   float f2 = 0.0f;         // second formant, Hz (next peak, 600-3000 Hz), 0 when none
   float highShare = 0.0f;  // share of 0-8 kHz power above 4 kHz (fricatives /s/ /sh/ are high)
   float centroidHz = 0.0f; // power-weighted mean frequency of 0-8 kHz
+  float pitchHz = 0.0f;    // the period McLeod found (60-500 Hz), 0 when none
 };
 
 struct SpeechAnalysis {
@@ -23,9 +25,16 @@ struct SpeechAnalysis {
   std::vector<SpeechFrame> frames;
   float speechDb = -120.0f;  // the clip's loud speech: 95th percentile of frame levels
   float noiseDb = -120.0f;   // its floor: 10th percentile
+  std::vector<float> speechProbability;  // per frame, 0..1: voice activity (voice_activity.h)
+  std::vector<uint8_t> speech;           // per frame: someone is speaking
 };
 
-// Analyses a mono signal (-1..1) at `sampleRate` Hz (8 kHz or more). Cost: about 0.6% of real time on
+// The level under which a frame is not speech: within 35 dB of loud speech and 10 dB over the floor;
+// on a clip of even level (floor and speech alike) 6 dB under it; never below -70 dBFS, so digital
+// silence is never speech.
+float activityThresholdDb(const SpeechAnalysis& s);
+
+// Analyses a mono signal (-1..1) at `sampleRate` Hz (8 kHz or more), voice activity included. Cost: about 0.6% of real time on
 // one core (README, "Lip sync"). Deterministic: a pure function of the samples.
 SpeechAnalysis analyzeSpeech(std::span<const float> samples, double sampleRate);
 
