@@ -35,6 +35,11 @@ void writeFeatureTable(const std::filesystem::path& path, const audio::FeatureTr
     doc["frameCount"] = track.frames.size();
     doc["window"] = {{"samples", s.fftSize}, {"endOffsetSeconds", track.windowEndOffsetSeconds}};
     if (s.mode == audio::AnalysisMode::Faithful) doc["polls"] = {{"rate", s.browserFrameRate}, {"renderQuantum", s.renderQuantum}};
+    size_t speechFrames = 0;
+    for (const audio::FeatureFrame& f : track.frames) speechFrames += f.speech;
+    // Faithful mode reports the detector; only the robust mode's cues are gated by it.
+    doc["voiceActivity"] = {{"gates", s.mode == audio::AnalysisMode::Robust && s.voiceActivity},
+                            {"speechSeconds", double(speechFrames) / s.fps}};
     doc["pitchBaselineHz"] = track.pitchBaselineHz;
     doc["loudnessGain"] = track.loudnessGain;
     doc["thresholds"] = {{"movingAverageFrames", s.movingAverageFrames}, {"peakRatio", s.peakRatio},
@@ -48,7 +53,8 @@ void writeFeatureTable(const std::filesystem::path& path, const audio::FeatureTr
                         {"envelope", f.envelope}, {"peak", f.peak}, {"emphasis", f.emphasis}, {"pitchHz", f.pitchHz},
                         {"voiced", f.voiced}, {"pitchConfidence", f.pitchConfidence}, {"semitones", f.semitones},
                         {"low", f.low}, {"mid", f.mid}, {"high", f.high}, {"broadband", f.broadband},
-                        {"pause", f.pause}, {"phraseBreak", f.phraseBreak}});
+                        {"pause", f.pause}, {"phraseBreak", f.phraseBreak}, {"speechProbability", f.speechProbability},
+                        {"speech", f.speech}});
       if (s.mode == audio::AnalysisMode::Faithful)
         frames.back()["bandBytes"] = {{"low", f.bandBytes[0]}, {"mid", f.bandBytes[1]}, {"high", f.bandBytes[2]}};
     }
@@ -56,12 +62,13 @@ void writeFeatureTable(const std::filesystem::path& path, const audio::FeatureTr
     out << doc.dump(1) << "\n";
   } else if (ext == ".csv") {
     out << "frame,time,rms,loudness,rmsAverage,envelope,peak,emphasis,pitchHz,voiced,pitchConfidence,semitones,low,mid,high,"
-           "broadband,pause,phraseBreak\n";
+           "broadband,pause,phraseBreak,speechProbability,speech\n";
     for (size_t i = 0; i < track.frames.size(); ++i) {
       const audio::FeatureFrame& f = track.frames[i];
       out << i << ',' << double(i) / s.fps << ',' << f.rms << ',' << f.loudness << ',' << f.rmsAverage << ',' << f.envelope << ',' << f.peak << ','
           << f.emphasis << ',' << f.pitchHz << ',' << f.voiced << ',' << f.pitchConfidence << ',' << f.semitones << ','
-          << f.low << ',' << f.mid << ',' << f.high << ',' << f.broadband << ',' << f.pause << ',' << f.phraseBreak << '\n';
+          << f.low << ',' << f.mid << ',' << f.high << ',' << f.broadband << ',' << f.pause << ',' << f.phraseBreak << ','
+          << f.speechProbability << ',' << f.speech << '\n';
     }
   } else {
     throw Error(Exit::Usage, "--out " + path.string() + ": expected a .json or .csv file");
@@ -92,18 +99,19 @@ int runAnalyze(const AnalyzeOptions& o) {
   const std::string name = std::filesystem::path(o.audio).filename().string();
   writeFeatureTable(out, track, name);
   if (!o.plot.empty()) writeTimeline(o.plot, track, decoded.mono, name);
-  size_t voiced = 0, peaks = 0, emphasis = 0, pauses = 0;
+  size_t voiced = 0, peaks = 0, emphasis = 0, pauses = 0, speech = 0;
   for (const audio::FeatureFrame& f : track.frames) {
+    speech += f.speech;
     voiced += f.voiced;
     peaks += f.peak;
     emphasis += f.emphasis;
     pauses += f.pause;
   }
   std::fprintf(stderr,
-               "analysed %s (%.2f s, %s) in %.3f s: %zu frames, %zu voiced, baseline %.0f Hz, %zu peak / %zu emphasis "
-               "frames, %zu pause frames\n",
+               "analysed %s (%.2f s, %s) in %.3f s: %zu frames, %zu speech (%.1f s), %zu voiced, baseline %.0f Hz, %zu peak / "
+               "%zu emphasis frames, %zu pause frames\n",
                name.c_str(), decoded.seconds(), std::string(audio::modeName(o.mode)).c_str(), seconds, track.frames.size(),
-               voiced, track.pitchBaselineHz, peaks, emphasis, pauses);
+               speech, double(speech) / o.fps, voiced, track.pitchBaselineHz, peaks, emphasis, pauses);
   return 0;
 }
 

@@ -106,6 +106,20 @@ void writeEvents(const std::filesystem::path& path, const anim::Performance& p, 
   doc["warnings"] = warnings;
   doc["params"] = paramsToJson(params);
   doc["events"] = std::move(events);
+  // Voice activity per frame: the probability (two decimals) and the speech segments it decided.
+  nlohmann::ordered_json probability = nlohmann::ordered_json::array(), segments = nlohmann::ordered_json::array();
+  size_t speechFrames = 0;
+  for (size_t i = 0; i < info.speech.size(); ++i) {
+    probability.push_back(std::round(double(info.speechProbability[i]) * 100.0) / 100.0);
+    speechFrames += info.speech[i];
+    if (info.speech[i] && (i == 0 || !info.speech[i - 1])) {
+      size_t end = i;
+      while (end < info.speech.size() && info.speech[end]) ++end;
+      segments.push_back({round3(double(i) / info.fps), round3(double(end) / info.fps)});
+    }
+  }
+  doc["voiceActivity"] = {{"gates", info.speechGates}, {"speechSeconds", round3(double(speechFrames) / info.fps)},
+                          {"segments", std::move(segments)}, {"probability", std::move(probability)}};
   // Lip sync: where the shapes came from, which face scheme took them, and the shape sequence.
   nlohmann::ordered_json cues = nlohmann::ordered_json::array();
   for (const anim::VisemeCue& c : p.visemes().cues)

@@ -23,6 +23,9 @@ struct BakeInfo {
   std::vector<std::string> notes;           // the plan's warnings (transcript, dictionary)
   std::optional<AlignmentScore> alignment;  // the transcript's judgment, when one aligned
   bool transcriptUsed = false;
+  std::vector<float> speechProbability;  // voice activity per video frame
+  std::vector<uint8_t> speech;
+  bool speechGates = false;  // robust mode: the speech cues followed it
 };
 
 // A number for JSON, to three decimals (event log, visemes.json, reports).

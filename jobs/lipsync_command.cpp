@@ -168,13 +168,18 @@ int runLipSyncReport(const std::vector<std::string>& audioFiles, const std::stri
                      const std::string& out) {
   if (audioFiles.empty() && gridVideo.empty()) throw Error(Exit::Usage, "lipsync-report: give audio files and/or --grid VIDEO ALIGN");
   std::ostringstream md;
-  md << "| clip | mode | length (s) | frames inside pauses > 200 ms | mouth closed there | with the pause edges | opening vs speech envelope (r) | "
-        "vs 200 ms-release envelope (r) | shape runs | flickers < 60 ms |\n|---|---|---|---|---|---|---|---|---|---|\n";
+  md << "| clip | mode | length (s) | speech (s) | mouth closed, all frames | frames inside pauses > 200 ms | mouth closed there | with the pause edges | "
+        "opening vs speech envelope (r) | vs 200 ms-release envelope (r) | shape runs | flickers < 60 ms |\n"
+        "|---|---|---|---|---|---|---|---|---|---|---|---|\n";
   auto row = [&](const std::string& name, const LineLipSync& l) {
+    size_t closed = 0, speech = 0;
+    for (float w : l.track.openWeight) closed += w < 0.05f;
+    for (const audio::FeatureFrame& f : l.features.frames) speech += f.speech;
+    const double frames = double(std::max<size_t>(1, l.track.frames.size()));
     char text[512];
-    std::snprintf(text, sizeof(text), "| %s | %s | %.1f | %zu | %.1f%% | %.1f%% | %.2f | %.2f | %zu | %.1f%% |\n", name.c_str(), l.track.source.c_str(),
-                  double(l.track.frames.size()) / l.track.fps, l.metrics.pauseFrames, 100.0 * l.metrics.closedInPauses,
-                  100.0 * l.metrics.closedInPausesAll,
+    std::snprintf(text, sizeof(text), "| %s | %s | %.1f | %.1f | %.1f%% | %zu | %.1f%% | %.1f%% | %.2f | %.2f | %zu | %.1f%% |\n", name.c_str(),
+                  l.track.source.c_str(), double(l.track.frames.size()) / l.track.fps, double(speech) / l.track.fps, 100.0 * double(closed) / frames,
+                  l.metrics.pauseFrames, 100.0 * l.metrics.closedInPauses, 100.0 * l.metrics.closedInPausesAll,
                   l.metrics.envelopeCorrelation, l.featureEnvelopeCorrelation, l.metrics.shapeRuns, 100.0 * l.metrics.flickerShare);
     md << text;
   };

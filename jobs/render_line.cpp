@@ -231,8 +231,13 @@ RenderResult renderLine(const RenderRequest& req) {
     review->begin(plan, character, clock.frameCount, audio.seconds());
   }
   const anim::Performance& performance = *plan.performance;
-  const BakeInfo bake{(req.audio.empty() ? req.reference : req.audio).filename().string(), req.fps, clock.frameCount, req.style,
-                      plan.warnings, plan.alignment, plan.transcriptUsed};
+  BakeInfo bake{(req.audio.empty() ? req.reference : req.audio).filename().string(), req.fps, clock.frameCount, req.style,
+                plan.warnings, plan.alignment, plan.transcriptUsed, {}, {}, false};
+  for (const audio::FeatureFrame& f : plan.features.frames) {
+    bake.speechProbability.push_back(f.speechProbability);
+    bake.speech.push_back(f.speech);
+  }
+  bake.speechGates = plan.features.settings.mode == audio::AnalysisMode::Robust && plan.features.settings.voiceActivity;
 
   RenderResult result;
   result.frames = clock.frameCount;

@@ -1,6 +1,6 @@
 // The feature timeline, drawn on a Canvas (jobs/canvas.h: rectangles, lines, text in DejaVu Sans
-// from Debian's fonts-dejavu-core). Four bands share one time axis, so a reader can line up a peak
-// mark with the waveform, the pitch and the spectrum above and below it.
+// from Debian's fonts-dejavu-core). Four panels share one time axis, so a reader can line up a peak
+// mark with the speech detector, the waveform, the pitch and the spectrum above and below it.
 
 #include <algorithm>
 #include <cmath>
@@ -18,7 +18,7 @@ constexpr Color kBackground{1.0f, 1.0f, 1.0f}, kPanel{0.975f, 0.975f, 0.98f}, kG
     kText{0.15f, 0.15f, 0.18f}, kWave{0.72f, 0.78f, 0.88f}, kRms{0.10f, 0.30f, 0.70f}, kAverage{0.95f, 0.55f, 0.10f},
     kPeak{0.95f, 0.55f, 0.10f}, kEmphasis{0.85f, 0.10f, 0.15f}, kPitch{0.10f, 0.55f, 0.25f},
     kPause{0.90f, 0.90f, 0.92f}, kBreak{0.95f, 0.95f, 0.965f}, kLow{0.55f, 0.20f, 0.60f}, kMid{0.10f, 0.55f, 0.60f},
-    kHigh{0.85f, 0.45f, 0.10f};
+    kHigh{0.85f, 0.45f, 0.10f}, kNoSpeech{0.985f, 0.93f, 0.88f}, kSpeech{0.20f, 0.45f, 0.75f};
 
 struct Panel {
   int top, bottom;
@@ -41,7 +41,7 @@ void writeTimeline(const std::filesystem::path& path, const audio::FeatureTrack&
   const double duration = double(frames.size()) / fps;
   constexpr int kLeft = 150, kRight = 30;
   const int plotWidth = std::clamp(static_cast<int>(duration * 110.0), 900, 7000);
-  const int width = kLeft + plotWidth + kRight, height = 820;
+  const int width = kLeft + plotWidth + kRight, height = 880;
   Canvas c(width, height, kBackground);
   auto x = [&](double seconds) { return kLeft + static_cast<int>(std::lround(seconds / duration * plotWidth)); };
   auto frameX = [&](size_t i) { return x(double(i) / fps); };
@@ -50,25 +50,39 @@ void writeTimeline(const std::filesystem::path& path, const audio::FeatureTrack&
                         ", " + format("%.0f fps", fps) + ", pitch baseline " + format("%.0f Hz", track.pitchBaselineHz) + ")",
          20, kText);
 
-  const Panel amp{60, 330, 0.0, 0.0}, pitch{360, 560, -12.0, 12.0}, bands{590, 760, 0.0, 1.0};
+  const Panel voice{60, 110, 0.0, 1.0}, amp{130, 390, 0.0, 0.0}, pitch{420, 620, -12.0, 12.0}, bands{650, 820, 0.0, 1.0};
   double rmsTop = 0.2;
   for (const auto& f : frames) rmsTop = std::max(rmsTop, double(f.loudness));
   const Panel ampPanel{amp.top, amp.bottom, 0.0, std::min(1.0, rmsTop * 1.1)};
 
-  // Panels, pause shading (behind everything), then the data.
-  for (const Panel* p : {&ampPanel, &pitch, &bands}) c.rect(kLeft, p->top, kLeft + plotWidth, p->bottom, kPanel);
+  // Panels, non-speech and pause shading (behind everything), then the data.
+  const Panel* panels[] = {&voice, &ampPanel, &pitch, &bands};
+  for (const Panel* p : panels) c.rect(kLeft, p->top, kLeft + plotWidth, p->bottom, kPanel);
   for (size_t i = 0; i < frames.size(); ++i) {
-    if (!frames[i].pause && !frames[i].phraseBreak) continue;
+    if (!frames[i].speech) c.rect(frameX(i), voice.top, frameX(i + 1), voice.bottom, kNoSpeech);
+    if (!frames[i].pause && !frames[i].phraseBreak && frames[i].speech) continue;
     for (const Panel* p : {&ampPanel, &pitch, &bands})
-      c.rect(frameX(i), p->top, frameX(i + 1), p->bottom, frames[i].pause ? kPause : kBreak);
+      c.rect(frameX(i), p->top, frameX(i + 1), p->bottom, frames[i].pause ? kPause : (frames[i].speech ? kBreak : kNoSpeech));
   }
   const double tick = duration > 60 ? 5.0 : (duration > 20 ? 2.0 : 1.0);
   for (double t = 0.0; t <= duration + 1e-9; t += tick) {
-    for (const Panel* p : {&ampPanel, &pitch, &bands}) c.line(x(t), p->top, x(t), p->bottom, kGrid);
+    for (const Panel* p : panels) c.line(x(t), p->top, x(t), p->bottom, kGrid);
     c.line(x(t), bands.bottom, x(t), bands.bottom + 6, kText);
     c.text(x(t) - 8, bands.bottom + 24, format(tick < 1.0 ? "%.1f" : "%.0f", t), 14, kText);
   }
   c.text(kLeft + plotWidth / 2 - 40, bands.bottom + 50, "time (s)", 16, kText);
+
+  // Voice activity: the speech probability, filled where the frame is speech; the decision line at 0.5.
+  for (size_t i = 0; i < frames.size(); ++i)
+    if (frames[i].speech) c.rect(frameX(i), voice.y(frames[i].speechProbability), frameX(i + 1), voice.bottom, kWave);
+  for (size_t i = 1; i < frames.size(); ++i)
+    c.line(frameX(i - 1), voice.y(frames[i - 1].speechProbability), frameX(i), voice.y(frames[i].speechProbability), kSpeech);
+  c.line(kLeft, voice.y(0.5), kLeft + plotWidth, voice.y(0.5), kGrid);
+  c.text(8, voice.top + 18, "speech", 15, kText);
+  c.text(8, voice.top + 36, "probability", 13, kSpeech);
+  c.text(8, voice.top + 52, track.settings.mode == audio::AnalysisMode::Robust && track.settings.voiceActivity ? "(gates cues)" : "(reported)",
+         12, kText);
+  c.text(kLeft - 36, voice.top + 12, "1", 12, kText);
 
   // Waveform as a min/max band per pixel column, scaled to the panel's upper range.
   const double sampleRate = track.sampleRate;
@@ -96,6 +110,7 @@ void writeTimeline(const std::filesystem::path& path, const audio::FeatureTrack&
   c.text(8, ampPanel.top + 76, "| peak", 14, kPeak);
   c.text(8, ampPanel.top + 94, "| emphasis", 14, kEmphasis);
   c.text(8, ampPanel.top + 112, "shaded: pause", 13, kText);
+  c.text(8, ampPanel.top + 128, "tinted: no speech", 13, kText);
   c.text(kLeft - 36, ampPanel.y(track.settings.pauseRms) + 5, format("%.2f", track.settings.pauseRms), 12, kText);
   c.text(kLeft - 36, ampPanel.top + 12, format("%.2f", ampPanel.hi), 12, kText);
 

@@ -293,13 +293,21 @@ TEST(Cli, AnalyzeWritesTablesAndATimeline) {
     ASSERT_EQ(r.exitCode, 0) << r.err;
     const std::string text = test::readFile(json);
     EXPECT_NE(text.find(std::string("\"mode\": \"") + mode + "\""), std::string::npos);
-    // Header, window, thresholds and one per frame; faithful adds its poll timing and each frame's band bytes.
+    // Header, window, voice activity, thresholds and one per frame; faithful adds its poll timing and
+    // each frame's band bytes.
     const bool faithful = std::string(mode) == "faithful";
-    EXPECT_EQ(std::count(text.begin(), text.end(), '{'), (faithful ? 4 : 3) + framesAt(25.0) * (faithful ? 2 : 1));
+    EXPECT_EQ(std::count(text.begin(), text.end(), '{'), (faithful ? 5 : 4) + framesAt(25.0) * (faithful ? 2 : 1));
+    // The music is not speech: under 5% of its frames in both modes; only the robust mode is gated by it.
+    const nlohmann::json doc = nlohmann::json::parse(text);
+    EXPECT_EQ(doc["voiceActivity"]["gates"], !faithful);
+    EXPECT_LT(doc["voiceActivity"]["speechSeconds"].get<double>(), 0.05 * seconds);
+    size_t speech = 0;
+    for (const auto& f : doc["frames"]) speech += f["speech"].get<bool>();
+    EXPECT_NEAR(double(speech) / 25.0, doc["voiceActivity"]["speechSeconds"].get<double>(), 1e-6);
     auto img = OIIO::ImageInput::open(png.string());
     ASSERT_TRUE(img) << png;
     EXPECT_GE(img->spec().width, 900);
-    EXPECT_EQ(img->spec().height, 820);
+    EXPECT_EQ(img->spec().height, 880);
   }
   const auto csv = dir / "robust.csv";
   ASSERT_EQ(test::runProsody({"analyze", "--audio", audio.string(), "--out", csv.string()}).exitCode, 0);
@@ -307,6 +315,7 @@ TEST(Cli, AnalyzeWritesTablesAndATimeline) {
   std::string header;
   std::getline(in, header);
   EXPECT_EQ(header.rfind("frame,time,rms,loudness,rmsAverage,", 0), 0u) << header;
+  EXPECT_NE(header.find(",pause,phraseBreak,speechProbability,speech"), std::string::npos) << header;
   long rows = 0;
   for (std::string line; std::getline(in, line);) ++rows;
   EXPECT_EQ(rows, framesAt(30.0));
@@ -374,6 +383,22 @@ TEST(Cli, RenderWithEventsMeetsTheMethodsTargets) {
   for (size_t i = 1; i < nods.size(); ++i) EXPECT_GE(nods[i] - nods[i - 1], 0.5 - 1e-9);
   EXPECT_LT(double(nods.size()) / 9.655, 2.0);  // not on every syllable
   EXPECT_GE(doc["counts"]["pause"].get<int>(), 1);
+  // Voice activity per frame, and its speech segments: every nod and gesture inside one.
+  const auto& voice = doc["voiceActivity"];
+  EXPECT_TRUE(voice["gates"].get<bool>());
+  ASSERT_EQ(voice["probability"].size(), doc["frames"].get<size_t>());
+  ASSERT_GE(voice["segments"].size(), 1u);
+  EXPECT_GT(voice["speechSeconds"].get<double>(), 0.7 * 9.655);
+  auto inSpeech = [&](double t) {
+    for (const auto& seg : voice["segments"])
+      if (t >= seg[0].get<double>() - 0.02 && t <= seg[1].get<double>() + 0.02) return true;
+    return false;
+  };
+  for (const auto& e : doc["events"]) {
+    if (e["kind"] == "nod" || e["kind"] == "gesture") {
+      EXPECT_TRUE(inSpeech(e["peak"].get<double>())) << e.dump();
+    }
+  }
 }
 
 TEST(Cli, BakesThePerformanceIntoAGlb) {
