@@ -117,6 +117,7 @@ TEST(VoiceActivity, SpeechCoversGridsAlignedWords) {
   }
   ASSERT_GT(inside, 40u);
   EXPECT_GE(double(found) / double(inside), 0.95) << found << " of " << inside;
+  std::printf("GRID swwp2s: speech on %zu of %zu frames inside the aligned words\n", found, inside);
 }
 
 // And on at least 95% of the frames the transcript aligner puts in words, on every shared English
