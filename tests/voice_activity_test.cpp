@@ -26,6 +26,9 @@ struct Performed {
   std::vector<float> aperture;         // the mouth, per frame
   std::vector<uint8_t> speech;
   std::vector<float> probability;
+  size_t tilts = 0;                    // tilts away from neutral
+  float minBreath = 1.0f;              // breathing amplitude: 1 at rest, 0.5 in speech
+  size_t blinkFrames = 0;              // frames with the eyes closing
 };
 
 Performed perform(const jobs::DecodedAudio& audio, audio::AnalysisMode mode = audio::AnalysisMode::Robust) {
@@ -44,7 +47,10 @@ Performed perform(const jobs::DecodedAudio& audio, audio::AnalysisMode mode = au
   for (const anim::PerformanceEvent& e : plan.performance->events()) {
     if (e.kind == "gesture") p.gestures.push_back(e.peak);
     if (e.kind == "nod") p.nods.push_back(e.peak);
+    if (e.kind == "tilt" && e.name != "neutral") ++p.tilts;
   }
+  for (float b : plan.performance->breathAmplitude()) p.minBreath = std::min(p.minBreath, b);
+  for (uint32_t f = 0; f < plan.performance->frameCount(); ++f) p.blinkFrames += plan.performance->blinkClosure(f) > 0.5f;
   const std::span<const float> mouth = plan.performance->mouthOpen();
   p.aperture.assign(mouth.begin(), mouth.end());
   for (float a : p.aperture) p.closedFrames += a < 0.05f;
@@ -86,6 +92,13 @@ TEST(VoiceActivity, NoiseAndMusicGetAListeningCharacter) {
     EXPECT_EQ(p.gestures.size(), 0u) << clip;
     EXPECT_LE(p.nods.size(), 1u) << clip;
     EXPECT_GE(double(p.closedFrames) / frames, 0.95) << clip;
+    // Listening: no tilts driven by the sound, breathing at full amplitude outside the odd speech
+    // frame, and the eyes still blink (the gaze layer does not depend on the sound).
+    EXPECT_EQ(p.tilts, 0u) << clip;
+    if (p.speechFrames == 0) {
+      EXPECT_FLOAT_EQ(p.minBreath, 1.0f) << clip;
+    }
+    EXPECT_GE(double(p.blinkFrames), 1.0 * p.seconds / 10.0) << clip;
   }
 }
 
