@@ -83,11 +83,13 @@ ClipReport measure(const std::string& audioPath, const Character& character, dou
   const std::vector<glm::quat> head = headTrack(character, p);
   std::vector<glm::vec3> omega;
   for (size_t i = 1; i < head.size(); ++i) {
-    glm::quat d = head[i] * glm::inverse(head[i - 1]);
-    if (d.w < 0.0f) d = -d;
-    const float angle = 2.0f * std::acos(std::clamp(d.w, -1.0f, 1.0f));
-    const glm::vec3 axis = angle > 1e-7f ? glm::normalize(glm::vec3(d.x, d.y, d.z)) : glm::vec3(0.0f);
-    omega.push_back(axis * glm::degrees(angle) * float(fps));
+    // In double, and by atan2 of the vector part: acos of w near 1 in float quantises small steps
+    // (0.02 degrees a frame) into noise, which read as head power above 3 Hz on a still head.
+    glm::dquat d = glm::dquat(head[i]) * glm::inverse(glm::dquat(head[i - 1]));
+    if (d.w < 0.0) d = -d;
+    const glm::dvec3 v(d.x, d.y, d.z);
+    const double s = glm::length(v), angle = 2.0 * std::atan2(s, d.w);
+    omega.push_back(glm::vec3(s > 0.0 ? v / s * glm::degrees(angle) * fps : glm::dvec3(0.0)));
   }
   if (!omega.empty()) {
     size_t fast = 0;
