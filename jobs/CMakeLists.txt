@@ -29,6 +29,7 @@ add_library(prosody_jobs STATIC
   inspect.cpp
   video_decode.cpp
   review.cpp
+  report_page.cpp
   imaging.cpp
   image_quality.cpp)
 target_include_directories(prosody_jobs PUBLIC ${PROJECT_SOURCE_DIR})

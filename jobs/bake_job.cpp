@@ -7,6 +7,7 @@
 #include <atomic>
 #include <chrono>
 #include <cstdio>
+#include <cmath>
 #include <cstdlib>
 #include <fstream>
 #include <map>
@@ -20,7 +21,10 @@
 #include "jobs/fnv.h"
 #include "jobs/job_file.h"
 #include "jobs/mannequin.h"
+#include "jobs/imaging.h"
 #include "jobs/output.h"
+#include "jobs/report_page.h"
+#include "jobs/video_decode.h"
 
 namespace prosody::jobs {
 namespace {
@@ -113,7 +117,65 @@ struct LineResult {
   uint32_t frames = 0;
   std::vector<std::string> outputs;
   json review;  // the review metrics, for a line with a reference
+  std::string device;
+  std::vector<std::string> warnings;
+  json checks;  // the method's targets (PerformanceChecks)
 };
+
+json checksJson(const PerformanceChecks& c) {
+  return {{"counts", c.counts}, {"maxGesturesIn10s", c.maxGesturesIn10s}, {"pauses", c.pauses}, {"pausesNeutral", c.pausesNeutral},
+          {"worstPauseDegrees", round3(c.worstPauseDegrees)}};
+}
+
+// A still from the middle of the line's video for the page (160 pixels wide), when the image
+// module is there; the page does without one otherwise.
+void writeThumbnail(const Job& job, const JobLine& line) {
+  for (LineOutput k : line.outputs) {
+    if (k != LineOutput::Mp4 && k != LineOutput::Mov) continue;
+    try {
+      VideoReader video(outputPath(job, line, k));
+      const uint32_t w = 160, h = std::max<uint32_t>(2, uint32_t(std::lround(160.0 * video.height() / video.width())) & ~1u);
+      const std::vector<uint8_t>& rgba = video.frameAt(video.seconds() / 2.0, w, h);
+      std::vector<unsigned char> png;
+      const std::string err = imaging::api().encodeFrame(false, w, h, reinterpret_cast<const std::byte*>(rgba.data()), png);
+      if (err.empty()) writeFileAtomically(job.outDir / (line.id + ".thumb.png"), png.data(), png.size());
+    } catch (const Error&) {
+    }
+    return;
+  }
+}
+
+// The bake's page from what is on disk (so that it covers every line of the job, whichever process
+// or array task baked it) and the states this process knows (rendering, queued, skipped).
+json pageReport(const Job& job, const std::map<std::string, std::string>& live, const std::string& state, double wallSeconds) {
+  json lines = json::array();
+  for (const JobLine& line : job.lines) {
+    json l = {{"id", line.id}};
+    const auto it = live.find(line.id);
+    const std::string known = it == live.end() ? "" : it->second;
+    const auto manifest = readJson(manifestPath(job, line));
+    const auto failure = readJson(job.outDir / (line.id + ".error.json"));
+    if (manifest && known != "rendering" && known != "queued") {
+      for (const char* key : {"frames", "audioSeconds", "seconds", "device", "warnings", "checks", "review"})
+        if (manifest->contains(key)) l[key] = (*manifest)[key];
+      l["status"] = known == "skipped" ? "skipped" : "done";
+    } else if (failure && known != "rendering" && known != "queued") {
+      l["status"] = "failed";
+      l["code"] = failure->value("code", int(Exit::Software));
+      l["error"] = failure->value("error", std::string());
+    } else {
+      l["status"] = known.empty() ? "pending" : known;
+    }
+    json outputs = json::array();
+    for (const auto& p : outputsOf(job, line)) outputs.push_back(p.filename().string());
+    l["outputs"] = outputs;
+    lines.push_back(std::move(l));
+  }
+  char host[256] = "";
+  ::gethostname(host, sizeof(host) - 1);
+  return {{"job", job.file.string()}, {"state", state}, {"version", kVersion}, {"wallSeconds", round3(wallSeconds)},
+          {"machine", {{"host", host}, {"cores", std::thread::hardware_concurrency()}}}, {"lines", lines}};
+}
 
 class Progress {
  public:
@@ -221,6 +283,21 @@ int runStatus(const std::string& jobFile, const std::string& outDir) {
   return counts["done"] == int(job.lines.size()) ? 0 : int(Exit::TempFail);
 }
 
+int runReport(const std::string& jobFile, const std::string& outDir) {
+  const Job job = loadJob(jobFile, outDir);
+  if (!std::filesystem::is_directory(job.outDir)) throw Error(Exit::NoInput, job.outDir.string() + ": no output folder (bake the job first)");
+  const json report = pageReport(job, {}, "finished", NAN);
+  writeReportPage(job.outDir, report);
+  int done = 0, failed = 0;
+  for (const json& l : report["lines"]) {
+    done += l["status"] == "done";
+    failed += l["status"] == "failed";
+  }
+  std::printf("%s: %zu lines, %d done, %d failed, %zu not baked\n", (job.outDir / "report.html").string().c_str(), job.lines.size(), done, failed,
+              job.lines.size() - size_t(done + failed));
+  return 0;
+}
+
 int runBake(const std::string& jobFile, BakeOptions o) {
   const Job job = loadJob(jobFile, o.outDir);
   if (!o.taskIndex) o.taskIndex = taskIndexFromEnvironment();
@@ -250,6 +327,22 @@ int runBake(const std::string& jobFile, BakeOptions o) {
   const size_t workers = std::clamp<size_t>(o.workers > 0 ? size_t(o.workers) : std::max(1u, cores / 2), 1, std::max<size_t>(todo.size(), 1));
   Progress progress(todo.size(), o.machineReadable, o.quiet);
   std::vector<LineResult> results(todo.size());
+  // The page (report.html) is rewritten as lines finish, so a long bake can be watched, and says
+  // whether it is still running, was interrupted or finished.
+  const Clock::time_point bakeStart = Clock::now();
+  std::mutex pageMutex;
+  std::map<std::string, std::string> live;
+  for (const JobLine* line : todo) live[line->id] = "queued";
+  auto updatePage = [&](const std::string& id, const std::string& status, const std::string& state) {
+    std::lock_guard lock(pageMutex);
+    if (!id.empty()) live[id] = status;
+    try {
+      writeReportPage(job.outDir, pageReport(job, live, state, std::chrono::duration<double>(Clock::now() - bakeStart).count()));
+    } catch (const Error& e) {
+      if (!o.quiet) std::fprintf(stderr, "prosody: %s (the bake goes on)\n", e.what());
+    }
+  };
+  updatePage("", "", "running");
   std::atomic<size_t> next{0};
   std::atomic<uint32_t> renderersCreated{0};
   const auto characters = RenderContext::makeSharedCharacters();
@@ -272,8 +365,10 @@ int runBake(const std::string& jobFile, BakeOptions o) {
         if (!o.force && isDone(job, line, inputs)) {
           r.status = "skipped";
           progress.finished(line.id, "skipped (up to date)");
+          updatePage(line.id, "skipped", "running");
           continue;
         }
+        updatePage(line.id, "rendering", "running");
         std::filesystem::remove(manifestPath(job, line), ec);  // the old manifest no longer describes what is there
         RenderRequest request = line.request;
         request.label = line.id;
@@ -283,9 +378,16 @@ int runBake(const std::string& jobFile, BakeOptions o) {
         r.frames = done.frames;
         r.audioSeconds = done.audioSeconds;
         if (done.review) r.review = reviewJson(*done.review);
+        r.device = done.device;
+        r.warnings = done.warnings;
+        r.checks = checksJson(done.checks);
         r.seconds = std::chrono::duration<double>(Clock::now() - t0).count();
-        writeJsonAtomically(manifestPath(job, line), {{"id", line.id}, {"inputs", inputs}, {"outputs", r.outputs}, {"frames", r.frames},
-                                                       {"audioSeconds", r.audioSeconds}});
+        writeThumbnail(job, line);
+        json manifest = {{"id", line.id},         {"inputs", inputs},   {"outputs", r.outputs}, {"frames", r.frames},
+                         {"audioSeconds", r.audioSeconds}, {"seconds", round3(r.seconds)}, {"device", r.device},
+                         {"warnings", r.warnings}, {"checks", r.checks}};
+        if (!r.review.is_null()) manifest["review"] = r.review;
+        writeJsonAtomically(manifestPath(job, line), manifest);
         std::filesystem::remove(job.outDir / (line.id + ".error.json"), ec);
         r.status = "done";
       } catch (const Error& e) {
@@ -308,6 +410,7 @@ int runBake(const std::string& jobFile, BakeOptions o) {
         if (!o.quiet) std::fprintf(stderr, "%sprosody: line %s failed: %s\n", ::isatty(STDERR_FILENO) ? "\n" : "", line.id.c_str(), r.error.c_str());
       }
       progress.finished(line.id, r.status);
+      updatePage(line.id, r.status, "running");
     }
     renderersCreated += context.renderersCreated();
   };
@@ -324,6 +427,9 @@ int runBake(const std::string& jobFile, BakeOptions o) {
     lines.push_back({{"id", r.id}, {"status", r.status}, {"code", r.code}, {"error", r.error}, {"frames", r.frames},
                      {"audioSeconds", r.audioSeconds}, {"seconds", r.seconds}, {"outputs", r.outputs}});
     if (!r.review.is_null()) lines.back()["review"] = r.review;
+    if (!r.checks.is_null()) lines.back()["checks"] = r.checks;
+    if (!r.device.empty()) lines.back()["device"] = r.device;
+    if (!r.warnings.empty()) lines.back()["warnings"] = r.warnings;
     audio += r.audioSeconds;
     done += r.status == "done";
     skipped += r.status == "skipped";
@@ -331,6 +437,7 @@ int runBake(const std::string& jobFile, BakeOptions o) {
     pending += r.status == "pending";
   }
   const int code = exitCodeFor(results);
+  updatePage("", "", pending > 0 ? "interrupted" : "finished");
   writeJsonAtomically(job.outDir / "report.json", {{"job", job.file.string()}, {"exitCode", code}, {"workers", workers},
                                                    {"done", done}, {"skipped", skipped}, {"failed", failed}, {"pending", pending},
                                                    {"renderersCreated", renderersCreated.load()}, {"lines", lines}});
@@ -340,8 +447,9 @@ int runBake(const std::string& jobFile, BakeOptions o) {
     for (const LineResult& r : results)
       std::fprintf(stderr, "%-24s %-8s %7u %8.1f  %s\n", r.id.c_str(), r.status.c_str(), r.frames, r.seconds,
                    r.status == "failed" ? r.error.c_str() : (r.outputs.empty() ? "" : r.outputs.front().c_str()));
-    std::fprintf(stderr, "%d done, %d skipped (up to date), %d failed, %d not finished (interrupted); %.1f s of dialogue; report: %s\n",
-                 done, skipped, failed, pending, audio, (job.outDir / "report.json").string().c_str());
+    std::fprintf(stderr, "%d done, %d skipped (up to date), %d failed, %d not finished (interrupted); %.1f s of dialogue; report: %s, %s\n",
+                 done, skipped, failed, pending, audio, (job.outDir / "report.json").string().c_str(),
+                 (job.outDir / "report.html").string().c_str());
   }
   if (o.machineReadable && code != 0) std::printf("openjd_fail: %d line(s) failed\n", failed);
   return code;

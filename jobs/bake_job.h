@@ -21,5 +21,7 @@ struct BakeOptions {
 int runBake(const std::string& jobFile, BakeOptions options);
 int runPlan(const std::string& jobFile);
 int runStatus(const std::string& jobFile, const std::string& outDir);
+// Rebuilds OUT/report.html from the job's manifests and error files, without rendering.
+int runReport(const std::string& jobFile, const std::string& outDir);
 
 }  // namespace prosody::jobs

@@ -173,6 +173,9 @@ int main(int argc, char** argv) {
   CLI::App* statusCmd = app.add_subcommand("status", "summarise a job's done, missing, stale and failed lines from its manifests");
   statusCmd->add_option("job", jobFile, "job file")->required();
   statusCmd->add_option("--out-dir", statusOut, "output folder (default: the job's outDir)");
+  CLI::App* bakeReportCmd = app.add_subcommand("report", "rebuild a bake's review page (OUT/report.html) from its manifests, without rendering");
+  bakeReportCmd->add_option("job", jobFile, "job file")->required();
+  bakeReportCmd->add_option("--out-dir", statusOut, "output folder (default: the job's outDir)");
 
   BenchOptions bench;
   CLI::App* benchCmd = app.add_subcommand("bench", "measure render, encode and end-to-end speed on this machine");
@@ -231,6 +234,7 @@ int main(int argc, char** argv) {
     if (*lipsyncReportCmd) return runLipSyncReport(lipsyncReportAudio, grid.empty() ? "" : grid[0], grid.empty() ? "" : grid[1], lipsyncReportOut);
     if (*planCmd) return runPlan(jobFile);
     if (*statusCmd) return runStatus(jobFile, statusOut);
+    if (*bakeReportCmd) return runReport(jobFile, statusOut);
     if (*bakeCmd) {
       for (size_t at = 0; !onlyList.empty() && at != std::string::npos;) {
         const size_t comma = onlyList.find(',', at);

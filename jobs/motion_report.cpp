@@ -55,26 +55,16 @@ ClipReport measure(const std::string& audioPath, const Character& character, dou
     r.speechSeconds += frames[i].speech ? 1.0 / fps : 0.0;
     r.peakOnsets += frames[i].peak && (i == 0 || !frames[i - 1].peak);
   }
-  std::vector<double> gestureTimes, nodTimes;
-  for (const anim::PerformanceEvent& e : p.events()) {
-    if (e.kind == "gesture") gestureTimes.push_back(e.start);
+  std::vector<double> nodTimes;
+  for (const anim::PerformanceEvent& e : p.events())
     if (e.kind == "nod") nodTimes.push_back(e.start);
-    if (e.kind == "pause" && e.end - e.start > 0.3 + 1e-9) {
-      // Within 1 s of the start of a pause the head must be within 1 degree of gaze-neutral.
-      ++r.pauses;
-      const auto at = static_cast<uint32_t>(std::lround(std::min(e.start + 1.0, e.end) * fps));
-      const double off = p.headOffsetDegrees(std::min(at, p.frameCount() - 1));
-      r.worstPauseDegrees = std::max(r.worstPauseDegrees, off);
-      r.pausesNeutral += off <= 1.0;
-    }
-  }
-  r.gestures = int(gestureTimes.size());
+  const PerformanceChecks checks = checkPerformance(p, fps);
+  r.gestures = checks.counts.count("gesture") ? checks.counts.at("gesture") : 0;
   r.nods = int(nodTimes.size());
-  for (double start : gestureTimes) {
-    int n = 0;
-    for (double t : gestureTimes) n += t >= start && t < start + 10.0;
-    r.maxGesturesIn10s = std::max(r.maxGesturesIn10s, n);
-  }
+  r.maxGesturesIn10s = checks.maxGesturesIn10s;
+  r.pauses = checks.pauses;
+  r.pausesNeutral = checks.pausesNeutral;
+  r.worstPauseDegrees = checks.worstPauseDegrees;
   r.minNodGap = nodTimes.size() > 1 ? 1e9 : 0.0;
   for (size_t i = 1; i < nodTimes.size(); ++i) r.minNodGap = std::min(r.minNodGap, nodTimes[i] - nodTimes[i - 1]);
 

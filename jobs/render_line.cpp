@@ -94,6 +94,28 @@ Character loadCharacter(const std::optional<std::filesystem::path>& path, const 
   return importCharacterFromMemory(mannequinGlb(), "built-in mannequin");
 }
 
+PerformanceChecks checkPerformance(const anim::Performance& p, double fps) {
+  PerformanceChecks c;
+  std::vector<double> gestures;
+  for (const anim::PerformanceEvent& e : p.events()) {
+    ++c.counts[e.kind];
+    if (e.kind == "gesture") gestures.push_back(e.start);
+    if (e.kind == "pause" && e.end - e.start > 0.3 + 1e-9 && p.frameCount() > 0) {
+      ++c.pauses;
+      const auto at = static_cast<uint32_t>(std::lround(std::min(e.start + 1.0, e.end) * fps));
+      const double off = p.headOffsetDegrees(std::min(at, p.frameCount() - 1));
+      c.worstPauseDegrees = std::max(c.worstPauseDegrees, off);
+      c.pausesNeutral += off <= 1.0;
+    }
+  }
+  for (double start : gestures) {
+    int n = 0;
+    for (double t : gestures) n += t >= start && t < start + 10.0;
+    c.maxGesturesIn10s = std::max(c.maxGesturesIn10s, n);
+  }
+  return c;
+}
+
 LinePlan planLine(const Character& character, const DecodedAudio& audio, const PlanOptions& o) {
   LinePlan plan;
   plan.clock = audio::FrameClock{double(audio.sampleRate), o.fps, audio::frameCountFor(audio.mono.size(), audio.sampleRate, o.fps)};
@@ -244,6 +266,7 @@ RenderResult renderLine(const RenderRequest& req) {
   result.audioSeconds = audio.seconds();
   result.outputs = targets;
   result.warnings = performance.warnings();
+  result.checks = checkPerformance(performance, req.fps);
   result.warnings.insert(result.warnings.end(), plan.warnings.begin(), plan.warnings.end());
   if (review && std::abs(review->referenceSeconds() - audio.seconds()) > 0.5 / req.fps) {
     char note[200];

@@ -73,6 +73,17 @@ struct RenderRequest {
   RenderContext* context = nullptr;  // share characters and renderers across lines (bake); null: local
 };
 
+// The method's targets a performance can be checked against without a reference (motion-report and
+// the bake's page): gestures in any 10 s (at most 5), and each pause longer than 300 ms bringing the
+// head within 1 degree of gaze-neutral within 1 s of its start.
+struct PerformanceChecks {
+  std::map<std::string, int> counts;  // events by kind
+  int maxGesturesIn10s = 0;
+  int pauses = 0, pausesNeutral = 0;
+  double worstPauseDegrees = 0.0;
+};
+PerformanceChecks checkPerformance(const anim::Performance& performance, double fps);
+
 struct RenderResult {
   uint32_t frames = 0;
   double audioSeconds = 0.0;
@@ -84,6 +95,7 @@ struct RenderResult {
   std::vector<OutputTarget> outputs;
   std::vector<std::string> warnings;  // the character's and the performance's (skipped layers)
   std::optional<ReviewMetrics> review;  // with a reference
+  PerformanceChecks checks;
 };
 
 CameraPreset parseCamera(const std::string& name);  // closeup | medium | full; throws Error(Usage)

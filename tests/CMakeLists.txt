@@ -60,6 +60,12 @@ add_test(NAME slurm_array_matches_local_bake
 set_tests_properties(slurm_array_matches_local_bake PROPERTIES TIMEOUT 600 SKIP_RETURN_CODE 77 RUN_SERIAL TRUE
                      ENVIRONMENT "${PROSODY_DEVICE_TEST_ENV}")
 
+# A bake's report.html in headless Chromium (Debian's chromium, playwright-core from npm).
+add_test(NAME report_page_in_chromium
+         COMMAND sh ${CMAKE_CURRENT_SOURCE_DIR}/report_page_test.sh $<TARGET_FILE:prosody> ${PROJECT_SOURCE_DIR}
+                 ${PROSODY_SHARED_DATA} ${CMAKE_CURRENT_BINARY_DIR}/output/report_page)
+set_tests_properties(report_page_in_chromium PROPERTIES TIMEOUT 600 SKIP_RETURN_CODE 77 ENVIRONMENT "${PROSODY_DEVICE_TEST_ENV}")
+
 # Fuzz targets, listed once in fuzz/targets.inc. Every build links them all into fuzz_replay and
 # replays each target's committed corpus (seeds and the inputs that once broke it) plus real files as
 # a test; a clang build with -DPROSODY_FUZZ=ON also makes each a libFuzzer binary, which

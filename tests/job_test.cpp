@@ -18,6 +18,7 @@
 #include <nlohmann/json.hpp>
 
 #include "jobs/job_file.h"
+#include "jobs/report_page.h"
 #include "tests/support.h"
 
 extern char** environ;
@@ -356,3 +357,41 @@ TEST(Job, EverySharedCharacterWritesEveryOutputKind) {
   }
   EXPECT_TRUE(strays(dir).empty());
 }
+
+namespace prosody {
+
+// The review page shows strings from jobs, transcripts and errors as text, links only files inside
+// the output folder, and says whether the bake is running, was interrupted or finished.
+TEST(Job, TheReviewPageEscapesTextAndSaysItsState) {
+  const auto dir = test::scratchDir("job_page");
+  { std::ofstream(dir / "a.mp4") << "x"; }
+  nlohmann::json report = {{"job", "jobs/<b>job.json"}, {"version", "0.1.0"}, {"state", "running"},
+                           {"lines", {{{"id", "a"}, {"status", "failed"}, {"code", 65}, {"error", "<script>alert(\"x\")</script> & 'q'"},
+                                       {"outputs", {"a.mp4", "../../etc/passwd", "/etc/hosts"}}},
+                                      {{"id", "b"}, {"status", "done"}, {"audioSeconds", 2.5},
+                                       {"checks", {{"counts", {{"gesture", 7}}}, {"maxGesturesIn10s", 7}, {"pauses", 2}, {"pausesNeutral", 1},
+                                                   {"worstPauseDegrees", 1.6}}},
+                                       {"warnings", {"a \"quoted\" <warning>"}}, {"outputs", nlohmann::json::array()}},
+                                      {{"id", "c"}, {"status", "queued"}}}}};
+  std::string page = jobs::reportPageHtml(report, dir);
+  EXPECT_EQ(page.find("<script>alert"), std::string::npos);
+  EXPECT_NE(page.find("&lt;script&gt;alert(&quot;x&quot;)&lt;/script&gt; &amp; &#39;q&#39;"), std::string::npos);
+  EXPECT_NE(page.find("a &quot;quoted&quot; &lt;warning&gt;"), std::string::npos);
+  EXPECT_NE(page.find("&lt;b&gt;job.json"), std::string::npos);
+  EXPECT_NE(page.find("href=\"a.mp4\""), std::string::npos);
+  EXPECT_EQ(page.find("passwd"), std::string::npos);  // outside the folder, and absent: never linked
+  EXPECT_EQ(page.find("/etc/hosts"), std::string::npos);
+  EXPECT_NE(page.find("Still running: 2 of 3 lines finished"), std::string::npos);
+  // The flagged line and the failure both need a look; the failure is listed first.
+  EXPECT_NE(page.find("7 gestures in 10 s (at most 5)"), std::string::npos);
+  EXPECT_NE(page.find("1 of 2 pauses not neutral within 1 s (worst 1.6 deg)"), std::string::npos);
+  EXPECT_LT(page.find("id=\"line-a\""), page.find("id=\"line-b\""));
+  EXPECT_LT(page.find("id=\"line-b\""), page.find("id=\"line-c\""));
+  report["state"] = "interrupted";
+  page = jobs::reportPageHtml(report, dir);
+  EXPECT_NE(page.find("Interrupted: 2 of 3 lines finished"), std::string::npos);
+  report["state"] = "finished";
+  EXPECT_NE(jobs::reportPageHtml(report, dir).find("Finished: 2 of 3 lines."), std::string::npos);
+}
+
+}  // namespace prosody
