@@ -156,6 +156,18 @@ constexpr const char* kScript = R"(
   }
   status.addEventListener('change', filter);
   text.addEventListener('input', filter);
+  Array.prototype.forEach.call(document.querySelectorAll('details[data-video]'), function (d) {
+    d.addEventListener('toggle', function () {
+      if (!d.open || d.querySelector('video')) return;
+      var v = document.createElement('video');
+      v.controls = true;
+      v.preload = 'metadata';
+      if (d.hasAttribute('data-poster')) v.poster = d.getAttribute('data-poster');
+      v.src = d.getAttribute('data-video');
+      var media = d.querySelector('.media');
+      media.insertBefore(v, media.firstChild);
+    });
+  });
 })();
 )";
 
@@ -272,7 +284,7 @@ std::string reportPageHtml(const json& report, const std::filesystem::path& outD
       h << cell(number(num(still, "render")) + " / " + number(num(still, "actor")), number(num(still, "render"), "%.6f"), "n");
     else
       h << cell("&ndash;", "");
-    h << "</tr>\n<tr class=\"detail\"><td colspan=\"" << kColumns << "\"><details><summary>" << eid << ": ";
+    h << "</tr>\n<tr class=\"detail\"><td colspan=\"" << kColumns << "\"><details";
 
     // The files this line left, linked relatively; the video and the sheet shown when opened.
     std::string video, sheet, links;
@@ -286,14 +298,18 @@ std::string reportPageHtml(const json& report, const std::filesystem::path& outD
         if (name.size() > 11 && name.compare(name.size() - 11, 11, ".review.png") == 0) sheet = url;
         links += (links.empty() ? "" : " &middot; ") + std::string("<a href=\"") + url + "\">" + htmlEscape(name) + "</a>";
       }
-    h << (status == "failed" ? "the error" : video.empty() && sheet.empty() ? "files" : "video, review sheet and files") << "</summary>\n";
+    // The video element is made when the line is opened (the script below): five hundred of them
+    // in the page cost Chromium over two seconds to lay out, even with preload="none".
+    if (!video.empty()) {
+      h << " data-video=\"" << video << "\"";
+      if (!thumb.empty() && present(outDir / (id + ".thumb.png"))) h << " data-poster=\"" << thumb << "\"";
+    }
+    h << "><summary>" << eid << ": "
+      << (status == "failed" ? "the error" : video.empty() && sheet.empty() ? "files" : "video, review sheet and files") << "</summary>\n";
     if (status == "failed")
       h << "<pre class=\"error\">exit " << int(num(l, "code", 0)) << ": " << htmlEscape(str(l, "error")) << "</pre>\n";
     if (!video.empty() || !sheet.empty()) {
       h << "<div class=\"media\">";
-      if (!video.empty())
-        h << "<video controls preload=\"none\" src=\"" << video << "\""
-          << (!thumb.empty() && present(outDir / (id + ".thumb.png")) ? " poster=\"" + thumb + "\"" : std::string()) << "></video>";
       if (!sheet.empty()) h << "<img loading=\"lazy\" alt=\"review sheet of " << eid << "\" src=\"" << sheet << "\">";
       h << "</div>\n";
     }

@@ -64,11 +64,13 @@ const check = (ok, what) => { if (!ok) failures.push(what); };
     const e = expected.lines[id];
     const duration = await page.evaluate(async (lineId) => {
       const body = document.getElementById('line-' + lineId);
-      body.querySelector('details').open = true;
+      const details = body.querySelector('details');
+      const toggled = new Promise((resolve) => details.addEventListener('toggle', resolve, { once: true }));
+      details.open = true;  // the page makes the video element when a line is opened
+      await toggled;
       const v = body.querySelector('video');
       if (!v) return -1;
-      v.preload = 'metadata';
-      v.load();
+      if (v.readyState >= 1) return v.duration;
       await new Promise((resolve, reject) => {
         v.addEventListener('loadedmetadata', resolve, { once: true });
         v.addEventListener('error', () => reject(new Error('video error ' + (v.error && v.error.code))), { once: true });
