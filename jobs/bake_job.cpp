@@ -152,7 +152,8 @@ json pageReport(const Job& job, const std::map<std::string, std::string>& live, 
   for (const JobLine& line : job.lines) {
     json l = {{"id", line.id}};
     const auto it = live.find(line.id);
-    const std::string known = it == live.end() ? "" : it->second;
+    std::string known = it == live.end() ? "" : it->second;
+    if (state != "running" && (known == "queued" || known == "rendering")) known = "pending";  // never finished
     const auto manifest = readJson(manifestPath(job, line));
     const auto failure = readJson(job.outDir / (line.id + ".error.json"));
     if (manifest && known != "rendering" && known != "queued") {

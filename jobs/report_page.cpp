@@ -211,7 +211,7 @@ std::string reportPageHtml(const json& report, const std::filesystem::path& outD
     << "<title>Prosody bake: " << job << "</title>\n<style>" << kStyle << "</style>\n</head>\n<body>\n<header>\n<h1>Bake of " << job << "</h1>\n";
   if (state == "running")
     h << "<p class=\"state state-running\" id=\"state\">Still running: " << finished << " of " << total
-      << " lines finished. Reload the page for the rest.</p>\n";
+      << " lines finished. Reload the page for the rest; if no bake is running any more, it was killed: run it again to finish.</p>\n";
   else if (state == "interrupted")
     h << "<p class=\"state state-interrupted\" id=\"state\">Interrupted: " << finished << " of " << total
       << " lines finished; run the same bake again to finish the rest.</p>\n";

@@ -203,8 +203,15 @@ TEST(Job, SigtermStopsCleanlyAndTheRerunFinishes) {
   EXPECT_TRUE(strays(dir).empty());
   EXPECT_FALSE(std::filesystem::exists(dir / "out/long.mp4"));
   EXPECT_FALSE(std::filesystem::exists(dir / "out/long.error.json"));  // interrupted, not failed
+  // The review page says so, and lists both lines as not finished.
+  std::string page = test::readFile(dir / "out/report.html");
+  EXPECT_NE(page.find("Interrupted: 0 of 2 lines finished"), std::string::npos);
+  EXPECT_NE(page.find("<tbody data-status=\"pending\" id=\"line-long\">"), std::string::npos);
+  EXPECT_NE(page.find("<tbody data-status=\"pending\" id=\"line-short\">"), std::string::npos);
   EXPECT_EQ(test::runProsody({"bake", (dir / "job.json").string(), "-q"}).exitCode, 0);
   EXPECT_TRUE(std::filesystem::exists(dir / "out/long.mp4"));
+  page = test::readFile(dir / "out/report.html");
+  EXPECT_NE(page.find("Finished: 2 of 2 lines."), std::string::npos);
 }
 
 TEST(Job, PlanAndTaskIndexRunExactlyOneLine) {
