@@ -21,6 +21,8 @@ constexpr Color kStripBack{0.12f, 0.12f, 0.14f}, kEnvelope{0.35f, 0.55f, 0.85f},
 
 uint32_t even(double x) { return std::max<uint32_t>(2, uint32_t(std::lround(x / 2.0)) * 2); }
 
+constexpr int kSheetWidth = 1280;  // the review sheet, pixels
+
 std::string timecode(uint32_t frame, double fps) {
   const uint32_t rate = std::max<uint32_t>(1, uint32_t(std::lround(fps)));
   const uint32_t ff = frame % rate, total = frame / rate;
@@ -208,9 +210,13 @@ void Review::begin(const LinePlan& plan, const Character& character, uint32_t fr
   for (uint32_t k = uint32_t(m.moments.size()); k < 4; ++k) m.moments.push_back({frameCount * (2 * k + 1) / 8, "", {}, {}});
   for (auto& mo : m.moments) mo.frame = std::min(mo.frame, frameCount - 1);
   std::sort(m.moments.begin(), m.moments.end(), [](const auto& a, const auto& b) { return a.frame < b.frame; });
-  m.thumbH = 112;
-  m.thumbW = even(112.0 * m.renderW / m.renderH);
-  m.actorThumbW = even(112.0 * m.actorW / m.actorH);
+  // Thumbnails 112 pixels high, or lower where the moments' actor | render pairs would not fit the
+  // sheet's width side by side (a wide render beside a 4:3 actor ran off its right edge).
+  const double pairAspect = double(m.actorW) / m.actorH + double(m.renderW) / m.renderH;
+  const double room = double(kSheetWidth - 40 - 10 * int(m.moments.size() - 1)) / double(m.moments.size()) - 8.0;
+  m.thumbH = uint32_t(std::clamp(std::floor(room / pairAspect), 16.0, 112.0)) & ~1u;
+  m.thumbW = even(double(m.thumbH) * m.renderW / m.renderH);
+  m.actorThumbW = even(double(m.thumbH) * m.actorW / m.actorH);
 }
 
 std::span<const std::byte> Review::compose(uint32_t frame, std::span<const std::byte> render) {
@@ -270,7 +276,7 @@ ReviewMetrics Review::finish() {
 }
 
 void Review::Impl::writeSheet(const ReviewMetrics& r) {
-  constexpr int W = 1280, H = 900, left = 70, right = W - 20;
+  constexpr int W = kSheetWidth, H = 900, left = 70, right = W - 20;
   Canvas c(W, H, {1.0f, 1.0f, 1.0f});
   char line[320];
   c.text(20, 30, request.lineId + " - review against " + request.reference.filename().string(), 20, kInk);
@@ -279,7 +285,8 @@ void Review::Impl::writeSheet(const ReviewMetrics& r) {
   c.text(20, 54, line, 14, kInk);
 
   // Thumbnails: actor | render at each moment.
-  const int pairW = int(actorThumbW + thumbW) + 8, gap = std::max(10, (W - 40 - 4 * pairW) / 3);
+  const int count = int(moments.size()), pairW = int(actorThumbW + thumbW) + 8;
+  const int gap = count > 1 ? std::max(10, (W - 40 - count * pairW) / (count - 1)) : 0;
   for (size_t k = 0; k < moments.size(); ++k) {
     const Moment& mo = moments[k];
     const int x = 20 + int(k) * (pairW + gap), y = 72;

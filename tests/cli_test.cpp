@@ -815,8 +815,29 @@ TEST(Cli, ReviewPutsTheActorBesideTheRender) {
       EXPECT_LE(review["stillness"][who].get<double>(), 1.0);
     }
   }
-  // Stacked: the actor above, scaled to the render's width.
+  // A wide render beside the 5:4 actor: the sheet's four actor | render thumbnail pairs still fit
+  // inside its right margin (they ran off the edge), and reach close to it.
   const auto video = test::sharedData("video/grid/grid_id2_vcd_swwp2s.mpg");
+  {
+    const auto dir = test::scratchDir("review_wide");
+    ASSERT_EQ(test::runProsody({"render", "--reference", video.string(), "--width", "400", "--height", "120", "--out",
+                                (dir / "review.mp4").string(), "--review-sheet", (dir / "sheet.png").string(), "-q"}).exitCode, 0);
+    auto in = OIIO::ImageInput::open((dir / "sheet.png").string());
+    ASSERT_TRUE(in);
+    const int w = in->spec().width, h = in->spec().height;
+    std::vector<uint8_t> px(size_t(w) * h * 3);
+    ASSERT_TRUE(in->read_image(0, 0, 0, 3, OIIO::TypeDesc::UINT8, px.data()));
+    size_t beyond = 0, near = 0;
+    for (int y = 72; y < 72 + 112; ++y)
+      for (int x = 1200; x < w; ++x) {
+        const uint8_t* p = &px[(size_t(y) * w + x) * 3];
+        const bool ink = p[0] < 245 || p[1] < 245 || p[2] < 245;
+        (x >= w - 20 ? beyond : near) += ink;
+      }
+    EXPECT_EQ(beyond, 0u) << "thumbnails inside the 20 px margin";
+    EXPECT_GT(near, 500u) << "the last thumbnail ends near the margin";
+  }
+  // Stacked: the actor above, scaled to the render's width.
   const auto dir = test::scratchDir("review_stacked");
   ASSERT_EQ(test::runProsody({"render", "--reference", video.string(), "--stacked", "--width", "160", "--height", "120", "--out",
                               (dir / "review.mp4").string(), "-q"}).exitCode, 0);
