@@ -1,6 +1,7 @@
 // libFuzzer target for the audio decoder (our libav wrapper) and the analysis behind it: any bytes
 // as a file must decode to finite samples in -1..1 that both analysis modes turn into finite
-// features, or be refused naming the file. Seeds: half-second cuts of the shared clips in every
+// features (voice activity a probability in 0..1 that agrees with its decision), or be refused
+// naming the file. Seeds: half-second cuts of the shared clips in every
 // container and codec a user brings (tests/fuzz/run_fuzzers.sh makes them with ffmpeg).
 #include <cmath>
 #include <cstddef>
@@ -29,7 +30,9 @@ extern "C" int LLVMFuzzerTestOneInput(const uint8_t* data, size_t size) {
       const audio::FeatureTrack track = audio::analyzeFeatures(audio.mono, audio.sampleRate, frames, settings);
       if (track.frames.size() != frames) std::abort();
       for (const audio::FeatureFrame& f : track.frames)
-        if (!std::isfinite(f.rms) || !std::isfinite(f.envelope) || !std::isfinite(f.loudness)) std::abort();
+        if (!std::isfinite(f.rms) || !std::isfinite(f.envelope) || !std::isfinite(f.loudness) ||
+            !(f.speechProbability >= 0.0f && f.speechProbability <= 1.0f) || (f.speech && f.speechProbability < 0.5f))
+          std::abort();
     }
   });
   return 0;
