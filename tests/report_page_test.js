@@ -17,7 +17,7 @@ const failures = [];
 const check = (ok, what) => { if (!ok) failures.push(what); };
 
 (async () => {
-  const browser = await chromium.launch({ executablePath: process.env.CHROMIUM || '/usr/bin/chromium', args: ['--no-sandbox'] });
+  const browser = await chromium.launch({ executablePath: process.env.CHROMIUM || '/usr/bin/chromium', args: ['--no-sandbox', '--disable-dev-shm-usage'] });
   const page = await browser.newPage({ viewport: { width: 1600, height: 900 } });
   const consoleErrors = [];
   const foreign = [];
