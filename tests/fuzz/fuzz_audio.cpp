@@ -10,6 +10,7 @@
 
 #include "animation/audio/features.h"
 #include "animation/audio/loudness.h"
+#include "animation/audio/speech_frames.h"
 #include "jobs/audio_decode.h"
 #include "tests/fuzz/fuzz_support.h"
 
@@ -23,11 +24,12 @@ extern "C" int LLVMFuzzerTestOneInput(const uint8_t* data, size_t size) {
       if (!std::isfinite(s) || std::abs(s) > 1.0f) std::abort();
     if (audio.mux.size() % size_t(audio.muxChannels) != 0) std::abort();
     jobs::toWebAudioPcm16(audio);
+    const audio::SpeechAnalysis speech = audio::analyzeSpeech(audio.mono, audio.sampleRate);  // once, for both modes
     for (audio::AnalysisMode mode : {audio::AnalysisMode::Robust, audio::AnalysisMode::Faithful}) {
       audio::FeatureSettings settings;
       settings.mode = mode;
       const uint32_t frames = audio::frameCountFor(audio.mono.size(), audio.sampleRate, settings.fps);
-      const audio::FeatureTrack track = audio::analyzeFeatures(audio.mono, audio.sampleRate, frames, settings);
+      const audio::FeatureTrack track = audio::analyzeFeatures(audio.mono, audio.sampleRate, frames, settings, &speech);
       if (track.frames.size() != frames) std::abort();
       for (const audio::FeatureFrame& f : track.frames)
         if (!std::isfinite(f.rms) || !std::isfinite(f.envelope) || !std::isfinite(f.loudness) ||
