@@ -154,16 +154,20 @@ json pageReport(const Job& job, const std::map<std::string, std::string>& live, 
     const auto it = live.find(line.id);
     std::string known = it == live.end() ? "" : it->second;
     if (state != "running" && (known == "queued" || known == "rendering")) known = "pending";  // never finished
-    const auto manifest = readJson(manifestPath(job, line));
-    const auto failure = readJson(job.outDir / (line.id + ".error.json"));
+    auto manifest = readJson(manifestPath(job, line));
+    auto failure = readJson(job.outDir / (line.id + ".error.json"));
+    if (manifest && !manifest->is_object()) manifest.reset();  // foreign files count as absent
+    if (failure && !failure->is_object()) failure.reset();
     if (manifest && known != "rendering" && known != "queued") {
       for (const char* key : {"frames", "audioSeconds", "seconds", "device", "warnings", "checks", "review"})
         if (manifest->contains(key)) l[key] = (*manifest)[key];
       l["status"] = known == "skipped" ? "skipped" : "done";
     } else if (failure && known != "rendering" && known != "queued") {
       l["status"] = "failed";
-      l["code"] = failure->value("code", int(Exit::Software));
-      l["error"] = failure->value("error", std::string());
+      const json& code = (*failure)["code"];
+      const json& error = (*failure)["error"];
+      l["code"] = code.is_number_integer() ? code.get<int>() : int(Exit::Software);
+      l["error"] = error.is_string() ? error.get<std::string>() : std::string();
     } else {
       l["status"] = known.empty() ? "pending" : known;
     }
@@ -339,8 +343,8 @@ int runBake(const std::string& jobFile, BakeOptions o) {
     if (!id.empty()) live[id] = status;
     try {
       writeReportPage(job.outDir, pageReport(job, live, state, std::chrono::duration<double>(Clock::now() - bakeStart).count()));
-    } catch (const Error& e) {
-      if (!o.quiet) std::fprintf(stderr, "prosody: %s (the bake goes on)\n", e.what());
+    } catch (const std::exception& e) {  // an I/O error, or a torn manifest of another process's
+      if (!o.quiet) std::fprintf(stderr, "prosody: report.html: %s (the bake goes on)\n", e.what());
     }
   };
   updatePage("", "", "running");

@@ -402,3 +402,27 @@ TEST(Job, TheReviewPageEscapesTextAndSaysItsState) {
 }
 
 }  // namespace prosody
+
+namespace prosody {
+
+// `prosody report` rebuilds the page from the files on disk without rendering, and a foreign or torn
+// error file or manifest counts as absent rather than stopping it.
+TEST(Job, ReportRebuildsThePageFromWhatIsOnDisk) {
+  const auto dir = test::scratchDir("job_report");
+  writeJob(dir / "job.json", smallJob({{"a", (dir / "a.wav").string()}, {"b", (dir / "b.wav").string()}, {"c", (dir / "c.wav").string()}}));
+  EXPECT_EQ(test::runProsody({"report", (dir / "job.json").string()}).exitCode, 66);  // nothing baked: no output folder
+  std::filesystem::create_directories(dir / "out");
+  std::ofstream(dir / "out/a.error.json") << "[1, 2]";
+  std::ofstream(dir / "out/b.error.json") << R"({"id": "b", "code": "sixty-five", "error": ["x"]})";
+  std::ofstream(dir / "out/c.manifest.json") << R"({"id": "c", "frames": "many", "checks": [1]})";
+  const auto r = test::runProsody({"report", (dir / "job.json").string()});
+  ASSERT_EQ(r.exitCode, 0) << r.err;
+  const std::string page = test::readFile(dir / "out/report.html");
+  EXPECT_NE(page.find("<tbody data-status=\"pending\" id=\"line-a\">"), std::string::npos);
+  EXPECT_NE(page.find("<tbody data-status=\"failed\" id=\"line-b\">"), std::string::npos);
+  EXPECT_NE(page.find("exit 70: </pre>"), std::string::npos);
+  EXPECT_NE(page.find("<tbody data-status=\"done\" id=\"line-c\">"), std::string::npos);
+  EXPECT_NE(r.out.find("3 lines, 1 done, 1 failed, 1 not baked"), std::string::npos) << r.out;
+}
+
+}  // namespace prosody
