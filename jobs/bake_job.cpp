@@ -21,10 +21,8 @@
 #include "jobs/fnv.h"
 #include "jobs/job_file.h"
 #include "jobs/mannequin.h"
-#include "jobs/imaging.h"
 #include "jobs/output.h"
 #include "jobs/report_page.h"
-#include "jobs/video_decode.h"
 
 namespace prosody::jobs {
 namespace {
@@ -127,24 +125,6 @@ json checksJson(const PerformanceChecks& c) {
           {"worstPauseDegrees", round3(c.worstPauseDegrees)}};
 }
 
-// A still from the middle of the line's video for the page (160 pixels wide), when the image
-// module is there; the page does without one otherwise.
-void writeThumbnail(const Job& job, const JobLine& line) {
-  for (LineOutput k : line.outputs) {
-    if (k != LineOutput::Mp4 && k != LineOutput::Mov) continue;
-    try {
-      VideoReader video(outputPath(job, line, k));
-      const uint32_t w = 160, h = std::max<uint32_t>(2, uint32_t(std::lround(160.0 * video.height() / video.width())) & ~1u);
-      const std::vector<uint8_t>& rgba = video.frameAt(video.seconds() / 2.0, w, h);
-      std::vector<unsigned char> png;
-      const std::string err = imaging::api().encodeFrame(false, w, h, reinterpret_cast<const std::byte*>(rgba.data()), png);
-      if (err.empty()) writeFileAtomically(job.outDir / (line.id + ".thumb.png"), png.data(), png.size());
-    } catch (const Error&) {
-    }
-    return;
-  }
-}
-
 // The bake's page from what is on disk (so that it covers every line of the job, whichever process
 // or array task baked it) and the states this process knows (rendering, queued, skipped).
 json pageReport(const Job& job, const std::map<std::string, std::string>& live, const std::string& state, double wallSeconds) {
@@ -158,11 +138,12 @@ json pageReport(const Job& job, const std::map<std::string, std::string>& live, 
     auto failure = readJson(job.outDir / (line.id + ".error.json"));
     if (manifest && !manifest->is_object()) manifest.reset();  // foreign files count as absent
     if (failure && !failure->is_object()) failure.reset();
-    if (manifest && known != "rendering" && known != "queued") {
+    const bool inFlight = known == "rendering" || known == "queued";  // what is on disk is from an earlier run
+    if (manifest && !inFlight) {
       for (const char* key : {"frames", "audioSeconds", "seconds", "device", "warnings", "checks", "review"})
         if (manifest->contains(key)) l[key] = (*manifest)[key];
       l["status"] = known == "skipped" ? "skipped" : "done";
-    } else if (failure && known != "rendering" && known != "queued") {
+    } else if (failure && !inFlight) {
       l["status"] = "failed";
       const json& code = (*failure)["code"];
       const json& error = (*failure)["error"];
@@ -378,6 +359,8 @@ int runBake(const std::string& jobFile, BakeOptions o) {
         RenderRequest request = line.request;
         request.label = line.id;
         request.context = &context;
+        if (std::any_of(line.outputs.begin(), line.outputs.end(), [](LineOutput k) { return k == LineOutput::Mp4 || k == LineOutput::Mov; }))
+          request.thumbnail = job.outDir / (line.id + ".thumb.png");  // for the page
         request.progress = [&progress, id = line.id](uint32_t done, uint32_t total) { progress.frame(id, done, total); };
         const RenderResult done = renderLine(request);
         r.frames = done.frames;
@@ -387,7 +370,6 @@ int runBake(const std::string& jobFile, BakeOptions o) {
         r.warnings = done.warnings;
         r.checks = checksJson(done.checks);
         r.seconds = std::chrono::duration<double>(Clock::now() - t0).count();
-        writeThumbnail(job, line);
         json manifest = {{"id", line.id},         {"inputs", inputs},   {"outputs", r.outputs}, {"frames", r.frames},
                          {"audioSeconds", r.audioSeconds}, {"seconds", round3(r.seconds)}, {"device", r.device},
                          {"warnings", r.warnings}, {"checks", r.checks}};

@@ -66,4 +66,19 @@ std::vector<std::byte> sideBySideCrops(std::span<const std::span<const std::byte
   return out;
 }
 
+std::vector<uint8_t> shrinkRgba8(const uint8_t* src, uint32_t w, uint32_t h, uint32_t tw, uint32_t th) {
+  std::vector<uint8_t> out(size_t(tw) * th * 4, 255);
+  if (w == 0 || h == 0) return out;  // nothing to sample
+  for (uint32_t y = 0; y < th; ++y)
+    for (uint32_t x = 0; x < tw; ++x) {
+      const uint32_t x0 = x * w / tw, x1 = std::max(x0 + 1, (x + 1) * w / tw), y0 = y * h / th, y1 = std::max(y0 + 1, (y + 1) * h / th);
+      uint32_t sum[3] = {0, 0, 0}, n = 0;
+      for (uint32_t yy = y0; yy < y1; ++yy)
+        for (uint32_t xx = x0; xx < x1; ++xx, ++n)
+          for (int c = 0; c < 3; ++c) sum[c] += src[(size_t(yy) * w + xx) * 4 + size_t(c)];
+      for (int c = 0; c < 3; ++c) out[(size_t(y) * tw + x) * 4 + size_t(c)] = uint8_t(sum[c] / std::max(n, 1u));
+    }
+  return out;
+}
+
 }  // namespace prosody::jobs

@@ -1,5 +1,6 @@
 // Image comparison for antialiasing quality (`prosody bench --aa-quality` and its test): a 2x2
-// area downscale in linear light, and PSNR over all pixels and over edge pixels.
+// area downscale in linear light, and PSNR over all pixels and over edge pixels. And the box filter
+// that makes thumbnails (review sheets, the bake's page).
 #pragma once
 
 #include <cstddef>
@@ -8,6 +9,9 @@
 #include <vector>
 
 namespace prosody::jobs {
+
+// Box-filtered copy of RGBA8 pixels (w x h) at another size (tw x th), alpha 255.
+std::vector<uint8_t> shrinkRgba8(const uint8_t* src, uint32_t w, uint32_t h, uint32_t tw, uint32_t th);
 
 // RGBA8 sRGB pixels of a (2w x 2h) image, each 2x2 block averaged in linear light (alpha as is).
 std::vector<std::byte> downscale2x(std::span<const std::byte> big, uint32_t w, uint32_t h);

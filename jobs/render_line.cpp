@@ -11,6 +11,8 @@
 #include "jobs/error.h"
 #include "jobs/fnv.h"
 #include "jobs/frame_pipeline.h"
+#include "jobs/image_quality.h"
+#include "jobs/imaging.h"
 #include "jobs/mannequin.h"
 
 namespace prosody::jobs {
@@ -326,11 +328,16 @@ RenderResult renderLine(const RenderRequest& req) {
     // renderer and an encoder difference apart when two renders of a line disagree.
     const char* hashDir = pass == 0 ? std::getenv("PROSODY_FRAME_HASHES") : nullptr;
     std::string hashes;
+    // The thumbnail: the middle frame as the sRGB outputs get it, box-filtered to 160 pixels wide.
+    const bool thumbnail = pass == 0 && !req.thumbnail.empty();
+    const uint32_t thumbW = 160, thumbH = std::max<uint32_t>(2, uint32_t(std::lround(160.0 * outH / outW)) & ~1u);
+    std::vector<uint8_t> thumb;
     // Frame f + 1 renders while the writer composes and encodes frame f (three buffers in flight).
     FramePipeline pipeline(3, renderer->frameBytes(), [&](uint32_t f, std::span<const std::byte> pixels) {
       const Clock::time_point t1 = Clock::now();
       const std::span<const std::byte> out = composed ? review->compose(f, pixels) : pixels;
       for (auto& sink : sinks) sink->write(f, out);
+      if (thumbnail && f == clock.frameCount / 2) thumb = shrinkRgba8(reinterpret_cast<const uint8_t*>(out.data()), outW, outH, thumbW, thumbH);
       result.writeSeconds += since(t1);
       if (req.progress) req.progress(++framesDone, totalFrames);
     });
@@ -362,6 +369,14 @@ RenderResult renderLine(const RenderRequest& req) {
     }
     const Clock::time_point t2 = Clock::now();
     for (auto& sink : sinks) sink->finish();
+    if (!thumb.empty()) {
+      try {  // the image module may be absent: a video needs none, and the page does without
+        std::vector<unsigned char> png;
+        if (imaging::api().encodeFrame(false, thumbW, thumbH, reinterpret_cast<const std::byte*>(thumb.data()), png).empty())
+          writeFileAtomically(req.thumbnail, png.data(), png.size());
+      } catch (const Error&) {
+      }
+    }
     result.writeSeconds += since(t2);
     result.validationMessages += renderer->validationMessages() - validationBefore;
   }

@@ -63,6 +63,7 @@ struct RenderRequest {
   bool stacked = false;             // the actor above the render instead of to its left
   std::string reviewSheet;          // review sheet PNG (needs a reference), or empty
   std::string events;              // where to write the event log (JSON), or empty
+  std::filesystem::path thumbnail;  // a PNG, 160 pixels wide, of the video's middle frame (needs an sRGB output), or empty
   std::string device;       // renderer device override
   bool validation = false;  // Vulkan validation layer (the test suite turns it on)
   bool fullFrames = false;  // shade every pixel of every frame (`prosody bench --full-frames`)

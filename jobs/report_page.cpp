@@ -262,9 +262,9 @@ std::string reportPageHtml(const json& report, const std::filesystem::path& outD
     std::string flagText;
     for (const std::string& f : flags) flagText += (flagText.empty() ? "" : "; ") + f;
 
-    const std::string thumb = relativeUrl(id + ".thumb.png");
+    const std::string thumb = present(outDir / (id + ".thumb.png")) ? relativeUrl(id + ".thumb.png") : std::string();
     h << "<tbody data-status=\"" << htmlEscape(status) << "\" id=\"line-" << eid << "\"><tr class=\"row\">";
-    if (!thumb.empty() && present(outDir / (id + ".thumb.png")))
+    if (!thumb.empty())
       h << "<td><img class=\"thumb\" loading=\"lazy\" alt=\"" << eid << "\" src=\"" << thumb << "\"></td>";
     else
       h << "<td></td>";
@@ -302,7 +302,7 @@ std::string reportPageHtml(const json& report, const std::filesystem::path& outD
     // in the page cost Chromium over two seconds to lay out, even with preload="none".
     if (!video.empty()) {
       h << " data-video=\"" << video << "\"";
-      if (!thumb.empty() && present(outDir / (id + ".thumb.png"))) h << " data-poster=\"" << thumb << "\"";
+      if (!thumb.empty()) h << " data-poster=\"" << thumb << "\"";
     }
     h << "><summary>" << eid << ": "
       << (status == "failed" ? "the error" : video.empty() && sheet.empty() ? "files" : "video, review sheet and files") << "</summary>\n";

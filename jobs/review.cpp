@@ -8,6 +8,7 @@
 #include "animation/audio/loudness.h"
 #include "animation/review_metrics.h"
 #include "jobs/canvas.h"
+#include "jobs/image_quality.h"
 #include "jobs/render_line.h"
 #include "jobs/video_decode.h"
 
@@ -28,22 +29,6 @@ std::string timecode(uint32_t frame, double fps) {
   const uint32_t ff = frame % rate, total = frame / rate;
   char out[32];
   std::snprintf(out, sizeof(out), "%02u:%02u:%02u:%02u", total / 3600, (total / 60) % 60, total % 60, ff);
-  return out;
-}
-
-// Box-filtered copy of RGBA8 pixels at another size (thumbnails; the motion probe).
-std::vector<uint8_t> shrink(const uint8_t* src, uint32_t w, uint32_t h, uint32_t tw, uint32_t th) {
-  std::vector<uint8_t> out(size_t(tw) * th * 4, 255);
-  if (w == 0 || h == 0) return out;  // nothing to sample
-  for (uint32_t y = 0; y < th; ++y)
-    for (uint32_t x = 0; x < tw; ++x) {
-      const uint32_t x0 = x * w / tw, x1 = std::max(x0 + 1, (x + 1) * w / tw), y0 = y * h / th, y1 = std::max(y0 + 1, (y + 1) * h / th);
-      uint32_t sum[3] = {0, 0, 0}, n = 0;
-      for (uint32_t yy = y0; yy < y1; ++yy)
-        for (uint32_t xx = x0; xx < x1; ++xx, ++n)
-          for (int c = 0; c < 3; ++c) sum[c] += src[(size_t(yy) * w + xx) * 4 + size_t(c)];
-      for (int c = 0; c < 3; ++c) out[(size_t(y) * tw + x) * 4 + size_t(c)] = uint8_t(sum[c] / std::max(n, 1u));
-    }
   return out;
 }
 
@@ -146,7 +131,7 @@ struct Review::Impl {
     std::vector<uint8_t> region(size_t(x1 - x0) * y1 * 4);
     for (uint32_t y = 0; y < y1; ++y)
       std::memcpy(&region[size_t(y) * (x1 - x0) * 4], &frame[(size_t(y) * actorW + x0) * 4], size_t(x1 - x0) * 4);
-    const std::vector<uint8_t> probe = shrink(region.data(), x1 - x0, y1, 64, 48);
+    const std::vector<uint8_t> probe = shrinkRgba8(region.data(), x1 - x0, y1, 64, 48);
     float diff = 0.0f;
     if (!previousProbe.empty())
       for (size_t p = 0; p < probe.size(); p += 4) {
@@ -236,8 +221,8 @@ std::span<const std::byte> Review::compose(uint32_t frame, std::span<const std::
     std::memcpy(&m.canvas[(size_t(m.renderY + y) * m.width + m.renderX) * 4], &px[size_t(y) * m.renderW * 4], size_t(m.renderW) * 4);
   for (auto& mo : m.moments)
     if (mo.frame == frame) {
-      mo.actorThumb = shrink(actor.data(), m.actorW, m.actorH, m.actorThumbW, m.thumbH);
-      mo.renderThumb = shrink(px, m.renderW, m.renderH, m.thumbW, m.thumbH);
+      mo.actorThumb = shrinkRgba8(actor.data(), m.actorW, m.actorH, m.actorThumbW, m.thumbH);
+      mo.renderThumb = shrinkRgba8(px, m.renderW, m.renderH, m.thumbW, m.thumbH);
     }
   m.burnIn(frame, ended);
   return std::as_bytes(std::span<const uint8_t>(m.canvas));

@@ -53,10 +53,12 @@ const check = (ok, what) => { if (!ok) failures.push(what); };
   check(down.every((v, i) => i === 0 || down[i - 1] >= v), `not descending after two clicks: ${down}`);
 
   // Filtering by status.
-  await page.selectOption('#status', 'failed');
-  const shown = await page.$$eval('#lines tbody', (bodies) => bodies.filter((b) => !b.hidden).length);
   const failedCount = ids.filter((id) => expected.lines[id].status === 'failed').length;
-  check(shown === failedCount, `status filter "failed" shows ${shown} lines, expected ${failedCount}`);
+  const filterBy = failedCount ? 'failed' : 'done';
+  await page.selectOption('#status', filterBy);
+  const shown = await page.$$eval('#lines tbody', (bodies) => bodies.filter((b) => !b.hidden).length);
+  const filtered = ids.filter((id) => expected.lines[id].status === filterBy).length;
+  check(shown === filtered, `status filter "${filterBy}" shows ${shown} lines, expected ${filtered}`);
   await page.selectOption('#status', '');
 
   // Each line's video loads, and lasts as long as the line (within a frame).
@@ -70,11 +72,12 @@ const check = (ok, what) => { if (!ok) failures.push(what); };
       await toggled;
       const v = body.querySelector('video');
       if (!v) return -1;
-      if (v.readyState >= 1) return v.duration;
-      await new Promise((resolve, reject) => {
-        v.addEventListener('loadedmetadata', resolve, { once: true });
-        v.addEventListener('error', () => reject(new Error('video error ' + (v.error && v.error.code))), { once: true });
-      });
+      if (v.readyState < 1)
+        await new Promise((resolve, reject) => {
+          v.addEventListener('loadedmetadata', resolve, { once: true });
+          v.addEventListener('error', () => reject(new Error('video error ' + (v.error && v.error.code))), { once: true });
+        });
+      if (!(v.videoWidth > 0 && v.videoHeight > 0)) throw new Error('the file has no picture (' + v.videoWidth + 'x' + v.videoHeight + ')');
       return v.duration;
     }, id).catch((err) => { failures.push(`line ${id}: ${err.message}`); return -1; });
     check(Math.abs(duration - e.frames / e.fps) <= 1 / e.fps + 1e-6, `line ${id}: video lasts ${duration} s, the line ${e.frames / e.fps} s`);
