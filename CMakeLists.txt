@@ -37,6 +37,7 @@ find_package(PkgConfig REQUIRED)
 pkg_check_modules(LIBAV REQUIRED IMPORTED_TARGET libavformat libavcodec libavutil libswscale libswresample)
 # OpenImageIO's CMake config demands OpenCV headers on Debian 12; pkg-config does not.
 pkg_check_modules(OIIO REQUIRED IMPORTED_TARGET OpenImageIO)
+pkg_check_modules(OCIO REQUIRED IMPORTED_TARGET OpenColorIO)
 pkg_check_modules(WEBP REQUIRED IMPORTED_TARGET libwebp)
 # Debian's pocketsphinx.pc names /usr/include/sphinxbase, which the multiarch package does not
 # ship (the headers are under the triplet directory); keep only the include paths that exist.

@@ -12,6 +12,9 @@ add_library(prosody_jobs STATIC
   audio_decode.cpp
   output.cpp
   image_sequence.cpp
+  sidecar_audio.cpp
+  timecode.cpp
+  edit_list.cpp
   mp4_writer.cpp
   frame_pipeline.cpp
   render_line.cpp
@@ -41,7 +44,7 @@ target_link_libraries(prosody_jobs
 # about 0.5 s of start-up. Binaries find it beside themselves or one folder up (jobs/imaging.cpp).
 add_library(prosody_imaging MODULE imaging_module.cpp)
 target_include_directories(prosody_imaging PRIVATE ${PROJECT_SOURCE_DIR})
-target_link_libraries(prosody_imaging PRIVATE PkgConfig::OIIO prosody_warnings)
+target_link_libraries(prosody_imaging PRIVATE PkgConfig::OIIO PkgConfig::OCIO prosody_warnings)
 set_target_properties(prosody_imaging PROPERTIES PREFIX "lib" LIBRARY_OUTPUT_DIRECTORY ${PROSODY_MODULE_DIR})
 add_dependencies(prosody_jobs prosody_imaging)
 

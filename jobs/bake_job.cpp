@@ -17,6 +17,7 @@
 
 #include <nlohmann/json.hpp>
 
+#include "jobs/edit_list.h"
 #include "jobs/error.h"
 #include "jobs/fnv.h"
 #include "jobs/job_file.h"
@@ -269,11 +270,38 @@ int runStatus(const std::string& jobFile, const std::string& outDir) {
   return counts["done"] == int(job.lines.size()) ? 0 : int(Exit::TempFail);
 }
 
+// The bake's edit lists, <job>.otio and <job>.edl beside the videos: every line with a finished
+// video (the MOV, editorial's master, where a line has both), in the job's order, back to back
+// from 01:00:00:00. Nothing is written while no line has a video.
+void writeEditLists(const Job& job) {
+  std::vector<EditClip> clips;
+  for (const JobLine& line : job.lines) {
+    const auto manifest = readJson(manifestPath(job, line));
+    if (!manifest || !manifest->is_object() || !(*manifest)["frames"].is_number_integer()) continue;
+    const auto has = [&](LineOutput k) { return std::find(line.outputs.begin(), line.outputs.end(), k) != line.outputs.end(); };
+    const std::filesystem::path video = has(LineOutput::Mov) ? outputPath(job, line, LineOutput::Mov)
+                                        : has(LineOutput::Mp4) ? outputPath(job, line, LineOutput::Mp4) : std::filesystem::path();
+    std::error_code ec;
+    if (video.empty() || !std::filesystem::is_regular_file(video, ec)) continue;
+    const FrameRate rate = frameRateOf(line.request.fps);
+    const std::string& tc = line.request.startTimecode;
+    clips.push_back({line.id, video.filename().string(), (*manifest)["frames"].get<int64_t>(), parseTimecode(tc.empty() ? "00:00:00:00" : tc, rate)});
+  }
+  if (clips.empty()) return;
+  const FrameRate rate = clips.front().start.rate;
+  const Timecode record = parseTimecode(rate.dropFrame() ? "01:00:00;00" : "01:00:00:00", rate);
+  const std::string name = job.file.stem().string();
+  const std::string otio = otioTimeline(name, clips, record), edl = cmx3600Edl(name, clips, record);
+  writeFileAtomically(job.outDir / (name + ".otio"), otio.data(), otio.size());
+  writeFileAtomically(job.outDir / (name + ".edl"), edl.data(), edl.size());
+}
+
 int runReport(const std::string& jobFile, const std::string& outDir) {
   const Job job = loadJob(jobFile, outDir);
   if (!std::filesystem::is_directory(job.outDir)) throw Error(Exit::NoInput, job.outDir.string() + ": no output folder (bake the job first)");
   const json report = pageReport(job, {}, "finished", NAN);
   writeReportPage(job.outDir, report);
+  writeEditLists(job);
   int done = 0, failed = 0;
   for (const json& l : report["lines"]) {
     done += l["status"] == "done";
@@ -425,6 +453,7 @@ int runBake(const std::string& jobFile, BakeOptions o) {
   }
   const int code = exitCodeFor(results);
   updatePage("", "", pending > 0 ? "interrupted" : "finished");
+  writeEditLists(job);
   writeJsonAtomically(job.outDir / "report.json", {{"job", job.file.string()}, {"exitCode", code}, {"workers", workers},
                                                    {"done", done}, {"skipped", skipped}, {"failed", failed}, {"pending", pending},
                                                    {"renderersCreated", renderersCreated.load()}, {"lines", lines}});

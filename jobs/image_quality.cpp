@@ -1,6 +1,7 @@
 #include "jobs/image_quality.h"
 
 #include <algorithm>
+#include <array>
 #include <cmath>
 
 namespace prosody::jobs {
@@ -64,6 +65,28 @@ std::vector<std::byte> sideBySideCrops(std::span<const std::span<const std::byte
         for (int c = 0; c < 4; ++c)
           out[(size_t(y) * outW + i * (cw * zoom + gap) + x) * 4 + c] = images[i][((size_t(y0 + y / zoom) * w) + x0 + x / zoom) * 4 + c];
   return out;
+}
+
+void convertCoverage(std::span<const std::byte> in, std::span<std::byte> out, AlphaConvention convention) {
+  static const std::array<double, 256> linear = [] {
+    std::array<double, 256> t{};
+    for (int i = 0; i < 256; ++i) t[size_t(i)] = srgbToLinear(i / 255.0);
+    return t;
+  }();
+  for (size_t p = 0; p + 3 < in.size() && p + 3 < out.size(); p += 4) {
+    const auto a = uint8_t(in[p + 3]);
+    if (a == 255 || a == 0) {  // opaque, or nothing there: already both conventions
+      for (size_t c = 0; c < 4; ++c) out[p + c] = a ? in[p + c] : std::byte{0};
+      continue;
+    }
+    const double alpha = a / 255.0;
+    for (size_t c = 0; c < 3; ++c) {
+      const double straight = linearToSrgb(std::min(1.0, linear[size_t(uint8_t(in[p + c]))] / alpha));
+      const double v = convention == AlphaConvention::Straight ? straight : straight * alpha;
+      out[p + c] = std::byte(uint8_t(std::lround(std::clamp(v, 0.0, 1.0) * 255.0)));
+    }
+    out[p + 3] = in[p + 3];
+  }
 }
 
 std::vector<uint8_t> shrinkRgba8(const uint8_t* src, uint32_t w, uint32_t h, uint32_t tw, uint32_t th) {

@@ -10,6 +10,12 @@
 
 namespace prosody::jobs {
 
+// The renderer's sRGB pixels over transparent black hold sRGB(alpha * colour): the MSAA resolve
+// averages coverage in linear light. Straight gives sRGB(colour) with its alpha (PNG's convention),
+// PremultipliedEncoded alpha * sRGB(colour) (what ProRes 4444 readers assume). Same size as `in`.
+enum class AlphaConvention { Straight, PremultipliedEncoded };
+void convertCoverage(std::span<const std::byte> in, std::span<std::byte> out, AlphaConvention convention);
+
 // Box-filtered copy of RGBA8 pixels (w x h) at another size (tw x th), alpha 255.
 std::vector<uint8_t> shrinkRgba8(const uint8_t* src, uint32_t w, uint32_t h, uint32_t tw, uint32_t th);
 

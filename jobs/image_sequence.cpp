@@ -1,21 +1,38 @@
 // EXR and PNG sequences, encoded by OpenImageIO in the image module (jobs/imaging.h). Frames go
 // to a hidden staging folder beside the destination folder; finish() moves them in, so the
-// destination never holds a partial sequence.
+// destination never holds a partial sequence. The sidecar WAV is staged with them and moves in last.
 #include <algorithm>
 #include <cstdio>
 #include <vector>
 
 #include "jobs/error.h"
+#include "jobs/image_quality.h"
 #include "jobs/imaging.h"
 #include "jobs/output.h"
 
 namespace prosody::jobs {
 namespace {
 
+// CIE xy of the red, green and blue primaries and the white point, as OpenEXR's chromaticities.
+std::array<float, 8> chromaticitiesOf(ExrColorSpace space) {
+  if (space == ExrColorSpace::AcesCg) return {0.713f, 0.293f, 0.165f, 0.830f, 0.128f, 0.044f, 0.32168f, 0.33767f};  // AP1, ACES white
+  return {0.64f, 0.33f, 0.30f, 0.60f, 0.15f, 0.06f, 0.3127f, 0.3290f};  // Rec.709 / sRGB, D65
+}
+
+// OpenImageIO's oiio:ColorSpace names, which its readers and tools (oiiotool, Nuke's OIIO users) know.
+const char* exrColorSpaceTag(ExrColorSpace space) {
+  switch (space) {
+    case ExrColorSpace::AcesCg: return "ACEScg";
+    case ExrColorSpace::Srgb: return "sRGB";
+    case ExrColorSpace::LinearRec709: break;
+  }
+  return "Linear";
+}
+
 class SequenceSink final : public FrameSink {
  public:
-  SequenceSink(const OutputTarget& target, uint32_t width, uint32_t height, uint32_t frameCount)
-      : target_(target), width_(width), height_(height), frameCount_(frameCount) {
+  SequenceSink(const OutputTarget& target, uint32_t width, uint32_t height, uint32_t frameCount, const SequenceSettings& settings)
+      : target_(target), width_(width), height_(height), frameCount_(frameCount), settings_(settings) {
     imaging::api();  // a missing image module fails here, before any frame is rendered
     finalDir_ = target.path.parent_path();
     if (finalDir_.empty()) finalDir_ = ".";
@@ -26,6 +43,22 @@ class SequenceSink final : public FrameSink {
     staging_ = temporaryBeside(std::filesystem::absolute(finalDir_, ec).lexically_normal());
     if (!std::filesystem::create_directory(staging_, ec))
       throw Error(Exit::IoErr, staging_.string() + ": cannot create a staging folder (" + ec.message() + ")");
+    info_.exr = target.kind == OutputKind::Exr;
+    info_.alpha = settings.alpha;
+    const FrameRate rate = frameRateOf(settings.fps);
+    info_.fpsNum = rate.num;
+    info_.fpsDen = rate.den;
+    info_.hasTimecode = true;
+    info_.owner = "Prosody 0.1.0";
+    info_.comments = (settings.lineId.empty() ? std::string() : "line " + settings.lineId + ", ") + "rendered by Prosody 0.1.0, " +
+                     colorSpaceName(info_.exr ? settings.colorSpace : ExrColorSpace::Srgb) + ", " + rate.text() + " fps, starting at " +
+                     settings.start.text();
+    if (info_.exr) {
+      info_.hasChromaticities = true;
+      info_.chromaticities = chromaticitiesOf(settings.colorSpace);
+      info_.colorSpace = exrColorSpaceTag(settings.colorSpace);
+      info_.exrEncoding = settings.colorSpace == ExrColorSpace::AcesCg ? 1 : settings.colorSpace == ExrColorSpace::Srgb ? 2 : 0;
+    }
   }
 
   ~SequenceSink() override {
@@ -44,7 +77,13 @@ class SequenceSink final : public FrameSink {
     const std::filesystem::path file = staging_ / frameName(frame);
     // Encoded in memory and written by us: OpenImageIO's PNG writer does not report a failed write,
     // so a full disk left truncated frames and exit 0.
-    const std::string failed = imaging::api().encodeFrame(target_.kind == OutputKind::Exr, width_, height_, pixels.data(), encoded_);
+    info_.timecode = settings_.start.plus(frame).smpteTimeAndFlags();
+    if (!info_.exr && settings_.alpha) {  // PNG's alpha is straight: undo the resolve's premultiplication
+      straight_.resize(pixels.size());
+      convertCoverage(pixels, straight_, AlphaConvention::Straight);
+      pixels = straight_;
+    }
+    const std::string failed = imaging::api().encodeFrame(info_, width_, height_, pixels.data(), encoded_);
     if (!failed.empty()) throw Error(Exit::IoErr, file.string() + ": " + failed);
     try {
       writeFileChecked(file, encoded_.data(), encoded_.size());
@@ -60,10 +99,16 @@ class SequenceSink final : public FrameSink {
     std::error_code ec;
     std::filesystem::create_directories(finalDir_, ec);
     if (!std::filesystem::is_directory(finalDir_, ec)) throw Error(Exit::IoErr, finalDir_.string() + ": cannot create the output folder");
+    const std::filesystem::path sidecar = sidecarWavPath(target_);
+    if (settings_.audio) writeSidecarWav(staging_ / sidecar.filename(), *settings_.audio, frameCount_, settings_.fps, settings_.start);
     syncPath(staging_);
     for (uint32_t f = 0; f < frameCount_; ++f) {
       std::filesystem::rename(staging_ / frameName(f), finalDir_ / frameName(f), ec);
       if (ec) throw Error(Exit::IoErr, (finalDir_ / frameName(f)).string() + ": cannot move into place (" + ec.message() + ")");
+    }
+    if (settings_.audio) {
+      std::filesystem::rename(staging_ / sidecar.filename(), sidecar, ec);
+      if (ec) throw Error(Exit::IoErr, sidecar.string() + ": cannot move into place (" + ec.message() + ")");
     }
     syncPath(finalDir_);
     std::filesystem::remove_all(staging_, ec);
@@ -73,15 +118,19 @@ class SequenceSink final : public FrameSink {
  private:
   OutputTarget target_;
   uint32_t width_, height_, frameCount_;
+  SequenceSettings settings_;
+  imaging::FrameInfo info_;
   uint32_t written_ = 0;
-  std::vector<unsigned char> encoded_;  // one frame's file, reused
+  std::vector<unsigned char> encoded_;
+  std::vector<std::byte> straight_;  // one frame's file, reused
   std::filesystem::path finalDir_, staging_;
 };
 
 }  // namespace
 
-std::unique_ptr<FrameSink> openSequence(const OutputTarget& target, uint32_t width, uint32_t height, uint32_t frameCount) {
-  return std::make_unique<SequenceSink>(target, width, height, frameCount);
+std::unique_ptr<FrameSink> openSequence(const OutputTarget& target, uint32_t width, uint32_t height, uint32_t frameCount,
+                                        const SequenceSettings& settings) {
+  return std::make_unique<SequenceSink>(target, width, height, frameCount, settings);
 }
 
 }  // namespace prosody::jobs

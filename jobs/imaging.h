@@ -31,15 +31,31 @@ class Surface {
   virtual std::string encodePng(std::vector<unsigned char>& out) = 0;
 };
 
-constexpr uint32_t kApiVersion = 1;
+// What a sequence frame says about itself besides its pixels (EXR attributes, PNG text chunks).
+struct FrameInfo {
+  bool exr = false;              // RGBA half linear -> zip EXR; else RGBA8 sRGB -> PNG
+  bool alpha = false;            // PNG: keep the alpha channel (RGBA); EXR always has it
+  int64_t fpsNum = 0, fpsDen = 1;  // framesPerSecond (EXR); 0: none
+  bool hasTimecode = false;
+  uint32_t timecode = 0;           // SMPTE time-and-flags word (EXR timeCode)
+  bool hasChromaticities = false;
+  std::array<float, 8> chromaticities{};  // red, green, blue primaries and white point, CIE xy
+  std::string colorSpace;                 // OpenImageIO's oiio:ColorSpace name; "": Linear (EXR) or sRGB (PNG)
+  // EXR pixels arrive scene-linear Rec.709; written as they are (0), converted to ACEScg (1, OpenColorIO's
+  // built-in AP1 <-> linear Rec.709 transform, Bradford-adapted) or sRGB-encoded (2). Alpha is kept.
+  int exrEncoding = 0;
+  std::string owner, comments;            // EXR owner and comments; PNG Copyright and Description
+};
+
+constexpr uint32_t kApiVersion = 2;
 
 struct Api {
   uint32_t version = kApiVersion;
   Surface* (*newSurface)(int w, int h, Color background);  // the caller owns the surface
   Surface* (*wrapSurface)(int w, int h, uint8_t* rgba);     // rgba must outlive the surface
-  // One frame as a file's bytes in `out`: exr, RGBA half linear -> zip-compressed EXR; else RGBA8
-  // sRGB -> RGB PNG. No wall-clock stamp, so the same pixels give the same bytes. "" or the error.
-  std::string (*encodeFrame)(bool exr, uint32_t w, uint32_t h, const std::byte* pixels, std::vector<unsigned char>& out);
+  // One frame as a file's bytes in `out` (see FrameInfo). No wall-clock stamp, so the same pixels
+  // give the same bytes. "" or the error.
+  std::string (*encodeFrame)(const FrameInfo& info, uint32_t w, uint32_t h, const std::byte* pixels, std::vector<unsigned char>& out);
 };
 
 // The module's functions, loading it on first use (thread-safe). Throws Error(Exit::Software)

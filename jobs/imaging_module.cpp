@@ -4,6 +4,8 @@
 #include <OpenImageIO/imagebuf.h>
 #include <OpenImageIO/imagebufalgo.h>
 #include <OpenImageIO/imageio.h>
+#include <OpenColorIO/OpenColorIO.h>
+#include <Imath/half.h>
 
 #include <algorithm>
 
@@ -70,19 +72,73 @@ class OiioSurface final : public Surface {
   OIIO::ImageBuf buf_;
 };
 
-std::string encodeFrame(bool exr, uint32_t w, uint32_t h, const std::byte* pixels, std::vector<unsigned char>& out) {
-  OIIO::ImageSpec spec(int(w), int(h), exr ? 4 : 3, exr ? OIIO::TypeDesc::HALF : OIIO::TypeDesc::UINT8);
+// Scene-linear Rec.709 RGBA halves -> the EXR's encoding, through OpenColorIO's CPU processor (built
+// once per encoding; OpenColorIO caches processors and is thread-safe). Returns "" or the error.
+std::string convertColors(int encoding, uint32_t w, uint32_t h, const std::byte* pixels, std::vector<float>& out) {
+  namespace OCIO = OCIO_NAMESPACE;
+  static const auto processorFor = [](int e) -> OCIO::ConstCPUProcessorRcPtr {
+    OCIO::ConstConfigRcPtr config = OCIO::Config::CreateRaw();
+    OCIO::ConstTransformRcPtr transform;
+    if (e == 1) {  // linear Rec.709 -> ACEScg: the inverse of ACES' AP1 -> linear Rec.709 (Bradford D60 <-> D65)
+      auto t = OCIO::BuiltinTransform::Create();
+      t->setStyle("UTILITY - ACES-AP1_to_LINEAR-REC709_BFD");
+      t->setDirection(OCIO::TRANSFORM_DIR_INVERSE);
+      transform = t;
+    } else {  // linear -> sRGB's piecewise curve (IEC 61966-2-1): exponent 2.4, offset 0.055, inverted
+      auto t = OCIO::ExponentWithLinearTransform::Create();
+      t->setGamma({2.4, 2.4, 2.4, 1.0});
+      t->setOffset({0.055, 0.055, 0.055, 0.0});
+      t->setDirection(OCIO::TRANSFORM_DIR_INVERSE);
+      transform = t;
+    }
+    return config->getProcessor(transform)->getOptimizedCPUProcessor(OCIO::BIT_DEPTH_F32, OCIO::BIT_DEPTH_F32, OCIO::OPTIMIZATION_DEFAULT);
+  };
+  try {
+    static const OCIO::ConstCPUProcessorRcPtr acescg = processorFor(1), srgb = processorFor(2);
+    const size_t n = size_t(w) * h * 4;
+    out.resize(n);
+    const auto* half = reinterpret_cast<const Imath::half*>(pixels);
+    for (size_t i = 0; i < n; ++i) out[i] = float(half[i]);
+    OCIO::PackedImageDesc image(out.data(), long(w), long(h), 4);
+    (encoding == 1 ? acescg : srgb)->apply(image);
+  } catch (const std::exception& e) {
+    return std::string("OpenColorIO: ") + e.what();
+  }
+  return "";
+}
+
+std::string encodeFrame(const FrameInfo& info, uint32_t w, uint32_t h, const std::byte* pixels, std::vector<unsigned char>& out) {
+  const bool exr = info.exr;
+  OIIO::ImageSpec spec(int(w), int(h), exr || info.alpha ? 4 : 3, exr ? OIIO::TypeDesc::HALF : OIIO::TypeDesc::UINT8);
   if (exr) {
     spec.attribute("compression", "zip");  // lossless; ~37 ms per 720p frame on 2 cores (environment.md)
-    spec.attribute("oiio:ColorSpace", "Linear");
+    spec.attribute("oiio:ColorSpace", info.colorSpace.empty() ? "Linear" : info.colorSpace);
+    // OpenEXR's standard attributes, under the names OpenImageIO maps to them.
+    if (info.fpsNum > 0) {
+      const int rate[2] = {int(info.fpsNum), int(info.fpsDen)};
+      spec.attribute("FramesPerSecond", OIIO::TypeRational, rate);  // framesPerSecond
+    }
+    if (info.hasTimecode) {
+      const unsigned int tc[2] = {info.timecode, 0u};
+      spec.attribute("smpte:TimeCode", OIIO::TypeTimeCode, tc);  // timeCode
+    }
+    if (info.hasChromaticities) spec.attribute("openexr:chromaticities", OIIO::TypeDesc(OIIO::TypeDesc::FLOAT, 8), info.chromaticities.data());
   } else {
-    spec.attribute("oiio:ColorSpace", "sRGB");
+    spec.attribute("oiio:ColorSpace", info.colorSpace.empty() ? "sRGB" : info.colorSpace);
+    if (info.alpha) spec.attribute("oiio:UnassociatedAlpha", 1);  // PNG's alpha is straight, as its spec says
   }
+  if (!info.owner.empty()) spec.attribute("Copyright", info.owner);             // EXR owner
+  if (!info.comments.empty()) spec.attribute("ImageDescription", info.comments);  // EXR comments
   spec.attribute("Software", "Prosody");
   // OpenImageIO stamps EXRs with the wall clock unless DateTime is set; empty leaves it out, so the
   // same job writes byte-identical frames.
   spec.attribute("DateTime", "");
-  const OIIO::stride_t pixelBytes = exr ? 8 : 4;  // PNG drops the opaque alpha of RGBA8 input
+  const OIIO::stride_t pixelBytes = exr ? 8 : 4;  // PNG drops the opaque alpha of RGBA8 input unless asked to keep it
+  if (exr && info.exrEncoding != 0) {
+    thread_local std::vector<float> converted;
+    if (std::string failed = convertColors(info.exrEncoding, w, h, pixels, converted); !failed.empty()) return failed;
+    return encode("frame.exr", spec, OIIO::TypeDesc::FLOAT, converted.data(), 16, 16 * OIIO::stride_t(w), out);
+  }
   return encode(exr ? "frame.exr" : "frame.png", spec, exr ? OIIO::TypeDesc::HALF : OIIO::TypeDesc::UINT8, pixels, pixelBytes,
                 pixelBytes * OIIO::stride_t(w), out);
 }

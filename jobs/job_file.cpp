@@ -8,6 +8,7 @@
 
 #include "jobs/error.h"
 #include "jobs/params_json.h"
+#include "jobs/timecode.h"
 
 namespace prosody::jobs {
 namespace {
@@ -16,7 +17,7 @@ using nlohmann::json;
 
 const std::set<std::string> kSettings = {"id", "audio", "transcript", "character", "camera", "width", "height", "fps", "outputs",
                                          "style", "params", "boneMap", "basePose", "visemeMap", "assetRoot", "analysis", "seed", "samples",
-                                         "reference", "layout"};
+                                         "reference", "layout", "startTimecode", "background", "colorspace"};
 
 class Reader {
  public:
@@ -111,10 +112,34 @@ Job loadJob(const std::filesystem::path& file, const std::filesystem::path& outD
     }
     if (s.contains("width")) q.width = static_cast<uint32_t>(integer(r, s["width"], where, "width", 16, 8192));
     if (s.contains("height")) q.height = static_cast<uint32_t>(integer(r, s["height"], where, "height", 16, 8192));
-    if (s.contains("fps")) {
-      if (!s["fps"].is_number() || s["fps"].get<double>() < 1.0 || s["fps"].get<double>() > 240.0)
-        r.fail(where, "fps", "expected a number 1..240, got " + s["fps"].dump());
-      q.fps = s["fps"].get<double>();
+    if (s.contains("fps")) {  // 25, 29.97 (30000/1001) or "24000/1001"
+      const json& f = s["fps"];
+      if (!f.is_number() && !f.is_string()) r.fail(where, "fps", "expected a number 1..240 or a fraction such as \"24000/1001\", got " + f.dump());
+      try {
+        q.fps = parseFrameRate(f.is_string() ? f.get<std::string>() : f.dump(), "fps").value();
+      } catch (const Error& e) {
+        r.fail(where, "", e.what());
+      }
+    }
+    if (s.contains("startTimecode")) {
+      q.startTimecode = text(r, s["startTimecode"], where, "startTimecode");
+      try {
+        parseTimecode(q.startTimecode, frameRateOf(q.fps), "startTimecode");
+      } catch (const Error& e) {
+        r.fail(where, "", e.what());
+      }
+    }
+    if (s.contains("background")) {
+      const std::string b = text(r, s["background"], where, "background");
+      if (b != "stage" && b != "none") r.fail(where, "background", "expected stage or none, got \"" + b + "\"");
+      q.transparent = b == "none";
+    }
+    if (s.contains("colorspace")) {
+      try {
+        q.colorSpace = parseColorSpace(text(r, s["colorspace"], where, "colorspace"));
+      } catch (const Error& e) {
+        r.fail(where, "", std::string(e.what()).substr(2));  // "colorspace: expected ..."
+      }
     }
     if (s.contains("seed")) q.seed = static_cast<uint64_t>(integer(r, s["seed"], where, "seed", 0, INT64_MAX));
     if (s.contains("samples")) {
@@ -186,8 +211,8 @@ std::filesystem::path outputPath(const Job& job, const JobLine& line, LineOutput
     case LineOutput::Mp4: return job.outDir / (line.id + ".mp4");
     case LineOutput::Mov: return job.outDir / (line.id + ".mov");
     case LineOutput::Sheet: return job.outDir / (line.id + ".review.png");
-    case LineOutput::Exr: return job.outDir / (line.id + "_exr") / "%05d.exr";
-    case LineOutput::Png: return job.outDir / (line.id + "_png") / "%05d.png";
+    case LineOutput::Exr: return job.outDir / (line.id + "_exr") / (line.id + ".%05d.exr");  // and its sound, <id>.wav
+    case LineOutput::Png: return job.outDir / (line.id + "_png") / (line.id + ".%05d.png");
     case LineOutput::Glb: return job.outDir / (line.id + ".glb");
     case LineOutput::Events: return job.outDir / (line.id + ".events.json");
   }

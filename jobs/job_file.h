@@ -48,7 +48,8 @@ Job loadJob(const std::filesystem::path& file, const std::filesystem::path& outD
 // The fields a line (or `defaults`) may have; jobs/job.schema.json lists the same.
 const std::vector<std::string>& jobSettingNames();
 
-// Where a line's outputs go: <outDir>/<id>.mp4, <id>.mov, <id>_exr/%05d.exr, <id>_png/%05d.png,
+// Where a line's outputs go: <outDir>/<id>.mp4, <id>.mov, <id>_exr/<id>.%05d.exr, <id>_png/<id>.%05d.png
+// (each with the sequence's sound, <id>.wav),
 // <id>.glb, <id>.events.json, <id>.review.png; the manifest <id>.manifest.json is written last.
 std::filesystem::path outputPath(const Job& job, const JobLine& line, LineOutput kind);
 std::filesystem::path manifestPath(const Job& job, const JobLine& line);

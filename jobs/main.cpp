@@ -14,6 +14,7 @@ extern "C" {
 #include "jobs/commands.h"
 #include "jobs/error.h"
 #include "jobs/params_json.h"
+#include "jobs/timecode.h"
 #include "renderer/renderer.h"
 
 using namespace prosody::jobs;
@@ -22,6 +23,7 @@ namespace {
 
 struct LineOptions {
   std::string camera = "medium", character, analysis = "robust", params, boneMap, visemeMap, transcriptFile, basePose = "natural";
+  std::string fps = "30", background = "stage", colorspace = "linear-rec709";
   std::vector<float> gaze;
 };
 
@@ -43,7 +45,12 @@ void addRenderOptions(CLI::App* cmd, RenderRequest& req, LineOptions& line) {
   cmd->add_option("--asset-root", req.assetRoot, "folder the character's external buffers and textures may come from (default: the character's own)");
   cmd->add_option("--width", req.width, "image width in pixels")->capture_default_str();
   cmd->add_option("--height", req.height, "image height in pixels")->capture_default_str();
-  cmd->add_option("--fps", req.fps, "video frames per second")->capture_default_str();
+  cmd->add_option("--fps", line.fps, "frames per second: 24, 25, 30, 29.97 (30000/1001), 23.976, 59.94 or a fraction like 24000/1001")
+      ->capture_default_str();
+  cmd->add_option("--start-timecode", req.startTimecode, "the first frame's timecode, HH:MM:SS:FF (HH:MM:SS;FF drop-frame at 29.97/59.94); default 00:00:00:00");
+  cmd->add_option("--background", line.background, "stage (backdrop, floor, contact shadow) or none: the character over transparent black, with alpha (MOV ProRes 4444, EXR, PNG)")
+      ->capture_default_str();
+  cmd->add_option("--colorspace", line.colorspace, "EXR pixels: linear-rec709, acescg (OpenColorIO) or srgb; video stays BT.709")->capture_default_str();
   cmd->add_option("--camera", camera, "framing: closeup, medium or full")->capture_default_str();
   cmd->add_option("--seed", req.seed, "seed for every random choice (blinks, later gestures)")->capture_default_str();
   cmd->add_option("--device", req.device, "Vulkan device by index or name substring (see `prosody devices`)");
@@ -54,6 +61,11 @@ void addRenderOptions(CLI::App* cmd, RenderRequest& req, LineOptions& line) {
 
 void applyLineOptions(RenderRequest& req, const LineOptions& line) {
   req.camera = parseCamera(line.camera);
+  req.fps = parseFrameRate(line.fps).value();
+  if (line.background != "stage" && line.background != "none")
+    throw Error(Exit::Usage, "--background: expected stage or none, got \"" + line.background + "\"");
+  req.transparent = line.background == "none";
+  req.colorSpace = parseColorSpace(line.colorspace);
   req.analysis = parseAnalysisMode(line.analysis);
   req.params = loadParams(req.style, line.params);
   if (!line.character.empty()) req.character = line.character;
@@ -124,7 +136,8 @@ int main(int argc, char** argv) {
   analyzeCmd->add_option("--out", analyze.out, "features.json or features.csv")->required();
   analyzeCmd->add_option("--plot", analyze.plot, "timeline.png: waveform, RMS, peaks, pitch, bands, pauses");
   analyzeCmd->add_option("--mode", analyzeMode, "faithful (Web Audio AnalyserNode) or robust")->capture_default_str();
-  analyzeCmd->add_option("--fps", analyze.fps, "frames per second of the table")->capture_default_str();
+  std::string analyzeFps = "30", lipsyncFps = "30", benchFps = "30";
+  analyzeCmd->add_option("--fps", analyzeFps, "frames per second of the table (29.97 means 30000/1001)")->capture_default_str();
   analyzeCmd->add_option("--context-rate", analyze.contextRate, "the AudioContext's sample rate: 44100 or 48000")->capture_default_str();
   analyzeCmd->add_option("--poll-rate", analyze.pollRate, "faithful: how often a page polls the analyser (Hz)")->capture_default_str();
 
@@ -143,7 +156,7 @@ int main(int argc, char** argv) {
   lipsyncCmd->add_option("--transcript-file", lipsyncTranscriptFile, "the transcript from a text file");
   lipsyncCmd->add_option("--out", lipsync.out, "visemes.json: 15 Oculus viseme weights per frame, cues, words, metrics");
   lipsyncCmd->add_option("--cues", lipsync.cues, "mouth cues in Rhubarb's shapes A-H, X: cues.tsv or cues.json");
-  lipsyncCmd->add_option("--fps", lipsync.fps, "frames per second")->capture_default_str();
+  lipsyncCmd->add_option("--fps", lipsyncFps, "frames per second (29.97 means 30000/1001)")->capture_default_str();
   lipsyncCmd->add_option("--min-alignment", lipsync.minAlignment, "refuse (exit 65) a transcript whose alignment scores below this (0 accepts any)")
       ->capture_default_str()
       ->check(CLI::Range(0.0, 1.0));
@@ -182,7 +195,7 @@ int main(int argc, char** argv) {
   benchCmd->add_option("--seconds", bench.seconds, "line length")->capture_default_str();
   benchCmd->add_option("--width", bench.width)->capture_default_str();
   benchCmd->add_option("--height", bench.height)->capture_default_str();
-  benchCmd->add_option("--fps", bench.fps)->capture_default_str();
+  benchCmd->add_option("--fps", benchFps)->capture_default_str();
   benchCmd->add_option("--audio", bench.audio, "use this line instead of a synthetic one");
   benchCmd->add_option("--device", bench.device, "Vulkan device by index or name");
   benchCmd->add_option("--x264-preset", bench.preset)->capture_default_str();
@@ -224,11 +237,15 @@ int main(int argc, char** argv) {
       demo.outputs = {demoOut};
       return runDemo(demo, demoText, style);
     }
-    if (*benchCmd) return runBench(bench);
+    if (*benchCmd) {
+      bench.fps = parseFrameRate(benchFps).value();
+      return runBench(bench);
+    }
     if (*reportCmd) return runMotionReport(reportAudio, reportOut, reportStyle);
     if (*lipsyncCmd) {
       if (!lipsyncTranscriptFile.empty()) lipsync.transcript = readTranscriptFile(lipsyncTranscriptFile);
       if (lipsync.out.empty() && lipsync.cues.empty()) throw Error(Exit::Usage, "lipsync: give --out and/or --cues");
+      lipsync.fps = parseFrameRate(lipsyncFps).value();
       return runLipSync(lipsync);
     }
     if (*lipsyncReportCmd) return runLipSyncReport(lipsyncReportAudio, grid.empty() ? "" : grid[0], grid.empty() ? "" : grid[1], lipsyncReportOut);
@@ -247,6 +264,7 @@ int main(int argc, char** argv) {
     }
     if (*analyzeCmd) {
       analyze.mode = parseAnalysisMode(analyzeMode);
+      analyze.fps = parseFrameRate(analyzeFps).value();
       return runAnalyze(analyze);
     }
   } catch (const Error& e) {

@@ -11,6 +11,7 @@ extern "C" {
 }
 
 #include "jobs/av_util.h"
+#include "jobs/image_quality.h"
 #include "jobs/output.h"
 #include "jobs/video_encoder.h"
 
@@ -56,6 +57,11 @@ class Mp4Sink final : public FrameSink {
   void write(uint32_t frame, std::span<const std::byte> pixels) override {
     // Audio up to the end of this video frame first, so packets arrive roughly interleaved.
     writeAudioUntil((frame + 1) / video_.fps);
+    if (video_.alpha) {  // ProRes 4444's alpha is read as premultiplied in the encoded values
+      premultiplied_.resize(pixels.size());
+      convertCoverage(pixels, premultiplied_, AlphaConvention::PremultipliedEncoded);
+      pixels = premultiplied_;
+    }
     encodeVideo(encoder_->convert(pixels, frame));
     frames_ = frame + 1;
   }
@@ -82,6 +88,8 @@ class Mp4Sink final : public FrameSink {
     av::check(avcodec_parameters_from_context(videoStream_->codecpar, c), "avcodec_parameters_from_context", file_, Exit::Software);
     videoStream_->time_base = c->time_base;
     videoStream_->avg_frame_rate = c->framerate;
+    // The first frame's timecode: the mov/mp4 muxer writes it as a tmcd track, which NLEs conform to.
+    av_dict_set(&videoStream_->metadata, "timecode", video_.start.text().c_str(), 0);
   }
 
   void openAudio() {
@@ -158,6 +166,7 @@ class Mp4Sink final : public FrameSink {
   av::CodecPtr audioCodec_;
   av::FramePtr samples_;
   av::PacketPtr packet_{av_packet_alloc()};
+  std::vector<std::byte> premultiplied_;
   size_t audioPos_ = 0;
   uint32_t frames_ = 0;
   bool opened_ = false;
@@ -170,10 +179,12 @@ VideoEncoder::VideoEncoder(const VideoSettings& video, const std::string& file, 
   const char* encoder = video_.prores ? "prores_ks" : "libx264";
   const AVCodec* codec = avcodec_find_encoder_by_name(encoder);
   if (!codec) throw Error(Exit::Unavailable, std::string(encoder) + " is not available in this FFmpeg build");
-  const AVPixelFormat format = video_.prores ? AV_PIX_FMT_YUV422P10LE : AV_PIX_FMT_YUV420P;
+  if (video_.alpha && !video_.prores) throw Error(Exit::Usage, file + ": MP4 (H.264) cannot carry alpha; use .mov (ProRes 4444), an EXR or a PNG sequence");
+  const AVPixelFormat format = video_.alpha ? AV_PIX_FMT_YUVA444P10LE : video_.prores ? AV_PIX_FMT_YUV422P10LE : AV_PIX_FMT_YUV420P;
   codec_.reset(avcodec_alloc_context3(codec));
   AVCodecContext* c = codec_.get();
-  const AVRational rate = av_d2q(video_.fps, 1000000);
+  const FrameRate exact = frameRateOf(video_.fps);  // 29.97 is 30000/1001, as editorial conforms it
+  const AVRational rate{int(exact.num), int(exact.den)};
   c->width = static_cast<int>(video_.width);
   c->height = static_cast<int>(video_.height);
   c->framerate = rate;
@@ -186,7 +197,8 @@ VideoEncoder::VideoEncoder(const VideoSettings& video, const std::string& file, 
   c->color_range = AVCOL_RANGE_MPEG;
   if (globalHeader) c->flags |= AV_CODEC_FLAG_GLOBAL_HEADER;
   if (video_.prores) {
-    av_opt_set(c->priv_data, "profile", "standard", 0);  // ProRes 422, what editorial expects
+    // ProRes 422, what editorial expects; 4444 with its alpha channel for compositing.
+    av_opt_set(c->priv_data, "profile", video_.alpha ? "4444" : "standard", 0);
     av_opt_set(c->priv_data, "vendor", "apl0", 0);       // the vendor tag players and NLEs know
     // Slices are coded independently, so slice threads give the same bytes on any core count.
     c->thread_type = FF_THREAD_SLICE;

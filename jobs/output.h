@@ -9,6 +9,7 @@
 #include <string>
 
 #include "jobs/audio_decode.h"
+#include "jobs/timecode.h"
 
 namespace prosody::jobs {
 
@@ -29,6 +30,23 @@ struct VideoSettings {
   std::string preset = "veryfast";  // x264 preset
   int crf = 18;                     // x264 constant rate factor: 18 is visually lossless for review
   bool prores = false;              // ProRes 422 (prores_ks, yuv422p10le) + PCM in a MOV instead
+  bool alpha = false;               // with prores: ProRes 4444 with alpha (yuva444p10le) from premultiplied RGBA
+  Timecode start;                   // the first frame's timecode: a tmcd track
+};
+
+// The pixels' colour space in an EXR: scene-linear with Rec.709 primaries (the renderer's own),
+// ACEScg (linear, AP1 primaries, through OpenColorIO), or sRGB-encoded Rec.709.
+enum class ExrColorSpace { LinearRec709, AcesCg, Srgb };
+ExrColorSpace parseColorSpace(const std::string& name);  // acescg | linear-rec709 | srgb; throws Error(Usage)
+const char* colorSpaceName(ExrColorSpace space);
+
+struct SequenceSettings {
+  double fps = 30.0;
+  Timecode start;                  // of frame 0; each EXR carries its own frame's timeCode
+  bool alpha = false;              // the character over transparent black: RGBA PNG (straight alpha); EXR is RGBA anyway
+  ExrColorSpace colorSpace = ExrColorSpace::LinearRec709;
+  std::string lineId;              // in each EXR's comments
+  const DecodedAudio* audio = nullptr;  // the sidecar WAV's sound (48 kHz 24-bit, the sequence's length); null: none
 };
 
 class FrameSink {
@@ -43,8 +61,18 @@ class FrameSink {
 // H.264 (libx264, yuv420p, BT.709) + AAC of `audio` in MP4, or ProRes 422 + 16-bit PCM in MOV
 // (video.prores), +faststart. Expects Srgb8 pixels.
 std::unique_ptr<FrameSink> openMp4(const std::filesystem::path& path, const VideoSettings& video, const DecodedAudio& audio);
-// EXR (half RGBA, linear, zip) from LinearHalf pixels, or PNG (8-bit RGB, sRGB) from Srgb8 pixels.
-std::unique_ptr<FrameSink> openSequence(const OutputTarget& target, uint32_t width, uint32_t height, uint32_t frameCount);
+// EXR (half RGBA, linear, zip) from LinearHalf pixels, or PNG (8-bit RGB, sRGB) from Srgb8 pixels,
+// with the sidecar WAV beside them (sidecarWavPath). Frame rate, timecode, chromaticities, owner
+// and comments go into each EXR's header.
+std::unique_ptr<FrameSink> openSequence(const OutputTarget& target, uint32_t width, uint32_t height, uint32_t frameCount,
+                                        const SequenceSettings& settings = {});
+// The sequence's sound: its pattern's stem with the frame number and the separators before it
+// dropped ("shot/line.%04d.exr" -> "shot/line.wav"), or the folder's name when nothing is left
+// ("frames/%05d.exr" -> "frames/frames.wav").
+std::filesystem::path sidecarWavPath(const OutputTarget& target);
+// `frames` frames' worth of `audio` at `fps` (padded with silence or cut), 48 kHz 24-bit PCM, as a
+// Broadcast WAV whose time reference is `start` in samples since midnight. Atomic; throws Error(IoErr).
+void writeSidecarWav(const std::filesystem::path& path, const DecodedAudio& audio, uint32_t frames, double fps, const Timecode& start);
 
 // A unique temporary name beside `path`: "<dir>/.<name>.partial-<pid>-<n><ext>".
 std::filesystem::path temporaryBeside(const std::filesystem::path& path);

@@ -175,6 +175,13 @@ LinePlan planLine(const Character& character, const DecodedAudio& audio, const P
   return plan;
 }
 
+namespace {
+// The line's name in files and burn-ins: its job id, or the audio's (or reference's) stem.
+std::string lineName(const RenderRequest& req) {
+  return req.label.empty() ? (req.audio.empty() ? req.reference : req.audio).stem().string() : req.label;
+}
+}  // namespace
+
 RenderResult renderLine(const RenderRequest& req) {
   const Clock::time_point start = Clock::now();
   if (req.width == 0 || req.height == 0 || req.width > 8192 || req.height > 8192)
@@ -183,6 +190,13 @@ RenderResult renderLine(const RenderRequest& req) {
   if (req.outputs.empty()) throw Error(Exit::Usage, "--out: no output given");
   std::vector<OutputTarget> targets;
   for (const std::string& out : req.outputs) targets.push_back(parseOutput(out));
+  const Timecode startCode = parseTimecode(req.startTimecode.empty() ? "00:00:00:00" : req.startTimecode, frameRateOf(req.fps));
+  if (req.transparent) {
+    if (!req.reference.empty()) throw Error(Exit::Usage, "--background none: a review against --reference needs the stage; render the alpha pass separately");
+    for (const OutputTarget& t : targets)
+      if (t.kind == OutputKind::Mp4)
+        throw Error(Exit::Usage, "--out " + t.path.string() + ": MP4 (H.264) cannot carry alpha; use .mov (ProRes 4444), an EXR or a PNG sequence");
+  }
 
   // With a reference and no separate audio, the line's audio is the reference's own track.
   if (req.audio.empty() && req.reference.empty()) throw Error(Exit::Usage, "--audio: required (or give --reference with its own audio)");
@@ -215,7 +229,7 @@ RenderResult renderLine(const RenderRequest& req) {
 
   std::unique_ptr<Review> review;
   if (!req.reference.empty()) {
-    ReviewRequest rr{req.reference, req.stacked, req.reviewSheet, req.label.empty() ? (req.audio.empty() ? req.reference : req.audio).stem().string() : req.label};
+    ReviewRequest rr{req.reference, req.stacked, req.reviewSheet, lineName(req)};
     review = std::make_unique<Review>(rr, req.width, req.height, req.fps);
   }
   DecodedAudio audio;
@@ -289,7 +303,8 @@ RenderResult renderLine(const RenderRequest& req) {
   const uint32_t totalFrames = clock.frameCount * uint32_t(!passes[0].empty() + !passes[1].empty());
   uint32_t framesDone = 0;
   // The contact shadow under the base pose: a T-posed rig's arms hang, and its shadow with them.
-  const render::Stage stage = stageFor(character, performance.basePose());
+  render::Stage stage = stageFor(character, performance.basePose());
+  stage.backdrop = !req.transparent;
   for (size_t pass = 0; pass < passes.size(); ++pass) {
     if (passes[pass].empty()) continue;
     const render::RendererOptions options = passOptions(pass);
@@ -316,8 +331,9 @@ RenderResult renderLine(const RenderRequest& req) {
     const uint32_t outW = composed ? review->width() : req.width, outH = composed ? review->height() : req.height;
     for (const OutputTarget& t : passes[pass]) {
       if (t.kind == OutputKind::Mp4 || t.kind == OutputKind::Mov)
-        sinks.push_back(openMp4(t.path, VideoSettings{outW, outH, req.fps, req.x264Preset, 18, t.kind == OutputKind::Mov}, audio));
-      else sinks.push_back(openSequence(t, outW, outH, clock.frameCount));
+        sinks.push_back(openMp4(t.path, VideoSettings{outW, outH, req.fps, req.x264Preset, 18, t.kind == OutputKind::Mov, req.transparent, startCode}, audio));
+      else
+        sinks.push_back(openSequence(t, outW, outH, clock.frameCount, SequenceSettings{req.fps, startCode, req.transparent, req.colorSpace, lineName(req), &audio}));
     }
     result.device = renderer->device().name;
     std::vector<anim::Transform> local(character.skeleton.size());
@@ -364,7 +380,7 @@ RenderResult renderLine(const RenderRequest& req) {
     }
     pipeline.finish();
     if (hashDir && *hashDir) {
-      const std::string name = req.label.empty() ? (req.audio.empty() ? req.reference : req.audio).stem().string() : req.label;
+      const std::string name = lineName(req);
       writeFileAtomically(std::filesystem::path(hashDir) / (name + ".framehashes"), hashes.data(), hashes.size());
     }
     const Clock::time_point t2 = Clock::now();
@@ -372,7 +388,7 @@ RenderResult renderLine(const RenderRequest& req) {
     if (!thumb.empty()) {
       try {  // the image module may be absent: a video needs none, and the page does without
         std::vector<unsigned char> png;
-        if (imaging::api().encodeFrame(false, thumbW, thumbH, reinterpret_cast<const std::byte*>(thumb.data()), png).empty())
+        if (imaging::api().encodeFrame(imaging::FrameInfo{}, thumbW, thumbH, reinterpret_cast<const std::byte*>(thumb.data()), png).empty())
           writeFileAtomically(req.thumbnail, png.data(), png.size());
       } catch (const Error&) {
       }

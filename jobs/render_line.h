@@ -48,7 +48,10 @@ struct RenderRequest {
   std::optional<std::filesystem::path> character;   // none: the built-in mannequin
   std::filesystem::path assetRoot;                  // external URIs stay inside it; empty: the character's folder
   uint32_t width = 1280, height = 720;
-  double fps = 30.0;
+  double fps = 30.0;                // from parseFrameRate: 29.97 arrives as 30000/1001
+  std::string startTimecode;        // the first frame's, HH:MM:SS:FF (';' drop-frame); empty: 00:00:00:00
+  bool transparent = false;         // --background none: the character alone, with alpha (not MP4, not with a reference)
+  ExrColorSpace colorSpace = ExrColorSpace::LinearRec709;  // of EXR pixels
   CameraPreset camera = CameraPreset::Medium;
   uint64_t seed = 1;
   audio::AnalysisMode analysis = audio::AnalysisMode::Robust;

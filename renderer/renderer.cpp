@@ -85,6 +85,7 @@ struct Renderer::Impl {
   // The still stage: the scene the last image was drawn with and the character's rectangle in it.
   // Outside that rectangle the resolved image and the readback buffer hold the bare stage.
   bool stageKept = false;
+  bool backdrop = true;  // this frame's Stage::backdrop, for record()
   gpu::SceneUniforms keptScene{};
   PixelRect keptCharacter;
   PixelRect shaded;
@@ -348,7 +349,7 @@ struct Renderer::Impl {
     s.rimColor = glm::vec4(rig.rimColor, 0.0f);
     s.skyAmbient = glm::vec4(0.16f, 0.17f, 0.19f, 0.0f);
     s.groundAmbient = glm::vec4(0.07f, 0.065f, 0.06f, 0.0f);
-    s.backdropTop = glm::vec4(0.20f, 0.215f, 0.235f, 1.0f);
+    s.backdropTop = glm::vec4(0.20f, 0.215f, 0.235f, stage.backdrop ? 1.0f : 0.0f);  // w: no shader reads it, the kept stage compares it
     s.backdropBottom = glm::vec4(0.075f, 0.078f, 0.085f, 1.0f);
     s.floorColor = glm::vec4(0.13f, 0.13f, 0.135f, 1.0f);
     s.contact = glm::vec4(stage.contactCenter, stage.contactRadius);
@@ -396,6 +397,7 @@ struct Renderer::Impl {
     if (area.empty()) area = {0, 0, 1, 1};  // nothing on screen: a render area cannot be empty
     stageKept = false;  // until this frame has landed
 
+    backdrop = stage.backdrop;
     record(draws, constants, culls, area);
 
     submit(ctx, cmd, fence);
@@ -503,7 +505,7 @@ struct Renderer::Impl {
     color.imageLayout = VK_IMAGE_LAYOUT_COLOR_ATTACHMENT_OPTIMAL;
     color.loadOp = VK_ATTACHMENT_LOAD_OP_CLEAR;
     color.storeOp = msaa ? VK_ATTACHMENT_STORE_OP_DONT_CARE : VK_ATTACHMENT_STORE_OP_STORE;
-    color.clearValue.color = {{0.0f, 0.0f, 0.0f, 1.0f}};
+    color.clearValue.color = {{0.0f, 0.0f, 0.0f, backdrop ? 1.0f : 0.0f}};
     if (msaa) {
       color.resolveMode = VK_RESOLVE_MODE_AVERAGE_BIT;
       color.resolveImageView = resolved.view;
@@ -550,9 +552,11 @@ struct Renderer::Impl {
     }
     // The backdrop goes after the opaque meshes, at the far plane with a depth test, so the pixels
     // they cover never run its shader; blended meshes (hair cards, glasses) go over both.
-    vkCmdBindPipeline(cmd, VK_PIPELINE_BIND_POINT_GRAPHICS, pipelines.backdrop);
-    vkCmdSetCullMode(cmd, VK_CULL_MODE_NONE);
-    vkCmdDraw(cmd, 3, 1, 0, 0);
+    if (backdrop) {
+      vkCmdBindPipeline(cmd, VK_PIPELINE_BIND_POINT_GRAPHICS, pipelines.backdrop);
+      vkCmdSetCullMode(cmd, VK_CULL_MODE_NONE);
+      vkCmdDraw(cmd, 3, 1, 0, 0);
+    }
     if (pipelines.characterBlend) {
       vkCmdBindPipeline(cmd, VK_PIPELINE_BIND_POINT_GRAPHICS, pipelines.characterBlend);
       drawMeshes(AlphaMode::Blend);

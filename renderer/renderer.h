@@ -106,6 +106,9 @@ struct Stage {
   float floorHeight = 0.0f;           // metres (world Y)
   glm::vec3 contactCenter{0.0f};      // where the character stands
   float contactRadius = 0.35f;        // metres
+  // False: no backdrop, floor or contact shadow; the character over transparent black, alpha its
+  // coverage (colour premultiplied, the MSAA resolve averaging in linear light) for compositing.
+  bool backdrop = true;
 };
 
 // Vulkan or device failure. deviceLost: worth retrying on a fresh device (sysexits 75).

@@ -343,11 +343,13 @@ TEST(Job, EverySharedCharacterWritesEveryOutputKind) {
     EXPECT_EQ(ffprobeVideo(out / (id + ".mov")), "prores," + std::to_string(frames)) << id;
     for (const auto& [folder, size] : {std::pair{id + "_exr", std::pair{64u, 48u}}, std::pair{id + "_png", std::pair{reviewW, reviewH}}}) {
       size_t count = 0;
-      for (const auto& e : std::filesystem::directory_iterator(out / folder)) count += e.is_regular_file();
+      const std::string ext = "." + folder.substr(folder.size() - 3);
+      for (const auto& e : std::filesystem::directory_iterator(out / folder)) count += e.is_regular_file() && e.path().extension() == ext;
       EXPECT_EQ(count, frames) << folder;
+      EXPECT_TRUE(std::filesystem::is_regular_file(out / folder / (id + ".wav"))) << folder << ": the sequence's sound";
       for (uint32_t f : {0u, frames - 1}) {
-        char name[32];
-        std::snprintf(name, sizeof(name), "%05u.%s", f, folder.substr(folder.size() - 3).c_str());
+        char name[64];
+        std::snprintf(name, sizeof(name), "%s.%05u%s", id.c_str(), f, ext.c_str());
         auto in = OIIO::ImageInput::open((out / folder / name).string());
         ASSERT_TRUE(in) << folder << "/" << name;
         EXPECT_EQ(uint32_t(in->spec().width), size.first) << folder;
