@@ -43,7 +43,7 @@ FrameRate parseFrameRate(std::string_view text, const std::string& what) {
     rate = FrameRate{int64_t(num), int64_t(den)};
   } else {
     double value = 0;
-    if (!parseNumber(text, value)) badRate(what, text);
+    if (!parseNumber(text, value) || !(value >= 1.0 && value <= 240.0)) badRate(what, text);
     rate = frameRateOf(value);
     for (const int n : {24, 30, 48, 60, 120})  // the NTSC decimals as people write them: 23.976, 23.98, 29.97
       if (std::abs(value - n * 1000.0 / 1001.0) < 0.005) rate = FrameRate{n * 1000, 1001};
