@@ -51,6 +51,11 @@ if(BLENDER)
   add_test(NAME blender_imports_baked_glb
            COMMAND sh -c "'$<TARGET_FILE:prosody>' render --audio '${PROSODY_SHARED_DATA}/audio/cmu_arctic_aew_a0002_male_en.wav' --out '${CMAKE_CURRENT_BINARY_DIR}/output/blender.glb' -q && '${BLENDER}' -b --factory-startup --python '${CMAKE_CURRENT_SOURCE_DIR}/blender_import.py' -- '${CMAKE_CURRENT_BINARY_DIR}/output/blender.glb'")
   set_tests_properties(blender_imports_baked_glb PROPERTIES TIMEOUT 300)
+  # A MOV and an EXR sequence with its WAV at 29.97 in the Video Sequencer: same length, rate and sound.
+  set(seq ${CMAKE_CURRENT_BINARY_DIR}/output/blender_seq)
+  add_test(NAME blender_sequencer_takes_the_outputs
+           COMMAND sh -c "rm -rf '${seq}' && '$<TARGET_FILE:prosody>' render --audio '${PROSODY_SHARED_DATA}/audio/cmu_arctic_aew_a0002_male_en.wav' --fps 29.97 --start-timecode 01:00:00:00 --width 64 --height 48 --out '${seq}/line.mov' -q && '$<TARGET_FILE:prosody>' render --audio '${PROSODY_SHARED_DATA}/audio/cmu_arctic_aew_a0002_male_en.wav' --fps 29.97 --width 64 --height 48 --out '${seq}/exr/line.%05d.exr' -q && '${BLENDER}' -b --factory-startup --python '${CMAKE_CURRENT_SOURCE_DIR}/blender_sequencer.py' -- '${seq}/line.mov' '${seq}/exr/line.00000.exr' '${seq}/exr/line.wav'")
+  set_tests_properties(blender_sequencer_takes_the_outputs PROPERTIES TIMEOUT 300)
 endif()
 
 # A real Slurm cluster on localhost (slurm-wlm and munge from setup.sh): the job as an array gives the
