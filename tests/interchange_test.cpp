@@ -7,6 +7,8 @@
 #include <cmath>
 #include <cstdio>
 #include <fstream>
+#include <map>
+#include <set>
 
 #include <nlohmann/json.hpp>
 
@@ -320,9 +322,28 @@ TEST(EditList, TimelineAndEdlPlaceTheClipsBackToBack) {
   EXPECT_NE(edl.find("002  AX       AA/V  C        02:00:00;00 02:00:10;00 01:00:04;01 01:00:14;01\n"), std::string::npos) << edl;
 }
 
-// Every RationalTime in a document: a number rate above 0 and a whole number of frames.
+// The keys OpenTimelineIO's own serialiser writes for each schema, as in its sample files
+// (tests/sample_data/clip_example.otio and simple_cut.otio in the OpenTimelineIO repository).
+const std::map<std::string, std::set<std::string>> kOtioKeys = {
+    {"Timeline.1", {"OTIO_SCHEMA", "metadata", "name", "global_start_time", "tracks"}},
+    {"Stack.1", {"OTIO_SCHEMA", "children", "effects", "markers", "enabled", "metadata", "name", "source_range"}},
+    {"Track.1", {"OTIO_SCHEMA", "children", "effects", "kind", "markers", "enabled", "metadata", "name", "source_range"}},
+    {"Clip.1", {"OTIO_SCHEMA", "effects", "markers", "enabled", "media_reference", "metadata", "name", "source_range"}},
+    {"ExternalReference.1", {"OTIO_SCHEMA", "available_range", "metadata", "name", "target_url"}},
+    {"TimeRange.1", {"OTIO_SCHEMA", "duration", "start_time"}},
+    {"RationalTime.1", {"OTIO_SCHEMA", "rate", "value"}}};
+
+// Every object in a document: a known schema with exactly its keys; every RationalTime a number
+// rate above 0 and a whole number of frames.
 void checkRationalTimes(const json& node, int& count) {
   if (node.is_object()) {
+    if (node.contains("OTIO_SCHEMA")) {
+      const auto known = kOtioKeys.find(node["OTIO_SCHEMA"].get<std::string>());
+      ASSERT_NE(known, kOtioKeys.end()) << node["OTIO_SCHEMA"];
+      std::set<std::string> keys;
+      for (const auto& [k, v] : node.items()) keys.insert(k);
+      EXPECT_EQ(keys, known->second) << node["OTIO_SCHEMA"];
+    }
     if (node.value("OTIO_SCHEMA", "") == "RationalTime.1") {
       ASSERT_TRUE(node["rate"].is_number() && node["rate"].get<double>() > 0) << node.dump();
       ASSERT_TRUE(node["value"].is_number()) << node.dump();
