@@ -8,6 +8,7 @@
 #include <Imath/half.h>
 
 #include <algorithm>
+#include <cstring>
 
 #include "jobs/imaging.h"
 
@@ -74,7 +75,7 @@ class OiioSurface final : public Surface {
 
 // Scene-linear Rec.709 RGBA halves -> the EXR's encoding, through OpenColorIO's CPU processor (built
 // once per encoding; OpenColorIO caches processors and is thread-safe). Returns "" or the error.
-std::string convertColors(int encoding, uint32_t w, uint32_t h, const std::byte* pixels, std::vector<float>& out) {
+std::string convertColors(int encoding, uint32_t w, uint32_t h, const std::byte* pixels, std::vector<Imath::half>& out) {
   namespace OCIO = OCIO_NAMESPACE;
   static const auto processorFor = [](int e) -> OCIO::ConstCPUProcessorRcPtr {
     OCIO::ConstConfigRcPtr config = OCIO::Config::CreateRaw();
@@ -91,15 +92,15 @@ std::string convertColors(int encoding, uint32_t w, uint32_t h, const std::byte*
       t->setDirection(OCIO::TRANSFORM_DIR_INVERSE);
       transform = t;
     }
-    return config->getProcessor(transform)->getOptimizedCPUProcessor(OCIO::BIT_DEPTH_F32, OCIO::BIT_DEPTH_F32, OCIO::OPTIMIZATION_DEFAULT);
+    // Half in, half out: OpenColorIO converts inside its own loop, no float copy of the frame.
+    return config->getProcessor(transform)->getOptimizedCPUProcessor(OCIO::BIT_DEPTH_F16, OCIO::BIT_DEPTH_F16, OCIO::OPTIMIZATION_DEFAULT);
   };
   try {
     static const OCIO::ConstCPUProcessorRcPtr acescg = processorFor(1), srgb = processorFor(2);
     const size_t n = size_t(w) * h * 4;
     out.resize(n);
-    const auto* half = reinterpret_cast<const Imath::half*>(pixels);
-    for (size_t i = 0; i < n; ++i) out[i] = float(half[i]);
-    OCIO::PackedImageDesc image(out.data(), long(w), long(h), 4);
+    std::memcpy(out.data(), pixels, n * sizeof(Imath::half));
+    OCIO::PackedImageDesc image(out.data(), long(w), long(h), OCIO::CHANNEL_ORDERING_RGBA, OCIO::BIT_DEPTH_F16, 2, 8, 8 * ptrdiff_t(w));
     (encoding == 1 ? acescg : srgb)->apply(image);
   } catch (const std::exception& e) {
     return std::string("OpenColorIO: ") + e.what();
@@ -135,9 +136,9 @@ std::string encodeFrame(const FrameInfo& info, uint32_t w, uint32_t h, const std
   spec.attribute("DateTime", "");
   const OIIO::stride_t pixelBytes = exr ? 8 : 4;  // PNG drops the opaque alpha of RGBA8 input unless asked to keep it
   if (exr && info.exrEncoding != 0) {
-    thread_local std::vector<float> converted;
+    thread_local std::vector<Imath::half> converted;
     if (std::string failed = convertColors(info.exrEncoding, w, h, pixels, converted); !failed.empty()) return failed;
-    return encode("frame.exr", spec, OIIO::TypeDesc::FLOAT, converted.data(), 16, 16 * OIIO::stride_t(w), out);
+    return encode("frame.exr", spec, OIIO::TypeDesc::HALF, converted.data(), 8, 8 * OIIO::stride_t(w), out);
   }
   return encode(exr ? "frame.exr" : "frame.png", spec, exr ? OIIO::TypeDesc::HALF : OIIO::TypeDesc::UINT8, pixels, pixelBytes,
                 pixelBytes * OIIO::stride_t(w), out);
