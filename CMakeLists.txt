@@ -38,6 +38,10 @@ pkg_check_modules(LIBAV REQUIRED IMPORTED_TARGET libavformat libavcodec libavuti
 # OpenImageIO's CMake config demands OpenCV headers on Debian 12; pkg-config does not.
 pkg_check_modules(OIIO REQUIRED IMPORTED_TARGET OpenImageIO)
 pkg_check_modules(OCIO REQUIRED IMPORTED_TARGET OpenColorIO)
+# The actor's face: dlib (HOG detector, 68-point shape predictor) and OpenCV's calib3d (solvePnP).
+find_package(dlib 19 REQUIRED)
+# Only the two OpenCV libraries used (pkg-config's opencv4 would link all 56 into every process).
+find_package(OpenCV 4.5 REQUIRED COMPONENTS core calib3d)
 pkg_check_modules(WEBP REQUIRED IMPORTED_TARGET libwebp)
 # Debian's pocketsphinx.pc names /usr/include/sphinxbase, which the multiarch package does not
 # ship (the headers are under the triplet directory); keep only the include paths that exist.

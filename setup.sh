@@ -9,7 +9,7 @@ packages="build-essential cmake pkg-config ninja-build
   libvulkan-dev mesa-vulkan-drivers vulkan-validationlayers glslang-tools
   libglm-dev libtinygltf-dev libstb-dev nlohmann-json3-dev libcli11-dev libgtest-dev
   libavformat-dev libavcodec-dev libavutil-dev libswscale-dev libswresample-dev
-  libopenimageio-dev openimageio-tools libopencolorio-dev ffmpeg espeak-ng libkissfft-dev fonts-dejavu-core
+  libopenimageio-dev openimageio-tools libopencolorio-dev libdlib-dev libdlib-data libopencv-dev ffmpeg espeak-ng libkissfft-dev fonts-dejavu-core
   libmeshoptimizer-dev libwebp-dev libpocketsphinx-dev pocketsphinx-en-us slurm-wlm munge
   clang-14 libclang-rt-14-dev chromium"
 

@@ -2,6 +2,8 @@
 
 #include <algorithm>
 #include <cmath>
+#include <complex>
+#include <numbers>
 
 #include "animation/audio/loudness.h"
 
@@ -89,6 +91,66 @@ double stillness(std::span<const float> motion) {
   size_t still = 0;
   for (float m : motion) still += m <= threshold;
   return double(still) / double(motion.size());
+}
+
+std::vector<uint32_t> findNods(std::span<const float> pitch, double fps, float minDegrees, double windowSeconds) {
+  std::vector<uint32_t> out;
+  const long w = std::max(1L, long(std::lround(windowSeconds * fps))), gap = std::max(1L, long(std::lround(0.3 * fps)));
+  const long n = long(pitch.size());
+  for (long i = 1; i + 1 < n; ++i) {
+    if (!(pitch[size_t(i)] >= pitch[size_t(i - 1)] && pitch[size_t(i)] > pitch[size_t(i + 1)])) continue;
+    float before = pitch[size_t(i)], after = pitch[size_t(i)];
+    for (long j = std::max(0L, i - w); j < i; ++j) before = std::min(before, pitch[size_t(j)]);
+    for (long j = i + 1; j <= std::min(n - 1, i + w); ++j) after = std::min(after, pitch[size_t(j)]);
+    if (pitch[size_t(i)] - before < minDegrees || pitch[size_t(i)] - after < minDegrees) continue;
+    if (!out.empty() && i - long(out.back()) < gap) {
+      if (pitch[size_t(i)] > pitch[out.back()]) out.back() = uint32_t(i);
+      continue;
+    }
+    out.push_back(uint32_t(i));
+  }
+  return out;
+}
+
+double powerShareAbove(std::span<const std::span<const float>> curves, double fps, double hz) {
+  const size_t n = curves.empty() ? 0 : curves.front().size();
+  if (n < 8) return 0.0;
+  double high = 0.0, total = 0.0;
+  for (size_t k = 1; k <= n / 2; ++k) {
+    double power = 0.0;
+    for (const std::span<const float> v : curves) {
+      std::complex<double> x = 0.0;
+      for (size_t i = 0; i < n && i < v.size(); ++i) x += double(v[i]) * std::polar(1.0, -2.0 * std::numbers::pi * double(k) * double(i) / double(n));
+      power += std::norm(x);
+    }
+    total += power;
+    if (double(k) * fps / double(n) > hz) high += power;
+  }
+  return total > 0.0 ? high / total : 0.0;
+}
+
+std::vector<float> differences(std::span<const float> x) {
+  std::vector<float> d(x.size(), 0.0f);
+  for (size_t i = 1; i < x.size(); ++i) d[i] = x[i] - x[i - 1];
+  return d;
+}
+
+std::vector<float> fillGaps(std::span<const float> values, std::span<const uint8_t> present) {
+  std::vector<float> out(values.begin(), values.end());
+  const long n = long(values.size());
+  long prev = -1;
+  for (long i = 0; i <= n; ++i) {
+    if (i < n && !present[size_t(i)]) continue;
+    // frames prev+1 .. i-1 are missing
+    for (long j = prev + 1; j < i; ++j) {
+      if (prev < 0 && i >= n) out[size_t(j)] = 0.0f;
+      else if (prev < 0) out[size_t(j)] = values[size_t(i)];
+      else if (i >= n) out[size_t(j)] = values[size_t(prev)];
+      else out[size_t(j)] = values[size_t(prev)] + (values[size_t(i)] - values[size_t(prev)]) * float(j - prev) / float(i - prev);
+    }
+    prev = i;
+  }
+  return out;
 }
 
 }  // namespace prosody::anim

@@ -34,4 +34,21 @@ double beatAlignment(std::span<const uint32_t> motionBeats, std::span<const uint
 // Share of frames whose motion is below a quarter of the curve's 90th percentile.
 double stillness(std::span<const float> motion);
 
+// Nods in a pitch curve (degrees, > 0 down), one definition for the actor and the render: a local
+// maximum of the pitch that rises at least `minDegrees` above the lowest pitch in the `windowSeconds`
+// before it and falls back by as much within `windowSeconds` after it; nods at least 0.3 s apart
+// (the deeper of two closer ones counts). Returns the frames of the nods' deepest points.
+std::vector<uint32_t> findNods(std::span<const float> pitch, double fps, float minDegrees = 1.5f, double windowSeconds = 0.4);
+
+// Share of the summed power of velocity curves (one per axis, equal lengths) above `hz`, from their
+// discrete Fourier transforms; 0 for fewer than 8 frames or no power.
+double powerShareAbove(std::span<const std::span<const float>> curves, double fps, double hz = 3.0);
+
+// x[i] - x[i - 1], with 0 for the first sample: how a curve changes, without its level.
+std::vector<float> differences(std::span<const float> x);
+
+// Missing samples (where `present` is 0) filled by linear interpolation between the nearest present
+// ones, held at the ends (all 0 when none is present), so correlations run over a whole curve.
+std::vector<float> fillGaps(std::span<const float> values, std::span<const uint8_t> present);
+
 }  // namespace prosody::anim

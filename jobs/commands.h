@@ -55,6 +55,16 @@ int runLipSyncReport(const std::vector<std::string>& audioFiles, const std::stri
 // The text of a transcript file; Error(NoInput) when it cannot be read.
 std::string readTranscriptFile(const std::string& file);
 
+struct TrackOptions {
+  std::string reference;  // the actor's video
+  std::string out;        // actor.json or actor.csv
+  std::string plot;       // actor.png
+  std::string align;      // a GRID .align file: the mouth in its words and silences
+  double fps = 0.0;       // 0: the video's own rate
+  bool quiet = false;
+};
+int runTrack(const TrackOptions& options);
+
 // Writes mono 16-bit PCM WAV atomically (for the demo line and the benchmark's synthetic line).
 void writeWav(const std::string& path, const std::vector<float>& samples, int sampleRate);
 

@@ -121,25 +121,6 @@ std::string cueText(const std::vector<anim::MouthCue>& cues, bool json, const st
 
 void writeText(const std::string& path, const std::string& text) { writeFileAtomically(path, text.data(), text.size()); }
 
-// GRID .align files: "<start> <end> <word>" in 1/1000 of a 25 fps frame (40 us units).
-std::vector<AlignedWord> readGridAlign(const std::string& file) {
-  std::ifstream in(file);
-  if (!in) throw Error(Exit::NoInput, file + ": cannot open the alignment");
-  std::vector<AlignedWord> out;
-  long start = 0, end = 0;
-  std::string word;
-  size_t line = 0;
-  std::string text;
-  while (std::getline(in, text)) {
-    ++line;
-    if (text.empty()) continue;
-    std::istringstream fields(text);
-    if (!(fields >> start >> end >> word)) throw Error(Exit::DataErr, file + ": line " + std::to_string(line) + ": expected \"<start> <end> <word>\"");
-    if (word != "sil" && word != "sp") out.push_back({word, double(start) * 0.04 / 1000.0, double(end) * 0.04 / 1000.0});
-  }
-  return out;
-}
-
 }  // namespace
 
 std::string readTranscriptFile(const std::string& file) {

@@ -168,6 +168,15 @@ int main(int argc, char** argv) {
   lipsyncReportCmd->add_option("--grid", grid, "a GRID video and its .align file: transcript alignment against the word timings")->expected(2);
   lipsyncReportCmd->add_option("--out", lipsyncReportOut, "also write the table to this Markdown file");
 
+  TrackOptions track;
+  std::string trackFps = "0";
+  CLI::App* trackCmd = app.add_subcommand("track", "measure the actor in a reference video: face landmarks, head pose, mouth opening");
+  trackCmd->add_option("--reference", track.reference, "the actor's video (any format ffmpeg reads)")->required();
+  trackCmd->add_option("--out", track.out, "actor.json or actor.csv: per frame the face box, 68 landmarks, pitch/yaw/roll, mouth opening and width");
+  trackCmd->add_option("--plot", track.plot, "actor.png: mouth opening and head pose against time");
+  trackCmd->add_option("--align", track.align, "a GRID .align file: report the mouth in its words and silences");
+  trackCmd->add_option("--fps", trackFps, "frames per second of the track (default: the video's own)");
+
   std::string jobFile;
   BakeOptions bakeOptions;
   std::string onlyList;
@@ -249,6 +258,11 @@ int main(int argc, char** argv) {
       return runLipSync(lipsync);
     }
     if (*lipsyncReportCmd) return runLipSyncReport(lipsyncReportAudio, grid.empty() ? "" : grid[0], grid.empty() ? "" : grid[1], lipsyncReportOut);
+    if (*trackCmd) {
+      if (trackFps != "0") track.fps = parseFrameRate(trackFps).value();
+      track.quiet = style.quiet;
+      return runTrack(track);
+    }
     if (*planCmd) return runPlan(jobFile);
     if (*statusCmd) return runStatus(jobFile, statusOut);
     if (*bakeReportCmd) return runReport(jobFile, statusOut);

@@ -7,6 +7,7 @@
 #include <sstream>
 
 #include "animation/rig.h"
+#include "animation/review_metrics.h"
 #include "jobs/commands.h"
 #include "jobs/error.h"
 #include "jobs/output.h"
@@ -85,20 +86,11 @@ ClipReport measure(const std::string& audioPath, const Character& character, dou
     size_t fast = 0;
     for (const glm::vec3& w : omega) fast += glm::length(w) > 10.0f;
     r.fastFrameShare = double(fast) / double(omega.size());
-    double high = 0.0, total = 0.0;
-    const size_t n = omega.size();
-    for (size_t k = 1; k <= n / 2; ++k) {
-      const double hz = double(k) * fps / double(n);
-      double power = 0.0;
-      for (int axis = 0; axis < 3; ++axis) {
-        std::complex<double> x = 0.0;
-        for (size_t i = 0; i < n; ++i) x += double(omega[i][axis]) * std::polar(1.0, -2.0 * std::numbers::pi * double(k) * double(i) / double(n));
-        power += std::norm(x);
-      }
-      total += power;
-      if (hz > 3.0) high += power;
-    }
-    r.highPowerShare = total > 0.0 ? high / total : 0.0;
+    std::vector<float> axes[3];
+    for (const glm::vec3& w : omega)
+      for (int a = 0; a < 3; ++a) axes[a].push_back(w[a]);
+    const std::span<const float> curves[3] = {axes[0], axes[1], axes[2]};
+    r.highPowerShare = anim::powerShareAbove(curves, fps, 3.0);
   }
   return r;
 }

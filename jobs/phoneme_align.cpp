@@ -322,4 +322,24 @@ Alignment alignTranscript(std::span<const float> mono, double sampleRate, const 
   return out;
 }
 
+// GRID .align files: "<start> <end> <word>" in 1/1000 of a 25 fps frame (40 us units).
+std::vector<AlignedWord> readGridAlign(const std::string& file) {
+  std::ifstream in(file);
+  if (!in) throw Error(Exit::NoInput, file + ": cannot open the alignment");
+  std::vector<AlignedWord> out;
+  long start = 0, end = 0;
+  std::string word;
+  size_t line = 0;
+  std::string text;
+  while (std::getline(in, text)) {
+    ++line;
+    if (text.empty()) continue;
+    std::istringstream fields(text);
+    if (!(fields >> start >> end >> word)) throw Error(Exit::DataErr, file + ": line " + std::to_string(line) + ": expected \"<start> <end> <word>\"");
+    if (word != "sil" && word != "sp") out.push_back({word, double(start) * 0.04 / 1000.0, double(end) * 0.04 / 1000.0});
+  }
+  return out;
+}
+
+
 }  // namespace prosody::jobs

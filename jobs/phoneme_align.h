@@ -58,4 +58,8 @@ Alignment alignTranscript(std::span<const float> mono, double sampleRate, const 
 // "transcript: does not match the audio (alignment score 0.19 < 0.5: ...)" for a failed judgment.
 std::string transcriptMismatch(const AlignmentScore& judged);
 
+// The words of a GRID corpus .align file ("<start> <end> <word>" in 1/1000 of a 25 fps frame),
+// silences ("sil", "sp") left out. Throws Error NoInput / DataErr naming the file and line.
+std::vector<AlignedWord> readGridAlign(const std::string& file);
+
 }  // namespace prosody::jobs

@@ -1,0 +1,89 @@
+// The actor measured from their footage: per video frame the face box, dlib's 68 landmarks (its HOG
+// frontal face detector and the iBUG 300-W shape predictor Debian ships in libdlib-data), head pose
+// from the landmarks with OpenCV's solvePnP against a generic face, and the mouth's opening and
+// width over the inter-ocular distance. See README.md, "Review against the actor".
+#pragma once
+
+#include <array>
+#include <cstdint>
+#include <filesystem>
+#include <functional>
+#include <memory>
+#include <span>
+#include <string>
+#include <vector>
+
+namespace prosody::jobs {
+
+struct FaceFrame {
+  double time = 0.0;      // seconds from the first frame
+  bool face = false;      // false: no face in this frame; every value below is 0, never invented
+  bool detected = false;  // the detector ran and found it (else tracked from the last frame's landmarks)
+  std::array<float, 4> box{};                // x, y, width, height in the frame's pixels
+  std::array<std::array<float, 2>, 68> landmarks{};  // iBUG 68-point order, pixels
+  // Degrees, camera's view: pitch > 0 looks down, yaw > 0 turns the face toward the image's left,
+  // roll > 0 tilts the head clockwise on screen. Camera assumed: focal length = frame width,
+  // principal point at the centre, no lens distortion. The generic face gives absolute angles a
+  // bias of its own (GRID's speakers, facing the camera, read 17-29 degrees of yaw and -7 to -10 of
+  // pitch); changes of pose, which the comparisons use, do not carry it.
+  float pitch = 0.0f, yaw = 0.0f, roll = 0.0f;
+  float mouthOpen = 0.0f;   // inner lips apart (mean of the three inner pairs) / inter-ocular distance
+  float mouthWidth = 0.0f;  // mouth corners apart / inter-ocular distance
+};
+
+struct ActorTrack {
+  std::filesystem::path source;
+  uint32_t width = 0, height = 0;  // the frames the landmarks are in
+  double fps = 0.0;                // frames per second of the track
+  std::vector<FaceFrame> frames;   // raw values
+  // The stated filter, over frames with a face: a centred 5-tap binomial (1 4 6 4 1)/16, taps
+  // without a face left out and the rest renormalised; 0 where there is no face.
+  std::vector<float> smoothPitch, smoothYaw, smoothRoll, smoothMouthOpen;
+  uint32_t detections = 0;         // frames the detector ran on
+  double faceShare() const;        // frames with a face / all frames
+};
+
+// Where the landmark model is (libdlib-data), from the build; PROSODY_FACE_LANDMARKS overrides it.
+std::filesystem::path faceLandmarkModel();
+
+// Tracks the face frame by frame: detects on the first frame, every `redetectEvery` frames and
+// whenever tracking is lost (no face, a box leaving the frame, the inter-ocular distance jumping);
+// between, the landmarks are fitted in a box following the last frame's landmarks. Frames wider
+// than 640 pixels are analysed at 640 wide (landmarks reported at that size).
+class FaceTracker {
+ public:
+  explicit FaceTracker(uint32_t redetectEvery = 10);  // throws Error(Unavailable) without the model
+  ~FaceTracker();
+  FaceTracker(const FaceTracker&) = delete;
+  FaceTracker& operator=(const FaceTracker&) = delete;
+  FaceFrame next(const uint8_t* rgba, uint32_t width, uint32_t height);
+  uint32_t detections() const;
+
+ private:
+  struct Impl;
+  std::unique_ptr<Impl> impl_;
+};
+
+// The actor's track from any video ffmpeg reads, sampled at `fps` (0: the video's own rate).
+// Throws Error NoInput / DataErr naming the file.
+ActorTrack trackActor(const std::filesystem::path& video, double fps = 0.0,
+                      const std::function<void(uint32_t done, uint32_t total)>& progress = {});
+
+// How the actor's mouth follows the footage's own sound: the lag within +-300 ms at which the change
+// of the mouth opening (faceless frames interpolated) best correlates with the change of the speech
+// envelope; > 0: the mouth moves after the sound. GRID was recorded in sync, so on it this is the
+// measure's own error.
+struct AudioSync {
+  bool measured = false;
+  double offsetMs = 0.0, r = 0.0, rAtZero = 0.0;
+};
+AudioSync audioSync(const ActorTrack& track, std::span<const float> envelope);
+// The speech envelope of the footage's own audio at the track's frames; empty without audio.
+std::vector<float> footageEnvelope(const ActorTrack& track);
+
+// The track as JSON or CSV (by extension), raw and smoothed values per frame; atomic.
+void writeActorTrack(const std::filesystem::path& path, const ActorTrack& track, const AudioSync& sync = {});
+// Mouth opening and pose against time, faceless frames shaded: a PNG.
+void plotActorTrack(const std::filesystem::path& path, const ActorTrack& track);
+
+}  // namespace prosody::jobs
