@@ -66,6 +66,19 @@ nlohmann::ordered_json reviewJson(const ReviewMetrics& r) {
   j["motionCorrelation"] = round3(r.motionCorrelation);
   j["bestLag"] = {{"seconds", round3(r.bestLagSeconds)}, {"correlation", round3(r.bestLagCorrelation)}};
   j["beatAlignment"] = {{"render", round3(r.renderBeatAlignment)}, {"actor", round3(r.actorBeatAlignment)}};
+  const FaceComparison& f = r.face;
+  if (f.tracked) {
+    j["face"] = {{"faceShare", round3(f.faceShare)},
+                 {"lipSync", {{"offsetMs", round3(f.lipSyncOffsetMs)}, {"correlation", round3(f.lipSyncCorrelation)}}},
+                 {"mouthCorrelation", round3(f.mouthCorrelation)},
+                 {"nodsPer10s", {{"render", round3(f.renderNodsPer10s)}, {"actor", round3(f.actorNodsPer10s)}}},
+                 {"headVelocity",
+                  {{"pitch", {{"correlation", round3(f.pitchCorrelation)}, {"bestCorrelation", round3(f.pitchBestCorrelation)}, {"bestLagSeconds", round3(f.pitchBestLagSeconds)}}},
+                   {"roll", {{"correlation", round3(f.rollCorrelation)}, {"bestCorrelation", round3(f.rollBestCorrelation)}, {"bestLagSeconds", round3(f.rollBestLagSeconds)}}}}},
+                 {"powerAbove3Hz", {{"render", round3(f.renderHighPowerShare)}, {"actor", round3(f.actorHighPowerShare)}}}};
+  } else {
+    j["face"] = {{"tracked", false}, {"note", f.note}};
+  }
   return j;
 }
 

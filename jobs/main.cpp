@@ -103,6 +103,7 @@ int main(int argc, char** argv) {
   renderCmd->add_option("--out", renderOut, "out.mp4, out.mov (ProRes 422), frames/%05d.exr, frames/%05d.png, a folder (EXR), or line.glb")->required();
   renderCmd->add_option("--reference", renderReference, "the actor's video: the output shows it beside the render, with burn-ins");
   renderCmd->add_flag("--stacked", render.stacked, "with --reference: the actor above the render instead of to its left");
+  renderCmd->add_flag("--overlay", render.overlay, "with --reference: draw the actor's tracked face landmarks over the footage");
   renderCmd->add_option("--review-sheet", render.reviewSheet, "with --reference: a one-page review PNG (moments, timeline, motion vs the actor)");
   addRenderOptions(renderCmd, render, renderLineOptions);
 

@@ -64,6 +64,7 @@ struct RenderRequest {
   anim::VisemeMapSpec visemeMap;   // viseme -> morph names for characters no built-in scheme fits
   std::filesystem::path reference;  // the actor's video: video outputs become side-by-side reviews
   bool stacked = false;             // the actor above the render instead of to its left
+  bool overlay = false;             // the actor's tracked landmarks drawn over the footage
   std::string reviewSheet;          // review sheet PNG (needs a reference), or empty
   std::string events;              // where to write the event log (JSON), or empty
   std::filesystem::path thumbnail;  // a PNG, 160 pixels wide, of the video's middle frame (needs an sRGB output), or empty

@@ -4,9 +4,11 @@
 #include <cmath>
 #include <cstdio>
 #include <cstring>
+#include <optional>
 
 #include "animation/audio/loudness.h"
 #include "animation/review_metrics.h"
+#include "jobs/actor_track.h"
 #include "jobs/canvas.h"
 #include "jobs/image_quality.h"
 #include "jobs/render_line.h"
@@ -32,9 +34,14 @@ std::string timecode(uint32_t frame, double fps) {
   return out;
 }
 
-// Angular speed (degrees per second) summed over the joints that carry the performance: head,
-// neck, chest and arms, in model space, so a nod, a lean and a palm raise all count.
-std::vector<float> renderMotion(const anim::Performance& p, const Character& c, uint32_t frames, double fps) {
+// One pass over the performance: the angular speed (degrees per second) summed over the joints that
+// carry it (head, neck, chest and arms, in model space, so a nod, a lean and a palm raise all count),
+// and the head's pitch, yaw and roll in the camera's view as the actor's track has them (pitch > 0
+// down, yaw > 0 toward the image's left, roll > 0 clockwise; the character faces +Z, the camera).
+struct RenderCurves {
+  std::vector<float> motion, pitch, yaw, roll;
+};
+RenderCurves renderCurves(const anim::Performance& p, const Character& c, uint32_t frames, double fps) {
   const anim::HumanoidRig rig = humanoidRig(c);
   using anim::Bone;
   std::vector<int32_t> joints;
@@ -44,7 +51,8 @@ std::vector<float> renderMotion(const anim::Performance& p, const Character& c, 
   std::vector<float> weights(c.morphChannels.size());
   std::vector<glm::mat4> model(c.skeleton.size());
   std::vector<glm::quat> previous(joints.size());
-  std::vector<float> out(frames, 0.0f);
+  RenderCurves out;
+  out.motion.assign(frames, 0.0f);
   for (uint32_t f = 0; f < frames; ++f) {
     p.evaluate(f, local, weights);
     anim::localToModel(c.skeleton, local, model);
@@ -52,13 +60,27 @@ std::vector<float> renderMotion(const anim::Performance& p, const Character& c, 
       const glm::quat q = anim::rotationOf(model[size_t(joints[k])]);
       if (f > 0) {
         const float d = std::clamp(std::abs(glm::dot(q, previous[k])), 0.0f, 1.0f);
-        out[f] += glm::degrees(2.0f * std::acos(d)) * float(fps);
+        out.motion[f] += glm::degrees(2.0f * std::acos(d)) * float(fps);
       }
       previous[k] = q;
     }
+    if (rig.has(Bone::Head)) {
+      const glm::quat q = anim::rotationOf(model[size_t(rig[Bone::Head])]);
+      const glm::vec3 forward = q * glm::vec3(0, 0, 1), up = q * glm::vec3(0, 1, 0);
+      out.pitch.push_back(glm::degrees(std::asin(std::clamp(-forward.y, -1.0f, 1.0f))));
+      out.yaw.push_back(glm::degrees(-std::atan2(forward.x, forward.z)));
+      out.roll.push_back(glm::degrees(std::atan2(up.x, up.y)));
+    }
   }
-  if (frames > 1) out[0] = out[1];
+  if (frames > 1) out.motion[0] = out.motion[1];
   return out;
+}
+
+std::vector<float> velocity(std::span<const float> degrees, double fps) {
+  std::vector<float> v = anim::differences(degrees);
+  for (float& x : v) x *= float(fps);
+  if (v.size() > 1) v[0] = v[1];
+  return v;
 }
 
 }  // namespace
@@ -74,6 +96,10 @@ struct Review::Impl {
   double audioSeconds = 0.0;
   std::vector<anim::PerformanceEvent> events;
   std::vector<float> envelope, semitones, render, actor, loudness;
+  RenderCurves head;               // the render's head angles
+  std::vector<float> renderMouth;  // the lip sync's aperture per frame
+  std::optional<ActorTrack> track;  // the actor's face at the render's frame times
+  std::string trackNote;
   std::vector<uint8_t> pauses, previousProbe;
   uint64_t lastNumber = 0;
   struct Moment {
@@ -117,6 +143,14 @@ struct Review::Impl {
     for (size_t i = 0; i < envelope.size(); ++i) {
       const int x0 = stripX(double(i) / fps), x1 = stripX(double(i + 1) / fps) + 1;
       s.rect(x0, base - int(std::lround(envelope[i] / top * float(span))), x1, base, kEnvelope);
+    }
+    if (track && trackNote.empty()) {  // the actor's mouth opening over the envelope, and the render's aperture
+      const auto y = [&](float v) { return base - int(std::lround(std::clamp(v / 0.5f, 0.0f, 1.0f) * float(span))); };
+      for (size_t i = 1; i < track->frames.size(); ++i)
+        if (track->frames[i].face && track->frames[i - 1].face)
+          s.line(stripX(double(i - 1) / fps), y(track->smoothMouthOpen[i - 1]), stripX(double(i) / fps), y(track->smoothMouthOpen[i]), kActorInk);
+      for (size_t i = 1; i < renderMouth.size(); ++i)
+        s.line(stripX(double(i - 1) / fps), y(0.5f * renderMouth[i - 1]), stripX(double(i) / fps), y(0.5f * renderMouth[i]), kWhite);
     }
     for (const anim::PerformanceEvent& e : events) {
       if (e.kind == "nod") s.rect(stripX(e.peak) - 1, 0, stripX(e.peak) + 2, 6, kNod);
@@ -164,6 +198,58 @@ struct Review::Impl {
   }
 
   void writeSheet(const ReviewMetrics& m);
+
+  // The actor's face against the render over the first n frames (those the reference covers).
+  FaceComparison compareFace(size_t n) const {
+    FaceComparison f;
+    f.note = trackNote;
+    if (!track || !trackNote.empty() || head.pitch.empty()) {
+      if (f.note.empty()) f.note = head.pitch.empty() ? "the character has no head bone" : "no actor track";
+      return f;
+    }
+    n = std::min({n, track->frames.size(), head.pitch.size(), renderMouth.size()});
+    if (n < 8) {
+      f.note = "too few frames to compare";
+      return f;
+    }
+    f.tracked = true;
+    f.note.clear();
+    f.faceShare = track->faceShare();
+    std::vector<uint8_t> present;
+    std::vector<float> mouth;
+    for (size_t i = 0; i < n; ++i) {
+      present.push_back(track->frames[i].face);
+      mouth.push_back(track->frames[i].mouthOpen);
+    }
+    const auto filled = [&](const std::vector<float>& v) { return anim::fillGaps(std::span<const float>(v.data(), n), present); };
+    const std::vector<float> actorMouth = anim::fillGaps(mouth, present);
+    const std::span<const float> renderMouthN(renderMouth.data(), n);
+    const int mouthLag = int(std::lround(0.3 * fps)), headLag = int(std::lround(fps));
+    const anim::LagCorrelation sync = anim::bestLag(anim::differences(actorMouth), anim::differences(renderMouthN), mouthLag);
+    f.lipSyncOffsetMs = 1000.0 * sync.lagFrames / fps;
+    f.lipSyncCorrelation = sync.r;
+    f.mouthCorrelation = anim::pearson(actorMouth, renderMouthN);
+    const std::vector<float> aPitch = filled(track->smoothPitch), aRoll = filled(track->smoothRoll);
+    const std::span<const float> rPitch(head.pitch.data(), n), rRoll(head.roll.data(), n);
+    const double seconds = double(n) / fps;
+    f.actorNodsPer10s = 10.0 * double(anim::findNods(aPitch, fps).size()) / seconds;
+    f.renderNodsPer10s = 10.0 * double(anim::findNods(rPitch, fps).size()) / seconds;
+    const std::vector<float> avP = velocity(aPitch, fps), avR = velocity(aRoll, fps);
+    const std::vector<float> rvP = velocity(rPitch, fps), rvR = velocity(rRoll, fps);
+    f.pitchCorrelation = anim::pearson(avP, rvP);
+    f.rollCorrelation = anim::pearson(avR, rvR);
+    const anim::LagCorrelation bp = anim::bestLag(avP, rvP, headLag), br = anim::bestLag(avR, rvR, headLag);
+    f.pitchBestCorrelation = bp.r;
+    f.pitchBestLagSeconds = bp.lagFrames / fps;
+    f.rollBestCorrelation = br.r;
+    f.rollBestLagSeconds = br.lagFrames / fps;
+    // Pitch and roll: the generic face's yaw jitters by 2-3 degrees a frame on a still GRID
+    // speaker (pitch and roll by under 1), which would read as power above 3 Hz.
+    const std::span<const float> actorAxes[2] = {avP, avR}, renderAxes[2] = {rvP, rvR};
+    f.actorHighPowerShare = anim::powerShareAbove(actorAxes, fps, 3.0);
+    f.renderHighPowerShare = anim::powerShareAbove(renderAxes, fps, 3.0);
+    return f;
+  }
 };
 
 Review::Review(const ReviewRequest& request, uint32_t renderWidth, uint32_t renderHeight, double fps)
@@ -185,7 +271,20 @@ void Review::begin(const LinePlan& plan, const Character& character, uint32_t fr
     m.semitones.push_back(inside && plan.features.frames[i].voiced ? plan.features.frames[i].semitones : 0.0f);
     m.pauses.push_back(!inside || plan.features.frames[i].pause);
   }
-  m.render = renderMotion(*plan.performance, character, frameCount, m.fps);
+  m.head = renderCurves(*plan.performance, character, frameCount, m.fps);
+  m.render = m.head.motion;
+  const std::span<const float> aperture = plan.performance->mouthOpen();
+  for (uint32_t i = 0; i < frameCount; ++i) m.renderMouth.push_back(i < aperture.size() ? aperture[i] : 0.0f);
+  try {  // the actor's face, sampled at the render's frame times
+    m.track = trackActor(m.request.reference, m.fps);
+    if (m.track->faceShare() < 0.5) {
+      char note[160];
+      std::snprintf(note, sizeof note, "a face in %.0f%% of the reference's frames (at least half needed)", 100.0 * m.track->faceShare());
+      m.trackNote = note;
+    }
+  } catch (const Error& e) {
+    m.trackNote = e.what();
+  }
   m.buildStrip();
   // Sheet moments: the gestures' apexes, else the strongest nods, else evenly spaced; four at most.
   for (const anim::PerformanceEvent& e : m.events)
@@ -216,6 +315,15 @@ std::span<const std::byte> Review::compose(uint32_t frame, std::span<const std::
   m.lastNumber = m.reader.frameNumber();
   for (uint32_t y = 0; y < m.actorH; ++y)
     std::memcpy(&m.canvas[(size_t(m.actorY + y) * m.width + m.actorX) * 4], &actor[size_t(y) * m.actorW * 4], size_t(m.actorW) * 4);
+  if (m.request.overlay && m.track && frame < m.track->frames.size() && m.track->frames[frame].face) {
+    Canvas c(int(m.width), int(m.height), m.canvas.data());
+    const double sx = double(m.actorW) / m.track->width, sy = double(m.actorH) / m.track->height;
+    const int dot = std::max(1, int(m.actorH / 240));
+    for (const auto& p : m.track->frames[frame].landmarks) {
+      const int x = int(m.actorX) + int(std::lround(p[0] * sx)), y = int(m.actorY) + int(std::lround(p[1] * sy));
+      c.rect(x - dot, y - dot, x + dot + 1, y + dot + 1, {0.2f, 1.0f, 0.4f});
+    }
+  }
   const auto* px = reinterpret_cast<const uint8_t*>(render.data());
   for (uint32_t y = 0; y < m.renderH; ++y)
     std::memcpy(&m.canvas[(size_t(m.renderY + y) * m.width + m.renderX) * 4], &px[size_t(y) * m.renderW * 4], size_t(m.renderW) * 4);
@@ -256,12 +364,13 @@ ReviewMetrics Review::finish() {
   const uint32_t tolerance = uint32_t(std::lround(0.1 * m.fps));
   r.renderBeatAlignment = anim::beatAlignment(anim::peakFrames(m.render), onsets, tolerance);
   r.actorBeatAlignment = anim::beatAlignment(anim::peakFrames(actor), onsets, tolerance);
+  r.face = m.compareFace(n);
   if (!m.request.sheet.empty()) m.writeSheet(r);
   return r;
 }
 
 void Review::Impl::writeSheet(const ReviewMetrics& r) {
-  constexpr int W = kSheetWidth, H = 900, left = 70, right = W - 20;
+  constexpr int W = kSheetWidth, H = 1090, left = 70, right = W - 20;
   Canvas c(W, H, {1.0f, 1.0f, 1.0f});
   char line[320];
   c.text(20, 30, request.lineId + " - review against " + request.reference.filename().string(), 20, kInk);
@@ -333,6 +442,29 @@ void Review::Impl::writeSheet(const ReviewMetrics& r) {
   std::snprintf(line, sizeof(line), "beats on speech onsets (within 100 ms): render %.0f%%, actor %.0f%%;  still: render %.0f%%, actor %.0f%% of frames",
                 100 * r.renderBeatAlignment, 100 * r.actorBeatAlignment, 100 * r.renderStillness, 100 * r.actorStillness);
   c.text(20, 875, line, 15, kInk);
+
+  // The actor's face against the render: mouth opening and aperture, then the measures.
+  const int qTop = 895, qBottom = 1000;
+  panel(qTop, qBottom, "mouth");
+  const FaceComparison& f = r.face;
+  if (f.tracked) {
+    const auto y = [&](float v) { return qBottom - 6 - int(std::lround(std::clamp(v, 0.0f, 1.0f) * float(qBottom - qTop - 30))); };
+    for (size_t i = 1; i < track->frames.size() && i < frameCount; ++i)
+      if (track->frames[i].face && track->frames[i - 1].face) c.line(xf(i - 1), y(track->smoothMouthOpen[i - 1] / 0.5f), xf(i), y(track->smoothMouthOpen[i] / 0.5f), kActorInk);
+    for (size_t i = 1; i < renderMouth.size(); ++i) c.line(xf(i - 1), y(renderMouth[i - 1]), xf(i), y(renderMouth[i]), kRenderInk);
+    c.text(left + 4, qTop + 16, "actor: inner-lip opening / inter-ocular distance, 0..0.5 (red); render: lip-sync aperture, 0..1 (blue)", 12, kInk);
+    std::snprintf(line, sizeof(line), "lip sync: the render's mouth %+.0f ms %s the actor's (r = %.2f); mouth r = %.2f at lag 0; face in %.0f%% of frames",
+                  f.lipSyncOffsetMs, f.lipSyncOffsetMs >= 0 ? "after" : "before", f.lipSyncCorrelation, f.mouthCorrelation, 100 * f.faceShare);
+    c.text(20, 1030, line, 15, kInk);
+    std::snprintf(line, sizeof(line),
+                  "nods per 10 s: render %.1f, actor %.1f;  head velocity r: pitch %.2f (best %.2f at %+.2f s), roll %.2f (best %.2f at %+.2f s);  "
+                  "power above 3 Hz: render %.0f%%, actor %.0f%%",
+                  f.renderNodsPer10s, f.actorNodsPer10s, f.pitchCorrelation, f.pitchBestCorrelation, f.pitchBestLagSeconds, f.rollCorrelation,
+                  f.rollBestCorrelation, f.rollBestLagSeconds, 100 * f.renderHighPowerShare, 100 * f.actorHighPowerShare);
+    c.text(20, 1055, line, 13, kInk);
+  } else {
+    c.text(left + 4, qTop + 40, "no face measured on the actor: " + f.note, 13, kInk);
+  }
   c.writePng(request.sheet);
 }
 

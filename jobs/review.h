@@ -22,6 +22,23 @@ struct ReviewRequest {
   bool stacked = false;             // actor above the render instead of to its left
   std::filesystem::path sheet;      // review sheet PNG, or empty
   std::string lineId;               // burned in; the audio file's stem by default
+  bool overlay = false;             // draw the actor's tracked landmarks over the footage
+};
+
+// The actor measured on their face (jobs/actor_track.h) against the render, over the frames both
+// exist. Velocities are of the head's pitch and roll in degrees per second.
+struct FaceComparison {
+  bool tracked = false;    // a face in at least half the reference's frames (else only `note`)
+  std::string note;        // why there is no comparison
+  double faceShare = 0.0;  // frames of the reference with a face
+  // Lag within +-300 ms that best aligns the change of the actor's mouth opening with the change of
+  // the render's mouth aperture (> 0: the render's mouth moves later), and its correlation.
+  double lipSyncOffsetMs = 0.0, lipSyncCorrelation = 0.0;
+  double mouthCorrelation = 0.0;  // opening against aperture, lag 0
+  double actorNodsPer10s = 0.0, renderNodsPer10s = 0.0;  // anim::findNods on both pitch curves
+  double pitchCorrelation = 0.0, rollCorrelation = 0.0;  // head velocity, lag 0
+  double pitchBestCorrelation = 0.0, pitchBestLagSeconds = 0.0, rollBestCorrelation = 0.0, rollBestLagSeconds = 0.0;  // within +-1 s
+  double actorHighPowerShare = 0.0, renderHighPowerShare = 0.0;  // pitch and roll velocity power above 3 Hz
 };
 
 struct ReviewMetrics {
@@ -32,6 +49,7 @@ struct ReviewMetrics {
   double bestLagCorrelation = 0.0;  // the best over +-1 s
   double bestLagSeconds = 0.0;      // > 0: the render moves later than the actor
   double renderBeatAlignment = 0.0, actorBeatAlignment = 0.0;
+  FaceComparison face;
 };
 
 class Review {
