@@ -59,3 +59,37 @@ TEST(Review, BeatsOnsetsAlignmentAndStillness) {
   // second step), a quarter of it 0.5, so exactly the 171 resting frames are still.
   EXPECT_NEAR(anim::stillness(a), 171.0 / 220.0, 1e-12);
 }
+
+// A nod is a dip of the pitch (down, > 0) of at least 1.5 degrees that comes back within 0.4 s;
+// a slow lean or a jitter of half a degree is none.
+TEST(Review, NodsAreDipsThatComeBack) {
+  const double fps = 30.0;
+  std::vector<float> pitch(150, 0.0f);
+  for (int i = 0; i < 150; ++i) pitch[size_t(i)] = 0.4f * float(std::sin(i * 2.1));  // jitter
+  for (const int at : {30, 90})
+    for (int k = -6; k <= 6; ++k) pitch[size_t(at + k)] += 3.0f * float(std::exp(-k * k / 8.0));  // two 3-degree nods
+  const std::vector<uint32_t> nods = anim::findNods(pitch, fps);
+  ASSERT_EQ(nods.size(), 2u);
+  EXPECT_NEAR(double(nods[0]), 30.0, 1.0);
+  EXPECT_NEAR(double(nods[1]), 90.0, 1.0);
+  std::vector<float> lean(150);
+  for (int i = 0; i < 150; ++i) lean[size_t(i)] = float(i) * 0.1f;  // 15 degrees, slowly
+  EXPECT_TRUE(anim::findNods(lean, fps).empty());
+}
+
+TEST(Review, PowerAboveAFrequencyAndFilledGaps) {
+  const double fps = 30.0;
+  std::vector<float> slow(300), fast(300);
+  for (size_t i = 0; i < 300; ++i) {
+    slow[i] = float(std::sin(2.0 * std::numbers::pi * 1.0 * double(i) / fps));
+    fast[i] = float(std::sin(2.0 * std::numbers::pi * 6.0 * double(i) / fps));
+  }
+  const std::span<const float> slowOnly[1] = {slow}, fastOnly[1] = {fast}, both[2] = {slow, fast};
+  EXPECT_LT(anim::powerShareAbove(slowOnly, fps, 3.0), 0.01);
+  EXPECT_GT(anim::powerShareAbove(fastOnly, fps, 3.0), 0.99);
+  EXPECT_NEAR(anim::powerShareAbove(both, fps, 3.0), 0.5, 0.01);
+  const std::vector<float> values = {0, 9, 2, 9, 4, 9};
+  const std::vector<uint8_t> present = {0, 0, 1, 0, 1, 0};
+  EXPECT_EQ(anim::fillGaps(values, present), (std::vector<float>{2, 2, 2, 3, 4, 4}));
+  EXPECT_EQ(anim::differences(values), (std::vector<float>{0, 9, -7, 7, -5, 5}));
+}

@@ -1,0 +1,136 @@
+// The actor's track on real footage nobody here made (GRID), and the review's comparison with it.
+#include <gtest/gtest.h>
+
+#include <cmath>
+#include <cstdio>
+#include <cstdlib>
+
+#include <nlohmann/json.hpp>
+
+#include "tests/support.h"
+
+using namespace prosody;
+using nlohmann::json;
+
+namespace {
+
+const char* kGrid[] = {"grid_id2_vcd_swwp2s", "grid_bbaf2n", "grid_brbk7n", "grid_lbax4n", "grid_lbbc2a", "grid_lwbsza"};
+
+std::filesystem::path grid(const std::string& name) { return test::sharedData("video/grid/" + name + ".mpg"); }
+
+bool ffmpeg(const std::string& args) { return std::system(("ffmpeg -v error -y " + args + " > /dev/null 2>&1").c_str()) == 0; }
+
+}  // namespace
+
+// GRID was recorded in sync: the actor's mouth follows the footage's own sound within one frame
+// (40 ms) on every shared clip, with a face in every frame.
+TEST(Track, GridActorsAreInSyncWithTheirOwnSound) {
+  PROSODY_REQUIRE_DATA(grid(kGrid[0]));
+  const auto dir = test::scratchDir("track_grid");
+  for (const char* clip : kGrid) {
+    const auto out = dir / (std::string(clip) + ".json");
+    const auto r = test::runProsody({"track", "--reference", grid(clip).string(), "--out", out.string(), "-q"});
+    ASSERT_EQ(r.exitCode, 0) << clip << ": " << r.err;
+    const json t = json::parse(test::readFile(out));
+    EXPECT_EQ(t["frames"].size(), 75u) << clip;  // 3 s at 25 fps
+    EXPECT_GE(t["faceShare"].get<double>(), 0.95) << clip;
+    ASSERT_TRUE(t["audioSync"].is_object()) << clip;
+    EXPECT_LE(std::abs(t["audioSync"]["offsetMs"].get<double>()), 40.0) << clip << ": " << t["audioSync"].dump();
+    EXPECT_GT(t["audioSync"]["r"].get<double>(), 0.2) << clip;
+    const json& f = t["frames"][10];
+    ASSERT_TRUE(f["face"].get<bool>()) << clip;
+    EXPECT_EQ(f["landmarks"].size(), 68u);
+    EXPECT_LT(t["detections"].get<int>(), 20) << clip << ": tracked between detections";
+  }
+}
+
+// Against GRID's word alignment: the mouth opens in the words and is near closed once the
+// sentence is over (the speaker's lips rest apart before it, so the silence before is not held to it).
+TEST(Track, TheMouthOpensInTheAlignedWordsAndClosesAfter) {
+  PROSODY_REQUIRE_DATA(grid(kGrid[0]));
+  const auto align = test::sharedData("video/grid/grid_swwp2s.align");
+  const auto dir = test::scratchDir("track_align");
+  const auto r = test::runProsody({"track", "--reference", grid(kGrid[0]).string(), "--out", (dir / "t.csv").string(), "--plot",
+                                   (dir / "t.png").string(), "--align", align.string()});
+  ASSERT_EQ(r.exitCode, 0) << r.err;
+  double words = 0, after = 0;
+  ASSERT_EQ(std::sscanf(r.out.substr(r.out.find("mouth opening")).c_str(),
+                        "mouth opening (smoothed, / inter-ocular distance): %lf in the %*d aligned words (%*d frames), %*f in the silence before (%*d), %lf",
+                        &words, &after),
+            2)
+      << r.out;
+  EXPECT_GT(words, 0.06) << r.out;
+  EXPECT_LT(after, 0.03) << r.out;
+  EXPECT_GT(words, 3.0 * after) << r.out;
+  const std::string csv = test::readFile(dir / "t.csv");
+  EXPECT_EQ(std::count(csv.begin(), csv.end(), '\n'), 76) << "a header and 75 frames";
+  EXPECT_GT(std::filesystem::file_size(dir / "t.png"), 10000u);
+}
+
+// Footage without a usable face gives partial tracks and a note, never a crash: no face at all, a
+// very dark clip, a face that leaves the frame; and a review against it still renders.
+TEST(Track, FootageWithoutAFaceIsMarkedNotInvented) {
+  PROSODY_REQUIRE_DATA(grid(kGrid[0]));
+  const auto dir = test::scratchDir("track_noface");
+  ASSERT_TRUE(ffmpeg("-f lavfi -i testsrc=size=320x240:rate=25:duration=2 -f lavfi -i sine=frequency=220:duration=2 -shortest '" +
+                     (dir / "noface.mp4").string() + "'"));
+  ASSERT_TRUE(ffmpeg("-i '" + grid(kGrid[0]).string() + "' -vf eq=brightness=-0.95 '" + (dir / "dark.mp4").string() + "'"));
+  // The frame slides off the face from half way on.
+  ASSERT_TRUE(ffmpeg("-i '" + grid(kGrid[0]).string() + "' -vf \"crop=180:288:'min(180,max(0,(t-1.5)*180))':0\" '" + (dir / "leaves.mp4").string() + "'"));
+  for (const char* name : {"noface", "dark", "leaves"}) {
+    const auto r = test::runProsody({"track", "--reference", (dir / (std::string(name) + ".mp4")).string(), "--out",
+                                     (dir / (std::string(name) + ".json")).string()});
+    ASSERT_EQ(r.exitCode, 0) << name << ": " << r.err;
+    const json t = json::parse(test::readFile(dir / (std::string(name) + ".json")));
+    size_t faces = 0;
+    for (const json& f : t["frames"]) {
+      faces += f["face"].get<bool>();
+      if (!f["face"].get<bool>()) {
+        EXPECT_FALSE(f.contains("landmarks")) << name;
+      }
+    }
+    if (std::string(name) == "noface") {
+      EXPECT_EQ(faces, 0u);
+    }
+    if (std::string(name) == "leaves") {
+      EXPECT_GT(faces, 20u) << "the first half has the face";
+      EXPECT_LT(faces, t["frames"].size()) << "the last frames have none";
+    }
+  }
+  const auto review = test::runProsody({"render", "--reference", (dir / "noface.mp4").string(), "--out", (dir / "review.mp4").string(), "--width",
+                                        "64", "--height", "48", "--events", (dir / "events.json").string(), "-q"});
+  ASSERT_EQ(review.exitCode, 0) << review.err;
+  const json face = json::parse(test::readFile(dir / "events.json"))["review"]["face"];
+  EXPECT_FALSE(face["tracked"].get<bool>()) << face.dump();
+  EXPECT_NE(face["note"].get<std::string>().find("face in 0%"), std::string::npos) << face.dump();
+}
+
+TEST(Track, AMissingLandmarkModelNamesThePackage) {
+  PROSODY_REQUIRE_DATA(grid(kGrid[0]));
+  const auto dir = test::scratchDir("track_model");
+  ::setenv("PROSODY_FACE_LANDMARKS", (dir / "missing.dat").c_str(), 1);
+  const auto r = test::runProsody({"track", "--reference", grid(kGrid[0]).string(), "--out", (dir / "t.json").string()});
+  ::unsetenv("PROSODY_FACE_LANDMARKS");
+  EXPECT_EQ(r.exitCode, 69) << r.err;
+  EXPECT_NE(r.err.find("libdlib-data"), std::string::npos) << r.err;
+  EXPECT_FALSE(std::filesystem::exists(dir / "t.json"));
+  const auto bad = test::runProsody({"track", "--reference", grid(kGrid[0]).string(), "--out", (dir / "t.txt").string()});
+  EXPECT_EQ(bad.exitCode, 64) << bad.err;
+}
+
+// The review compares the render with the actor's face: in the event log, with the render's mouth
+// in step with the actor's on a GRID clip (audio-only lip sync).
+TEST(Track, TheReviewMeasuresTheRenderAgainstTheActorsFace) {
+  PROSODY_REQUIRE_DATA(grid("grid_lwbsza"));
+  const auto dir = test::scratchDir("track_review");
+  const auto r = test::runProsody({"render", "--reference", grid("grid_lwbsza").string(), "--out", (dir / "r.mp4").string(), "--width", "96",
+                                   "--height", "64", "--events", (dir / "e.json").string(), "--review-sheet", (dir / "sheet.png").string(),
+                                   "--overlay", "-q"});
+  ASSERT_EQ(r.exitCode, 0) << r.err;
+  const json face = json::parse(test::readFile(dir / "e.json"))["review"]["face"];
+  ASSERT_TRUE(face.contains("lipSync")) << face.dump();
+  EXPECT_LE(std::abs(face["lipSync"]["offsetMs"].get<double>()), 60.0) << face.dump();
+  EXPECT_GE(face["mouthCorrelation"].get<double>(), 0.5) << face.dump();
+  EXPECT_GE(face["faceShare"].get<double>(), 0.95);
+  for (const char* k : {"nodsPer10s", "headVelocity", "powerAbove3Hz"}) EXPECT_TRUE(face.contains(k)) << k;
+}
