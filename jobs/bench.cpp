@@ -15,6 +15,7 @@
 #include "animation/audio/features.h"
 #include "animation/audio/loudness.h"
 #include "animation/lipsync.h"
+#include "jobs/actor_track.h"
 #include "jobs/bake.h"
 #include "jobs/canvas.h"
 #include "jobs/image_quality.h"
@@ -257,11 +258,15 @@ int runBench(const BenchOptions& o) {
 
   // 3b. With a reference: the review composition (actor decode and scale, copy, burn-ins, strip),
   // then H.264 and ProRes encodes of the composed frames.
-  double composeSeconds = 0.0, reviewEncodeSeconds = 0.0, proresSeconds = 0.0;
+  double composeSeconds = 0.0, reviewEncodeSeconds = 0.0, proresSeconds = 0.0, trackSeconds = 0.0;
   uint32_t reviewWidth = 0, reviewHeight = 0;
+  ActorTrack track;
   if (!o.reference.empty()) {
     Review review(ReviewRequest{o.reference, false, {}, "bench"}, o.width, o.height, o.fps);
-    review.begin(plan, character, frames, audio.seconds());
+    review.begin(plan, character, frames, audio.seconds());  // tracks the actor, loading the landmark model once
+    const Clock::time_point t0 = Clock::now();
+    track = trackActor(o.reference);  // at the footage's own rate and size (at most 640 wide)
+    trackSeconds = std::chrono::duration<double>(Clock::now() - t0).count();
     reviewWidth = review.width();
     reviewHeight = review.height();
     std::vector<std::vector<std::byte>> composed;
@@ -315,7 +320,9 @@ int runBench(const BenchOptions& o) {
   report["peakRssMiB"] = round3(peakRssMiB());
   if (!o.reference.empty())
     report["review"] = {{"width", reviewWidth}, {"height", reviewHeight}, {"composeMsPerFrame", round3(ms(composeSeconds, frames))},
-                        {"h264Fps", round3(frames / reviewEncodeSeconds)}, {"proresFps", round3(frames / proresSeconds)}};
+                        {"h264Fps", round3(frames / reviewEncodeSeconds)}, {"proresFps", round3(frames / proresSeconds)},
+                        {"actorTrack", {{"width", track.width}, {"height", track.height}, {"frames", track.frames.size()}, {"detections", track.detections},
+                                        {"msPerFrame", round3(ms(trackSeconds, uint32_t(track.frames.size())))}}}};
   if (o.json) {
     std::printf("%s\n", report.dump(2).c_str());
     return 0;
@@ -335,6 +342,9 @@ int runBench(const BenchOptions& o) {
     std::printf("  review compose (actor decode + scale, burn-ins): %5.1f fps  (%6.2f ms/frame, %ux%u)\n", frames / composeSeconds,
                 ms(composeSeconds, frames), reviewWidth, reviewHeight);
     std::printf("  review encode, H.264 / ProRes 422:             %7.1f / %.1f fps\n", frames / reviewEncodeSeconds, frames / proresSeconds);
+    std::printf("  actor track (decode, detect, landmarks, pose): %7.1f fps  (%6.2f ms/frame at %ux%u, %u detections in %zu frames)\n",
+                double(track.frames.size()) / trackSeconds, ms(trackSeconds, uint32_t(track.frames.size())), track.width, track.height,
+                track.detections, track.frames.size());
   }
   std::printf("  end to end (decode ... MP4, frames in flight): %7.1f fps  (%6.2f ms/frame; %.2f s wall, %.2fx real time)\n",
               1000.0 / e2eMs, e2eMs, e2e.wallSeconds, audio.seconds() / e2e.wallSeconds);
