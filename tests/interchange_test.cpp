@@ -22,16 +22,7 @@ using nlohmann::json;
 
 namespace {
 
-std::string run(const std::string& cmd) {
-  std::string out;
-  if (FILE* p = popen(cmd.c_str(), "r")) {
-    char buf[512];
-    while (std::fgets(buf, sizeof(buf), p)) out += buf;
-    pclose(p);
-  }
-  while (!out.empty() && (out.back() == '\n' || out.back() == '\r')) out.pop_back();
-  return out;
-}
+std::string run(const std::string& cmd) { return test::commandOutput(cmd); }
 
 json ffprobe(const std::filesystem::path& file) {
   const std::string out = run("ffprobe -v error -show_streams -show_format -of json '" + file.string() + "'");

@@ -301,16 +301,8 @@ namespace {
 
 // "codec,frames" of a video's first video stream, as ffprobe (not our code) decodes it.
 std::string ffprobeVideo(const std::filesystem::path& file) {
-  const std::string cmd = "ffprobe -v error -count_frames -select_streams v:0 -show_entries stream=codec_name,nb_read_frames -of csv=p=0 '" +
-                          file.string() + "'";
-  std::string out;
-  if (FILE* p = popen(cmd.c_str(), "r")) {
-    char buf[256];
-    while (std::fgets(buf, sizeof(buf), p)) out += buf;
-    pclose(p);
-  }
-  while (!out.empty() && (out.back() == '\n' || out.back() == '\r')) out.pop_back();
-  return out;
+  return test::commandOutput("ffprobe -v error -count_frames -select_streams v:0 -show_entries stream=codec_name,nb_read_frames -of csv=p=0 '" +
+                             file.string() + "'");
 }
 
 }  // namespace

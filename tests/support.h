@@ -35,6 +35,9 @@ struct RunResult {
 // Runs the prosody binary with arguments; never through a shell.
 RunResult runProsody(const std::vector<std::string>& args, int timeoutSeconds = 300);
 
+// What a shell command (a tool such as ffprobe) prints on stdout, trailing newlines dropped.
+std::string commandOutput(const std::string& command);
+
 // Golden comparison of RGBA8 pixels against tests/golden/<name>.png. A pixel is bad when any
 // channel differs by more than maxChannelDiff; the test fails when more than maxBadFraction of
 // pixels are bad. On failure writes <name>.actual.png and <name>.diff.png under the test output.
