@@ -117,13 +117,13 @@ std::string encodeFrame(const FrameInfo& info, uint32_t w, uint32_t h, const std
     // OpenEXR's standard attributes, under the names OpenImageIO maps to them.
     if (info.fpsNum > 0) {
       const int rate[2] = {int(info.fpsNum), int(info.fpsDen)};
-      spec.attribute("FramesPerSecond", OIIO::TypeRational, rate);  // framesPerSecond
+      spec.attribute("framesPerSecond", OIIO::TypeRational, rate);  // OpenEXR's rational type
     }
     if (info.hasTimecode) {
       const unsigned int tc[2] = {info.timecode, 0u};
       spec.attribute("smpte:TimeCode", OIIO::TypeTimeCode, tc);  // timeCode
     }
-    if (info.hasChromaticities) spec.attribute("openexr:chromaticities", OIIO::TypeDesc(OIIO::TypeDesc::FLOAT, 8), info.chromaticities.data());
+    if (info.hasChromaticities) spec.attribute("chromaticities", OIIO::TypeDesc(OIIO::TypeDesc::FLOAT, 8), info.chromaticities.data());  // the chromaticities type
   } else {
     spec.attribute("oiio:ColorSpace", info.colorSpace.empty() ? "sRGB" : info.colorSpace);
     if (info.alpha) spec.attribute("oiio:UnassociatedAlpha", 1);  // PNG's alpha is straight, as its spec says

@@ -140,7 +140,7 @@ TEST(Interchange, AnExrSequenceCarriesItsRateTimecodeColourAndSound) {
     ASSERT_TRUE(in) << name;
     const OIIO::ImageSpec& spec = in->spec();
     int rate[2] = {0, 0};
-    ASSERT_TRUE(spec.getattribute("FramesPerSecond", OIIO::TypeRational, rate)) << name;
+    ASSERT_TRUE(spec.getattribute("framesPerSecond", OIIO::TypeRational, rate)) << name;
     EXPECT_EQ(rate[0], 30000);
     EXPECT_EQ(rate[1], 1001);
     unsigned int tc[2] = {0, 0};
@@ -148,7 +148,7 @@ TEST(Interchange, AnExrSequenceCarriesItsRateTimecodeColourAndSound) {
     EXPECT_EQ(tc[0], jobs::parseTimecode("01:00:00;00", jobs::parseFrameRate("29.97")).plus(int64_t(f)).smpteTimeAndFlags()) << name;
     EXPECT_TRUE(tc[0] & 0x40u) << "drop-frame flag";
     float chroma[8] = {};
-    ASSERT_TRUE(spec.getattribute("openexr:chromaticities", OIIO::TypeDesc(OIIO::TypeDesc::FLOAT, 8), chroma)) << name;
+    ASSERT_TRUE(spec.getattribute("chromaticities", OIIO::TypeDesc(OIIO::TypeDesc::FLOAT, 8), chroma)) << name;
     EXPECT_NEAR(chroma[0], 0.64f, 1e-6f);  // Rec.709 red x
     EXPECT_NEAR(chroma[7], 0.3290f, 1e-6f);  // D65 y
     EXPECT_EQ(spec.get_string_attribute("Copyright"), "Prosody 0.1.0");  // EXR owner
@@ -240,7 +240,7 @@ TEST(Interchange, AcesCgFramesAreTheLinearFramesInAp1) {
   auto in = OIIO::ImageInput::open((dir / "acescg/0005.exr").string());
   ASSERT_TRUE(in);
   float chroma[8] = {};
-  ASSERT_TRUE(in->spec().getattribute("openexr:chromaticities", OIIO::TypeDesc(OIIO::TypeDesc::FLOAT, 8), chroma));
+  ASSERT_TRUE(in->spec().getattribute("chromaticities", OIIO::TypeDesc(OIIO::TypeDesc::FLOAT, 8), chroma));
   EXPECT_NEAR(chroma[0], 0.713f, 1e-6f);
   EXPECT_NEAR(chroma[6], 0.32168f, 1e-6f);
   const double m[3][3] = {{0.6131, 0.3395, 0.0474}, {0.0702, 0.9164, 0.0134}, {0.0206, 0.1096, 0.8698}};  // Rec.709 -> AP1
