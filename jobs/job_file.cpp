@@ -187,6 +187,9 @@ Job loadJob(const std::filesystem::path& file, const std::filesystem::path& outD
                        std::find(line.outputs.begin(), line.outputs.end(), LineOutput::Mov) != line.outputs.end();
     if (video && (q.width % 2 || q.height % 2))
       r.fail(where, "width", "mp4 and mov output need an even width and height");
+    if (q.transparent && std::find(line.outputs.begin(), line.outputs.end(), LineOutput::Mp4) != line.outputs.end())
+      r.fail(where, "background", "none cannot go to mp4 (H.264 carries no alpha); use mov (ProRes 4444), exr or png");
+    if (q.transparent && s.contains("reference")) r.fail(where, "background", "none cannot be reviewed against a reference (the review needs the stage)");
     line.effective = s;
     line.effective.erase("id");
     job.lines.push_back(std::move(line));

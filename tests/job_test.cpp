@@ -72,6 +72,8 @@ TEST(Job, BadJobFilesNameTheLineAndTheField) {
       {"timecode.json", R"({"lines": [{"id": "a", "audio": "x.wav", "fps": 25, "startTimecode": "01:00:00;00"}]})",
        "(id \"a\"): startTimecode: a drop-frame timecode (';') exists only at 29.97 and 59.94 fps", 65},
       {"background.json", R"({"lines": [{"id": "a", "audio": "x.wav", "background": "green"}]})", "(id \"a\"): background: expected stage or none", 65},
+      {"alpha_mp4.json", R"({"defaults": {"background": "none"}, "lines": [{"id": "a", "audio": "x.wav"}]})",
+       "(id \"a\"): background: none cannot go to mp4 (H.264 carries no alpha)", 65},
       {"colorspace.json", R"({"lines": [{"id": "a", "audio": "x.wav", "colorspace": "p3"}]})", "(id \"a\"): colorspace: expected acescg", 65},
       {"dup.json", R"({"lines": [{"id": "a", "audio": "x.wav"}, {"id": "a", "audio": "y.wav"}]})", "lines[1]: id: \"a\" is used", 65},
       {"params.json", R"({"lines": [{"id": "a", "audio": "x.wav", "params": {"nodDepth": 3}}]})", "params: nodDepth: unknown parameter", 65},
