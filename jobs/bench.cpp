@@ -262,7 +262,8 @@ int runBench(const BenchOptions& o) {
   uint32_t reviewWidth = 0, reviewHeight = 0;
   ActorTrack track;
   if (!o.reference.empty()) {
-    Review review(ReviewRequest{o.reference, false, {}, "bench"}, o.width, o.height, o.fps);
+    Review review(ReviewRequest{o.reference, false, {}, "bench", false, Timecode{0, frameRateOf(o.fps), frameRateOf(o.fps).dropFrame()}},
+                  o.width, o.height, o.fps);
     review.begin(plan, character, frames, audio.seconds());  // tracks the actor, loading the landmark model once
     const Clock::time_point t0 = Clock::now();
     track = trackActor(o.reference);  // at the footage's own rate and size (at most 640 wide)

@@ -2,6 +2,7 @@
 // to a hidden staging folder beside the destination folder; finish() moves them in, so the
 // destination never holds a partial sequence. The sidecar WAV is staged with them and moves in last.
 #include <algorithm>
+#include <array>
 #include <cstdio>
 #include <vector>
 
@@ -13,20 +14,25 @@
 namespace prosody::jobs {
 namespace {
 
-// CIE xy of the red, green and blue primaries and the white point, as OpenEXR's chromaticities.
-std::array<float, 8> chromaticitiesOf(ExrColorSpace space) {
-  if (space == ExrColorSpace::AcesCg) return {0.713f, 0.293f, 0.165f, 0.830f, 0.128f, 0.044f, 0.32168f, 0.33767f};  // AP1, ACES white
-  return {0.64f, 0.33f, 0.30f, 0.60f, 0.15f, 0.06f, 0.3127f, 0.3290f};  // Rec.709 / sRGB, D65
-}
+// What each EXR colour space is called on the command line and by OpenImageIO (its oiio:ColorSpace
+// names, which its readers and tools know), and its primaries and white point, CIE xy, as OpenEXR's
+// chromaticities.
+struct ColorSpaceInfo {
+  ExrColorSpace space;
+  const char* name;
+  const char* oiioName;
+  std::array<float, 8> chromaticities;
+};
+constexpr std::array<float, 8> kRec709{0.64f, 0.33f, 0.30f, 0.60f, 0.15f, 0.06f, 0.3127f, 0.3290f};  // Rec.709 / sRGB, D65
+constexpr ColorSpaceInfo kColorSpaces[] = {
+    {ExrColorSpace::LinearRec709, "linear-rec709", "Linear", kRec709},
+    {ExrColorSpace::AcesCg, "acescg", "ACEScg", {0.713f, 0.293f, 0.165f, 0.830f, 0.128f, 0.044f, 0.32168f, 0.33767f}},  // AP1, ACES white
+    {ExrColorSpace::Srgb, "srgb", "sRGB", kRec709}};
 
-// OpenImageIO's oiio:ColorSpace names, which its readers and tools (oiiotool, Nuke's OIIO users) know.
-const char* exrColorSpaceTag(ExrColorSpace space) {
-  switch (space) {
-    case ExrColorSpace::AcesCg: return "ACEScg";
-    case ExrColorSpace::Srgb: return "sRGB";
-    case ExrColorSpace::LinearRec709: break;
-  }
-  return "Linear";
+const ColorSpaceInfo& infoOf(ExrColorSpace space) {
+  for (const ColorSpaceInfo& c : kColorSpaces)
+    if (c.space == space) return c;
+  return kColorSpaces[0];
 }
 
 class SequenceSink final : public FrameSink {
@@ -55,8 +61,8 @@ class SequenceSink final : public FrameSink {
                      settings.start.text();
     if (info_.exr) {
       info_.hasChromaticities = true;
-      info_.chromaticities = chromaticitiesOf(settings.colorSpace);
-      info_.colorSpace = exrColorSpaceTag(settings.colorSpace);
+      info_.chromaticities = infoOf(settings.colorSpace).chromaticities;
+      info_.colorSpace = infoOf(settings.colorSpace).oiioName;
       info_.exrEncoding = settings.colorSpace == ExrColorSpace::AcesCg ? 1 : settings.colorSpace == ExrColorSpace::Srgb ? 2 : 0;
     }
   }
@@ -121,12 +127,20 @@ class SequenceSink final : public FrameSink {
   SequenceSettings settings_;
   imaging::FrameInfo info_;
   uint32_t written_ = 0;
-  std::vector<unsigned char> encoded_;
-  std::vector<std::byte> straight_;  // one frame's file, reused
+  std::vector<unsigned char> encoded_;  // one frame's file, reused
+  std::vector<std::byte> straight_;    // a PNG frame unpremultiplied, reused
   std::filesystem::path finalDir_, staging_;
 };
 
 }  // namespace
+
+ExrColorSpace parseColorSpace(const std::string& name) {
+  for (const ColorSpaceInfo& c : kColorSpaces)
+    if (name == c.name) return c.space;
+  throw Error(Exit::Usage, "--colorspace: expected acescg, linear-rec709 or srgb, got \"" + name + "\"");
+}
+
+const char* colorSpaceName(ExrColorSpace space) { return infoOf(space).name; }
 
 std::unique_ptr<FrameSink> openSequence(const OutputTarget& target, uint32_t width, uint32_t height, uint32_t frameCount,
                                         const SequenceSettings& settings) {

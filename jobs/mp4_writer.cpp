@@ -70,13 +70,7 @@ class Mp4Sink final : public FrameSink {
     writeAudioUntil(1e30);
     if (audioCodec_) encodeAudio(nullptr);
     encodeVideo(nullptr);
-    av::check(av_write_trailer(out_.get()), "av_write_trailer", file_, Exit::IoErr);
-    av::check(avio_closep(&out_->pb), "avio_closep", file_, Exit::IoErr);
-    syncPath(temp_);
-    std::error_code ec;
-    std::filesystem::rename(temp_, final_, ec);
-    if (ec) throw Error(Exit::IoErr, file_ + ": cannot move the finished video into place (" + ec.message() + ")");
-    syncPath(final_.parent_path());
+    finishIntoPlace(out_.get(), temp_, final_, file_);
     finished_ = true;
   }
 
@@ -228,6 +222,16 @@ const AVFrame* VideoEncoder::convert(std::span<const std::byte> rgba, int64_t fr
   sws_scale(sws_.get(), src, srcStride, 0, static_cast<int>(video_.height), picture_->data, picture_->linesize);
   picture_->pts = frame;
   return picture_.get();
+}
+
+void finishIntoPlace(AVFormatContext* out, const std::filesystem::path& temp, const std::filesystem::path& path, const std::string& file) {
+  av::check(av_write_trailer(out), "av_write_trailer", file, Exit::IoErr);
+  av::check(avio_closep(&out->pb), "avio_closep", file, Exit::IoErr);
+  syncPath(temp);
+  std::error_code ec;
+  std::filesystem::rename(temp, path, ec);
+  if (ec) throw Error(Exit::IoErr, file + ": cannot move the finished file into place (" + ec.message() + ")");
+  syncPath(path.parent_path());
 }
 
 void encodeFrame(AVCodecContext* codec, AVPacket* scratch, const AVFrame* frame, const std::string& file,

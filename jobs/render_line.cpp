@@ -229,7 +229,7 @@ RenderResult renderLine(const RenderRequest& req) {
 
   std::unique_ptr<Review> review;
   if (!req.reference.empty()) {
-    ReviewRequest rr{req.reference, req.stacked, req.reviewSheet, lineName(req), req.overlay};
+    ReviewRequest rr{req.reference, req.stacked, req.reviewSheet, lineName(req), req.overlay, startCode};
     review = std::make_unique<Review>(rr, req.width, req.height, req.fps);
   }
   DecodedAudio audio;

@@ -26,13 +26,6 @@ uint32_t even(double x) { return std::max<uint32_t>(2, uint32_t(std::lround(x / 
 
 constexpr int kSheetWidth = 1280;  // the review sheet, pixels
 
-std::string timecode(uint32_t frame, double fps) {
-  const uint32_t rate = std::max<uint32_t>(1, uint32_t(std::lround(fps)));
-  const uint32_t ff = frame % rate, total = frame / rate;
-  char out[32];
-  std::snprintf(out, sizeof(out), "%02u:%02u:%02u:%02u", total / 3600, (total / 60) % 60, total % 60, ff);
-  return out;
-}
 
 // One pass over the performance: the angular speed (degrees per second) summed over the joints that
 // carry it (head, neck, chest and arms, in model space, so a nod, a lean and a palm raise all count),
@@ -180,7 +173,7 @@ struct Review::Impl {
   void burnIn(uint32_t frame, bool actorEnded) {
     Canvas c(int(width), int(height), canvas.data());
     const int size = std::max(11, int(renderH / 28));
-    const std::string label = request.lineId + "  frame " + std::to_string(frame) + "  " + timecode(frame, fps);
+    const std::string label = request.lineId + "  frame " + std::to_string(frame) + "  " + request.start.plus(frame).text();
     c.rect(int(renderX), int(renderY), int(renderX) + int(label.size()) * size * 6 / 10 + 12, int(renderY) + size + 10, {0, 0, 0}, 0.45f);
     c.text(int(renderX) + 6, int(renderY) + size + 3, label, size, kWhite);
     const std::string actorLabel = actorEnded ? "actor (ended, last frame held)" : "actor";

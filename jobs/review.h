@@ -12,6 +12,7 @@
 #include <vector>
 
 #include "jobs/character.h"
+#include "jobs/timecode.h"
 
 namespace prosody::jobs {
 
@@ -23,6 +24,7 @@ struct ReviewRequest {
   std::filesystem::path sheet;      // review sheet PNG, or empty
   std::string lineId;               // burned in; the audio file's stem by default
   bool overlay = false;             // draw the actor's tracked landmarks over the footage
+  Timecode start;                   // the first frame's, as the video's tmcd track has it: the burn-in shows the same
 };
 
 // The actor measured on their face (jobs/actor_track.h) against the render, over the frames both

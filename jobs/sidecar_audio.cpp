@@ -6,24 +6,9 @@
 
 #include "jobs/av_util.h"
 #include "jobs/output.h"
+#include "jobs/video_encoder.h"
 
 namespace prosody::jobs {
-
-ExrColorSpace parseColorSpace(const std::string& name) {
-  if (name == "linear-rec709") return ExrColorSpace::LinearRec709;
-  if (name == "acescg") return ExrColorSpace::AcesCg;
-  if (name == "srgb") return ExrColorSpace::Srgb;
-  throw Error(Exit::Usage, "--colorspace: expected acescg, linear-rec709 or srgb, got \"" + name + "\"");
-}
-
-const char* colorSpaceName(ExrColorSpace space) {
-  switch (space) {
-    case ExrColorSpace::AcesCg: return "acescg";
-    case ExrColorSpace::Srgb: return "srgb";
-    case ExrColorSpace::LinearRec709: break;
-  }
-  return "linear-rec709";
-}
 
 std::filesystem::path sidecarWavPath(const OutputTarget& target) {
   const std::string name = target.path.filename().string();
@@ -32,8 +17,9 @@ std::filesystem::path sidecarWavPath(const OutputTarget& target) {
   const std::filesystem::path dir = target.path.parent_path();
   if (stem.empty()) {
     std::error_code ec;
-    stem = std::filesystem::absolute(dir.empty() ? "." : dir, ec).lexically_normal().filename().string();
-    if (stem.empty() || stem == ".") stem = std::filesystem::absolute(dir.empty() ? "." : dir, ec).lexically_normal().parent_path().filename().string();
+    const std::filesystem::path folder = std::filesystem::absolute(dir.empty() ? "." : dir, ec).lexically_normal();
+    stem = folder.filename().string();
+    if (stem.empty() || stem == ".") stem = folder.parent_path().filename().string();  // "." normalises to "<cwd>/", with no file name
     if (stem.empty()) stem = "audio";
   }
   return dir / (stem + ".wav");
@@ -95,15 +81,11 @@ void writeSidecarWav(const std::filesystem::path& path, const DecodedAudio& audi
   av::PacketPtr packet(av_packet_alloc());
   const size_t have = audio.mux.size() / size_t(channels);
   const auto send = [&](const AVFrame* f) {
-    av::check(avcodec_send_frame(c, f), "avcodec_send_frame", file, Exit::Software);
-    while (true) {
-      const int err = avcodec_receive_packet(c, packet.get());
-      if (err == AVERROR(EAGAIN) || err == AVERROR_EOF) return;
-      av::check(err, "avcodec_receive_packet", file, Exit::Software);
-      av_packet_rescale_ts(packet.get(), c->time_base, stream->time_base);
-      packet->stream_index = stream->index;
-      av::check(av_interleaved_write_frame(out.get(), packet.get()), "av_interleaved_write_frame", file, Exit::IoErr);
-    }
+    encodeFrame(c, packet.get(), f, file, [&](AVPacket* p) {
+      av_packet_rescale_ts(p, c->time_base, stream->time_base);
+      p->stream_index = stream->index;
+      av::check(av_interleaved_write_frame(out.get(), p), "av_interleaved_write_frame", file, Exit::IoErr);
+    });
   };
   for (size_t at = 0; at < length;) {
     const size_t n = std::min<size_t>(4800, length - at);
@@ -120,12 +102,7 @@ void writeSidecarWav(const std::filesystem::path& path, const DecodedAudio& audi
     at += n;
   }
   send(nullptr);
-  av::check(av_write_trailer(out.get()), "av_write_trailer", file, Exit::IoErr);
-  av::check(avio_closep(&out->pb), "avio_closep", file, Exit::IoErr);
-  syncPath(temp);
-  std::error_code ec;
-  std::filesystem::rename(temp, path, ec);
-  if (ec) throw Error(Exit::IoErr, file + ": cannot move into place (" + ec.message() + ")");
+  finishIntoPlace(out.get(), temp, path, file);
   cleanup.keep = true;
 }
 

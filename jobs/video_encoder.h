@@ -6,6 +6,7 @@
 #pragma once
 
 #include <cstdint>
+#include <filesystem>
 #include <functional>
 #include <span>
 #include <string>
@@ -18,6 +19,10 @@ namespace prosody::jobs {
 // Sends `frame` (nullptr: flush) to an encoder and hands every packet that comes out to `packet`.
 void encodeFrame(AVCodecContext* codec, AVPacket* scratch, const AVFrame* frame, const std::string& file,
                  const std::function<void(AVPacket*)>& packet);
+
+// Finishes a libav output written to `temp`: the trailer, close, fsync, rename to `path`, fsync of
+// its folder. Throws Error(IoErr) naming `file`; `temp` is left for the caller to remove.
+void finishIntoPlace(AVFormatContext* out, const std::filesystem::path& temp, const std::filesystem::path& path, const std::string& file);
 
 class VideoEncoder {
  public:
