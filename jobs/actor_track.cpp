@@ -107,6 +107,13 @@ std::vector<float> binomial5(const ActorTrack& t, float FaceFrame::*field) {
   return out;
 }
 
+void smooth(ActorTrack& t) {
+  t.smoothPitch = binomial5(t, &FaceFrame::pitch);
+  t.smoothYaw = binomial5(t, &FaceFrame::yaw);
+  t.smoothRoll = binomial5(t, &FaceFrame::roll);
+  t.smoothMouthOpen = binomial5(t, &FaceFrame::mouthOpen);
+}
+
 }  // namespace
 
 double ActorTrack::faceShare() const {
@@ -232,10 +239,26 @@ ActorTrack trackActor(const std::filesystem::path& video, double fps, const std:
     t.width = kMaxWidth;
   }
   t.detections = tracker.detections();
-  t.smoothPitch = binomial5(t, &FaceFrame::pitch);
-  t.smoothYaw = binomial5(t, &FaceFrame::yaw);
-  t.smoothRoll = binomial5(t, &FaceFrame::roll);
-  t.smoothMouthOpen = binomial5(t, &FaceFrame::mouthOpen);
+  smooth(t);
+  return t;
+}
+
+ActorTrack resampleTrack(const ActorTrack& track, double fps) {
+  if (track.frames.empty() || !(fps > 0.0) || std::abs(fps - track.fps) < 1e-9) return track;
+  ActorTrack t;
+  t.source = track.source;
+  t.width = track.width;
+  t.height = track.height;
+  t.fps = fps;
+  t.detections = track.detections;
+  const auto frames = uint32_t(std::max(1.0, std::ceil(double(track.frames.size()) / track.fps * fps - 1e-6)));
+  for (uint32_t i = 0; i < frames; ++i) {
+    const double time = double(i) / fps;
+    const auto k = size_t(std::min<double>(double(track.frames.size() - 1), std::floor(double(i) * track.fps / fps + 0.5)));
+    t.frames.push_back(track.frames[k]);
+    t.frames.back().time = time;
+  }
+  smooth(t);
   return t;
 }
 

@@ -68,6 +68,10 @@ class FaceTracker {
 // Throws Error NoInput / DataErr naming the file.
 ActorTrack trackActor(const std::filesystem::path& video, double fps = 0.0,
                       const std::function<void(uint32_t done, uint32_t total)>& progress = {});
+// A track made at one rate, sampled at another: frame i is the track's frame nearest i / fps, over
+// the same duration; the smoothing is redone at the new rate. The same track at its own rate is
+// returned as it is.
+ActorTrack resampleTrack(const ActorTrack& track, double fps);
 
 // How the actor's mouth follows the footage's own sound: the lag within +-300 ms at which the change
 // of the mouth opening (faceless frames interpolated) best correlates with the change of the speech

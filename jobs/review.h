@@ -11,6 +11,7 @@
 #include <string>
 #include <vector>
 
+#include "jobs/actor_track.h"
 #include "jobs/character.h"
 #include "jobs/timecode.h"
 
@@ -25,6 +26,9 @@ struct ReviewRequest {
   std::string lineId;               // burned in; the audio file's stem by default
   bool overlay = false;             // draw the actor's tracked landmarks over the footage
   Timecode start;                   // the first frame's, as the video's tmcd track has it: the burn-in shows the same
+  // The actor's track when one is already made (at any rate: resampled to the review's), so footage
+  // reviewed again is not tracked again; null: tracked from `reference`.
+  std::shared_ptr<const ActorTrack> track;
 };
 
 // The actor measured on their face (jobs/actor_track.h) against the render, over the frames both

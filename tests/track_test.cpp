@@ -4,9 +4,11 @@
 #include <cmath>
 #include <cstdio>
 #include <cstdlib>
+#include <algorithm>
 
 #include <nlohmann/json.hpp>
 
+#include "jobs/actor_track.h"
 #include "tests/support.h"
 
 using namespace prosody;
@@ -133,4 +135,34 @@ TEST(Track, TheReviewMeasuresTheRenderAgainstTheActorsFace) {
   EXPECT_GE(face["mouthCorrelation"].get<double>(), 0.5) << face.dump();
   EXPECT_GE(face["faceShare"].get<double>(), 0.95);
   for (const char* k : {"nodsPer10s", "headVelocity", "powerAbove3Hz"}) EXPECT_TRUE(face.contains(k)) << k;
+}
+
+// A track made once is reused at any rate (the review of footage already tracked): frame i is the
+// track's frame nearest i / fps, over the same duration; faceless frames stay faceless.
+TEST(Track, ATrackIsResampledByNearestFrameTime) {
+  jobs::ActorTrack t;
+  t.fps = 25.0;
+  for (int i = 0; i < 75; ++i) {
+    jobs::FaceFrame f;
+    f.time = i / 25.0;
+    f.face = i % 10 != 3;
+    f.mouthOpen = f.face ? float(i) : 0.0f;
+    t.frames.push_back(f);
+  }
+  const jobs::ActorTrack same = jobs::resampleTrack(t, 25.0);
+  ASSERT_EQ(same.frames.size(), 75u);
+  const jobs::ActorTrack fast = jobs::resampleTrack(t, 50.0);
+  ASSERT_EQ(fast.frames.size(), 150u);
+  ASSERT_EQ(fast.smoothMouthOpen.size(), 150u);
+  EXPECT_DOUBLE_EQ(fast.fps, 50.0);
+  for (size_t j = 0; j < fast.frames.size(); ++j) {
+    const size_t k = std::min<size_t>(74, size_t(std::floor(double(j) / 2.0 + 0.5)));
+    EXPECT_EQ(fast.frames[j].face, t.frames[k].face) << j;
+    EXPECT_EQ(fast.frames[j].mouthOpen, t.frames[k].mouthOpen) << j;
+    EXPECT_DOUBLE_EQ(fast.frames[j].time, double(j) / 50.0);
+  }
+  const jobs::ActorTrack slow = jobs::resampleTrack(t, 10.0);
+  ASSERT_EQ(slow.frames.size(), 30u);
+  EXPECT_EQ(slow.frames[7].mouthOpen, t.frames[18].mouthOpen);  // 0.7 s -> frame 17.5 -> 18
+  EXPECT_NEAR(slow.faceShare(), 22.0 / 30.0, 1e-9);  // every 2.5th frame: 8 of the picks (3, 13, ..., 73) have no face
 }

@@ -2,17 +2,21 @@
 // any render size, frame rate, frame count and line id, through the burn-ins, the strip and the
 // sheet. The input's header picks the geometry; the references are the shared GRID clips (MPEG-1,
 // 360x288) and whatever files PROSODY_FUZZ_REFERENCES lists (colon-separated: odd sizes, rotations,
-// non-square pixels; tests/fuzz/run_fuzzers.sh makes some with ffmpeg).
+// non-square pixels; tests/fuzz/run_fuzzers.sh makes some with ffmpeg). Each reference's actor track
+// is made once, at its own rate, and handed to every review of it (resampled there): tracking the
+// 3 s GRID clip again for every input took 4-19 s under the sanitizers, so the target hung.
 #include <cstddef>
 #include <cstdint>
 #include <cstdlib>
 #include <cstring>
 #include <map>
+#include <memory>
 #include <optional>
 #include <sstream>
 #include <string>
 #include <vector>
 
+#include "jobs/actor_track.h"
 #include "jobs/render_line.h"
 #include "jobs/review.h"
 #include "tests/fuzz/fuzz_support.h"
@@ -26,6 +30,7 @@ struct Fixture {
   jobs::DecodedAudio audio;
   std::vector<std::filesystem::path> references;
   std::map<int, jobs::LinePlan> plans;  // by frame rate: planning is the same for every geometry
+  std::map<size_t, std::shared_ptr<const jobs::ActorTrack>> tracks;  // by reference
 };
 
 Fixture& fixture() {
@@ -54,7 +59,8 @@ extern "C" int LLVMFuzzerTestOneInput(const uint8_t* data, size_t size) {
   const bool stacked = data[1] & 4, sheet = data[1] & 8;
   const int fps = 1 + data[4] % 120;
   const uint32_t frames = 1 + data[5] % 16;
-  const std::filesystem::path& reference = fx.references[data[6] % fx.references.size()];
+  const size_t which = data[6] % fx.references.size();
+  const std::filesystem::path& reference = fx.references[which];
   const uint8_t skip = data[7];
   const std::string lineId(reinterpret_cast<const char*>(data + 8), size - 8);
 
@@ -66,7 +72,16 @@ extern "C" int LLVMFuzzerTestOneInput(const uint8_t* data, size_t size) {
       planned = fx.plans.emplace(fps, jobs::planLine(fx.character, fx.audio, options)).first;
     }
     const jobs::LinePlan& plan = planned->second;
+    auto& track = fx.tracks[which];
+    if (!track) {
+      try {
+        track = std::make_shared<const jobs::ActorTrack>(jobs::trackActor(reference));
+      } catch (const jobs::Error&) {
+        track = std::make_shared<const jobs::ActorTrack>();  // no face to compare: the review says so
+      }
+    }
     jobs::ReviewRequest request{reference, stacked, sheet ? fuzz::scratch() / "sheet.png" : std::filesystem::path(), lineId};
+    request.track = track;
     jobs::Review review(request, width, height, fps);
     if (review.width() < width || review.height() < height) std::abort();
     review.begin(plan, fx.character, frames, fx.audio.seconds());
