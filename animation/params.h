@@ -24,6 +24,12 @@ struct PerformanceParams {
   double nodMinDegrees = 2.0, nodMaxDegrees = 5.0;
   double nodAttackSeconds = 0.15, nodReleaseSeconds = 0.30;
   double nodCooldownSeconds = 0.5;
+  // "Apply generous smoothing to all continuous animations (head nod, tilt, ...): blend 0.05 to
+  // 0.15", read at the 60 Hz the method polls its analyser at. The nod curve goes through a one-pole
+  // filter with this blend per 30 fps frame (0.28 = 0.15 per 60 fps frame), its input scaled so the
+  // nod still reaches its depth. 1 keeps the literal 150 ms smoothstep, whose velocity has 20% of its
+  // power above 3 Hz: a head that follows syllables.
+  double nodBlend = 0.28;
   double nodMinStrength = 1.3;  // peak ratio (RMS / moving average) that gives the smallest nod...
   double nodFullStrength = 2.5; // ...and the ratio that gives the deepest
   // "Once per stressed word or phrase rather than on every syllable": a peak nods only if it is
@@ -47,7 +53,12 @@ struct PerformanceParams {
   // Gaze: eyes on the target with small saccades.
   double saccadeDegrees = 1.5;
   double saccadeIntervalSeconds[2] = {0.6, 2.2};
-  double headFollowsGaze = 0.25;  // share of the gaze direction the head turns, the rest is the eyes
+  double headFollowsGaze = 0.25;
+  // A gesture that leans or turns the torso (a 100-200 ms ease-in) would swing the head with it,
+  // faster than any nod. People hold the head steady in space and let it catch up: the head takes
+  // the gesture's motion through the same one-pole smoothing as the nod, blend per 30 fps frame
+  // (1: the head rides the torso as it moves).
+  double headSteadyBlend = 0.28;  // share of the gaze direction the head turns, the rest is the eyes
 };
 
 // "calm", "default", "animated". Throws std::invalid_argument naming the valid styles otherwise.

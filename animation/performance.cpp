@@ -1,6 +1,7 @@
 #include "animation/performance.h"
 
 #include <algorithm>
+#include <cstdlib>
 #include <cassert>
 #include <cmath>
 #include <numbers>
@@ -79,6 +80,7 @@ Performance::Performance(const Skeleton& skeleton, const HumanoidRig& rig, FaceM
   planTilts(features);
   planGestures(features, context.seed);
   planGaze(context.seed);
+  planHeadSteadying();
 
   // Pauses and phrase breaks, for the event log.
   for (const char* kind : {"pause", "phraseBreak"}) {
@@ -97,10 +99,38 @@ Performance::Performance(const Skeleton& skeleton, const HumanoidRig& rig, FaceM
 
 void Performance::planNods(const audio::FeatureTrack& f) {
   const double fps = context_.fps, p = params_.nodCooldownSeconds;
+  const double attack = params_.nodAttackSeconds, release = params_.nodReleaseSeconds, blend = blendAt(params_.nodBlend, fps);
+  const auto shape = [&](double dt, double back) {
+    return dt < 0.0 || dt > attack + back ? 0.0 : dt < attack ? smoothstep(dt / attack) : 1.0 - smoothstep((dt - attack) / back);
+  };
+  // What the smoothing leaves of a lone nod's peak: the input is scaled by its inverse, so a nod
+  // planned at 3 degrees shows 3 degrees. The filter also lags: it settles about 1/blend frames
+  // after its input.
+  double response = 0.0, peakResponse = 0.0;
+  for (int j = 0; j <= int(std::ceil((attack + release) * fps + 4.0 / blend)); ++j) {
+    response += blend * (shape(j / fps, release) - response);
+    peakResponse = std::max(peakResponse, response);
+  }
+  const double gain = peakResponse > 0.0 ? 1.0 / peakResponse : 1.0, lag = 1.0 / (blend * fps);
+  // The pause that follows each frame: a nod must be back by min(its start + 1 s, its end) ("the
+  // character should not hold a nodded position during silence"), so one that a short pause
+  // interrupts returns sooner.
+  std::vector<double> deadline(f.frames.size(), 1e9);
+  for (size_t i = f.frames.size(); i-- > 0;) {
+    if (!f.frames[i].pause) {
+      deadline[i] = i + 1 < f.frames.size() ? deadline[i + 1] : 1e9;
+      continue;
+    }
+    size_t end = i;
+    while (end + 1 < f.frames.size() && f.frames[end + 1].pause) ++end;
+    deadline[i] = std::min(double(i) / fps + 1.0, double(end + 1) / fps) - lag;
+  }
   std::vector<float> speech;
   for (const audio::FeatureFrame& fr : f.frames)
     if (!fr.pause) speech.push_back(fr.loudness);
   const double stressed = params_.nodStressLoudness * audio::quantile(speech, 0.9);
+  std::vector<double> raw(nodDegrees_.size(), 0.0);
+  const size_t firstNod = events_.size();
   double last = -1e9;
   for (size_t i = 0; i < f.frames.size(); ++i) {
     const audio::FeatureFrame& fr = f.frames[i];
@@ -111,14 +141,24 @@ void Performance::planNods(const audio::FeatureTrack& f) {
     const double ratio = fr.rmsAverage > 0.0f ? fr.loudness / fr.rmsAverage : params_.nodFullStrength;
     const double s = std::clamp((ratio - params_.nodMinStrength) / (params_.nodFullStrength - params_.nodMinStrength), 0.0, 1.0);
     const double depth = params_.nodMinDegrees + s * (params_.nodMaxDegrees - params_.nodMinDegrees);
-    const double attack = params_.nodAttackSeconds, release = params_.nodReleaseSeconds;
-    events_.push_back({"nod", "", t, t + attack, t + attack + release, depth, fr.loudness, fr.rmsAverage, fr.broadband, fr.semitones});
-    for (size_t j = i; j < nodDegrees_.size(); ++j) {
-      const double dt = double(j) / fps - t;
-      if (dt > attack + release) break;
-      const double shape = dt < attack ? smoothstep(dt / attack) : 1.0 - smoothstep((dt - attack) / release);
-      nodDegrees_[j] = std::max(nodDegrees_[j], static_cast<float>(depth * shape));
-    }
+    const double back = std::clamp(deadline[i] - t - attack, std::min(release, 0.1), release);
+    events_.push_back({"nod", "", t, t + attack, t + attack + back, depth, fr.loudness, fr.rmsAverage, fr.broadband, fr.semitones});
+    for (size_t j = i; j < raw.size() && double(j) / fps - t <= attack + back; ++j)
+      raw[j] = std::max(raw[j], gain * depth * shape(double(j) / fps - t, back));
+  }
+  double y = 0.0;
+  for (size_t j = 0; j < raw.size(); ++j) nodDegrees_[j] = static_cast<float>(y += blend * (raw[j] - y));
+  // The events carry the apex and end that the smoothed nod has (later than the literal shape's).
+  for (size_t e = firstNod; e < events_.size() && blend < 1.0; ++e) {
+    PerformanceEvent& nod = events_[e];
+    const auto from = size_t(std::lround(nod.start * fps));
+    size_t apex = from;
+    for (size_t j = from; j < nodDegrees_.size() && double(j) / fps <= nod.end + 0.2; ++j)
+      if (nodDegrees_[j] > nodDegrees_[apex]) apex = j;
+    size_t end = apex;
+    while (end + 1 < nodDegrees_.size() && nodDegrees_[end + 1] > 0.05 * nod.degrees) ++end;
+    nod.peak = double(apex) / fps;
+    nod.end = std::max(nod.end, double(end) / fps);
   }
 }
 
@@ -240,6 +280,29 @@ float Performance::gestureWeight(uint32_t frame) const {
   return 0.0f;
 }
 
+void Performance::planHeadSteadying() {
+  headSteady_.assign(frameCount(), glm::identity<glm::quat>());
+  if (!rig_.has(Bone::Head) || gestures_.empty()) return;
+  // The head and the joints above it, root first: a gesture key on any of them turns the head.
+  std::vector<int32_t> chain;
+  for (int32_t j = rig_[Bone::Head]; j >= 0 && j != kNoParent; j = skeleton_->parents[size_t(j)]) chain.insert(chain.begin(), j);
+  const double blend = blendAt(params_.headSteadyBlend, context_.fps);
+  glm::quat steady = glm::identity<glm::quat>();
+  for (uint32_t i = 0; i < frameCount(); ++i) {
+    const float g = gestureWeight(i) * static_cast<float>(params_.gestureScale);
+    const double t = i / context_.fps;
+    glm::quat moved = glm::identity<glm::quat>();  // the gesture's turn of the head, character space
+    for (const ActiveGesture& a : gestures_) {
+      if (g <= 0.0f || t < a.start || t > a.start + a.easeIn + a.hold + a.easeOut) continue;
+      for (int32_t joint : chain)
+        for (const GestureKey& key : gesturePool()[a.pool].keys)
+          if (rig_[key.bone] == joint) moved = moved * characterRotation(key.degrees * g);
+    }
+    steady = glm::normalize(glm::slerp(steady, moved, static_cast<float>(blend)));
+    headSteady_[i] = steady * glm::inverse(moved);
+  }
+}
+
 float Performance::headOffsetDegrees(uint32_t frame) const {
   const uint32_t i = std::min(frame, frameCount() - 1);
   glm::quat q = characterRotation({nodDegrees_[i], 0.0f, tiltDegrees_[i]});
@@ -309,6 +372,8 @@ void Performance::evaluate(uint32_t frame, std::span<Transform> local, std::span
       for (const GestureKey& key : gesturePool()[a.pool].keys) addRotation(local, rig_[key.bone], characterRotation(key.degrees * g));
     }
   }
+  // The head holds steady over the torso's turn and catches up (planHeadSteadying).
+  addRotation(local, rig_[Bone::Head], headSteady_[i]);
 
   // 4. Gaze: each eye turned from where it points now to the target, plus the current saccade.
   if (rig_.has(Bone::LeftEye) || rig_.has(Bone::RightEye)) {

@@ -82,6 +82,7 @@ class Performance {
   void planTilts(const audio::FeatureTrack& f);
   void planGestures(const audio::FeatureTrack& f, uint64_t seed);
   void planGaze(uint64_t seed);
+  void planHeadSteadying();
   void addRotation(std::span<Transform> local, int32_t joint, const glm::quat& characterSpace) const;
 
   const Skeleton* skeleton_;
@@ -95,6 +96,7 @@ class Performance {
   std::vector<glm::quat> parentRest_;  // model-space rotation of each joint's parent in the base pose
   std::vector<float> breathAmplitude_, nodDegrees_, tiltDegrees_;
   std::vector<ActiveGesture> gestures_;
+  std::vector<glm::quat> headSteady_;  // per frame, character space: what keeps the head steady over a gesturing torso
   std::vector<double> blinkStarts_;
   std::vector<std::pair<double, glm::vec2>> saccades_;  // time, (yaw, pitch) offset in degrees
   std::vector<PerformanceEvent> events_;

@@ -54,6 +54,7 @@ const std::map<std::string, Field>& fields() {
       {"nodMaxDegrees", number(&PerformanceParams::nodMaxDegrees, 0.0, 20.0)},
       {"nodAttackSeconds", number(&PerformanceParams::nodAttackSeconds, 0.01, 2.0)},
       {"nodReleaseSeconds", number(&PerformanceParams::nodReleaseSeconds, 0.01, 2.0)},
+      {"nodBlend", number(&PerformanceParams::nodBlend, 0.01, 1.0)},
       {"nodCooldownSeconds", number(&PerformanceParams::nodCooldownSeconds, 0.0, 10.0)},
       {"nodMinStrength", number(&PerformanceParams::nodMinStrength, 1.0, 10.0)},
       {"nodFullStrength", number(&PerformanceParams::nodFullStrength, 1.0, 10.0)},
@@ -82,6 +83,7 @@ const std::map<std::string, Field>& fields() {
       {"saccadeDegrees", number(&PerformanceParams::saccadeDegrees, 0.0, 10.0)},
       {"saccadeIntervalSeconds", range(&PerformanceParams::saccadeIntervalSeconds, 0.05, 30.0)},
       {"headFollowsGaze", number(&PerformanceParams::headFollowsGaze, 0.0, 1.0)},
+      {"headSteadyBlend", number(&PerformanceParams::headSteadyBlend, 0.01, 1.0)},
   };
   return kFields;
 }

@@ -5,6 +5,7 @@
 #include <cstring>
 
 #include "animation/performance.h"
+#include "animation/review_metrics.h"
 #include "jobs/character.h"
 #include "jobs/mannequin.h"
 #include "jobs/scene.h"
@@ -79,11 +80,14 @@ float degreesBetween(const glm::quat& a, const glm::quat& b) {
 
 }  // namespace
 
+// The literal nod (nodBlend 1): the method's 150 ms down and 300 ms back, exactly.
 TEST(Performance, OneLoudBurstGivesExactlyOneNodWithTheMethodsTiming) {
   Rig r;
   audio::FeatureTrack t = speech(3.0);
   burst(t, 1.0);
-  const auto p = r.make(t);
+  anim::PerformanceParams literal;
+  literal.nodBlend = 1.0;
+  const auto p = r.make(t, 7, {0.0f, 1.62f, 3.0f}, literal);
   const auto nods = eventsOf(p, "nod");
   ASSERT_EQ(nods.size(), 1u);
   EXPECT_NEAR(nods[0].start, 1.0, 1e-9);
@@ -96,6 +100,37 @@ TEST(Performance, OneLoudBurstGivesExactlyOneNodWithTheMethodsTiming) {
   EXPECT_NEAR(p.nodDegrees()[30 + 4], nods[0].degrees * 0.9, nods[0].degrees * 0.15);  // 133 ms: nearly down
   EXPECT_NEAR(p.nodDegrees()[30 + 5], nods[0].degrees, 0.02 * nods[0].degrees);        // 167 ms: just past the apex
   EXPECT_EQ(p.nodDegrees()[30 + 14], 0.0f);                                            // 467 ms
+}
+
+// The default nod goes through the method's "generous smoothing" (blend 0.15 per 60 Hz frame): it
+// still reaches its depth, a little later, and is back within 700 ms; its velocity keeps under a
+// tenth of its power above 3 Hz (the literal shape's: 20%), so the head does not follow syllables.
+TEST(Performance, TheDefaultNodIsSmoothedButKeepsItsDepth) {
+  Rig r;
+  audio::FeatureTrack t = speech(3.0);
+  burst(t, 1.0);
+  const auto p = r.make(t);
+  const auto nods = eventsOf(p, "nod");
+  ASSERT_EQ(nods.size(), 1u);
+  EXPECT_NEAR(nods[0].start, 1.0, 1e-9);
+  EXPECT_GT(nods[0].peak - nods[0].start, 0.15);
+  EXPECT_LT(nods[0].peak - nods[0].start, 0.30);
+  EXPECT_LT(nods[0].end - nods[0].start, 0.70);
+  const std::span<const float> nod = p.nodDegrees();
+  const float deepest = *std::max_element(nod.begin(), nod.end());
+  EXPECT_NEAR(deepest, nods[0].degrees, 0.03 * nods[0].degrees);
+  EXPECT_NEAR(nod[size_t(std::lround(nods[0].peak * kFps))], deepest, 1e-6);
+  EXPECT_EQ(nod[29], 0.0f);
+  EXPECT_LT(nod[size_t(1.7 * kFps)], 0.05f * deepest);
+  const std::vector<float> velocity = anim::differences(nod);
+  const std::span<const float> curves[1] = {velocity};
+  EXPECT_LT(anim::powerShareAbove(curves, kFps, 3.0), 0.10);
+  anim::PerformanceParams literal;
+  literal.nodBlend = 1.0;
+  const auto q = r.make(t, 7, {0.0f, 1.62f, 3.0f}, literal);
+  const std::vector<float> literalVelocity = anim::differences(q.nodDegrees());
+  const std::span<const float> literalCurves[1] = {literalVelocity};
+  EXPECT_GT(anim::powerShareAbove(literalCurves, kFps, 3.0), 0.15);
 }
 
 TEST(Performance, BurstsInsideTheCooldownGiveOneNod) {
@@ -201,7 +236,7 @@ TEST(Performance, PausesReturnTheHeadToNeutralWithinASecond) {
   const auto p = r.make(t);
   EXPECT_GT(std::abs(p.tiltDegrees()[size_t(2.9 * kFps)]), 1.5f);
   EXPECT_LT(std::abs(p.tiltDegrees()[size_t(4.0 * kFps)]), 1.0f);
-  EXPECT_EQ(p.nodDegrees()[size_t(4.0 * kFps)], 0.0f);
+  EXPECT_LT(p.nodDegrees()[size_t(4.0 * kFps)], 0.05f);  // the smoothed nod's tail: under a twentieth of a degree
 }
 
 TEST(Performance, GazeIsTheBaseAndTheNodIsAddedOnTop) {
@@ -347,4 +382,39 @@ TEST(Performance, WithoutEyeBonesLookExpressionsFollowTheTarget) {
   EXPECT_EQ(weight(1), 0.0f) << "lookDown";
   EXPECT_GT(weight(2), 0.2f) << "lookLeft";
   EXPECT_EQ(weight(3), 0.0f) << "lookRight";
+}
+
+// A gesture that leans the torso (forwardLean, a 100-200 ms ease-in) no longer swings the head with
+// it: the head holds steady in space and catches up, so its fastest turn is far slower, and once
+// the gesture holds, the head sits where it would have without the steadying.
+TEST(Performance, TheHeadHoldsSteadyOverALeaningTorso) {
+  Rig r;
+  audio::FeatureTrack t = speech(4.0);
+  burst(t, 1.5, true);
+  anim::PerformanceParams steady;
+  steady.gestureWeights = {0.0, 1.0, 0.0, 0.0, 0.0};  // forwardLean only
+  steady.nodMaxDegrees = steady.nodMinDegrees = 0.0;  // no nod on the burst: the gesture alone
+  anim::PerformanceParams riding = steady;
+  riding.headSteadyBlend = 1.0;
+  const auto a = r.make(t, 7, {0.0f, 1.62f, 3.0f}, steady), b = r.make(t, 7, {0.0f, 1.62f, 3.0f}, riding);
+  const auto gestures = eventsOf(a, "gesture");
+  ASSERT_EQ(gestures.size(), 1u);
+  ASSERT_EQ(gestures[0].name, "forwardLean");
+  const auto headWorld = [&](const anim::Performance& p, uint32_t frame) {
+    std::vector<anim::Transform> local(r.c.skeleton.size());
+    std::vector<float> w(r.c.morphChannels.size());
+    p.evaluate(frame, local, w);
+    std::vector<glm::mat4> model(local.size());
+    anim::localToModel(r.c.skeleton, local, model);
+    return anim::rotationOf(model[size_t(r.rig[anim::Bone::Head])]);
+  };
+  float fastestSteady = 0.0f, fastestRiding = 0.0f;
+  for (uint32_t i = 1; i < a.frameCount(); ++i) {
+    fastestSteady = std::max(fastestSteady, degreesBetween(headWorld(a, i), headWorld(a, i - 1)));
+    fastestRiding = std::max(fastestRiding, degreesBetween(headWorld(b, i), headWorld(b, i - 1)));
+  }
+  EXPECT_GT(fastestRiding, 0.5f);  // the lean turns the head visibly within a frame
+  EXPECT_LT(fastestSteady, 0.6f * fastestRiding);
+  const auto hold = uint32_t(std::lround((gestures[0].peak + 0.25) * kFps));
+  EXPECT_LT(degreesBetween(headWorld(a, hold), headWorld(b, hold)), 0.25f);
 }
