@@ -1035,3 +1035,37 @@ TEST(Cli, AFullDiskOrAReadOnlyFolderIsAnIoErrorAndLeavesNothing) {
   EXPECT_EQ(r.exitCode, 0) << r.err;
   EXPECT_NE(r.err.find("the actor's last frame holds"), std::string::npos) << r.err;
 }
+
+// The head layers on every shared speech recording and the GRID clips' sound: every pause longer
+// than 300 ms has the head neutral within a second, and under 15% of the head's angular-velocity
+// power lies above 3 Hz (the head does not follow syllables; it read 18-27% before the nod's
+// smoothing and the head's steadying over gestures).
+TEST(Cli, MotionReportHeadLayersMeetTheirTargetsOnEveryClip) {
+  const auto dir = test::sharedData("audio");
+  PROSODY_REQUIRE_DATA(dir);
+  std::vector<std::string> args = {"motion-report"};
+  for (const char* clip : {"aishell1_BAC009S0724W0121_zh.wav", "cmu_arctic_aew_a0002_male_en.wav", "jfk_inaugural_1961_male_en.wav",
+                           "librispeech_1995-1837-0001_female_en.wav", "ljspeech_LJ001-0001_female_en.wav",
+                           "derived/gb0_excerpt_0-28.7s_16k_mono.wav", "gb0_bush_radio_address_2008_male_en_full.wav"})
+    args.push_back((dir / clip).string());
+  for (const char* clip : {"grid_id2_vcd_swwp2s", "grid_bbaf2n", "grid_brbk7n", "grid_lbax4n", "grid_lbbc2a", "grid_lwbsza"})
+    args.push_back(test::sharedData(std::string("video/grid/") + clip + ".mpg").string());
+  const auto r = test::runProsody(args);
+  ASSERT_EQ(r.exitCode, 0) << r.err;
+  std::istringstream table(r.out);
+  int rows = 0;
+  for (std::string line; std::getline(table, line);) {
+    if (line.rfind("| ", 0) != 0 || line.rfind("| clip", 0) == 0) continue;
+    std::vector<std::string> cells;
+    std::istringstream row(line.substr(1));
+    for (std::string cell; std::getline(row, cell, '|');) cells.push_back(cell);
+    ASSERT_GE(cells.size(), 12u) << line;
+    int neutral = -1, pauses = -1;
+    ASSERT_EQ(std::sscanf(cells[9].c_str(), " %d/%d", &neutral, &pauses), 2) << line;
+    EXPECT_EQ(neutral, pauses) << line;
+    EXPECT_LT(std::stod(cells[10]), 15.0) << line;
+    EXPECT_GT(std::stoi(cells[6]), 0) << line << ": still nods";
+    ++rows;
+  }
+  EXPECT_EQ(rows, 13);
+}
