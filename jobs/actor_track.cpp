@@ -179,7 +179,10 @@ FaceFrame FaceTracker::next(const uint8_t* rgba, uint32_t width, uint32_t height
       m.tracking = false;
       return f;
     }
-    box = *std::max_element(faces.begin(), faces.end(), [](const auto& a, const auto& b) { return a.area() < b.area(); });
+    // The face being followed, when there is one (nearest the last box's centre); else the largest.
+    const auto distance = [&](const dlib::rectangle& r) { return (dlib::center(r) - dlib::center(m.last)).length_squared(); };
+    box = m.tracking ? *std::min_element(faces.begin(), faces.end(), [&](const auto& a, const auto& b) { return distance(a) < distance(b); })
+                     : *std::max_element(faces.begin(), faces.end(), [](const auto& a, const auto& b) { return a.area() < b.area(); });
     f.detected = true;
   } else {
     box = m.last;

@@ -166,3 +166,28 @@ TEST(Track, ATrackIsResampledByNearestFrameTime) {
   EXPECT_EQ(slow.frames[7].mouthOpen, t.frames[18].mouthOpen);  // 0.7 s -> frame 17.5 -> 18
   EXPECT_NEAR(slow.faceShare(), 22.0 / 30.0, 1e-9);  // every 2.5th frame: 8 of the picks (3, 13, ..., 73) have no face
 }
+
+// Two speakers side by side: the track follows one face from start to end (the largest at the
+// first detection, then the one nearest the last), never jumping between them.
+TEST(Track, TwoFacesAreFollowedOneAtATime) {
+  PROSODY_REQUIRE_DATA(grid(kGrid[1]));
+  const auto dir = test::scratchDir("track_two");
+  const auto clip = dir / "two.mp4";
+  ASSERT_TRUE(ffmpeg("-t 1.5 -i '" + grid(kGrid[1]).string() + "' -t 1.5 -i '" + grid(kGrid[3]).string() +
+                     "' -filter_complex '[0:v][1:v]hstack' -an '" + clip.string() + "'"));
+  const auto r = test::runProsody({"track", "--reference", clip.string(), "--out", (dir / "two.json").string(), "-q"});
+  ASSERT_EQ(r.exitCode, 0) << r.err;
+  const json t = json::parse(test::readFile(dir / "two.json"));
+  ASSERT_GE(t["frames"].size(), 37u);
+  const double width = t["width"].get<double>();
+  double first = -1.0;
+  size_t faces = 0;
+  for (const json& f : t["frames"]) {
+    if (!f["face"].get<bool>()) continue;
+    ++faces;
+    const double centre = f["box"][0].get<double>() + f["box"][2].get<double>() / 2.0;
+    if (first < 0.0) first = centre;
+    EXPECT_LT(std::abs(centre - first), width / 8.0) << "the box jumped to the other face";
+  }
+  EXPECT_GE(double(faces), 0.9 * double(t["frames"].size()));
+}
