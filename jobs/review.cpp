@@ -44,6 +44,13 @@ RenderCurves renderCurves(const anim::Performance& p, const Character& c, uint32
   std::vector<float> weights(c.morphChannels.size());
   std::vector<glm::mat4> model(c.skeleton.size());
   std::vector<glm::quat> previous(joints.size());
+  // The head's rest orientation: a rig's head bone has axes of its own (Mixamo-style rigs turn it),
+  // so the pose is measured as the turn since rest, applied to the character's forward and up.
+  glm::quat headRest = glm::identity<glm::quat>();
+  if (rig.has(Bone::Head)) {
+    anim::localToModel(c.skeleton, c.skeleton.rest, model);
+    headRest = anim::rotationOf(model[size_t(rig[Bone::Head])]);
+  }
   RenderCurves out;
   out.motion.assign(frames, 0.0f);
   for (uint32_t f = 0; f < frames; ++f) {
@@ -58,7 +65,7 @@ RenderCurves renderCurves(const anim::Performance& p, const Character& c, uint32
       previous[k] = q;
     }
     if (rig.has(Bone::Head)) {
-      const glm::quat q = anim::rotationOf(model[size_t(rig[Bone::Head])]);
+      const glm::quat q = anim::rotationOf(model[size_t(rig[Bone::Head])]) * glm::inverse(headRest);
       const glm::vec3 forward = q * glm::vec3(0, 0, 1), up = q * glm::vec3(0, 1, 0);
       out.pitch.push_back(glm::degrees(std::asin(std::clamp(-forward.y, -1.0f, 1.0f))));
       out.yaw.push_back(glm::degrees(-std::atan2(forward.x, forward.z)));

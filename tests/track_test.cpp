@@ -191,3 +191,31 @@ TEST(Track, TwoFacesAreFollowedOneAtATime) {
   }
   EXPECT_GE(double(faces), 0.9 * double(t["frames"].size()));
 }
+
+// The synthetic check: a render of a human face (the VALID avatar, a scanned head the detector
+// finds) used as the "actor" must give its own mouth and nods back. The review's render is the same
+// performance (same character, audio and plan), so the truth is known: the mouth at lag 0 (r >= 0.85,
+// offset within one frame), and the head's pitch velocity correlated at lag 0 with its best lag
+// within 100 ms (the tracker's pitch jitters by about a degree a frame against 2-5 degree nods).
+// Roll is not held to it: the tilts' 2-4 degrees drift too slowly to rise above that jitter in 3 s.
+TEST(Track, ARenderUsedAsTheReferenceGivesItsOwnMouthAndNodsBack) {
+  const auto valid = test::sharedData("characters/VALID_Black_M_1_Default.glb");
+  PROSODY_REQUIRE_DATA(valid);
+  PROSODY_REQUIRE_DATA(grid(kGrid[3]));
+  const auto dir = test::scratchDir("track_synthetic");
+  const auto actor = dir / "actor.mp4";
+  const auto made = test::runProsody({"render", "--character", valid.string(), "--audio", grid(kGrid[3]).string(), "--camera", "closeup",
+                                      "--width", "480", "--height", "360", "--out", actor.string(), "-q"});
+  ASSERT_EQ(made.exitCode, 0) << made.err;
+  const auto review = test::runProsody({"render", "--character", valid.string(), "--audio", grid(kGrid[3]).string(), "--reference", actor.string(),
+                                        "--camera", "closeup", "--width", "240", "--height", "180", "--out", (dir / "review.mp4").string(),
+                                        "--events", (dir / "events.json").string(), "-q"});
+  ASSERT_EQ(review.exitCode, 0) << review.err;
+  const json face = json::parse(test::readFile(dir / "events.json"))["review"]["face"];
+  ASSERT_TRUE(face.contains("lipSync")) << "no comparison: " << face.dump();
+  EXPECT_GE(face["faceShare"].get<double>(), 0.95) << face.dump();
+  EXPECT_LE(std::abs(face["lipSync"]["offsetMs"].get<double>()), 34.0) << face.dump();
+  EXPECT_GE(face["mouthCorrelation"].get<double>(), 0.85) << face.dump();
+  EXPECT_GE(face["headVelocity"]["pitch"]["correlation"].get<double>(), 0.25) << face.dump();
+  EXPECT_LE(std::abs(face["headVelocity"]["pitch"]["bestLagSeconds"].get<double>()), 0.1) << face.dump();
+}
