@@ -78,6 +78,13 @@ std::vector<std::string> flagsOf(const json& line) {
   if (pauses > neutral)
     flags.push_back(std::to_string(pauses - neutral) + " of " + std::to_string(pauses) + " pauses not neutral within 1 s (worst " +
                     number(num(checks, "worstPauseDegrees", 0), "%.1f") + " deg)");
+  // Against the actor's face: the in-sync bar (within 60 ms, mouth r at least 0.5).
+  const json& face = field(field(line, "review"), "face");
+  const double offset = num(field(face, "lipSync"), "offsetMs"), mouth = num(face, "mouthCorrelation");
+  if (std::isfinite(offset) && std::abs(offset) > 60.0)
+    flags.push_back("mouth " + number(std::abs(offset), "%.0f") + " ms " + (offset > 0 ? "behind" : "ahead of") + " the actor's (at most 60)");
+  if (std::isfinite(mouth) && mouth < 0.5) flags.push_back("mouth r " + number(mouth, "%.2f") + " against the actor's (at least 0.5)");
+  if (face.is_object() && !str(face, "note").empty()) flags.push_back("actor not tracked: " + str(face, "note"));
   if (field(line, "warnings").is_array() && !field(line, "warnings").empty())
     flags.push_back(std::to_string(field(line, "warnings").size()) + " warning" + (field(line, "warnings").size() > 1 ? "s" : ""));
   return flags;
@@ -249,8 +256,9 @@ std::string reportPageHtml(const json& report, const std::filesystem::path& outD
        "<th data-sort=\"text\">device</th><th data-sort=\"number\">gestures</th><th data-sort=\"number\">nods</th>"
        "<th data-sort=\"number\">most gestures in 10 s</th><th data-sort=\"number\">pauses neutral</th>"
        "<th data-sort=\"number\">motion r vs actor</th><th data-sort=\"number\">best lag (s)</th>"
-       "<th data-sort=\"number\">stillness render / actor</th></tr></thead>\n";
-  constexpr int kColumns = 14;
+       "<th data-sort=\"number\">stillness render / actor</th><th data-sort=\"number\">lip sync vs actor (ms)</th>"
+       "<th data-sort=\"number\">mouth r vs actor</th></tr></thead>\n";
+  constexpr int kColumns = 16;
   for (size_t i : order) {
     const json& l = lines[i];
     const std::string id = str(l, "id"), status = str(l, "status");
@@ -284,6 +292,8 @@ std::string reportPageHtml(const json& report, const std::filesystem::path& outD
       h << cell(number(num(still, "render")) + " / " + number(num(still, "actor")), number(num(still, "render"), "%.6f"), "n");
     else
       h << cell("&ndash;", "");
+    const json& face = field(review, "face");
+    h << numberCell(num(field(face, "lipSync"), "offsetMs"), "%.0f") << numberCell(num(face, "mouthCorrelation"));
     h << "</tr>\n<tr class=\"detail\"><td colspan=\"" << kColumns << "\"><details";
 
     // The files this line left, linked relatively; the video and the sheet shown when opened.

@@ -379,7 +379,8 @@ TEST(Job, TheReviewPageEscapesTextAndSaysItsState) {
                                       {{"id", "b"}, {"status", "done"}, {"audioSeconds", 2.5},
                                        {"checks", {{"counts", {{"gesture", 7}}}, {"maxGesturesIn10s", 7}, {"pauses", 2}, {"pausesNeutral", 1},
                                                    {"worstPauseDegrees", 1.6}}},
-                                       {"warnings", {"a \"quoted\" <warning>"}}, {"outputs", nlohmann::json::array()}},
+                                       {"warnings", {"a \"quoted\" <warning>"}}, {"outputs", nlohmann::json::array()},
+                                       {"review", {{"face", {{"lipSync", {{"offsetMs", 166.667}, {"correlation", 0.25}}}, {"mouthCorrelation", 0.41}}}}}},
                                       {{"id", "c"}, {"status", "queued"}}}}};
   std::string page = jobs::reportPageHtml(report, dir);
   EXPECT_EQ(page.find("<script>alert"), std::string::npos);
@@ -393,6 +394,8 @@ TEST(Job, TheReviewPageEscapesTextAndSaysItsState) {
   // The flagged line and the failure both need a look; the failure is listed first.
   EXPECT_NE(page.find("7 gestures in 10 s (at most 5)"), std::string::npos);
   EXPECT_NE(page.find("1 of 2 pauses not neutral within 1 s (worst 1.6 deg)"), std::string::npos);
+  EXPECT_NE(page.find("mouth 167 ms behind the actor&#39;s (at most 60)"), std::string::npos);
+  EXPECT_NE(page.find("mouth r 0.41 against the actor&#39;s (at least 0.5)"), std::string::npos);
   EXPECT_LT(page.find("id=\"line-a\""), page.find("id=\"line-b\""));
   EXPECT_LT(page.find("id=\"line-b\""), page.find("id=\"line-c\""));
   report["state"] = "interrupted";
