@@ -254,12 +254,20 @@ ActorTrack resampleTrack(const ActorTrack& track, double fps) {
   t.height = track.height;
   t.fps = fps;
   t.detections = track.detections;
+  const size_t last = track.frames.size() - 1;
   const auto frames = uint32_t(std::max(1.0, std::ceil(double(track.frames.size()) / track.fps * fps - 1e-6)));
   for (uint32_t i = 0; i < frames; ++i) {
-    const double time = double(i) / fps;
-    const auto k = size_t(std::min<double>(double(track.frames.size() - 1), std::floor(double(i) * track.fps / fps + 0.5)));
-    t.frames.push_back(track.frames[k]);
-    t.frames.back().time = time;
+    const double x = double(i) * track.fps / fps;  // in the track's frames
+    const auto k = size_t(std::min(double(last), std::floor(x + 1e-9)));
+    const double a = std::clamp(x - double(k), 0.0, 1.0);
+    FaceFrame f = track.frames[k];
+    const FaceFrame& next = track.frames[std::min(last, k + 1)];
+    if (f.face && next.face && a > 1e-9) {
+      const auto lerp = [&](float FaceFrame::*v) { f.*v = static_cast<float>(double(f.*v) + a * double(next.*v - f.*v)); };
+      for (float FaceFrame::*v : {&FaceFrame::pitch, &FaceFrame::yaw, &FaceFrame::roll, &FaceFrame::mouthOpen, &FaceFrame::mouthWidth}) lerp(v);
+    }
+    f.time = double(i) / fps;
+    t.frames.push_back(f);
   }
   smooth(t);
   return t;

@@ -68,9 +68,12 @@ class FaceTracker {
 // Throws Error NoInput / DataErr naming the file.
 ActorTrack trackActor(const std::filesystem::path& video, double fps = 0.0,
                       const std::function<void(uint32_t done, uint32_t total)>& progress = {});
-// A track made at one rate, sampled at another: frame i is the track's frame nearest i / fps, over
-// the same duration; the smoothing is redone at the new rate. The same track at its own rate is
-// returned as it is.
+// A track made at one rate, sampled at another over the same duration: frame i is the track's frame
+// at or before i / fps (the picture a player shows then: its face box and landmarks), with its pose
+// and mouth measures interpolated linearly towards the next frame where both have a face (nearest-
+// frame sampling would repeat every fifth sample of 25 fps footage at 30 fps, and a repeat reads
+// as a stop in the mouth's motion). The smoothing is redone at the new rate. The same track at its
+// own rate is returned as it is.
 ActorTrack resampleTrack(const ActorTrack& track, double fps);
 
 // How the actor's mouth follows the footage's own sound: the lag within +-300 ms at which the change

@@ -276,7 +276,9 @@ void Review::begin(const LinePlan& plan, const Character& character, uint32_t fr
   const std::span<const float> aperture = plan.performance->mouthOpen();
   for (uint32_t i = 0; i < frameCount; ++i) m.renderMouth.push_back(i < aperture.size() ? aperture[i] : 0.0f);
   try {  // the actor's face, sampled at the render's frame times
-    m.track = m.request.track ? resampleTrack(*m.request.track, m.fps) : trackActor(m.request.reference, m.fps);
+    // Tracked at the footage's own rate (its real pictures, no repeats) and interpolated to the
+    // render's frame times.
+    m.track = resampleTrack(m.request.track ? *m.request.track : trackActor(m.request.reference), m.fps);
     if (m.track->faceShare() < 0.5) {
       char note[160];
       std::snprintf(note, sizeof note, "a face in %.0f%% of the reference's frames (at least half needed)", 100.0 * m.track->faceShare());

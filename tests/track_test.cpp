@@ -137,9 +137,10 @@ TEST(Track, TheReviewMeasuresTheRenderAgainstTheActorsFace) {
   for (const char* k : {"nodsPer10s", "headVelocity", "powerAbove3Hz"}) EXPECT_TRUE(face.contains(k)) << k;
 }
 
-// A track made once is reused at any rate (the review of footage already tracked): frame i is the
-// track's frame nearest i / fps, over the same duration; faceless frames stay faceless.
-TEST(Track, ATrackIsResampledByNearestFrameTime) {
+// A track made once is reused at any rate (the review of footage already tracked): frame i shows the
+// track's frame at or before i / fps, its measures interpolated towards the next where both have a
+// face; faceless frames stay faceless, never invented.
+TEST(Track, ATrackIsResampledAtAnyRate) {
   jobs::ActorTrack t;
   t.fps = 25.0;
   for (int i = 0; i < 75; ++i) {
@@ -156,15 +157,22 @@ TEST(Track, ATrackIsResampledByNearestFrameTime) {
   ASSERT_EQ(fast.smoothMouthOpen.size(), 150u);
   EXPECT_DOUBLE_EQ(fast.fps, 50.0);
   for (size_t j = 0; j < fast.frames.size(); ++j) {
-    const size_t k = std::min<size_t>(74, size_t(std::floor(double(j) / 2.0 + 0.5)));
+    const size_t k = j / 2;
+    const bool between = j % 2 == 1 && k + 1 < 75 && t.frames[k].face && t.frames[k + 1].face;
     EXPECT_EQ(fast.frames[j].face, t.frames[k].face) << j;
-    EXPECT_EQ(fast.frames[j].mouthOpen, t.frames[k].mouthOpen) << j;
+    EXPECT_FLOAT_EQ(fast.frames[j].mouthOpen, between ? float(k) + 0.5f : t.frames[k].mouthOpen) << j;
     EXPECT_DOUBLE_EQ(fast.frames[j].time, double(j) / 50.0);
   }
   const jobs::ActorTrack slow = jobs::resampleTrack(t, 10.0);
   ASSERT_EQ(slow.frames.size(), 30u);
-  EXPECT_EQ(slow.frames[7].mouthOpen, t.frames[18].mouthOpen);  // 0.7 s -> frame 17.5 -> 18
-  EXPECT_NEAR(slow.faceShare(), 22.0 / 30.0, 1e-9);  // every 2.5th frame: 8 of the picks (3, 13, ..., 73) have no face
+  EXPECT_FLOAT_EQ(slow.frames[7].mouthOpen, 17.5f);  // 0.7 s: half way from frame 17 to 18
+  EXPECT_DOUBLE_EQ(slow.faceShare(), 1.0);            // every 2.5th frame (0, 2, 5, 7, ...) misses the faceless 3, 13, ...
+  // 25 fps footage at 30 fps: no two samples repeat a value while the mouth keeps moving.
+  const jobs::ActorTrack video = jobs::resampleTrack(t, 30.0);
+  for (size_t j = 1; j < video.frames.size(); ++j)
+    if (video.frames[j].face && video.frames[j - 1].face && t.frames[std::min<size_t>(74, j * 25 / 30 + 1)].face) {
+      EXPECT_NE(video.frames[j].mouthOpen, video.frames[j - 1].mouthOpen) << j;
+    }
 }
 
 // Two speakers side by side: the track follows one face from start to end (the largest at the
