@@ -218,11 +218,11 @@ FaceFrame FaceTracker::next(const uint8_t* rgba, uint32_t width, uint32_t height
   return f;
 }
 
-ActorTrack trackActor(const std::filesystem::path& video, double fps, const std::function<void(uint32_t, uint32_t)>& progress) {
+ActorTrack trackActor(const std::filesystem::path& video, const std::function<void(uint32_t, uint32_t)>& progress) {
   VideoReader reader(video);
   ActorTrack t;
   t.source = video;
-  t.fps = fps > 0.0 ? fps : reader.fps();
+  t.fps = reader.fps();
   if (!(t.fps > 0.0 && t.fps <= 1000.0)) t.fps = 25.0;
   t.width = reader.width();
   t.height = reader.height();

@@ -64,10 +64,10 @@ class FaceTracker {
   std::unique_ptr<Impl> impl_;
 };
 
-// The actor's track from any video ffmpeg reads, sampled at `fps` (0: the video's own rate).
+// The actor's track from any video ffmpeg reads, at the video's own rate (its pictures, none
+// repeated; 25 fps where the file states no usable rate); resampleTrack for any other rate.
 // Throws Error NoInput / DataErr naming the file.
-ActorTrack trackActor(const std::filesystem::path& video, double fps = 0.0,
-                      const std::function<void(uint32_t done, uint32_t total)>& progress = {});
+ActorTrack trackActor(const std::filesystem::path& video, const std::function<void(uint32_t done, uint32_t total)>& progress = {});
 // A track made at one rate, sampled at another over the same duration: frame i is the track's frame
 // at or before i / fps (the picture a player shows then: its face box and landmarks), with its pose
 // and mouth measures interpolated linearly towards the next frame where both have a face (nearest-

@@ -176,7 +176,7 @@ int main(int argc, char** argv) {
   trackCmd->add_option("--out", track.out, "actor.json or actor.csv: per frame the face box, 68 landmarks, pitch/yaw/roll, mouth opening and width");
   trackCmd->add_option("--plot", track.plot, "actor.png: mouth opening and head pose against time");
   trackCmd->add_option("--align", track.align, "a GRID .align file: report the mouth in its words and silences");
-  trackCmd->add_option("--fps", trackFps, "frames per second of the track (default: the video's own)");
+  trackCmd->add_option("--fps", trackFps, "frames per second of the track: tracked at the video's own rate, pose and mouth interpolated to these frame times (default: the video's own)");
 
   std::string jobFile;
   BakeOptions bakeOptions;

@@ -21,16 +21,20 @@ int runTrack(const TrackOptions& o) {
   const std::vector<AlignedWord> words = o.align.empty() ? std::vector<AlignedWord>{} : readGridAlign(o.align);
   const auto start = std::chrono::steady_clock::now();
   const bool tty = !o.quiet && ::isatty(STDERR_FILENO);
-  const ActorTrack track = trackActor(o.reference, o.fps, [&](uint32_t done, uint32_t total) {
+  // Tracked at the footage's own rate; --fps interpolates the measures to other frame times, as the
+  // review does for a render's.
+  const ActorTrack native = trackActor(o.reference, [&](uint32_t done, uint32_t total) {
     if (tty && (done % 10 == 0 || done == total)) std::fprintf(stderr, "\rtrack: %u/%u frames", done, total);
   });
   if (tty) std::fprintf(stderr, "\n");
   const double seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
+  const size_t tracked = native.frames.size();
+  const ActorTrack track = o.fps > 0.0 ? resampleTrack(native, o.fps) : native;
   const AudioSync sync = audioSync(track, footageEnvelope(track));
   if (!o.out.empty()) writeActorTrack(o.out, track, sync);
   if (!o.plot.empty()) plotActorTrack(o.plot, track);
   std::printf("%s: %zu frames at %.3f fps (%ux%u), face in %.1f%%, %u detections, %.1f ms a frame\n", o.reference.c_str(), track.frames.size(),
-              track.fps, track.width, track.height, 100.0 * track.faceShare(), track.detections, 1000.0 * seconds / double(std::max<size_t>(1, track.frames.size())));
+              track.fps, track.width, track.height, 100.0 * track.faceShare(), track.detections, 1000.0 * seconds / double(std::max<size_t>(1, tracked)));
   if (sync.measured)
     std::printf("audio to mouth: %+.0f ms (r = %.2f; %.2f at 0 ms); > 0: the mouth moves after the sound\n", sync.offsetMs, sync.r, sync.rAtZero);
   if (!words.empty()) {
