@@ -53,12 +53,12 @@ struct PerformanceParams {
   // Gaze: eyes on the target with small saccades.
   double saccadeDegrees = 1.5;
   double saccadeIntervalSeconds[2] = {0.6, 2.2};
-  double headFollowsGaze = 0.25;
+  double headFollowsGaze = 0.25;  // share of the gaze direction the head turns, the rest is the eyes
   // A gesture that leans or turns the torso (a 100-200 ms ease-in) would swing the head with it,
   // faster than any nod. People hold the head steady in space and let it catch up: the head takes
   // the gesture's motion through the same one-pole smoothing as the nod, blend per 30 fps frame
   // (1: the head rides the torso as it moves).
-  double headSteadyBlend = 0.28;  // share of the gaze direction the head turns, the rest is the eyes
+  double headSteadyBlend = 0.28;
 };
 
 // "calm", "default", "animated". Throws std::invalid_argument naming the valid styles otherwise.

@@ -1,7 +1,6 @@
 #include "animation/performance.h"
 
 #include <algorithm>
-#include <cstdlib>
 #include <cassert>
 #include <cmath>
 #include <numbers>
@@ -116,14 +115,14 @@ void Performance::planNods(const audio::FeatureTrack& f) {
   // character should not hold a nodded position during silence"), so one that a short pause
   // interrupts returns sooner.
   std::vector<double> deadline(f.frames.size(), 1e9);
+  size_t pauseEnd = f.frames.size();  // one past the pause that frame i is in, walking back
   for (size_t i = f.frames.size(); i-- > 0;) {
     if (!f.frames[i].pause) {
       deadline[i] = i + 1 < f.frames.size() ? deadline[i + 1] : 1e9;
       continue;
     }
-    size_t end = i;
-    while (end + 1 < f.frames.size() && f.frames[end + 1].pause) ++end;
-    deadline[i] = std::min(double(i) / fps + 1.0, double(end + 1) / fps) - lag;
+    if (i + 1 == f.frames.size() || !f.frames[i + 1].pause) pauseEnd = i + 1;
+    deadline[i] = std::min(double(i) / fps + 1.0, double(pauseEnd) / fps) - lag;
   }
   std::vector<float> speech;
   for (const audio::FeatureFrame& fr : f.frames)

@@ -26,7 +26,6 @@ uint32_t even(double x) { return std::max<uint32_t>(2, uint32_t(std::lround(x / 
 
 constexpr int kSheetWidth = 1280;  // the review sheet, pixels
 
-
 // One pass over the performance: the angular speed (degrees per second) summed over the joints that
 // carry it (head, neck, chest and arms, in model space, so a nod, a lean and a palm raise all count),
 // and the head's pitch, yaw and roll in the camera's view as the actor's track has them (pitch > 0
@@ -275,9 +274,9 @@ void Review::begin(const LinePlan& plan, const Character& character, uint32_t fr
   m.render = m.head.motion;
   const std::span<const float> aperture = plan.performance->mouthOpen();
   for (uint32_t i = 0; i < frameCount; ++i) m.renderMouth.push_back(i < aperture.size() ? aperture[i] : 0.0f);
-  try {  // the actor's face, sampled at the render's frame times
-    // Tracked at the footage's own rate (its real pictures, no repeats) and interpolated to the
-    // render's frame times.
+  try {
+    // The actor's face, tracked at the footage's own rate (its real pictures, no repeats) and
+    // interpolated to the render's frame times.
     m.track = resampleTrack(m.request.track ? *m.request.track : trackActor(m.request.reference), m.fps);
     if (m.track->faceShare() < 0.5) {
       char note[160];

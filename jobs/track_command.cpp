@@ -29,7 +29,7 @@ int runTrack(const TrackOptions& o) {
   if (tty) std::fprintf(stderr, "\n");
   const double seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
   const size_t tracked = native.frames.size();
-  const ActorTrack track = o.fps > 0.0 ? resampleTrack(native, o.fps) : native;
+  const ActorTrack track = resampleTrack(native, o.fps);  // as it is without --fps
   const AudioSync sync = audioSync(track, footageEnvelope(track));
   if (!o.out.empty()) writeActorTrack(o.out, track, sync);
   if (!o.plot.empty()) plotActorTrack(o.plot, track);
