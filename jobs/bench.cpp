@@ -309,7 +309,7 @@ int runBench(const BenchOptions& o) {
   if (renderer.device().type != "cpu") bound = renderMs >= encodeMs ? "render" : "encode (x264)";
   report["machine"] = {{"device", renderer.device().name}, {"deviceType", renderer.device().type}, {"cpus", std::thread::hardware_concurrency()}};
   report["settings"] = {{"width", o.width}, {"height", o.height}, {"fps", o.fps}, {"frames", frames}, {"msaa", o.samples},
-                        {"x264Preset", o.preset}, {"x264Threads", 1}, {"fullFrames", o.fullFrames}, {"character", "built-in mannequin"}};
+                        {"x264Preset", o.preset}, {"x264Threads", kX264Threads}, {"fullFrames", o.fullFrames}, {"character", "built-in mannequin"}};
   report["msPerFrame"] = {{"render", round3(renderMs)},       {"readbackHostCopy", round3(copyMs)}, {"colourConversion", round3(convertMs)},
                           {"x264Alone", round3(x264Ms)},      {"encodeAndMux", round3(encodeMs)},  {"exrWrite", round3(ms(exrSeconds, exrFrames))},
                           {"endToEnd", round3(e2eMs)}};
@@ -329,8 +329,8 @@ int runBench(const BenchOptions& o) {
     return 0;
   }
 
-  std::printf("prosody bench: %.1f s line, %ux%u @ %.0f fps (%u frames), %ux MSAA, built-in mannequin, x264 %s (1 thread), %u CPUs, device: %s\n",
-              audio.seconds(), o.width, o.height, o.fps, frames, o.samples, o.preset.c_str(), std::thread::hardware_concurrency(),
+  std::printf("prosody bench: %.1f s line, %ux%u @ %.0f fps (%u frames), %ux MSAA, built-in mannequin, x264 %s (%d threads), %u CPUs, device: %s\n",
+              audio.seconds(), o.width, o.height, o.fps, frames, o.samples, o.preset.c_str(), kX264Threads, std::thread::hardware_concurrency(),
               renderer.device().name.c_str());
   std::printf("  render (animate + skin + raster + readback):   %7.1f fps  (%6.2f ms/frame; %.0f%% of the pixels shaded%s)\n",
               1000.0 / renderMs, renderMs, 100.0 * shadedShare, o.fullFrames ? ", --full-frames" : ": the character's rectangle, the still stage kept");

@@ -200,6 +200,11 @@ VideoEncoder::VideoEncoder(const VideoSettings& video, const std::string& file, 
   } else {
     av_opt_set(c->priv_data, "preset", video_.preset.c_str(), 0);
     av_opt_set_int(c->priv_data, "crf", video_.crf, 0);
+    // x264's bitstream depends on its frame-thread count, and libavcodec's libx264 defaults to
+    // "auto" (1.5 x the cores this process may run on): the same job gave other bytes on another
+    // machine, under `taskset`, or in a CPU-limited container. A fixed count gives the same bytes
+    // everywhere (x264 is deterministic for a given count, and its SIMD paths are bit-exact).
+    c->thread_count = kX264Threads;
   }
   av::check(avcodec_open2(c, codec, nullptr), (std::string("avcodec_open2(") + encoder + ")").c_str(), file_, Exit::Software);
   picture_.reset(av_frame_alloc());

@@ -11,6 +11,7 @@
 #include <set>
 #include <sstream>
 
+#include <sched.h>
 #include <sys/wait.h>
 
 extern "C" {
@@ -25,6 +26,7 @@ extern "C" {
 
 #include "jobs/audio_decode.h"
 #include "jobs/commands.h"
+#include "jobs/output.h"
 #include "tests/support.h"
 
 using namespace prosody;
@@ -457,6 +459,41 @@ TEST(Cli, TheSameJobWritesTheSameBytes) {
   ASSERT_EQ(test::runProsody({"render", "--audio", audio.string(), "--out", (dir / "c.mp4").string(), "--width", "64", "--height", "36",
                               "--seed", "10", "-q"}).exitCode, 0);
   EXPECT_NE(test::readFile(dir / "a.mp4"), test::readFile(dir / "c.mp4"));  // another seed, another performance
+}
+
+// The encoders' bytes must not follow the machine: a line rendered on one core (a CPU-limited
+// container, a Slurm task bound to a core) and on every core this test may use gives the same MP4
+// and MOV. x264 on "auto" threads took 1.5 x the cores, which changed its bitstream.
+TEST(Cli, TheBytesDoNotDependOnTheCoreCount) {
+  const auto audio = test::sharedData("audio/cmu_arctic_aew_a0002_male_en.wav");
+  PROSODY_REQUIRE_DATA(audio);
+  cpu_set_t all;
+  ASSERT_EQ(sched_getaffinity(0, sizeof(all), &all), 0);
+  if (CPU_COUNT(&all) < 2) GTEST_SKIP() << "this machine lets the test use one core only, so there is no other core count to compare";
+  const auto dir = test::scratchDir("cli_core_count");
+  const auto render = [&](const std::string& name) {
+    return test::runProsody({"render", "--audio", audio.string(), "--out", (dir / name).string(), "--width", "320", "--height", "180", "-q"});
+  };
+  for (const char* kind : {"mp4", "mov"}) {
+    ASSERT_EQ(render(std::string("every.") + kind).exitCode, 0);
+    // posix_spawn's child inherits this thread's affinity: the first core this test may use.
+    cpu_set_t one;
+    CPU_ZERO(&one);
+    for (int c = 0; c < CPU_SETSIZE; ++c)
+      if (CPU_ISSET(c, &all)) {
+        CPU_SET(c, &one);
+        break;
+      }
+    ASSERT_EQ(sched_setaffinity(0, sizeof(one), &one), 0);
+    const int code = render(std::string("one.") + kind).exitCode;
+    ASSERT_EQ(sched_setaffinity(0, sizeof(all), &all), 0);
+    ASSERT_EQ(code, 0);
+    const std::string every = test::readFile(dir / (std::string("every.") + kind)), single = test::readFile(dir / (std::string("one.") + kind));
+    EXPECT_FALSE(every.empty());
+    EXPECT_TRUE(every == single) << kind << ": the file rendered on one core differs from the one rendered on " << CPU_COUNT(&all);
+  }
+  // x264 writes its settings into the stream: the fixed thread count, whatever the cores.
+  EXPECT_NE(test::readFile(dir / "every.mp4").find(" threads=" + std::to_string(jobs::kX264Threads) + " "), std::string::npos);
 }
 
 TEST(Cli, BadParametersAreClearErrors) {
