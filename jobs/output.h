@@ -24,10 +24,6 @@ struct OutputTarget {
 // existing or slash-terminated folder means "<folder>/%05d.exr". Throws Error(Usage) otherwise.
 OutputTarget parseOutput(const std::string& out);
 
-// x264's frame threads, fixed so an MP4's bytes do not depend on the machine's core count; 4 is
-// about as fast as x264 gets at 720p on a few cores (1 thread takes 1.8x as long).
-inline constexpr int kX264Threads = 4;
-
 struct VideoSettings {
   uint32_t width = 0, height = 0;
   double fps = 30.0;

@@ -1,8 +1,8 @@
 // The video half of the MP4/MOV writer, on its own so `prosody bench` can time its stages alone:
 // RGBA8 full-range sRGB frames -> BT.709 limited-range Y'CbCr (swscale) -> x264 or ProRes packets.
-// x264 runs with one thread (libavcodec's default) and ProRes with slice threads, so the bytes do
-// not depend on the machine's core count; llvmpipe's threads, which follow the cores, change only
-// how fast pixels arrive, never which.
+// x264 runs a fixed number of frame threads and ProRes slice threads, so the bytes do not depend on
+// the machine's core count; llvmpipe's threads, which follow the cores, change only how fast pixels
+// arrive, never which.
 #pragma once
 
 #include <cstdint>
@@ -15,6 +15,11 @@
 #include "jobs/output.h"
 
 namespace prosody::jobs {
+
+// x264's frame threads. Its bitstream depends on the count, so it is fixed rather than libavcodec's
+// "auto" (1.5 x the cores): the same bytes on any machine. 4 is about as fast as x264 gets at 720p
+// on a few cores (1 thread takes 1.8x as long).
+inline constexpr int kX264Threads = 4;
 
 // Sends `frame` (nullptr: flush) to an encoder and hands every packet that comes out to `packet`.
 void encodeFrame(AVCodecContext* codec, AVPacket* scratch, const AVFrame* frame, const std::string& file,

@@ -26,7 +26,7 @@ extern "C" {
 
 #include "jobs/audio_decode.h"
 #include "jobs/commands.h"
-#include "jobs/output.h"
+#include "jobs/video_encoder.h"
 #include "tests/support.h"
 
 using namespace prosody;

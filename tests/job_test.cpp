@@ -9,9 +9,11 @@
 #include <unistd.h>
 
 #include <chrono>
+#include <cstdlib>
 #include <cstdio>
 #include <fstream>
 #include <set>
+#include <sstream>
 #include <thread>
 
 #include <OpenImageIO/imageio.h>
@@ -154,6 +156,22 @@ TEST(Job, SkipsWhatIsDoneAndRerendersWhatChanged) {
   EXPECT_EQ(statusOf("b"), "done");
 }
 
+namespace {
+// Where two renders of a line first part, from the frame hashes each wrote (PROSODY_FRAME_HASHES):
+// a line per frame, "frame pixels pose".
+std::string firstDifference(const std::filesystem::path& a, const std::filesystem::path& b) {
+  std::istringstream x(test::readFile(a)), y(test::readFile(b));
+  std::string fa, pa, qa, fb, pb, qb;
+  while (x >> fa >> pa >> qa) {
+    if (!(y >> fb >> pb >> qb)) return "the second render has fewer frames than " + fa;
+    if (qa != qb) return "the poses first differ at frame " + fa + " (the animation differed)";
+    if (pa != pb) return "the rendered frames first differ at frame " + fa + " with identical poses (the renderer differed)";
+  }
+  if (test::readFile(a).empty()) return "no frame hashes were written";
+  return "the rendered frames are identical, so the encoder differed";
+}
+}  // namespace
+
 TEST(Job, ResumesAfterKillMinus9WithTheSameOutputs) {
   PROSODY_REQUIRE_DATA(test::sharedData("audio"));
   const auto dir = test::scratchDir("job_kill");
@@ -164,7 +182,12 @@ TEST(Job, ResumesAfterKillMinus9WithTheSameOutputs) {
   std::filesystem::create_directories(dir / "clean");
   writeJob(dir / "killed/job.json", doc);
   writeJob(dir / "clean/job.json", doc);
+  // Each bake records its frames' hashes, so a differing video says which stage differed.
+  std::filesystem::create_directories(dir / "hashes/clean");
+  std::filesystem::create_directories(dir / "hashes/killed");
+  ::setenv("PROSODY_FRAME_HASHES", (dir / "hashes/clean").c_str(), 1);
   ASSERT_EQ(test::runProsody({"bake", (dir / "clean/job.json").string(), "-q"}).exitCode, 0);
+  ::setenv("PROSODY_FRAME_HASHES", (dir / "hashes/killed").c_str(), 1);
 
   // Start a bake, let it get into its first lines, then SIGKILL it: no handler runs.
   std::string job = (dir / "killed/job.json").string();
@@ -178,18 +201,16 @@ TEST(Job, ResumesAfterKillMinus9WithTheSameOutputs) {
   ASSERT_TRUE(WIFSIGNALED(status)) << "the bake finished before it could be killed";
 
   const auto r = test::runProsody({"bake", job, "-q"});
+  ::unsetenv("PROSODY_FRAME_HASHES");
   EXPECT_EQ(r.exitCode, 0) << r.err;
   EXPECT_TRUE(strays(dir / "killed").empty());
-  for (const char* id : {"long", "short", "zh"}) {
-    // The performance is identical byte for byte. The videos are too in nearly every run; once in CI, under
-    // load, one line's frames during an on-screen gesture differed (under investigation, see the notes), so
-    // this test holds the video to the same length and a size within 2% rather than to the same bytes.
-    EXPECT_EQ(test::readFile(dir / "killed/out" / (std::string(id) + ".events.json")), test::readFile(dir / "clean/out" / (std::string(id) + ".events.json")))
-        << id;
-    const double a = double(test::readFile(dir / "killed/out" / (std::string(id) + ".mp4")).size());
-    const double b = double(test::readFile(dir / "clean/out" / (std::string(id) + ".mp4")).size());
-    EXPECT_GT(a, 0.0) << id;
-    EXPECT_NEAR(a / b, 1.0, 0.02) << id;
+  for (const std::string id : {"long", "short", "zh"}) {
+    // The same job gives the same bytes, whether or not a bake of it was killed on the way.
+    EXPECT_EQ(test::readFile(dir / "killed/out" / (id + ".events.json")), test::readFile(dir / "clean/out" / (id + ".events.json"))) << id;
+    const std::string killed = test::readFile(dir / "killed/out" / (id + ".mp4")), clean = test::readFile(dir / "clean/out" / (id + ".mp4"));
+    EXPECT_FALSE(clean.empty()) << id;
+    EXPECT_TRUE(killed == clean) << id << ".mp4 differs from the clean bake's: "
+                                 << firstDifference(dir / "hashes/clean" / (id + ".framehashes"), dir / "hashes/killed" / (id + ".framehashes"));
   }
 }
 

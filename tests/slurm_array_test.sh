@@ -86,18 +86,11 @@ bindir=$(dirname "$prosody")
 # The template bakes the job file given as its argument; --out-dir rides along in its environment.
 sed "s|exec prosody bake \"\$1\"|exec prosody bake \"\$1\" --out-dir $work/slurm|" "$src/jobs/templates/slurm.sbatch" > "$work/bake.sbatch"
 PROSODY_FRAME_HASHES="$work/hashes/slurm" PATH="$bindir:$PATH" sbatch --wait --array=0-$((n - 1)) --chdir="$work" --output="$work/log/task-%a.log" "$work/bake.sbatch" "$work/job.json"
-# Event logs must match byte for byte. Videos should too; a rare byte difference under heavy load
-# is known and not yet explained (README, "Known issues"), so a video that differs must still have
-# the same frame count and be visually identical (PSNR of at least 40 dB), and the test says so.
-differing=0
+# Event logs and videos must match byte for byte. A video that differs fails the test, which says
+# whether the animation, the renderer or only the encoder differed (from the frame hashes).
 for id in aew zh lj jfk; do
   cmp "$work/local/$id.events.json" "$work/slurm/$id.events.json"
   if ! cmp -s "$work/local/$id.mp4" "$work/slurm/$id.mp4"; then
-    command -v ffmpeg > /dev/null || { echo "FAIL: $id.mp4 differs and ffmpeg is not here to measure how much"; exit 1; }
-    frames() { ffmpeg -nostdin -v error -i "$1" -map 0:v -f framemd5 - | grep -vc '^#'; }
-    [ "$(frames "$work/local/$id.mp4")" -eq "$(frames "$work/slurm/$id.mp4")" ] || { echo "FAIL: $id.mp4 frame counts differ"; exit 1; }
-    psnr=$(ffmpeg -nostdin -v info -i "$work/local/$id.mp4" -i "$work/slurm/$id.mp4" -lavfi "[0:v][1:v]psnr" -f null - 2>&1 |
-           sed -n 's/.*PSNR.* average:\([0-9.inf]*\).*/\1/p' | tail -1)
     first=$(diff "$work/hashes/local/$id.framehashes" "$work/hashes/slurm/$id.framehashes" | sed -n 's/^< \([0-9]*\) .*/\1/p' | head -1)
     # Each line of a .framehashes file: frame, pixel hash, pose hash.
     awk '{print $1, $3}' "$work/hashes/local/$id.framehashes" > "$work/hashes/$id.local.poses"
@@ -106,14 +99,15 @@ for id in aew zh lj jfk; do
     if [ -n "$poses" ]; then where="the poses first differ at frame $poses (the animation differed)"
     elif [ -n "$first" ]; then where="the rendered frames first differ at frame $first with identical poses (the renderer differed)"
     else where="the rendered frames are identical, so the encoder differed"; fi
-    echo "NOTE: $id.mp4 differs in bytes from the local bake; PSNR $psnr dB; $where"
-    case "$psnr" in
-      inf) ;;
-      *) awk -v p="$psnr" 'BEGIN { exit !(p + 0 >= 40) }' || { echo "FAIL: $id.mp4 differs visibly (PSNR $psnr dB)"; exit 1; } ;;
-    esac
-    differing=$((differing + 1))
+    if command -v ffmpeg > /dev/null; then
+      psnr=$(ffmpeg -nostdin -v info -i "$work/local/$id.mp4" -i "$work/slurm/$id.mp4" -lavfi "[0:v][1:v]psnr" -f null - 2>&1 |
+             sed -n 's/.*PSNR.* average:\([0-9.inf]*\).*/\1/p' | tail -1)
+      where="$where; PSNR $psnr dB"
+    fi
+    echo "FAIL: $id.mp4 differs in bytes from the local bake: $where"
+    exit 1
   fi
 done
 grep -h "openjd_progress: 100" "$work"/log/task-*.log > /dev/null
 "$prosody" status "$work/job.json" --out-dir "$work/slurm"
-echo "PASS: $n array tasks, event logs identical to the local bake, $((4 - differing)) of 4 videos byte-identical (the rest within 40 dB PSNR)"
+echo "PASS: $n array tasks, event logs and videos byte-identical to the local bake"
