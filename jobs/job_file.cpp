@@ -17,7 +17,7 @@ using nlohmann::json;
 
 const std::set<std::string> kSettings = {"id", "audio", "transcript", "character", "camera", "width", "height", "fps", "outputs",
                                          "style", "params", "boneMap", "basePose", "visemeMap", "assetRoot", "analysis", "seed", "samples",
-                                         "reference", "layout", "startTimecode", "background", "colorspace"};
+                                         "reference", "layout", "startTimecode", "background", "colorspace", "cameraTurn"};
 
 class Reader {
  public:
@@ -109,6 +109,12 @@ Job loadJob(const std::filesystem::path& file, const std::filesystem::path& outD
       const std::string c = text(r, s["camera"], where, "camera");
       if (c != "closeup" && c != "medium" && c != "full") r.fail(where, "camera", "expected closeup, medium or full, got \"" + c + "\"");
       q.camera = parseCamera(c);
+    }
+    if (s.contains("cameraTurn")) {
+      const json& t = s["cameraTurn"];
+      if (!t.is_number() || t.get<double>() < -180.0 || t.get<double>() > 180.0)
+        r.fail(where, "cameraTurn", "expected degrees from -180 to 180, got " + t.dump());
+      q.cameraTurn = t.get<float>();
     }
     if (s.contains("width")) q.width = static_cast<uint32_t>(integer(r, s["width"], where, "width", 16, 8192));
     if (s.contains("height")) q.height = static_cast<uint32_t>(integer(r, s["height"], where, "height", 16, 8192));

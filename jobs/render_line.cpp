@@ -247,7 +247,7 @@ RenderResult renderLine(const RenderRequest& req) {
     throw Error(Exit::DataErr, character.source + ": nothing to draw: the scene has no mesh with triangles (expected a character)");
 
   // Features and performance: all tracks are computed up front, so frame i is a pure function of i.
-  const render::Camera camera = frameCamera(character, req.camera, float(req.width) / float(req.height));
+  const render::Camera camera = frameCamera(character, req.camera, float(req.width) / float(req.height), req.cameraTurn);
   PlanOptions planOptions;
   planOptions.fps = req.fps;
   planOptions.seed = req.seed;

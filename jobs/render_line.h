@@ -53,6 +53,7 @@ struct RenderRequest {
   bool transparent = false;         // --background none: the character alone, with alpha (not MP4, not with a reference)
   ExrColorSpace colorSpace = ExrColorSpace::LinearRec709;  // of EXR pixels
   CameraPreset camera = CameraPreset::Medium;
+  float cameraTurn = 0.0f;          // degrees the camera is turned about the character from its front (+: towards its left; 90: its left profile)
   uint64_t seed = 1;
   audio::AnalysisMode analysis = audio::AnalysisMode::Robust;
   anim::PerformanceParams params;  // a style's defaults with any overrides applied

@@ -74,6 +74,7 @@ TEST(Job, BadJobFilesNameTheLineAndTheField) {
       {"timecode.json", R"({"lines": [{"id": "a", "audio": "x.wav", "fps": 25, "startTimecode": "01:00:00;00"}]})",
        "(id \"a\"): startTimecode: a drop-frame timecode (';') exists only at 29.97 and 59.94 fps", 65},
       {"background.json", R"({"lines": [{"id": "a", "audio": "x.wav", "background": "green"}]})", "(id \"a\"): background: expected stage or none", 65},
+      {"turn.json", R"({"lines": [{"id": "a", "audio": "x.wav", "cameraTurn": 270}]})", "(id \"a\"): cameraTurn: expected degrees from -180 to 180, got 270", 65},
       {"alpha_mp4.json", R"({"defaults": {"background": "none"}, "lines": [{"id": "a", "audio": "x.wav"}]})",
        "(id \"a\"): background: none cannot go to mp4 (H.264 carries no alpha)", 65},
       {"colorspace.json", R"({"lines": [{"id": "a", "audio": "x.wav", "colorspace": "p3"}]})", "(id \"a\"): colorspace: expected acescg", 65},

@@ -200,6 +200,58 @@ TEST(Track, TwoFacesAreFollowedOneAtATime) {
   EXPECT_GE(double(faces), 0.9 * double(t["frames"].size()));
 }
 
+// A profile view: the frontal detector finds no face, so every frame is marked faceless (never a
+// guessed face) and the review says so in one note; a three-quarter view of the same head is tracked
+// throughout, turned the way the camera was. The views are renders of the VALID avatar with the
+// camera turned about it (--camera-turn), as a director matches the angle the actor was filmed from.
+TEST(Track, AProfileIsMarkedFacelessAndAThreeQuarterViewIsTracked) {
+  const auto valid = test::sharedData("characters/VALID_Black_M_1_Default.glb");
+  PROSODY_REQUIRE_DATA(valid);
+  PROSODY_REQUIRE_DATA(grid(kGrid[3]));
+  const auto dir = test::scratchDir("track_profile");
+  const auto audio = dir / "line.wav";
+  ASSERT_TRUE(ffmpeg("-t 1.5 -i '" + grid(kGrid[3]).string() + "' -vn '" + audio.string() + "'"));
+  double frontYaw = 0.0;
+  for (const char* turn : {"0", "30", "90"}) {
+    const auto view = dir / (std::string("turn") + turn + ".mp4");
+    const auto made = test::runProsody({"render", "--character", valid.string(), "--audio", audio.string(), "--camera", "closeup", "--camera-turn",
+                                        turn, "--gaze", "0", "1.6", "3", "--width", "320", "--height", "240", "--out", view.string(), "-q"});
+    ASSERT_EQ(made.exitCode, 0) << turn << ": " << made.err;
+    const auto r = test::runProsody({"track", "--reference", view.string(), "--out", (dir / (std::string(turn) + ".json")).string(), "-q"});
+    ASSERT_EQ(r.exitCode, 0) << turn << ": " << r.err;
+    const json t = json::parse(test::readFile(dir / (std::string(turn) + ".json")));
+    ASSERT_EQ(t["frames"].size(), 45u) << turn;
+    size_t faces = 0;
+    double yaw = 0.0;
+    for (const json& f : t["frames"]) {
+      if (!f["face"].get<bool>()) {
+        EXPECT_FALSE(f.contains("landmarks")) << turn;
+        continue;
+      }
+      ++faces;
+      yaw += f["yaw"].get<double>();
+    }
+    if (std::string(turn) == "90") {
+      EXPECT_EQ(faces, 0u) << "a profile is not a frontal face";
+      continue;
+    }
+    EXPECT_EQ(faces, 45u) << turn;
+    yaw /= double(std::max<size_t>(faces, 1));
+    if (std::string(turn) == "0") frontYaw = yaw;
+    // Turned 30 degrees towards its left, the head reads 30 degrees more yaw, within the generic
+    // face model's error (it reads 45 here).
+    if (std::string(turn) == "30") {
+      EXPECT_NEAR(yaw - frontYaw, 30.0, 20.0);
+    }
+  }
+  const auto review = test::runProsody({"render", "--audio", audio.string(), "--reference", (dir / "turn90.mp4").string(), "--width", "64",
+                                        "--height", "48", "--out", (dir / "review.mp4").string(), "--events", (dir / "events.json").string(), "-q"});
+  ASSERT_EQ(review.exitCode, 0) << review.err;
+  const json face = json::parse(test::readFile(dir / "events.json"))["review"]["face"];
+  EXPECT_FALSE(face["tracked"].get<bool>()) << face.dump();
+  EXPECT_NE(face["note"].get<std::string>().find("a face in 0%"), std::string::npos) << face.dump();
+}
+
 // The synthetic check: a render of a human face (the VALID avatar, a scanned head the detector
 // finds) used as the "actor" must give its own mouth and nods back. The review's render is the same
 // performance (same character, audio and plan), so the truth is known: the mouth at lag 0 (r >= 0.85,
