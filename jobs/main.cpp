@@ -53,8 +53,7 @@ void addRenderOptions(CLI::App* cmd, RenderRequest& req, LineOptions& line) {
   cmd->add_option("--colorspace", line.colorspace, "EXR pixels: linear-rec709, acescg (OpenColorIO) or srgb; video stays BT.709")->capture_default_str();
   cmd->add_option("--camera", camera, "framing: closeup, medium or full")->capture_default_str();
   cmd->add_option("--camera-turn", req.cameraTurn, "degrees the camera is turned about the character from its front, -180..180 (+: towards its left; 90: its left profile), to match the footage's angle")
-      ->capture_default_str()
-      ->check(CLI::Range(-180.0f, 180.0f));
+      ->capture_default_str();
   cmd->add_option("--seed", req.seed, "seed for every random choice (blinks, later gestures)")->capture_default_str();
   cmd->add_option("--device", req.device, "Vulkan device by index or name substring (see `prosody devices`)");
   cmd->add_option("--samples", req.samples, "MSAA samples, 1 or 4")->capture_default_str();
@@ -64,6 +63,11 @@ void addRenderOptions(CLI::App* cmd, RenderRequest& req, LineOptions& line) {
 
 void applyLineOptions(RenderRequest& req, const LineOptions& line) {
   req.camera = parseCamera(line.camera);
+  if (!(req.cameraTurn >= -180.0f && req.cameraTurn <= 180.0f)) {
+    char got[32];
+    std::snprintf(got, sizeof(got), "%g", double(req.cameraTurn));
+    throw Error(Exit::Usage, std::string("--camera-turn: expected degrees from -180 to 180, got ") + got);
+  }
   req.fps = parseFrameRate(line.fps).value();
   if (line.background != "stage" && line.background != "none")
     throw Error(Exit::Usage, "--background: expected stage or none, got \"" + line.background + "\"");

@@ -542,6 +542,7 @@ TEST(Cli, BadInputGetsOneLineAndTheRightCodeAndLeavesNothing) {
       {{"render", "--audio", (dir / "notaudio.wav").string(), "--out", (dir / "out.avi").string()}, 64},
       {{"render", "--audio", (dir / "notaudio.wav").string(), "--out", out, "--camera", "drone"}, 64},
       {{"render", "--audio", (dir / "notaudio.wav").string(), "--out", out, "--width", "-5"}, 64},
+      {{"render", "--audio", (dir / "notaudio.wav").string(), "--out", out, "--camera-turn", "270"}, 64},
       {{"inspect", (dir / "missing.glb").string()}, 66},
   };
   for (const Case& c : cases) {
