@@ -71,16 +71,18 @@ anim::BasePose basePoseFor(const Character& c, const anim::HumanoidRig& rig, con
 }
 
 render::Camera frameCamera(const Character& c, CameraPreset preset, float aspect, float azimuthDegrees) {
-  // Work in the character's frame (x its left, y up, z its forward): the bounds' corners turned
-  // into it give its width and how far its front reaches.
+  // Work in the character's frame turned by the azimuth (unturned: x its left, y up, z its forward,
+  // towards the camera): the bounds' corners turned into it give the width the camera sees and how
+  // far the figure reaches towards it.
   const std::vector<glm::mat4> model = restModel(c);
   const anim::HumanoidRig rig = humanoidRig(c);
   const glm::quat facing = facingOf(model, rig);
   const glm::vec3 center = (c.boundsMin + c.boundsMax) * 0.5f;
+  const glm::quat turn = glm::angleAxis(glm::radians(azimuthDegrees), glm::vec3(0, 1, 0));
   glm::vec3 lo(1e30f), hi(-1e30f);
   for (int k = 0; k < 8; ++k) {
     const glm::vec3 corner((k & 1) ? c.boundsMax.x : c.boundsMin.x, (k & 2) ? c.boundsMax.y : c.boundsMin.y, (k & 4) ? c.boundsMax.z : c.boundsMin.z);
-    const glm::vec3 local = glm::inverse(facing) * (corner - center);
+    const glm::vec3 local = glm::inverse(facing * turn) * (corner - center);
     lo = glm::min(lo, local);
     hi = glm::max(hi, local);
   }
@@ -122,7 +124,7 @@ render::Camera frameCamera(const Character& c, CameraPreset preset, float aspect
   float distance = (span / 2) / halfTan;
   if (preset == CameraPreset::Full) distance = std::max(distance, (width * 0.6f) / (halfTan * aspect));
   const glm::vec3 target(center.x, centerY, center.z);
-  const glm::quat orbit = facing * glm::angleAxis(glm::radians(azimuthDegrees), glm::vec3(0, 1, 0));
+  const glm::quat orbit = facing * turn;
   const float elevation = flat && preset == CameraPreset::Full ? glm::radians(35.0f) : std::atan(0.04f * span / distance);
   const glm::vec3 eye = target + orbit * glm::vec3(0.0f, distance * std::sin(elevation), distance * std::cos(elevation) + hi.z);
   render::Camera cam;
