@@ -15,8 +15,16 @@ done
 rm -rf "$work" && mkdir -p "$work/spool" "$work/state" "$work/log"
 pids=""
 cleanup() {
-  for p in $pids; do kill "$p" 2> /dev/null || true; done
-  for f in "$work"/*.pid; do [ -f "$f" ] && kill "$(cat "$f")" 2> /dev/null || true; done
+  victims="$pids"
+  for f in "$work"/*.pid; do [ -f "$f" ] && victims="$victims $(cat "$f")"; done
+  for p in $victims; do kill "$p" 2> /dev/null || true; done
+  # Wait for each to exit (slurmctld saves its state first), then SIGKILL what is left: a daemon that
+  # outlived a run held the next run's port and answered its clients.
+  for p in $victims; do
+    n=0
+    while kill -0 "$p" 2> /dev/null && [ $n -lt 50 ]; do sleep 0.1; n=$((n + 1)); done
+    kill -9 "$p" 2> /dev/null || true
+  done
 }
 trap cleanup EXIT INT TERM
 
@@ -57,6 +65,13 @@ PartitionName=ci Nodes=n1,n2 Default=YES MaxTime=INFINITE State=UP OverSubscribe
 CONF
 export SLURM_CONF="$work/slurm.conf"
 slurmctld -f "$SLURM_CONF" || infrastructure "slurmctld did not start"
+# It forks into the background before it binds its port, so a port already taken (another cluster's
+# controller) ends it a moment later while its clients would talk to the other one: make sure it runs.
+i=0
+until [ -s "$work/slurmctld.pid" ] || [ $i -ge 50 ]; do sleep 0.1; i=$((i + 1)); done
+sleep 1
+{ [ -s "$work/slurmctld.pid" ] && kill -0 "$(cat "$work/slurmctld.pid")" 2> /dev/null && ! grep -q fatal "$work/log/slurmctld.log"; } ||
+  infrastructure "slurmctld exited after starting (is port 16817 taken by another controller?)"
 slurmd -f "$SLURM_CONF" -N n1 || infrastructure "slurmd n1 did not start"
 slurmd -f "$SLURM_CONF" -N n2 || infrastructure "slurmd n2 did not start"
 i=0
