@@ -13,9 +13,8 @@ done
 [ "$(id -u)" -eq 0 ] || { echo "SKIP: the self-contained cluster runs its daemons as root"; exit 77; }
 
 rm -rf "$work" && mkdir -p "$work/spool" "$work/state" "$work/log"
-pids=""
 cleanup() {
-  victims="$pids"
+  victims=""
   for f in "$work"/*.pid; do [ -f "$f" ] && victims="$victims $(cat "$f")"; done
   for p in $victims; do kill "$p" 2> /dev/null || true; done
   # Wait for each to exit (slurmctld saves its state first), then SIGKILL what is left: a daemon that
