@@ -277,7 +277,7 @@ void Review::begin(const LinePlan& plan, const Character& character, uint32_t fr
   try {
     // The actor's face, tracked at the footage's own rate (its real pictures, no repeats) and
     // interpolated to the render's frame times.
-    m.track = resampleTrack(m.request.track ? *m.request.track : trackActor(m.request.reference), m.fps);
+    m.track = m.request.track ? resampleTrack(*m.request.track, m.fps) : resampleTrack(trackActor(m.request.reference), m.fps);
     if (m.track->faceShare() < 0.5) {
       char note[160];
       std::snprintf(note, sizeof note, "a face in %.0f%% of the reference's frames (at least half needed)", 100.0 * m.track->faceShare());
