@@ -62,7 +62,7 @@ add_library(prosody_glm INTERFACE)
 target_link_libraries(prosody_glm INTERFACE glm::glm)
 target_compile_definitions(prosody_glm INTERFACE GLM_FORCE_DEPTH_ZERO_TO_ONE GLM_FORCE_RADIANS GLM_ENABLE_EXPERIMENTAL)
 
-# Where the image module (jobs/imaging.h) is built: beside prosody, the folder above the test binaries.
+# Where the image module (jobs/media/imaging.h) is built: beside prosody, the folder above the test binaries.
 set(PROSODY_MODULE_DIR ${PROJECT_BINARY_DIR})
 
 add_subdirectory(shaders)

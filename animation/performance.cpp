@@ -203,7 +203,7 @@ void Performance::planGestures(const audio::FeatureTrack& f, uint64_t seed) {
   // Speech rate around each frame: amplitude peaks per second over +-5 s. Dense dialogue lengthens the
   // cooldown towards its maximum, slow speech shortens it towards its minimum.
   std::vector<int> peakPrefix(f.frames.size() + 1, 0);
-  for (size_t i = 0; i < f.frames.size(); ++i) peakPrefix[i + 1] = peakPrefix[i] + (f.frames[i].peak && !f.frames[i - (i > 0)].peak);
+  for (size_t i = 0; i < f.frames.size(); ++i) peakPrefix[i + 1] = peakPrefix[i] + (f.frames[i].peak && (i == 0 || !f.frames[i - 1].peak));
   // The cooldown runs in speech time: "one gesture every 2 to 4 seconds" of talking, so a pause does
   // not use it up and the next phrase does not open with a gesture by default.
   // The first gesture waits for the speaker to get going (a second of speech), as people rarely
@@ -326,6 +326,11 @@ void Performance::addRotation(std::span<Transform> local, int32_t joint, const g
 }
 
 void Performance::evaluate(uint32_t frame, std::span<Transform> local, std::span<float> weights) const {
+  Scratch scratch;
+  evaluate(frame, local, weights, scratch);
+}
+
+void Performance::evaluate(uint32_t frame, std::span<Transform> local, std::span<float> weights, Scratch& model) const {
   assert(local.size() == skeleton_->size() && weights.size() == morphChannelCount_);
   std::copy(base_.begin(), base_.end(), local.begin());
   std::fill(weights.begin(), weights.end(), 0.0f);
@@ -347,7 +352,6 @@ void Performance::evaluate(uint32_t frame, std::span<Transform> local, std::span
 
   // 4 (base). Gaze: the head turns a share of the way to the target; the eyes do the rest below.
   glm::quat gazeBase = glm::identity<glm::quat>();
-  std::vector<glm::mat4> model;
   if (rig_.has(Bone::Head)) {
     model.resize(skeleton_->size());
     localToModel(*skeleton_, local, model);

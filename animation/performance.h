@@ -56,6 +56,10 @@ class Performance {
   // Pose of one frame. local.size() == skeleton size, weights.size() == morphChannelCount.
   // Frames past the end hold the last frame's state.
   void evaluate(uint32_t frame, std::span<Transform> local, std::span<float> weights) const;
+  // The model-space matrices the gaze layers need, kept by a caller that evaluates frame after
+  // frame so that no frame allocates (the render loop). Its contents between calls mean nothing.
+  using Scratch = std::vector<glm::mat4>;
+  void evaluate(uint32_t frame, std::span<Transform> local, std::span<float> weights, Scratch& scratch) const;
 
   const std::vector<PerformanceEvent>& events() const { return events_; }
   std::span<const Transform> basePose() const { return base_; }  // what every frame starts from

@@ -4,8 +4,8 @@
 #include <cstdlib>
 #include <fstream>
 
-#include "jobs/audio_decode.h"
-#include "jobs/error.h"
+#include "jobs/base/error.h"
+#include "jobs/media/audio_decode.h"
 #include "tests/support.h"
 
 using namespace prosody;

@@ -15,12 +15,12 @@
 #include "animation/audio/loudness.h"
 #include "animation/base_pose.h"
 #include "animation/performance.h"
-#include "jobs/audio_decode.h"
-#include "jobs/character.h"
-#include "jobs/error.h"
-#include "jobs/mannequin.h"
-#include "jobs/params_json.h"
-#include "jobs/scene.h"
+#include "jobs/base/error.h"
+#include "jobs/characters/character.h"
+#include "jobs/characters/mannequin.h"
+#include "jobs/characters/scene.h"
+#include "jobs/media/audio_decode.h"
+#include "jobs/runner/params_json.h"
 #include "tests/support.h"
 
 using namespace prosody;

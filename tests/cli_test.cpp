@@ -24,9 +24,9 @@ extern "C" {
 #include <glm/glm.hpp>
 #include <glm/gtc/quaternion.hpp>
 
-#include "jobs/audio_decode.h"
-#include "jobs/commands.h"
-#include "jobs/video_encoder.h"
+#include "jobs/cli/commands.h"
+#include "jobs/media/audio_decode.h"
+#include "jobs/media/video_encoder.h"
 #include "tests/support.h"
 
 using namespace prosody;
@@ -246,7 +246,7 @@ TEST(Cli, WritesAnExrSequence) {
   EXPECT_LT(px[0], 0.5f);  // linear, not sRGB-encoded: the backdrop is a dark linear grey
 }
 
-// Without the image module (jobs/imaging.h) an image output is one clear line and exit 70 before
+// Without the image module (jobs/media/imaging.h) an image output is one clear line and exit 70 before
 // any frame renders, and nothing is left behind; an MP4 never needs the module.
 TEST(Cli, AMissingImageModuleIsAClearErrorAndMp4NeedsNone) {
   const auto audio = test::sharedData("audio/cmu_arctic_aew_a0002_male_en.wav");

@@ -12,7 +12,7 @@
 #include "animation/audio/features.h"
 #include "animation/audio/loudness.h"
 #include "animation/audio/pitch.h"
-#include "jobs/audio_decode.h"
+#include "jobs/media/audio_decode.h"
 #include "tests/support.h"
 
 using namespace prosody;

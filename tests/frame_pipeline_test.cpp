@@ -1,12 +1,12 @@
-// Frames in flight (jobs/frame_pipeline.h): order, bounded buffers, and the writer's errors.
+// Frames in flight (jobs/runner/frame_pipeline.h): order, bounded buffers, and the writer's errors.
 #include <gtest/gtest.h>
 
 #include <atomic>
 #include <chrono>
 #include <thread>
 
-#include "jobs/error.h"
-#include "jobs/frame_pipeline.h"
+#include "jobs/base/error.h"
+#include "jobs/runner/frame_pipeline.h"
 
 using namespace prosody::jobs;
 

@@ -11,12 +11,12 @@
 #include <nlohmann/json.hpp>
 
 #include "animation/rig.h"
-#include "jobs/audio_decode.h"
-#include "jobs/character.h"
-#include "jobs/image_quality.h"
-#include "jobs/mannequin.h"
-#include "jobs/render_line.h"
-#include "jobs/scene.h"
+#include "jobs/characters/character.h"
+#include "jobs/characters/mannequin.h"
+#include "jobs/characters/scene.h"
+#include "jobs/media/audio_decode.h"
+#include "jobs/media/image_quality.h"
+#include "jobs/runner/render_line.h"
 #include "renderer/renderer.h"
 #include "tests/support.h"
 

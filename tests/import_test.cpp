@@ -5,10 +5,10 @@
 
 #include <nlohmann/json.hpp>
 
-#include "jobs/character.h"
-#include "jobs/error.h"
 #include "animation/performance.h"
-#include "jobs/mannequin.h"
+#include "jobs/base/error.h"
+#include "jobs/characters/character.h"
+#include "jobs/characters/mannequin.h"
 #include "tests/support.h"
 
 using namespace prosody;

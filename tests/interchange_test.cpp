@@ -12,9 +12,9 @@
 
 #include <nlohmann/json.hpp>
 
-#include "jobs/edit_list.h"
-#include "jobs/error.h"
-#include "jobs/timecode.h"
+#include "jobs/base/error.h"
+#include "jobs/base/timecode.h"
+#include "jobs/runner/edit_list.h"
 #include "tests/support.h"
 
 using namespace prosody;

@@ -19,8 +19,8 @@
 #include <OpenImageIO/imageio.h>
 #include <nlohmann/json.hpp>
 
-#include "jobs/job_file.h"
-#include "jobs/report_page.h"
+#include "jobs/runner/job_file.h"
+#include "jobs/runner/report_page.h"
 #include "tests/support.h"
 
 extern char** environ;

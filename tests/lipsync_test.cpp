@@ -10,11 +10,11 @@
 
 #include "animation/face_map.h"
 #include "animation/lipsync.h"
-#include "jobs/audio_decode.h"
-#include "jobs/character.h"
-#include "jobs/error.h"
-#include "jobs/mannequin.h"
-#include "jobs/phoneme_align.h"
+#include "jobs/base/error.h"
+#include "jobs/characters/character.h"
+#include "jobs/characters/mannequin.h"
+#include "jobs/media/audio_decode.h"
+#include "jobs/speech/phoneme_align.h"
 #include "tests/support.h"
 
 using namespace prosody;

@@ -3,8 +3,8 @@
 #include <glm/gtc/matrix_transform.hpp>
 
 #include "animation/skeleton.h"
-#include "jobs/character.h"
-#include "jobs/mannequin.h"
+#include "jobs/characters/character.h"
+#include "jobs/characters/mannequin.h"
 #include "tests/support.h"
 
 using namespace prosody;

@@ -1,7 +1,7 @@
 #include <gtest/gtest.h>
 
-#include "jobs/error.h"
-#include "jobs/output.h"
+#include "jobs/base/error.h"
+#include "jobs/media/output.h"
 
 using namespace prosody::jobs;
 

@@ -6,9 +6,9 @@
 
 #include "animation/performance.h"
 #include "animation/review_metrics.h"
-#include "jobs/character.h"
-#include "jobs/mannequin.h"
-#include "jobs/scene.h"
+#include "jobs/characters/character.h"
+#include "jobs/characters/mannequin.h"
+#include "jobs/characters/scene.h"
 #include "tests/support.h"
 
 using namespace prosody;

@@ -1,8 +1,8 @@
 #include <gtest/gtest.h>
 
 #include "animation/rig.h"
-#include "jobs/character.h"
-#include "jobs/mannequin.h"
+#include "jobs/characters/character.h"
+#include "jobs/characters/mannequin.h"
 #include "tests/support.h"
 
 using namespace prosody;

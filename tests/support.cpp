@@ -12,7 +12,7 @@
 #include <fstream>
 #include <numbers>
 
-#include "jobs/mannequin.h"
+#include "jobs/characters/mannequin.h"
 
 extern char** environ;
 

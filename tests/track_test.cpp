@@ -8,7 +8,7 @@
 
 #include <nlohmann/json.hpp>
 
-#include "jobs/actor_track.h"
+#include "jobs/review/actor_track.h"
 #include "tests/support.h"
 
 using namespace prosody;

@@ -9,9 +9,9 @@
 #include "animation/audio/loudness.h"
 #include "animation/audio/speech_frames.h"
 #include "animation/audio/voice_activity.h"
-#include "jobs/audio_decode.h"
-#include "jobs/phoneme_align.h"
-#include "jobs/render_line.h"
+#include "jobs/media/audio_decode.h"
+#include "jobs/runner/render_line.h"
+#include "jobs/speech/phoneme_align.h"
 #include "tests/support.h"
 
 namespace prosody {

@@ -11,7 +11,7 @@
 #include "animation/audio/features.h"
 #include "animation/audio/loudness.h"
 #include "animation/audio/speech_frames.h"
-#include "jobs/audio_decode.h"
+#include "jobs/media/audio_decode.h"
 #include "tests/fuzz/fuzz_support.h"
 
 extern "C" int LLVMFuzzerTestOneInput(const uint8_t* data, size_t size) {

@@ -5,7 +5,7 @@
 #include <cstdint>
 #include <span>
 
-#include "jobs/character.h"
+#include "jobs/characters/character.h"
 #include "tests/fuzz/fuzz_support.h"
 
 extern "C" int LLVMFuzzerTestOneInput(const uint8_t* data, size_t size) {

@@ -16,9 +16,9 @@
 #include <string>
 #include <vector>
 
-#include "jobs/actor_track.h"
-#include "jobs/render_line.h"
-#include "jobs/review.h"
+#include "jobs/review/actor_track.h"
+#include "jobs/review/review.h"
+#include "jobs/runner/render_line.h"
 #include "tests/fuzz/fuzz_support.h"
 
 namespace {
@@ -84,7 +84,13 @@ extern "C" int LLVMFuzzerTestOneInput(const uint8_t* data, size_t size) {
     request.track = track;
     jobs::Review review(request, width, height, fps);
     if (review.width() < width || review.height() < height) std::abort();
-    review.begin(plan, fx.character, frames, fx.audio.seconds());
+    review.begin(*plan.performance, plan.features, fx.character, frames, fx.audio.seconds());
+    std::vector<anim::Transform> local(fx.character.skeleton.size());
+    std::vector<float> weights(fx.character.morphChannels.size());
+    for (uint32_t f = 0; f < frames; ++f) {  // the poses a render loop hands over, every frame in order
+      plan.performance->evaluate(f, local, weights);
+      review.posed(f, local);
+    }
     std::vector<std::byte> render(size_t(width) * height * 4, std::byte{0x80});
     for (uint32_t f = 0; f < frames; f += 1 + (skip >> 5)) {
       const std::span<const std::byte> composed = review.compose(f, render);

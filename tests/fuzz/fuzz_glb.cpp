@@ -5,7 +5,7 @@
 #include <cstdlib>
 #include <span>
 
-#include "jobs/glb_container.h"
+#include "jobs/characters/glb_container.h"
 #include "tests/fuzz/fuzz_support.h"
 
 extern "C" int LLVMFuzzerTestOneInput(const uint8_t* data, size_t size) {

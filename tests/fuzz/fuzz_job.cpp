@@ -3,7 +3,7 @@
 #include <cstddef>
 #include <cstdint>
 
-#include "jobs/job_file.h"
+#include "jobs/runner/job_file.h"
 #include "tests/fuzz/fuzz_support.h"
 
 extern "C" int LLVMFuzzerTestOneInput(const uint8_t* data, size_t size) {

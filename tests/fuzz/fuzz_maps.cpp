@@ -7,8 +7,8 @@
 #include <optional>
 #include <vector>
 
-#include "jobs/params_json.h"
-#include "jobs/render_line.h"
+#include "jobs/runner/params_json.h"
+#include "jobs/runner/render_line.h"
 #include "tests/fuzz/fuzz_support.h"
 
 namespace {

@@ -7,7 +7,7 @@
 
 #include <nlohmann/json.hpp>
 
-#include "jobs/params_json.h"
+#include "jobs/runner/params_json.h"
 #include "tests/fuzz/fuzz_support.h"
 
 extern "C" int LLVMFuzzerTestOneInput(const uint8_t* data, size_t size) {

@@ -13,7 +13,7 @@
 #include <fstream>
 #include <string>
 
-#include "jobs/error.h"
+#include "jobs/base/error.h"
 
 namespace prosody::fuzz {
 

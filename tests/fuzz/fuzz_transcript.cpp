@@ -6,8 +6,8 @@
 #include <cstdint>
 #include <string>
 
-#include "jobs/commands.h"
-#include "jobs/phoneme_align.h"
+#include "jobs/cli/commands.h"
+#include "jobs/speech/phoneme_align.h"
 #include "tests/fuzz/fuzz_support.h"
 
 namespace {

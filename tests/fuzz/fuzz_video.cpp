@@ -6,7 +6,7 @@
 #include <cstdint>
 #include <cstdlib>
 
-#include "jobs/video_decode.h"
+#include "jobs/media/video_decode.h"
 #include "tests/fuzz/fuzz_support.h"
 
 extern "C" int LLVMFuzzerTestOneInput(const uint8_t* data, size_t size) {

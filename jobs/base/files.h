@@ -1,0 +1,36 @@
+// Files that are whole or absent: every output is written under a temporary name beside its
+// destination, fsynced and renamed into place, so a failed or interrupted write leaves nothing at
+// the final path.
+#pragma once
+
+#include <cstddef>
+#include <filesystem>
+#include <string>
+
+#include <nlohmann/json_fwd.hpp>
+
+namespace prosody::jobs {
+
+// A unique temporary name beside `path`: "<dir>/.<name>.partial-<pid>-<n><ext>".
+std::filesystem::path temporaryBeside(const std::filesystem::path& path);
+
+// Writes bytes to `path` and fsyncs it; throws Error(IoErr) "<path>: cannot write (No space left on
+// device)" for a failed write, fsync or close, leaving whatever part was written for the caller.
+void writeFileChecked(const std::filesystem::path& path, const void* data, size_t size);
+
+// Writes bytes to a temporary beside `path`, fsyncs, renames; throws Error(IoErr) naming `path` and
+// the system's reason, and leaves nothing behind.
+void writeFileAtomically(const std::filesystem::path& path, const void* data, size_t size);
+
+// A JSON document (nlohmann json or ordered_json; a braced list makes a json), indented by one space
+// and ending in a newline, written atomically: the one form of every JSON file Prosody writes.
+template <class Json = nlohmann::json>
+void writeJsonAtomically(const std::filesystem::path& path, const Json& doc) {
+  const std::string text = doc.dump(1) + "\n";
+  writeFileAtomically(path, text.data(), text.size());
+}
+
+// fsync a file or folder; throws Error(IoErr).
+void syncPath(const std::filesystem::path& path);
+
+}  // namespace prosody::jobs

@@ -1,0 +1,359 @@
+// `prosody bench`: render-only, encode-only and end-to-end speed for one line, and peak memory.
+#include <sys/resource.h>
+#include <unistd.h>
+
+#include <algorithm>
+#include <chrono>
+#include <cmath>
+#include <cstdio>
+#include <cstring>
+#include <numbers>
+#include <thread>
+
+#include <nlohmann/json.hpp>
+
+#include "animation/audio/features.h"
+#include "animation/audio/loudness.h"
+#include "animation/lipsync.h"
+#include "jobs/base/error.h"
+#include "jobs/cli/commands.h"
+#include "jobs/media/image_quality.h"
+#include "jobs/media/output.h"
+#include "jobs/media/video_encoder.h"
+#include "jobs/review/actor_track.h"
+#include "jobs/review/canvas.h"
+#include "jobs/review/review.h"
+#include "jobs/runner/bake.h"
+#include "jobs/runner/render_line.h"
+
+namespace prosody::jobs {
+namespace {
+
+using Clock = std::chrono::steady_clock;
+
+// A speech-like test line: a voiced harmonic source around 120 Hz with slow intonation, in
+// syllables of ~200 ms, phrases of ~2 s and short pauses between them.
+std::vector<float> syntheticLine(double seconds, int rate) {
+  std::vector<float> s(static_cast<size_t>(seconds * rate));
+  double phase = 0.0;
+  for (size_t i = 0; i < s.size(); ++i) {
+    const double t = double(i) / rate;
+    const double f0 = 120.0 * (1.0 + 0.12 * std::sin(2 * std::numbers::pi * 0.35 * t));
+    phase += 2 * std::numbers::pi * f0 / rate;
+    double voice = 0.0;
+    for (int h = 1; h <= 12; ++h) voice += std::sin(h * phase) / h;
+    const double syllable = std::pow(std::max(0.0, std::sin(2 * std::numbers::pi * 2.5 * t)), 2.0);
+    const double phrase = std::fmod(t, 2.4) < 2.0 ? 1.0 : 0.0;
+    s[i] = static_cast<float>(0.25 * voice * syllable * phrase);
+  }
+  return s;
+}
+
+double peakRssMiB() {
+  rusage usage{};
+  getrusage(RUSAGE_SELF, &usage);
+  return double(usage.ru_maxrss) / 1024.0;
+}
+
+}  // namespace
+
+// Antialiasing quality: one frame of the line at 1x and 4x MSAA against the same frame rendered
+// at twice the width and height with 4x MSAA and area-downscaled in linear light; PSNR over all
+// pixels and over edge pixels, and a crop of the three side by side, magnified 4x.
+int runAaQuality(const BenchOptions& o, const Character& character, const LinePlan& plan, const std::filesystem::path& crops) {
+  const uint32_t frame = std::min<uint32_t>(plan.clock.frameCount - 1, uint32_t(std::lround(o.fps * 3.0)));
+  std::vector<anim::Transform> local(character.skeleton.size());
+  std::vector<float> weights(character.morphChannels.size());
+  plan.performance->evaluate(frame, local, weights);
+  const render::Stage stage = stageFor(character, plan.performance->basePose());
+  auto renderAt = [&](uint32_t w, uint32_t h, uint32_t samples) {
+    render::RendererOptions ro;
+    ro.width = w;
+    ro.height = h;
+    ro.samples = samples;
+    ro.device = o.device;
+    render::Renderer renderer(ro);
+    CharacterInstance instance(character, renderer);
+    std::vector<std::byte> px(renderer.frameBytes());
+    renderer.render(frameCamera(character, CameraPreset::Medium, float(w) / float(h)), stage, instance.pose(local, weights), px);
+    return px;
+  };
+  const std::vector<std::byte> one = renderAt(o.width, o.height, 1), four = renderAt(o.width, o.height, 4);
+  const std::vector<std::byte> reference = downscale2x(renderAt(2 * o.width, 2 * o.height, 4), o.width, o.height);
+  const ImagePsnr p1 = imagePsnr(one, reference, o.width, o.height), p4 = imagePsnr(four, reference, o.width, o.height);
+  std::printf("antialiasing, frame %u at %ux%u against %ux%u with 4x MSAA, area-downscaled (%zu edge pixels):\n", frame, o.width, o.height,
+              2 * o.width, 2 * o.height, p1.edgePixels);
+  std::printf("  1x:      %.1f dB, edges %.1f dB\n  4x MSAA: %.1f dB, edges %.1f dB\n", p1.all, p1.edges, p4.all, p4.edges);
+  if (!crops.empty()) {
+    // An eighth of the frame each way, right of the centre a quarter down (chin, neck, shoulder), 4x.
+    const uint32_t cw = std::min(o.width, std::max(8u, o.width / 8)), ch = std::min(o.height, std::max(8u, o.height / 8));
+    const uint32_t zoom = 4, gap = 8;
+    const uint32_t x0 = std::min(o.width - cw, o.width / 2 - cw / 2 + o.width / 16), y0 = std::min(o.height - ch, o.height / 4);
+    const std::span<const std::byte> images[] = {one, four, reference};
+    std::vector<std::byte> side = sideBySideCrops(images, o.width, x0, y0, cw, ch, zoom, gap);
+    const uint32_t sw = sideBySideWidth(3, cw, zoom, gap);
+    Canvas sheet(int(sw), int(ch * zoom), {0.1f, 0.1f, 0.1f});
+    sheet.paste(0, 0, reinterpret_cast<const uint8_t*>(side.data()), int(sw), int(ch * zoom));
+    sheet.writePng(crops);
+    std::printf("  crops (1x, 4x MSAA, reference; %ux%u at (%u, %u), 4x): %s\n", cw, ch, x0, y0, crops.string().c_str());
+  }
+  return 0;
+}
+
+int runBench(const BenchOptions& o) {
+  std::error_code ec;
+  const std::filesystem::path dir = std::filesystem::temp_directory_path() / ("prosody-bench-" + std::to_string(::getpid()));
+  std::filesystem::create_directories(dir, ec);
+  struct Cleanup {
+    std::filesystem::path p;
+    ~Cleanup() { std::error_code e; std::filesystem::remove_all(p, e); }
+  } cleanup{dir};
+
+  std::string audioPath = o.audio;
+  if (audioPath.empty()) {
+    audioPath = (dir / "line.wav").string();
+    writeWav(audioPath, syntheticLine(o.seconds, 48000), 48000);
+  }
+  const DecodedAudio audio = decodeAudio(audioPath, 48000, o.audio.empty() ? o.seconds : 0.0);
+
+  nlohmann::json report;
+  report["line"] = {{"audio", o.audio.empty() ? "synthetic" : o.audio}, {"seconds", round3(audio.seconds())}};
+  // Feature analysis, both modes: the median of five runs each.
+  for (audio::AnalysisMode mode : {audio::AnalysisMode::Robust, audio::AnalysisMode::Faithful}) {
+    std::vector<double> runs;
+    audio::FeatureSettings fs;
+    fs.mode = mode;
+    fs.fps = o.fps;
+    for (int r = 0; r < 5; ++r) {
+      const Clock::time_point a0 = Clock::now();
+      const audio::FeatureTrack track = audio::analyzeFeatures(
+          audio.mono, audio.sampleRate, audio::frameCountFor(audio.mono.size(), audio.sampleRate, o.fps), fs);
+      runs.push_back(std::chrono::duration<double>(Clock::now() - a0).count());
+    }
+    std::sort(runs.begin(), runs.end());
+    report["features"][std::string(audio::modeName(mode))] = {{"seconds", round3(runs[2])}, {"shareOfDuration", round3(runs[2] / audio.seconds())}};
+    if (!o.json)
+      std::printf("  features (%s) for %.1f s of audio at %.0f fps: %.3f s, %.3f%% of the duration\n",
+                  std::string(audio::modeName(mode)).c_str(), audio.seconds(), o.fps, runs[2], 100.0 * runs[2] / audio.seconds());
+  }
+  // Lip sync from the audio: speech analysis (10 ms frames, LPC formants) and the viseme track.
+  {
+    std::vector<double> runs;
+    const uint32_t frames = audio::frameCountFor(audio.mono.size(), audio.sampleRate, o.fps);
+    for (int r = 0; r < 5; ++r) {
+      const Clock::time_point a0 = Clock::now();
+      const anim::VisemeTrack track = anim::lipSyncFromAudio(audio::analyzeSpeech(audio.mono, audio.sampleRate), o.fps, frames);
+      runs.push_back(std::chrono::duration<double>(Clock::now() - a0).count());
+    }
+    std::sort(runs.begin(), runs.end());
+    report["lipSyncFromAudio"] = {{"seconds", round3(runs[2])}, {"shareOfDuration", round3(runs[2] / audio.seconds())}};
+    if (!o.json)
+      std::printf("  lip sync (audio) for %.1f s of audio: %.3f s, %.3f%% of the duration\n", audio.seconds(), runs[2],
+                  100.0 * runs[2] / audio.seconds());
+  }
+  if (o.featuresOnly) {
+    if (o.json) std::printf("%s\n", report.dump(2).c_str());
+    return 0;
+  }
+  const Character character = loadCharacter(std::nullopt);
+  PlanOptions planOptions;
+  planOptions.fps = o.fps;
+  const LinePlan plan = planLine(character, audio, planOptions);
+  if (o.aaQuality) return runAaQuality(o, character, plan, o.aaCrops);
+  render::RendererOptions ro;
+  ro.width = o.width;
+  ro.height = o.height;
+  ro.device = o.device;
+  ro.samples = o.samples;
+  ro.cropToCharacter = !o.fullFrames;
+  render::Renderer renderer(ro);
+  CharacterInstance instance(character, renderer);
+  const anim::Performance& perf = *plan.performance;
+  const uint32_t frames = plan.clock.frameCount;
+  const render::Camera camera = frameCamera(character, CameraPreset::Medium, float(o.width) / float(o.height));
+  const render::Stage stage = stageFor(character);
+
+  // 1. Render only (animation + GPU skinning + readback), keeping 30 frames for the encode test.
+  std::vector<anim::Transform> local(character.skeleton.size());
+  std::vector<float> weights(character.morphChannels.size());
+  std::vector<std::vector<std::byte>> kept;
+  std::vector<std::byte> pixels(renderer.frameBytes());
+  double shadedPixels = 0.0;
+  const Clock::time_point r0 = Clock::now();
+  anim::Performance::Scratch scratch;
+  for (uint32_t f = 0; f < frames; ++f) {
+    perf.evaluate(f, local, weights, scratch);
+    renderer.render(camera, stage, instance.pose(local, weights), pixels);
+    shadedPixels += double(renderer.lastShaded().area());
+    if (kept.size() < 30) kept.push_back(pixels);
+  }
+  const double renderSeconds = std::chrono::duration<double>(Clock::now() - r0).count();
+  const double shadedShare = shadedPixels / (double(frames) * o.width * o.height);
+
+  // 1b. Readback's host side: the copy out of the mapped buffer every frame makes.
+  double copySeconds = 0.0;
+  {
+    std::vector<std::byte> to(pixels.size());
+    const Clock::time_point c0 = Clock::now();
+    for (uint32_t f = 0; f < frames; ++f) std::memcpy(to.data(), kept[f % kept.size()].data(), to.size());
+    copySeconds = std::chrono::duration<double>(Clock::now() - c0).count();
+  }
+
+  // 2a. Colour conversion alone (swscale, RGBA -> BT.709 yuv420p), then x264 alone on frames
+  // converted beforehand, packets dropped: the writer's own encoder (jobs/media/video_encoder.h).
+  double convertSeconds = 0.0, x264Seconds = 0.0;
+  {
+    const VideoSettings vs{o.width, o.height, o.fps, o.preset, 18};
+    VideoEncoder converter(vs, "bench", true);
+    std::vector<av::FramePtr> converted;
+    const Clock::time_point c0 = Clock::now();
+    for (uint32_t f = 0; f < frames; ++f) {
+      const AVFrame* picture = converter.convert(kept[f % kept.size()], f);
+      if (converted.size() < kept.size()) converted.emplace_back(av_frame_clone(picture));
+    }
+    convertSeconds = std::chrono::duration<double>(Clock::now() - c0).count();
+    VideoEncoder x264(vs, "bench", true);
+    size_t bytes = 0;
+    auto drop = [&](AVPacket* p) { bytes += size_t(p->size); };
+    av::FramePtr picture(av_frame_alloc());
+    const Clock::time_point x0 = Clock::now();
+    for (uint32_t f = 0; f < frames; ++f) {
+      av_frame_unref(picture.get());
+      av::check(av_frame_ref(picture.get(), converted[f % converted.size()].get()), "av_frame_ref", "bench", Exit::Software);
+      picture->pts = f;
+      x264.encode(picture.get(), drop);
+    }
+    x264.encode(nullptr, drop);
+    x264Seconds = std::chrono::duration<double>(Clock::now() - x0).count();
+    if (bytes == 0) throw Error(Exit::Software, "bench: x264 wrote nothing");
+  }
+
+  // 2b. Encode and mux: the same number of frames through swscale + x264 + AAC + mux.
+  const Clock::time_point e0 = Clock::now();
+  {
+    auto sink = openMp4(dir / "encode.mp4", VideoSettings{o.width, o.height, o.fps, o.preset, 18}, audio);
+    for (uint32_t f = 0; f < frames; ++f) sink->write(f, kept[f % kept.size()]);
+    sink->finish();
+  }
+  const double encodeSeconds = std::chrono::duration<double>(Clock::now() - e0).count();
+
+  // 3. EXR writes: half-float linear frames from a second renderer, 30 distinct frames.
+  double exrSeconds = 0.0;
+  const uint32_t exrFrames = std::min<uint32_t>(frames, 30);
+  {
+    render::RendererOptions lo = ro;
+    lo.format = render::PixelFormat::LinearHalf;
+    render::Renderer linear(lo);
+    CharacterInstance linearInstance(character, linear);
+    std::vector<std::byte> half(linear.frameBytes());
+    auto sink = openSequence(OutputTarget{OutputKind::Exr, dir / "exr" / "%05d.exr"}, o.width, o.height, exrFrames);
+    for (uint32_t f = 0; f < exrFrames; ++f) {
+      perf.evaluate(f, local, weights, scratch);
+      linear.render(camera, stage, linearInstance.pose(local, weights), half);
+      const Clock::time_point w0 = Clock::now();
+      sink->write(f, half);
+      exrSeconds += std::chrono::duration<double>(Clock::now() - w0).count();
+    }
+    sink->finish();
+  }
+
+  // 3b. With a reference: the review composition (actor decode and scale, copy, burn-ins, strip),
+  // then H.264 and ProRes encodes of the composed frames.
+  double composeSeconds = 0.0, reviewEncodeSeconds = 0.0, proresSeconds = 0.0, trackSeconds = 0.0;
+  uint32_t reviewWidth = 0, reviewHeight = 0;
+  ActorTrack track;
+  if (!o.reference.empty()) {
+    Review review(ReviewRequest{o.reference, false, {}, "bench", false, Timecode{0, frameRateOf(o.fps), frameRateOf(o.fps).dropFrame()}},
+                  o.width, o.height, o.fps);
+    review.begin(*plan.performance, plan.features, character, frames, audio.seconds());  // tracks the actor, loading the landmark model once
+    const Clock::time_point t0 = Clock::now();
+    track = trackActor(o.reference);  // at the footage's own rate and size (at most 640 wide)
+    trackSeconds = std::chrono::duration<double>(Clock::now() - t0).count();
+    reviewWidth = review.width();
+    reviewHeight = review.height();
+    std::vector<std::vector<std::byte>> composed;
+    const Clock::time_point c0 = Clock::now();
+    for (uint32_t f = 0; f < frames; ++f) {
+      const std::span<const std::byte> out = review.compose(f, kept[f % kept.size()]);
+      if (composed.size() < 30) composed.emplace_back(out.begin(), out.end());
+    }
+    composeSeconds = std::chrono::duration<double>(Clock::now() - c0).count();
+    for (bool prores : {false, true}) {
+      const Clock::time_point v0 = Clock::now();
+      auto sink = openMp4(dir / (prores ? "review.mov" : "review.mp4"), VideoSettings{reviewWidth, reviewHeight, o.fps, o.preset, 18, prores}, audio);
+      for (uint32_t f = 0; f < frames; ++f) sink->write(f, composed[f % composed.size()]);
+      sink->finish();
+      (prores ? proresSeconds : reviewEncodeSeconds) = std::chrono::duration<double>(Clock::now() - v0).count();
+    }
+  }
+
+  // 4. End to end, as `prosody render` runs it.
+  RenderRequest req;
+  req.audio = audioPath;
+  req.outputs = {(dir / "line.mp4").string()};
+  req.width = o.width;
+  req.height = o.height;
+  req.fps = o.fps;
+  req.device = o.device;
+  req.x264Preset = o.preset;
+  req.samples = o.samples;
+  req.fullFrames = o.fullFrames;
+  const RenderResult e2e = renderLine(req);
+
+  // Per frame, in milliseconds, and what bounds the run.
+  auto ms = [&](double seconds, uint32_t n) { return 1000.0 * seconds / std::max<uint32_t>(n, 1); };
+  const double renderMs = ms(renderSeconds, frames), copyMs = ms(copySeconds, frames), convertMs = ms(convertSeconds, frames);
+  const double x264Ms = ms(x264Seconds, frames), encodeMs = ms(encodeSeconds, frames), e2eMs = ms(e2e.wallSeconds, frames);
+  // Render and encode overlap (frames in flight), so the slower of the two bounds a line when each
+  // has cores to itself; on lavapipe they share the same cores, and the sum is the honest limit.
+  const char* bound = renderMs >= encodeMs ? "render (lavapipe raster on the same cores as the encoder)" : "encode (x264)";
+  if (renderer.device().type != "cpu") bound = renderMs >= encodeMs ? "render" : "encode (x264)";
+  report["machine"] = {{"device", renderer.device().name}, {"deviceType", renderer.device().type}, {"cpus", std::thread::hardware_concurrency()}};
+  report["settings"] = {{"width", o.width}, {"height", o.height}, {"fps", o.fps}, {"frames", frames}, {"msaa", o.samples},
+                        {"x264Preset", o.preset}, {"x264Threads", kX264Threads}, {"fullFrames", o.fullFrames}, {"character", "built-in mannequin"}};
+  report["msPerFrame"] = {{"render", round3(renderMs)},       {"readbackHostCopy", round3(copyMs)}, {"colourConversion", round3(convertMs)},
+                          {"x264Alone", round3(x264Ms)},      {"encodeAndMux", round3(encodeMs)},  {"exrWrite", round3(ms(exrSeconds, exrFrames))},
+                          {"endToEnd", round3(e2eMs)}};
+  report["shadedShare"] = round3(shadedShare);
+  report["endToEnd"] = {{"wallSeconds", round3(e2e.wallSeconds)}, {"fps", round3(frames / e2e.wallSeconds)},
+                        {"realTimeFactor", round3(audio.seconds() / e2e.wallSeconds)}};
+  report["ratios"] = {{"endToEndOverRenderPlusX264", round3(e2eMs / (renderMs + x264Ms))}, {"endToEndOverX264", round3(e2eMs / x264Ms)}};
+  report["bound"] = bound;
+  report["peakRssMiB"] = round3(peakRssMiB());
+  if (!o.reference.empty())
+    report["review"] = {{"width", reviewWidth}, {"height", reviewHeight}, {"composeMsPerFrame", round3(ms(composeSeconds, frames))},
+                        {"h264Fps", round3(frames / reviewEncodeSeconds)}, {"proresFps", round3(frames / proresSeconds)},
+                        {"actorTrack", {{"width", track.width}, {"height", track.height}, {"frames", track.frames.size()}, {"detections", track.detections},
+                                        {"msPerFrame", round3(ms(trackSeconds, uint32_t(track.frames.size())))}}}};
+  if (o.json) {
+    std::printf("%s\n", report.dump(2).c_str());
+    return 0;
+  }
+
+  std::printf("prosody bench: %.1f s line, %ux%u @ %.0f fps (%u frames), %ux MSAA, built-in mannequin, x264 %s (%d threads), %u CPUs, device: %s\n",
+              audio.seconds(), o.width, o.height, o.fps, frames, o.samples, o.preset.c_str(), kX264Threads, std::thread::hardware_concurrency(),
+              renderer.device().name.c_str());
+  std::printf("  render (animate + skin + raster + readback):   %7.1f fps  (%6.2f ms/frame; %.0f%% of the pixels shaded%s)\n",
+              1000.0 / renderMs, renderMs, 100.0 * shadedShare, o.fullFrames ? ", --full-frames" : ": the character's rectangle, the still stage kept");
+  std::printf("    of which readback's host copy:               %7.1f fps  (%6.2f ms/frame)\n", 1000.0 / copyMs, copyMs);
+  std::printf("  colour conversion alone (swscale to yuv420p):  %7.1f fps  (%6.2f ms/frame)\n", 1000.0 / convertMs, convertMs);
+  std::printf("  x264 alone (converted frames, no mux):         %7.1f fps  (%6.2f ms/frame)\n", 1000.0 / x264Ms, x264Ms);
+  std::printf("  encode and mux (swscale + x264 + AAC + MP4):   %7.1f fps  (%6.2f ms/frame)\n", 1000.0 / encodeMs, encodeMs);
+  std::printf("  EXR write (half RGBA, zip, OpenImageIO):       %7.1f fps  (%6.2f ms/frame)\n", exrFrames / exrSeconds, ms(exrSeconds, exrFrames));
+  if (!o.reference.empty()) {
+    std::printf("  review compose (actor decode + scale, burn-ins): %5.1f fps  (%6.2f ms/frame, %ux%u)\n", frames / composeSeconds,
+                ms(composeSeconds, frames), reviewWidth, reviewHeight);
+    std::printf("  review encode, H.264 / ProRes 422:             %7.1f / %.1f fps\n", frames / reviewEncodeSeconds, frames / proresSeconds);
+    std::printf("  actor track (decode, detect, landmarks, pose): %7.1f fps  (%6.2f ms/frame at %ux%u, %u detections in %zu frames)\n",
+                double(track.frames.size()) / trackSeconds, ms(trackSeconds, uint32_t(track.frames.size())), track.width, track.height,
+                track.detections, track.frames.size());
+  }
+  std::printf("  end to end (decode ... MP4, frames in flight): %7.1f fps  (%6.2f ms/frame; %.2f s wall, %.2fx real time)\n",
+              1000.0 / e2eMs, e2eMs, e2e.wallSeconds, audio.seconds() / e2e.wallSeconds);
+  std::printf("  end to end / (render + x264 alone): %.2f;  end to end / x264 alone: %.1f\n", e2eMs / (renderMs + x264Ms), e2eMs / x264Ms);
+  std::printf("  bound by: %s\n", bound);
+  std::printf("  peak memory (RSS): %.0f MiB\n", peakRssMiB());
+  return 0;
+}
+
+}  // namespace prosody::jobs

@@ -1,0 +1,131 @@
+// `prosody motion-report`: the method's measured targets for the performance on real speech, one
+// row per clip, as a Markdown table. Pure computation (no rendering), so it runs in seconds.
+#include <cmath>
+#include <complex>
+#include <cstdio>
+#include <numbers>
+#include <sstream>
+
+#include "animation/review_metrics.h"
+#include "animation/rig.h"
+#include "jobs/base/error.h"
+#include "jobs/base/files.h"
+#include "jobs/cli/commands.h"
+#include "jobs/media/output.h"
+#include "jobs/runner/render_line.h"
+
+namespace prosody::jobs {
+namespace {
+
+struct ClipReport {
+  std::string name;
+  double seconds = 0.0, speechSeconds = 0.0;
+  int gestures = 0, maxGesturesIn10s = 0, nods = 0, peakOnsets = 0, pauses = 0, pausesNeutral = 0;
+  double minNodGap = 0.0, worstPauseDegrees = 0.0, highPowerShare = 0.0, fastFrameShare = 0.0;
+};
+
+// Head orientation per frame in model space, from the full pose (all layers).
+std::vector<glm::quat> headTrack(const Character& c, const anim::Performance& p) {
+  const anim::HumanoidRig rig = humanoidRig(c);
+  std::vector<glm::quat> out;
+  if (!rig.has(anim::Bone::Head)) return out;
+  std::vector<anim::Transform> local(c.skeleton.size());
+  std::vector<float> w(c.morphChannels.size());
+  std::vector<glm::mat4> model(c.skeleton.size());
+  anim::Performance::Scratch scratch;
+  for (uint32_t f = 0; f < p.frameCount(); ++f) {
+    p.evaluate(f, local, w, scratch);
+    anim::localToModel(c.skeleton, local, model);
+    out.push_back(anim::rotationOf(model[size_t(rig[anim::Bone::Head])]));
+  }
+  return out;
+}
+
+ClipReport measure(const std::string& audioPath, const Character& character, double fps, const std::string& style) {
+  const DecodedAudio audio = decodeAudio(audioPath);
+  PlanOptions o;
+  o.fps = fps;
+  o.params = anim::styleParams(style);
+  o.gazeTarget = glm::vec3(glm::inverse(frameCamera(character, CameraPreset::Medium, 16.0f / 9.0f).view)[3]);
+  const LinePlan plan = planLine(character, audio, o);
+  const anim::Performance& p = *plan.performance;
+  const auto& frames = plan.features.frames;
+
+  ClipReport r;
+  r.name = std::filesystem::path(audioPath).filename().string();
+  r.seconds = audio.seconds();
+  for (size_t i = 0; i < frames.size(); ++i) {
+    r.speechSeconds += frames[i].speech ? 1.0 / fps : 0.0;
+    r.peakOnsets += frames[i].peak && (i == 0 || !frames[i - 1].peak);
+  }
+  std::vector<double> nodTimes;
+  for (const anim::PerformanceEvent& e : p.events())
+    if (e.kind == "nod") nodTimes.push_back(e.start);
+  const PerformanceChecks checks = checkPerformance(p, fps);
+  r.gestures = checks.counts.count("gesture") ? checks.counts.at("gesture") : 0;
+  r.nods = int(nodTimes.size());
+  r.maxGesturesIn10s = checks.maxGesturesIn10s;
+  r.pauses = checks.pauses;
+  r.pausesNeutral = checks.pausesNeutral;
+  r.worstPauseDegrees = checks.worstPauseDegrees;
+  r.minNodGap = nodTimes.size() > 1 ? 1e9 : 0.0;
+  for (size_t i = 1; i < nodTimes.size(); ++i) r.minNodGap = std::min(r.minNodGap, nodTimes[i] - nodTimes[i - 1]);
+
+  // Head angular velocity (deg/s) per frame, its share of power above 3 Hz, and how often it
+  // exceeds 10 deg/s.
+  const std::vector<glm::quat> head = headTrack(character, p);
+  std::vector<glm::vec3> omega;
+  for (size_t i = 1; i < head.size(); ++i) {
+    // In double, and by atan2 of the vector part: acos of w near 1 in float quantises small steps
+    // (0.02 degrees a frame) into noise, which read as head power above 3 Hz on a still head.
+    glm::dquat d = glm::dquat(head[i]) * glm::inverse(glm::dquat(head[i - 1]));
+    if (d.w < 0.0) d = -d;
+    const glm::dvec3 v(d.x, d.y, d.z);
+    const double s = glm::length(v), angle = 2.0 * std::atan2(s, d.w);
+    omega.push_back(glm::vec3(s > 0.0 ? v / s * glm::degrees(angle) * fps : glm::dvec3(0.0)));
+  }
+  if (!omega.empty()) {
+    size_t fast = 0;
+    for (const glm::vec3& w : omega) fast += glm::length(w) > 10.0f;
+    r.fastFrameShare = double(fast) / double(omega.size());
+    std::vector<float> axes[3];
+    for (const glm::vec3& w : omega)
+      for (int a = 0; a < 3; ++a) axes[a].push_back(w[a]);
+    const std::span<const float> curves[3] = {axes[0], axes[1], axes[2]};
+    r.highPowerShare = anim::powerShareAbove(curves, fps, 3.0);
+  }
+  return r;
+}
+
+}  // namespace
+
+int runMotionReport(const std::vector<std::string>& audioFiles, const std::string& out, const std::string& style) {
+  if (audioFiles.empty()) throw Error(Exit::Usage, "motion-report: give one or more audio files");
+  const Character character = loadCharacter(std::nullopt);
+  std::ostringstream md;
+  md << "| clip | length (s) | speech (s) | gestures | per 10 s of speech | most in any 10 s | nods | closest nods (s) | "
+        "nods per peak | pauses > 300 ms neutral within 1 s | head power above 3 Hz | frames head > 10 deg/s |\n"
+        "|---|---|---|---|---|---|---|---|---|---|---|---|\n";
+  double totalGestures = 0.0, totalSpeech = 0.0;
+  for (const std::string& file : audioFiles) {
+    const ClipReport r = measure(file, character, 30.0, style);
+    char row[512];
+    std::snprintf(row, sizeof(row), "| %s | %.1f | %.1f | %d | %.2f | %d | %d | %.2f | %.2f | %d/%d (worst %.2f deg) | %.1f%% | %.1f%% |\n",
+                  r.name.c_str(), r.seconds, r.speechSeconds, r.gestures, r.speechSeconds > 0 ? 10.0 * r.gestures / r.speechSeconds : 0.0,
+                  r.maxGesturesIn10s, r.nods, r.minNodGap, r.peakOnsets ? double(r.nods) / r.peakOnsets : 0.0, r.pausesNeutral,
+                  r.pauses, r.worstPauseDegrees, 100.0 * r.highPowerShare, 100.0 * r.fastFrameShare);
+    md << row;
+    totalGestures += r.gestures;
+    totalSpeech += r.speechSeconds;
+  }
+  char total[160];
+  std::snprintf(total, sizeof(total), "\nAll clips: %.2f gestures per 10 s of speech (style %s, 30 fps, built-in mannequin).\n",
+                totalSpeech > 0 ? 10.0 * totalGestures / totalSpeech : 0.0, style.c_str());
+  md << total;
+  const std::string text = md.str();
+  std::fputs(text.c_str(), stdout);
+  if (!out.empty()) writeFileAtomically(out, text.data(), text.size());
+  return 0;
+}
+
+}  // namespace prosody::jobs

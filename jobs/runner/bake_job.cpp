@@ -1,0 +1,470 @@
+#include "jobs/runner/bake_job.h"
+#include "jobs/runner/bake.h"
+
+#include <unistd.h>
+
+#include <algorithm>
+#include <atomic>
+#include <chrono>
+#include <cstdio>
+#include <cmath>
+#include <cstdlib>
+#include <fstream>
+#include <map>
+#include <mutex>
+#include <thread>
+#include <utility>
+
+#include <nlohmann/json.hpp>
+
+#include "jobs/base/error.h"
+#include "jobs/base/files.h"
+#include "jobs/base/fnv.h"
+#include "jobs/characters/mannequin.h"
+#include "jobs/media/output.h"
+#include "jobs/runner/edit_list.h"
+#include "jobs/runner/job_file.h"
+#include "jobs/runner/report_page.h"
+
+namespace prosody::jobs {
+namespace {
+
+using nlohmann::json;
+using Clock = std::chrono::steady_clock;
+constexpr const char* kVersion = "0.1.0";
+
+// FNV-1a, 64 bit: change detection for manifests, not security.
+
+std::string fileHash(const std::filesystem::path& p) {
+  std::ifstream in(p, std::ios::binary);
+  if (!in) return "missing";
+  Fnv f;
+  std::vector<char> buf(1 << 16);
+  while (in) {
+    in.read(buf.data(), std::streamsize(buf.size()));
+    f.add(buf.data(), size_t(in.gcount()));
+  }
+  return f.hex();
+}
+
+// The manifest's key: the audio and character bytes, the line's effective settings and the version.
+json inputsOf(const JobLine& line) {
+  static const std::string builtin = [] {
+    const std::vector<uint8_t> glb = mannequinGlb();
+    Fnv f;
+    f.add(glb.data(), glb.size());
+    return f.hex();
+  }();
+  Fnv settings;
+  settings.add(line.effective.dump());
+  json inputs = {{"audio", fileHash(line.request.audio.empty() ? line.request.reference : line.request.audio)},
+                 {"character", line.characterFile.empty() ? "builtin:" + builtin : fileHash(line.characterFile)},
+                 {"settings", settings.hex()},
+                 {"version", kVersion}};
+  if (!line.request.reference.empty()) inputs["reference"] = fileHash(line.request.reference);
+  return inputs;
+}
+
+std::vector<std::filesystem::path> outputsOf(const Job& job, const JobLine& line) {
+  std::vector<std::filesystem::path> out;
+  for (LineOutput k : line.outputs) {
+    const std::filesystem::path p = outputPath(job, line, k);
+    out.push_back(k == LineOutput::Exr || k == LineOutput::Png ? p.parent_path() : p);
+  }
+  return out;
+}
+
+std::optional<json> readJson(const std::filesystem::path& p) {
+  std::ifstream in(p);
+  if (!in) return std::nullopt;
+  try {
+    return json::parse(in);
+  } catch (const json::exception&) {
+    return std::nullopt;  // a torn or foreign file counts as absent
+  }
+}
+
+bool isDone(const Job& job, const JobLine& line, const json& inputs) {
+  const auto manifest = readJson(manifestPath(job, line));
+  if (!manifest || manifest->value("inputs", json()) != inputs) return false;
+  for (const auto& p : outputsOf(job, line))
+    if (!std::filesystem::exists(p)) return false;
+  return true;
+}
+
+// Temporaries a killed run left for this line: ".<id>.partial-..." and ".<id>_exr.partial-..." in the
+// output folder. Only this line's worker touches them, so removing them is safe.
+void removeStale(const Job& job, const JobLine& line) {
+  std::error_code ec;
+  if (!std::filesystem::is_directory(job.outDir, ec)) return;
+  for (const auto& e : std::filesystem::directory_iterator(job.outDir, ec)) {
+    const std::string name = e.path().filename().string();
+    const bool mine = name.rfind("." + line.id + ".", 0) == 0 || name.rfind("." + line.id + "_", 0) == 0;
+    if (mine && name.find(".partial-") != std::string::npos) std::filesystem::remove_all(e.path(), ec);
+  }
+}
+
+struct LineResult {
+  std::string id, status = "pending";  // done, skipped, failed
+  int code = 0;
+  std::string error;
+  double seconds = 0.0, audioSeconds = 0.0;
+  uint32_t frames = 0;
+  std::vector<std::string> outputs;
+  json review;  // the review metrics, for a line with a reference
+  std::string device;
+  std::vector<std::string> warnings;
+  json checks;  // the method's targets (PerformanceChecks)
+};
+
+json checksJson(const PerformanceChecks& c) {
+  return {{"counts", c.counts}, {"maxGesturesIn10s", c.maxGesturesIn10s}, {"pauses", c.pauses}, {"pausesNeutral", c.pausesNeutral},
+          {"worstPauseDegrees", round3(c.worstPauseDegrees)}};
+}
+
+// The bake's page from what is on disk (so that it covers every line of the job, whichever process
+// or array task baked it) and the states this process knows (rendering, queued, skipped).
+json pageReport(const Job& job, const std::map<std::string, std::string>& live, const std::string& state, double wallSeconds) {
+  json lines = json::array();
+  for (const JobLine& line : job.lines) {
+    json l = {{"id", line.id}};
+    const auto it = live.find(line.id);
+    std::string known = it == live.end() ? "" : it->second;
+    if (state != "running" && (known == "queued" || known == "rendering")) known = "pending";  // never finished
+    auto manifest = readJson(manifestPath(job, line));
+    auto failure = readJson(job.outDir / (line.id + ".error.json"));
+    if (manifest && !manifest->is_object()) manifest.reset();  // foreign files count as absent
+    if (failure && !failure->is_object()) failure.reset();
+    const bool inFlight = known == "rendering" || known == "queued";  // what is on disk is from an earlier run
+    if (manifest && !inFlight) {
+      for (const char* key : {"frames", "audioSeconds", "seconds", "device", "warnings", "checks", "review"})
+        if (manifest->contains(key)) l[key] = (*manifest)[key];
+      l["status"] = known == "skipped" ? "skipped" : "done";
+    } else if (failure && !inFlight) {
+      l["status"] = "failed";
+      const json& code = (*failure)["code"];
+      const json& error = (*failure)["error"];
+      l["code"] = code.is_number_integer() ? code.get<int>() : int(Exit::Software);
+      l["error"] = error.is_string() ? error.get<std::string>() : std::string();
+    } else {
+      l["status"] = known.empty() ? "pending" : known;
+    }
+    json outputs = json::array();
+    for (const auto& p : outputsOf(job, line)) outputs.push_back(p.filename().string());
+    l["outputs"] = outputs;
+    lines.push_back(std::move(l));
+  }
+  char host[256] = "";
+  ::gethostname(host, sizeof(host) - 1);
+  return {{"job", job.file.string()}, {"state", state}, {"version", kVersion}, {"wallSeconds", round3(wallSeconds)},
+          {"machine", {{"host", host}, {"cores", std::thread::hardware_concurrency()}}}, {"lines", lines}};
+}
+
+class Progress {
+ public:
+  Progress(size_t lines, bool machine, bool quiet) : lines_(lines), machine_(machine), quiet_(quiet), tty_(::isatty(STDERR_FILENO) != 0) {}
+
+  void frame(const std::string& id, uint32_t done, uint32_t total) {
+    std::lock_guard lock(mutex_);
+    active_[id] = double(done) / total;
+    report(id, done, total);
+  }
+  void finished(const std::string& id, const std::string& status) {
+    std::lock_guard lock(mutex_);
+    active_.erase(id);
+    ++finished_;
+    if (machine_) std::printf("openjd_status: %s %s (%zu/%zu lines)\n", id.c_str(), status.c_str(), finished_, lines_);
+    report(id, 0, 0);
+    if (machine_) std::fflush(stdout);
+  }
+
+ private:
+  void report(const std::string& id, uint32_t done, uint32_t total) {
+    double sum = double(finished_);
+    for (const auto& [k, v] : active_) sum += v;
+    const int percent = static_cast<int>(100.0 * sum / double(std::max<size_t>(lines_, 1)));
+    if (machine_ && percent != lastPercent_) {
+      std::printf("openjd_progress: %d\n", percent);
+      std::fflush(stdout);
+    }
+    if (!quiet_ && total > 0) {
+      if (tty_) {
+        std::string active;
+        for (const auto& [k, v] : active_) active += " " + k + " " + std::to_string(int(100 * v)) + "%";
+        std::fprintf(stderr, "\r[%zu/%zu lines, %d%%]%s   ", finished_, lines_, percent, active.c_str());
+      } else if ((done * 10 / total) != ((done - 1) * 10 / total) || done == total) {
+        std::fprintf(stderr, "progress: %s %u/%u frames; job %d%% (%zu/%zu lines done)\n", id.c_str(), done, total, percent, finished_, lines_);
+      }
+    }
+    lastPercent_ = percent;
+  }
+
+  std::mutex mutex_;
+  size_t lines_, finished_ = 0;
+  bool machine_, quiet_, tty_;
+  int lastPercent_ = -1;
+  std::map<std::string, double> active_;
+};
+
+int exitCodeFor(const std::vector<LineResult>& results) {
+  bool retry = false, bad = false, missing = false, internal = false;
+  for (const LineResult& r : results) {
+    if (r.status != "failed") continue;
+    retry = retry || r.code == int(Exit::TempFail) || r.code == int(Exit::IoErr);
+    bad = bad || r.code == int(Exit::DataErr) || r.code == int(Exit::Usage);
+    missing = missing || r.code == int(Exit::NoInput);
+    internal = internal || r.code == int(Exit::Software) || r.code == int(Exit::Unavailable);
+  }
+  for (const LineResult& r : results) retry = retry || r.status == "pending";
+  if (retry) return int(Exit::TempFail);
+  if (bad) return int(Exit::DataErr);
+  if (missing) return int(Exit::NoInput);
+  if (internal) return int(Exit::Software);
+  return 0;
+}
+
+std::optional<size_t> taskIndexFromEnvironment() {
+  for (const char* name : {"SLURM_ARRAY_TASK_ID", "JOB_COMPLETION_INDEX"}) {
+    const char* v = std::getenv(name);
+    if (v && *v) {
+      char* end = nullptr;
+      const unsigned long long n = std::strtoull(v, &end, 10);
+      if (end && *end == '\0') return size_t(n);
+      throw Error(Exit::Usage, std::string(name) + "=" + v + ": expected a task index");
+    }
+  }
+  return std::nullopt;
+}
+
+}  // namespace
+
+int runPlan(const std::string& jobFile) {
+  const Job job = loadJob(jobFile);
+  // One row per array task: its index, then the ids of its lines, space-separated.
+  for (size_t task = 0; task < job.taskCount(); ++task) {
+    std::printf("%zu\t", task);
+    const char* gap = "";
+    for (const JobLine& line : job.taskLines(task)) std::printf("%s%s", std::exchange(gap, " "), line.id.c_str());
+    std::printf("\n");
+  }
+  return 0;
+}
+
+int runStatus(const std::string& jobFile, const std::string& outDir) {
+  const Job job = loadJob(jobFile, outDir);
+  std::map<std::string, int> counts;
+  for (const JobLine& line : job.lines) {
+    std::string state = "missing";
+    if (isDone(job, line, inputsOf(line))) state = "done";
+    else if (const auto err = readJson(job.outDir / (line.id + ".error.json"))) state = "failed: " + err->value("error", std::string());
+    else if (std::filesystem::exists(manifestPath(job, line))) state = "stale (inputs changed)";
+    std::printf("%-24s %s\n", line.id.c_str(), state.c_str());
+    ++counts[state.substr(0, state.find(':'))];
+  }
+  std::printf("%zu lines: %d done, %d missing, %d failed, %d stale\n", job.lines.size(), counts["done"], counts["missing"], counts["failed"],
+              counts["stale (inputs changed)"]);
+  return counts["done"] == int(job.lines.size()) ? 0 : int(Exit::TempFail);
+}
+
+// The bake's edit lists, <job>.otio and <job>.edl beside the videos: every line with a finished
+// video (the MOV, editorial's master, where a line has both), in the job's order, back to back
+// from 01:00:00:00. Nothing is written while no line has a video.
+void writeEditLists(const Job& job) {
+  std::vector<EditClip> clips;
+  for (const JobLine& line : job.lines) {
+    const auto manifest = readJson(manifestPath(job, line));
+    if (!manifest || !manifest->is_object() || !(*manifest)["frames"].is_number_integer()) continue;
+    const auto has = [&](LineOutput k) { return std::find(line.outputs.begin(), line.outputs.end(), k) != line.outputs.end(); };
+    const std::filesystem::path video = has(LineOutput::Mov) ? outputPath(job, line, LineOutput::Mov)
+                                        : has(LineOutput::Mp4) ? outputPath(job, line, LineOutput::Mp4) : std::filesystem::path();
+    std::error_code ec;
+    if (video.empty() || !std::filesystem::is_regular_file(video, ec)) continue;
+    const FrameRate rate = frameRateOf(line.request.fps);
+    const std::string& tc = line.request.startTimecode;
+    clips.push_back({line.id, video.filename().string(), (*manifest)["frames"].get<int64_t>(), parseTimecode(tc.empty() ? "00:00:00:00" : tc, rate)});
+  }
+  if (clips.empty()) return;
+  const FrameRate rate = clips.front().start.rate;
+  const Timecode record = parseTimecode(rate.dropFrame() ? "01:00:00;00" : "01:00:00:00", rate);
+  const std::string name = job.file.stem().string();
+  const std::string otio = otioTimeline(name, clips, record), edl = cmx3600Edl(name, clips, record);
+  writeFileAtomically(job.outDir / (name + ".otio"), otio.data(), otio.size());
+  writeFileAtomically(job.outDir / (name + ".edl"), edl.data(), edl.size());
+}
+
+int runReport(const std::string& jobFile, const std::string& outDir) {
+  const Job job = loadJob(jobFile, outDir);
+  if (!std::filesystem::is_directory(job.outDir)) throw Error(Exit::NoInput, job.outDir.string() + ": no output folder (bake the job first)");
+  const json report = pageReport(job, {}, "finished", NAN);
+  writeReportPage(job.outDir, report);
+  writeEditLists(job);
+  int done = 0, failed = 0;
+  for (const json& l : report["lines"]) {
+    done += l["status"] == "done";
+    failed += l["status"] == "failed";
+  }
+  std::printf("%s: %zu lines, %d done, %d failed, %zu not baked\n", (job.outDir / "report.html").string().c_str(), job.lines.size(), done, failed,
+              job.lines.size() - size_t(done + failed));
+  return 0;
+}
+
+int runBake(const std::string& jobFile, BakeOptions o) {
+  const Job job = loadJob(jobFile, o.outDir);
+  if (!o.taskIndex) o.taskIndex = taskIndexFromEnvironment();
+  std::vector<const JobLine*> todo;
+  if (o.taskIndex) {
+    if (*o.taskIndex >= job.taskCount())
+      throw Error(Exit::Usage, "task index " + std::to_string(*o.taskIndex) + ": the job has " + std::to_string(job.taskCount()) +
+                                   (job.chunk > 1 ? " tasks of " + std::to_string(job.chunk) + " lines" : " lines") + " (0.." +
+                                   std::to_string(job.taskCount() - 1) + ")");
+    for (const JobLine& line : job.taskLines(*o.taskIndex)) todo.push_back(&line);
+  } else {
+    for (const std::string& id : o.only)
+      if (std::none_of(job.lines.begin(), job.lines.end(), [&](const JobLine& l) { return l.id == id; }))
+        throw Error(Exit::Usage, "--only " + id + ": no line with this id in " + jobFile);
+    for (const JobLine& line : job.lines)
+      if (o.only.empty() || std::find(o.only.begin(), o.only.end(), line.id) != o.only.end()) todo.push_back(&line);
+  }
+  std::error_code ec;
+  std::filesystem::create_directories(job.outDir, ec);
+  if (!std::filesystem::is_directory(job.outDir)) throw Error(Exit::IoErr, job.outDir.string() + ": cannot create the output folder");
+  for (const auto& e : std::filesystem::directory_iterator(job.outDir, ec))  // a killed run's report
+    if (e.path().filename().string().rfind(".report.partial-", 0) == 0) std::filesystem::remove(e.path(), ec);
+
+  // Each worker owns a renderer (Vulkan queues are not shared across threads); lavapipe spreads
+  // each over every core anyway, so two workers on a small machine mostly overlap decode and encode.
+  const unsigned cores = std::max(1u, std::thread::hardware_concurrency());
+  const size_t workers = std::clamp<size_t>(o.workers > 0 ? size_t(o.workers) : std::max(1u, cores / 2), 1, std::max<size_t>(todo.size(), 1));
+  Progress progress(todo.size(), o.machineReadable, o.quiet);
+  std::vector<LineResult> results(todo.size());
+  // The page (report.html) is rewritten as lines finish, so a long bake can be watched, and says
+  // whether it is still running, was interrupted or finished.
+  const Clock::time_point bakeStart = Clock::now();
+  std::mutex pageMutex;
+  std::map<std::string, std::string> live;
+  for (const JobLine* line : todo) live[line->id] = "queued";
+  auto updatePage = [&](const std::string& id, const std::string& status, const std::string& state) {
+    std::lock_guard lock(pageMutex);
+    if (!id.empty()) live[id] = status;
+    try {
+      writeReportPage(job.outDir, pageReport(job, live, state, std::chrono::duration<double>(Clock::now() - bakeStart).count()));
+    } catch (const std::exception& e) {  // an I/O error, or a torn manifest of another process's
+      if (!o.quiet) std::fprintf(stderr, "prosody: report.html: %s (the bake goes on)\n", e.what());
+    }
+  };
+  updatePage("", "", "running");
+  std::atomic<size_t> next{0};
+  std::atomic<uint32_t> renderersCreated{0};
+  const auto characters = RenderContext::makeSharedCharacters();
+  auto work = [&]() {
+    RenderContext context(characters);  // this worker's renderers, reused from line to line
+    for (size_t i; (i = next++) < todo.size();) {
+      const JobLine& line = *todo[i];
+      LineResult& r = results[i];
+      r.id = line.id;
+      if (stopRequested()) {  // SIGINT/SIGTERM: lines not started stay pending for the rerun
+        r.status = "pending";
+        r.code = int(Exit::TempFail);
+        continue;
+      }
+      const Clock::time_point t0 = Clock::now();
+      try {
+        removeStale(job, line);
+        const json inputs = inputsOf(line);
+        for (const auto& p : outputsOf(job, line)) r.outputs.push_back(p.string());
+        if (!o.force && isDone(job, line, inputs)) {
+          r.status = "skipped";
+          progress.finished(line.id, "skipped (up to date)");
+          updatePage(line.id, "skipped", "running");
+          continue;
+        }
+        updatePage(line.id, "rendering", "running");
+        std::filesystem::remove(manifestPath(job, line), ec);  // the old manifest no longer describes what is there
+        RenderRequest request = line.request;
+        request.label = line.id;
+        request.context = &context;
+        if (std::any_of(line.outputs.begin(), line.outputs.end(), [](LineOutput k) { return k == LineOutput::Mp4 || k == LineOutput::Mov; }))
+          request.thumbnail = job.outDir / (line.id + ".thumb.png");  // for the page
+        request.progress = [&progress, id = line.id](uint32_t done, uint32_t total) { progress.frame(id, done, total); };
+        const RenderResult done = renderLine(request);
+        r.frames = done.frames;
+        r.audioSeconds = done.audioSeconds;
+        if (done.review) r.review = reviewJson(*done.review);
+        r.device = done.device;
+        r.warnings = done.warnings;
+        r.checks = checksJson(done.checks);
+        r.seconds = std::chrono::duration<double>(Clock::now() - t0).count();
+        json manifest = {{"id", line.id},         {"inputs", inputs},   {"outputs", r.outputs}, {"frames", r.frames},
+                         {"audioSeconds", r.audioSeconds}, {"seconds", round3(r.seconds)}, {"device", r.device},
+                         {"warnings", r.warnings}, {"checks", r.checks}};
+        if (!r.review.is_null()) manifest["review"] = r.review;
+        writeJsonAtomically(manifestPath(job, line), manifest);
+        std::filesystem::remove(job.outDir / (line.id + ".error.json"), ec);
+        r.status = "done";
+      } catch (const Error& e) {
+        r.status = "failed";
+        r.code = int(e.code());
+        r.error = e.what();
+      } catch (const std::exception& e) {
+        r.status = "failed";
+        r.code = int(Exit::Software);
+        r.error = std::string("internal error: ") + e.what();
+      }
+      r.seconds = std::chrono::duration<double>(Clock::now() - t0).count();
+      const bool interrupted = r.status == "failed" && stopRequested();
+      if (interrupted) r.status = "pending";  // not a failure of the line: the rerun renders it
+      if (r.status == "failed") {
+        try {
+          writeJsonAtomically(job.outDir / (line.id + ".error.json"), {{"id", line.id}, {"code", r.code}, {"error", r.error}});
+        } catch (const Error&) {
+        }
+        if (!o.quiet) std::fprintf(stderr, "%sprosody: line %s failed: %s\n", ::isatty(STDERR_FILENO) ? "\n" : "", line.id.c_str(), r.error.c_str());
+      }
+      progress.finished(line.id, r.status);
+      updatePage(line.id, r.status, "running");
+    }
+    renderersCreated += context.renderersCreated();
+  };
+  std::vector<std::thread> pool;
+  for (size_t w = 1; w < workers; ++w) pool.emplace_back(work);
+  work();
+  for (std::thread& t : pool) t.join();
+
+  // Summary and report.json.
+  json lines = json::array();
+  double audio = 0.0;
+  int done = 0, skipped = 0, failed = 0, pending = 0;
+  for (const LineResult& r : results) {
+    lines.push_back({{"id", r.id}, {"status", r.status}, {"code", r.code}, {"error", r.error}, {"frames", r.frames},
+                     {"audioSeconds", r.audioSeconds}, {"seconds", r.seconds}, {"outputs", r.outputs}});
+    if (!r.review.is_null()) lines.back()["review"] = r.review;
+    if (!r.checks.is_null()) lines.back()["checks"] = r.checks;
+    if (!r.device.empty()) lines.back()["device"] = r.device;
+    if (!r.warnings.empty()) lines.back()["warnings"] = r.warnings;
+    audio += r.audioSeconds;
+    done += r.status == "done";
+    skipped += r.status == "skipped";
+    failed += r.status == "failed";
+    pending += r.status == "pending";
+  }
+  const int code = exitCodeFor(results);
+  updatePage("", "", pending > 0 ? "interrupted" : "finished");
+  writeEditLists(job);
+  writeJsonAtomically(job.outDir / "report.json", {{"job", job.file.string()}, {"exitCode", code}, {"workers", workers},
+                                                   {"done", done}, {"skipped", skipped}, {"failed", failed}, {"pending", pending},
+                                                   {"renderersCreated", renderersCreated.load()}, {"lines", lines}});
+  if (!o.quiet) {
+    if (::isatty(STDERR_FILENO)) std::fprintf(stderr, "\n");
+    std::fprintf(stderr, "%-24s %-8s %7s %8s  %s\n", "line", "status", "frames", "seconds", "outputs / error");
+    for (const LineResult& r : results)
+      std::fprintf(stderr, "%-24s %-8s %7u %8.1f  %s\n", r.id.c_str(), r.status.c_str(), r.frames, r.seconds,
+                   r.status == "failed" ? r.error.c_str() : (r.outputs.empty() ? "" : r.outputs.front().c_str()));
+    std::fprintf(stderr, "%d done, %d skipped (up to date), %d failed, %d not finished (interrupted); %.1f s of dialogue; report: %s, %s\n",
+                 done, skipped, failed, pending, audio, (job.outDir / "report.json").string().c_str(),
+                 (job.outDir / "report.html").string().c_str());
+  }
+  if (o.machineReadable && code != 0) std::printf("openjd_fail: %d line(s) failed\n", failed);
+  return code;
+}
+
+}  // namespace prosody::jobs

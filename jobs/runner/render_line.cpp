@@ -1,0 +1,493 @@
+#include "jobs/runner/render_line.h"
+
+#include <array>
+#include <atomic>
+#include <chrono>
+#include <cstdlib>
+#include <future>
+
+#include "animation/rig.h"
+#include "jobs/base/error.h"
+#include "jobs/base/files.h"
+#include "jobs/base/fnv.h"
+#include "jobs/characters/mannequin.h"
+#include "jobs/media/audio_decode.h"
+#include "jobs/media/image_quality.h"
+#include "jobs/media/imaging.h"
+#include "jobs/runner/bake.h"
+#include "jobs/runner/frame_pipeline.h"
+#include "jobs/speech/lipsync_source.h"
+
+namespace prosody::jobs {
+namespace {
+
+using Clock = std::chrono::steady_clock;
+double since(Clock::time_point t) { return std::chrono::duration<double>(Clock::now() - t).count(); }
+
+std::atomic<bool> gStop{false};
+
+
+}  // namespace
+
+void requestStop() { gStop.store(true); }
+bool stopRequested() { return gStop.load(); }
+
+CameraPreset parseCamera(const std::string& name) {
+  if (name == "closeup") return CameraPreset::Closeup;
+  if (name == "medium") return CameraPreset::Medium;
+  if (name == "full") return CameraPreset::Full;
+  throw Error(Exit::Usage, "--camera " + name + ": expected closeup, medium or full");
+}
+
+struct RenderContext::SharedCharacters {
+  std::mutex mutex;
+  std::map<std::string, std::shared_ptr<const Character>> loaded;  // "" = the built-in mannequin
+};
+
+struct RenderContext::Slot {
+  render::RendererOptions options;
+  std::unique_ptr<render::Renderer> renderer;
+  std::map<const Character*, std::unique_ptr<CharacterInstance>> instances;
+  std::vector<std::shared_ptr<const Character>> keepAlive;  // the characters the instances point at
+};
+
+RenderContext::RenderContext(std::shared_ptr<SharedCharacters> characters) : characters_(std::move(characters)) {}
+RenderContext::~RenderContext() = default;
+std::shared_ptr<RenderContext::SharedCharacters> RenderContext::makeSharedCharacters() { return std::make_shared<SharedCharacters>(); }
+
+std::shared_ptr<const Character> RenderContext::character(const std::optional<std::filesystem::path>& path, const std::filesystem::path& assetRoot) {
+  const std::string key = path ? std::filesystem::absolute(*path).lexically_normal().string() + "\n" + assetRoot.string() : std::string();
+  {
+    std::lock_guard lock(characters_->mutex);
+    if (auto it = characters_->loaded.find(key); it != characters_->loaded.end()) return it->second;
+  }
+  // Loaded outside the lock so workers import different characters at once; a bad file throws here
+  // each time it is asked for and is never cached.
+  auto loaded = std::make_shared<const Character>(loadCharacter(path, assetRoot));
+  std::lock_guard lock(characters_->mutex);
+  return characters_->loaded.emplace(key, std::move(loaded)).first->second;
+}
+
+std::pair<render::Renderer*, CharacterInstance*> RenderContext::renderer(const render::RendererOptions& o, const Character& c) {
+  Slot* slot = nullptr;
+  for (auto& s : slots_) {
+    const render::RendererOptions& k = s->options;
+    if (k.width == o.width && k.height == o.height && k.format == o.format && k.samples == o.samples && k.device == o.device &&
+        k.validation == o.validation)
+      slot = s.get();
+  }
+  if (!slot) {
+    auto fresh = std::make_unique<Slot>();
+    fresh->options = o;
+    fresh->renderer = std::make_unique<render::Renderer>(o);
+    ++created_;
+    slots_.push_back(std::move(fresh));
+    slot = slots_.back().get();
+  }
+  auto& instance = slot->instances[&c];
+  if (!instance) {
+    instance = std::make_unique<CharacterInstance>(c, *slot->renderer);
+    std::lock_guard lock(characters_->mutex);
+    for (const auto& [key, loaded] : characters_->loaded)
+      if (loaded.get() == &c) slot->keepAlive.push_back(loaded);
+  }
+  return {slot->renderer.get(), instance.get()};
+}
+
+Character loadCharacter(const std::optional<std::filesystem::path>& path, const std::filesystem::path& assetRoot) {
+  if (path) return importCharacter(*path, assetRoot);
+  return importCharacterFromMemory(mannequinGlb(), "built-in mannequin");
+}
+
+PerformanceChecks checkPerformance(const anim::Performance& p, double fps) {
+  PerformanceChecks c;
+  std::vector<double> gestures;
+  for (const anim::PerformanceEvent& e : p.events()) {
+    ++c.counts[e.kind];
+    if (e.kind == "gesture") gestures.push_back(e.start);
+    if (e.kind == "pause" && e.end - e.start > 0.3 + 1e-9 && p.frameCount() > 0) {
+      ++c.pauses;
+      const auto at = static_cast<uint32_t>(std::lround(std::min(e.start + 1.0, e.end) * fps));
+      const double off = p.headOffsetDegrees(std::min(at, p.frameCount() - 1));
+      c.worstPauseDegrees = std::max(c.worstPauseDegrees, off);
+      c.pausesNeutral += off <= 1.0;
+    }
+  }
+  for (double start : gestures) {
+    int n = 0;
+    for (double t : gestures) n += t >= start && t < start + 10.0;
+    c.maxGesturesIn10s = std::max(c.maxGesturesIn10s, n);
+  }
+  return c;
+}
+
+LinePlan planLine(const Character& character, const DecodedAudio& audio, const PlanOptions& o) {
+  LinePlan plan;
+  plan.clock = audio::FrameClock{double(audio.sampleRate), o.fps, audio::frameCountFor(audio.mono.size(), audio.sampleRate, o.fps)};
+  audio::FeatureSettings featureSettings;
+  featureSettings.mode = o.analysis;
+  featureSettings.fps = o.fps;
+  // Speech frames and voice activity, for the features and the lip sync alike.
+  const audio::SpeechAnalysis speech = audio::analyzeSpeech(audio.mono, audio.sampleRate);
+  if (o.analysis == audio::AnalysisMode::Faithful && audio.pcm16Mono) {
+    DecodedAudio webAudio = audio;  // the browser's 16-bit mapping, for the faithful features only
+    toWebAudioPcm16(webAudio);
+    plan.features = audio::analyzeFeatures(webAudio.mono, audio.sampleRate, plan.clock.frameCount, featureSettings, &speech);
+  } else {
+    plan.features = audio::analyzeFeatures(audio.mono, audio.sampleRate, plan.clock.frameCount, featureSettings, &speech);
+  }
+  anim::PerformanceContext context;
+  context.fps = o.fps;
+  context.seed = o.seed;
+  context.gazeTarget = o.gazeTarget;
+  const anim::HumanoidRig rig = humanoidRig(character, o.boneMap);
+  context.facing = characterFacing(character, rig);
+  context.basePose = basePoseFor(character, rig, o.basePose).local;
+
+  // Lip sync: phones of the transcript where one is given and aligns, else the audio's own cues. The
+  // faithful mode's mouth follows any sound, as its features do.
+  LipSyncChoice lipSync;
+  lipSync.transcript = o.transcript;
+  lipSync.settings.voiceActivity = o.analysis == audio::AnalysisMode::Robust;
+  LipSyncSource mouth = chooseLipSync(audio.mono, audio.sampleRate, speech, o.fps, plan.clock.frameCount, lipSync);
+  if (mouth.alignment) plan.alignment = mouth.alignment->judged;
+  plan.transcriptUsed = mouth.transcriptUsed;
+  plan.warnings.insert(plan.warnings.end(), mouth.warnings.begin(), mouth.warnings.end());
+  anim::FaceMap face;
+  try {
+    face = anim::resolveFaceMap(character.morphChannels, character.expressions, o.visemeMap, rig.has(anim::Bone::Jaw));
+    face.lookRangeDegrees = character.lookRangeDegrees;
+  } catch (const std::invalid_argument& e) {
+    throw Error(Exit::DataErr, character.source + ": " + e.what());
+  }
+  plan.performance = std::make_unique<anim::Performance>(character.skeleton, rig, std::move(face), character.morphChannels.size(),
+                                                         plan.features, std::move(mouth.visemes), o.params, context);
+  return plan;
+}
+
+// A line's render, in stages: check the request (nothing decoded yet), start the device, plan the
+// line (decode, analyse, align, perform: pure data), then per pass of a pixel format its frames
+// (pose, render, compose, write) through the frame ring. Each stage hands the next what it made.
+namespace {
+
+// The line's name in files and burn-ins: its job id, or the audio's (or reference's) stem.
+std::string lineName(const RenderRequest& req) {
+  return req.label.empty() ? (req.audio.empty() ? req.reference : req.audio).stem().string() : req.label;
+}
+
+// The outputs a request asks for, in one render pass per pixel format: [0] sRGB (video, PNG),
+// [1] linear half floats (EXR). GLBs need no pass.
+struct LineOutputs {
+  std::vector<OutputTarget> targets;
+  std::array<std::vector<OutputTarget>, 2> passes;
+  Timecode start;
+  size_t firstPass() const { return passes[0].empty() ? 1 : 0; }
+};
+
+// Everything a request can get wrong that needs no file opened: Error(Usage).
+LineOutputs checkRequest(const RenderRequest& req) {
+  if (req.width == 0 || req.height == 0 || req.width > 8192 || req.height > 8192)
+    throw Error(Exit::Usage, "--width/--height: expected 1..8192 pixels");
+  if (!(req.fps >= 1.0 && req.fps <= 240.0)) throw Error(Exit::Usage, "--fps: expected 1..240 frames per second");
+  if (req.outputs.empty()) throw Error(Exit::Usage, "--out: no output given");
+  LineOutputs out;
+  for (const std::string& o : req.outputs) out.targets.push_back(parseOutput(o));
+  out.start = parseTimecode(req.startTimecode.empty() ? "00:00:00:00" : req.startTimecode, frameRateOf(req.fps));
+  if (req.transparent) {
+    if (!req.reference.empty()) throw Error(Exit::Usage, "--background none: a review against --reference needs the stage; render the alpha pass separately");
+    for (const OutputTarget& t : out.targets)
+      if (t.kind == OutputKind::Mp4)
+        throw Error(Exit::Usage, "--out " + t.path.string() + ": MP4 (H.264) cannot carry alpha; use .mov (ProRes 4444), an EXR or a PNG sequence");
+  }
+  // With a reference and no separate audio, the line's audio is the reference's own track.
+  if (req.audio.empty() && req.reference.empty()) throw Error(Exit::Usage, "--audio: required (or give --reference with its own audio)");
+  if (!req.reviewSheet.empty() && req.reference.empty()) throw Error(Exit::Usage, "--review-sheet: needs --reference, the actor's video");
+  for (const OutputTarget& t : out.targets)
+    if (t.kind != OutputKind::Glb) out.passes[t.kind == OutputKind::Exr ? 1 : 0].push_back(t);
+  return out;
+}
+
+render::RendererOptions passOptions(const RenderRequest& req, size_t pass) {
+  render::RendererOptions options;
+  options.width = req.width;
+  options.height = req.height;
+  options.format = pass == 1 ? render::PixelFormat::LinearHalf : render::PixelFormat::Srgb8;
+  options.samples = req.samples;
+  options.device = req.device;
+  options.validation = req.validation;
+  options.cropToCharacter = !req.fullFrames;
+  return options;
+}
+
+// The device of the first pass starts and compiles its shaders (about 0.27 s on lavapipe) while
+// the audio is decoded and analysed and the character loaded; a bake's context keeps its own.
+using EarlyRenderer = std::future<std::unique_ptr<render::Renderer>>;
+EarlyRenderer startRenderer(const RenderRequest& req, const LineOutputs& outputs) {
+  if (req.context || outputs.passes[outputs.firstPass()].empty()) return {};
+  return std::async(std::launch::async, [options = passOptions(req, outputs.firstPass())] {
+    auto renderer = std::make_unique<render::Renderer>(options);
+    renderer->prepare();
+    return renderer;
+  });
+}
+
+DecodedAudio decodeLineAudio(const RenderRequest& req) {
+  try {
+    return decodeAudio(req.audio.empty() ? req.reference : req.audio);
+  } catch (const Error& e) {
+    if (req.audio.empty() && e.code() == Exit::DataErr)
+      throw Error(Exit::DataErr, req.reference.string() + ": the reference has no usable audio track (" + e.what() + "); give the line's audio with --audio");
+    throw;
+  }
+}
+
+std::shared_ptr<const Character> lineCharacter(const RenderRequest& req) {
+  std::shared_ptr<const Character> character =
+      req.context ? req.context->character(req.character, req.assetRoot) : std::make_shared<const Character>(loadCharacter(req.character, req.assetRoot));
+  if (character->primitives.empty())
+    throw Error(Exit::DataErr, character->source + ": nothing to draw: the scene has no mesh with triangles (expected a character)");
+  return character;
+}
+
+PlanOptions planOptionsFor(const RenderRequest& req, const render::Camera& camera) {
+  PlanOptions o;
+  o.fps = req.fps;
+  o.seed = req.seed;
+  o.analysis = req.analysis;
+  o.params = req.params;
+  o.boneMap = req.boneMap;
+  o.basePose = req.basePose;
+  o.transcript = req.transcript;
+  o.visemeMap = req.visemeMap;
+  o.gazeTarget = req.gazeTarget ? *req.gazeTarget : glm::vec3(glm::inverse(camera.view)[3]);
+  return o;
+}
+
+// Aligned on the audio, both from 0; the longer of the two sets the length, never cut: the
+// character holds its last pose, the actor's last frame holds, the audio is padded with silence.
+uint32_t reviewFrameCount(const Review& review, uint32_t frames, DecodedAudio& audio, double fps) {
+  frames = std::max(frames, uint32_t(std::ceil(review.referenceSeconds() * fps - 1e-6)));
+  const size_t want = size_t(std::ceil(double(frames) / fps * audio.muxRate)) * size_t(audio.muxChannels);
+  if (audio.mux.size() < want) audio.mux.resize(want, 0.0f);
+  return frames;
+}
+
+BakeInfo bakeInfoFor(const RenderRequest& req, const LinePlan& plan, uint32_t frames) {
+  BakeInfo bake{(req.audio.empty() ? req.reference : req.audio).filename().string(), req.fps, frames, req.style,
+                plan.warnings, plan.alignment, plan.transcriptUsed, {}, {}, false};
+  for (const audio::FeatureFrame& f : plan.features.frames) {
+    bake.speechProbability.push_back(f.speechProbability);
+    bake.speech.push_back(f.speech);
+  }
+  bake.speechGates = plan.features.settings.mode == audio::AnalysisMode::Robust && plan.features.settings.voiceActivity;
+  return bake;
+}
+
+// What the line is before a frame is drawn: its length, outputs, warnings and the method's checks.
+RenderResult describeLine(const RenderRequest& req, const LineOutputs& outputs, const LinePlan& plan, const Review* review,
+                          const DecodedAudio& audio, uint32_t frames) {
+  RenderResult result;
+  result.frames = frames;
+  result.audioSeconds = audio.seconds();
+  result.outputs = outputs.targets;
+  result.warnings = plan.performance->warnings();
+  result.checks = checkPerformance(*plan.performance, req.fps);
+  result.warnings.insert(result.warnings.end(), plan.warnings.begin(), plan.warnings.end());
+  if (review && std::abs(review->referenceSeconds() - audio.seconds()) > 0.5 / req.fps) {
+    char note[200];
+    std::snprintf(note, sizeof(note), "reference %.2f s, audio %.2f s: %s to %.2f s", review->referenceSeconds(), audio.seconds(),
+                  review->referenceSeconds() > audio.seconds() ? "the render holds its last pose and the audio is padded with silence"
+                                                               : "the actor's last frame holds",
+                  frames / req.fps);
+    result.warnings.push_back(note);
+  }
+  result.device = "none (baked animation)";
+  return result;
+}
+
+// What every pass of a line shares once the line is planned.
+struct LineFrames {
+  const RenderRequest& req;
+  const LineOutputs& outputs;
+  const Character& character;
+  const anim::Performance& performance;
+  const render::Camera& camera;
+  const render::Stage& stage;
+  const DecodedAudio& audio;
+  uint32_t frameCount = 0;
+  Review* review = nullptr;  // with a reference: the sRGB outputs get the composed review frame
+  uint32_t totalFrames = 0, framesDone = 0;  // over all passes, for progress
+};
+
+// The renderer of a pass: the bake's (kept across lines), the one started early, or a new one.
+struct PassRenderer {
+  std::unique_ptr<render::Renderer> own;
+  std::unique_ptr<CharacterInstance> ownInstance;
+  render::Renderer* renderer = nullptr;
+  CharacterInstance* instance = nullptr;
+};
+PassRenderer rendererFor(const LineFrames& line, size_t pass, EarlyRenderer& early) {
+  PassRenderer r;
+  const render::RendererOptions options = passOptions(line.req, pass);
+  try {
+    if (line.req.context) {
+      std::tie(r.renderer, r.instance) = line.req.context->renderer(options, line.character);
+    } else {
+      r.own = pass == line.outputs.firstPass() && early.valid() ? early.get() : std::make_unique<render::Renderer>(options);
+      r.ownInstance = std::make_unique<CharacterInstance>(line.character, *r.own);
+      r.renderer = r.own.get();
+      r.instance = r.ownInstance.get();
+    }
+  } catch (const render::RenderError& e) {
+    throw Error(e.deviceLost() ? Exit::TempFail : Exit::Unavailable, std::string("renderer: ") + e.what());
+  }
+  return r;
+}
+
+std::vector<std::unique_ptr<FrameSink>> openSinks(const LineFrames& line, size_t pass, uint32_t width, uint32_t height) {
+  const RenderRequest& req = line.req;
+  std::vector<std::unique_ptr<FrameSink>> sinks;
+  for (const OutputTarget& t : line.outputs.passes[pass]) {
+    if (t.kind == OutputKind::Mp4 || t.kind == OutputKind::Mov)
+      sinks.push_back(openMp4(t.path, VideoSettings{width, height, req.fps, req.x264Preset, 18, t.kind == OutputKind::Mov, req.transparent, line.outputs.start},
+                              line.audio));
+    else
+      sinks.push_back(openSequence(t, width, height, line.frameCount,
+                                   SequenceSettings{req.fps, line.outputs.start, req.transparent, req.colorSpace, lineName(req), &line.audio}));
+  }
+  return sinks;
+}
+
+// PROSODY_FRAME_HASHES=DIR records, per frame, an FNV-1a hash of the rendered pixels (before any
+// review composition or encoding) and one of the pose handed to the renderer (joint transforms
+// and morph weights) in DIR/<line>.framehashes ("frame pixels pose"), to tell an animation, a
+// renderer and an encoder difference apart when two renders of a line disagree.
+struct FrameHashes {
+  const char* dir = nullptr;
+  std::string text;
+  void add(uint32_t f, std::span<const std::byte> pixels, std::span<const anim::Transform> local, std::span<const float> weights) {
+    if (!dir) return;
+    Fnv h, pose;
+    h.add(pixels.data(), pixels.size());
+    pose.add(local.data(), local.size() * sizeof(anim::Transform));
+    pose.add(weights.data(), weights.size() * sizeof(float));
+    text += std::to_string(f) + " " + h.hex() + " " + pose.hex() + "\n";
+  }
+  void write(const std::string& name) const {
+    if (dir && *dir) writeFileAtomically(std::filesystem::path(dir) / (name + ".framehashes"), text.data(), text.size());
+  }
+};
+
+// The thumbnail: the middle frame as the sRGB outputs get it, box-filtered to 160 pixels wide.
+struct Thumbnail {
+  uint32_t width = 160, height = 0;
+  std::vector<uint8_t> pixels;
+  void write(const std::filesystem::path& path) const {
+    if (pixels.empty()) return;
+    try {  // the image module may be absent: a video needs none, and the page does without
+      std::vector<unsigned char> png;
+      if (imaging::api().encodeFrame(imaging::FrameInfo{}, width, height, reinterpret_cast<const std::byte*>(pixels.data()), png).empty())
+        writeFileAtomically(path, png.data(), png.size());
+    } catch (const Error&) {
+    }
+  }
+};
+
+// One pass: every frame posed, rendered, then composed and written on the writer thread while the
+// next renders (three buffers in flight). Adds its times and the renderer's messages to `result`.
+void renderPass(LineFrames& line, size_t pass, EarlyRenderer& early, RenderResult& result) {
+  const RenderRequest& req = line.req;
+  PassRenderer r = rendererFor(line, pass, early);
+  const uint32_t validationBefore = r.renderer->validationMessages();
+  Review* review = pass == 0 ? line.review : nullptr;  // EXR keeps the render alone
+  const uint32_t outW = review ? review->width() : req.width, outH = review ? review->height() : req.height;
+  std::vector<std::unique_ptr<FrameSink>> sinks = openSinks(line, pass, outW, outH);
+  result.device = r.renderer->device().name;
+  FrameHashes hashes{pass == 0 ? std::getenv("PROSODY_FRAME_HASHES") : nullptr, {}};
+  const bool wantThumbnail = pass == 0 && !req.thumbnail.empty();
+  Thumbnail thumbnail{160, std::max<uint32_t>(2, uint32_t(std::lround(160.0 * outH / outW)) & ~1u), {}};
+
+  FramePipeline pipeline(3, r.renderer->frameBytes(), [&](uint32_t f, std::span<const std::byte> pixels) {
+    const Clock::time_point t1 = Clock::now();
+    const std::span<const std::byte> out = review ? review->compose(f, pixels) : pixels;
+    for (auto& sink : sinks) sink->write(f, out);
+    if (wantThumbnail && f == line.frameCount / 2)
+      thumbnail.pixels = shrinkRgba8(reinterpret_cast<const uint8_t*>(out.data()), outW, outH, thumbnail.width, thumbnail.height);
+    result.writeSeconds += since(t1);
+    if (req.progress) req.progress(++line.framesDone, line.totalFrames);
+  });
+  std::vector<anim::Transform> local(line.character.skeleton.size());
+  std::vector<float> weights(line.character.morphChannels.size());
+  anim::Performance::Scratch scratch;
+  for (uint32_t f = 0; f < line.frameCount; ++f) {
+    if (gStop.load()) throw Error(Exit::TempFail, req.outputs.front() + ": interrupted at frame " + std::to_string(f) + "; nothing written");
+    line.performance.evaluate(f, local, weights, scratch);
+    if (review) review->posed(f, local);
+    const std::span<std::byte> pixels = pipeline.acquire();
+    const Clock::time_point t0 = Clock::now();
+    try {
+      r.renderer->render(line.camera, line.stage, r.instance->pose(local, weights), pixels);
+    } catch (const render::RenderError& e) {
+      throw Error(e.deviceLost() ? Exit::TempFail : Exit::Software, std::string("renderer: ") + e.what());
+    }
+    result.renderSeconds += since(t0);
+    hashes.add(f, pixels, local, weights);
+    pipeline.submit(f);
+  }
+  pipeline.finish();
+  hashes.write(lineName(req));
+  const Clock::time_point t2 = Clock::now();
+  for (auto& sink : sinks) sink->finish();
+  thumbnail.write(req.thumbnail);
+  result.writeSeconds += since(t2);
+  result.validationMessages += r.renderer->validationMessages() - validationBefore;
+}
+
+}  // namespace
+
+RenderResult renderLine(const RenderRequest& req) {
+  const Clock::time_point start = Clock::now();
+  const LineOutputs outputs = checkRequest(req);
+  EarlyRenderer early = startRenderer(req, outputs);
+  std::unique_ptr<Review> review;
+  if (!req.reference.empty())
+    review = std::make_unique<Review>(ReviewRequest{req.reference, req.stacked, req.reviewSheet, lineName(req), req.overlay, outputs.start},
+                                      req.width, req.height, req.fps);
+  DecodedAudio audio = decodeLineAudio(req);
+  const std::shared_ptr<const Character> sharedCharacter = lineCharacter(req);
+  const Character& character = *sharedCharacter;
+
+  // The plan: features and performance, all tracks computed up front, so frame i is a pure function of i.
+  const render::Camera camera = frameCamera(character, req.camera, float(req.width) / float(req.height), req.cameraTurn);
+  const LinePlan plan = planLine(character, audio, planOptionsFor(req, camera));
+  const anim::Performance& performance = *plan.performance;
+  uint32_t frames = plan.clock.frameCount;
+  if (review) {
+    frames = reviewFrameCount(*review, frames, audio, req.fps);
+    review->begin(performance, plan.features, character, frames, audio.seconds());
+  }
+  const BakeInfo bake = bakeInfoFor(req, plan, frames);
+  RenderResult result = describeLine(req, outputs, plan, review.get(), audio, frames);
+  // The analysis signal has done its work (features, lip sync, alignment are planned): only the
+  // mux track goes on, so a long line holds its audio once, not twice.
+  std::vector<float>().swap(audio.mono);
+
+  // The frames: the GLBs need none; then one pass per pixel format.
+  for (const OutputTarget& t : outputs.targets)
+    if (t.kind == OutputKind::Glb) writeAnimatedGlb(t.path, req.character, character, performance, bake);
+  if (review && outputs.passes[0].empty()) throw Error(Exit::Usage, "--reference: needs a video or PNG output to compose the review into");
+  // The contact shadow under the base pose: a T-posed rig's arms hang, and its shadow with them.
+  render::Stage stage = stageFor(character, performance.basePose());
+  stage.backdrop = !req.transparent;
+  LineFrames line{req, outputs, character, performance, camera, stage, audio, frames, review.get(),
+                  frames * uint32_t(!outputs.passes[0].empty() + !outputs.passes[1].empty()), 0};
+  for (size_t pass = 0; pass < outputs.passes.size(); ++pass)
+    if (!outputs.passes[pass].empty()) renderPass(line, pass, early, result);
+
+  if (review) result.review = review->finish();
+  if (!req.events.empty()) writeEvents(req.events, performance, req.params, bake, result.review ? &*result.review : nullptr);
+  result.wallSeconds = since(start);
+  return result;
+}
+
+}  // namespace prosody::jobs

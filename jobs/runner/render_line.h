@@ -1,0 +1,144 @@
+// One dialogue line from audio file to finished output: decode, analyse, perform, render, write.
+#pragma once
+
+#include <cstdint>
+#include <filesystem>
+#include <functional>
+#include <optional>
+#include <map>
+#include <memory>
+#include <mutex>
+#include <string>
+
+#include "animation/audio/features.h"
+#include "animation/audio/loudness.h"
+#include "animation/performance.h"
+#include "jobs/characters/scene.h"
+#include "jobs/media/output.h"
+#include "jobs/review/review.h"
+#include "jobs/speech/phoneme_align.h"
+
+namespace prosody::jobs {
+
+// What consecutive lines on one worker can share: loaded characters (read-only, so shared by all
+// workers) and, per worker, renderers (a Vulkan device each) with the characters' meshes uploaded.
+// A bake keeps one per worker; a single render needs none.
+class RenderContext {
+ public:
+  struct SharedCharacters;  // thread-safe cache of loaded characters, one per bake
+  explicit RenderContext(std::shared_ptr<SharedCharacters> characters);
+  ~RenderContext();
+  static std::shared_ptr<SharedCharacters> makeSharedCharacters();
+
+  std::shared_ptr<const Character> character(const std::optional<std::filesystem::path>& path, const std::filesystem::path& assetRoot = {});
+  // A renderer for these options, created on first use and kept; the character's meshes uploaded once.
+  std::pair<render::Renderer*, CharacterInstance*> renderer(const render::RendererOptions& options, const Character& character);
+  uint32_t renderersCreated() const { return created_; }
+
+ private:
+  struct Slot;
+  std::shared_ptr<SharedCharacters> characters_;
+  std::vector<std::unique_ptr<Slot>> slots_;
+  uint32_t created_ = 0;
+};
+
+struct RenderRequest {
+  std::filesystem::path audio;                      // empty with a reference: the reference's own audio
+  std::vector<std::string> outputs;                 // one or more, see parseOutput(); all from one performance
+  std::optional<std::filesystem::path> character;   // none: the built-in mannequin
+  std::filesystem::path assetRoot;                  // external URIs stay inside it; empty: the character's folder
+  uint32_t width = 1280, height = 720;
+  double fps = 30.0;                // from parseFrameRate: 29.97 arrives as 30000/1001
+  std::string startTimecode;        // the first frame's, HH:MM:SS:FF (';' drop-frame); empty: 00:00:00:00
+  bool transparent = false;         // --background none: the character alone, with alpha (not MP4, not with a reference)
+  ExrColorSpace colorSpace = ExrColorSpace::LinearRec709;  // of EXR pixels
+  CameraPreset camera = CameraPreset::Medium;
+  float cameraTurn = 0.0f;          // degrees the camera is turned about the character from its front (+: towards its left; 90: its left profile)
+  uint64_t seed = 1;
+  audio::AnalysisMode analysis = audio::AnalysisMode::Robust;
+  anim::PerformanceParams params;  // a style's defaults with any overrides applied
+  std::string style = "default";   // the style `params` started from, for the record
+  std::vector<std::pair<std::string, std::string>> boneMap;  // humanoid role -> joint name, overriding the name match
+  anim::BasePoseSpec basePose;     // the stance every layer plays from: natural (default), rest, or a file's
+  std::optional<glm::vec3> gazeTarget;  // world metres; none: the camera
+  std::string transcript;          // what the line says (English): phone-accurate lip sync; empty: audio only
+  anim::VisemeMapSpec visemeMap;   // viseme -> morph names for characters no built-in scheme fits
+  std::filesystem::path reference;  // the actor's video: video outputs become side-by-side reviews
+  bool stacked = false;             // the actor above the render instead of to its left
+  bool overlay = false;             // the actor's tracked landmarks drawn over the footage
+  std::string reviewSheet;          // review sheet PNG (needs a reference), or empty
+  std::string events;              // where to write the event log (JSON), or empty
+  std::filesystem::path thumbnail;  // a PNG, 160 pixels wide, of the video's middle frame (needs an sRGB output), or empty
+  std::string device;       // renderer device override
+  bool validation = false;  // Vulkan validation layer (the test suite turns it on)
+  bool fullFrames = false;  // shade every pixel of every frame (`prosody bench --full-frames`)
+  uint32_t samples = 4;
+  std::string x264Preset = "veryfast";
+  std::string label;                                            // names the line in progress output
+  std::function<void(uint32_t done, uint32_t total)> progress;  // called after each frame
+  RenderContext* context = nullptr;  // share characters and renderers across lines (bake); null: local
+};
+
+// The method's targets a performance can be checked against without a reference (motion-report and
+// the bake's page): gestures in any 10 s (at most 5), and each pause longer than 300 ms bringing the
+// head within 1 degree of gaze-neutral within 1 s of its start.
+struct PerformanceChecks {
+  std::map<std::string, int> counts;  // events by kind
+  int maxGesturesIn10s = 0;
+  int pauses = 0, pausesNeutral = 0;
+  double worstPauseDegrees = 0.0;
+};
+PerformanceChecks checkPerformance(const anim::Performance& performance, double fps);
+
+struct RenderResult {
+  uint32_t frames = 0;
+  double audioSeconds = 0.0;
+  double wallSeconds = 0.0;
+  double renderSeconds = 0.0;  // GPU render + readback
+  double writeSeconds = 0.0;   // encode/mux or image writes
+  std::string device;
+  uint32_t validationMessages = 0;
+  std::vector<OutputTarget> outputs;
+  std::vector<std::string> warnings;  // the character's and the performance's (skipped layers)
+  std::optional<ReviewMetrics> review;  // with a reference
+  PerformanceChecks checks;
+};
+
+CameraPreset parseCamera(const std::string& name);  // closeup | medium | full; throws Error(Usage)
+
+// Throws Error with the exit code the failure deserves; nothing is left at the output path then.
+// Stops between frames, with Error(TempFail), once requestStop() has been called.
+RenderResult renderLine(const RenderRequest& request);
+
+// Async-signal-safe: asks running renders to stop at the next frame (SIGINT/SIGTERM handlers).
+void requestStop();
+bool stopRequested();
+
+// Everything computed before a line's first frame: the frame clock, the per-frame loudness and the
+// performance, which refers to `character` (it must outlive the result).
+struct LinePlan {
+  audio::FrameClock clock;
+  audio::FeatureTrack features;
+  std::vector<std::string> warnings;      // e.g. words spelled by rules, an alignment that failed
+  std::optional<AlignmentScore> alignment;  // with a transcript that aligned: how well it fits the audio
+  bool transcriptUsed = false;            // its phones drive the lip sync (it aligned and passed the judgment)
+  std::unique_ptr<anim::Performance> performance;
+};
+struct PlanOptions {
+  double fps = 30.0;
+  uint64_t seed = 1;
+  audio::AnalysisMode analysis = audio::AnalysisMode::Robust;
+  anim::PerformanceParams params;
+  glm::vec3 gazeTarget{0.0f, 1.6f, 3.0f};  // world space: the camera
+  std::vector<std::pair<std::string, std::string>> boneMap;  // role -> joint name overrides
+  anim::BasePoseSpec basePose;    // natural: arms hanging whatever pose the rig was authored in
+  std::string transcript;         // empty: lip sync from the audio alone
+  anim::VisemeMapSpec visemeMap;  // empty: the character's own names and expressions
+};
+LinePlan planLine(const Character& character, const DecodedAudio& audio, const PlanOptions& options);
+
+// The character a request names: a file, or the built-in mannequin through the same importer.
+// `assetRoot`: where its external buffers and images may come from (default: the file's folder).
+Character loadCharacter(const std::optional<std::filesystem::path>& path, const std::filesystem::path& assetRoot = {});
+
+}  // namespace prosody::jobs
