@@ -24,8 +24,8 @@ extern "C" {
 #include <glm/glm.hpp>
 #include <glm/gtc/quaternion.hpp>
 
-#include "jobs/cli/commands.h"
 #include "jobs/media/audio_decode.h"
+#include "jobs/media/output.h"
 #include "jobs/media/video_encoder.h"
 #include "tests/support.h"
 

@@ -5,7 +5,9 @@
 
 #include "animation/audio/features.h"
 #include "jobs/base/error.h"
+#include "jobs/base/timecode.h"
 #include "jobs/cli/commands.h"
+#include "jobs/cli/subcommands.h"
 #include "jobs/media/audio_decode.h"
 #include "jobs/review/feature_table.h"
 
@@ -53,6 +55,28 @@ int runAnalyze(const AnalyzeOptions& o) {
                name.c_str(), decoded.seconds(), std::string(audio::modeName(o.mode)).c_str(), seconds, track.frames.size(),
                speech, double(speech) / o.fps, voiced, track.pitchBaselineHz, peaks, emphasis, pauses);
   return 0;
+}
+
+Subcommand addAnalyzeCommand(CLI::App& app) {
+  struct State {
+    AnalyzeOptions analyze;
+    std::string analyzeMode = "robust", analyzeFps = "30";
+  };
+  auto s = std::make_shared<State>();
+  AnalyzeOptions& analyze = s->analyze;
+  CLI::App* analyzeCmd = app.add_subcommand("analyze", "write the per-frame audio features as JSON or CSV, and a timeline PNG");
+  analyzeCmd->add_option("--audio", analyze.audio, "the line's audio (any format ffmpeg reads)")->required();
+  analyzeCmd->add_option("--out", analyze.out, "features.json or features.csv")->required();
+  analyzeCmd->add_option("--plot", analyze.plot, "timeline.png: waveform, RMS, peaks, pitch, bands, pauses");
+  analyzeCmd->add_option("--mode", s->analyzeMode, "faithful (Web Audio AnalyserNode) or robust")->capture_default_str();
+  analyzeCmd->add_option("--fps", s->analyzeFps, "frames per second of the table (29.97 means 30000/1001)")->capture_default_str();
+  analyzeCmd->add_option("--context-rate", analyze.contextRate, "the AudioContext's sample rate: 44100 or 48000")->capture_default_str();
+  analyzeCmd->add_option("--poll-rate", analyze.pollRate, "faithful: how often a page polls the analyser (Hz)")->capture_default_str();
+  return {analyzeCmd, [s] {
+            s->analyze.mode = parseAnalysisMode(s->analyzeMode);
+            s->analyze.fps = parseFrameRate(s->analyzeFps).value();
+            return runAnalyze(s->analyze);
+          }};
 }
 
 }  // namespace prosody::jobs

@@ -16,7 +16,9 @@
 #include "animation/audio/loudness.h"
 #include "animation/lipsync.h"
 #include "jobs/base/error.h"
+#include "jobs/base/timecode.h"
 #include "jobs/cli/commands.h"
+#include "jobs/cli/subcommands.h"
 #include "jobs/media/image_quality.h"
 #include "jobs/media/output.h"
 #include "jobs/media/video_encoder.h"
@@ -354,6 +356,30 @@ int runBench(const BenchOptions& o) {
   std::printf("  bound by: %s\n", bound);
   std::printf("  peak memory (RSS): %.0f MiB\n", peakRssMiB());
   return 0;
+}
+
+Subcommand addBenchCommand(CLI::App& app) {
+  auto s = std::make_shared<WithFps<BenchOptions>>(WithFps<BenchOptions>{{}, "30"});
+  BenchOptions& bench = s->options;
+  CLI::App* benchCmd = app.add_subcommand("bench", "measure render, encode and end-to-end speed on this machine");
+  benchCmd->add_option("--seconds", bench.seconds, "line length")->capture_default_str();
+  benchCmd->add_option("--width", bench.width)->capture_default_str();
+  benchCmd->add_option("--height", bench.height)->capture_default_str();
+  benchCmd->add_option("--fps", s->fps)->capture_default_str();
+  benchCmd->add_option("--audio", bench.audio, "use this line instead of a synthetic one");
+  benchCmd->add_option("--device", bench.device, "Vulkan device by index or name");
+  benchCmd->add_option("--x264-preset", bench.preset)->capture_default_str();
+  benchCmd->add_option("--samples", bench.samples, "MSAA samples, 1 or 4")->capture_default_str();
+  benchCmd->add_option("--reference", bench.reference, "also time composing the review against this video, and its H.264 and ProRes encodes");
+  benchCmd->add_flag("--aa-quality", bench.aaQuality, "antialiasing quality: 1x and 4x MSAA against a frame rendered at twice the size, PSNR over all and edge pixels");
+  benchCmd->add_option("--aa-crops", bench.aaCrops, "with --aa-quality: write the three crops side by side to this PNG");
+  benchCmd->add_flag("--json", bench.json, "print the report as JSON (stdout), for machines");
+  benchCmd->add_flag("--full-frames", bench.fullFrames, "shade every pixel of every frame, as before the character's rectangle was cropped");
+  benchCmd->add_flag("--features-only", bench.featuresOnly, "time the audio feature analysis (both modes) and stop");
+  return {benchCmd, [s] {
+            s->options.fps = parseFrameRate(s->fps).value();
+            return runBench(s->options);
+          }};
 }
 
 }  // namespace prosody::jobs

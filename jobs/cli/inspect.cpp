@@ -10,8 +10,10 @@
 #include "jobs/base/error.h"
 #include "jobs/characters/scene.h"
 #include "jobs/cli/commands.h"
+#include "jobs/cli/subcommands.h"
 #include "jobs/media/output.h"
 #include "jobs/review/canvas.h"
+#include "jobs/runner/params_json.h"
 
 namespace prosody::jobs {
 namespace {
@@ -230,6 +232,19 @@ int runInspect(const std::string& path, const std::string& sheet, const anim::Ba
     std::printf("  contact sheet: %s\n", sheet.c_str());
   }
   return 0;
+}
+
+Subcommand addInspectCommand(CLI::App& app) {
+  struct State {
+    std::string inspectPath, inspectSheet, inspectBasePose = "natural", inspectAssetRoot;
+  };
+  auto s = std::make_shared<State>();
+  CLI::App* inspectCmd = app.add_subcommand("inspect", "print a character's skeleton, humanoid and face maps, materials; render a contact sheet");
+  inspectCmd->add_option("character", s->inspectPath, "glTF/GLB/VRM file")->required();
+  inspectCmd->add_option("--sheet", s->inspectSheet, "sheet.png: front and three-quarter views (rest and base pose), the mouth at aa, O, PP, a blink");
+  inspectCmd->add_option("--asset-root", s->inspectAssetRoot, "folder its external buffers and textures may come from (default: its own)");
+  inspectCmd->add_option("--base-pose", s->inspectBasePose, "natural, rest or a JSON file of role -> [x, y, z] degrees")->capture_default_str();
+  return {inspectCmd, [s] { return runInspect(s->inspectPath, s->inspectSheet, parseBasePose(s->inspectBasePose), s->inspectAssetRoot); }};
 }
 
 }  // namespace prosody::jobs

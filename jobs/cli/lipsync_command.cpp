@@ -10,7 +10,9 @@
 #include "animation/audio/features.h"
 #include "jobs/base/error.h"
 #include "jobs/base/files.h"
+#include "jobs/base/timecode.h"
 #include "jobs/cli/commands.h"
+#include "jobs/cli/subcommands.h"
 #include "jobs/media/output.h"
 #include "jobs/runner/bake.h"
 #include "jobs/speech/lipsync_source.h"
@@ -189,6 +191,46 @@ int runLipSyncReport(const std::vector<std::string>& audioFiles, const std::stri
   std::fputs(text.c_str(), stdout);
   if (!out.empty()) writeText(out, text);
   return 0;
+}
+
+Subcommand addLipSyncCommand(CLI::App& app) {
+  struct State {
+    LipSyncOptions lipsync;
+    std::string lipsyncTranscriptFile, lipsyncFps = "30";
+  };
+  auto s = std::make_shared<State>();
+  LipSyncOptions& lipsync = s->lipsync;
+  CLI::App* lipsyncCmd = app.add_subcommand("lipsync", "write a line's per-frame visemes (JSON) and Rhubarb mouth cues (TSV/JSON)");
+  lipsyncCmd->add_option("--audio", lipsync.audio, "the line's audio (any format ffmpeg reads)")->required();
+  lipsyncCmd->add_option("--transcript", lipsync.transcript, "what the line says (English): phones aligned to the audio");
+  lipsyncCmd->add_option("--transcript-file", s->lipsyncTranscriptFile, "the transcript from a text file");
+  lipsyncCmd->add_option("--out", lipsync.out, "visemes.json: 15 Oculus viseme weights per frame, cues, words, metrics");
+  lipsyncCmd->add_option("--cues", lipsync.cues, "mouth cues in Rhubarb's shapes A-H, X: cues.tsv or cues.json");
+  lipsyncCmd->add_option("--fps", s->lipsyncFps, "frames per second (29.97 means 30000/1001)")->capture_default_str();
+  lipsyncCmd->add_option("--min-alignment", lipsync.minAlignment, "refuse (exit 65) a transcript whose alignment scores below this (0 accepts any)")
+      ->capture_default_str()
+      ->check(CLI::Range(0.0, 1.0));
+  return {lipsyncCmd, [s] {
+            if (!s->lipsyncTranscriptFile.empty()) s->lipsync.transcript = readTranscriptFile(s->lipsyncTranscriptFile);
+            if (s->lipsync.out.empty() && s->lipsync.cues.empty()) throw Error(Exit::Usage, "lipsync: give --out and/or --cues");
+            s->lipsync.fps = parseFrameRate(s->lipsyncFps).value();
+            return runLipSync(s->lipsync);
+          }};
+}
+
+Subcommand addLipSyncReportCommand(CLI::App& app) {
+  struct State {
+    std::vector<std::string> lipsyncReportAudio, grid;
+    std::string lipsyncReportOut;
+  };
+  auto s = std::make_shared<State>();
+  CLI::App* lipsyncReportCmd = app.add_subcommand("lipsync-report", "measure lip sync against its targets on speech clips");
+  lipsyncReportCmd->add_option("audio", s->lipsyncReportAudio, "speech clips");
+  lipsyncReportCmd->add_option("--grid", s->grid, "a GRID video and its .align file: transcript alignment against the word timings")->expected(2);
+  lipsyncReportCmd->add_option("--out", s->lipsyncReportOut, "also write the table to this Markdown file");
+  return {lipsyncReportCmd, [s] {
+            return runLipSyncReport(s->lipsyncReportAudio, s->grid.empty() ? "" : s->grid[0], s->grid.empty() ? "" : s->grid[1], s->lipsyncReportOut);
+          }};
 }
 
 }  // namespace prosody::jobs

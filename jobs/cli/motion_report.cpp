@@ -11,6 +11,7 @@
 #include "jobs/base/error.h"
 #include "jobs/base/files.h"
 #include "jobs/cli/commands.h"
+#include "jobs/cli/subcommands.h"
 #include "jobs/media/output.h"
 #include "jobs/runner/render_line.h"
 
@@ -126,6 +127,19 @@ int runMotionReport(const std::vector<std::string>& audioFiles, const std::strin
   std::fputs(text.c_str(), stdout);
   if (!out.empty()) writeFileAtomically(out, text.data(), text.size());
   return 0;
+}
+
+Subcommand addMotionReportCommand(CLI::App& app) {
+  struct State {
+    std::vector<std::string> reportAudio;
+    std::string reportOut, reportStyle = "default";
+  };
+  auto s = std::make_shared<State>();
+  CLI::App* reportCmd = app.add_subcommand("motion-report", "measure the performance against the method's targets on speech clips");
+  reportCmd->add_option("audio", s->reportAudio, "speech clips")->required();
+  reportCmd->add_option("--out", s->reportOut, "also write the table to this Markdown file");
+  reportCmd->add_option("--style", s->reportStyle, "performance style")->capture_default_str();
+  return {reportCmd, [s] { return runMotionReport(s->reportAudio, s->reportOut, s->reportStyle); }};
 }
 
 }  // namespace prosody::jobs

@@ -6,7 +6,9 @@
 #include <unistd.h>
 
 #include "jobs/base/error.h"
+#include "jobs/base/timecode.h"
 #include "jobs/cli/commands.h"
+#include "jobs/cli/subcommands.h"
 #include "jobs/review/actor_track.h"
 #include "jobs/speech/phoneme_align.h"
 
@@ -58,6 +60,22 @@ int runTrack(const TrackOptions& o) {
                 mean(0), words.size(), count[0], mean(1), count[1], mean(2), count[2]);
   }
   return 0;
+}
+
+Subcommand addTrackCommand(CLI::App& app, const ProgressStyle& style) {
+  auto s = std::make_shared<WithFps<TrackOptions>>(WithFps<TrackOptions>{{}, "0"});
+  TrackOptions& track = s->options;
+  CLI::App* trackCmd = app.add_subcommand("track", "measure the actor in a reference video: face landmarks, head pose, mouth opening");
+  trackCmd->add_option("--reference", track.reference, "the actor's video (any format ffmpeg reads)")->required();
+  trackCmd->add_option("--out", track.out, "actor.json or actor.csv: per frame the face box, 68 landmarks, pitch/yaw/roll, mouth opening and width");
+  trackCmd->add_option("--plot", track.plot, "actor.png: mouth opening and head pose against time");
+  trackCmd->add_option("--align", track.align, "a GRID .align file: report the mouth in its words and silences");
+  trackCmd->add_option("--fps", s->fps, "frames per second of the track: tracked at the video's own rate, pose and mouth interpolated to these frame times (default: the video's own)");
+  return {trackCmd, [s, &style] {
+            if (s->fps != "0") s->options.fps = parseFrameRate(s->fps).value();
+            s->options.quiet = style.quiet;
+            return runTrack(s->options);
+          }};
 }
 
 }  // namespace prosody::jobs

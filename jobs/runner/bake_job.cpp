@@ -12,6 +12,7 @@
 #include <fstream>
 #include <map>
 #include <mutex>
+#include <span>
 #include <thread>
 #include <utility>
 
@@ -308,9 +309,10 @@ int runReport(const std::string& jobFile, const std::string& outDir) {
   return 0;
 }
 
-int runBake(const std::string& jobFile, BakeOptions o) {
-  const Job job = loadJob(jobFile, o.outDir);
-  if (!o.taskIndex) o.taskIndex = taskIndexFromEnvironment();
+namespace {
+
+// The lines this run bakes: one array task's, those --only names, or all, in job order.
+std::vector<const JobLine*> linesToBake(const Job& job, const BakeOptions& o, const std::string& jobFile) {
   std::vector<const JobLine*> todo;
   if (o.taskIndex) {
     if (*o.taskIndex >= job.taskCount())
@@ -318,119 +320,137 @@ int runBake(const std::string& jobFile, BakeOptions o) {
                                    (job.chunk > 1 ? " tasks of " + std::to_string(job.chunk) + " lines" : " lines") + " (0.." +
                                    std::to_string(job.taskCount() - 1) + ")");
     for (const JobLine& line : job.taskLines(*o.taskIndex)) todo.push_back(&line);
-  } else {
-    for (const std::string& id : o.only)
-      if (std::none_of(job.lines.begin(), job.lines.end(), [&](const JobLine& l) { return l.id == id; }))
-        throw Error(Exit::Usage, "--only " + id + ": no line with this id in " + jobFile);
-    for (const JobLine& line : job.lines)
-      if (o.only.empty() || std::find(o.only.begin(), o.only.end(), line.id) != o.only.end()) todo.push_back(&line);
+    return todo;
   }
+  for (const std::string& id : o.only)
+    if (std::none_of(job.lines.begin(), job.lines.end(), [&](const JobLine& l) { return l.id == id; }))
+      throw Error(Exit::Usage, "--only " + id + ": no line with this id in " + jobFile);
+  for (const JobLine& line : job.lines)
+    if (o.only.empty() || std::find(o.only.begin(), o.only.end(), line.id) != o.only.end()) todo.push_back(&line);
+  return todo;
+}
+
+// The output folder, made if need be, without a killed run's half-written report.
+void prepareOutDir(const Job& job) {
   std::error_code ec;
   std::filesystem::create_directories(job.outDir, ec);
   if (!std::filesystem::is_directory(job.outDir)) throw Error(Exit::IoErr, job.outDir.string() + ": cannot create the output folder");
-  for (const auto& e : std::filesystem::directory_iterator(job.outDir, ec))  // a killed run's report
+  for (const auto& e : std::filesystem::directory_iterator(job.outDir, ec))
     if (e.path().filename().string().rfind(".report.partial-", 0) == 0) std::filesystem::remove(e.path(), ec);
+}
 
-  // Each worker owns a renderer (Vulkan queues are not shared across threads); lavapipe spreads
-  // each over every core anyway, so two workers on a small machine mostly overlap decode and encode.
-  const unsigned cores = std::max(1u, std::thread::hardware_concurrency());
-  const size_t workers = std::clamp<size_t>(o.workers > 0 ? size_t(o.workers) : std::max(1u, cores / 2), 1, std::max<size_t>(todo.size(), 1));
-  Progress progress(todo.size(), o.machineReadable, o.quiet);
-  std::vector<LineResult> results(todo.size());
-  // The page (report.html) is rewritten as lines finish, so a long bake can be watched, and says
-  // whether it is still running, was interrupted or finished.
-  const Clock::time_point bakeStart = Clock::now();
-  std::mutex pageMutex;
-  std::map<std::string, std::string> live;
-  for (const JobLine* line : todo) live[line->id] = "queued";
-  auto updatePage = [&](const std::string& id, const std::string& status, const std::string& state) {
-    std::lock_guard lock(pageMutex);
-    if (!id.empty()) live[id] = status;
+// The page (report.html) is rewritten as lines finish, so a long bake can be watched, and says
+// whether it is still running, was interrupted or finished. Thread-safe.
+class LivePage {
+ public:
+  LivePage(const Job& job, std::span<const JobLine* const> todo, bool quiet) : job_(job), quiet_(quiet), start_(Clock::now()) {
+    for (const JobLine* line : todo) live_[line->id] = "queued";
+  }
+  void update(const std::string& id, const std::string& status, const std::string& state) {
+    std::lock_guard lock(mutex_);
+    if (!id.empty()) live_[id] = status;
     try {
-      writeReportPage(job.outDir, pageReport(job, live, state, std::chrono::duration<double>(Clock::now() - bakeStart).count()));
+      writeReportPage(job_.outDir, pageReport(job_, live_, state, std::chrono::duration<double>(Clock::now() - start_).count()));
     } catch (const std::exception& e) {  // an I/O error, or a torn manifest of another process's
-      if (!o.quiet) std::fprintf(stderr, "prosody: report.html: %s (the bake goes on)\n", e.what());
+      if (!quiet_) std::fprintf(stderr, "prosody: report.html: %s (the bake goes on)\n", e.what());
     }
-  };
-  updatePage("", "", "running");
-  std::atomic<size_t> next{0};
-  std::atomic<uint32_t> renderersCreated{0};
-  const auto characters = RenderContext::makeSharedCharacters();
-  auto work = [&]() {
-    RenderContext context(characters);  // this worker's renderers, reused from line to line
-    for (size_t i; (i = next++) < todo.size();) {
-      const JobLine& line = *todo[i];
-      LineResult& r = results[i];
-      r.id = line.id;
-      if (stopRequested()) {  // SIGINT/SIGTERM: lines not started stay pending for the rerun
-        r.status = "pending";
-        r.code = int(Exit::TempFail);
-        continue;
-      }
-      const Clock::time_point t0 = Clock::now();
-      try {
-        removeStale(job, line);
-        const json inputs = inputsOf(line);
-        for (const auto& p : outputsOf(job, line)) r.outputs.push_back(p.string());
-        if (!o.force && isDone(job, line, inputs)) {
-          r.status = "skipped";
-          progress.finished(line.id, "skipped (up to date)");
-          updatePage(line.id, "skipped", "running");
-          continue;
-        }
-        updatePage(line.id, "rendering", "running");
-        std::filesystem::remove(manifestPath(job, line), ec);  // the old manifest no longer describes what is there
-        RenderRequest request = line.request;
-        request.label = line.id;
-        request.context = &context;
-        if (std::any_of(line.outputs.begin(), line.outputs.end(), [](LineOutput k) { return k == LineOutput::Mp4 || k == LineOutput::Mov; }))
-          request.thumbnail = job.outDir / (line.id + ".thumb.png");  // for the page
-        request.progress = [&progress, id = line.id](uint32_t done, uint32_t total) { progress.frame(id, done, total); };
-        const RenderResult done = renderLine(request);
-        r.frames = done.frames;
-        r.audioSeconds = done.audioSeconds;
-        if (done.review) r.review = reviewJson(*done.review);
-        r.device = done.device;
-        r.warnings = done.warnings;
-        r.checks = checksJson(done.checks);
-        r.seconds = std::chrono::duration<double>(Clock::now() - t0).count();
-        json manifest = {{"id", line.id},         {"inputs", inputs},   {"outputs", r.outputs}, {"frames", r.frames},
-                         {"audioSeconds", r.audioSeconds}, {"seconds", round3(r.seconds)}, {"device", r.device},
-                         {"warnings", r.warnings}, {"checks", r.checks}};
-        if (!r.review.is_null()) manifest["review"] = r.review;
-        writeJsonAtomically(manifestPath(job, line), manifest);
-        std::filesystem::remove(job.outDir / (line.id + ".error.json"), ec);
-        r.status = "done";
-      } catch (const Error& e) {
-        r.status = "failed";
-        r.code = int(e.code());
-        r.error = e.what();
-      } catch (const std::exception& e) {
-        r.status = "failed";
-        r.code = int(Exit::Software);
-        r.error = std::string("internal error: ") + e.what();
-      }
-      r.seconds = std::chrono::duration<double>(Clock::now() - t0).count();
-      const bool interrupted = r.status == "failed" && stopRequested();
-      if (interrupted) r.status = "pending";  // not a failure of the line: the rerun renders it
-      if (r.status == "failed") {
-        try {
-          writeJsonAtomically(job.outDir / (line.id + ".error.json"), {{"id", line.id}, {"code", r.code}, {"error", r.error}});
-        } catch (const Error&) {
-        }
-        if (!o.quiet) std::fprintf(stderr, "%sprosody: line %s failed: %s\n", ::isatty(STDERR_FILENO) ? "\n" : "", line.id.c_str(), r.error.c_str());
-      }
-      progress.finished(line.id, r.status);
-      updatePage(line.id, r.status, "running");
-    }
-    renderersCreated += context.renderersCreated();
-  };
-  std::vector<std::thread> pool;
-  for (size_t w = 1; w < workers; ++w) pool.emplace_back(work);
-  work();
-  for (std::thread& t : pool) t.join();
+  }
 
-  // Summary and report.json.
+ private:
+  const Job& job_;
+  bool quiet_;
+  Clock::time_point start_;
+  std::mutex mutex_;
+  std::map<std::string, std::string> live_;
+};
+
+// What every worker of a bake shares.
+struct Bake {
+  const Job& job;
+  const BakeOptions& options;
+  Progress& progress;
+  LivePage& page;
+};
+
+// Renders one line that is not up to date and writes its manifest; the result says what happened.
+void renderAndRecord(const Bake& bake, const JobLine& line, const json& inputs, RenderContext& context, LineResult& r,
+                     Clock::time_point t0) {
+  const Job& job = bake.job;
+  std::error_code ec;
+  bake.page.update(line.id, "rendering", "running");
+  std::filesystem::remove(manifestPath(job, line), ec);  // the old manifest no longer describes what is there
+  RenderRequest request = line.request;
+  request.label = line.id;
+  request.context = &context;
+  if (std::any_of(line.outputs.begin(), line.outputs.end(), [](LineOutput k) { return k == LineOutput::Mp4 || k == LineOutput::Mov; }))
+    request.thumbnail = job.outDir / (line.id + ".thumb.png");  // for the page
+  request.progress = [&progress = bake.progress, id = line.id](uint32_t done, uint32_t total) { progress.frame(id, done, total); };
+  const RenderResult done = renderLine(request);
+  r.frames = done.frames;
+  r.audioSeconds = done.audioSeconds;
+  if (done.review) r.review = reviewJson(*done.review);
+  r.device = done.device;
+  r.warnings = done.warnings;
+  r.checks = checksJson(done.checks);
+  r.seconds = std::chrono::duration<double>(Clock::now() - t0).count();
+  json manifest = {{"id", line.id},         {"inputs", inputs},   {"outputs", r.outputs}, {"frames", r.frames},
+                   {"audioSeconds", r.audioSeconds}, {"seconds", round3(r.seconds)}, {"device", r.device},
+                   {"warnings", r.warnings}, {"checks", r.checks}};
+  if (!r.review.is_null()) manifest["review"] = r.review;
+  writeJsonAtomically(manifestPath(job, line), manifest);
+  std::filesystem::remove(job.outDir / (line.id + ".error.json"), ec);
+  r.status = "done";
+}
+
+// One line, never throwing: skipped when up to date, else rendered; a failure is written beside
+// its outputs (<id>.error.json) and the other lines go on.
+void bakeLine(const Bake& bake, const JobLine& line, RenderContext& context, LineResult& r) {
+  const Job& job = bake.job;
+  r.id = line.id;
+  if (stopRequested()) {  // SIGINT/SIGTERM: lines not started stay pending for the rerun
+    r.status = "pending";
+    r.code = int(Exit::TempFail);
+    return;
+  }
+  const Clock::time_point t0 = Clock::now();
+  try {
+    removeStale(job, line);
+    const json inputs = inputsOf(line);
+    for (const auto& p : outputsOf(job, line)) r.outputs.push_back(p.string());
+    if (!bake.options.force && isDone(job, line, inputs)) {
+      r.status = "skipped";
+      bake.progress.finished(line.id, "skipped (up to date)");
+      bake.page.update(line.id, "skipped", "running");
+      return;
+    }
+    renderAndRecord(bake, line, inputs, context, r, t0);
+  } catch (const Error& e) {
+    r.status = "failed";
+    r.code = int(e.code());
+    r.error = e.what();
+  } catch (const std::exception& e) {
+    r.status = "failed";
+    r.code = int(Exit::Software);
+    r.error = std::string("internal error: ") + e.what();
+  }
+  r.seconds = std::chrono::duration<double>(Clock::now() - t0).count();
+  const bool interrupted = r.status == "failed" && stopRequested();
+  if (interrupted) r.status = "pending";  // not a failure of the line: the rerun renders it
+  if (r.status == "failed") {
+    try {
+      writeJsonAtomically(job.outDir / (line.id + ".error.json"), {{"id", line.id}, {"code", r.code}, {"error", r.error}});
+    } catch (const Error&) {
+    }
+    if (!bake.options.quiet)
+      std::fprintf(stderr, "%sprosody: line %s failed: %s\n", ::isatty(STDERR_FILENO) ? "\n" : "", line.id.c_str(), r.error.c_str());
+  }
+  bake.progress.finished(line.id, r.status);
+  bake.page.update(line.id, r.status, "running");
+}
+
+// After the last line: the final page, the edit lists, report.json and the table on stderr.
+int finishBake(const Bake& bake, const std::vector<LineResult>& results, size_t workers, uint32_t renderersCreated) {
+  const Job& job = bake.job;
   json lines = json::array();
   double audio = 0.0;
   int done = 0, skipped = 0, failed = 0, pending = 0;
@@ -448,12 +468,12 @@ int runBake(const std::string& jobFile, BakeOptions o) {
     pending += r.status == "pending";
   }
   const int code = exitCodeFor(results);
-  updatePage("", "", pending > 0 ? "interrupted" : "finished");
+  bake.page.update("", "", pending > 0 ? "interrupted" : "finished");
   writeEditLists(job);
   writeJsonAtomically(job.outDir / "report.json", {{"job", job.file.string()}, {"exitCode", code}, {"workers", workers},
                                                    {"done", done}, {"skipped", skipped}, {"failed", failed}, {"pending", pending},
-                                                   {"renderersCreated", renderersCreated.load()}, {"lines", lines}});
-  if (!o.quiet) {
+                                                   {"renderersCreated", renderersCreated}, {"lines", lines}});
+  if (!bake.options.quiet) {
     if (::isatty(STDERR_FILENO)) std::fprintf(stderr, "\n");
     std::fprintf(stderr, "%-24s %-8s %7s %8s  %s\n", "line", "status", "frames", "seconds", "outputs / error");
     for (const LineResult& r : results)
@@ -463,8 +483,40 @@ int runBake(const std::string& jobFile, BakeOptions o) {
                  done, skipped, failed, pending, audio, (job.outDir / "report.json").string().c_str(),
                  (job.outDir / "report.html").string().c_str());
   }
-  if (o.machineReadable && code != 0) std::printf("openjd_fail: %d line(s) failed\n", failed);
+  if (bake.options.machineReadable && code != 0) std::printf("openjd_fail: %d line(s) failed\n", failed);
   return code;
+}
+
+}  // namespace
+
+int runBake(const std::string& jobFile, BakeOptions o) {
+  const Job job = loadJob(jobFile, o.outDir);
+  if (!o.taskIndex) o.taskIndex = taskIndexFromEnvironment();
+  const std::vector<const JobLine*> todo = linesToBake(job, o, jobFile);
+  prepareOutDir(job);
+  // Each worker owns a renderer (Vulkan queues are not shared across threads); lavapipe spreads
+  // each over every core anyway, so two workers on a small machine mostly overlap decode and encode.
+  const unsigned cores = std::max(1u, std::thread::hardware_concurrency());
+  const size_t workers = std::clamp<size_t>(o.workers > 0 ? size_t(o.workers) : std::max(1u, cores / 2), 1, std::max<size_t>(todo.size(), 1));
+  Progress progress(todo.size(), o.machineReadable, o.quiet);
+  LivePage page(job, todo, o.quiet);
+  const Bake bake{job, o, progress, page};
+  page.update("", "", "running");
+
+  std::vector<LineResult> results(todo.size());
+  std::atomic<size_t> next{0};
+  std::atomic<uint32_t> renderersCreated{0};
+  const auto characters = RenderContext::makeSharedCharacters();
+  auto work = [&]() {
+    RenderContext context(characters);  // this worker's renderers, reused from line to line
+    for (size_t i; (i = next++) < todo.size();) bakeLine(bake, *todo[i], context, results[i]);
+    renderersCreated += context.renderersCreated();
+  };
+  std::vector<std::thread> pool;
+  for (size_t w = 1; w < workers; ++w) pool.emplace_back(work);
+  work();
+  for (std::thread& t : pool) t.join();
+  return finishBake(bake, results, workers, renderersCreated.load());
 }
 
 }  // namespace prosody::jobs

@@ -6,7 +6,7 @@
 #include <cstdint>
 #include <string>
 
-#include "jobs/cli/commands.h"
+#include "jobs/media/audio_decode.h"
 #include "jobs/speech/phoneme_align.h"
 #include "tests/fuzz/fuzz_support.h"
 
