@@ -71,7 +71,8 @@ class Review {
   uint32_t width() const;
   uint32_t height() const;
 
-  // Before the first frame: the performance's tracks for the strip, the motion curve and the sheet.
+  // Before the first frame: the performance's events and tracks for the strip and the sheet, and the
+  // actor's track. The render's own motion comes frame by frame through posed().
   void begin(const anim::Performance& performance, const audio::FeatureTrack& features, const Character& character,
              uint32_t frameCount, double audioSeconds);
   // Frame i's pose as the render loop made it (frames in order from 0): the render's motion and head
