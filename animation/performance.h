@@ -63,6 +63,7 @@ class Performance {
 
   const std::vector<PerformanceEvent>& events() const { return events_; }
   std::span<const Transform> basePose() const { return base_; }  // what every frame starts from
+  const HumanoidRig& rig() const { return rig_; }  // the roles it plays on, bone-map overrides included
   const std::vector<std::string>& warnings() const { return warnings_; }  // layers skipped for missing bones
 
   // Tracks, for tests, plots and the motion report.

@@ -8,6 +8,9 @@
 
 #include <nlohmann/json.hpp>
 
+#include "jobs/base/files.h"
+#include "jobs/characters/character.h"
+#include "jobs/characters/mannequin.h"
 #include "jobs/review/actor_track.h"
 #include "tests/support.h"
 
@@ -135,6 +138,29 @@ TEST(Track, TheReviewMeasuresTheRenderAgainstTheActorsFace) {
   EXPECT_GE(face["mouthCorrelation"].get<double>(), 0.5) << face.dump();
   EXPECT_GE(face["faceShare"].get<double>(), 0.95);
   for (const char* k : {"nodsPer10s", "headVelocity", "powerAbove3Hz"}) EXPECT_TRUE(face.contains(k)) << k;
+}
+
+// The review measures the head the performance nods: a character whose head joint is found only
+// through the job's bone map is compared with the actor's head too (the review once looked the head
+// up by name alone and said "the character has no head bone").
+TEST(Track, TheReviewMeasuresTheHeadTheBoneMapNames) {
+  PROSODY_REQUIRE_DATA(grid("grid_lwbsza"));
+  const auto dir = test::scratchDir("track_bone_map");
+  const std::vector<uint8_t> glb = test::editGlbJson(jobs::mannequinGlb(), [](json& doc) {
+    for (json& node : doc["nodes"])
+      if (node.value("name", "") == "head") node["name"] = "cranium";
+  });
+  jobs::writeFileAtomically(dir / "renamed.glb", glb.data(), glb.size());
+  ASSERT_FALSE(jobs::humanoidRig(jobs::importCharacter(dir / "renamed.glb")).has(anim::Bone::Head)) << "the name alone must not find it";
+  const std::string bones = R"({"head": "cranium"})";
+  jobs::writeFileAtomically(dir / "bones.json", bones.data(), bones.size());
+  const auto r = test::runProsody({"render", "--reference", grid("grid_lwbsza").string(), "--character", (dir / "renamed.glb").string(),
+                                   "--bone-map", (dir / "bones.json").string(), "--out", (dir / "r.mp4").string(), "--width", "96",
+                                   "--height", "64", "--events", (dir / "e.json").string(), "-q"});
+  ASSERT_EQ(r.exitCode, 0) << r.err;
+  const json face = json::parse(test::readFile(dir / "e.json"))["review"]["face"];
+  EXPECT_FALSE(face.contains("note")) << face.dump();
+  for (const char* k : {"nodsPer10s", "headVelocity", "powerAbove3Hz"}) EXPECT_TRUE(face.contains(k)) << k << " " << face.dump();
 }
 
 // A track made once is reused at any rate (the review of footage already tracked): frame i shows the

@@ -37,8 +37,10 @@ struct RenderCurves {
 class RenderMotion {
  public:
   RenderMotion() = default;
-  RenderMotion(const Character& c, uint32_t frames, double fps) : skeleton_(&c.skeleton), fps_(fps), model_(c.skeleton.size()) {
-    const anim::HumanoidRig rig = humanoidRig(c);
+  // `rig`: the roles the performance plays on (the job's bone map included), so the head measured is
+  // the head that nods.
+  RenderMotion(const Character& c, const anim::HumanoidRig& rig, uint32_t frames, double fps)
+      : skeleton_(&c.skeleton), fps_(fps), model_(c.skeleton.size()) {
     using anim::Bone;
     for (Bone b : {Bone::Head, Bone::Neck, Bone::Chest, Bone::LeftUpperArm, Bone::RightUpperArm, Bone::LeftLowerArm, Bone::RightLowerArm})
       if (rig.has(b)) joints_.push_back(rig[b]);
@@ -285,7 +287,7 @@ void Review::begin(const anim::Performance& performance, const audio::FeatureTra
     m.semitones.push_back(inside && features.frames[i].voiced ? features.frames[i].semitones : 0.0f);
     m.pauses.push_back(!inside || features.frames[i].pause);
   }
-  m.motion = RenderMotion(character, frameCount, m.fps);
+  m.motion = RenderMotion(character, performance.rig(), frameCount, m.fps);
   const std::span<const float> aperture = performance.mouthOpen();
   for (uint32_t i = 0; i < frameCount; ++i) m.renderMouth.push_back(i < aperture.size() ? aperture[i] : 0.0f);
   try {
