@@ -74,10 +74,10 @@ class RenderMotion {
     }
   }
   // After the last frame: the first frame has no speed of its own and takes the second's.
-  const RenderCurves& curves() {
+  void finish() {
     if (curves_.motion.size() > 1) curves_.motion[0] = curves_.motion[1];
-    return curves_;
   }
+  const RenderCurves& curves() const { return curves_; }
 
  private:
   const anim::Skeleton* skeleton_ = nullptr;
@@ -109,9 +109,8 @@ struct Review::Impl {
   uint32_t frameCount = 0;
   double audioSeconds = 0.0;
   std::vector<anim::PerformanceEvent> events;
-  std::vector<float> envelope, semitones, render, actor, loudness;
+  std::vector<float> envelope, semitones, actor, loudness;
   RenderMotion motion;             // the render's motion and head angles, from the render loop's poses
-  RenderCurves head;               // ... as they stand after the last frame
   std::vector<float> renderMouth;  // the lip sync's aperture per frame
   std::optional<ActorTrack> track;  // the actor's face at the render's frame times
   std::string trackNote;
@@ -216,6 +215,7 @@ struct Review::Impl {
 
   // The actor's face against the render over the first n frames (those the reference covers).
   FaceComparison compareFace(size_t n) const {
+    const RenderCurves& head = motion.curves();
     FaceComparison f;
     f.note = trackNote;
     if (!track || !trackNote.empty() || head.pitch.empty()) {
@@ -357,8 +357,8 @@ void Review::posed(uint32_t frame, std::span<const anim::Transform> local) { imp
 
 ReviewMetrics Review::finish() {
   Impl& m = *impl_;
-  m.head = m.motion.curves();
-  m.render = m.head.motion;
+  m.motion.finish();
+  const std::vector<float>& renderMotion = m.motion.curves().motion;
   ReviewMetrics r;
   r.audioSeconds = m.audioSeconds;
   r.referenceSeconds = m.reader.seconds();
@@ -374,8 +374,8 @@ ReviewMetrics Review::finish() {
   r.nodsPer10s = speech > 0 ? 10.0 * nods / speech : 0.0;
   // Compare over the frames both exist: the actor's footage may end before the line.
   const size_t n = std::min(m.actor.size(), size_t(std::ceil(r.referenceSeconds * m.fps)));
-  const std::span<const float> actor(m.actor.data(), n), render(m.render.data(), std::min(n, m.render.size()));
-  r.renderStillness = anim::stillness(m.render);
+  const std::span<const float> actor(m.actor.data(), n), render(renderMotion.data(), std::min(n, renderMotion.size()));
+  r.renderStillness = anim::stillness(renderMotion);
   r.actorStillness = anim::stillness(actor);
   r.motionCorrelation = anim::pearson(actor, render);
   const anim::LagCorrelation best = anim::bestLag(actor, render, int(std::lround(m.fps)));
@@ -383,7 +383,7 @@ ReviewMetrics Review::finish() {
   r.bestLagSeconds = best.lagFrames / m.fps;
   const std::vector<uint32_t> onsets = anim::peakFrames(anim::onsetStrength(m.loudness), 1.0f);
   const uint32_t tolerance = uint32_t(std::lround(0.1 * m.fps));
-  r.renderBeatAlignment = anim::beatAlignment(anim::peakFrames(m.render), onsets, tolerance);
+  r.renderBeatAlignment = anim::beatAlignment(anim::peakFrames(renderMotion), onsets, tolerance);
   r.actorBeatAlignment = anim::beatAlignment(anim::peakFrames(actor), onsets, tolerance);
   r.face = m.compareFace(n);
   if (!m.request.sheet.empty()) m.writeSheet(r);
@@ -451,6 +451,7 @@ void Review::Impl::writeSheet(const ReviewMetrics& r) {
              mBottom - 8 - int(std::min(v[i] / scale, 1.2f) * 220.0f), ink);
   };
   curve(actor, std::min(actor.size(), size_t(std::ceil(r.referenceSeconds * fps))), kActorInk);
+  const std::vector<float>& render = motion.curves().motion;
   curve(render, render.size(), kRenderInk);
   c.text(left + 4, mTop + 18, "actor: frame difference of the face and upper body (red); render: head, neck, chest and arm speed (blue)", 12, kInk);
   for (double t = 0.0; t <= seconds; t += 1.0) {

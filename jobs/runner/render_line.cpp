@@ -152,7 +152,7 @@ LinePlan planLine(const Character& character, const DecodedAudio& audio, const P
   LipSyncSource mouth = chooseLipSync(audio.mono, audio.sampleRate, speech, o.fps, plan.clock.frameCount, lipSync);
   if (mouth.alignment) plan.alignment = mouth.alignment->judged;
   plan.transcriptUsed = mouth.transcriptUsed;
-  plan.warnings.insert(plan.warnings.end(), mouth.warnings.begin(), mouth.warnings.end());
+  plan.warnings = std::move(mouth.warnings);  // the first the plan has
   anim::FaceMap face;
   try {
     face = anim::resolveFaceMap(character.morphChannels, character.expressions, o.visemeMap, rig.has(anim::Bone::Jaw));
