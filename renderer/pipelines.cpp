@@ -150,7 +150,7 @@ Pipelines createPipelines(const Context& ctx, VkFormat colorFormat, VkFormat dep
   const std::array<VkDescriptorSetLayoutBinding, 3> frameBindings{{
       {PROSODY_BINDING_SCENE, VK_DESCRIPTOR_TYPE_UNIFORM_BUFFER, 1, vf, nullptr},
       {PROSODY_BINDING_PALETTE, VK_DESCRIPTOR_TYPE_STORAGE_BUFFER, 1, VK_SHADER_STAGE_VERTEX_BIT, nullptr},
-      {PROSODY_BINDING_WEIGHTS, VK_DESCRIPTOR_TYPE_STORAGE_BUFFER, 1, VK_SHADER_STAGE_VERTEX_BIT, nullptr},
+      {PROSODY_BINDING_ACTIVE_MORPHS, VK_DESCRIPTOR_TYPE_STORAGE_BUFFER, 1, VK_SHADER_STAGE_VERTEX_BIT, nullptr},
   }};
   const std::array<VkDescriptorSetLayoutBinding, 2> meshBindings{{
       {PROSODY_BINDING_MORPHS, VK_DESCRIPTOR_TYPE_STORAGE_BUFFER, 1, VK_SHADER_STAGE_VERTEX_BIT, nullptr},

@@ -67,10 +67,16 @@ struct Renderer::Impl {
   Image msaaColor;  // only with samples > 1
   Image depth;
   Image resolved;   // single-sample colour, copied to the readback buffer
+  // The backdrop alone, with the colour attachment's samples: while the stage stays still each
+  // frame starts from a copy of it instead of running the backdrop's shader again (with MSAA
+  // llvmpipe shades every rasterised fragment, so the in-pass backdrop cost its whole rectangle).
+  Image backdropImage;
+  bool backdropDrawn = false;
+  gpu::SceneUniforms backdropScene{};
   Buffer readback;
   Buffer scene;
   Buffer palette;
-  Buffer weights;
+  Buffer activeMorphs;  // this frame's gpu::ActiveMorph lists, every draw's in turn
   Image white;
   VkSampler sampler = VK_NULL_HANDLE;
   VkDescriptorPool framePool = VK_NULL_HANDLE;
@@ -81,15 +87,17 @@ struct Renderer::Impl {
   VkCommandBuffer cmd = VK_NULL_HANDLE;
   VkFence fence = VK_NULL_HANDLE;
   std::vector<glm::mat4> paletteScratch;
-  std::vector<float> weightScratch;
+  std::vector<gpu::ActiveMorph> morphScratch;
   // The still stage: the scene the last image was drawn with and the character's rectangle in it.
   // Outside that rectangle the resolved image and the readback buffer hold the bare stage.
   bool stageKept = false;
-  bool backdrop = true;  // this frame's Stage::backdrop, for record()
   gpu::SceneUniforms keptScene{};
   PixelRect keptCharacter;
   PixelRect shaded;
   VkImageLayout resolvedLayout = VK_IMAGE_LAYOUT_UNDEFINED;
+  // How this frame gets its backdrop, for record().
+  enum class Backdrop { None, Draw, Copy, DrawAndCopy };
+  Backdrop backdropSource = Backdrop::Draw;
 
   explicit Impl(const RendererOptions& o) : options(o) {
     if (o.width == 0 || o.height == 0 || o.width > 16384 || o.height > 16384)
@@ -116,15 +124,16 @@ struct Renderer::Impl {
     pipelines = createPipelines(ctx, format, kDepthFormat, samples);
     const uint32_t w = options.width, h = options.height;
     if (samples != VK_SAMPLE_COUNT_1_BIT)
-      msaaColor = createImage(ctx, w, h, format, VK_IMAGE_USAGE_COLOR_ATTACHMENT_BIT | VK_IMAGE_USAGE_TRANSIENT_ATTACHMENT_BIT,
+      msaaColor = createImage(ctx, w, h, format, VK_IMAGE_USAGE_COLOR_ATTACHMENT_BIT | VK_IMAGE_USAGE_TRANSFER_DST_BIT,
                               samples, VK_IMAGE_ASPECT_COLOR_BIT);
     depth = createImage(ctx, w, h, kDepthFormat, VK_IMAGE_USAGE_DEPTH_STENCIL_ATTACHMENT_BIT, samples, VK_IMAGE_ASPECT_DEPTH_BIT);
-    resolved = createImage(ctx, w, h, format, VK_IMAGE_USAGE_COLOR_ATTACHMENT_BIT | VK_IMAGE_USAGE_TRANSFER_SRC_BIT,
+    resolved = createImage(ctx, w, h, format,
+                           VK_IMAGE_USAGE_COLOR_ATTACHMENT_BIT | VK_IMAGE_USAGE_TRANSFER_SRC_BIT | VK_IMAGE_USAGE_TRANSFER_DST_BIT,
                            VK_SAMPLE_COUNT_1_BIT, VK_IMAGE_ASPECT_COLOR_BIT);
     readback = createBuffer(ctx, VkDeviceSize(w) * h * bytesPerPixel(options.format), VK_BUFFER_USAGE_TRANSFER_DST_BIT, true);
     scene = createBuffer(ctx, sizeof(gpu::SceneUniforms), VK_BUFFER_USAGE_UNIFORM_BUFFER_BIT);
     palette = createBuffer(ctx, 256 * sizeof(glm::mat4), VK_BUFFER_USAGE_STORAGE_BUFFER_BIT);
-    weights = createBuffer(ctx, 256 * sizeof(float), VK_BUFFER_USAGE_STORAGE_BUFFER_BIT);
+    activeMorphs = createBuffer(ctx, 256 * sizeof(gpu::ActiveMorph), VK_BUFFER_USAGE_STORAGE_BUFFER_BIT);
 
     VkSamplerCreateInfo samplerInfo{VK_STRUCTURE_TYPE_SAMPLER_CREATE_INFO};
     samplerInfo.magFilter = VK_FILTER_LINEAR;
@@ -168,11 +177,12 @@ struct Renderer::Impl {
       if (fence) vkDestroyFence(ctx.device, fence, nullptr);
       if (sampler) vkDestroySampler(ctx.device, sampler, nullptr);
       destroyImage(ctx, white);
-      destroyBuffer(ctx, weights);
+      destroyBuffer(ctx, activeMorphs);
       destroyBuffer(ctx, palette);
       destroyBuffer(ctx, scene);
       destroyBuffer(ctx, readback);
       destroyImage(ctx, resolved);
+      destroyImage(ctx, backdropImage);
       destroyImage(ctx, depth);
       destroyImage(ctx, msaaColor);
       destroyPipelines(ctx, pipelines);
@@ -185,11 +195,11 @@ struct Renderer::Impl {
   void writeFrameSet() {
     const VkDescriptorBufferInfo sceneInfo{scene.buffer, 0, scene.size};
     const VkDescriptorBufferInfo paletteInfo{palette.buffer, 0, palette.size};
-    const VkDescriptorBufferInfo weightInfo{weights.buffer, 0, weights.size};
+    const VkDescriptorBufferInfo morphInfo{activeMorphs.buffer, 0, activeMorphs.size};
     const std::array<VkWriteDescriptorSet, 3> writes{
         descriptorWrite(frameSet, PROSODY_BINDING_SCENE, VK_DESCRIPTOR_TYPE_UNIFORM_BUFFER, &sceneInfo),
         descriptorWrite(frameSet, PROSODY_BINDING_PALETTE, VK_DESCRIPTOR_TYPE_STORAGE_BUFFER, &paletteInfo),
-        descriptorWrite(frameSet, PROSODY_BINDING_WEIGHTS, VK_DESCRIPTOR_TYPE_STORAGE_BUFFER, &weightInfo)};
+        descriptorWrite(frameSet, PROSODY_BINDING_ACTIVE_MORPHS, VK_DESCRIPTOR_TYPE_STORAGE_BUFFER, &morphInfo)};
     vkUpdateDescriptorSets(ctx.device, static_cast<uint32_t>(writes.size()), writes.data(), 0, nullptr);
   }
 
@@ -360,7 +370,7 @@ struct Renderer::Impl {
   void render(const Camera& camera, const Stage& stage, std::span<const Draw> draws, std::span<std::byte> pixels) {
     if (pixels.size() != readback.size) throw std::invalid_argument("pixel buffer size differs from frameBytes()");
     paletteScratch.clear();
-    weightScratch.clear();
+    morphScratch.clear();
     std::vector<gpu::DrawConstants> constants(draws.size());
     std::vector<VkCullModeFlags> culls(draws.size(), VK_CULL_MODE_NONE);
     for (size_t i = 0; i < draws.size(); ++i) {
@@ -371,8 +381,7 @@ struct Renderer::Impl {
       if (d.morphWeights.size() < m.morphCount) throw std::invalid_argument("fewer morph weights than morph targets");
       constants[i].baseColor = m.baseColor;
       constants[i].jointOffset = static_cast<uint32_t>(paletteScratch.size());
-      constants[i].weightOffset = static_cast<uint32_t>(weightScratch.size());
-      constants[i].morphCount = m.morphCount;
+      constants[i].morphOffset = static_cast<uint32_t>(morphScratch.size());
       constants[i].vertexCount = m.vertexCount;
       constants[i].material = glm::vec4(m.roughness, m.textured ? 1.0f : 0.0f, 0.0f, m.unlit ? 1.0f : 0.0f);
       const glm::mat3& uv = m.uvTransform;  // column-major: uv[col][row]
@@ -380,12 +389,16 @@ struct Renderer::Impl {
       constants[i].uvRow1 = glm::vec4(uv[0][1], uv[1][1], uv[2][1], 0.0f);
       culls[i] = cullMode(m, d.palette);
       paletteScratch.insert(paletteScratch.end(), d.palette.begin(), d.palette.end());
-      weightScratch.insert(weightScratch.end(), d.morphWeights.begin(), d.morphWeights.begin() + m.morphCount);
+      // Targets at weight 0 add nothing, and the shader skipped them before: the same sums, in the same order.
+      for (uint32_t t = 0; t < m.morphCount; ++t) {
+        if (d.morphWeights[t] != 0.0f) morphScratch.push_back({t, d.morphWeights[t]});
+      }
+      constants[i].morphCount = static_cast<uint32_t>(morphScratch.size()) - constants[i].morphOffset;
     }
     ensureCapacity(palette, std::max<size_t>(paletteScratch.size(), 1) * sizeof(glm::mat4));
-    ensureCapacity(weights, std::max<size_t>(weightScratch.size(), 1) * sizeof(float));
+    ensureCapacity(activeMorphs, std::max<size_t>(morphScratch.size(), 1) * sizeof(gpu::ActiveMorph));
     if (!paletteScratch.empty()) std::memcpy(palette.mapped, paletteScratch.data(), paletteScratch.size() * sizeof(glm::mat4));
-    if (!weightScratch.empty()) std::memcpy(weights.mapped, weightScratch.data(), weightScratch.size() * sizeof(float));
+    if (!morphScratch.empty()) std::memcpy(activeMorphs.mapped, morphScratch.data(), morphScratch.size() * sizeof(gpu::ActiveMorph));
     const gpu::SceneUniforms s = sceneUniforms(camera, stage);
     std::memcpy(scene.mapped, &s, sizeof(s));
 
@@ -397,13 +410,27 @@ struct Renderer::Impl {
     if (area.empty()) area = {0, 0, 1, 1};  // nothing on screen: a render area cannot be empty
     stageKept = false;  // until this frame has landed
 
-    backdrop = stage.backdrop;
+    if (!stage.backdrop) backdropSource = Backdrop::None;
+    else if (!options.cropToCharacter || !sameStage) backdropSource = Backdrop::Draw;
+    else if (backdropDrawn && std::memcmp(&s, &backdropScene, sizeof(s)) == 0) backdropSource = Backdrop::Copy;
+    else backdropSource = Backdrop::DrawAndCopy;
+    if (backdropSource == Backdrop::DrawAndCopy) {
+      backdropDrawn = false;  // until this frame has landed
+      if (!backdropImage.image)
+        backdropImage = createImage(ctx, options.width, options.height, colorFormat(options.format),
+                                    VK_IMAGE_USAGE_COLOR_ATTACHMENT_BIT | VK_IMAGE_USAGE_TRANSFER_SRC_BIT, samples,
+                                    VK_IMAGE_ASPECT_COLOR_BIT);
+    }
     record(draws, constants, culls, area);
 
     submit(ctx, cmd, fence);
     VK_CHECK(vkWaitForFences(ctx.device, 1, &fence, VK_TRUE, UINT64_MAX));
     VK_CHECK(vkResetFences(ctx.device, 1, &fence));
     std::memcpy(pixels.data(), readback.mapped, pixels.size());
+    if (backdropSource == Backdrop::DrawAndCopy) {
+      backdropDrawn = true;
+      backdropScene = s;
+    }
     shaded = area;
     stageKept = options.cropToCharacter;
     keptScene = s;
@@ -475,6 +502,71 @@ struct Renderer::Impl {
     return positive ? VK_CULL_MODE_BACK_BIT : VK_CULL_MODE_FRONT_BIT;
   }
 
+  VkImageMemoryBarrier2 depthBarrier() const {
+    const auto depthStages = VK_PIPELINE_STAGE_2_EARLY_FRAGMENT_TESTS_BIT | VK_PIPELINE_STAGE_2_LATE_FRAGMENT_TESTS_BIT;
+    return imageBarrier(depth.image, VK_IMAGE_ASPECT_DEPTH_BIT, depthStages, VK_ACCESS_2_DEPTH_STENCIL_ATTACHMENT_WRITE_BIT,
+                        VK_IMAGE_LAYOUT_UNDEFINED, depthStages,
+                        VK_ACCESS_2_DEPTH_STENCIL_ATTACHMENT_READ_BIT | VK_ACCESS_2_DEPTH_STENCIL_ATTACHMENT_WRITE_BIT,
+                        VK_IMAGE_LAYOUT_DEPTH_ATTACHMENT_OPTIMAL);
+  }
+
+  VkRenderingAttachmentInfo depthClearedAttachment() const {
+    VkRenderingAttachmentInfo a{VK_STRUCTURE_TYPE_RENDERING_ATTACHMENT_INFO};
+    a.imageView = depth.view;
+    a.imageLayout = VK_IMAGE_LAYOUT_DEPTH_ATTACHMENT_OPTIMAL;
+    a.loadOp = VK_ATTACHMENT_LOAD_OP_CLEAR;
+    a.storeOp = VK_ATTACHMENT_STORE_OP_DONT_CARE;
+    a.clearValue.depthStencil = {1.0f, 0};
+    return a;
+  }
+
+  // Begins rendering into rect with the frame's viewport, scissor and descriptor set bound.
+  void beginRendering(const VkRect2D& rect, const VkRenderingAttachmentInfo& color, const VkRenderingAttachmentInfo& depthAttachment) {
+    VkRenderingInfo rendering{VK_STRUCTURE_TYPE_RENDERING_INFO};
+    rendering.renderArea = rect;
+    rendering.layerCount = 1;
+    rendering.colorAttachmentCount = 1;
+    rendering.pColorAttachments = &color;
+    rendering.pDepthAttachment = &depthAttachment;
+    vkCmdBeginRendering(cmd, &rendering);
+    const VkViewport viewport{0.0f, float(options.height), float(options.width), -float(options.height), 0.0f, 1.0f};
+    vkCmdSetViewport(cmd, 0, 1, &viewport);
+    vkCmdSetScissor(cmd, 0, 1, &rect);
+    vkCmdBindDescriptorSets(cmd, VK_PIPELINE_BIND_POINT_GRAPHICS, pipelines.layout, PROSODY_SET_FRAME, 1, &frameSet, 0, nullptr);
+  }
+
+  void drawBackdrop() {
+    vkCmdBindPipeline(cmd, VK_PIPELINE_BIND_POINT_GRAPHICS, pipelines.backdrop);
+    vkCmdSetCullMode(cmd, VK_CULL_MODE_NONE);
+    vkCmdDraw(cmd, 3, 1, 0, 0);
+  }
+
+  // The backdrop alone over the whole image, into backdropImage, left ready to be copied from. Its
+  // samples are those the in-pass backdrop gives every sample no mesh covers: the shader runs once
+  // per pixel either way, and the meshes drawn over it replace or blend with them as they would.
+  void recordBackdropImage() {
+    const auto colorStage = VK_PIPELINE_STAGE_2_COLOR_ATTACHMENT_OUTPUT_BIT;
+    const std::array<VkImageMemoryBarrier2, 2> toDraw{
+        imageBarrier(backdropImage.image, VK_IMAGE_ASPECT_COLOR_BIT, VK_PIPELINE_STAGE_2_COPY_BIT, 0, VK_IMAGE_LAYOUT_UNDEFINED,
+                     colorStage, VK_ACCESS_2_COLOR_ATTACHMENT_WRITE_BIT, VK_IMAGE_LAYOUT_COLOR_ATTACHMENT_OPTIMAL),
+        depthBarrier()};
+    pipelineBarrier(cmd, toDraw.data(), static_cast<uint32_t>(toDraw.size()));
+    VkRenderingAttachmentInfo color{VK_STRUCTURE_TYPE_RENDERING_ATTACHMENT_INFO};
+    color.imageView = backdropImage.view;
+    color.imageLayout = VK_IMAGE_LAYOUT_COLOR_ATTACHMENT_OPTIMAL;
+    color.loadOp = VK_ATTACHMENT_LOAD_OP_CLEAR;
+    color.storeOp = VK_ATTACHMENT_STORE_OP_STORE;
+    color.clearValue.color = {{0.0f, 0.0f, 0.0f, 1.0f}};
+    beginRendering({{0, 0}, {options.width, options.height}}, color, depthClearedAttachment());
+    drawBackdrop();
+    vkCmdEndRendering(cmd);
+    const VkImageMemoryBarrier2 toCopy = imageBarrier(backdropImage.image, VK_IMAGE_ASPECT_COLOR_BIT, colorStage,
+                                                      VK_ACCESS_2_COLOR_ATTACHMENT_WRITE_BIT, VK_IMAGE_LAYOUT_COLOR_ATTACHMENT_OPTIMAL,
+                                                      VK_PIPELINE_STAGE_2_COPY_BIT, VK_ACCESS_2_TRANSFER_READ_BIT,
+                                                      VK_IMAGE_LAYOUT_TRANSFER_SRC_OPTIMAL);
+    pipelineBarrier(cmd, &toCopy, 1);
+  }
+
   void record(std::span<const Draw> draws, std::span<const gpu::DrawConstants> constants, std::span<const VkCullModeFlags> culls,
               const PixelRect& area) {
     VK_CHECK(vkResetCommandBuffer(cmd, 0));
@@ -484,52 +576,56 @@ struct Renderer::Impl {
 
     const bool msaa = samples != VK_SAMPLE_COUNT_1_BIT;
     const auto colorStage = VK_PIPELINE_STAGE_2_COLOR_ATTACHMENT_OUTPUT_BIT;
-    const auto depthStages = VK_PIPELINE_STAGE_2_EARLY_FRAGMENT_TESTS_BIT | VK_PIPELINE_STAGE_2_LATE_FRAGMENT_TESTS_BIT;
     const bool whole = area == PixelRect{0, 0, options.width, options.height};
+    const bool copyBackdrop = backdropSource == Backdrop::Copy || backdropSource == Backdrop::DrawAndCopy;
+    if (backdropSource == Backdrop::DrawAndCopy) recordBackdropImage();
     std::vector<VkImageMemoryBarrier2> before;
     // A part of the image is redrawn: the rest is kept, so its layout is the real one, not UNDEFINED.
-    before.push_back(imageBarrier(resolved.image, VK_IMAGE_ASPECT_COLOR_BIT, VK_PIPELINE_STAGE_2_COPY_BIT, 0,
-                                  whole ? VK_IMAGE_LAYOUT_UNDEFINED : resolvedLayout, colorStage,
-                                  VK_ACCESS_2_COLOR_ATTACHMENT_READ_BIT | VK_ACCESS_2_COLOR_ATTACHMENT_WRITE_BIT,
-                                  VK_IMAGE_LAYOUT_COLOR_ATTACHMENT_OPTIMAL));
-    if (msaa)
+    const VkImageLayout resolvedBefore = whole ? VK_IMAGE_LAYOUT_UNDEFINED : resolvedLayout;
+    const Image& target = msaa ? msaaColor : resolved;  // the attachment the meshes are drawn into
+    if (copyBackdrop) {
+      // The rectangle starts as the backdrop: the target becomes a copy destination first.
+      before.push_back(imageBarrier(target.image, VK_IMAGE_ASPECT_COLOR_BIT, colorStage | VK_PIPELINE_STAGE_2_COPY_BIT,
+                                    VK_ACCESS_2_COLOR_ATTACHMENT_WRITE_BIT, msaa ? VK_IMAGE_LAYOUT_UNDEFINED : resolvedBefore,
+                                    VK_PIPELINE_STAGE_2_COPY_BIT, VK_ACCESS_2_TRANSFER_WRITE_BIT,
+                                    VK_IMAGE_LAYOUT_TRANSFER_DST_OPTIMAL));
+      pipelineBarrier(cmd, before.data(), static_cast<uint32_t>(before.size()));
+      before.clear();
+      VkImageCopy region{};
+      region.srcSubresource = region.dstSubresource = {VK_IMAGE_ASPECT_COLOR_BIT, 0, 0, 1};
+      region.srcOffset = region.dstOffset = {int32_t(area.x0), int32_t(area.y0), 0};
+      region.extent = {area.x1 - area.x0, area.y1 - area.y0, 1};
+      vkCmdCopyImage(cmd, backdropImage.image, VK_IMAGE_LAYOUT_TRANSFER_SRC_OPTIMAL, target.image,
+                     VK_IMAGE_LAYOUT_TRANSFER_DST_OPTIMAL, 1, &region);
+      before.push_back(imageBarrier(target.image, VK_IMAGE_ASPECT_COLOR_BIT, VK_PIPELINE_STAGE_2_COPY_BIT,
+                                    VK_ACCESS_2_TRANSFER_WRITE_BIT, VK_IMAGE_LAYOUT_TRANSFER_DST_OPTIMAL, colorStage,
+                                    VK_ACCESS_2_COLOR_ATTACHMENT_READ_BIT | VK_ACCESS_2_COLOR_ATTACHMENT_WRITE_BIT,
+                                    VK_IMAGE_LAYOUT_COLOR_ATTACHMENT_OPTIMAL));
+    }
+    if (msaa || !copyBackdrop)
+      before.push_back(imageBarrier(resolved.image, VK_IMAGE_ASPECT_COLOR_BIT, VK_PIPELINE_STAGE_2_COPY_BIT, 0, resolvedBefore,
+                                    colorStage, VK_ACCESS_2_COLOR_ATTACHMENT_READ_BIT | VK_ACCESS_2_COLOR_ATTACHMENT_WRITE_BIT,
+                                    VK_IMAGE_LAYOUT_COLOR_ATTACHMENT_OPTIMAL));
+    if (msaa && !copyBackdrop)
       before.push_back(imageBarrier(msaaColor.image, VK_IMAGE_ASPECT_COLOR_BIT, colorStage, 0, VK_IMAGE_LAYOUT_UNDEFINED,
                                     colorStage, VK_ACCESS_2_COLOR_ATTACHMENT_WRITE_BIT, VK_IMAGE_LAYOUT_COLOR_ATTACHMENT_OPTIMAL));
-    before.push_back(imageBarrier(depth.image, VK_IMAGE_ASPECT_DEPTH_BIT, depthStages, 0, VK_IMAGE_LAYOUT_UNDEFINED, depthStages,
-                                  VK_ACCESS_2_DEPTH_STENCIL_ATTACHMENT_READ_BIT | VK_ACCESS_2_DEPTH_STENCIL_ATTACHMENT_WRITE_BIT,
-                                  VK_IMAGE_LAYOUT_DEPTH_ATTACHMENT_OPTIMAL));
+    before.push_back(depthBarrier());
     pipelineBarrier(cmd, before.data(), static_cast<uint32_t>(before.size()));
 
     VkRenderingAttachmentInfo color{VK_STRUCTURE_TYPE_RENDERING_ATTACHMENT_INFO};
-    color.imageView = msaa ? msaaColor.view : resolved.view;
+    color.imageView = target.view;
     color.imageLayout = VK_IMAGE_LAYOUT_COLOR_ATTACHMENT_OPTIMAL;
-    color.loadOp = VK_ATTACHMENT_LOAD_OP_CLEAR;
+    color.loadOp = copyBackdrop ? VK_ATTACHMENT_LOAD_OP_LOAD : VK_ATTACHMENT_LOAD_OP_CLEAR;
     color.storeOp = msaa ? VK_ATTACHMENT_STORE_OP_DONT_CARE : VK_ATTACHMENT_STORE_OP_STORE;
-    color.clearValue.color = {{0.0f, 0.0f, 0.0f, backdrop ? 1.0f : 0.0f}};
+    color.clearValue.color = {{0.0f, 0.0f, 0.0f, backdropSource == Backdrop::None ? 0.0f : 1.0f}};
     if (msaa) {
       color.resolveMode = VK_RESOLVE_MODE_AVERAGE_BIT;
       color.resolveImageView = resolved.view;
       color.resolveImageLayout = VK_IMAGE_LAYOUT_COLOR_ATTACHMENT_OPTIMAL;
     }
-    VkRenderingAttachmentInfo depthAttachment{VK_STRUCTURE_TYPE_RENDERING_ATTACHMENT_INFO};
-    depthAttachment.imageView = depth.view;
-    depthAttachment.imageLayout = VK_IMAGE_LAYOUT_DEPTH_ATTACHMENT_OPTIMAL;
-    depthAttachment.loadOp = VK_ATTACHMENT_LOAD_OP_CLEAR;
-    depthAttachment.storeOp = VK_ATTACHMENT_STORE_OP_DONT_CARE;
-    depthAttachment.clearValue.depthStencil = {1.0f, 0};
-    VkRenderingInfo rendering{VK_STRUCTURE_TYPE_RENDERING_INFO};
+    const VkRenderingAttachmentInfo depthAttachment = depthClearedAttachment();
     const VkRect2D rect{{int32_t(area.x0), int32_t(area.y0)}, {area.x1 - area.x0, area.y1 - area.y0}};
-    rendering.renderArea = rect;
-    rendering.layerCount = 1;
-    rendering.colorAttachmentCount = 1;
-    rendering.pColorAttachments = &color;
-    rendering.pDepthAttachment = &depthAttachment;
-    vkCmdBeginRendering(cmd, &rendering);
-
-    const VkViewport viewport{0.0f, float(options.height), float(options.width), -float(options.height), 0.0f, 1.0f};
-    vkCmdSetViewport(cmd, 0, 1, &viewport);
-    vkCmdSetScissor(cmd, 0, 1, &rect);
-    vkCmdBindDescriptorSets(cmd, VK_PIPELINE_BIND_POINT_GRAPHICS, pipelines.layout, PROSODY_SET_FRAME, 1, &frameSet, 0, nullptr);
+    beginRendering(rect, color, depthAttachment);
     auto drawMeshes = [&](AlphaMode mode) {
       for (size_t i = 0; i < draws.size(); ++i) {
         const GpuMesh& m = meshes[draws[i].mesh];
@@ -551,12 +647,9 @@ struct Renderer::Impl {
       drawMeshes(AlphaMode::Mask);
     }
     // The backdrop goes after the opaque meshes, at the far plane with a depth test, so the pixels
-    // they cover never run its shader; blended meshes (hair cards, glasses) go over both.
-    if (backdrop) {
-      vkCmdBindPipeline(cmd, VK_PIPELINE_BIND_POINT_GRAPHICS, pipelines.backdrop);
-      vkCmdSetCullMode(cmd, VK_CULL_MODE_NONE);
-      vkCmdDraw(cmd, 3, 1, 0, 0);
-    }
+    // they cover never run its shader (with 1x; with MSAA llvmpipe shades them all); blended meshes
+    // (hair cards, glasses) go over both. A copied backdrop is already there.
+    if (backdropSource == Backdrop::Draw) drawBackdrop();
     if (pipelines.characterBlend) {
       vkCmdBindPipeline(cmd, VK_PIPELINE_BIND_POINT_GRAPHICS, pipelines.characterBlend);
       drawMeshes(AlphaMode::Blend);

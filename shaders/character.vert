@@ -14,8 +14,8 @@ layout(location = 5) in vec4 inColor;
 layout(set = PROSODY_SET_FRAME, binding = PROSODY_BINDING_PALETTE, std430) readonly buffer PaletteBlock {
   mat4 palette[];
 };
-layout(set = PROSODY_SET_FRAME, binding = PROSODY_BINDING_WEIGHTS, std430) readonly buffer WeightBlock {
-  float morphWeights[];
+layout(set = PROSODY_SET_FRAME, binding = PROSODY_BINDING_ACTIVE_MORPHS, std430) readonly buffer ActiveMorphBlock {
+  ActiveMorph activeMorphs[];
 };
 // Two vec4 per (target, vertex): position delta then normal delta, target-major.
 layout(set = PROSODY_SET_MESH, binding = PROSODY_BINDING_MORPHS, std430) readonly buffer MorphBlock {
@@ -33,13 +33,11 @@ layout(location = 3) out vec4 outColor;
 void main() {
   vec3 position = inPosition;
   vec3 normal = inNormal;
-  for (uint t = 0u; t < draw.morphCount; ++t) {
-    float w = morphWeights[draw.weightOffset + t];
-    if (w != 0.0) {
-      uint base = (t * draw.vertexCount + uint(gl_VertexIndex)) * 2u;
-      position += w * morphDeltas[base].xyz;
-      normal += w * morphDeltas[base + 1u].xyz;
-    }
+  for (uint i = 0u; i < draw.morphCount; ++i) {
+    ActiveMorph morph = activeMorphs[draw.morphOffset + i];
+    uint base = (morph.target * draw.vertexCount + uint(gl_VertexIndex)) * 2u;
+    position += morph.weight * morphDeltas[base].xyz;
+    normal += morph.weight * morphDeltas[base + 1u].xyz;
   }
 
   mat4 skin = inWeights.x * palette[draw.jointOffset + inJoints.x] +

@@ -20,7 +20,7 @@ using uint = std::uint32_t;
 #define PROSODY_SET_FRAME 0
 #define PROSODY_BINDING_SCENE 0
 #define PROSODY_BINDING_PALETTE 1
-#define PROSODY_BINDING_WEIGHTS 2
+#define PROSODY_BINDING_ACTIVE_MORPHS 2
 #define PROSODY_SET_MESH 1
 #define PROSODY_BINDING_MORPHS 0
 #define PROSODY_BINDING_BASE_COLOR 1
@@ -57,15 +57,24 @@ PROSODY_STRUCT(SceneUniforms) {
 PROSODY_STRUCT(DrawConstants) {
   vec4 baseColor;   // linear RGBA factor, multiplied with the texture and the vertex colour
   uint jointOffset;  // first palette matrix of this draw
-  uint weightOffset; // first morph weight of this draw
-  uint morphCount;   // morph targets of this mesh
+  uint morphOffset;  // first ActiveMorph of this draw
+  uint morphCount;   // ActiveMorphs of this draw: the mesh's targets with a non-zero weight
   uint vertexCount;  // vertices of this mesh (stride of the morph delta array)
   vec4 material;     // x roughness 0..1, y has texture (0/1), z unused, w unlit (0/1)
   vec4 uvRow0;       // KHR_texture_transform: u' = dot(xy, uv) + z; w alpha cutoff (MASK)
   vec4 uvRow1;       // v' = dot(xy, uv) + z; w unused
 };
 
+// A morph target a draw uses this frame (storage buffer, std430): the mesh's target index and its
+// weight. A draw lists only the targets whose weight is not zero, so the vertex shader loops over
+// the two or three a face shows at once, not all its targets.
+PROSODY_STRUCT(ActiveMorph) {
+  uint target;
+  float weight;
+};
+
 #ifdef __cplusplus
+static_assert(sizeof(ActiveMorph) == 8);
 static_assert(sizeof(SceneUniforms) == 2 * 64 + 14 * 16);
 static_assert(sizeof(DrawConstants) == 80);
 }  // namespace prosody::render::gpu
