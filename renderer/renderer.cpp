@@ -79,6 +79,7 @@ struct Renderer::Impl {
   Buffer activeMorphs;  // this frame's gpu::ActiveMorph lists, every draw's in turn
   Image white;
   VkSampler sampler = VK_NULL_HANDLE;
+  VkSampler whiteSampler = VK_NULL_HANDLE;
   VkDescriptorPool framePool = VK_NULL_HANDLE;
   VkDescriptorSet frameSet = VK_NULL_HANDLE;
   std::vector<VkDescriptorPool> meshPools;
@@ -142,6 +143,12 @@ struct Renderer::Impl {
     samplerInfo.addressModeU = samplerInfo.addressModeV = samplerInfo.addressModeW = VK_SAMPLER_ADDRESS_MODE_REPEAT;
     samplerInfo.maxLod = 0.0f;
     VK_CHECK(vkCreateSampler(ctx.device, &samplerInfo, nullptr, &sampler));
+    // Untextured meshes read the 1x1 white texture: nearest and clamped, which llvmpipe samples
+    // with less code than a filtered, repeating lookup (the shader samples whether or not the
+    // mesh has a texture; its branches are masks, not jumps).
+    samplerInfo.magFilter = samplerInfo.minFilter = VK_FILTER_NEAREST;
+    samplerInfo.addressModeU = samplerInfo.addressModeV = samplerInfo.addressModeW = VK_SAMPLER_ADDRESS_MODE_CLAMP_TO_EDGE;
+    VK_CHECK(vkCreateSampler(ctx.device, &samplerInfo, nullptr, &whiteSampler));
     const TextureData whiteData{1, 1, {255, 255, 255, 255}, false};
     white = uploadTexture(whiteData);
 
@@ -176,6 +183,7 @@ struct Renderer::Impl {
       if (framePool) vkDestroyDescriptorPool(ctx.device, framePool, nullptr);
       if (fence) vkDestroyFence(ctx.device, fence, nullptr);
       if (sampler) vkDestroySampler(ctx.device, sampler, nullptr);
+      if (whiteSampler) vkDestroySampler(ctx.device, whiteSampler, nullptr);
       destroyImage(ctx, white);
       destroyBuffer(ctx, activeMorphs);
       destroyBuffer(ctx, palette);
@@ -322,7 +330,7 @@ struct Renderer::Impl {
       throw;
     }
     const VkDescriptorBufferInfo morphInfo{g.morphs.buffer, 0, g.morphs.size};
-    const VkDescriptorImageInfo imageInfo{sampler, g.textured ? g.texture.view : white.view,
+    const VkDescriptorImageInfo imageInfo{g.textured ? sampler : whiteSampler, g.textured ? g.texture.view : white.view,
                                           VK_IMAGE_LAYOUT_SHADER_READ_ONLY_OPTIMAL};
     const std::array<VkWriteDescriptorSet, 2> writes{
         descriptorWrite(g.set, PROSODY_BINDING_MORPHS, VK_DESCRIPTOR_TYPE_STORAGE_BUFFER, &morphInfo),
