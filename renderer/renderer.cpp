@@ -706,6 +706,9 @@ void Renderer::render(const Camera& camera, const Stage& stage, std::span<const 
 }
 void Renderer::prepare() { impl_->prepare(); }
 PixelRect Renderer::lastShaded() const { return impl_->shaded; }
+bool Renderer::lastCopiedBackdrop() const {
+  return impl_->backdropSource == Impl::Backdrop::Copy || impl_->backdropSource == Impl::Backdrop::DrawAndCopy;
+}
 uint32_t Renderer::validationMessages() const { return impl_->ctx.validationMessages; }
 
 }  // namespace prosody::render

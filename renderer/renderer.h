@@ -148,6 +148,9 @@ class Renderer {
 
   // The pixels the last render() shaded: the whole image, or the character's rectangle.
   PixelRect lastShaded() const;
+  // Whether the last render() started from the kept copy of the backdrop instead of drawing it
+  // (a still stage after its first frame).
+  bool lastCopiedBackdrop() const;
 
   // Validation-layer warnings and errors seen so far (0 when validation is off).
   uint32_t validationMessages() const;

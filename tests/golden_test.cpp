@@ -445,6 +445,10 @@ TEST(Render, CroppedFramesAreTheWholeFrames) {
       if (frames == 6 || frames == 7) {
         EXPECT_EQ(cropped.lastShaded(), (render::PixelRect{0, 0, w, h})) << "a new camera redraws the whole frame";
       }
+      // A still stage starts from the kept backdrop (drawn into its image at frame 1; back at the
+      // medium shot, frame 8 finds it still there); a new one draws it in the pass.
+      EXPECT_EQ(cropped.lastCopiedBackdrop(), frames != 0 && frames != 6 && frames != 7) << "frame " << f;
+      EXPECT_FALSE(whole.lastCopiedBackdrop());
       if (frames != 0 && frames != 6 && frames != 7) shaded += double(cropped.lastShaded().area()) / (double(w) * h);
     }
     const double meanShaded = shaded / (frames - 3);
