@@ -71,8 +71,7 @@ struct Renderer::Impl {
   // frame starts from a copy of it instead of running the backdrop's shader again (with MSAA
   // llvmpipe shades every rasterised fragment, so the in-pass backdrop cost its whole rectangle).
   Image backdropImage;
-  bool backdropDrawn = false;
-  gpu::SceneUniforms backdropScene{};
+  std::optional<gpu::SceneUniforms> backdropScene;  // the scene backdropImage was drawn with, once a frame with it landed
   Buffer readback;
   Buffer scene;
   Buffer palette;
@@ -99,6 +98,7 @@ struct Renderer::Impl {
   // How this frame gets its backdrop, for record().
   enum class Backdrop { None, Draw, Copy, DrawAndCopy };
   Backdrop backdropSource = Backdrop::Draw;
+  bool copiesBackdrop() const { return backdropSource == Backdrop::Copy || backdropSource == Backdrop::DrawAndCopy; }
 
   explicit Impl(const RendererOptions& o) : options(o) {
     if (o.width == 0 || o.height == 0 || o.width > 16384 || o.height > 16384)
@@ -420,10 +420,10 @@ struct Renderer::Impl {
 
     if (!stage.backdrop) backdropSource = Backdrop::None;
     else if (!options.cropToCharacter || !sameStage) backdropSource = Backdrop::Draw;
-    else if (backdropDrawn && std::memcmp(&s, &backdropScene, sizeof(s)) == 0) backdropSource = Backdrop::Copy;
+    else if (backdropScene && std::memcmp(&s, &*backdropScene, sizeof(s)) == 0) backdropSource = Backdrop::Copy;
     else backdropSource = Backdrop::DrawAndCopy;
     if (backdropSource == Backdrop::DrawAndCopy) {
-      backdropDrawn = false;  // until this frame has landed
+      backdropScene.reset();  // until this frame has landed
       if (!backdropImage.image)
         backdropImage = createImage(ctx, options.width, options.height, colorFormat(options.format),
                                     VK_IMAGE_USAGE_COLOR_ATTACHMENT_BIT | VK_IMAGE_USAGE_TRANSFER_SRC_BIT, samples,
@@ -435,10 +435,7 @@ struct Renderer::Impl {
     VK_CHECK(vkWaitForFences(ctx.device, 1, &fence, VK_TRUE, UINT64_MAX));
     VK_CHECK(vkResetFences(ctx.device, 1, &fence));
     std::memcpy(pixels.data(), readback.mapped, pixels.size());
-    if (backdropSource == Backdrop::DrawAndCopy) {
-      backdropDrawn = true;
-      backdropScene = s;
-    }
+    if (backdropSource == Backdrop::DrawAndCopy) backdropScene = s;
     shaded = area;
     stageKept = options.cropToCharacter;
     keptScene = s;
@@ -585,7 +582,7 @@ struct Renderer::Impl {
     const bool msaa = samples != VK_SAMPLE_COUNT_1_BIT;
     const auto colorStage = VK_PIPELINE_STAGE_2_COLOR_ATTACHMENT_OUTPUT_BIT;
     const bool whole = area == PixelRect{0, 0, options.width, options.height};
-    const bool copyBackdrop = backdropSource == Backdrop::Copy || backdropSource == Backdrop::DrawAndCopy;
+    const bool copyBackdrop = copiesBackdrop();
     if (backdropSource == Backdrop::DrawAndCopy) recordBackdropImage();
     std::vector<VkImageMemoryBarrier2> before;
     // A part of the image is redrawn: the rest is kept, so its layout is the real one, not UNDEFINED.
@@ -706,9 +703,7 @@ void Renderer::render(const Camera& camera, const Stage& stage, std::span<const 
 }
 void Renderer::prepare() { impl_->prepare(); }
 PixelRect Renderer::lastShaded() const { return impl_->shaded; }
-bool Renderer::lastCopiedBackdrop() const {
-  return impl_->backdropSource == Impl::Backdrop::Copy || impl_->backdropSource == Impl::Backdrop::DrawAndCopy;
-}
+bool Renderer::lastCopiedBackdrop() const { return impl_->copiesBackdrop(); }
 uint32_t Renderer::validationMessages() const { return impl_->ctx.validationMessages; }
 
 }  // namespace prosody::render
