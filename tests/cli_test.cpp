@@ -246,6 +246,35 @@ TEST(Cli, WritesAnExrSequence) {
   EXPECT_LT(px[0], 0.5f);  // linear, not sRGB-encoded: the backdrop is a dark linear grey
 }
 
+// A frame size is refused only where the codec's chroma subsampling cannot take it, with the
+// codec named: H.264 (4:2:0) needs both sides even, ProRes 422 an even width, ProRes 4444 nothing.
+TEST(Cli, OddFrameSizesAsEachCodecTakesThem) {
+  const auto audio = test::sharedData("audio/cmu_arctic_aew_a0002_male_en.wav");
+  PROSODY_REQUIRE_DATA(audio);
+  const auto dir = test::scratchDir("cli_odd_sizes");
+  auto render = [&](const char* name, const char* w, const char* h, bool alpha) {
+    std::vector<std::string> args{"render", "--audio", audio.string(), "--out", (dir / name).string(), "--width", w, "--height", h,
+                                  "--fps", "10", "-q"};
+    if (alpha) args.insert(args.end(), {"--background", "none"});
+    return test::runProsody(args);
+  };
+  const auto mp4 = render("a.mp4", "34", "17", false);
+  EXPECT_EQ(mp4.exitCode, 64);
+  EXPECT_NE(mp4.err.find("H.264 yuv420p needs an even width and height, got 34x17"), std::string::npos) << mp4.err;
+  const auto prores422 = render("b.mov", "33", "18", false);
+  EXPECT_EQ(prores422.exitCode, 64);
+  EXPECT_NE(prores422.err.find("ProRes 422 yuv422p10le needs an even width, got 33x18"), std::string::npos) << prores422.err;
+  EXPECT_EQ(render("c.mov", "34", "17", false).exitCode, 0);
+  EXPECT_EQ(render("d.mov", "33", "17", true).exitCode, 0);
+  EXPECT_TRUE(onlyExpectedFiles(dir, {"c.mov", "d.mov"})) << "a refused size leaves nothing behind";
+  for (const char* name : {"c.mov", "d.mov"}) {
+    const std::string probe = test::commandOutput(
+        "ffprobe -v error -count_frames -select_streams v -show_entries stream=width,height,nb_read_frames -of csv=p=0 '" +
+        (dir / name).string() + "'");
+    EXPECT_EQ(probe, name[0] == 'c' ? "34,17,41" : "33,17,41") << name;
+  }
+}
+
 // Without the image module (jobs/media/imaging.h) an image output is one clear line and exit 70 before
 // any frame renders, and nothing is left behind; an MP4 never needs the module.
 TEST(Cli, AMissingImageModuleIsAClearErrorAndMp4NeedsNone) {

@@ -8,6 +8,7 @@
 extern "C" {
 #include <libavutil/channel_layout.h>
 #include <libavutil/opt.h>
+#include <libavutil/pixdesc.h>
 }
 
 #include "jobs/base/files.h"
@@ -19,14 +20,29 @@ extern "C" {
 namespace prosody::jobs {
 namespace {
 
+// The encoder's picture: H.264 takes 4:2:0, ProRes 422 its 4:2:2, ProRes 4444 (with alpha) full chroma.
+AVPixelFormat pixelFormatFor(const VideoSettings& video) {
+  return video.alpha ? AV_PIX_FMT_YUVA444P10LE : video.prores ? AV_PIX_FMT_YUV422P10LE : AV_PIX_FMT_YUV420P;
+}
+
+// A subsampled chroma plane needs the image to be a whole number of chroma samples across (and down).
+void checkFrameSize(const VideoSettings& video, const std::string& file) {
+  const AVPixelFormat format = pixelFormatFor(video);
+  const AVPixFmtDescriptor* d = av_pix_fmt_desc_get(format);
+  const uint32_t across = 1u << d->log2_chroma_w, down = 1u << d->log2_chroma_h;
+  if (video.width % across == 0 && video.height % down == 0) return;
+  const char* codec = video.alpha ? "ProRes 4444" : video.prores ? "ProRes 422" : "H.264";
+  const std::string need = down > 1 ? "an even width and height" : "an even width";
+  throw Error(Exit::Usage, file + ": " + codec + " " + av_get_pix_fmt_name(format) + " needs " + need + ", got " +
+                               std::to_string(video.width) + "x" + std::to_string(video.height));
+}
+
 class Mp4Sink final : public FrameSink {
  public:
   Mp4Sink(const std::filesystem::path& path, const VideoSettings& video, const DecodedAudio& audio)
       : final_(path), temp_(temporaryBeside(path)), video_(video), audio_(audio) {
     file_ = path.string();
-    if (video.width % 2 || video.height % 2)
-      throw Error(Exit::Usage, file_ + ": H.264 yuv420p needs an even width and height, got " + std::to_string(video.width) + "x" +
-                                   std::to_string(video.height));
+    checkFrameSize(video, file_);
     std::error_code ec;
     if (!path.parent_path().empty()) std::filesystem::create_directories(path.parent_path(), ec);
     AVFormatContext* raw = nullptr;
@@ -175,7 +191,7 @@ VideoEncoder::VideoEncoder(const VideoSettings& video, const std::string& file, 
   const AVCodec* codec = avcodec_find_encoder_by_name(encoder);
   if (!codec) throw Error(Exit::Unavailable, std::string(encoder) + " is not available in this FFmpeg build");
   if (video_.alpha && !video_.prores) throw Error(Exit::Usage, file + ": MP4 (H.264) cannot carry alpha; use .mov (ProRes 4444), an EXR or a PNG sequence");
-  const AVPixelFormat format = video_.alpha ? AV_PIX_FMT_YUVA444P10LE : video_.prores ? AV_PIX_FMT_YUV422P10LE : AV_PIX_FMT_YUV420P;
+  const AVPixelFormat format = pixelFormatFor(video_);
   codec_.reset(avcodec_alloc_context3(codec));
   AVCodecContext* c = codec_.get();
   const FrameRate exact = frameRateOf(video_.fps);  // 29.97 is 30000/1001, as editorial conforms it
