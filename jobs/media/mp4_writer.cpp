@@ -25,24 +25,26 @@ AVPixelFormat pixelFormatFor(const VideoSettings& video) {
   return video.alpha ? AV_PIX_FMT_YUVA444P10LE : video.prores ? AV_PIX_FMT_YUV422P10LE : AV_PIX_FMT_YUV420P;
 }
 
-// A subsampled chroma plane needs the image to be a whole number of chroma samples across (and down).
-void checkFrameSize(const VideoSettings& video, const std::string& file) {
+}  // namespace
+
+std::string frameSizeProblem(const VideoSettings& video) {
   const AVPixelFormat format = pixelFormatFor(video);
   const AVPixFmtDescriptor* d = av_pix_fmt_desc_get(format);
   const uint32_t across = 1u << d->log2_chroma_w, down = 1u << d->log2_chroma_h;
-  if (video.width % across == 0 && video.height % down == 0) return;
+  if (video.width % across == 0 && video.height % down == 0) return {};
   const char* codec = video.alpha ? "ProRes 4444" : video.prores ? "ProRes 422" : "H.264";
-  const std::string need = down > 1 ? "an even width and height" : "an even width";
-  throw Error(Exit::Usage, file + ": " + codec + " " + av_get_pix_fmt_name(format) + " needs " + need + ", got " +
-                               std::to_string(video.width) + "x" + std::to_string(video.height));
+  return std::string(codec) + " " + av_get_pix_fmt_name(format) + " needs " + (down > 1 ? "an even width and height" : "an even width") +
+         ", got " + std::to_string(video.width) + "x" + std::to_string(video.height);
 }
+
+namespace {
 
 class Mp4Sink final : public FrameSink {
  public:
   Mp4Sink(const std::filesystem::path& path, const VideoSettings& video, const DecodedAudio& audio)
       : final_(path), temp_(temporaryBeside(path)), video_(video), audio_(audio) {
     file_ = path.string();
-    checkFrameSize(video, file_);
+    if (const std::string problem = frameSizeProblem(video); !problem.empty()) throw Error(Exit::Usage, file_ + ": " + problem);
     std::error_code ec;
     if (!path.parent_path().empty()) std::filesystem::create_directories(path.parent_path(), ec);
     AVFormatContext* raw = nullptr;

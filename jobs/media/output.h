@@ -34,6 +34,10 @@ struct VideoSettings {
   bool alpha = false;               // with prores: ProRes 4444 with alpha (yuva444p10le) from premultiplied RGBA
   Timecode start;                   // the first frame's timecode: a tmcd track
 };
+// Why the codec cannot take video's frame size, or "" when it can: a subsampled chroma plane needs
+// a whole number of chroma samples across and down (H.264's 4:2:0 both sides even, ProRes 422's
+// 4:2:2 an even width, ProRes 4444 any size). Checked before anything is written.
+std::string frameSizeProblem(const VideoSettings& video);
 
 // The pixels' colour space in an EXR: scene-linear with Rec.709 primaries (the renderer's own),
 // ACEScg (linear, AP1 primaries, through OpenColorIO), or sRGB-encoded Rec.709.

@@ -8,6 +8,7 @@
 
 #include "jobs/base/error.h"
 #include "jobs/base/timecode.h"
+#include "jobs/media/output.h"
 #include "jobs/runner/params_json.h"
 
 namespace prosody::jobs {
@@ -189,10 +190,16 @@ Job loadJob(const std::filesystem::path& file, const std::filesystem::path& outD
       if (std::find(line.outputs.begin(), line.outputs.end(), k) != line.outputs.end()) r.fail(where, "outputs", kind + " listed twice");
       line.outputs.push_back(k);
     }
-    const bool video = std::find(line.outputs.begin(), line.outputs.end(), LineOutput::Mp4) != line.outputs.end() ||
-                       std::find(line.outputs.begin(), line.outputs.end(), LineOutput::Mov) != line.outputs.end();
-    if (video && (q.width % 2 || q.height % 2))
-      r.fail(where, "width", "mp4 and mov output need an even width and height");
+    for (const LineOutput video : {LineOutput::Mp4, LineOutput::Mov}) {
+      if (std::find(line.outputs.begin(), line.outputs.end(), video) == line.outputs.end()) continue;
+      VideoSettings settings;
+      settings.width = q.width;
+      settings.height = q.height;
+      settings.prores = video == LineOutput::Mov;
+      settings.alpha = settings.prores && q.transparent;
+      if (const std::string problem = frameSizeProblem(settings); !problem.empty())
+        r.fail(where, "width", std::string(video == LineOutput::Mp4 ? "mp4" : "mov") + ": " + problem);
+    }
     if (q.transparent && std::find(line.outputs.begin(), line.outputs.end(), LineOutput::Mp4) != line.outputs.end())
       r.fail(where, "background", "none cannot go to mp4 (H.264 carries no alpha); use mov (ProRes 4444), exr or png");
     if (q.transparent && s.contains("reference")) r.fail(where, "background", "none cannot be reviewed against a reference (the review needs the stage)");
