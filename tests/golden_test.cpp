@@ -394,6 +394,51 @@ TEST(Render, MaterialsVertexColourAlphaUnlitAndTextureTransform) {
 // and morphing, textured, meshopt-compressed, several meshes, at an odd size with MSAA and in both
 // pixel formats. A camera change in the middle redraws everything. The bound must also be useful:
 // most frames shade well under the whole image.
+// The mannequin leaves out the torso's triangles that no pose can show (mesh_builder.h,
+// dropEnclosedTriangles): at the params file's limits, in the animated style, from the front, the
+// side and behind, every frame must be the same bytes as with the body as modelled.
+TEST(Render, TheMannequinsDroppedTrianglesAreNeverSeen) {
+  const auto audioPath = test::sharedData("audio/jfk_inaugural_1961_male_en.wav");
+  PROSODY_REQUIRE_DATA(audioPath);
+  const jobs::DecodedAudio audio = jobs::decodeAudio(audioPath, 48000);
+  const jobs::Character dropped = mannequin();
+  const jobs::Character kept = jobs::importCharacterFromMemory(jobs::mannequinGlb(jobs::HiddenTriangles::Kept), "mannequin as modelled");
+  auto triangles = [](const jobs::Character& c) {
+    size_t n = 0;
+    for (const jobs::Primitive& p : c.primitives) n += p.indices.size() / 3;
+    return n;
+  };
+  EXPECT_LT(triangles(dropped) + 1000, triangles(kept)) << "nothing dropped: the comparison shows nothing";
+  EXPECT_EQ(dropped.boundsMin, kept.boundsMin);
+  EXPECT_EQ(dropped.boundsMax, kept.boundsMax);
+  jobs::PlanOptions options;
+  options.params = anim::styleParams("animated");
+  options.params.gestureScale = 3.0;  // the limits params_json.cpp allows
+  options.params.swayDegrees = 10.0;
+  options.params.breathScale = 0.1;
+  const jobs::LinePlan plan = jobs::planLine(kept, audio, options);
+  ASSERT_GE(plan.performance->events().size(), 3u);
+  render::RendererOptions o;
+  o.width = 160;
+  o.height = 90;
+  o.validation = true;
+  render::Renderer ra(o), rb(o);
+  jobs::CharacterInstance a(dropped, ra), b(kept, rb);
+  const jobs::CameraPreset presets[] = {jobs::CameraPreset::Medium, jobs::CameraPreset::Full, jobs::CameraPreset::Closeup};
+  const float turns[] = {0.0f, 75.0f, -140.0f};
+  std::vector<anim::Transform> local(kept.skeleton.size());
+  std::vector<float> weights(kept.morphChannels.size());
+  std::vector<std::byte> pa(ra.frameBytes()), pb(rb.frameBytes());
+  for (uint32_t f = 0; f < plan.clock.frameCount; f += 2) {
+    plan.performance->evaluate(f, local, weights);
+    const render::Camera camera = jobs::frameCamera(kept, presets[f % 3], float(o.width) / float(o.height), turns[(f / 3) % 3]);
+    ra.render(camera, jobs::stageFor(kept), a.pose(local, weights), pa);
+    rb.render(camera, jobs::stageFor(kept), b.pose(local, weights), pb);
+    ASSERT_TRUE(pa == pb) << "frame " << f << ": a dropped triangle shows";
+  }
+  EXPECT_EQ(ra.validationMessages() + rb.validationMessages(), 0u);
+}
+
 TEST(Render, CroppedFramesAreTheWholeFrames) {
   const auto audioPath = test::sharedData("audio/cmu_arctic_aew_a0002_male_en.wav");
   PROSODY_REQUIRE_DATA(audioPath);

@@ -12,7 +12,11 @@ namespace prosody::jobs {
 // jawOpen, eyeBlinkLeft, eyeBlinkRight, browInnerUp.
 const std::vector<std::string>& mannequinMorphNames();
 
-// The mannequin as GLB bytes. Deterministic: the same build gives the same bytes.
-std::vector<uint8_t> mannequinGlb();
+// What becomes of the body's triangles that no pose can show (inside the next torso segment).
+enum class HiddenTriangles { Dropped, Kept };
+
+// The mannequin as GLB bytes. Deterministic: the same build gives the same bytes. Kept gives the
+// body as modelled, for the test that shows dropping them changes no pixel.
+std::vector<uint8_t> mannequinGlb(HiddenTriangles hidden = HiddenTriangles::Dropped);
 
 }  // namespace prosody::jobs

@@ -22,7 +22,8 @@ struct Part {
   std::string material;
   MeshBuilder mesh;
 };
-std::vector<Part> buildBody();
+// dropHidden: leave out the triangles no pose can show (dropEnclosedTriangles).
+std::vector<Part> buildBody(bool dropHidden);
 
 // Face parameters: one topology, deformed by these, gives every morph target as a difference.
 struct FaceShape {
