@@ -34,7 +34,7 @@ struct MeshBuilder {
     bool isEllipsoid = false;
     WeightFn weight;  // its skinning: what a point inside it would move with
     size_t firstIndex = 0, endIndex = 0;
-    // How far p is inside (m; at most this far, never more), negative outside.
+    // How far p is inside (m), never more than it is; negative outside.
     float depth(const glm::vec3& p) const;
   };
   std::vector<Solid> solids;
@@ -60,8 +60,9 @@ using RelativeMotion = std::function<std::optional<std::vector<glm::mat4>>(uint1
 
 // Drops the triangles whose corners all lie deeper than `margin` inside another of the meshes' solids
 // in every extreme pose `motion` gives (a capsule's cap inside the next torso segment, the hips' top
-// inside the abdomen): the solids are convex, so such a triangle is wholly inside, and, the depth
-// being concave and the poses small turns, so it is between the extremes: it is never seen.
+// inside the abdomen): the solids are convex (a tapered capsule to within a fraction of a millimetre
+// where its cap meets its body, well inside the margin), so such a triangle is wholly inside, and,
+// the depth being concave and the poses small turns, so it is between the extremes: never seen.
 // The vertices only they used go with them.
 void dropEnclosedTriangles(const std::vector<MeshBuilder*>& meshes, float margin, const RelativeMotion& motion);
 
