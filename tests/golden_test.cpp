@@ -389,11 +389,6 @@ TEST(Render, MaterialsVertexColourAlphaUnlitAndTextureTransform) {
   EXPECT_NEAR(b[1], masked[1] * 0.5 * 1.2, 40) << "half the backdrop's green";  // sRGB-encoded, so only roughly half
 }
 
-// Shading only the character's rectangle (renderer/screen_bounds.h) gives the pixels of drawing the
-// whole frame, byte for byte, through a real performance of every kind of shared character: skinned
-// and morphing, textured, meshopt-compressed, several meshes, at an odd size with MSAA and in both
-// pixel formats. A camera change in the middle redraws everything. The bound must also be useful:
-// most frames shade well under the whole image.
 // The mannequin leaves out the torso's triangles that no pose can show (mesh_builder.h,
 // dropEnclosedTriangles): at the params file's limits, in the animated style, from the front, the
 // side and behind, every frame must be the same bytes as with the body as modelled.
@@ -439,6 +434,11 @@ TEST(Render, TheMannequinsDroppedTrianglesAreNeverSeen) {
   EXPECT_EQ(ra.validationMessages() + rb.validationMessages(), 0u);
 }
 
+// Shading only the character's rectangle (renderer/screen_bounds.h) gives the pixels of drawing the
+// whole frame, byte for byte, through a real performance of every kind of shared character: skinned
+// and morphing, textured, meshopt-compressed, several meshes, at an odd size with MSAA and in both
+// pixel formats. A camera change in the middle redraws everything. The bound must also be useful:
+// most frames shade well under the whole image.
 TEST(Render, CroppedFramesAreTheWholeFrames) {
   const auto audioPath = test::sharedData("audio/cmu_arctic_aew_a0002_male_en.wav");
   PROSODY_REQUIRE_DATA(audioPath);

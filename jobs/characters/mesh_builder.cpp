@@ -2,6 +2,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <map>
 #include <numbers>
 
 namespace prosody::jobs {
@@ -129,13 +130,20 @@ float MeshBuilder::Solid::depth(const glm::vec3& p) const {
   if (q.z < 0.0f) inside = ra - glm::length(glm::vec2(rho, q.z));
   else if (q.z > length) inside = rb - glm::length(glm::vec2(rho, q.z - length));
   else inside = (ra + (rb - ra) * q.z / length - rho) * length / std::hypot(length, rb - ra);
-  return inside * std::min(shrink, 1.0f);
+  return inside * shrink;  // scale.z is 1, so shrink <= 1
 }
 
 void dropEnclosedTriangles(const std::vector<MeshBuilder*>& meshes, float margin, const RelativeMotion& motion) {
   std::vector<const MeshBuilder::Solid*> all;
   for (const MeshBuilder* m : meshes)
     for (const MeshBuilder::Solid& s : m->solids) all.push_back(&s);
+  // The poses of each pair of joints, asked once: most vertices share a handful of pairs.
+  std::map<std::pair<uint16_t, uint16_t>, std::optional<std::vector<glm::mat4>>> posesOf;
+  auto poses = [&](uint16_t a, uint16_t b) -> const std::optional<std::vector<glm::mat4>>& {
+    auto it = posesOf.find({a, b});
+    if (it == posesOf.end()) it = posesOf.emplace(std::pair{a, b}, motion(a, b)).first;
+    return it->second;
+  };
   // Deeper than the margin in every extreme pose of every joint moving the vertex against every
   // joint moving s's inside there.
   auto deepEnough = [&](const MeshBuilder::Solid& s, const MeshBuilder& m, uint32_t v) {
@@ -145,9 +153,9 @@ void dropEnclosedTriangles(const std::vector<MeshBuilder*>& meshes, float margin
     for (int i = 0; i < 4; ++i)
       for (int k = 0; k < 4; ++k) {
         if (m.weights[v][i] <= 0.0f || host.weights[k] <= 0.0f) continue;
-        const std::optional<std::vector<glm::mat4>> poses = motion(m.joints[v][i], host.joints[k]);
-        if (!poses) return false;
-        for (const glm::mat4& pose : *poses)
+        const std::optional<std::vector<glm::mat4>>& turns = poses(m.joints[v][i], host.joints[k]);
+        if (!turns) return false;
+        for (const glm::mat4& pose : *turns)
           if (s.depth(glm::vec3(pose * glm::vec4(p, 1.0f))) < margin) return false;
       }
     return true;
