@@ -29,7 +29,8 @@ struct GpuMesh {
   Buffer morphs;
   Image texture;  // VK_NULL_HANDLE image: uses the renderer's white texture
   VkDescriptorSet set = VK_NULL_HANDLE;
-  uint32_t indexCount = 0;
+  uint32_t indexCount = 0;     // drawn
+  uint32_t indexCapacity = 0;  // in the index buffer
   uint32_t vertexCount = 0;
   uint32_t morphCount = 0;
   uint32_t maxJoint = 0;
@@ -283,7 +284,7 @@ struct Renderer::Impl {
 
     GpuMesh g;
     g.vertexCount = static_cast<uint32_t>(v);
-    g.indexCount = static_cast<uint32_t>(m.indices.size());
+    g.indexCount = g.indexCapacity = static_cast<uint32_t>(m.indices.size());
     g.morphCount = m.morphTargetCount;
     g.baseColor = m.baseColor;
     g.roughness = m.roughness;
@@ -338,6 +339,17 @@ struct Renderer::Impl {
     vkUpdateDescriptorSets(ctx.device, static_cast<uint32_t>(writes.size()), writes.data(), 0, nullptr);
     meshes.push_back(g);
     return static_cast<MeshId>(meshes.size() - 1);
+  }
+
+  void setTriangles(MeshId id, std::span<const uint32_t> indices) {
+    if (id >= meshes.size()) throw std::invalid_argument("setTriangles: no such mesh");
+    GpuMesh& m = meshes[id];
+    if (indices.size() % 3 != 0 || indices.size() > m.indexCapacity) throw std::invalid_argument("setTriangles: more indices than the mesh has, or not whole triangles");
+    for (uint32_t i : indices)
+      if (i >= m.vertexCount) throw std::invalid_argument("setTriangles: index out of range");
+    // render() waits for its frame, so nothing reads the buffer now.
+    if (!indices.empty()) std::memcpy(m.indices.mapped, indices.data(), indices.size_bytes());
+    m.indexCount = static_cast<uint32_t>(indices.size());
   }
 
   // Grows a per-frame storage buffer; the previous frame has finished (its fence was waited on).
@@ -634,7 +646,7 @@ struct Renderer::Impl {
     auto drawMeshes = [&](AlphaMode mode) {
       for (size_t i = 0; i < draws.size(); ++i) {
         const GpuMesh& m = meshes[draws[i].mesh];
-        if (m.alphaMode != mode) continue;
+        if (m.alphaMode != mode || m.indexCount == 0) continue;
         vkCmdSetCullMode(cmd, culls[i]);
         const VkDeviceSize offset = 0;
         vkCmdBindVertexBuffers(cmd, 0, 1, &m.vertices.buffer, &offset);
@@ -701,6 +713,7 @@ MeshId Renderer::addMesh(const MeshData& mesh) { return impl_->addMesh(mesh); }
 void Renderer::render(const Camera& camera, const Stage& stage, std::span<const Draw> draws, std::span<std::byte> pixels) {
   impl_->render(camera, stage, draws, pixels);
 }
+void Renderer::setTriangles(MeshId mesh, std::span<const uint32_t> indices) { impl_->setTriangles(mesh, indices); }
 void Renderer::prepare() { impl_->prepare(); }
 PixelRect Renderer::lastShaded() const { return impl_->shaded; }
 bool Renderer::lastCopiedBackdrop() const { return impl_->copiesBackdrop(); }

@@ -137,6 +137,12 @@ class Renderer {
   // Uploads a mesh. Throws std::invalid_argument on inconsistent sizes or indices out of range.
   MeshId addMesh(const MeshData& mesh);
 
+  // From now on draws only these triangles of a mesh: a subset of the indices addMesh had, such as
+  // those a line shows (jobs/characters/hidden_triangles.h); addMesh's own list draws them all
+  // again. Throws std::invalid_argument for more indices than addMesh had, a count not a multiple
+  // of 3, or an index out of range.
+  void setTriangles(MeshId mesh, std::span<const uint32_t> indices);
+
   // Renders one frame into pixels (frameBytes() bytes, rows top to bottom, RGBA).
   // Throws std::invalid_argument if a draw's palette or weights are too short for its mesh.
   void render(const Camera& camera, const Stage& stage, std::span<const Draw> draws, std::span<std::byte> pixels);

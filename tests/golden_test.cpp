@@ -12,6 +12,7 @@
 
 #include "animation/rig.h"
 #include "jobs/characters/character.h"
+#include "jobs/characters/hidden_triangles.h"
 #include "jobs/characters/mannequin.h"
 #include "jobs/characters/scene.h"
 #include "jobs/media/audio_decode.h"
@@ -389,48 +390,53 @@ TEST(Render, MaterialsVertexColourAlphaUnlitAndTextureTransform) {
   EXPECT_NEAR(b[1], masked[1] * 0.5 * 1.2, 40) << "half the backdrop's green";  // sRGB-encoded, so only roughly half
 }
 
-// The mannequin leaves out the torso's triangles that no pose can show (mesh_builder.h,
-// dropEnclosedTriangles): at the params file's limits, in the animated style, from the front, the
-// side and behind, every frame must be the same bytes as with the body as modelled.
-TEST(Render, TheMannequinsDroppedTrianglesAreNeverSeen) {
+// A line's renders leave out the triangles no frame of it shows (hidden_triangles.h): at the
+// params file's limits, in the animated style, from the front, the side and behind, every frame
+// must be the same bytes as with every triangle drawn, and the cull must be worth having.
+TEST(Render, TrianglesNoFrameShowsAreLeftOutUnseen) {
   const auto audioPath = test::sharedData("audio/jfk_inaugural_1961_male_en.wav");
   PROSODY_REQUIRE_DATA(audioPath);
   const jobs::DecodedAudio audio = jobs::decodeAudio(audioPath, 48000);
-  const jobs::Character dropped = mannequin();
-  const jobs::Character kept = jobs::importCharacterFromMemory(jobs::mannequinGlb(jobs::HiddenTriangles::Kept), "mannequin as modelled");
-  auto triangles = [](const jobs::Character& c) {
-    size_t n = 0;
-    for (const jobs::Primitive& p : c.primitives) n += p.indices.size() / 3;
-    return n;
-  };
-  EXPECT_LT(triangles(dropped) + 1000, triangles(kept)) << "nothing dropped: the comparison shows nothing";
-  EXPECT_EQ(dropped.boundsMin, kept.boundsMin);
-  EXPECT_EQ(dropped.boundsMax, kept.boundsMax);
+  const jobs::Character c = mannequin();
   jobs::PlanOptions options;
   options.params = anim::styleParams("animated");
   options.params.gestureScale = 3.0;  // the limits params_json.cpp allows
   options.params.swayDegrees = 10.0;
   options.params.breathScale = 0.1;
-  const jobs::LinePlan plan = jobs::planLine(kept, audio, options);
+  const jobs::LinePlan plan = jobs::planLine(c, audio, options);
   ASSERT_GE(plan.performance->events().size(), 3u);
+  const std::vector<std::vector<uint32_t>> shown = jobs::shownTriangles(c, *plan.performance, plan.clock.frameCount);
+  ASSERT_EQ(shown.size(), c.primitives.size()) << "nothing left out: the comparison shows nothing";
+  size_t all = 0, drawn = 0;
+  for (size_t p = 0; p < c.primitives.size(); ++p) {
+    all += c.primitives[p].indices.size() / 3;
+    drawn += shown[p].size() / 3;
+  }
+  EXPECT_GT(all - drawn, all / 5) << drawn << " of " << all << " triangles drawn";
   render::RendererOptions o;
   o.width = 160;
   o.height = 90;
   o.validation = true;
   render::Renderer ra(o), rb(o);
-  jobs::CharacterInstance a(dropped, ra), b(kept, rb);
+  jobs::CharacterInstance culled(c, ra), whole(c, rb);
+  culled.showTriangles(shown);
   const jobs::CameraPreset presets[] = {jobs::CameraPreset::Medium, jobs::CameraPreset::Full, jobs::CameraPreset::Closeup};
   const float turns[] = {0.0f, 75.0f, -140.0f};
-  std::vector<anim::Transform> local(kept.skeleton.size());
-  std::vector<float> weights(kept.morphChannels.size());
+  std::vector<anim::Transform> local(c.skeleton.size());
+  std::vector<float> weights(c.morphChannels.size());
   std::vector<std::byte> pa(ra.frameBytes()), pb(rb.frameBytes());
   for (uint32_t f = 0; f < plan.clock.frameCount; f += 2) {
     plan.performance->evaluate(f, local, weights);
-    const render::Camera camera = jobs::frameCamera(kept, presets[f % 3], float(o.width) / float(o.height), turns[(f / 3) % 3]);
-    ra.render(camera, jobs::stageFor(kept), a.pose(local, weights), pa);
-    rb.render(camera, jobs::stageFor(kept), b.pose(local, weights), pb);
-    ASSERT_TRUE(pa == pb) << "frame " << f << ": a dropped triangle shows";
+    const render::Camera camera = jobs::frameCamera(c, presets[f % 3], float(o.width) / float(o.height), turns[(f / 3) % 3]);
+    ra.render(camera, jobs::stageFor(c), culled.pose(local, weights), pa);
+    rb.render(camera, jobs::stageFor(c), whole.pose(local, weights), pb);
+    ASSERT_TRUE(pa == pb) << "frame " << f << ": a triangle left out shows";
   }
+  // The same renderer shows every triangle again when asked.
+  culled.showTriangles({});
+  ra.render(jobs::frameCamera(c, jobs::CameraPreset::Medium, 16.0f / 9.0f), jobs::stageFor(c), culled.pose(local, weights), pa);
+  rb.render(jobs::frameCamera(c, jobs::CameraPreset::Medium, 16.0f / 9.0f), jobs::stageFor(c), whole.pose(local, weights), pb);
+  EXPECT_TRUE(pa == pb);
   EXPECT_EQ(ra.validationMessages() + rb.validationMessages(), 0u);
 }
 

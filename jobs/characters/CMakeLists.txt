@@ -5,6 +5,7 @@ add_library(prosody_characters STATIC
   gltf_meshopt.cpp
   gltf_accessors.cpp
   gltf_import.cpp
+  hidden_triangles.cpp
   mesh_builder.cpp
   mannequin_body.cpp
   mannequin_face.cpp

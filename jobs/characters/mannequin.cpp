@@ -171,7 +171,7 @@ const std::vector<std::string>& mannequinMorphNames() {
   return kNames;
 }
 
-std::vector<uint8_t> mannequinGlb(HiddenTriangles hidden) {
+std::vector<uint8_t> mannequinGlb() {
   GltfWriter w;
   tinygltf::Model& model = w.model;
   const auto& joints = mannequin::joints();
@@ -208,7 +208,7 @@ std::vector<uint8_t> mannequinGlb(HiddenTriangles hidden) {
   };
 
   tinygltf::Mesh body;
-  for (const Part& part : mannequin::buildBody(hidden == HiddenTriangles::Dropped)) body.primitives.push_back(w.primitive(part));
+  for (const Part& part : mannequin::buildBody()) body.primitives.push_back(w.primitive(part));
   const int bodyNode = addMeshNode("body", body);
 
   tinygltf::Mesh eyes;

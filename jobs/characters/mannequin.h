@@ -12,11 +12,9 @@ namespace prosody::jobs {
 // jawOpen, eyeBlinkLeft, eyeBlinkRight, browInnerUp.
 const std::vector<std::string>& mannequinMorphNames();
 
-// What becomes of the body's triangles that no pose can show (inside the next torso segment).
-enum class HiddenTriangles { Dropped, Kept };
-
-// The mannequin as GLB bytes. Deterministic: the same build gives the same bytes. Kept gives the
-// body as modelled, for the test that shows dropping them changes no pixel.
-std::vector<uint8_t> mannequinGlb(HiddenTriangles hidden = HiddenTriangles::Dropped);
+// The mannequin as GLB bytes. Deterministic: the same build gives the same bytes. Its parts overlap
+// (closed capsules and ellipsoids); what of them no frame of a line shows the renderer leaves out
+// per line (hidden_triangles.h).
+std::vector<uint8_t> mannequinGlb();
 
 }  // namespace prosody::jobs

@@ -2,11 +2,8 @@
 // sides, facing +Z, feet on Y = 0 (glTF's conventions). The look is a segmented artist's mannequin
 // dressed in shirt, trousers and shoes, so it reads as a person at any framing.
 #include <algorithm>
-#include <optional>
 #include <stdexcept>
 
-#include <glm/gtc/matrix_transform.hpp>
-#include <glm/gtc/quaternion.hpp>
 
 #include "jobs/characters/mannequin_rig.h"
 
@@ -95,58 +92,6 @@ WeightFn segment(const std::string& owner, const std::string& parent, const std:
 
 glm::vec3 at(const std::string& joint) { return joints()[jointIndex(joint)].position; }
 
-// The furthest the performance turns the spine against the hips and the chest against the spine
-// (degrees about x, y, z), at the limits a params file may set, with room to spare: the spine takes
-// back 0.6 of the hips' sway (at most 10 deg, about z) and leans in a gesture (3 deg about x, times
-// gestureScale, at most 3); the chest leans as much and turns 5 deg about y in another gesture (also
-// scaled); breathing scales the chest's height by up to breathScale (at most 10%).
-constexpr glm::vec3 kSpineTurn{10.0f, 2.0f, 7.0f}, kChestTurn{10.0f, 16.0f, 2.0f};
-constexpr float kBreathScale = 0.12f;
-
-// A torso joint's extreme poses about its own position: the corners of its turns (and for the
-// chest, with the breathing scale either way). The depth inside a convex solid is concave and these
-// turns are small, so a point deep enough at every corner is deep enough between them.
-std::vector<glm::mat4> extremeTurns(int joint) {
-  const Joint& j = joints()[size_t(joint)];
-  const bool chest = j.name == "chest";
-  const glm::vec3 limit = chest ? kChestTurn : kSpineTurn;
-  std::vector<glm::mat4> out;
-  for (int corner = 0; corner < 8; ++corner) {
-    const glm::vec3 deg((corner & 1) ? limit.x : -limit.x, (corner & 2) ? limit.y : -limit.y, (corner & 4) ? limit.z : -limit.z);
-    const glm::mat4 turn = glm::mat4_cast(glm::quat(glm::radians(deg)));
-    for (float s : chest ? std::vector<float>{1.0f - kBreathScale, 1.0f + kBreathScale} : std::vector<float>{1.0f})
-      out.push_back(glm::translate(glm::mat4(1.0f), j.position) * turn * glm::scale(glm::mat4(1.0f), glm::vec3(1.0f, s, 1.0f)) *
-                    glm::translate(glm::mat4(1.0f), -j.position));
-  }
-  return out;
-}
-
-// RelativeMotion for the mannequin: joints a and b move apart only by the turns of the joints
-// between them; the spine and chest turn a little, everything else freely.
-std::optional<std::vector<glm::mat4>> relativeMotion(uint16_t a, uint16_t b) {
-  const auto& js = joints();
-  auto chain = [&](int j) {
-    std::vector<int> up;
-    for (; j >= 0; j = js[size_t(j)].parent) up.push_back(j);
-    return up;
-  };
-  const std::vector<int> fromA = chain(a), fromB = chain(b);
-  const int spine = jointIndex("spine"), chest = jointIndex("chest");
-  std::vector<glm::mat4> poses{glm::mat4(1.0f)};
-  for (const auto* path : {&fromA, &fromB}) {
-    const auto& other = path == &fromA ? fromB : fromA;
-    for (int j : *path) {
-      if (std::find(other.begin(), other.end(), j) != other.end()) break;  // the common ancestor moves both alike
-      if (j != spine && j != chest) return std::nullopt;
-      std::vector<glm::mat4> combined;
-      for (const glm::mat4& turn : extremeTurns(j))
-        for (const glm::mat4& p : poses) combined.push_back(turn * p);
-      poses.insert(poses.end(), combined.begin(), combined.end());
-    }
-  }
-  return poses;
-}
-
 }  // namespace
 
 const std::vector<Joint>& joints() {
@@ -161,7 +106,7 @@ uint16_t jointIndex(const std::string& name) {
   throw std::logic_error("mannequin has no joint " + name);
 }
 
-std::vector<Part> buildBody(bool dropHidden) {
+std::vector<Part> buildBody() {
   Part shirt{"shirt", {}}, trousers{"trousers", {}}, skin{"skin", {}}, shoes{"shoes", {}};
   // Torso: chest, abdomen and pelvis; the chest carries the breathing scale.
   // crossScale (depth, width): the torso is wider than it is deep.
@@ -208,10 +153,6 @@ std::vector<Part> buildBody(bool dropHidden) {
     shoes.mesh.ellipsoid(at("foot" + side) + glm::vec3(0, -0.035f, 0.05f), {0.048f, 0.05f, 0.125f},
                          segment("foot" + side, "lowerLeg" + side, "toes" + side, at("foot" + side), at("toes" + side)), 24, 14);
   }
-  // The torso's segments overlap deeply (each capsule's caps inside its neighbour, the hips' top in
-  // the abdomen): with 4x MSAA llvmpipe shades every fragment it rasterises, hidden or not, so the
-  // parts no pose can show are left out (3 mm inside in every extreme torso turn).
-  if (dropHidden) dropEnclosedTriangles({&shirt.mesh, &trousers.mesh, &skin.mesh, &shoes.mesh}, 0.003f, relativeMotion);
   return {std::move(shirt), std::move(trousers), std::move(skin), std::move(shoes)};
 }
 

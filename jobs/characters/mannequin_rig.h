@@ -22,8 +22,7 @@ struct Part {
   std::string material;
   MeshBuilder mesh;
 };
-// dropHidden: leave out the triangles no pose can show (dropEnclosedTriangles).
-std::vector<Part> buildBody(bool dropHidden);
+std::vector<Part> buildBody();
 
 // Face parameters: one topology, deformed by these, gives every morph target as a difference.
 struct FaceShape {

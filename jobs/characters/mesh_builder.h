@@ -4,7 +4,6 @@
 
 #include <cstdint>
 #include <functional>
-#include <optional>
 #include <vector>
 
 #include <glm/glm.hpp>
@@ -25,20 +24,6 @@ struct MeshBuilder {
   std::vector<glm::vec4> weights;
   std::vector<uint32_t> indices;
 
-  // The convex solids capsule() and ellipsoid() made, and the triangles of each.
-  struct Solid {
-    glm::vec3 a{0.0f}, b{0.0f};  // a capsule's axis ends; an ellipsoid's centre (a)
-    float ra = 0.0f, rb = 0.0f;  // a capsule's radii at a and b
-    glm::mat3 frame{1.0f};       // to the solid's frame: a capsule's (v, u, axis), an ellipsoid's rotation
-    glm::vec3 scale{1.0f};       // a capsule's cross-section (x: v, y: u, z: 1), an ellipsoid's radii
-    bool isEllipsoid = false;
-    WeightFn weight;  // its skinning: what a point inside it would move with
-    size_t firstIndex = 0, endIndex = 0;
-    // How far p is inside (m), never more than it is; negative outside.
-    float depth(const glm::vec3& p) const;
-  };
-  std::vector<Solid> solids;
-
   // Capsule from a to b, radius ra at a and rb at b, hemispherical ends. crossScale squashes the
   // cross-section (x: first perpendicular, y: second) for flat shapes such as fingers.
   void capsule(glm::vec3 a, glm::vec3 b, float ra, float rb, const WeightFn& weight, int segments = 16, int rings = 8,
@@ -52,19 +37,6 @@ struct MeshBuilder {
   void append(const MeshBuilder& other);
   void recomputeNormals(size_t firstVertex);
 };
-
-// The extreme poses of joint a against joint b, as where they take a point of a's seen from b: none
-// (just the identity) for one rigid joint, a handful for joints that turn a little against each
-// other (the torso's), nullopt where the two move freely (an arm against the chest).
-using RelativeMotion = std::function<std::optional<std::vector<glm::mat4>>(uint16_t a, uint16_t b)>;
-
-// Drops the triangles whose corners all lie deeper than `margin` inside another of the meshes' solids
-// in every extreme pose `motion` gives (a capsule's cap inside the next torso segment, the hips' top
-// inside the abdomen): the solids are convex (a tapered capsule to within a fraction of a millimetre
-// where its cap meets its body, well inside the margin), so such a triangle is wholly inside, and,
-// the depth being concave and the poses small turns, so it is between the extremes: never seen.
-// The vertices only they used go with them.
-void dropEnclosedTriangles(const std::vector<MeshBuilder*>& meshes, float margin, const RelativeMotion& motion);
 
 // Rigid influence on one joint.
 inline WeightFn rigid(uint16_t joint) {

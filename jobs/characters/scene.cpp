@@ -183,7 +183,7 @@ render::Stage stageFor(const Character& c, std::span<const anim::Transform> pose
   return s;
 }
 
-CharacterInstance::CharacterInstance(const Character& c, render::Renderer& renderer) : character_(&c) {
+CharacterInstance::CharacterInstance(const Character& c, render::Renderer& renderer) : character_(&c), renderer_(&renderer) {
   for (const Primitive& p : c.primitives) {
     render::MeshData m;
     m.positions = p.positions;
@@ -214,6 +214,11 @@ CharacterInstance::CharacterInstance(const Character& c, render::Renderer& rende
     weights_.emplace_back(c.primitives[p].morphCount, 0.0f);
   }
   draws_.resize(c.primitives.size());
+}
+
+void CharacterInstance::showTriangles(const std::vector<std::vector<uint32_t>>& perPrimitive) {
+  for (size_t p = 0; p < meshes_.size(); ++p)
+    renderer_->setTriangles(meshes_[p], perPrimitive.empty() ? std::span<const uint32_t>(character_->primitives[p].indices) : perPrimitive[p]);
 }
 
 std::span<const render::Draw> CharacterInstance::pose(std::span<const anim::Transform> local, std::span<const float> weights) {

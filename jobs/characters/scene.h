@@ -51,8 +51,13 @@ class CharacterInstance {
   // The returned draws stay valid until the next call.
   std::span<const render::Draw> pose(std::span<const anim::Transform> local, std::span<const float> weights);
 
+  // Per primitive, the triangles to draw from now on (OccludedTriangles::visibleIndices); empty:
+  // every triangle, as imported.
+  void showTriangles(const std::vector<std::vector<uint32_t>>& perPrimitive);
+
  private:
   const Character* character_;
+  render::Renderer* renderer_;
   std::vector<render::MeshId> meshes_;
   std::vector<glm::mat4> model_;
   std::vector<std::vector<glm::mat4>> palettes_;  // per skin, plus one rigid palette per primitive

@@ -17,6 +17,7 @@
 #include "animation/lipsync.h"
 #include "jobs/base/error.h"
 #include "jobs/base/timecode.h"
+#include "jobs/characters/hidden_triangles.h"
 #include "jobs/cli/commands.h"
 #include "jobs/cli/subcommands.h"
 #include "jobs/media/image_quality.h"
@@ -172,6 +173,10 @@ int runBench(const BenchOptions& o) {
   CharacterInstance instance(character, renderer);
   const anim::Performance& perf = *plan.performance;
   const uint32_t frames = plan.clock.frameCount;
+  // 0. What prosody render does before the first frame: the triangles no frame shows left out.
+  const Clock::time_point h0 = Clock::now();
+  if (!o.allTriangles) instance.showTriangles(shownTriangles(character, perf, frames));
+  const double cullSeconds = std::chrono::duration<double>(Clock::now() - h0).count();
   const render::Camera camera = frameCamera(character, CameraPreset::Medium, float(o.width) / float(o.height));
   const render::Stage stage = stageFor(character);
 
@@ -300,6 +305,7 @@ int runBench(const BenchOptions& o) {
   req.x264Preset = o.preset;
   req.samples = o.samples;
   req.fullFrames = o.fullFrames;
+  req.allTriangles = o.allTriangles;
   const RenderResult e2e = renderLine(req);
 
   // Per frame, in milliseconds, and what bounds the run.
@@ -312,11 +318,13 @@ int runBench(const BenchOptions& o) {
   if (renderer.device().type != "cpu") bound = renderMs >= encodeMs ? "render" : "encode (x264)";
   report["machine"] = {{"device", renderer.device().name}, {"deviceType", renderer.device().type}, {"cpus", std::thread::hardware_concurrency()}};
   report["settings"] = {{"width", o.width}, {"height", o.height}, {"fps", o.fps}, {"frames", frames}, {"msaa", o.samples},
-                        {"x264Preset", o.preset}, {"x264Threads", kX264Threads}, {"fullFrames", o.fullFrames}, {"character", "built-in mannequin"}};
+                        {"x264Preset", o.preset}, {"x264Threads", kX264Threads}, {"fullFrames", o.fullFrames},
+                        {"allTriangles", o.allTriangles}, {"character", "built-in mannequin"}};
   report["msPerFrame"] = {{"render", round3(renderMs)},       {"readbackHostCopy", round3(copyMs)}, {"colourConversion", round3(convertMs)},
                           {"x264Alone", round3(x264Ms)},      {"encodeAndMux", round3(encodeMs)},  {"exrWrite", round3(ms(exrSeconds, exrFrames))},
                           {"endToEnd", round3(e2eMs)}};
   report["shadedShare"] = round3(shadedShare);
+  report["hiddenTriangles"] = {{"seconds", round3(cullSeconds)}, {"msPerFrame", round3(ms(cullSeconds, frames))}};
   report["endToEnd"] = {{"wallSeconds", round3(e2e.wallSeconds)}, {"fps", round3(frames / e2e.wallSeconds)},
                         {"realTimeFactor", round3(audio.seconds() / e2e.wallSeconds)}};
   report["ratios"] = {{"endToEndOverRenderPlusX264", round3(e2eMs / (renderMs + x264Ms))}, {"endToEndOverX264", round3(e2eMs / x264Ms)}};
@@ -337,6 +345,8 @@ int runBench(const BenchOptions& o) {
               renderer.device().name.c_str());
   std::printf("  render (animate + skin + raster + readback):   %7.1f fps  (%6.2f ms/frame; %.0f%% of the pixels shaded%s)\n",
               1000.0 / renderMs, renderMs, 100.0 * shadedShare, o.fullFrames ? ", --full-frames" : ": the character's rectangle, the still stage kept");
+  std::printf("  finding the triangles no frame shows (before the first frame): %.3f s (%.2f ms/frame)%s\n", cullSeconds,
+              ms(cullSeconds, frames), o.allTriangles ? " (--all-triangles: all drawn)" : "");
   std::printf("    of which readback's host copy:               %7.1f fps  (%6.2f ms/frame)\n", 1000.0 / copyMs, copyMs);
   std::printf("  colour conversion alone (swscale to yuv420p):  %7.1f fps  (%6.2f ms/frame)\n", 1000.0 / convertMs, convertMs);
   std::printf("  x264 alone (converted frames, no mux):         %7.1f fps  (%6.2f ms/frame)\n", 1000.0 / x264Ms, x264Ms);
@@ -375,6 +385,7 @@ Subcommand addBenchCommand(CLI::App& app) {
   benchCmd->add_option("--aa-crops", bench.aaCrops, "with --aa-quality: write the three crops side by side to this PNG");
   benchCmd->add_flag("--json", bench.json, "print the report as JSON (stdout), for machines");
   benchCmd->add_flag("--full-frames", bench.fullFrames, "shade every pixel of every frame, as before the character's rectangle was cropped");
+  benchCmd->add_flag("--all-triangles", bench.allTriangles, "draw the triangles no frame shows too, as before they were left out per line");
   benchCmd->add_flag("--features-only", bench.featuresOnly, "time the audio feature analysis (both modes) and stop");
   return {benchCmd, [s] {
             s->options.fps = parseFrameRate(s->fps).value();

@@ -43,6 +43,7 @@ struct BenchOptions {
   bool aaQuality = false;     // antialiasing quality (PSNR against a supersampled frame) instead of speed
   std::string aaCrops;        // with aaQuality: a PNG of the three crops side by side
   bool fullFrames = false;    // shade every pixel of every frame (the renderer's cropToCharacter off)
+  bool allTriangles = false;  // draw the triangles no frame shows too (no per-line cull)
   bool featuresOnly = false;  // time the audio analysis alone
   std::string reference;      // also time the review composition against this video
 };

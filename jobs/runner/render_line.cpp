@@ -10,6 +10,7 @@
 #include "jobs/base/error.h"
 #include "jobs/base/files.h"
 #include "jobs/base/fnv.h"
+#include "jobs/characters/hidden_triangles.h"
 #include "jobs/characters/mannequin.h"
 #include "jobs/media/audio_decode.h"
 #include "jobs/media/image_quality.h"
@@ -317,7 +318,9 @@ struct LineFrames {
   uint32_t frameCount = 0;
   Review* review = nullptr;  // with a reference: the sRGB outputs get the composed review frame
   uint32_t totalFrames = 0, framesDone = 0;  // over all passes, for progress
+  std::vector<std::vector<uint32_t>> triangles;  // per primitive, those some frame shows; empty: all
 };
+
 
 // The renderer of a pass: the bake's (kept across lines), the one started early, or a new one.
 struct PassRenderer {
@@ -398,6 +401,7 @@ struct Thumbnail {
 void renderPass(LineFrames& line, size_t pass, EarlyRenderer& early, RenderResult& result) {
   const RenderRequest& req = line.req;
   PassRenderer r = rendererFor(line, pass, early);
+  r.instance->showTriangles(line.triangles);  // a bake's renderer may still hold the last line's
   const uint32_t validationBefore = r.renderer->validationMessages();
   Review* review = pass == 0 ? line.review : nullptr;  // EXR keeps the render alone
   const uint32_t outW = review ? review->width() : req.width, outH = review ? review->height() : req.height;
@@ -480,7 +484,9 @@ RenderResult renderLine(const RenderRequest& req) {
   render::Stage stage = stageFor(character, performance.basePose());
   stage.backdrop = !req.transparent;
   LineFrames line{req, outputs, character, performance, camera, stage, audio, frames, review.get(),
-                  frames * uint32_t(!outputs.passes[0].empty() + !outputs.passes[1].empty()), 0};
+                  frames * uint32_t(!outputs.passes[0].empty() + !outputs.passes[1].empty()), 0, {}};
+  if (!req.allTriangles && (!outputs.passes[0].empty() || !outputs.passes[1].empty()))
+    line.triangles = shownTriangles(character, performance, frames);
   for (size_t pass = 0; pass < outputs.passes.size(); ++pass)
     if (!outputs.passes[pass].empty()) renderPass(line, pass, early, result);
 

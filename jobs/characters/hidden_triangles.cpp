@@ -1,0 +1,430 @@
+#include "jobs/characters/hidden_triangles.h"
+
+#include <algorithm>
+#include <cstring>
+#include <array>
+#include <limits>
+#include <map>
+#include <numeric>
+#include <unordered_map>
+
+namespace prosody::jobs {
+namespace {
+
+uint32_t findRoot(std::vector<uint32_t>& parent, uint32_t i) {
+  while (parent[i] != i) i = parent[i] = parent[parent[i]];
+  return i;
+}
+
+// Per vertex, the lowest-numbered vertex within `distance` of it, through chains: a capsule's pole
+// is one point drawn as many vertices a float's rounding apart, a UV seam two at one place.
+std::vector<uint32_t> weld(const std::vector<glm::vec3>& positions, float distance) {
+  std::vector<uint32_t> parent(positions.size());
+  std::iota(parent.begin(), parent.end(), 0u);
+  struct CellHash {
+    size_t operator()(const glm::ivec3& c) const { return size_t(c.x) * 73856093u ^ size_t(c.y) * 19349663u ^ size_t(c.z) * 83492791u; }
+  };
+  std::unordered_map<glm::ivec3, std::vector<uint32_t>, CellHash> cells;
+  for (uint32_t i = 0; i < positions.size(); ++i) {
+    const glm::ivec3 cell(glm::floor(positions[i] / distance));
+    for (int dz = -1; dz <= 1; ++dz)
+      for (int dy = -1; dy <= 1; ++dy)
+        for (int dx = -1; dx <= 1; ++dx) {
+          const auto it = cells.find(cell + glm::ivec3(dx, dy, dz));
+          if (it == cells.end()) continue;
+          for (uint32_t j : it->second)
+            if (glm::distance(positions[i], positions[j]) <= distance) {
+              const uint32_t a = findRoot(parent, i), b = findRoot(parent, j);
+              parent[std::max(a, b)] = std::min(a, b);
+            }
+        }
+    cells[cell].push_back(i);
+  }
+  for (uint32_t i = 0; i < positions.size(); ++i) parent[i] = findRoot(parent, i);
+  return parent;
+}
+
+// An affine matrix applied to a point.
+glm::vec3 transformPoint(const glm::mat4& m, glm::vec3 p) {
+  return glm::vec3(m[0]) * p.x + glm::vec3(m[1]) * p.y + glm::vec3(m[2]) * p.z + glm::vec3(m[3]);
+}
+
+// Six times the volume a closed triangle mesh encloses: positive when its faces wind outward.
+float signedVolume6(glm::vec3 a, glm::vec3 b, glm::vec3 c) { return glm::dot(a, glm::cross(b, c)); }
+
+}  // namespace
+
+OccludedTriangles::OccludedTriangles(const Character& character, float margin)
+    : character_(&character), margin_(margin > 0.0f ? margin : (character.boundsMax.y - character.boundsMin.y) / 1800.0f) {
+  const auto& prims = character.primitives;
+  // Welding: a millionth of the height (1.8 um on the mannequin), a thousand times a float's
+  // rounding at a metre and a thousand times finer than any modelled detail.
+  const float weldDistance = std::max(character.boundsMax.y - character.boundsMin.y, 1e-3f) * 1e-6f;
+  positions_.resize(prims.size());
+  stamps_.resize(prims.size());
+  for (uint32_t p = 0; p < prims.size(); ++p) {
+    const Primitive& prim = prims[p];
+    const size_t v = prim.positions.size();
+    positions_[p].resize(v);
+    stamps_[p].assign(v, 0);
+    const std::vector<uint32_t> welded = weld(prim.positions, weldDistance);
+    std::vector<uint32_t> parent(v);
+    std::iota(parent.begin(), parent.end(), 0u);
+    const uint32_t triangles = uint32_t(prim.indices.size() / 3);
+    for (uint32_t t = 0; t < triangles; ++t)
+      for (int k = 1; k < 3; ++k) {
+        const uint32_t a = findRoot(parent, welded[prim.indices[3 * t]]), b = findRoot(parent, welded[prim.indices[3 * t + k]]);
+        parent[std::max(a, b)] = std::min(a, b);
+      }
+    std::vector<bool> moves(v, false);  // some morph target displaces it
+    for (uint32_t m = 0; m < prim.morphCount; ++m)
+      for (size_t i = 0; i < v; ++i) moves[i] = moves[i] || prim.morphPositions[m * v + i] != glm::vec3(0.0f);
+
+    std::unordered_map<uint32_t, uint32_t> partOfRoot;
+    for (uint32_t t = 0; t < triangles; ++t) {
+      const uint32_t root = findRoot(parent, welded[prim.indices[3 * t]]);
+      const auto [it, added] = partOfRoot.emplace(root, uint32_t(parts_.size()));
+      if (added) parts_.push_back(Part{p, {}, {}, false, true});
+      parts_[it->second].triangles.push_back(t);
+    }
+    for (const auto& [root, index] : partOfRoot) {
+      Part& part = parts_[index];
+      // Closed: every edge between distinct welded positions is walked once each way.
+      std::unordered_map<uint64_t, int> edges;
+      float volume = 0.0f;
+      for (uint32_t t : part.triangles) {
+        const uint32_t* tri = &prim.indices[3 * t];
+        for (int k = 0; k < 3; ++k) part.candidate = part.candidate && !moves[tri[k]];
+        const uint32_t w[3] = {welded[tri[0]], welded[tri[1]], welded[tri[2]]};
+        if (w[0] == w[1] || w[1] == w[2] || w[0] == w[2]) continue;  // no area: no edge, no solid angle
+        part.faces.push_back(t);
+        for (int k = 0; k < 3; ++k) ++edges[(uint64_t(w[k]) << 32) | w[(k + 1) % 3]];
+        volume += signedVolume6(prim.positions[tri[0]], prim.positions[tri[1]], prim.positions[tri[2]]);
+      }
+      bool closed = !edges.empty();
+      for (const auto& [edge, count] : edges) {
+        const auto back = edges.find((edge << 32) | (edge >> 32));
+        closed = closed && count == 1 && back != edges.end() && back->second == 1;
+      }
+      part.host = closed && part.candidate && volume > 0.0f && prim.alphaMode == render::AlphaMode::Opaque;
+    }
+  }
+  for (uint32_t q = 0; q < parts_.size(); ++q)
+    if (parts_[q].host) addHost(q);
+  model_.resize(character.skeleton.size());
+  palettes_.resize(character.skins.size());
+  for (size_t s = 0; s < character.skins.size(); ++s) palettes_[s].resize(character.skins[s].joints.size());
+}
+
+void OccludedTriangles::addHost(uint32_t part) {
+  const Part& p = parts_[part];
+  const Primitive& prim = character_->primitives[p.primitive];
+  Host h;
+  h.part = part;
+  // Its frame follows the joint that carries most of its weight: the capsules' middles are bound
+  // to it alone, and do not move in that frame at all.
+  std::map<int64_t, float> carried;
+  for (uint32_t t : p.faces)
+    for (int k = 0; k < 3; ++k) {
+      const uint32_t v = prim.indices[3 * t + uint32_t(k)];
+      if (prim.skin < 0 || prim.joints.empty()) carried[anchorOf(p.primitive, v)] += 1.0f;
+      else
+        for (int j = 0; j < 4; ++j) carried[(int64_t(prim.skin) << 16) | prim.joints[v][j]] += prim.weights[v][j];
+    }
+  h.anchor = std::max_element(carried.begin(), carried.end(), [](const auto& a, const auto& b) { return a.second < b.second; })->first;
+  h.fixed.assign(prim.positions.size(), false);
+  std::map<uint32_t, uint32_t> movingIndex;
+  h.clusterMoving.resize((p.faces.size() + kClusterFaces - 1) / kClusterFaces);
+  for (size_t f = 0; f < p.faces.size(); ++f)
+    for (int k = 0; k < 3; ++k) {
+      const uint32_t v = prim.indices[3 * p.faces[f] + uint32_t(k)];
+      h.fixed[v] = anchorOf(p.primitive, v) == h.anchor;
+      if (h.fixed[v]) continue;
+      const auto [it, added] = movingIndex.emplace(v, uint32_t(h.moving.size()));
+      if (added) h.moving.push_back(v);
+      std::vector<uint32_t>& cluster = h.clusterMoving[f / kClusterFaces];
+      if (std::find(cluster.begin(), cluster.end(), it->second) == cluster.end()) cluster.push_back(it->second);
+    }
+  for (uint32_t c = 0; c < h.clusterMoving.size(); ++c)
+    if (!h.clusterMoving[c].empty()) h.movingClusters.push_back(c);
+  h.snapshot.resize(h.moving.size());
+  hosts_.push_back(std::move(h));
+}
+
+glm::vec3 OccludedTriangles::skinned(uint32_t primitive, uint32_t vertex) {
+  if (stamps_[primitive][vertex] == frame_) return positions_[primitive][vertex];
+  const Primitive& prim = character_->primitives[primitive];
+  const glm::vec3 p = prim.positions[vertex];
+  glm::vec3 out(0.0f);
+  if (prim.skin >= 0 && !prim.joints.empty()) {
+    // The vertex shader's linear blend, each matrix applied in turn (the same sum to a float's
+    // rounding, far inside the margin).
+    const std::vector<glm::mat4>& palette = palettes_[size_t(prim.skin)];
+    for (int k = 0; k < 4; ++k)
+      if (prim.weights[vertex][k] > 0.0f) out += prim.weights[vertex][k] * transformPoint(palette[prim.joints[vertex][k]], p);
+  } else {
+    out = transformPoint(prim.skin >= 0 ? palettes_[size_t(prim.skin)][0] : model_[size_t(prim.node)], p);
+  }
+  stamps_[primitive][vertex] = frame_;
+  return positions_[primitive][vertex] = out;
+}
+
+int64_t OccludedTriangles::anchorOf(uint32_t primitive, uint32_t vertex) const {
+  const Primitive& prim = character_->primitives[primitive];
+  if (prim.skin < 0) return -1 - int64_t(prim.node);
+  if (prim.joints.empty()) return int64_t(prim.skin) << 16;
+  int64_t anchor = kNoAnchor;
+  for (int k = 0; k < 4; ++k) {
+    if (!(prim.weights[vertex][k] > 0.0f)) continue;
+    const int64_t a = (int64_t(prim.skin) << 16) | prim.joints[vertex][k];
+    if (anchor != kNoAnchor && anchor != a) return kNoAnchor;
+    anchor = a;
+  }
+  return anchor;
+}
+
+// Where a vertex is in the host's frame this frame: on the host's anchor, its bind position (what
+// the anchor's matrix and its inverse give, without their rounding).
+glm::vec3 OccludedTriangles::inHostFrame(const Host& host, uint32_t primitive, uint32_t vertex) {
+  if (primitive == parts_[host.part].primitive && host.fixed[vertex]) return character_->primitives[primitive].positions[vertex];
+  if (primitive != parts_[host.part].primitive && anchorOf(primitive, vertex) == host.anchor) return character_->primitives[primitive].positions[vertex];
+  return transformPoint(host.toHost, skinned(primitive, vertex));
+}
+
+OccludedTriangles::Host& OccludedTriangles::hostThisFrame(uint32_t index) {
+  Host& h = hosts_[index];
+  if (h.frame == frame_) return h;
+  h.frame = frame_;
+  const Primitive& prim = character_->primitives[parts_[h.part].primitive];
+  const glm::mat4 anchor = prim.skin >= 0 ? palettes_[size_t(prim.skin)][size_t(h.anchor & 0xffff)] : model_[size_t(prim.node)];
+  h.toHost = glm::inverse(anchor);
+  // A distance d in the host's frame is at least d / |toHost| in the world (Frobenius norm: at
+  // least the largest stretch), so the world margin asks this much there.
+  const glm::mat3 m(h.toHost);
+  h.margin = margin_ * std::sqrt(glm::dot(m[0], m[0]) + glm::dot(m[1], m[1]) + glm::dot(m[2], m[2]));
+  std::vector<float> moved(h.moving.size());
+  for (size_t i = 0; i < h.moving.size(); ++i) moved[i] = glm::distance(inHostFrame(h, parts_[h.part].primitive, h.moving[i]), h.snapshot[i]);
+  h.drift.assign(h.movingClusters.size(), 0.0f);
+  for (size_t c = 0; c < h.movingClusters.size(); ++c)
+    for (uint32_t i : h.clusterMoving[h.movingClusters[c]]) h.drift[c] = std::max(h.drift[c], moved[i]);
+  h.maxDrift = h.drift.empty() ? 0.0f : *std::max_element(h.drift.begin(), h.drift.end());
+  return h;
+}
+
+const std::vector<OccludedTriangles::Plane>& OccludedTriangles::planesThisFrame(Host& h) {
+  if (h.planesFrame == frame_) return h.planes;
+  h.planesFrame = frame_;
+  h.planes.clear();
+  const Part& part = parts_[h.part];
+  const Primitive& prim = character_->primitives[part.primitive];
+  float volume = 0.0f;
+  for (uint32_t t : part.faces) {
+    const uint32_t* tri = &prim.indices[3 * t];
+    const glm::vec3 a = inHostFrame(h, part.primitive, tri[0]), b = inHostFrame(h, part.primitive, tri[1]), c = inHostFrame(h, part.primitive, tri[2]);
+    volume += signedVolume6(a, b, c);
+    const glm::vec3 n = glm::cross(b - a, c - a);
+    const float len = glm::length(n);
+    // A face too small for a direction bounds nothing: the test below then fails, never passes.
+    h.planes.push_back(len > 0.0f ? Plane{n / len, glm::dot(n / len, a)} : Plane{glm::vec3(0.0f), 0.0f});
+  }
+  // Turned inside out this frame (its faces wind inward): it encloses nothing.
+  if (!(volume > 0.0f)) h.planes.assign(h.planes.size(), Plane{glm::vec3(0.0f), 0.0f});
+  const size_t n = (h.planes.size() + kPlaneBlock - 1) / kPlaneBlock * kPlaneBlock;
+  h.soa.assign(4 * n, 0.0f);
+  std::fill(h.soa.begin() + std::ptrdiff_t(3 * n), h.soa.end(), std::numeric_limits<float>::max());
+  for (size_t i = 0; i < h.planes.size(); ++i) {
+    h.soa[i] = h.planes[i].n.x;
+    h.soa[n + i] = h.planes[i].n.y;
+    h.soa[2 * n + i] = h.planes[i].n.z;
+    h.soa[3 * n + i] = h.planes[i].d;
+  }
+  return h.planes;
+}
+
+// The least distance the corners lie behind each cluster's face planes; empty when a corner is not
+// at least `margin` behind every plane.
+std::vector<float> OccludedTriangles::slackBehind(Host& h, const std::array<glm::vec3, 3>& corners) {
+  const std::vector<Plane>& planes = planesThisFrame(h);
+  std::vector<float> slack(h.clusterMoving.size(), std::numeric_limits<float>::max());
+  for (size_t f = 0; f < planes.size(); ++f) {
+    float& s = slack[f / kClusterFaces];
+    for (const glm::vec3& x : corners) {
+      const float behind = planes[f].d - glm::dot(planes[f].n, x);
+      if (!(behind > h.margin)) return {};
+      s = std::min(s, behind);
+    }
+  }
+  return slack;
+}
+
+float OccludedTriangles::moved(Host& h, uint32_t point) {
+  Tracked& p = h.points[point];
+  if (p.frame != frame_) {
+    p.frame = frame_;
+    p.moved = p.fixed ? 0.0f : glm::distance(transformPoint(h.toHost, skinned(p.primitive, p.vertex)), p.first);
+  }
+  return p.moved;
+}
+
+// slackBehind's answer without the slack, four planes at a time (GCC and Clang vector
+// extensions: SSE on x86-64; the planes are padded to whole blocks with planes every point is
+// behind). A third of the first frame's time and most of the later frames' went to this test.
+bool OccludedTriangles::allBehind(Host& h, const std::array<glm::vec3, 3>& corners) {
+  using Lanes = float __attribute__((vector_size(16)));
+  using Mask = int __attribute__((vector_size(16)));
+  planesThisFrame(h);
+  const size_t n = h.soa.size() / 4;
+  const float *nx = h.soa.data(), *ny = nx + n, *nz = ny + n, *d = nz + n;
+  const Lanes margin = Lanes{} + h.margin;
+  for (size_t start = 0; start < n; start += kPlaneBlock) {
+    Mask behind = Mask{} - 1;
+    for (size_t i = start; i < start + kPlaneBlock; i += 4) {
+      Lanes a, b, c, off;
+      std::memcpy(&a, nx + i, sizeof a);
+      std::memcpy(&b, ny + i, sizeof b);
+      std::memcpy(&c, nz + i, sizeof c);
+      std::memcpy(&off, d + i, sizeof off);
+      for (const glm::vec3& x : corners) behind &= (off - (a * x.x + b * x.y + c * x.z)) > margin;
+    }
+    for (int k = 0; k < 4; ++k)
+      if (!behind[k]) return false;
+  }
+  return true;
+}
+
+bool OccludedTriangles::stillInside(Candidate& t, Enclosure& e) {
+  Host& h = hostThisFrame(e.host);
+  const float corners = std::max(moved(h, e.points[0]), std::max(moved(h, e.points[1]), moved(h, e.points[2])));
+  // Since the first frame the corners moved at most `corners`, each cluster's faces at most its
+  // drift (host frame): if neither closed the gap, no face crossed the triangle on the way, so it
+  // is still inside (the winding number cannot change without a crossing), by the rest of the gap.
+  if (e.stillSlack - corners > h.margin && e.movingSlack - corners - h.maxDrift > h.margin) return true;
+  bool clear = e.stillSlack - corners > h.margin;
+  for (size_t c = 0; c < e.slack.size() && clear; ++c) clear = e.slack[c] - corners - h.drift[c] > h.margin;
+  if (clear) return true;
+  const uint32_t* tri = &character_->primitives[t.primitive].indices[3 * t.triangle];
+  std::array<glm::vec3, 3> now;
+  for (int k = 0; k < 3; ++k) now[size_t(k)] = inHostFrame(h, t.primitive, tri[k]);
+  return allBehind(h, now);
+}
+
+uint32_t OccludedTriangles::track(Host& h, uint32_t primitive, uint32_t vertex, glm::vec3 first) {
+  const auto [it, added] = h.pointIndex.emplace((uint64_t(primitive) << 32) | vertex, uint32_t(h.points.size()));
+  if (added) {
+    const bool fixed = primitive == parts_[h.part].primitive ? bool(h.fixed[vertex]) : anchorOf(primitive, vertex) == h.anchor;
+    h.points.push_back(Tracked{primitive, vertex, first, fixed, 0, 0.0f});
+  }
+  return it->second;
+}
+
+
+void OccludedTriangles::observe(std::span<const anim::Transform> local) {
+  const Character& c = *character_;
+  ++frame_;
+  anim::localToModel(c.skeleton, local, model_);
+  for (size_t s = 0; s < c.skins.size(); ++s) anim::skinPalette(c.skins[s], model_, palettes_[s]);
+  if (frame_ > 1) {
+    std::erase_if(candidates_, [&](Candidate& t) {
+      for (size_t i = 0; i < t.in.size(); ++i) {
+        if (!stillInside(t, t.in[i])) continue;
+        std::rotate(t.in.begin(), t.in.begin() + std::ptrdiff_t(i), t.in.begin() + std::ptrdiff_t(i) + 1);
+        return false;
+      }
+      return true;
+    });
+    return;
+  }
+  // The first frame: every part against every host whose box meets its own.
+  auto box = [&](const Part& part) {
+    const Primitive& prim = c.primitives[part.primitive];
+    glm::vec3 lo(std::numeric_limits<float>::max()), hi = -lo;
+    for (uint32_t t : part.triangles)
+      for (int k = 0; k < 3; ++k) {
+        const glm::vec3 x = skinned(part.primitive, prim.indices[3 * t + uint32_t(k)]);
+        lo = glm::min(lo, x);
+        hi = glm::max(hi, x);
+      }
+    return std::pair{lo, hi};
+  };
+  std::vector<std::pair<glm::vec3, glm::vec3>> boxes(parts_.size());
+  for (size_t q = 0; q < parts_.size(); ++q) boxes[q] = box(parts_[q]);
+  for (Host& h : hosts_) {
+    Host& now = hostThisFrame(uint32_t(&h - hosts_.data()));
+    for (size_t i = 0; i < now.moving.size(); ++i) now.snapshot[i] = inHostFrame(now, parts_[now.part].primitive, now.moving[i]);
+    std::fill(now.drift.begin(), now.drift.end(), 0.0f);
+    now.maxDrift = 0.0f;
+    now.points.clear();
+    now.pointIndex.clear();
+  }
+  for (uint32_t q = 0; q < parts_.size(); ++q) {
+    const Part& part = parts_[q];
+    if (!part.candidate) continue;
+    const Primitive& prim = c.primitives[part.primitive];
+    std::vector<Candidate> found(part.triangles.size());
+    for (uint32_t hi = 0; hi < hosts_.size(); ++hi) {
+      Host& h = hostThisFrame(hi);
+      const auto& hb = boxes[h.part];
+      if (h.part == q || glm::any(glm::lessThan(boxes[q].second, hb.first)) || glm::any(glm::greaterThan(boxes[q].first, hb.second))) continue;
+      for (size_t i = 0; i < found.size(); ++i) {
+        const uint32_t* tri = &prim.indices[3 * part.triangles[i]];
+        std::array<glm::vec3, 3> corners;
+        bool inBox = true;
+        for (int k = 0; k < 3; ++k) {
+          const glm::vec3 w = skinned(part.primitive, tri[k]);
+          inBox = inBox && glm::all(glm::greaterThan(w, hb.first)) && glm::all(glm::lessThan(w, hb.second));
+          corners[size_t(k)] = inHostFrame(h, part.primitive, tri[k]);
+        }
+        if (!inBox || !allBehind(h, corners)) continue;
+        const std::vector<float> slack = slackBehind(h, corners);
+        if (slack.empty()) continue;
+        Enclosure e{hi, {}, std::numeric_limits<float>::max(), std::numeric_limits<float>::max(), {}};
+        for (int k = 0; k < 3; ++k) e.points[size_t(k)] = track(h, part.primitive, tri[k], corners[size_t(k)]);
+        std::vector<bool> movingCluster(slack.size(), false);
+        for (uint32_t mc : h.movingClusters) movingCluster[mc] = true;
+        for (size_t cl = 0; cl < slack.size(); ++cl)
+          if (!movingCluster[cl]) e.stillSlack = std::min(e.stillSlack, slack[cl]);
+        for (uint32_t mc : h.movingClusters) e.slack.push_back(slack[mc]);
+        e.movingSlack = e.slack.empty() ? std::numeric_limits<float>::max() : *std::min_element(e.slack.begin(), e.slack.end());
+        found[i].in.push_back(std::move(e));
+      }
+    }
+    for (size_t i = 0; i < found.size(); ++i) {
+      if (found[i].in.empty()) continue;
+      found[i].primitive = part.primitive;
+      found[i].triangle = part.triangles[i];
+      candidates_.push_back(std::move(found[i]));
+    }
+  }
+}
+
+size_t OccludedTriangles::hiddenCount() const { return candidates_.size(); }
+
+std::vector<uint32_t> OccludedTriangles::visibleIndices(size_t primitive) const {
+  const std::vector<uint32_t>& all = character_->primitives[primitive].indices;
+  std::vector<bool> hidden(all.size() / 3, false);
+  for (const Candidate& t : candidates_)
+    if (t.primitive == primitive) hidden[t.triangle] = true;
+  std::vector<uint32_t> out;
+  out.reserve(all.size());
+  for (size_t t = 0; t < hidden.size(); ++t)
+    if (!hidden[t]) out.insert(out.end(), all.begin() + std::ptrdiff_t(3 * t), all.begin() + std::ptrdiff_t(3 * t + 3));
+  return out;
+}
+
+std::vector<std::vector<uint32_t>> shownTriangles(const Character& character, const anim::Performance& performance, uint32_t frames) {
+  OccludedTriangles occluded(character);
+  if (occluded.hostCount() == 0 || frames == 0) return {};
+  std::vector<anim::Transform> local(character.skeleton.size());
+  std::vector<float> weights(character.morphChannels.size());
+  anim::Performance::Scratch scratch;
+  for (uint32_t f = 0; f < frames && (f == 0 || occluded.hiddenCount() > 0); ++f) {
+    performance.evaluate(f, local, weights, scratch);
+    occluded.observe(local);
+  }
+  if (occluded.hiddenCount() == 0) return {};
+  std::vector<std::vector<uint32_t>> out(character.primitives.size());
+  for (size_t p = 0; p < out.size(); ++p) out[p] = occluded.visibleIndices(p);
+  return out;
+}
+
+}  // namespace prosody::jobs
