@@ -440,6 +440,45 @@ TEST(Render, TrianglesNoFrameShowsAreLeftOutUnseen) {
   EXPECT_EQ(ra.validationMessages() + rb.validationMessages(), 0u);
 }
 
+// The same on the shared characters whose parts enclose others (RobotExpressive's joints, the
+// VRM's blocks): every frame the same bytes, culled or not.
+TEST(Render, TrianglesLeftOutOfSharedCharactersAreUnseen) {
+  const auto audioPath = test::sharedData("audio/cmu_arctic_aew_a0002_male_en.wav");
+  PROSODY_REQUIRE_DATA(audioPath);
+  const jobs::DecodedAudio audio = jobs::decodeAudio(audioPath, 48000);
+  size_t leftOut = 0;
+  for (const char* file : {"characters/RobotExpressive.glb", "characters/vrm/cryptovoxels_vrm0x.vrm", "characters/CesiumMan.glb"}) {
+    SCOPED_TRACE(file);
+    const auto path = test::sharedData(file);
+    PROSODY_REQUIRE_DATA(path);
+    const jobs::Character c = jobs::importCharacter(path);
+    jobs::PlanOptions options;
+    options.params = anim::styleParams("animated");
+    const jobs::LinePlan plan = jobs::planLine(c, audio, options);
+    const std::vector<std::vector<uint32_t>> shown = jobs::shownTriangles(c, *plan.performance, plan.clock.frameCount);
+    for (size_t p = 0; p < shown.size(); ++p) leftOut += (c.primitives[p].indices.size() - shown[p].size()) / 3;
+    render::RendererOptions o;
+    o.width = 160;
+    o.height = 90;
+    o.validation = true;
+    render::Renderer ra(o), rb(o);
+    jobs::CharacterInstance culled(c, ra), whole(c, rb);
+    culled.showTriangles(shown);
+    std::vector<anim::Transform> local(c.skeleton.size());
+    std::vector<float> weights(c.morphChannels.size());
+    std::vector<std::byte> pa(ra.frameBytes()), pb(rb.frameBytes());
+    for (uint32_t f = 0; f < plan.clock.frameCount; f += 3) {
+      plan.performance->evaluate(f, local, weights);
+      const render::Camera camera = jobs::frameCamera(c, f % 2 ? jobs::CameraPreset::Medium : jobs::CameraPreset::Full, 16.0f / 9.0f, float(f % 360));
+      ra.render(camera, jobs::stageFor(c), culled.pose(local, weights), pa);
+      rb.render(camera, jobs::stageFor(c), whole.pose(local, weights), pb);
+      ASSERT_TRUE(pa == pb) << "frame " << f << ": a triangle left out shows";
+    }
+    EXPECT_EQ(ra.validationMessages() + rb.validationMessages(), 0u);
+  }
+  EXPECT_GT(leftOut, 100u) << "the robot's and the VRM's enclosed parts";
+}
+
 // Shading only the character's rectangle (renderer/screen_bounds.h) gives the pixels of drawing the
 // whole frame, byte for byte, through a real performance of every kind of shared character: skinned
 // and morphing, textured, meshopt-compressed, several meshes, at an odd size with MSAA and in both

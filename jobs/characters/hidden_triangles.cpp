@@ -19,30 +19,23 @@ uint32_t findRoot(std::vector<uint32_t>& parent, uint32_t i) {
 // Per vertex, the lowest-numbered vertex within `distance` of it, through chains: a capsule's pole
 // is one point drawn as many vertices a float's rounding apart, a UV seam two at one place.
 std::vector<uint32_t> weld(const std::vector<glm::vec3>& positions, float distance) {
-  std::vector<uint32_t> parent(positions.size());
+  std::vector<uint32_t> parent(positions.size()), byX(positions.size());
   std::iota(parent.begin(), parent.end(), 0u);
-  struct CellHash {
-    size_t operator()(const glm::ivec3& c) const { return size_t(c.x) * 73856093u ^ size_t(c.y) * 19349663u ^ size_t(c.z) * 83492791u; }
-  };
-  std::unordered_map<glm::ivec3, std::vector<uint32_t>, CellHash> cells;
-  for (uint32_t i = 0; i < positions.size(); ++i) {
-    const glm::ivec3 cell(glm::floor(positions[i] / distance));
-    for (int dz = -1; dz <= 1; ++dz)
-      for (int dy = -1; dy <= 1; ++dy)
-        for (int dx = -1; dx <= 1; ++dx) {
-          const auto it = cells.find(cell + glm::ivec3(dx, dy, dz));
-          if (it == cells.end()) continue;
-          for (uint32_t j : it->second)
-            if (glm::distance(positions[i], positions[j]) <= distance) {
-              const uint32_t a = findRoot(parent, i), b = findRoot(parent, j);
-              parent[std::max(a, b)] = std::min(a, b);
-            }
-        }
-    cells[cell].push_back(i);
-  }
+  std::iota(byX.begin(), byX.end(), 0u);
+  std::sort(byX.begin(), byX.end(), [&](uint32_t a, uint32_t b) { return positions[a].x < positions[b].x; });
+  for (size_t i = 0; i < byX.size(); ++i)
+    for (size_t j = i + 1; j < byX.size() && positions[byX[j]].x - positions[byX[i]].x <= distance; ++j)
+      if (glm::distance(positions[byX[i]], positions[byX[j]]) <= distance) {
+        const uint32_t a = findRoot(parent, byX[i]), b = findRoot(parent, byX[j]);
+        parent[std::max(a, b)] = std::min(a, b);
+      }
   for (uint32_t i = 0; i < positions.size(); ++i) parent[i] = findRoot(parent, i);
   return parent;
 }
+
+// Four floats at a time (GCC and Clang vector extensions: SSE on x86-64).
+using Lanes = float __attribute__((vector_size(16)));
+using Mask = int __attribute__((vector_size(16)));
 
 // An affine matrix applied to a point.
 glm::vec3 transformPoint(const glm::mat4& m, glm::vec3 p) {
@@ -90,7 +83,7 @@ OccludedTriangles::OccludedTriangles(const Character& character, float margin)
     for (const auto& [root, index] : partOfRoot) {
       Part& part = parts_[index];
       // Closed: every edge between distinct welded positions is walked once each way.
-      std::unordered_map<uint64_t, int> edges;
+      std::vector<uint64_t> edges;
       float volume = 0.0f;
       for (uint32_t t : part.triangles) {
         const uint32_t* tri = &prim.indices[3 * t];
@@ -98,14 +91,14 @@ OccludedTriangles::OccludedTriangles(const Character& character, float margin)
         const uint32_t w[3] = {welded[tri[0]], welded[tri[1]], welded[tri[2]]};
         if (w[0] == w[1] || w[1] == w[2] || w[0] == w[2]) continue;  // no area: no edge, no solid angle
         part.faces.push_back(t);
-        for (int k = 0; k < 3; ++k) ++edges[(uint64_t(w[k]) << 32) | w[(k + 1) % 3]];
+        for (int k = 0; k < 3; ++k) edges.push_back((uint64_t(w[k]) << 32) | w[(k + 1) % 3]);
         volume += signedVolume6(prim.positions[tri[0]], prim.positions[tri[1]], prim.positions[tri[2]]);
       }
-      bool closed = !edges.empty();
-      for (const auto& [edge, count] : edges) {
-        const auto back = edges.find((edge << 32) | (edge >> 32));
-        closed = closed && count == 1 && back != edges.end() && back->second == 1;
-      }
+      std::vector<uint64_t> reversed(edges.size());
+      for (size_t i = 0; i < edges.size(); ++i) reversed[i] = (edges[i] << 32) | (edges[i] >> 32);
+      std::sort(edges.begin(), edges.end());
+      std::sort(reversed.begin(), reversed.end());
+      const bool closed = !edges.empty() && std::adjacent_find(edges.begin(), edges.end()) == edges.end() && edges == reversed;
       part.host = closed && part.candidate && volume > 0.0f && prim.alphaMode == render::AlphaMode::Opaque;
     }
   }
@@ -241,20 +234,32 @@ const std::vector<OccludedTriangles::Plane>& OccludedTriangles::planesThisFrame(
   return h.planes;
 }
 
-// The least distance the corners lie behind each cluster's face planes; empty when a corner is not
-// at least `margin` behind every plane.
-std::vector<float> OccludedTriangles::slackBehind(Host& h, const std::array<glm::vec3, 3>& corners) {
-  const std::vector<Plane>& planes = planesThisFrame(h);
-  std::vector<float> slack(h.clusterMoving.size(), std::numeric_limits<float>::max());
-  for (size_t f = 0; f < planes.size(); ++f) {
-    float& s = slack[f / kClusterFaces];
-    for (const glm::vec3& x : corners) {
-      const float behind = planes[f].d - glm::dot(planes[f].n, x);
-      if (!(behind > h.margin)) return {};
-      s = std::min(s, behind);
+// The least distance a point lies behind each cluster's face planes (a cluster is one block of
+// planes), into `slack`; false when it is not at least the margin behind every plane.
+bool OccludedTriangles::slackOfPoint(Host& h, glm::vec3 x, std::span<float> slack) {
+  planesThisFrame(h);
+  const size_t n = h.soa.size() / 4;
+  const float *nx = h.soa.data(), *ny = nx + n, *nz = ny + n, *d = nz + n;
+  const Lanes margin = Lanes{} + h.margin;
+  for (size_t block = 0; block * kPlaneBlock < n; ++block) {
+    Lanes least = Lanes{} + std::numeric_limits<float>::max();
+    Mask behindAll = Mask{} - 1;
+    for (size_t i = block * kPlaneBlock; i < (block + 1) * kPlaneBlock; i += 4) {
+      Lanes a, b, c, off;
+      std::memcpy(&a, nx + i, sizeof a);
+      std::memcpy(&b, ny + i, sizeof b);
+      std::memcpy(&c, nz + i, sizeof c);
+      std::memcpy(&off, d + i, sizeof off);
+      const Lanes behind = off - (a * x.x + b * x.y + c * x.z);
+      least = behind < least ? behind : least;
+      behindAll &= behind > margin;  // false for NaN, which `least` would pass over
     }
+    for (int k = 0; k < 4; ++k)
+      if (!behindAll[k]) return false;
+    const float m = std::min(std::min(least[0], least[1]), std::min(least[2], least[3]));
+    slack[block] = m;
   }
-  return slack;
+  return true;
 }
 
 float OccludedTriangles::moved(Host& h, uint32_t point) {
@@ -266,12 +271,9 @@ float OccludedTriangles::moved(Host& h, uint32_t point) {
   return p.moved;
 }
 
-// slackBehind's answer without the slack, four planes at a time (GCC and Clang vector
-// extensions: SSE on x86-64; the planes are padded to whole blocks with planes every point is
-// behind). A third of the first frame's time and most of the later frames' went to this test.
+// Whether the three corners lie at least the margin behind every face plane, four planes at a
+// time (the planes are padded to whole blocks with planes every point is behind).
 bool OccludedTriangles::allBehind(Host& h, const std::array<glm::vec3, 3>& corners) {
-  using Lanes = float __attribute__((vector_size(16)));
-  using Mask = int __attribute__((vector_size(16)));
   planesThisFrame(h);
   const size_t n = h.soa.size() / 4;
   const float *nx = h.soa.data(), *ny = nx + n, *nz = ny + n, *d = nz + n;
@@ -356,34 +358,56 @@ void OccludedTriangles::observe(std::span<const anim::Transform> local) {
     now.points.clear();
     now.pointIndex.clear();
   }
+  // Per vertex of the part against one host: the least slack behind each cluster's planes, or
+  // nothing when the vertex is outside (a triangle is inside when its three corners are).
+  std::vector<uint32_t> stamp, slot;
+  std::vector<float> slacks;
+  uint32_t pair = 0;
   for (uint32_t q = 0; q < parts_.size(); ++q) {
     const Part& part = parts_[q];
     if (!part.candidate) continue;
     const Primitive& prim = c.primitives[part.primitive];
+    stamp.assign(prim.positions.size(), 0);
+    slot.resize(prim.positions.size());
     std::vector<Candidate> found(part.triangles.size());
     for (uint32_t hi = 0; hi < hosts_.size(); ++hi) {
       Host& h = hostThisFrame(hi);
       const auto& hb = boxes[h.part];
       if (h.part == q || glm::any(glm::lessThan(boxes[q].second, hb.first)) || glm::any(glm::greaterThan(boxes[q].first, hb.second))) continue;
+      ++pair;
+      const size_t clusters = h.clusterMoving.size();
+      slacks.clear();
+      auto slackOf = [&](uint32_t v) -> const float* {  // nullptr: outside
+        if (stamp[v] != pair) {
+          stamp[v] = pair;
+          slot[v] = kOutside;
+          const glm::vec3 w = skinned(part.primitive, v);
+          if (glm::all(glm::greaterThan(w, hb.first)) && glm::all(glm::lessThan(w, hb.second))) {
+            slacks.resize(slacks.size() + clusters);
+            if (slackOfPoint(h, inHostFrame(h, part.primitive, v), std::span<float>(slacks).last(clusters)))
+              slot[v] = uint32_t(slacks.size() - clusters);
+            else
+              slacks.resize(slacks.size() - clusters);
+          }
+        }
+        return slot[v] == kOutside ? nullptr : slacks.data() + slot[v];
+      };
       for (size_t i = 0; i < found.size(); ++i) {
         const uint32_t* tri = &prim.indices[3 * part.triangles[i]];
-        std::array<glm::vec3, 3> corners;
-        bool inBox = true;
-        for (int k = 0; k < 3; ++k) {
-          const glm::vec3 w = skinned(part.primitive, tri[k]);
-          inBox = inBox && glm::all(glm::greaterThan(w, hb.first)) && glm::all(glm::lessThan(w, hb.second));
-          corners[size_t(k)] = inHostFrame(h, part.primitive, tri[k]);
-        }
-        if (!inBox || !allBehind(h, corners)) continue;
-        const std::vector<float> slack = slackBehind(h, corners);
-        if (slack.empty()) continue;
+        const float *s0 = slackOf(tri[0]), *s1 = s0 ? slackOf(tri[1]) : nullptr, *s2 = s1 ? slackOf(tri[2]) : nullptr;
+        if (!s2) continue;
         Enclosure e{hi, {}, std::numeric_limits<float>::max(), std::numeric_limits<float>::max(), {}};
-        for (int k = 0; k < 3; ++k) e.points[size_t(k)] = track(h, part.primitive, tri[k], corners[size_t(k)]);
-        std::vector<bool> movingCluster(slack.size(), false);
-        for (uint32_t mc : h.movingClusters) movingCluster[mc] = true;
-        for (size_t cl = 0; cl < slack.size(); ++cl)
-          if (!movingCluster[cl]) e.stillSlack = std::min(e.stillSlack, slack[cl]);
-        for (uint32_t mc : h.movingClusters) e.slack.push_back(slack[mc]);
+        for (int k = 0; k < 3; ++k) e.points[size_t(k)] = track(h, part.primitive, tri[k], inHostFrame(h, part.primitive, tri[k]));
+        size_t next = 0;  // movingClusters ascend
+        for (uint32_t cl = 0; cl < clusters; ++cl) {
+          const float least = std::min(s0[cl], std::min(s1[cl], s2[cl]));
+          if (next < h.movingClusters.size() && h.movingClusters[next] == cl) {
+            e.slack.push_back(least);
+            ++next;
+          } else {
+            e.stillSlack = std::min(e.stillSlack, least);
+          }
+        }
         e.movingSlack = e.slack.empty() ? std::numeric_limits<float>::max() : *std::min_element(e.slack.begin(), e.slack.end());
         found[i].in.push_back(std::move(e));
       }

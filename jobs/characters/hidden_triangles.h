@@ -58,7 +58,8 @@ class OccludedTriangles {
  private:
   static constexpr int64_t kNoAnchor = std::numeric_limits<int64_t>::min();
   static constexpr size_t kClusterFaces = 32;  // faces per cluster: a capsule's ring, or part of one
-  static constexpr size_t kPlaneBlock = 32;    // planes allBehind tests at once
+  static constexpr size_t kPlaneBlock = kClusterFaces;  // planes tested at once: a cluster's
+  static constexpr uint32_t kOutside = ~0u;
   struct Part {
     uint32_t primitive = 0;
     std::vector<uint32_t> triangles;  // triangle numbers within the primitive
@@ -120,7 +121,7 @@ class OccludedTriangles {
   glm::vec3 inHostFrame(const Host& host, uint32_t primitive, uint32_t vertex);
   Host& hostThisFrame(uint32_t index);
   const std::vector<Plane>& planesThisFrame(Host& host);
-  std::vector<float> slackBehind(Host& host, const std::array<glm::vec3, 3>& corners);
+  bool slackOfPoint(Host& host, glm::vec3 x, std::span<float> slack);
   bool allBehind(Host& host, const std::array<glm::vec3, 3>& corners);
   uint32_t track(Host& host, uint32_t primitive, uint32_t vertex, glm::vec3 first);
   float moved(Host& host, uint32_t point);
