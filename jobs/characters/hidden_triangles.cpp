@@ -435,13 +435,15 @@ std::vector<uint32_t> OccludedTriangles::visibleIndices(size_t primitive) const 
   return out;
 }
 
-std::vector<std::vector<uint32_t>> shownTriangles(const Character& character, const anim::Performance& performance, uint32_t frames) {
+std::vector<std::vector<uint32_t>> shownTriangles(const Character& character, const anim::Performance& performance, uint32_t frames,
+                                                  const std::atomic<bool>* stop) {
   OccludedTriangles occluded(character);
   if (occluded.hostCount() == 0 || frames == 0) return {};
   std::vector<anim::Transform> local(character.skeleton.size());
   std::vector<float> weights(character.morphChannels.size());
   anim::Performance::Scratch scratch;
   for (uint32_t f = 0; f < frames && (f == 0 || occluded.hiddenCount() > 0); ++f) {
+    if (stop && stop->load()) return {};
     performance.evaluate(f, local, weights, scratch);
     occluded.observe(local);
   }

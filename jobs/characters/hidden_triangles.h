@@ -23,6 +23,7 @@
 #pragma once
 
 #include <array>
+#include <atomic>
 #include <cstdint>
 #include <limits>
 #include <span>
@@ -140,7 +141,9 @@ class OccludedTriangles {
 };
 
 // The triangles some frame of a line shows, per primitive (OccludedTriangles over the pose of every
-// frame, 0 to frames - 1), for CharacterInstance::showTriangles; empty when none is hidden in all.
-std::vector<std::vector<uint32_t>> shownTriangles(const Character& character, const anim::Performance& performance, uint32_t frames);
+// frame, 0 to frames - 1), for CharacterInstance::showTriangles; empty when none is hidden in all,
+// or when `stop` (if given) turns true on the way (about 0.5 ms a frame for the mannequin).
+std::vector<std::vector<uint32_t>> shownTriangles(const Character& character, const anim::Performance& performance, uint32_t frames,
+                                                  const std::atomic<bool>* stop = nullptr);
 
 }  // namespace prosody::jobs

@@ -486,7 +486,7 @@ RenderResult renderLine(const RenderRequest& req) {
   LineFrames line{req, outputs, character, performance, camera, stage, audio, frames, review.get(),
                   frames * uint32_t(!outputs.passes[0].empty() + !outputs.passes[1].empty()), 0, {}};
   if (!req.allTriangles && (!outputs.passes[0].empty() || !outputs.passes[1].empty()))
-    line.triangles = shownTriangles(character, performance, frames);
+    line.triangles = shownTriangles(character, performance, frames, &gStop);
   for (size_t pass = 0; pass < outputs.passes.size(); ++pass)
     if (!outputs.passes[pass].empty()) renderPass(line, pass, early, result);
 
