@@ -153,6 +153,21 @@ TEST(Cli, HelpOnEverySubcommand) {
   EXPECT_EQ(test::runProsody({"frobnicate"}).exitCode, 64);
 }
 
+// The demo (README's first command) speaks its line with espeak-ng and performs it with the phones
+// of the words it spoke: no fallback note, a muxed video, and the event log says the transcript
+// drove the mouth although PocketSphinx scores the synthetic voice below the threshold.
+TEST(Cli, TheDemoPerformsThePhonesOfWhatItSays) {
+  const auto dir = test::scratchDir("demo");
+  const auto out = dir / "demo.mp4", events = dir / "events.json";
+  const auto r = test::runProsody({"demo", "--out", out.string(), "--width", "96", "--height", "54", "--events", events.string(), "-q"});
+  ASSERT_EQ(r.exitCode, 0) << r.err;
+  EXPECT_EQ(r.err.find("transcript"), std::string::npos) << r.err;
+  EXPECT_GT(std::filesystem::file_size(out), 10000u);
+  const nlohmann::json doc = nlohmann::json::parse(test::readFile(events));
+  ASSERT_TRUE(doc["lipSync"].contains("transcript")) << doc["lipSync"].dump();
+  EXPECT_TRUE(doc["lipSync"]["transcript"]["used"].get<bool>());
+}
+
 // The benchmark's machine-readable report has every stage, each a positive time, and ratios that
 // follow from them (a 1 s line at 160x90: the numbers themselves are for the README, not a test).
 TEST(Cli, BenchReportsEveryStageAsJson) {

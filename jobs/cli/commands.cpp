@@ -217,7 +217,10 @@ Subcommand addDemoCommand(CLI::App& app, const ProgressStyle& style) {
   addRenderOptions(demoCmd, s->demo, s->demoLineOptions);
   return {demoCmd, [s, &style] {
             applyLineOptions(s->demo, s->demoLineOptions);
-            if (s->demo.transcript.empty()) s->demo.transcript = s->demoText;  // the demo knows what it says
+            if (s->demo.transcript.empty()) {  // the demo knows what it says
+              s->demo.transcript = s->demoText;
+              s->demo.transcriptTrusted = true;
+            }
             s->demo.outputs = {s->demoOut};
             return runDemo(s->demo, s->demoText, style);
           }};

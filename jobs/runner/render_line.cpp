@@ -149,6 +149,7 @@ LinePlan planLine(const Character& character, const DecodedAudio& audio, const P
   // faithful mode's mouth follows any sound, as its features do.
   LipSyncChoice lipSync;
   lipSync.transcript = o.transcript;
+  if (o.transcriptTrusted) lipSync.minAlignment = 0.0;
   lipSync.settings.voiceActivity = o.analysis == audio::AnalysisMode::Robust;
   LipSyncSource mouth = chooseLipSync(audio.mono, audio.sampleRate, speech, o.fps, plan.clock.frameCount, lipSync);
   if (mouth.alignment) plan.alignment = mouth.alignment->judged;
@@ -259,6 +260,7 @@ PlanOptions planOptionsFor(const RenderRequest& req, const render::Camera& camer
   o.boneMap = req.boneMap;
   o.basePose = req.basePose;
   o.transcript = req.transcript;
+  o.transcriptTrusted = req.transcriptTrusted;
   o.visemeMap = req.visemeMap;
   o.gazeTarget = req.gazeTarget ? *req.gazeTarget : glm::vec3(glm::inverse(camera.view)[3]);
   return o;

@@ -62,6 +62,7 @@ struct RenderRequest {
   anim::BasePoseSpec basePose;     // the stance every layer plays from: natural (default), rest, or a file's
   std::optional<glm::vec3> gazeTarget;  // world metres; none: the camera
   std::string transcript;          // what the line says (English): phone-accurate lip sync; empty: audio only
+  bool transcriptTrusted = false;  // the audio was spoken from it (PlanOptions::transcriptTrusted)
   anim::VisemeMapSpec visemeMap;   // viseme -> morph names for characters no built-in scheme fits
   std::filesystem::path reference;  // the actor's video: video outputs become side-by-side reviews
   bool stacked = false;             // the actor above the render instead of to its left
@@ -136,6 +137,10 @@ struct PlanOptions {
   std::vector<std::pair<std::string, std::string>> boneMap;  // role -> joint name overrides
   anim::BasePoseSpec basePose;    // natural: arms hanging whatever pose the rig was authored in
   std::string transcript;         // empty: lip sync from the audio alone
+  // The audio was made from the transcript (the demo speaks it with espeak-ng): its phones are used
+  // whatever the alignment scores. The score judges whether a transcript is the line's, and
+  // PocketSphinx's model of human voices scores a synthetic one low (0.25 for the demo's line).
+  bool transcriptTrusted = false;
   anim::VisemeMapSpec visemeMap;  // empty: the character's own names and expressions
 };
 LinePlan planLine(const Character& character, const DecodedAudio& audio, const PlanOptions& options);
