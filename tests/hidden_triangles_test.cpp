@@ -1,4 +1,4 @@
-// OccludedTriangles on hand-built geometry: a closed box that follows the root and a small triangle
+// HiddenTriangles on hand-built geometry: a closed box that follows the root and a small triangle
 // that follows a second joint, so each case's answer can be worked out by hand.
 #include <gtest/gtest.h>
 
@@ -47,9 +47,9 @@ std::vector<anim::Transform> armAt(glm::vec3 offset) {
   return pose;
 }
 
-TEST(OccludedTriangles, ATriangleInsideAClosedPartIsLeftOutUntilAFrameShowsIt) {
+TEST(HiddenTriangles, ATriangleInsideAClosedPartIsLeftOutUntilAFrameShowsIt) {
   const jobs::Character c = boxAndTriangle(glm::vec3(0.0f));
-  jobs::OccludedTriangles o(c);
+  jobs::HiddenTriangles o(c);
   EXPECT_EQ(o.hostCount(), 1u) << "the box; a lone triangle encloses nothing";
   EXPECT_EQ(o.hiddenCount(), 0u) << "nothing is hidden before a frame is seen";
   o.observe(armAt(glm::vec3(0.0f)));
@@ -64,20 +64,20 @@ TEST(OccludedTriangles, ATriangleInsideAClosedPartIsLeftOutUntilAFrameShowsIt) {
   EXPECT_EQ(o.hiddenCount(), 0u);
 }
 
-TEST(OccludedTriangles, TheMarginIsKept) {
+TEST(HiddenTriangles, TheMarginIsKept) {
   // Its far corner 0.5 mm inside the box's +x face (margin: 1 mm on a 1.8 m figure), then 2 mm.
   for (const auto& [inset, hidden] : {std::pair{0.0005f, 0u}, std::pair{0.002f, 1u}}) {
     const jobs::Character c = boxAndTriangle(glm::vec3(0.4f - inset, 0.0f, 0.0f));
-    jobs::OccludedTriangles o(c);
+    jobs::HiddenTriangles o(c);
     o.observe(armAt(glm::vec3(0.0f)));
     EXPECT_EQ(o.hiddenCount(), hidden) << inset;
   }
 }
 
-TEST(OccludedTriangles, OnlyClosedOutwardOpaqueStillPartsHide) {
+TEST(HiddenTriangles, OnlyClosedOutwardOpaqueStillPartsHide) {
   const glm::vec3 inside(0.0f);
   auto hidden = [](const jobs::Character& c) {
-    jobs::OccludedTriangles o(c);
+    jobs::HiddenTriangles o(c);
     o.observe(armAt(glm::vec3(0.0f)));
     return o.hiddenCount();
   };
@@ -93,18 +93,18 @@ TEST(OccludedTriangles, OnlyClosedOutwardOpaqueStillPartsHide) {
   EXPECT_EQ(hidden(morphing), 0u) << "a morph target can move the triangle where no pose shows";
 }
 
-TEST(OccludedTriangles, ABoxBentBySkinningStillHidesWhatIsInsideIt) {
+TEST(HiddenTriangles, ABoxBentBySkinningStillHidesWhatIsInsideIt) {
   // The box's +x corners follow the arm: moved 0.2 m out, the box stretches and the triangle at
   // the origin stays inside; moved 0.45 m in, its +x faces pass through the triangle.
   jobs::Character c = boxAndTriangle(glm::vec3(0.0f));
   for (int i = 1; i < 8; i += 2) c.primitives[0].joints[size_t(i)] = glm::u16vec4(1, 0, 0, 0);
-  jobs::OccludedTriangles stretched(c);
+  jobs::HiddenTriangles stretched(c);
   stretched.observe(armAt(glm::vec3(0.0f)));
   stretched.observe(armAt(glm::vec3(0.2f, 0.0f, 0.0f)));  // the triangle moves with the arm too
   EXPECT_EQ(stretched.hiddenCount(), 1u);
   jobs::Character still = c;
   still.primitives[1].joints.assign(3, glm::u16vec4(0));  // the triangle follows the root
-  jobs::OccludedTriangles squashed(still);
+  jobs::HiddenTriangles squashed(still);
   squashed.observe(armAt(glm::vec3(0.0f)));
   squashed.observe(armAt(glm::vec3(-0.45f, 0.0f, 0.0f)));  // the +x faces at x = 0.05, the triangle reaches 0.1
   EXPECT_EQ(squashed.hiddenCount(), 0u);

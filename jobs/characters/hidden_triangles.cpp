@@ -47,7 +47,7 @@ float signedVolume6(glm::vec3 a, glm::vec3 b, glm::vec3 c) { return glm::dot(a, 
 
 }  // namespace
 
-OccludedTriangles::OccludedTriangles(const Character& character, float margin)
+HiddenTriangles::HiddenTriangles(const Character& character, float margin)
     : character_(&character), margin_(margin > 0.0f ? margin : (character.boundsMax.y - character.boundsMin.y) / 1800.0f) {
   const auto& prims = character.primitives;
   // Welding: a millionth of the height (1.8 um on the mannequin), a thousand times a float's
@@ -109,7 +109,7 @@ OccludedTriangles::OccludedTriangles(const Character& character, float margin)
   for (size_t s = 0; s < character.skins.size(); ++s) palettes_[s].resize(character.skins[s].joints.size());
 }
 
-void OccludedTriangles::addHost(uint32_t part) {
+void HiddenTriangles::addHost(uint32_t part) {
   const Part& p = parts_[part];
   const Primitive& prim = character_->primitives[p.primitive];
   Host h;
@@ -144,7 +144,7 @@ void OccludedTriangles::addHost(uint32_t part) {
   hosts_.push_back(std::move(h));
 }
 
-glm::vec3 OccludedTriangles::skinned(uint32_t primitive, uint32_t vertex) {
+glm::vec3 HiddenTriangles::skinned(uint32_t primitive, uint32_t vertex) {
   if (stamps_[primitive][vertex] == frame_) return positions_[primitive][vertex];
   const Primitive& prim = character_->primitives[primitive];
   const glm::vec3 p = prim.positions[vertex];
@@ -162,7 +162,7 @@ glm::vec3 OccludedTriangles::skinned(uint32_t primitive, uint32_t vertex) {
   return positions_[primitive][vertex] = out;
 }
 
-int64_t OccludedTriangles::anchorOf(uint32_t primitive, uint32_t vertex) const {
+int64_t HiddenTriangles::anchorOf(uint32_t primitive, uint32_t vertex) const {
   const Primitive& prim = character_->primitives[primitive];
   if (prim.skin < 0) return -1 - int64_t(prim.node);
   if (prim.joints.empty()) return int64_t(prim.skin) << 16;
@@ -178,13 +178,13 @@ int64_t OccludedTriangles::anchorOf(uint32_t primitive, uint32_t vertex) const {
 
 // Where a vertex is in the host's frame this frame: on the host's anchor, its bind position (what
 // the anchor's matrix and its inverse give, without their rounding).
-glm::vec3 OccludedTriangles::inHostFrame(const Host& host, uint32_t primitive, uint32_t vertex) {
+glm::vec3 HiddenTriangles::inHostFrame(const Host& host, uint32_t primitive, uint32_t vertex) {
   if (primitive == parts_[host.part].primitive && host.fixed[vertex]) return character_->primitives[primitive].positions[vertex];
   if (primitive != parts_[host.part].primitive && anchorOf(primitive, vertex) == host.anchor) return character_->primitives[primitive].positions[vertex];
   return transformPoint(host.toHost, skinned(primitive, vertex));
 }
 
-OccludedTriangles::Host& OccludedTriangles::hostThisFrame(uint32_t index) {
+HiddenTriangles::Host& HiddenTriangles::hostThisFrame(uint32_t index) {
   Host& h = hosts_[index];
   if (h.frame == frame_) return h;
   h.frame = frame_;
@@ -204,7 +204,7 @@ OccludedTriangles::Host& OccludedTriangles::hostThisFrame(uint32_t index) {
   return h;
 }
 
-const std::vector<OccludedTriangles::Plane>& OccludedTriangles::planesThisFrame(Host& h) {
+const std::vector<HiddenTriangles::Plane>& HiddenTriangles::planesThisFrame(Host& h) {
   if (h.planesFrame == frame_) return h.planes;
   h.planesFrame = frame_;
   h.planes.clear();
@@ -236,7 +236,7 @@ const std::vector<OccludedTriangles::Plane>& OccludedTriangles::planesThisFrame(
 
 // The least distance a point lies behind each cluster's face planes (a cluster is one block of
 // planes), into `slack`; false when it is not at least the margin behind every plane.
-bool OccludedTriangles::slackOfPoint(Host& h, glm::vec3 x, std::span<float> slack) {
+bool HiddenTriangles::slackOfPoint(Host& h, glm::vec3 x, std::span<float> slack) {
   planesThisFrame(h);
   const size_t n = h.soa.size() / 4;
   const float *nx = h.soa.data(), *ny = nx + n, *nz = ny + n, *d = nz + n;
@@ -262,7 +262,7 @@ bool OccludedTriangles::slackOfPoint(Host& h, glm::vec3 x, std::span<float> slac
   return true;
 }
 
-float OccludedTriangles::moved(Host& h, uint32_t point) {
+float HiddenTriangles::moved(Host& h, uint32_t point) {
   Tracked& p = h.points[point];
   if (p.frame != frame_) {
     p.frame = frame_;
@@ -273,7 +273,7 @@ float OccludedTriangles::moved(Host& h, uint32_t point) {
 
 // Whether the three corners lie at least the margin behind every face plane, four planes at a
 // time (the planes are padded to whole blocks with planes every point is behind).
-bool OccludedTriangles::allBehind(Host& h, const std::array<glm::vec3, 3>& corners) {
+bool HiddenTriangles::allBehind(Host& h, const std::array<glm::vec3, 3>& corners) {
   planesThisFrame(h);
   const size_t n = h.soa.size() / 4;
   const float *nx = h.soa.data(), *ny = nx + n, *nz = ny + n, *d = nz + n;
@@ -294,7 +294,7 @@ bool OccludedTriangles::allBehind(Host& h, const std::array<glm::vec3, 3>& corne
   return true;
 }
 
-bool OccludedTriangles::stillInside(Candidate& t, Enclosure& e) {
+bool HiddenTriangles::stillInside(Candidate& t, Enclosure& e) {
   Host& h = hostThisFrame(e.host);
   const float corners = std::max(moved(h, e.points[0]), std::max(moved(h, e.points[1]), moved(h, e.points[2])));
   // Since the first frame the corners moved at most `corners`, each cluster's faces at most its
@@ -310,7 +310,7 @@ bool OccludedTriangles::stillInside(Candidate& t, Enclosure& e) {
   return allBehind(h, now);
 }
 
-uint32_t OccludedTriangles::track(Host& h, uint32_t primitive, uint32_t vertex, glm::vec3 first) {
+uint32_t HiddenTriangles::track(Host& h, uint32_t primitive, uint32_t vertex, glm::vec3 first) {
   const auto [it, added] = h.pointIndex.emplace((uint64_t(primitive) << 32) | vertex, uint32_t(h.points.size()));
   if (added) {
     const bool fixed = primitive == parts_[h.part].primitive ? bool(h.fixed[vertex]) : anchorOf(primitive, vertex) == h.anchor;
@@ -320,7 +320,7 @@ uint32_t OccludedTriangles::track(Host& h, uint32_t primitive, uint32_t vertex, 
 }
 
 
-void OccludedTriangles::observe(std::span<const anim::Transform> local) {
+void HiddenTriangles::observe(std::span<const anim::Transform> local) {
   const Character& c = *character_;
   ++frame_;
   anim::localToModel(c.skeleton, local, model_);
@@ -421,9 +421,9 @@ void OccludedTriangles::observe(std::span<const anim::Transform> local) {
   }
 }
 
-size_t OccludedTriangles::hiddenCount() const { return candidates_.size(); }
+size_t HiddenTriangles::hiddenCount() const { return candidates_.size(); }
 
-std::vector<uint32_t> OccludedTriangles::visibleIndices(size_t primitive) const {
+std::vector<uint32_t> HiddenTriangles::visibleIndices(size_t primitive) const {
   const std::vector<uint32_t>& all = character_->primitives[primitive].indices;
   std::vector<bool> hidden(all.size() / 3, false);
   for (const Candidate& t : candidates_)
@@ -437,7 +437,7 @@ std::vector<uint32_t> OccludedTriangles::visibleIndices(size_t primitive) const 
 
 std::vector<std::vector<uint32_t>> shownTriangles(const Character& character, const anim::Performance& performance, uint32_t frames,
                                                   const std::atomic<bool>* stop) {
-  OccludedTriangles occluded(character);
+  HiddenTriangles occluded(character);
   if (occluded.hostCount() == 0 || frames == 0) return {};
   std::vector<anim::Transform> local(character.skeleton.size());
   std::vector<float> weights(character.morphChannels.size());

@@ -20,6 +20,15 @@
 // margin (1 mm on a 1.8 m figure) is orders beyond the float differences between this skinning and
 // the shader's and the depth buffer's resolution, so every sample's depth test rejects a hidden
 // fragment whatever the draw order.
+//
+// Cheaply, frame after frame: each host is seen in the frame of the joint it follows most (its
+// anchor), where the vertices bound to that joint alone never move. A triangle found inside at the
+// first frame keeps, per block of 32 of the host's faces, how far behind their planes it lay; in a
+// later frame, if its corners have moved less (in the host's frame) than that gap minus the most
+// the block's vertices moved, no face can have crossed it on the straight way from there (so the
+// winding number is unchanged) and it is still inside, by the rest of the gap, with no plane
+// tested; otherwise the planes are tested as above. On JFK's line 99% of the mannequin's
+// triangle-frames pass that way.
 #pragma once
 
 #include <array>
@@ -38,11 +47,12 @@
 
 namespace prosody::jobs {
 
-class OccludedTriangles {
+class HiddenTriangles {
  public:
-  // Finds the character's parts and hosts (welding, components, closedness: linear in its size).
+  // Finds the character's parts and hosts (welding, components, closedness; about 10 ms for the
+  // mannequin's 16k vertices).
   // margin: metres; 0 takes 1/1800 of the rest pose's height (1 mm on a 1.8 m figure).
-  explicit OccludedTriangles(const Character& character, float margin = 0.0f);
+  explicit HiddenTriangles(const Character& character, float margin = 0.0f);
 
   size_t hostCount() const { return hosts_.size(); }
 
@@ -140,7 +150,7 @@ class OccludedTriangles {
   std::vector<std::vector<uint32_t>> stamps_;
 };
 
-// The triangles some frame of a line shows, per primitive (OccludedTriangles over the pose of every
+// The triangles some frame of a line shows, per primitive (HiddenTriangles over the pose of every
 // frame, 0 to frames - 1), for CharacterInstance::showTriangles; empty when none is hidden in all,
 // or when `stop` (if given) turns true on the way (about 0.5 ms a frame for the mannequin).
 std::vector<std::vector<uint32_t>> shownTriangles(const Character& character, const anim::Performance& performance, uint32_t frames,

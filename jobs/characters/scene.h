@@ -51,7 +51,7 @@ class CharacterInstance {
   // The returned draws stay valid until the next call.
   std::span<const render::Draw> pose(std::span<const anim::Transform> local, std::span<const float> weights);
 
-  // Per primitive, the triangles to draw from now on (OccludedTriangles::visibleIndices); empty:
+  // Per primitive, the triangles to draw from now on (HiddenTriangles::visibleIndices); empty:
   // every triangle, as imported.
   void showTriangles(const std::vector<std::vector<uint32_t>>& perPrimitive);
 
