@@ -377,7 +377,7 @@ void HiddenTriangles::observe(std::span<const anim::Transform> local) {
       ++pair;
       const size_t clusters = h.clusterMoving.size();
       slacks.clear();
-      auto slackOf = [&](uint32_t v) -> const float* {  // nullptr: outside
+      auto slotOf = [&](uint32_t v) {  // into `slacks`, or kOutside
         if (stamp[v] != pair) {
           stamp[v] = pair;
           slot[v] = kOutside;
@@ -390,12 +390,16 @@ void HiddenTriangles::observe(std::span<const anim::Transform> local) {
               slacks.resize(slacks.size() - clusters);
           }
         }
-        return slot[v] == kOutside ? nullptr : slacks.data() + slot[v];
+        return slot[v];
       };
       for (size_t i = 0; i < found.size(); ++i) {
         const uint32_t* tri = &prim.indices[3 * part.triangles[i]];
-        const float *s0 = slackOf(tri[0]), *s1 = s0 ? slackOf(tri[1]) : nullptr, *s2 = s1 ? slackOf(tri[2]) : nullptr;
-        if (!s2) continue;
+        std::array<uint32_t, 3> slots{};
+        bool inside = true;
+        for (int k = 0; k < 3 && inside; ++k) inside = (slots[size_t(k)] = slotOf(tri[k])) != kOutside;
+        if (!inside) continue;
+        // Pointers only now: slotOf grows `slacks`.
+        const float *s0 = slacks.data() + slots[0], *s1 = slacks.data() + slots[1], *s2 = slacks.data() + slots[2];
         Enclosure e{hi, {}, std::numeric_limits<float>::max(), std::numeric_limits<float>::max(), {}};
         for (int k = 0; k < 3; ++k) e.points[size_t(k)] = track(h, part.primitive, tri[k], inHostFrame(h, part.primitive, tri[k]));
         size_t next = 0;  // movingClusters ascend
