@@ -3,6 +3,7 @@
 #include <gtest/gtest.h>
 
 #include <cmath>
+#include <functional>
 #include <cstring>
 #include <random>
 
@@ -390,6 +391,38 @@ TEST(Render, MaterialsVertexColourAlphaUnlitAndTextureTransform) {
   EXPECT_NEAR(b[1], masked[1] * 0.5 * 1.2, 40) << "half the backdrop's green";  // sRGB-encoded, so only roughly half
 }
 
+namespace {
+
+// Renders every `step`th frame of a plan at 160x90 (validation on) with the triangles `shown` and with
+// all of them, from the camera `cameraAt` gives each frame, and fails at the first frame whose bytes
+// differ; then shows all again on the culled renderer and checks that it draws the whole again.
+void expectLeftOutUnseen(const jobs::Character& c, const jobs::LinePlan& plan, const std::vector<std::vector<uint32_t>>& shown,
+                         uint32_t step, const std::function<render::Camera(uint32_t)>& cameraAt) {
+  render::RendererOptions o;
+  o.width = 160;
+  o.height = 90;
+  o.validation = true;
+  render::Renderer ra(o), rb(o);
+  jobs::CharacterInstance culled(c, ra), whole(c, rb);
+  culled.showTriangles(shown);
+  std::vector<anim::Transform> local(c.skeleton.size());
+  std::vector<float> weights(c.morphChannels.size());
+  std::vector<std::byte> pa(ra.frameBytes()), pb(rb.frameBytes());
+  for (uint32_t f = 0; f < plan.clock.frameCount; f += step) {
+    plan.performance->evaluate(f, local, weights);
+    ra.render(cameraAt(f), jobs::stageFor(c), culled.pose(local, weights), pa);
+    rb.render(cameraAt(f), jobs::stageFor(c), whole.pose(local, weights), pb);
+    ASSERT_TRUE(pa == pb) << "frame " << f << ": a triangle left out shows";
+  }
+  culled.showTriangles({});
+  ra.render(cameraAt(0), jobs::stageFor(c), culled.pose(local, weights), pa);
+  rb.render(cameraAt(0), jobs::stageFor(c), whole.pose(local, weights), pb);
+  EXPECT_TRUE(pa == pb) << "all triangles shown again";
+  EXPECT_EQ(ra.validationMessages() + rb.validationMessages(), 0u);
+}
+
+}  // namespace
+
 // A line's renders leave out the triangles no frame of it shows (hidden_triangles.h): at the
 // params file's limits, in the animated style, from the front, the side and behind, every frame
 // must be the same bytes as with every triangle drawn, and the cull must be worth having.
@@ -413,31 +446,9 @@ TEST(Render, TrianglesNoFrameShowsAreLeftOutUnseen) {
     drawn += shown[p].size() / 3;
   }
   EXPECT_GT(all - drawn, all / 5) << drawn << " of " << all << " triangles drawn";
-  render::RendererOptions o;
-  o.width = 160;
-  o.height = 90;
-  o.validation = true;
-  render::Renderer ra(o), rb(o);
-  jobs::CharacterInstance culled(c, ra), whole(c, rb);
-  culled.showTriangles(shown);
   const jobs::CameraPreset presets[] = {jobs::CameraPreset::Medium, jobs::CameraPreset::Full, jobs::CameraPreset::Closeup};
   const float turns[] = {0.0f, 75.0f, -140.0f};
-  std::vector<anim::Transform> local(c.skeleton.size());
-  std::vector<float> weights(c.morphChannels.size());
-  std::vector<std::byte> pa(ra.frameBytes()), pb(rb.frameBytes());
-  for (uint32_t f = 0; f < plan.clock.frameCount; f += 2) {
-    plan.performance->evaluate(f, local, weights);
-    const render::Camera camera = jobs::frameCamera(c, presets[f % 3], float(o.width) / float(o.height), turns[(f / 3) % 3]);
-    ra.render(camera, jobs::stageFor(c), culled.pose(local, weights), pa);
-    rb.render(camera, jobs::stageFor(c), whole.pose(local, weights), pb);
-    ASSERT_TRUE(pa == pb) << "frame " << f << ": a triangle left out shows";
-  }
-  // The same renderer shows every triangle again when asked.
-  culled.showTriangles({});
-  ra.render(jobs::frameCamera(c, jobs::CameraPreset::Medium, 16.0f / 9.0f), jobs::stageFor(c), culled.pose(local, weights), pa);
-  rb.render(jobs::frameCamera(c, jobs::CameraPreset::Medium, 16.0f / 9.0f), jobs::stageFor(c), whole.pose(local, weights), pb);
-  EXPECT_TRUE(pa == pb);
-  EXPECT_EQ(ra.validationMessages() + rb.validationMessages(), 0u);
+  expectLeftOutUnseen(c, plan, shown, 2, [&](uint32_t f) { return jobs::frameCamera(c, presets[f % 3], 16.0f / 9.0f, turns[(f / 3) % 3]); });
 }
 
 // The same on the shared characters whose parts enclose others (RobotExpressive's joints, the
@@ -457,24 +468,9 @@ TEST(Render, TrianglesLeftOutOfSharedCharactersAreUnseen) {
     const jobs::LinePlan plan = jobs::planLine(c, audio, options);
     const std::vector<std::vector<uint32_t>> shown = jobs::shownTriangles(c, *plan.performance, plan.clock.frameCount);
     for (size_t p = 0; p < shown.size(); ++p) leftOut += (c.primitives[p].indices.size() - shown[p].size()) / 3;
-    render::RendererOptions o;
-    o.width = 160;
-    o.height = 90;
-    o.validation = true;
-    render::Renderer ra(o), rb(o);
-    jobs::CharacterInstance culled(c, ra), whole(c, rb);
-    culled.showTriangles(shown);
-    std::vector<anim::Transform> local(c.skeleton.size());
-    std::vector<float> weights(c.morphChannels.size());
-    std::vector<std::byte> pa(ra.frameBytes()), pb(rb.frameBytes());
-    for (uint32_t f = 0; f < plan.clock.frameCount; f += 3) {
-      plan.performance->evaluate(f, local, weights);
-      const render::Camera camera = jobs::frameCamera(c, f % 2 ? jobs::CameraPreset::Medium : jobs::CameraPreset::Full, 16.0f / 9.0f, float(f % 360));
-      ra.render(camera, jobs::stageFor(c), culled.pose(local, weights), pa);
-      rb.render(camera, jobs::stageFor(c), whole.pose(local, weights), pb);
-      ASSERT_TRUE(pa == pb) << "frame " << f << ": a triangle left out shows";
-    }
-    EXPECT_EQ(ra.validationMessages() + rb.validationMessages(), 0u);
+    expectLeftOutUnseen(c, plan, shown, 3, [&](uint32_t f) {
+      return jobs::frameCamera(c, f % 2 ? jobs::CameraPreset::Medium : jobs::CameraPreset::Full, 16.0f / 9.0f, float(f % 360));
+    });
   }
   EXPECT_GT(leftOut, 100u) << "the robot's and the VRM's enclosed parts";
 }
