@@ -6,7 +6,8 @@
 // the abdomen) rasterise those hidden ends on every frame, and with 4x MSAA llvmpipe 22.3 shades each
 // of their fragments before the depth test throws it away. A line's frames are known before the
 // first is drawn (the plan), so the renderer can leave out what none of them shows
-// (Renderer::setTriangles); the pixels are the same, byte for byte.
+// (Renderer::setTriangles); the pixels are those of drawing every triangle (but see the last
+// paragraph).
 //
 // The test, per frame, on the skinned positions the vertex shader computes: a part (triangles
 // connected through shared positions) is a host when it is a closed, outward-facing surface in an
@@ -29,6 +30,12 @@
 // winding number is unchanged) and it is still inside, by the rest of the gap, with no plane
 // tested; otherwise the planes are tested as above. On JFK's line 99% of the mannequin's
 // triangle-frames pass that way.
+//
+// One exception to "the same pixels", in the other direction: a hidden triangle seen edge-on covers
+// a sliver of a pixel, and drawing every triangle can show a sample of it (llvmpipe interpolating
+// depth across a triangle of almost no screen area, most likely, puts it in front of the surface
+// that hides it); leaving it out does not. Seen once: JFK's first 2 s at 97x61, frame 29, one
+// pixel (0.008 in linear blue) from a 0.004 px^2 sliver of the chest 18 mm inside the abdomen.
 #pragma once
 
 #include <array>

@@ -74,7 +74,8 @@ struct RenderRequest {
   bool validation = false;  // Vulkan validation layer (the test suite turns it on)
   bool fullFrames = false;  // shade every pixel of every frame (`prosody bench --full-frames`)
   // Draw the triangles no frame of the line shows too (`prosody bench --all-triangles`); the
-  // pixels are the same either way (jobs/characters/hidden_triangles.h).
+  // pixels are the same either way, but for a hidden sliver llvmpipe lets through when it is drawn
+  // (jobs/characters/hidden_triangles.h).
   bool allTriangles = false;
   uint32_t samples = 4;
   std::string x264Preset = "veryfast";
