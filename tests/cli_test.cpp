@@ -166,6 +166,7 @@ TEST(Cli, TheDemoPerformsThePhonesOfWhatItSays) {
   const nlohmann::json doc = nlohmann::json::parse(test::readFile(events));
   ASSERT_TRUE(doc["lipSync"].contains("transcript")) << doc["lipSync"].dump();
   EXPECT_TRUE(doc["lipSync"]["transcript"]["used"].get<bool>());
+  EXPECT_TRUE(doc["lipSync"]["transcript"]["trusted"].get<bool>()) << "the log says why a low score was used";
 }
 
 // The benchmark's machine-readable report has every stage, each a positive time, and ratios that

@@ -83,13 +83,14 @@ nlohmann::ordered_json reviewJson(const ReviewMetrics& r) {
   return j;
 }
 
-nlohmann::ordered_json alignmentJson(const AlignmentScore& j, bool used) {
+nlohmann::ordered_json alignmentJson(const AlignmentScore& j, bool used, bool trusted) {
   nlohmann::ordered_json doc;
   doc["score"] = round3(j.score);
   doc["threshold"] = kAlignmentThreshold;
   doc["acousticGap"] = round3(j.acousticGap);
   doc["implausibleWords"] = round3(j.implausibleShare);
   doc["used"] = used;
+  if (trusted) doc["trusted"] = true;  // used whatever the score: the audio was spoken from it
   return doc;
 }
 
@@ -139,7 +140,7 @@ void writeEvents(const std::filesystem::path& path, const anim::Performance& p, 
   for (const anim::VisemeCue& c : p.visemes().cues)
     cues.push_back({{"viseme", anim::visemeName(c.viseme)}, {"start", round3(c.start)}, {"end", round3(c.end)}});
   doc["lipSync"] = {{"source", p.visemes().source}, {"faceScheme", p.face().scheme}, {"cues", std::move(cues)}};
-  if (info.alignment) doc["lipSync"]["transcript"] = alignmentJson(*info.alignment, info.transcriptUsed);
+  if (info.alignment) doc["lipSync"]["transcript"] = alignmentJson(*info.alignment, info.transcriptUsed, info.transcriptTrusted);
   if (review) doc["review"] = reviewJson(*review);
   writeJsonAtomically(path, doc);
 }

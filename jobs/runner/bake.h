@@ -23,6 +23,7 @@ struct BakeInfo {
   std::vector<std::string> notes;           // the plan's warnings (transcript, dictionary)
   std::optional<AlignmentScore> alignment;  // the transcript's judgment, when one aligned
   bool transcriptUsed = false;
+  bool transcriptTrusted = false;  // used whatever it scored: the audio was spoken from it (the demo)
   std::vector<float> speechProbability;  // voice activity per video frame
   std::vector<uint8_t> speech;
   bool speechGates = false;  // robust mode: the speech cues followed it
@@ -33,7 +34,7 @@ double round3(double x);
 
 // A transcript's judgment as JSON (event log, `prosody lipsync`): score, threshold, the acoustic gap,
 // the implausible words' share and whether its phones drive the lip sync.
-nlohmann::ordered_json alignmentJson(const AlignmentScore& judged, bool used);
+nlohmann::ordered_json alignmentJson(const AlignmentScore& judged, bool used, bool trusted = false);
 
 // The review metrics as JSON (event log, bake report).
 nlohmann::ordered_json reviewJson(const ReviewMetrics& review);

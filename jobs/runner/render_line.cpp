@@ -277,7 +277,7 @@ uint32_t reviewFrameCount(const Review& review, uint32_t frames, DecodedAudio& a
 
 BakeInfo bakeInfoFor(const RenderRequest& req, const LinePlan& plan, uint32_t frames) {
   BakeInfo bake{(req.audio.empty() ? req.reference : req.audio).filename().string(), req.fps, frames, req.style,
-                plan.warnings, plan.alignment, plan.transcriptUsed, {}, {}, false};
+                plan.warnings, plan.alignment, plan.transcriptUsed, req.transcriptTrusted, {}, {}, false};
   for (const audio::FeatureFrame& f : plan.features.frames) {
     bake.speechProbability.push_back(f.speechProbability);
     bake.speech.push_back(f.speech);
