@@ -2,6 +2,8 @@
 // that follows a second joint, so each case's answer can be worked out by hand.
 #include <gtest/gtest.h>
 
+#include <glm/gtc/quaternion.hpp>
+
 #include "jobs/characters/hidden_triangles.h"
 
 namespace prosody {
@@ -108,6 +110,25 @@ TEST(HiddenTriangles, ABoxBentBySkinningStillHidesWhatIsInsideIt) {
   squashed.observe(armAt(glm::vec3(0.0f)));
   squashed.observe(armAt(glm::vec3(-0.45f, 0.0f, 0.0f)));  // the +x faces at x = 0.05, the triangle reaches 0.1
   EXPECT_EQ(squashed.hiddenCount(), 0u);
+}
+
+TEST(HiddenTriangles, WeightsThatDoNotSumToOneAreTakenAsTheShaderTakesThem) {
+  // The triangle follows the box's own joint, but with 0.99 of it (a quantised weight): with the
+  // root moved 10 m (and turned 45 degrees, so that the box's bounds are wider than the box), the
+  // shader puts it 10 cm short of where the box went, through the -x face.
+  jobs::Character c = boxAndTriangle(glm::vec3(-0.45f, 0.0f, 0.0f));
+  c.primitives[1].joints.assign(3, glm::u16vec4(0));
+  c.primitives[1].weights.assign(3, glm::vec4(0.99f, 0, 0, 0));
+  std::vector<anim::Transform> pose(2);
+  pose[0].translation = glm::vec3(10.0f, 0.0f, 0.0f);
+  pose[0].rotation = glm::angleAxis(glm::radians(45.0f), glm::vec3(0.0f, 1.0f, 0.0f));
+  jobs::HiddenTriangles o(c);
+  o.observe(pose);
+  EXPECT_EQ(o.hiddenCount(), 0u);
+  c.primitives[1].weights.assign(3, glm::vec4(1.0f, 0, 0, 0));  // whole: 5 cm inside
+  jobs::HiddenTriangles whole(c);
+  whole.observe(pose);
+  EXPECT_EQ(whole.hiddenCount(), 1u);
 }
 
 }  // namespace

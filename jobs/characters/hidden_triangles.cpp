@@ -167,13 +167,16 @@ int64_t HiddenTriangles::anchorOf(uint32_t primitive, uint32_t vertex) const {
   if (prim.skin < 0) return -1 - int64_t(prim.node);
   if (prim.joints.empty()) return int64_t(prim.skin) << 16;
   int64_t anchor = kNoAnchor;
+  float weight = 0.0f;
   for (int k = 0; k < 4; ++k) {
     if (!(prim.weights[vertex][k] > 0.0f)) continue;
     const int64_t a = (int64_t(prim.skin) << 16) | prim.joints[vertex][k];
     if (anchor != kNoAnchor && anchor != a) return kNoAnchor;
     anchor = a;
+    weight += prim.weights[vertex][k];
   }
-  return anchor;
+  // Weights that do not sum to 1 (quantised ones, off by 1/255) scale the vertex: not still.
+  return weight == 1.0f ? anchor : kNoAnchor;
 }
 
 // Where a vertex is in the host's frame this frame: on the host's anchor, its bind position (what
