@@ -207,60 +207,67 @@ HiddenTriangles::Host& HiddenTriangles::hostThisFrame(uint32_t index) {
   return h;
 }
 
-const std::vector<HiddenTriangles::Plane>& HiddenTriangles::planesThisFrame(Host& h) {
-  if (h.planesFrame == frame_) return h.planes;
+void HiddenTriangles::planesThisFrame(Host& h) {
+  if (h.planesFrame == frame_) return;
   h.planesFrame = frame_;
-  h.planes.clear();
   const Part& part = parts_[h.part];
   const Primitive& prim = character_->primitives[part.primitive];
+  // Padded to whole blocks with planes every point is behind (normal 0, offset the largest float);
+  // a face too small for a direction gets normal and offset 0, which no point is behind.
+  const size_t n = (part.faces.size() + kPlaneBlock - 1) / kPlaneBlock * kPlaneBlock;
+  h.soa.assign(4 * n, 0.0f);
+  float *nx = h.soa.data(), *ny = nx + n, *nz = ny + n, *d = nz + n;
+  std::fill(d, d + n, std::numeric_limits<float>::max());
   float volume = 0.0f;
-  for (uint32_t t : part.faces) {
-    const uint32_t* tri = &prim.indices[3 * t];
+  for (size_t f = 0; f < part.faces.size(); ++f) {
+    const uint32_t* tri = &prim.indices[3 * part.faces[f]];
     const glm::vec3 a = inHostFrame(h, part.primitive, tri[0]), b = inHostFrame(h, part.primitive, tri[1]), c = inHostFrame(h, part.primitive, tri[2]);
     volume += signedVolume6(a, b, c);
-    const glm::vec3 n = glm::cross(b - a, c - a);
-    const float len = glm::length(n);
-    // A face too small for a direction bounds nothing: the test below then fails, never passes.
-    h.planes.push_back(len > 0.0f ? Plane{n / len, glm::dot(n / len, a)} : Plane{glm::vec3(0.0f), 0.0f});
+    const glm::vec3 normal = glm::cross(b - a, c - a);
+    const float len = glm::length(normal);
+    const glm::vec3 unit = len > 0.0f ? normal / len : glm::vec3(0.0f);
+    nx[f] = unit.x;
+    ny[f] = unit.y;
+    nz[f] = unit.z;
+    d[f] = glm::dot(unit, a);
   }
   // Turned inside out this frame (its faces wind inward): it encloses nothing.
-  if (!(volume > 0.0f)) h.planes.assign(h.planes.size(), Plane{glm::vec3(0.0f), 0.0f});
-  const size_t n = (h.planes.size() + kPlaneBlock - 1) / kPlaneBlock * kPlaneBlock;
-  h.soa.assign(4 * n, 0.0f);
-  std::fill(h.soa.begin() + std::ptrdiff_t(3 * n), h.soa.end(), std::numeric_limits<float>::max());
-  for (size_t i = 0; i < h.planes.size(); ++i) {
-    h.soa[i] = h.planes[i].n.x;
-    h.soa[n + i] = h.planes[i].n.y;
-    h.soa[2 * n + i] = h.planes[i].n.z;
-    h.soa[3 * n + i] = h.planes[i].d;
-  }
-  return h.planes;
+  if (!(volume > 0.0f)) std::fill(h.soa.begin(), h.soa.end(), 0.0f);
 }
+
+namespace {
+
+// Four of a host's planes from `first` on: normals' x, y, z and the offsets.
+struct PlaneLanes {
+  Lanes nx, ny, nz, d;
+  PlaneLanes(const std::vector<float>& soa, size_t first) {
+    const size_t n = soa.size() / 4;
+    std::memcpy(&nx, soa.data() + first, sizeof nx);
+    std::memcpy(&ny, soa.data() + n + first, sizeof ny);
+    std::memcpy(&nz, soa.data() + 2 * n + first, sizeof nz);
+    std::memcpy(&d, soa.data() + 3 * n + first, sizeof d);
+  }
+  Lanes behind(glm::vec3 x) const { return d - (nx * x.x + ny * x.y + nz * x.z); }
+};
+
+}  // namespace
 
 // The least distance a point lies behind each cluster's face planes (a cluster is one block of
 // planes), into `slack`; false when it is not at least the margin behind every plane.
 bool HiddenTriangles::slackOfPoint(Host& h, glm::vec3 x, std::span<float> slack) {
   planesThisFrame(h);
-  const size_t n = h.soa.size() / 4;
-  const float *nx = h.soa.data(), *ny = nx + n, *nz = ny + n, *d = nz + n;
   const Lanes margin = Lanes{} + h.margin;
-  for (size_t block = 0; block * kPlaneBlock < n; ++block) {
+  for (size_t block = 0; block * kPlaneBlock < h.soa.size() / 4; ++block) {
     Lanes least = Lanes{} + std::numeric_limits<float>::max();
     Mask behindAll = Mask{} - 1;
     for (size_t i = block * kPlaneBlock; i < (block + 1) * kPlaneBlock; i += 4) {
-      Lanes a, b, c, off;
-      std::memcpy(&a, nx + i, sizeof a);
-      std::memcpy(&b, ny + i, sizeof b);
-      std::memcpy(&c, nz + i, sizeof c);
-      std::memcpy(&off, d + i, sizeof off);
-      const Lanes behind = off - (a * x.x + b * x.y + c * x.z);
+      const Lanes behind = PlaneLanes(h.soa, i).behind(x);
       least = behind < least ? behind : least;
       behindAll &= behind > margin;  // false for NaN, which `least` would pass over
     }
     for (int k = 0; k < 4; ++k)
       if (!behindAll[k]) return false;
-    const float m = std::min(std::min(least[0], least[1]), std::min(least[2], least[3]));
-    slack[block] = m;
+    slack[block] = std::min(std::min(least[0], least[1]), std::min(least[2], least[3]));
   }
   return true;
 }
@@ -278,18 +285,12 @@ float HiddenTriangles::moved(Host& h, uint32_t point) {
 // time (the planes are padded to whole blocks with planes every point is behind).
 bool HiddenTriangles::allBehind(Host& h, const std::array<glm::vec3, 3>& corners) {
   planesThisFrame(h);
-  const size_t n = h.soa.size() / 4;
-  const float *nx = h.soa.data(), *ny = nx + n, *nz = ny + n, *d = nz + n;
   const Lanes margin = Lanes{} + h.margin;
-  for (size_t start = 0; start < n; start += kPlaneBlock) {
+  for (size_t start = 0; start < h.soa.size() / 4; start += kPlaneBlock) {
     Mask behind = Mask{} - 1;
     for (size_t i = start; i < start + kPlaneBlock; i += 4) {
-      Lanes a, b, c, off;
-      std::memcpy(&a, nx + i, sizeof a);
-      std::memcpy(&b, ny + i, sizeof b);
-      std::memcpy(&c, nz + i, sizeof c);
-      std::memcpy(&off, d + i, sizeof off);
-      for (const glm::vec3& x : corners) behind &= (off - (a * x.x + b * x.y + c * x.z)) > margin;
+      const PlaneLanes planes(h.soa, i);
+      for (const glm::vec3& x : corners) behind &= planes.behind(x) > margin;
     }
     for (int k = 0; k < 4; ++k)
       if (!behind[k]) return false;
@@ -303,8 +304,8 @@ bool HiddenTriangles::stillInside(Candidate& t, Enclosure& e) {
   // Since the first frame the corners moved at most `corners`, each cluster's faces at most its
   // drift (host frame): if neither closed the gap, no face crossed the triangle on the way, so it
   // is still inside (the winding number cannot change without a crossing), by the rest of the gap.
-  if (e.stillSlack - corners > h.margin && e.movingSlack - corners - h.maxDrift > h.margin) return true;
   bool clear = e.stillSlack - corners > h.margin;
+  if (clear && e.movingSlack - corners - h.maxDrift > h.margin) return true;  // every moving cluster at once
   for (size_t c = 0; c < e.slack.size() && clear; ++c) clear = e.slack[c] - corners - h.drift[c] > h.margin;
   if (clear) return true;
   const uint32_t* tri = &character_->primitives[t.primitive].indices[3 * t.triangle];
@@ -321,7 +322,6 @@ uint32_t HiddenTriangles::track(Host& h, uint32_t primitive, uint32_t vertex, gl
   }
   return it->second;
 }
-
 
 void HiddenTriangles::observe(std::span<const anim::Transform> local) {
   const Character& c = *character_;
@@ -353,8 +353,8 @@ void HiddenTriangles::observe(std::span<const anim::Transform> local) {
   };
   std::vector<std::pair<glm::vec3, glm::vec3>> boxes(parts_.size());
   for (size_t q = 0; q < parts_.size(); ++q) boxes[q] = box(parts_[q]);
-  for (Host& h : hosts_) {
-    Host& now = hostThisFrame(uint32_t(&h - hosts_.data()));
+  for (uint32_t hi = 0; hi < hosts_.size(); ++hi) {
+    Host& now = hostThisFrame(hi);
     for (size_t i = 0; i < now.moving.size(); ++i) now.snapshot[i] = inHostFrame(now, parts_[now.part].primitive, now.moving[i]);
     std::fill(now.drift.begin(), now.drift.end(), 0.0f);
     now.maxDrift = 0.0f;

@@ -85,10 +85,6 @@ class HiddenTriangles {
     bool host = false;
     bool candidate = true;  // no morph target moves it
   };
-  struct Plane {
-    glm::vec3 n{0.0f};
-    float d = 0.0f;
-  };
   // A corner of a triangle inside a host: where it was at the first frame (host frame), how far it
   // has moved from there this frame.
   struct Tracked {
@@ -115,8 +111,7 @@ class HiddenTriangles {
     float margin = 0.0f;        // the world margin, as a distance in the host frame
     std::vector<float> drift;   // per moving cluster: how far its vertices moved since the first frame
     float maxDrift = 0.0f;      // the most of them
-    std::vector<Plane> planes;  // per face, host frame
-    std::vector<float> soa;     // the same, padded to whole kPlaneBlocks: all normals' x, then y, z, then the offsets
+    std::vector<float> soa;     // per face's plane (host frame), padded to whole kPlaneBlocks: all normals' x, then y, z, then the offsets
   };
   // A triangle inside a host at the first frame: its corners (Host::points) and the least
   // distance they lay behind the planes of the host's still clusters and, per moving cluster,
@@ -138,7 +133,7 @@ class HiddenTriangles {
   int64_t anchorOf(uint32_t primitive, uint32_t vertex) const;  // the one joint a vertex follows, or kNoAnchor
   glm::vec3 inHostFrame(const Host& host, uint32_t primitive, uint32_t vertex);
   Host& hostThisFrame(uint32_t index);
-  const std::vector<Plane>& planesThisFrame(Host& host);
+  void planesThisFrame(Host& host);
   bool slackOfPoint(Host& host, glm::vec3 x, std::span<float> slack);
   bool allBehind(Host& host, const std::array<glm::vec3, 3>& corners);
   uint32_t track(Host& host, uint32_t primitive, uint32_t vertex, glm::vec3 first);

@@ -323,7 +323,6 @@ struct LineFrames {
   std::vector<std::vector<uint32_t>> triangles;  // per primitive, those some frame shows; empty: all
 };
 
-
 // The renderer of a pass: the bake's (kept across lines), the one started early, or a new one.
 struct PassRenderer {
   std::unique_ptr<render::Renderer> own;
