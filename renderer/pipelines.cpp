@@ -39,6 +39,7 @@ struct PipelineDesc {
   bool depthWrite;  // the character writes depth; the backdrop only tests against it
   bool blend = false;  // premultiplied-free "over": src alpha, one minus src alpha
   int32_t alphaMode = PROSODY_ALPHA_OPAQUE;  // character.frag's specialisation constant
+  VkBool32 encodeSrgb = VK_FALSE;            // PROSODY_CONSTANT_ENCODE_SRGB
 };
 
 VkPipeline createPipeline(const Context& ctx, VkPipelineLayout layout, const PipelineDesc& desc, VkFormat colorFormat,
@@ -46,8 +47,16 @@ VkPipeline createPipeline(const Context& ctx, VkPipelineLayout layout, const Pip
   std::array<VkPipelineShaderStageCreateInfo, 2> stages{};
   stages[0] = {VK_STRUCTURE_TYPE_PIPELINE_SHADER_STAGE_CREATE_INFO, nullptr, 0, VK_SHADER_STAGE_VERTEX_BIT, desc.vert,
                "main", nullptr};
-  const VkSpecializationMapEntry alphaEntry{PROSODY_CONSTANT_ALPHA_MODE, 0, sizeof(int32_t)};
-  const VkSpecializationInfo specialization{1, &alphaEntry, sizeof(int32_t), &desc.alphaMode};
+  struct Constants {
+    int32_t alphaMode;
+    VkBool32 encodeSrgb;
+  } constants{desc.alphaMode, desc.encodeSrgb};
+  const std::array<VkSpecializationMapEntry, 2> entries{{
+      {PROSODY_CONSTANT_ALPHA_MODE, offsetof(Constants, alphaMode), sizeof(int32_t)},
+      {PROSODY_CONSTANT_ENCODE_SRGB, offsetof(Constants, encodeSrgb), sizeof(VkBool32)},
+  }};
+  const VkSpecializationInfo specialization{static_cast<uint32_t>(entries.size()), entries.data(), sizeof(constants),
+                                            &constants};
   stages[1] = {VK_STRUCTURE_TYPE_PIPELINE_SHADER_STAGE_CREATE_INFO, nullptr, 0, VK_SHADER_STAGE_FRAGMENT_BIT, desc.frag,
                "main", &specialization};
 
@@ -133,7 +142,10 @@ VkPipeline characterPipeline(const Context& ctx, const Pipelines& p, int32_t alp
   const bool blend = alphaMode == PROSODY_ALPHA_BLEND;
   VkPipeline pipeline = VK_NULL_HANDLE;
   try {
-    pipeline = createPipeline(ctx, p.layout, {vert, frag, true, !blend, blend, alphaMode}, p.colorFormat, p.depthFormat, p.samples);
+    // Blending needs the destination in linear light: the BLEND pipeline draws through the sRGB format.
+    const bool encode = p.encodedFormat != VK_FORMAT_UNDEFINED && !blend;
+    pipeline = createPipeline(ctx, p.layout, {vert, frag, true, !blend, blend, alphaMode, encode},
+                              encode ? p.encodedFormat : p.colorFormat, p.depthFormat, p.samples);
   } catch (...) {
     vkDestroyShaderModule(ctx.device, vert, nullptr);
     vkDestroyShaderModule(ctx.device, frag, nullptr);
@@ -144,7 +156,8 @@ VkPipeline characterPipeline(const Context& ctx, const Pipelines& p, int32_t alp
   return pipeline;
 }
 
-Pipelines createPipelines(const Context& ctx, VkFormat colorFormat, VkFormat depthFormat, VkSampleCountFlagBits samples) {
+Pipelines createPipelines(const Context& ctx, VkFormat colorFormat, VkFormat depthFormat, VkSampleCountFlagBits samples,
+                          VkFormat encodedFormat) {
   Pipelines p;
   const VkShaderStageFlags vf = VK_SHADER_STAGE_VERTEX_BIT | VK_SHADER_STAGE_FRAGMENT_BIT;
   const std::array<VkDescriptorSetLayoutBinding, 3> frameBindings{{
@@ -171,9 +184,12 @@ Pipelines createPipelines(const Context& ctx, VkFormat colorFormat, VkFormat dep
   p.colorFormat = colorFormat;
   p.depthFormat = depthFormat;
   p.samples = samples;
+  p.encodedFormat = encodedFormat;
   VkShaderModule backdropVert = createModule(ctx, kSpirv_backdrop_vert);
   VkShaderModule backdropFrag = createModule(ctx, kSpirv_backdrop_frag);
-  p.backdrop = createPipeline(ctx, p.layout, {backdropVert, backdropFrag, false, false}, colorFormat, depthFormat, samples);
+  const bool encode = encodedFormat != VK_FORMAT_UNDEFINED;
+  p.backdrop = createPipeline(ctx, p.layout, {backdropVert, backdropFrag, false, false, false, PROSODY_ALPHA_OPAQUE, encode},
+                              encode ? encodedFormat : colorFormat, depthFormat, samples);
   for (VkShaderModule m : {backdropVert, backdropFrag}) vkDestroyShaderModule(ctx.device, m, nullptr);
   p.character = characterPipeline(ctx, p, PROSODY_ALPHA_OPAQUE);
   return p;

@@ -29,9 +29,13 @@ struct Pipelines {
   VkFormat colorFormat = VK_FORMAT_UNDEFINED;
   VkFormat depthFormat = VK_FORMAT_UNDEFINED;
   VkSampleCountFlagBits samples = VK_SAMPLE_COUNT_1_BIT;
+  // Not VK_FORMAT_UNDEFINED: the backdrop, OPAQUE and MASK pipelines draw into this view of the
+  // colour attachment (UNORM for an sRGB colorFormat) and their shaders encode sRGB themselves.
+  VkFormat encodedFormat = VK_FORMAT_UNDEFINED;
 };
 
-Pipelines createPipelines(const Context& ctx, VkFormat colorFormat, VkFormat depthFormat, VkSampleCountFlagBits samples);
+Pipelines createPipelines(const Context& ctx, VkFormat colorFormat, VkFormat depthFormat, VkSampleCountFlagBits samples,
+                          VkFormat encodedFormat = VK_FORMAT_UNDEFINED);
 // The character pipeline for one alpha mode (PROSODY_ALPHA_*).
 VkPipeline characterPipeline(const Context& ctx, const Pipelines& p, int32_t alphaMode);
 void destroyPipelines(const Context& ctx, Pipelines& p);

@@ -123,11 +123,16 @@ struct Renderer::Impl {
                                                       VK_IMAGE_USAGE_COLOR_ATTACHMENT_BIT, 0, &props));
     if (!(props.sampleCounts & samples)) samples = VK_SAMPLE_COUNT_1_BIT;
 
-    pipelines = createPipelines(ctx, format, kDepthFormat, samples);
+    // With MSAA an sRGB attachment is drawn through its UNORM view, the shaders encoding (interface.h,
+    // PROSODY_CONSTANT_ENCODE_SRGB), and resolved by vkCmdResolveImage in the sRGB format.
+    const VkFormat encodedFormat =
+        samples != VK_SAMPLE_COUNT_1_BIT && format == VK_FORMAT_R8G8B8A8_SRGB ? VK_FORMAT_R8G8B8A8_UNORM : VK_FORMAT_UNDEFINED;
+    pipelines = createPipelines(ctx, format, kDepthFormat, samples, encodedFormat);
     const uint32_t w = options.width, h = options.height;
     if (samples != VK_SAMPLE_COUNT_1_BIT)
-      msaaColor = createImage(ctx, w, h, format, VK_IMAGE_USAGE_COLOR_ATTACHMENT_BIT | VK_IMAGE_USAGE_TRANSFER_DST_BIT,
-                              samples, VK_IMAGE_ASPECT_COLOR_BIT);
+      msaaColor = createImage(ctx, w, h, format,
+                              VK_IMAGE_USAGE_COLOR_ATTACHMENT_BIT | VK_IMAGE_USAGE_TRANSFER_DST_BIT | VK_IMAGE_USAGE_TRANSFER_SRC_BIT,
+                              samples, VK_IMAGE_ASPECT_COLOR_BIT, encodedFormat);
     depth = createImage(ctx, w, h, kDepthFormat, VK_IMAGE_USAGE_DEPTH_STENCIL_ATTACHMENT_BIT, samples, VK_IMAGE_ASPECT_DEPTH_BIT);
     resolved = createImage(ctx, w, h, format,
                            VK_IMAGE_USAGE_COLOR_ATTACHMENT_BIT | VK_IMAGE_USAGE_TRANSFER_SRC_BIT | VK_IMAGE_USAGE_TRANSFER_DST_BIT,
@@ -439,7 +444,7 @@ struct Renderer::Impl {
       if (!backdropImage.image)
         backdropImage = createImage(ctx, options.width, options.height, colorFormat(options.format),
                                     VK_IMAGE_USAGE_COLOR_ATTACHMENT_BIT | VK_IMAGE_USAGE_TRANSFER_SRC_BIT, samples,
-                                    VK_IMAGE_ASPECT_COLOR_BIT);
+                                    VK_IMAGE_ASPECT_COLOR_BIT, pipelines.encodedFormat);
     }
     record(draws, constants, culls, area);
 
@@ -527,12 +532,12 @@ struct Renderer::Impl {
                         VK_IMAGE_LAYOUT_DEPTH_ATTACHMENT_OPTIMAL);
   }
 
-  VkRenderingAttachmentInfo depthClearedAttachment() const {
+  VkRenderingAttachmentInfo depthClearedAttachment(VkAttachmentStoreOp store = VK_ATTACHMENT_STORE_OP_DONT_CARE) const {
     VkRenderingAttachmentInfo a{VK_STRUCTURE_TYPE_RENDERING_ATTACHMENT_INFO};
     a.imageView = depth.view;
     a.imageLayout = VK_IMAGE_LAYOUT_DEPTH_ATTACHMENT_OPTIMAL;
     a.loadOp = VK_ATTACHMENT_LOAD_OP_CLEAR;
-    a.storeOp = VK_ATTACHMENT_STORE_OP_DONT_CARE;
+    a.storeOp = store;
     a.clearValue.depthStencil = {1.0f, 0};
     return a;
   }
@@ -561,6 +566,8 @@ struct Renderer::Impl {
   // The backdrop alone over the whole image, into backdropImage, left ready to be copied from. Its
   // samples are those the in-pass backdrop gives every sample no mesh covers: the shader runs once
   // per pixel either way, and the meshes drawn over it replace or blend with them as they would.
+  bool encoded() const { return pipelines.encodedFormat != VK_FORMAT_UNDEFINED; }
+
   void recordBackdropImage() {
     const auto colorStage = VK_PIPELINE_STAGE_2_COLOR_ATTACHMENT_OUTPUT_BIT;
     const std::array<VkImageMemoryBarrier2, 2> toDraw{
@@ -569,7 +576,7 @@ struct Renderer::Impl {
         depthBarrier()};
     pipelineBarrier(cmd, toDraw.data(), static_cast<uint32_t>(toDraw.size()));
     VkRenderingAttachmentInfo color{VK_STRUCTURE_TYPE_RENDERING_ATTACHMENT_INFO};
-    color.imageView = backdropImage.view;
+    color.imageView = encoded() ? backdropImage.rawView : backdropImage.view;
     color.imageLayout = VK_IMAGE_LAYOUT_COLOR_ATTACHMENT_OPTIMAL;
     color.loadOp = VK_ATTACHMENT_LOAD_OP_CLEAR;
     color.storeOp = VK_ATTACHMENT_STORE_OP_STORE;
@@ -595,6 +602,7 @@ struct Renderer::Impl {
     const auto colorStage = VK_PIPELINE_STAGE_2_COLOR_ATTACHMENT_OUTPUT_BIT;
     const bool whole = area == PixelRect{0, 0, options.width, options.height};
     const bool copyBackdrop = copiesBackdrop();
+    const bool encode = encoded();  // implies msaa
     if (backdropSource == Backdrop::DrawAndCopy) recordBackdropImage();
     std::vector<VkImageMemoryBarrier2> before;
     // A part of the image is redrawn: the rest is kept, so its layout is the real one, not UNDEFINED.
@@ -602,7 +610,8 @@ struct Renderer::Impl {
     const Image& target = msaa ? msaaColor : resolved;  // the attachment the meshes are drawn into
     if (copyBackdrop) {
       // The rectangle starts as the backdrop: the target becomes a copy destination first.
-      before.push_back(imageBarrier(target.image, VK_IMAGE_ASPECT_COLOR_BIT, colorStage | VK_PIPELINE_STAGE_2_COPY_BIT,
+      before.push_back(imageBarrier(target.image, VK_IMAGE_ASPECT_COLOR_BIT,
+                                    colorStage | VK_PIPELINE_STAGE_2_COPY_BIT | VK_PIPELINE_STAGE_2_RESOLVE_BIT,
                                     VK_ACCESS_2_COLOR_ATTACHMENT_WRITE_BIT, msaa ? VK_IMAGE_LAYOUT_UNDEFINED : resolvedBefore,
                                     VK_PIPELINE_STAGE_2_COPY_BIT, VK_ACCESS_2_TRANSFER_WRITE_BIT,
                                     VK_IMAGE_LAYOUT_TRANSFER_DST_OPTIMAL));
@@ -619,28 +628,39 @@ struct Renderer::Impl {
                                     VK_ACCESS_2_COLOR_ATTACHMENT_READ_BIT | VK_ACCESS_2_COLOR_ATTACHMENT_WRITE_BIT,
                                     VK_IMAGE_LAYOUT_COLOR_ATTACHMENT_OPTIMAL));
     }
-    if (msaa || !copyBackdrop)
+    if (encode)
+      before.push_back(imageBarrier(resolved.image, VK_IMAGE_ASPECT_COLOR_BIT, VK_PIPELINE_STAGE_2_COPY_BIT, 0, resolvedBefore,
+                                    VK_PIPELINE_STAGE_2_RESOLVE_BIT, VK_ACCESS_2_TRANSFER_WRITE_BIT,
+                                    VK_IMAGE_LAYOUT_TRANSFER_DST_OPTIMAL));
+    else if (msaa || !copyBackdrop)
       before.push_back(imageBarrier(resolved.image, VK_IMAGE_ASPECT_COLOR_BIT, VK_PIPELINE_STAGE_2_COPY_BIT, 0, resolvedBefore,
                                     colorStage, VK_ACCESS_2_COLOR_ATTACHMENT_READ_BIT | VK_ACCESS_2_COLOR_ATTACHMENT_WRITE_BIT,
                                     VK_IMAGE_LAYOUT_COLOR_ATTACHMENT_OPTIMAL));
     if (msaa && !copyBackdrop)
-      before.push_back(imageBarrier(msaaColor.image, VK_IMAGE_ASPECT_COLOR_BIT, colorStage, 0, VK_IMAGE_LAYOUT_UNDEFINED,
+      before.push_back(imageBarrier(msaaColor.image, VK_IMAGE_ASPECT_COLOR_BIT, colorStage | VK_PIPELINE_STAGE_2_RESOLVE_BIT, 0,
+                                    VK_IMAGE_LAYOUT_UNDEFINED,
                                     colorStage, VK_ACCESS_2_COLOR_ATTACHMENT_WRITE_BIT, VK_IMAGE_LAYOUT_COLOR_ATTACHMENT_OPTIMAL));
     before.push_back(depthBarrier());
     pipelineBarrier(cmd, before.data(), static_cast<uint32_t>(before.size()));
 
+    // Blended meshes draw in a second pass through the sRGB view (blending needs linear light).
+    const bool blends = pipelines.characterBlend && std::any_of(draws.begin(), draws.end(), [&](const Draw& d) {
+      return meshes[d.mesh].alphaMode == AlphaMode::Blend && meshes[d.mesh].indexCount != 0;
+    });
+    const bool blendPass = encode && blends;
     VkRenderingAttachmentInfo color{VK_STRUCTURE_TYPE_RENDERING_ATTACHMENT_INFO};
-    color.imageView = target.view;
+    color.imageView = encode ? target.rawView : target.view;
     color.imageLayout = VK_IMAGE_LAYOUT_COLOR_ATTACHMENT_OPTIMAL;
     color.loadOp = copyBackdrop ? VK_ATTACHMENT_LOAD_OP_LOAD : VK_ATTACHMENT_LOAD_OP_CLEAR;
-    color.storeOp = msaa ? VK_ATTACHMENT_STORE_OP_DONT_CARE : VK_ATTACHMENT_STORE_OP_STORE;
+    color.storeOp = msaa && !encode ? VK_ATTACHMENT_STORE_OP_DONT_CARE : VK_ATTACHMENT_STORE_OP_STORE;
     color.clearValue.color = {{0.0f, 0.0f, 0.0f, backdropSource == Backdrop::None ? 0.0f : 1.0f}};
-    if (msaa) {
+    if (msaa && !encode) {
       color.resolveMode = VK_RESOLVE_MODE_AVERAGE_BIT;
       color.resolveImageView = resolved.view;
       color.resolveImageLayout = VK_IMAGE_LAYOUT_COLOR_ATTACHMENT_OPTIMAL;
     }
-    const VkRenderingAttachmentInfo depthAttachment = depthClearedAttachment();
+    const VkRenderingAttachmentInfo depthAttachment =
+        depthClearedAttachment(blendPass ? VK_ATTACHMENT_STORE_OP_STORE : VK_ATTACHMENT_STORE_OP_DONT_CARE);
     const VkRect2D rect{{int32_t(area.x0), int32_t(area.y0)}, {area.x1 - area.x0, area.y1 - area.y0}};
     beginRendering(rect, color, depthAttachment);
     auto drawMeshes = [&](AlphaMode mode) {
@@ -667,16 +687,52 @@ struct Renderer::Impl {
     // they cover never run its shader (with 1x; with MSAA llvmpipe shades them all); blended meshes
     // (hair cards, glasses) go over both. A copied backdrop is already there.
     if (backdropSource == Backdrop::Draw) drawBackdrop();
+    if (blendPass) {
+      vkCmdEndRendering(cmd);
+      const VkMemoryBarrier2 attachments{VK_STRUCTURE_TYPE_MEMORY_BARRIER_2, nullptr,
+                                         colorStage | VK_PIPELINE_STAGE_2_LATE_FRAGMENT_TESTS_BIT,
+                                         VK_ACCESS_2_COLOR_ATTACHMENT_WRITE_BIT | VK_ACCESS_2_DEPTH_STENCIL_ATTACHMENT_WRITE_BIT,
+                                         colorStage | VK_PIPELINE_STAGE_2_EARLY_FRAGMENT_TESTS_BIT,
+                                         VK_ACCESS_2_COLOR_ATTACHMENT_READ_BIT | VK_ACCESS_2_COLOR_ATTACHMENT_WRITE_BIT |
+                                             VK_ACCESS_2_DEPTH_STENCIL_ATTACHMENT_READ_BIT};
+      VkDependencyInfo dependency{VK_STRUCTURE_TYPE_DEPENDENCY_INFO};
+      dependency.memoryBarrierCount = 1;
+      dependency.pMemoryBarriers = &attachments;
+      vkCmdPipelineBarrier2(cmd, &dependency);
+      VkRenderingAttachmentInfo linear = color;
+      linear.imageView = target.view;
+      linear.loadOp = VK_ATTACHMENT_LOAD_OP_LOAD;
+      VkRenderingAttachmentInfo depthKept = depthAttachment;
+      depthKept.loadOp = VK_ATTACHMENT_LOAD_OP_LOAD;
+      depthKept.storeOp = VK_ATTACHMENT_STORE_OP_DONT_CARE;
+      beginRendering(rect, linear, depthKept);
+    }
     if (pipelines.characterBlend) {
       vkCmdBindPipeline(cmd, VK_PIPELINE_BIND_POINT_GRAPHICS, pipelines.characterBlend);
       drawMeshes(AlphaMode::Blend);
     }
     vkCmdEndRendering(cmd);
 
-    VkImageMemoryBarrier2 toCopy = imageBarrier(resolved.image, VK_IMAGE_ASPECT_COLOR_BIT, colorStage,
-                                                VK_ACCESS_2_COLOR_ATTACHMENT_WRITE_BIT, VK_IMAGE_LAYOUT_COLOR_ATTACHMENT_OPTIMAL,
-                                                VK_PIPELINE_STAGE_2_COPY_BIT, VK_ACCESS_2_TRANSFER_READ_BIT,
-                                                VK_IMAGE_LAYOUT_TRANSFER_SRC_OPTIMAL);
+    VkImageLayout resolvedNow = VK_IMAGE_LAYOUT_COLOR_ATTACHMENT_OPTIMAL;
+    if (encode) {
+      const VkImageMemoryBarrier2 toResolve =
+          imageBarrier(msaaColor.image, VK_IMAGE_ASPECT_COLOR_BIT, colorStage, VK_ACCESS_2_COLOR_ATTACHMENT_WRITE_BIT,
+                       VK_IMAGE_LAYOUT_COLOR_ATTACHMENT_OPTIMAL, VK_PIPELINE_STAGE_2_RESOLVE_BIT, VK_ACCESS_2_TRANSFER_READ_BIT,
+                       VK_IMAGE_LAYOUT_TRANSFER_SRC_OPTIMAL);
+      pipelineBarrier(cmd, &toResolve, 1);
+      VkImageResolve region{};
+      region.srcSubresource = region.dstSubresource = {VK_IMAGE_ASPECT_COLOR_BIT, 0, 0, 1};
+      region.srcOffset = region.dstOffset = {rect.offset.x, rect.offset.y, 0};
+      region.extent = {rect.extent.width, rect.extent.height, 1};
+      vkCmdResolveImage(cmd, msaaColor.image, VK_IMAGE_LAYOUT_TRANSFER_SRC_OPTIMAL, resolved.image,
+                        VK_IMAGE_LAYOUT_TRANSFER_DST_OPTIMAL, 1, &region);
+      resolvedNow = VK_IMAGE_LAYOUT_TRANSFER_DST_OPTIMAL;
+    }
+
+    VkImageMemoryBarrier2 toCopy = imageBarrier(
+        resolved.image, VK_IMAGE_ASPECT_COLOR_BIT, encode ? VK_PIPELINE_STAGE_2_RESOLVE_BIT : colorStage,
+        encode ? VK_ACCESS_2_TRANSFER_WRITE_BIT : VK_ACCESS_2_COLOR_ATTACHMENT_WRITE_BIT, resolvedNow,
+        VK_PIPELINE_STAGE_2_COPY_BIT, VK_ACCESS_2_TRANSFER_READ_BIT, VK_IMAGE_LAYOUT_TRANSFER_SRC_OPTIMAL);
     pipelineBarrier(cmd, &toCopy, 1);
     // Only the redrawn rectangle travels; the readback buffer keeps the rest from the last frame.
     VkBufferImageCopy region{};

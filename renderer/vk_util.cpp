@@ -70,7 +70,7 @@ void destroyBuffer(const Context& ctx, Buffer& b) {
 }
 
 Image createImage(const Context& ctx, uint32_t width, uint32_t height, VkFormat format, VkImageUsageFlags usage,
-                  VkSampleCountFlagBits samples, VkImageAspectFlags aspect) {
+                  VkSampleCountFlagBits samples, VkImageAspectFlags aspect, VkFormat rawFormat) {
   Image img;
   VkImageCreateInfo info{VK_STRUCTURE_TYPE_IMAGE_CREATE_INFO};
   info.imageType = VK_IMAGE_TYPE_2D;
@@ -82,6 +82,7 @@ Image createImage(const Context& ctx, uint32_t width, uint32_t height, VkFormat 
   info.tiling = VK_IMAGE_TILING_OPTIMAL;
   info.usage = usage;
   info.initialLayout = VK_IMAGE_LAYOUT_UNDEFINED;
+  if (rawFormat != VK_FORMAT_UNDEFINED) info.flags = VK_IMAGE_CREATE_MUTABLE_FORMAT_BIT;
   VK_CHECK(vkCreateImage(ctx.device, &info, nullptr, &img.image));
   VkMemoryRequirements req;
   vkGetImageMemoryRequirements(ctx.device, img.image, &req);
@@ -96,11 +97,16 @@ Image createImage(const Context& ctx, uint32_t width, uint32_t height, VkFormat 
   view.format = format;
   view.subresourceRange = {aspect, 0, 1, 0, 1};
   VK_CHECK(vkCreateImageView(ctx.device, &view, nullptr, &img.view));
+  if (rawFormat != VK_FORMAT_UNDEFINED) {
+    view.format = rawFormat;
+    VK_CHECK(vkCreateImageView(ctx.device, &view, nullptr, &img.rawView));
+  }
   return img;
 }
 
 void destroyImage(const Context& ctx, Image& img) {
   if (img.view) vkDestroyImageView(ctx.device, img.view, nullptr);
+  if (img.rawView) vkDestroyImageView(ctx.device, img.rawView, nullptr);
   if (img.image) vkDestroyImage(ctx.device, img.image, nullptr);
   if (img.memory) vkFreeMemory(ctx.device, img.memory, nullptr);
   img = Image{};

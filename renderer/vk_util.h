@@ -32,6 +32,7 @@ struct Image {
   VkImage image = VK_NULL_HANDLE;
   VkDeviceMemory memory = VK_NULL_HANDLE;
   VkImageView view = VK_NULL_HANDLE;
+  VkImageView rawView = VK_NULL_HANDLE;  // the same texels in another format of the class (createImage's rawFormat)
 };
 
 // The device and what every resource needs from it.
@@ -58,8 +59,10 @@ uint32_t findMemoryType(const Context& ctx, uint32_t typeBits, VkMemoryPropertyF
 Buffer createBuffer(const Context& ctx, VkDeviceSize size, VkBufferUsageFlags usage, bool preferCached = false);
 void destroyBuffer(const Context& ctx, Buffer& buffer);
 
+// rawFormat, when given, adds rawView: for an sRGB image its UNORM view, which stores what a shader
+// writes without encoding it.
 Image createImage(const Context& ctx, uint32_t width, uint32_t height, VkFormat format, VkImageUsageFlags usage,
-                  VkSampleCountFlagBits samples, VkImageAspectFlags aspect);
+                  VkSampleCountFlagBits samples, VkImageAspectFlags aspect, VkFormat rawFormat = VK_FORMAT_UNDEFINED);
 void destroyImage(const Context& ctx, Image& image);
 
 // Barrier builders: return filled structs for vkCmdPipelineBarrier2.

@@ -27,5 +27,5 @@ void main() {
     float fade = clamp(length(hit.xz - scene.contact.xz) / scene.floorParams.w, 0.0, 1.0);
     color = mix(floorColor, color, fade * fade);
   }
-  outColor = vec4(color, 1.0);
+  outColor = attachmentColor(color, 1.0);
 }

@@ -29,7 +29,7 @@ void main() {
   if (kAlphaMode == PROSODY_ALPHA_MASK && base.a < draw.uvRow0.w) discard;
   float alpha = kAlphaMode == PROSODY_ALPHA_BLEND ? base.a : 1.0;
   if (draw.material.w > 0.5) {  // KHR_materials_unlit: the colour as authored
-    outColor = vec4(base.rgb, alpha);
+    outColor = attachmentColor(base.rgb, alpha);
     return;
   }
 
@@ -57,5 +57,5 @@ void main() {
 
   float up = n.y * 0.5 + 0.5;
   color += base.rgb * mix(scene.groundAmbient.rgb, scene.skyAmbient.rgb, up);
-  outColor = vec4(color, alpha);
+  outColor = attachmentColor(color, alpha);
 }

@@ -53,6 +53,12 @@ PROSODY_STRUCT(SceneUniforms) {
 #define PROSODY_ALPHA_MASK 1
 #define PROSODY_ALPHA_BLEND 2
 
+// Whether a fragment shader writes its colour sRGB-encoded (a bool specialisation constant, both
+// shaders). With MSAA, the sRGB colour attachment is drawn through a UNORM view and the shader
+// encodes once per fragment: an sRGB attachment encodes again for every sample it stores (4x the
+// work in llvmpipe). The resolve, through the sRGB format, still averages in linear light.
+#define PROSODY_CONSTANT_ENCODE_SRGB 1
+
 // Per draw (push constants, 80 bytes of the 128 every device guarantees).
 PROSODY_STRUCT(DrawConstants) {
   vec4 baseColor;   // linear RGBA factor, multiplied with the texture and the vertex colour

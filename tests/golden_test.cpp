@@ -388,7 +388,13 @@ TEST(Render, MaterialsVertexColourAlphaUnlitAndTextureTransform) {
   const auto b = probe(blended);
   EXPECT_GT(b[0], masked[0] + 20) << "redder than the backdrop";
   EXPECT_LT(b[0], 250) << "but not opaque red";
-  EXPECT_NEAR(b[1], masked[1] * 0.5 * 1.2, 40) << "half the backdrop's green";  // sRGB-encoded, so only roughly half
+  // Blended in linear light, as an sRGB attachment blends (with MSAA the opaque pass is drawn through a
+  // UNORM view, PROSODY_CONSTANT_ENCODE_SRGB, and BLEND has its own pass through the sRGB one): half the
+  // backdrop's light plus half of red's, encoded. Blending the encoded bytes would give about 0.5 x 128.
+  auto decode = [](int v) { const double c = v / 255.0; return c <= 0.04045 ? c / 12.92 : std::pow((c + 0.055) / 1.055, 2.4); };
+  auto encode = [](double l) { return 255.0 * (l <= 0.0031308 ? l * 12.92 : 1.055 * std::pow(l, 1 / 2.4) - 0.055); };
+  EXPECT_NEAR(b[0], encode(0.5 + 0.5 * decode(masked[0])), 2.0) << "red over the backdrop, in linear light";
+  EXPECT_NEAR(b[1], encode(0.5 * decode(masked[1])), 2.0) << "half the backdrop's green, in linear light";
 }
 
 namespace {
