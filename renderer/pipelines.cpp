@@ -40,6 +40,7 @@ struct PipelineDesc {
   bool blend = false;  // premultiplied-free "over": src alpha, one minus src alpha
   int32_t alphaMode = PROSODY_ALPHA_OPAQUE;  // character.frag's specialisation constant
   VkBool32 encodeSrgb = VK_FALSE;            // PROSODY_CONSTANT_ENCODE_SRGB
+  VkBool32 plain = VK_FALSE;                 // PROSODY_CONSTANT_PLAIN
 };
 
 VkPipeline createPipeline(const Context& ctx, VkPipelineLayout layout, const PipelineDesc& desc, VkFormat colorFormat,
@@ -50,10 +51,12 @@ VkPipeline createPipeline(const Context& ctx, VkPipelineLayout layout, const Pip
   struct Constants {
     int32_t alphaMode;
     VkBool32 encodeSrgb;
-  } constants{desc.alphaMode, desc.encodeSrgb};
-  const std::array<VkSpecializationMapEntry, 2> entries{{
+    VkBool32 plain;
+  } constants{desc.alphaMode, desc.encodeSrgb, desc.plain};
+  const std::array<VkSpecializationMapEntry, 3> entries{{
       {PROSODY_CONSTANT_ALPHA_MODE, offsetof(Constants, alphaMode), sizeof(int32_t)},
       {PROSODY_CONSTANT_ENCODE_SRGB, offsetof(Constants, encodeSrgb), sizeof(VkBool32)},
+      {PROSODY_CONSTANT_PLAIN, offsetof(Constants, plain), sizeof(VkBool32)},
   }};
   const VkSpecializationInfo specialization{static_cast<uint32_t>(entries.size()), entries.data(), sizeof(constants),
                                             &constants};
@@ -136,7 +139,7 @@ VkPipeline createPipeline(const Context& ctx, VkPipelineLayout layout, const Pip
 
 }  // namespace
 
-VkPipeline characterPipeline(const Context& ctx, const Pipelines& p, int32_t alphaMode) {
+VkPipeline characterPipeline(const Context& ctx, const Pipelines& p, int32_t alphaMode, bool plain) {
   VkShaderModule vert = createModule(ctx, kSpirv_character_vert);
   VkShaderModule frag = createModule(ctx, kSpirv_character_frag);
   const bool blend = alphaMode == PROSODY_ALPHA_BLEND;
@@ -144,7 +147,7 @@ VkPipeline characterPipeline(const Context& ctx, const Pipelines& p, int32_t alp
   try {
     // Blending needs the destination in linear light: the BLEND pipeline draws through the sRGB format.
     const bool encode = p.encodedFormat != VK_FORMAT_UNDEFINED && !blend;
-    pipeline = createPipeline(ctx, p.layout, {vert, frag, true, !blend, blend, alphaMode, encode},
+    pipeline = createPipeline(ctx, p.layout, {vert, frag, true, !blend, blend, alphaMode, encode, plain},
                               encode ? p.encodedFormat : p.colorFormat, p.depthFormat, p.samples);
   } catch (...) {
     vkDestroyShaderModule(ctx.device, vert, nullptr);
@@ -192,11 +195,13 @@ Pipelines createPipelines(const Context& ctx, VkFormat colorFormat, VkFormat dep
                               encode ? encodedFormat : colorFormat, depthFormat, samples);
   for (VkShaderModule m : {backdropVert, backdropFrag}) vkDestroyShaderModule(ctx.device, m, nullptr);
   p.character = characterPipeline(ctx, p, PROSODY_ALPHA_OPAQUE);
+  p.characterPlain = characterPipeline(ctx, p, PROSODY_ALPHA_OPAQUE, true);
   return p;
 }
 
 void destroyPipelines(const Context& ctx, Pipelines& p) {
   if (p.character) vkDestroyPipeline(ctx.device, p.character, nullptr);
+  if (p.characterPlain) vkDestroyPipeline(ctx.device, p.characterPlain, nullptr);
   if (p.characterMask) vkDestroyPipeline(ctx.device, p.characterMask, nullptr);
   if (p.characterBlend) vkDestroyPipeline(ctx.device, p.characterBlend, nullptr);
   if (p.backdrop) vkDestroyPipeline(ctx.device, p.backdrop, nullptr);

@@ -22,6 +22,7 @@ struct Pipelines {
   VkPipelineLayout layout = VK_NULL_HANDLE;
   VkPipeline backdrop = VK_NULL_HANDLE;
   VkPipeline character = VK_NULL_HANDLE;      // alphaMode OPAQUE: no discard, so depth is tested before shading
+  VkPipeline characterPlain = VK_NULL_HANDLE;  // OPAQUE for meshes with no texture and no vertex colour
   VkPipeline characterMask = VK_NULL_HANDLE;  // alphaMode MASK: fragments under the cutoff are discarded
   VkPipeline characterBlend = VK_NULL_HANDLE;  // alphaMode BLEND: blended over what is drawn, no depth writes
   // What the pipelines draw into: characterPipeline() makes MASK and BLEND when a mesh first needs
@@ -36,8 +37,9 @@ struct Pipelines {
 
 Pipelines createPipelines(const Context& ctx, VkFormat colorFormat, VkFormat depthFormat, VkSampleCountFlagBits samples,
                           VkFormat encodedFormat = VK_FORMAT_UNDEFINED);
-// The character pipeline for one alpha mode (PROSODY_ALPHA_*).
-VkPipeline characterPipeline(const Context& ctx, const Pipelines& p, int32_t alphaMode);
+// The character pipeline for one alpha mode (PROSODY_ALPHA_*); plain: for meshes with no texture and
+// no vertex colour (PROSODY_CONSTANT_PLAIN).
+VkPipeline characterPipeline(const Context& ctx, const Pipelines& p, int32_t alphaMode, bool plain = false);
 void destroyPipelines(const Context& ctx, Pipelines& p);
 
 }  // namespace prosody::render

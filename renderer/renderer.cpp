@@ -37,6 +37,7 @@ struct GpuMesh {
   glm::vec4 baseColor{1.0f};
   float roughness = 0.6f;
   bool textured = false;
+  bool plain = false;  // no texture and no COLOR_0: the OPAQUE pipeline that reads neither (PROSODY_CONSTANT_PLAIN)
   AlphaMode alphaMode = AlphaMode::Opaque;
   float alphaCutoff = 0.5f;
   bool unlit = false;
@@ -294,6 +295,7 @@ struct Renderer::Impl {
     g.baseColor = m.baseColor;
     g.roughness = m.roughness;
     g.alphaMode = m.alphaMode;
+    g.plain = m.colors.empty() && !m.baseColorTexture;
     g.alphaCutoff = m.alphaCutoff;
     g.unlit = m.unlit;
     g.doubleSided = m.doubleSided;
@@ -462,8 +464,10 @@ struct Renderer::Impl {
   // llvmpipe compiles a pipeline's shaders at its first draw (about 0.1 s for these), so a renderer
   // started early can do it off the critical path: a small opaque triangle and the backdrop, drawn
   // and thrown away (MASK and BLEND pipelines are made when a mesh needs them, and compile then).
-  // The next frame is drawn whole, as the first one is.
-  void prepare() {
+  // plain: the triangle is drawn by the OPAQUE pipeline for plain meshes, else by the one that
+  // reads texture and vertex colour (the other compiles at its first draw). The next frame is
+  // drawn whole, as the first one is.
+  void prepare(bool plain) {
     const std::array<glm::vec3, 3> positions{glm::vec3(-0.1f, -0.1f, 0.5f), glm::vec3(0.1f, -0.1f, 0.5f), glm::vec3(0.0f, 0.1f, 0.5f)};
     const std::array<glm::vec3, 3> normals{glm::vec3(0, 0, 1), glm::vec3(0, 0, 1), glm::vec3(0, 0, 1)};
     const std::array<uint32_t, 3> indices{0, 1, 2};
@@ -475,6 +479,7 @@ struct Renderer::Impl {
     m.normals = normals;
     m.indices = indices;
     draws.push_back({addMesh(m), std::span(&identity, 1), {}});
+    meshes.back().plain = plain;
     std::vector<std::byte> scratch(readback.size);
     try {
       render(Camera{}, Stage{}, draws, scratch);
@@ -664,9 +669,15 @@ struct Renderer::Impl {
     const VkRect2D rect{{int32_t(area.x0), int32_t(area.y0)}, {area.x1 - area.x0, area.y1 - area.y0}};
     beginRendering(rect, color, depthAttachment);
     auto drawMeshes = [&](AlphaMode mode) {
+      VkPipeline bound = VK_NULL_HANDLE;
       for (size_t i = 0; i < draws.size(); ++i) {
         const GpuMesh& m = meshes[draws[i].mesh];
         if (m.alphaMode != mode || m.indexCount == 0) continue;
+        const VkPipeline pipeline = mode == AlphaMode::Mask    ? pipelines.characterMask
+                                    : mode == AlphaMode::Blend ? pipelines.characterBlend
+                                    : m.plain                  ? pipelines.characterPlain
+                                                               : pipelines.character;
+        if (pipeline != bound) vkCmdBindPipeline(cmd, VK_PIPELINE_BIND_POINT_GRAPHICS, bound = pipeline);
         vkCmdSetCullMode(cmd, culls[i]);
         const VkDeviceSize offset = 0;
         vkCmdBindVertexBuffers(cmd, 0, 1, &m.vertices.buffer, &offset);
@@ -677,12 +688,8 @@ struct Renderer::Impl {
         vkCmdDrawIndexed(cmd, m.indexCount, 1, 0, 0, 0);
       }
     };
-    vkCmdBindPipeline(cmd, VK_PIPELINE_BIND_POINT_GRAPHICS, pipelines.character);
     drawMeshes(AlphaMode::Opaque);
-    if (pipelines.characterMask) {
-      vkCmdBindPipeline(cmd, VK_PIPELINE_BIND_POINT_GRAPHICS, pipelines.characterMask);
-      drawMeshes(AlphaMode::Mask);
-    }
+    if (pipelines.characterMask) drawMeshes(AlphaMode::Mask);
     // The backdrop goes after the opaque meshes, at the far plane with a depth test, so the pixels
     // they cover never run its shader (with 1x; with MSAA llvmpipe shades them all); blended meshes
     // (hair cards, glasses) go over both. A copied backdrop is already there.
@@ -707,10 +714,7 @@ struct Renderer::Impl {
       depthKept.storeOp = VK_ATTACHMENT_STORE_OP_DONT_CARE;
       beginRendering(rect, linear, depthKept);
     }
-    if (pipelines.characterBlend) {
-      vkCmdBindPipeline(cmd, VK_PIPELINE_BIND_POINT_GRAPHICS, pipelines.characterBlend);
-      drawMeshes(AlphaMode::Blend);
-    }
+    if (pipelines.characterBlend) drawMeshes(AlphaMode::Blend);
     vkCmdEndRendering(cmd);
 
     VkImageLayout resolvedNow = VK_IMAGE_LAYOUT_COLOR_ATTACHMENT_OPTIMAL;
@@ -770,7 +774,7 @@ void Renderer::render(const Camera& camera, const Stage& stage, std::span<const 
   impl_->render(camera, stage, draws, pixels);
 }
 void Renderer::setTriangles(MeshId mesh, std::span<const uint32_t> indices) { impl_->setTriangles(mesh, indices); }
-void Renderer::prepare() { impl_->prepare(); }
+void Renderer::prepare(bool plainMaterials) { impl_->prepare(plainMaterials); }
 PixelRect Renderer::lastShaded() const { return impl_->shaded; }
 bool Renderer::lastCopiedBackdrop() const { return impl_->copiesBackdrop(); }
 uint32_t Renderer::validationMessages() const { return impl_->ctx.validationMessages; }

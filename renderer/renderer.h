@@ -149,8 +149,10 @@ class Renderer {
 
   // Compiles the shaders now rather than at the first render() (llvmpipe compiles at first draw),
   // so a renderer made on another thread while the line is analysed has them ready. Meshes added
-  // before are kept; the next render() draws the whole frame. Optional.
-  void prepare();
+  // before are kept; the next render() draws the whole frame. Optional. plainMaterials: the
+  // character's opaque meshes have no texture and no vertex colour (the built-in mannequin), which
+  // have their own pipeline; the other one compiles at its first draw.
+  void prepare(bool plainMaterials = false);
 
   // The pixels the last render() shaded: the whole image, or the character's rectangle.
   PixelRect lastShaded() const;

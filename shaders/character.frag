@@ -8,6 +8,7 @@ layout(set = PROSODY_SET_MESH, binding = PROSODY_BINDING_BASE_COLOR) uniform sam
 // The material's alpha mode, one pipeline each. An opaque pipeline has no discard in it, so the
 // rasteriser can test depth before shading (llvmpipe runs no shader for a hidden opaque fragment).
 layout(constant_id = PROSODY_CONSTANT_ALPHA_MODE) const int kAlphaMode = PROSODY_ALPHA_OPAQUE;
+layout(constant_id = PROSODY_CONSTANT_PLAIN) const bool kPlain = false;  // no texture, no vertex colour
 layout(push_constant) uniform DrawBlock {
   DrawConstants draw;
 };
@@ -24,8 +25,11 @@ float wrapDiffuse(vec3 n, vec3 l, float wrap) {
 }
 
 void main() {
-  vec4 base = draw.baseColor * inColor;
-  if (draw.material.y > 0.5) base *= texture(baseColorTexture, inUv);
+  vec4 base = draw.baseColor;
+  if (!kPlain) {
+    base *= inColor;
+    if (draw.material.y > 0.5) base *= texture(baseColorTexture, inUv);
+  }
   if (kAlphaMode == PROSODY_ALPHA_MASK && base.a < draw.uvRow0.w) discard;
   float alpha = kAlphaMode == PROSODY_ALPHA_BLEND ? base.a : 1.0;
   if (draw.material.w > 0.5) {  // KHR_materials_unlit: the colour as authored

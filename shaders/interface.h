@@ -59,6 +59,11 @@ PROSODY_STRUCT(SceneUniforms) {
 // work in llvmpipe). The resolve, through the sRGB format, still averages in linear light.
 #define PROSODY_CONSTANT_ENCODE_SRGB 1
 
+// A plain mesh (no texture, no COLOR_0) is drawn by an OPAQUE pipeline whose character.frag reads
+// neither its UV nor its vertex colour (a bool specialisation constant): llvmpipe sets up and
+// interpolates every input a shader reads, per triangle and per 4x4 block it runs on.
+#define PROSODY_CONSTANT_PLAIN 2
+
 // Per draw (push constants, 80 bytes of the 128 every device guarantees).
 PROSODY_STRUCT(DrawConstants) {
   vec4 baseColor;   // linear RGBA factor, multiplied with the texture and the vertex colour

@@ -120,6 +120,32 @@ TEST(Golden, MannequinMediumPosed) {
   EXPECT_TRUE(test::matchesGolden("mannequin_medium_posed", s.render(jobs::CameraPreset::Medium), kW, kH));
 }
 
+// The mannequin's meshes have no texture and no COLOR_0, so its opaque pipeline reads neither
+// (PROSODY_CONSTANT_PLAIN); given a white COLOR_0 the same meshes go through the pipeline that reads
+// both. The pictures must agree: at most one step (the interpolated white is not exactly 1 everywhere).
+TEST(Render, PlainMeshesLookAsWithAWhiteVertexColour) {
+  jobs::Character white = mannequin();
+  for (jobs::Primitive& p : white.primitives) p.colors.assign(p.positions.size(), glm::vec4(1.0f));
+  Scene plain(mannequin()), coloured(std::move(white));
+  plain.rotate(anim::Bone::LeftUpperArm, 70.0f, {0, 0, 1});
+  coloured.rotate(anim::Bone::LeftUpperArm, 70.0f, {0, 0, 1});
+  for (jobs::CameraPreset preset : {jobs::CameraPreset::Medium, jobs::CameraPreset::Closeup}) {
+    const auto a = plain.render(preset);
+    const auto b = coloured.render(preset);
+    ASSERT_EQ(a.size(), b.size());
+    size_t differ = 0;
+    int worst = 0;
+    for (size_t i = 0; i < a.size(); ++i) {
+      const int d = std::abs(int(a[i]) - int(b[i]));
+      worst = std::max(worst, d);
+      differ += d != 0;
+    }
+    EXPECT_LE(worst, 1);
+    EXPECT_LT(double(differ) / double(a.size()), 0.01);
+  }
+  EXPECT_EQ(plain.renderer.validationMessages() + coloured.renderer.validationMessages(), 0u);
+}
+
 TEST(Golden, CesiumManTextured) {
   const auto path = test::sharedData("characters/CesiumMan.glb");
   PROSODY_REQUIRE_DATA(path);

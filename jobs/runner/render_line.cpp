@@ -226,9 +226,10 @@ render::RendererOptions passOptions(const RenderRequest& req, size_t pass) {
 using EarlyRenderer = std::future<std::unique_ptr<render::Renderer>>;
 EarlyRenderer startRenderer(const RenderRequest& req, const LineOutputs& outputs) {
   if (req.context || outputs.passes[outputs.firstPass()].empty()) return {};
-  return std::async(std::launch::async, [options = passOptions(req, outputs.firstPass())] {
+  // The built-in mannequin's meshes are plain (no texture, no vertex colour): its pipeline is the one to compile.
+  return std::async(std::launch::async, [options = passOptions(req, outputs.firstPass()), plain = !req.character] {
     auto renderer = std::make_unique<render::Renderer>(options);
-    renderer->prepare();
+    renderer->prepare(plain);
     return renderer;
   });
 }
