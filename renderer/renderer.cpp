@@ -568,11 +568,12 @@ struct Renderer::Impl {
     vkCmdDraw(cmd, 3, 1, 0, 0);
   }
 
+  // Whether the colour attachment is drawn through its UNORM view, the shaders encoding sRGB.
+  bool encoded() const { return pipelines.encodedFormat != VK_FORMAT_UNDEFINED; }
+
   // The backdrop alone over the whole image, into backdropImage, left ready to be copied from. Its
   // samples are those the in-pass backdrop gives every sample no mesh covers: the shader runs once
   // per pixel either way, and the meshes drawn over it replace or blend with them as they would.
-  bool encoded() const { return pipelines.encodedFormat != VK_FORMAT_UNDEFINED; }
-
   void recordBackdropImage() {
     const auto colorStage = VK_PIPELINE_STAGE_2_COLOR_ATTACHMENT_OUTPUT_BIT;
     const std::array<VkImageMemoryBarrier2, 2> toDraw{
