@@ -218,8 +218,7 @@ TEST(Render, LinearHalfMatchesSrgbOutput) {
     uint16_t h;
     std::memcpy(&h, b.data() + p * 8, 2);
     const float lin = halfToFloat(h);
-    const float enc = lin <= 0.0031308f ? lin * 12.92f : 1.055f * std::pow(lin, 1 / 2.4f) - 0.055f;
-    close += std::abs(double(enc * 255.0f) - double(a[p * 4])) < 2.0;
+    close += std::abs(jobs::linearToSrgb(lin) * 255.0 - double(a[p * 4])) < 2.0;
     ++total;
   }
   EXPECT_GT(double(close) / double(total), 0.97);
@@ -417,8 +416,8 @@ TEST(Render, MaterialsVertexColourAlphaUnlitAndTextureTransform) {
   // Blended in linear light, as an sRGB attachment blends (with MSAA the opaque pass is drawn through a
   // UNORM view, PROSODY_CONSTANT_ENCODE_SRGB, and BLEND has its own pass through the sRGB one): half the
   // backdrop's light plus half of red's, encoded. Blending the encoded bytes would give about 0.5 x 128.
-  auto decode = [](int v) { const double c = v / 255.0; return c <= 0.04045 ? c / 12.92 : std::pow((c + 0.055) / 1.055, 2.4); };
-  auto encode = [](double l) { return 255.0 * (l <= 0.0031308 ? l * 12.92 : 1.055 * std::pow(l, 1 / 2.4) - 0.055); };
+  auto decode = [](int v) { return jobs::srgbToLinear(v / 255.0); };
+  auto encode = [](double l) { return 255.0 * jobs::linearToSrgb(l); };
   EXPECT_NEAR(b[0], encode(0.5 + 0.5 * decode(masked[0])), 2.0) << "red over the backdrop, in linear light";
   EXPECT_NEAR(b[1], encode(0.5 * decode(masked[1])), 2.0) << "half the backdrop's green, in linear light";
 }

@@ -14,6 +14,7 @@
 
 #include "jobs/base/error.h"
 #include "jobs/base/timecode.h"
+#include "jobs/media/image_quality.h"
 #include "jobs/runner/edit_list.h"
 #include "tests/support.h"
 
@@ -251,9 +252,7 @@ TEST(Interchange, AcesCgFramesAreTheLinearFramesInAp1) {
     for (int c = 0; c < 3; ++c) {
       const double want = m[c][0] * lin[0] + m[c][1] * lin[1] + m[c][2] * lin[2];
       EXPECT_NEAR(aces[size_t(c)], want, 0.002 + 0.005 * want) << x << "," << y << " channel " << c;
-      const double l = lin[size_t(c)];
-      const double encoded = l <= 0.0031308 ? 12.92 * l : 1.055 * std::pow(l, 1.0 / 2.4) - 0.055;
-      EXPECT_NEAR(srgb[size_t(c)], encoded, 0.003) << x << "," << y << " channel " << c;
+      EXPECT_NEAR(srgb[size_t(c)], jobs::linearToSrgb(lin[size_t(c)]), 0.003) << x << "," << y << " channel " << c;
     }
     EXPECT_FLOAT_EQ(aces[3], lin[3]);  // alpha untouched
     checked += lin[0] > 0.005f;

@@ -5,12 +5,9 @@
 #include <cmath>
 
 namespace prosody::jobs {
-namespace {
 
 double srgbToLinear(double c) { return c <= 0.04045 ? c / 12.92 : std::pow((c + 0.055) / 1.055, 2.4); }
 double linearToSrgb(double l) { return l <= 0.0031308 ? l * 12.92 : 1.055 * std::pow(l, 1.0 / 2.4) - 0.055; }
-
-}  // namespace
 
 std::vector<std::byte> downscale2x(std::span<const std::byte> big, uint32_t w, uint32_t h) {
   std::vector<std::byte> out(size_t(w) * h * 4);

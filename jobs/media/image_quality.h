@@ -10,6 +10,10 @@
 
 namespace prosody::jobs {
 
+// The sRGB transfer function (IEC 61966-2-1), exact, on values 0..1.
+double srgbToLinear(double encoded);
+double linearToSrgb(double linear);
+
 // The renderer's sRGB pixels over transparent black hold sRGB(alpha * colour): the MSAA resolve
 // averages coverage in linear light. Straight gives sRGB(colour) with its alpha (PNG's convention),
 // PremultipliedEncoded alpha * sRGB(colour) (what ProRes 4444 readers assume). Same size as `in`.
