@@ -146,7 +146,7 @@ VkPipeline characterPipeline(const Context& ctx, const Pipelines& p, int32_t alp
   VkPipeline pipeline = VK_NULL_HANDLE;
   try {
     // Blending needs the destination in linear light: the BLEND pipeline draws through the sRGB format.
-    const bool encode = p.encodedFormat != VK_FORMAT_UNDEFINED && !blend;
+    const bool encode = p.encodes() && !blend;
     pipeline = createPipeline(ctx, p.layout, {vert, frag, true, !blend, blend, alphaMode, encode, plain},
                               encode ? p.encodedFormat : p.colorFormat, p.depthFormat, p.samples);
   } catch (...) {
@@ -190,12 +190,9 @@ Pipelines createPipelines(const Context& ctx, VkFormat colorFormat, VkFormat dep
   p.encodedFormat = encodedFormat;
   VkShaderModule backdropVert = createModule(ctx, kSpirv_backdrop_vert);
   VkShaderModule backdropFrag = createModule(ctx, kSpirv_backdrop_frag);
-  const bool encode = encodedFormat != VK_FORMAT_UNDEFINED;
-  p.backdrop = createPipeline(ctx, p.layout, {backdropVert, backdropFrag, false, false, false, PROSODY_ALPHA_OPAQUE, encode},
-                              encode ? encodedFormat : colorFormat, depthFormat, samples);
+  p.backdrop = createPipeline(ctx, p.layout, {backdropVert, backdropFrag, false, false, false, PROSODY_ALPHA_OPAQUE, p.encodes()},
+                              p.encodes() ? encodedFormat : colorFormat, depthFormat, samples);
   for (VkShaderModule m : {backdropVert, backdropFrag}) vkDestroyShaderModule(ctx.device, m, nullptr);
-  p.character = characterPipeline(ctx, p, PROSODY_ALPHA_OPAQUE);
-  p.characterPlain = characterPipeline(ctx, p, PROSODY_ALPHA_OPAQUE, true);
   return p;
 }
 

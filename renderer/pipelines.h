@@ -25,14 +25,15 @@ struct Pipelines {
   VkPipeline characterPlain = VK_NULL_HANDLE;  // OPAQUE for meshes with no texture and no vertex colour
   VkPipeline characterMask = VK_NULL_HANDLE;  // alphaMode MASK: fragments under the cutoff are discarded
   VkPipeline characterBlend = VK_NULL_HANDLE;  // alphaMode BLEND: blended over what is drawn, no depth writes
-  // What the pipelines draw into: characterPipeline() makes MASK and BLEND when a mesh first needs
-  // them, so a character without such materials never compiles their shaders.
+  // What the pipelines draw into: characterPipeline() makes each character pipeline when a mesh first
+  // needs it, so a character without such materials never compiles their shaders.
   VkFormat colorFormat = VK_FORMAT_UNDEFINED;
   VkFormat depthFormat = VK_FORMAT_UNDEFINED;
   VkSampleCountFlagBits samples = VK_SAMPLE_COUNT_1_BIT;
   // Not VK_FORMAT_UNDEFINED: the backdrop, OPAQUE and MASK pipelines draw into this view of the
   // colour attachment (UNORM for an sRGB colorFormat) and their shaders encode sRGB themselves.
   VkFormat encodedFormat = VK_FORMAT_UNDEFINED;
+  bool encodes() const { return encodedFormat != VK_FORMAT_UNDEFINED; }
 };
 
 Pipelines createPipelines(const Context& ctx, VkFormat colorFormat, VkFormat depthFormat, VkSampleCountFlagBits samples,

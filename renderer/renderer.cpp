@@ -301,6 +301,10 @@ struct Renderer::Impl {
     g.doubleSided = m.doubleSided;
     g.uvTransform = m.uvTransform;
     g.bounds = SkinBounds(m.positions, m.joints, m.weights, m.morphTargetCount, m.morphPositions);
+    if (m.alphaMode == AlphaMode::Opaque && g.plain && !pipelines.characterPlain)
+      pipelines.characterPlain = characterPipeline(ctx, pipelines, PROSODY_ALPHA_OPAQUE, true);
+    if (m.alphaMode == AlphaMode::Opaque && !g.plain && !pipelines.character)
+      pipelines.character = characterPipeline(ctx, pipelines, PROSODY_ALPHA_OPAQUE);
     if (m.alphaMode == AlphaMode::Mask && !pipelines.characterMask)
       pipelines.characterMask = characterPipeline(ctx, pipelines, PROSODY_ALPHA_MASK);
     if (m.alphaMode == AlphaMode::Blend && !pipelines.characterBlend)
@@ -463,10 +467,10 @@ struct Renderer::Impl {
 
   // llvmpipe compiles a pipeline's shaders at its first draw (about 0.1 s for these), so a renderer
   // started early can do it off the critical path: a small opaque triangle and the backdrop, drawn
-  // and thrown away (MASK and BLEND pipelines are made when a mesh needs them, and compile then).
-  // plain: the triangle is drawn by the OPAQUE pipeline for plain meshes, else by the one that
-  // reads texture and vertex colour (the other compiles at its first draw). The next frame is
-  // drawn whole, as the first one is.
+  // and thrown away (pipelines are made when a mesh first needs them, and compile at its first draw).
+  // plain: the triangle is plain (no texture, no vertex colour), so the OPAQUE pipeline for plain
+  // meshes is the one made and compiled; else it has a white vertex colour and gets the one that
+  // reads texture and vertex colour. The next frame is drawn whole, as the first one is.
   void prepare(bool plain) {
     const std::array<glm::vec3, 3> positions{glm::vec3(-0.1f, -0.1f, 0.5f), glm::vec3(0.1f, -0.1f, 0.5f), glm::vec3(0.0f, 0.1f, 0.5f)};
     const std::array<glm::vec3, 3> normals{glm::vec3(0, 0, 1), glm::vec3(0, 0, 1), glm::vec3(0, 0, 1)};
@@ -478,8 +482,9 @@ struct Renderer::Impl {
     m.positions = positions;
     m.normals = normals;
     m.indices = indices;
+    const std::array<glm::vec4, 3> whiteColours{glm::vec4(1.0f), glm::vec4(1.0f), glm::vec4(1.0f)};
+    if (!plain) m.colors = whiteColours;
     draws.push_back({addMesh(m), std::span(&identity, 1), {}});
-    meshes.back().plain = plain;
     std::vector<std::byte> scratch(readback.size);
     try {
       render(Camera{}, Stage{}, draws, scratch);
@@ -568,9 +573,6 @@ struct Renderer::Impl {
     vkCmdDraw(cmd, 3, 1, 0, 0);
   }
 
-  // Whether the colour attachment is drawn through its UNORM view, the shaders encoding sRGB.
-  bool encoded() const { return pipelines.encodedFormat != VK_FORMAT_UNDEFINED; }
-
   // The backdrop alone over the whole image, into backdropImage, left ready to be copied from. Its
   // samples are those the in-pass backdrop gives every sample no mesh covers: the shader runs once
   // per pixel either way, and the meshes drawn over it replace or blend with them as they would.
@@ -582,7 +584,7 @@ struct Renderer::Impl {
         depthBarrier()};
     pipelineBarrier(cmd, toDraw.data(), static_cast<uint32_t>(toDraw.size()));
     VkRenderingAttachmentInfo color{VK_STRUCTURE_TYPE_RENDERING_ATTACHMENT_INFO};
-    color.imageView = encoded() ? backdropImage.rawView : backdropImage.view;
+    color.imageView = pipelines.encodes() ? backdropImage.rawView : backdropImage.view;
     color.imageLayout = VK_IMAGE_LAYOUT_COLOR_ATTACHMENT_OPTIMAL;
     color.loadOp = VK_ATTACHMENT_LOAD_OP_CLEAR;
     color.storeOp = VK_ATTACHMENT_STORE_OP_STORE;
@@ -608,7 +610,7 @@ struct Renderer::Impl {
     const auto colorStage = VK_PIPELINE_STAGE_2_COLOR_ATTACHMENT_OUTPUT_BIT;
     const bool whole = area == PixelRect{0, 0, options.width, options.height};
     const bool copyBackdrop = copiesBackdrop();
-    const bool encode = encoded();  // implies msaa
+    const bool encode = pipelines.encodes();  // implies msaa
     if (backdropSource == Backdrop::DrawAndCopy) recordBackdropImage();
     std::vector<VkImageMemoryBarrier2> before;
     // A part of the image is redrawn: the rest is kept, so its layout is the real one, not UNDEFINED.
