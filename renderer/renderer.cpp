@@ -62,45 +62,64 @@ struct LightRig {
 size_t bytesPerPixel(PixelFormat format) { return format == PixelFormat::Srgb8 ? 4 : 8; }
 
 struct Renderer::Impl {
+  // How a frame gets its backdrop, for record().
+  enum class Backdrop { None, Draw, Copy, DrawAndCopy };
+
+  // One frame in flight: everything a frame writes and the host reads back is the slot's own, so a
+  // frame being rendered never touches another's. Made at the first frame that needs it.
+  struct Slot {
+    Image msaaColor;  // only with samples > 1
+    Image resolved;   // single-sample colour: read in place by the host (hostRead), else copied to readback
+    Buffer readback;  // without hostRead
+    Buffer scene;
+    Buffer palette;
+    Buffer activeMorphs;  // this frame's gpu::ActiveMorph lists, every draw's in turn
+    VkDescriptorPool framePool = VK_NULL_HANDLE;
+    VkDescriptorSet frameSet = VK_NULL_HANDLE;
+    VkCommandBuffer cmd = VK_NULL_HANDLE;
+    VkFence fence = VK_NULL_HANDLE;
+    bool pending = false;  // submitted and not yet collected
+    // The still stage: the scene this slot's last image was drawn with and the character's rectangle
+    // in it. Outside that rectangle its resolved image and readback buffer hold the bare stage.
+    bool stageKept = false;
+    gpu::SceneUniforms keptScene{};
+    PixelRect keptCharacter;
+    VkImageLayout resolvedLayout = VK_IMAGE_LAYOUT_UNDEFINED;
+    PixelRect area;  // what its frame shades
+    Backdrop backdropSource = Backdrop::Draw;
+    bool copiesBackdrop() const { return backdropSource == Backdrop::Copy || backdropSource == Backdrop::DrawAndCopy; }
+  };
+
   RendererOptions options;
   Context ctx;
   VkSampleCountFlagBits samples = VK_SAMPLE_COUNT_1_BIT;
   Pipelines pipelines;
-  Image msaaColor;  // only with samples > 1
-  Image depth;
-  Image resolved;   // single-sample colour, copied to the readback buffer
+  Image depth;  // shared: frames rasterise in submission order, each clearing it first
+  // On a CPU device (lavapipe) the resolved image lives in host memory and the host reads it after
+  // the frame's fence: a copy into a buffer would make the queue thread wait for the rasteriser
+  // before it records the next frame, so one frame could not be binned while another rasterises.
+  bool hostRead = false;
   // The backdrop alone, with the colour attachment's samples: while the stage stays still each
   // frame starts from a copy of it instead of running the backdrop's shader again (with MSAA
   // llvmpipe shades every rasterised fragment, so the in-pass backdrop cost its whole rectangle).
   Image backdropImage;
-  std::optional<gpu::SceneUniforms> backdropScene;  // the scene backdropImage was drawn with, once a frame with it landed
-  Buffer readback;
-  Buffer scene;
-  Buffer palette;
-  Buffer activeMorphs;  // this frame's gpu::ActiveMorph lists, every draw's in turn
+  std::optional<gpu::SceneUniforms> backdropScene;  // the scene backdropImage was drawn with, once a frame drawing it was submitted
   Image white;
   VkSampler sampler = VK_NULL_HANDLE;
   VkSampler whiteSampler = VK_NULL_HANDLE;
-  VkDescriptorPool framePool = VK_NULL_HANDLE;
-  VkDescriptorSet frameSet = VK_NULL_HANDLE;
   std::vector<VkDescriptorPool> meshPools;
   uint32_t meshSetsInLastPool = kMeshSetsPerPool;
   std::vector<GpuMesh> meshes;
-  VkCommandBuffer cmd = VK_NULL_HANDLE;
-  VkFence fence = VK_NULL_HANDLE;
+  std::array<Slot, kMaxFramesInFlight> slots;
+  // The slot of the last frame submitted; the frames in flight are in the inFlight slots up to it.
+  // With none in flight the next frame takes the same slot again, so frame after frame rendered
+  // synchronously starts from the image before (the still stage); frames in flight take turns.
+  uint32_t lastSlot = 0;
+  uint32_t inFlight = 0;
   std::vector<glm::mat4> paletteScratch;
   std::vector<gpu::ActiveMorph> morphScratch;
-  // The still stage: the scene the last image was drawn with and the character's rectangle in it.
-  // Outside that rectangle the resolved image and the readback buffer hold the bare stage.
-  bool stageKept = false;
-  gpu::SceneUniforms keptScene{};
-  PixelRect keptCharacter;
-  PixelRect shaded;
-  VkImageLayout resolvedLayout = VK_IMAGE_LAYOUT_UNDEFINED;
-  // How this frame gets its backdrop, for record().
-  enum class Backdrop { None, Draw, Copy, DrawAndCopy };
-  Backdrop backdropSource = Backdrop::Draw;
-  bool copiesBackdrop() const { return backdropSource == Backdrop::Copy || backdropSource == Backdrop::DrawAndCopy; }
+  PixelRect shaded;  // the last collected frame's
+  bool copiedBackdrop = false;
 
   explicit Impl(const RendererOptions& o) : options(o) {
     if (o.width == 0 || o.height == 0 || o.width > 16384 || o.height > 16384)
@@ -129,19 +148,9 @@ struct Renderer::Impl {
     const VkFormat encodedFormat =
         samples != VK_SAMPLE_COUNT_1_BIT && format == VK_FORMAT_R8G8B8A8_SRGB ? VK_FORMAT_R8G8B8A8_UNORM : VK_FORMAT_UNDEFINED;
     pipelines = createPipelines(ctx, format, kDepthFormat, samples, encodedFormat);
-    const uint32_t w = options.width, h = options.height;
-    if (samples != VK_SAMPLE_COUNT_1_BIT)
-      msaaColor = createImage(ctx, w, h, format,
-                              VK_IMAGE_USAGE_COLOR_ATTACHMENT_BIT | VK_IMAGE_USAGE_TRANSFER_DST_BIT | VK_IMAGE_USAGE_TRANSFER_SRC_BIT,
-                              samples, VK_IMAGE_ASPECT_COLOR_BIT, encodedFormat);
-    depth = createImage(ctx, w, h, kDepthFormat, VK_IMAGE_USAGE_DEPTH_STENCIL_ATTACHMENT_BIT, samples, VK_IMAGE_ASPECT_DEPTH_BIT);
-    resolved = createImage(ctx, w, h, format,
-                           VK_IMAGE_USAGE_COLOR_ATTACHMENT_BIT | VK_IMAGE_USAGE_TRANSFER_SRC_BIT | VK_IMAGE_USAGE_TRANSFER_DST_BIT,
-                           VK_SAMPLE_COUNT_1_BIT, VK_IMAGE_ASPECT_COLOR_BIT);
-    readback = createBuffer(ctx, VkDeviceSize(w) * h * bytesPerPixel(options.format), VK_BUFFER_USAGE_TRANSFER_DST_BIT, true);
-    scene = createBuffer(ctx, sizeof(gpu::SceneUniforms), VK_BUFFER_USAGE_UNIFORM_BUFFER_BIT);
-    palette = createBuffer(ctx, 256 * sizeof(glm::mat4), VK_BUFFER_USAGE_STORAGE_BUFFER_BIT);
-    activeMorphs = createBuffer(ctx, 256 * sizeof(gpu::ActiveMorph), VK_BUFFER_USAGE_STORAGE_BUFFER_BIT);
+    depth = createImage(ctx, options.width, options.height, kDepthFormat, VK_IMAGE_USAGE_DEPTH_STENCIL_ATTACHMENT_BIT, samples,
+                        VK_IMAGE_ASPECT_DEPTH_BIT);
+    hostRead = ctx.info.type == "cpu" && hostImageSupported(ctx, format, kResolvedUsage);
 
     VkSamplerCreateInfo samplerInfo{VK_STRUCTURE_TYPE_SAMPLER_CREATE_INFO};
     samplerInfo.magFilter = VK_FILTER_LINEAR;
@@ -159,27 +168,62 @@ struct Renderer::Impl {
     const TextureData whiteData{1, 1, {255, 255, 255, 255}, false};
     white = uploadTexture(whiteData);
 
+    createSlot(slots[0]);
+  }
+
+  static constexpr VkImageUsageFlags kResolvedUsage =
+      VK_IMAGE_USAGE_COLOR_ATTACHMENT_BIT | VK_IMAGE_USAGE_TRANSFER_SRC_BIT | VK_IMAGE_USAGE_TRANSFER_DST_BIT;
+
+  void createSlot(Slot& slot) {
+    const VkFormat format = colorFormat(options.format);
+    const uint32_t w = options.width, h = options.height;
+    if (samples != VK_SAMPLE_COUNT_1_BIT)
+      slot.msaaColor = createImage(ctx, w, h, format,
+                                   VK_IMAGE_USAGE_COLOR_ATTACHMENT_BIT | VK_IMAGE_USAGE_TRANSFER_DST_BIT | VK_IMAGE_USAGE_TRANSFER_SRC_BIT,
+                                   samples, VK_IMAGE_ASPECT_COLOR_BIT, pipelines.encodedFormat);
+    if (hostRead) {
+      slot.resolved = createHostImage(ctx, w, h, format, kResolvedUsage);
+    } else {
+      slot.resolved = createImage(ctx, w, h, format, kResolvedUsage, VK_SAMPLE_COUNT_1_BIT, VK_IMAGE_ASPECT_COLOR_BIT);
+      slot.readback = createBuffer(ctx, VkDeviceSize(w) * h * bytesPerPixel(options.format), VK_BUFFER_USAGE_TRANSFER_DST_BIT, true);
+    }
+    slot.scene = createBuffer(ctx, sizeof(gpu::SceneUniforms), VK_BUFFER_USAGE_UNIFORM_BUFFER_BIT);
+    slot.palette = createBuffer(ctx, 256 * sizeof(glm::mat4), VK_BUFFER_USAGE_STORAGE_BUFFER_BIT);
+    slot.activeMorphs = createBuffer(ctx, 256 * sizeof(gpu::ActiveMorph), VK_BUFFER_USAGE_STORAGE_BUFFER_BIT);
+
     const std::array<VkDescriptorPoolSize, 2> sizes{{{VK_DESCRIPTOR_TYPE_UNIFORM_BUFFER, 1},
                                                      {VK_DESCRIPTOR_TYPE_STORAGE_BUFFER, 2}}};
     VkDescriptorPoolCreateInfo poolInfo{VK_STRUCTURE_TYPE_DESCRIPTOR_POOL_CREATE_INFO};
     poolInfo.maxSets = 1;
     poolInfo.poolSizeCount = static_cast<uint32_t>(sizes.size());
     poolInfo.pPoolSizes = sizes.data();
-    VK_CHECK(vkCreateDescriptorPool(ctx.device, &poolInfo, nullptr, &framePool));
+    VK_CHECK(vkCreateDescriptorPool(ctx.device, &poolInfo, nullptr, &slot.framePool));
     VkDescriptorSetAllocateInfo alloc{VK_STRUCTURE_TYPE_DESCRIPTOR_SET_ALLOCATE_INFO};
-    alloc.descriptorPool = framePool;
+    alloc.descriptorPool = slot.framePool;
     alloc.descriptorSetCount = 1;
     alloc.pSetLayouts = &pipelines.frameLayout;
-    VK_CHECK(vkAllocateDescriptorSets(ctx.device, &alloc, &frameSet));
-    writeFrameSet();
+    VK_CHECK(vkAllocateDescriptorSets(ctx.device, &alloc, &slot.frameSet));
+    writeFrameSet(slot);
 
     VkCommandBufferAllocateInfo cmdAlloc{VK_STRUCTURE_TYPE_COMMAND_BUFFER_ALLOCATE_INFO};
     cmdAlloc.commandPool = ctx.commandPool;
     cmdAlloc.level = VK_COMMAND_BUFFER_LEVEL_PRIMARY;
     cmdAlloc.commandBufferCount = 1;
-    VK_CHECK(vkAllocateCommandBuffers(ctx.device, &cmdAlloc, &cmd));
+    VK_CHECK(vkAllocateCommandBuffers(ctx.device, &cmdAlloc, &slot.cmd));
     VkFenceCreateInfo fenceInfo{VK_STRUCTURE_TYPE_FENCE_CREATE_INFO};
-    VK_CHECK(vkCreateFence(ctx.device, &fenceInfo, nullptr, &fence));
+    VK_CHECK(vkCreateFence(ctx.device, &fenceInfo, nullptr, &slot.fence));
+  }
+
+  void destroySlot(Slot& slot) {
+    if (slot.framePool) vkDestroyDescriptorPool(ctx.device, slot.framePool, nullptr);
+    if (slot.fence) vkDestroyFence(ctx.device, slot.fence, nullptr);
+    destroyBuffer(ctx, slot.activeMorphs);
+    destroyBuffer(ctx, slot.palette);
+    destroyBuffer(ctx, slot.scene);
+    destroyBuffer(ctx, slot.readback);
+    destroyImage(ctx, slot.resolved);
+    destroyImage(ctx, slot.msaaColor);
+    slot = Slot{};  // its command buffer goes back with the pool
   }
 
   void destroy() {
@@ -187,19 +231,12 @@ struct Renderer::Impl {
     if (ctx.device) {
       for (GpuMesh& m : meshes) destroyMesh(m);
       for (VkDescriptorPool pool : meshPools) vkDestroyDescriptorPool(ctx.device, pool, nullptr);
-      if (framePool) vkDestroyDescriptorPool(ctx.device, framePool, nullptr);
-      if (fence) vkDestroyFence(ctx.device, fence, nullptr);
+      for (Slot& slot : slots) destroySlot(slot);
       if (sampler) vkDestroySampler(ctx.device, sampler, nullptr);
       if (whiteSampler) vkDestroySampler(ctx.device, whiteSampler, nullptr);
       destroyImage(ctx, white);
-      destroyBuffer(ctx, activeMorphs);
-      destroyBuffer(ctx, palette);
-      destroyBuffer(ctx, scene);
-      destroyBuffer(ctx, readback);
-      destroyImage(ctx, resolved);
       destroyImage(ctx, backdropImage);
       destroyImage(ctx, depth);
-      destroyImage(ctx, msaaColor);
       destroyPipelines(ctx, pipelines);
     }
     meshes.clear();
@@ -207,14 +244,14 @@ struct Renderer::Impl {
     destroyContext(ctx);
   }
 
-  void writeFrameSet() {
-    const VkDescriptorBufferInfo sceneInfo{scene.buffer, 0, scene.size};
-    const VkDescriptorBufferInfo paletteInfo{palette.buffer, 0, palette.size};
-    const VkDescriptorBufferInfo morphInfo{activeMorphs.buffer, 0, activeMorphs.size};
+  void writeFrameSet(Slot& slot) {
+    const VkDescriptorBufferInfo sceneInfo{slot.scene.buffer, 0, slot.scene.size};
+    const VkDescriptorBufferInfo paletteInfo{slot.palette.buffer, 0, slot.palette.size};
+    const VkDescriptorBufferInfo morphInfo{slot.activeMorphs.buffer, 0, slot.activeMorphs.size};
     const std::array<VkWriteDescriptorSet, 3> writes{
-        descriptorWrite(frameSet, PROSODY_BINDING_SCENE, VK_DESCRIPTOR_TYPE_UNIFORM_BUFFER, &sceneInfo),
-        descriptorWrite(frameSet, PROSODY_BINDING_PALETTE, VK_DESCRIPTOR_TYPE_STORAGE_BUFFER, &paletteInfo),
-        descriptorWrite(frameSet, PROSODY_BINDING_ACTIVE_MORPHS, VK_DESCRIPTOR_TYPE_STORAGE_BUFFER, &morphInfo)};
+        descriptorWrite(slot.frameSet, PROSODY_BINDING_SCENE, VK_DESCRIPTOR_TYPE_UNIFORM_BUFFER, &sceneInfo),
+        descriptorWrite(slot.frameSet, PROSODY_BINDING_PALETTE, VK_DESCRIPTOR_TYPE_STORAGE_BUFFER, &paletteInfo),
+        descriptorWrite(slot.frameSet, PROSODY_BINDING_ACTIVE_MORPHS, VK_DESCRIPTOR_TYPE_STORAGE_BUFFER, &morphInfo)};
     vkUpdateDescriptorSets(ctx.device, static_cast<uint32_t>(writes.size()), writes.data(), 0, nullptr);
   }
 
@@ -358,17 +395,23 @@ struct Renderer::Impl {
     if (indices.size() % 3 != 0 || indices.size() > m.indexCapacity) throw std::invalid_argument("setTriangles: more indices than the mesh has, or not whole triangles");
     for (uint32_t i : indices)
       if (i >= m.vertexCount) throw std::invalid_argument("setTriangles: index out of range");
-    // render() waits for its frame, so nothing reads the buffer now.
+    waitForFrames();  // no frame in flight may read the buffer while it changes
     if (!indices.empty()) std::memcpy(m.indices.mapped, indices.data(), indices.size_bytes());
     m.indexCount = static_cast<uint32_t>(indices.size());
   }
 
-  // Grows a per-frame storage buffer; the previous frame has finished (its fence was waited on).
-  void ensureCapacity(Buffer& buffer, VkDeviceSize bytes) {
+  // Grows a slot's storage buffer; the slot's last frame has finished (it was collected).
+  void ensureCapacity(Slot& slot, Buffer& buffer, VkDeviceSize bytes) {
     if (bytes <= buffer.size) return;
     destroyBuffer(ctx, buffer);
     buffer = createBuffer(ctx, std::max(bytes, buffer.size * 2 + 16), VK_BUFFER_USAGE_STORAGE_BUFFER_BIT);
-    writeFrameSet();
+    writeFrameSet(slot);
+  }
+
+  // Waits until every frame in flight has rendered; they stay to be collected.
+  void waitForFrames() {
+    for (const Slot& slot : slots)
+      if (slot.pending) VK_CHECK(vkWaitForFences(ctx.device, 1, &slot.fence, VK_TRUE, UINT64_MAX));
   }
 
   gpu::SceneUniforms sceneUniforms(const Camera& camera, const Stage& stage) const {
@@ -398,8 +441,20 @@ struct Renderer::Impl {
     return s;
   }
 
+  size_t frameBytes() const { return size_t(options.width) * options.height * bytesPerPixel(options.format); }
+
   void render(const Camera& camera, const Stage& stage, std::span<const Draw> draws, std::span<std::byte> pixels) {
-    if (pixels.size() != readback.size) throw std::invalid_argument("pixel buffer size differs from frameBytes()");
+    if (inFlight != 0) throw std::logic_error("render() with frames in flight: collect them first");
+    if (pixels.size() != frameBytes()) throw std::invalid_argument("pixel buffer size differs from frameBytes()");
+    submit(camera, stage, draws);
+    collect(pixels);
+  }
+
+  void submit(const Camera& camera, const Stage& stage, std::span<const Draw> draws) {
+    if (inFlight == kMaxFramesInFlight) throw std::logic_error("submit() with every frame slot in flight: collect one first");
+    const uint32_t index = inFlight == 0 ? lastSlot : (lastSlot + 1) % kMaxFramesInFlight;
+    Slot& slot = slots[index];
+    if (!slot.fence) createSlot(slot);
     paletteScratch.clear();
     morphScratch.clear();
     std::vector<gpu::DrawConstants> constants(draws.size());
@@ -426,43 +481,71 @@ struct Renderer::Impl {
       }
       constants[i].morphCount = static_cast<uint32_t>(morphScratch.size()) - constants[i].morphOffset;
     }
-    ensureCapacity(palette, std::max<size_t>(paletteScratch.size(), 1) * sizeof(glm::mat4));
-    ensureCapacity(activeMorphs, std::max<size_t>(morphScratch.size(), 1) * sizeof(gpu::ActiveMorph));
-    if (!paletteScratch.empty()) std::memcpy(palette.mapped, paletteScratch.data(), paletteScratch.size() * sizeof(glm::mat4));
-    if (!morphScratch.empty()) std::memcpy(activeMorphs.mapped, morphScratch.data(), morphScratch.size() * sizeof(gpu::ActiveMorph));
+    ensureCapacity(slot, slot.palette, std::max<size_t>(paletteScratch.size(), 1) * sizeof(glm::mat4));
+    ensureCapacity(slot, slot.activeMorphs, std::max<size_t>(morphScratch.size(), 1) * sizeof(gpu::ActiveMorph));
+    if (!paletteScratch.empty()) std::memcpy(slot.palette.mapped, paletteScratch.data(), paletteScratch.size() * sizeof(glm::mat4));
+    if (!morphScratch.empty())
+      std::memcpy(slot.activeMorphs.mapped, morphScratch.data(), morphScratch.size() * sizeof(gpu::ActiveMorph));
     const gpu::SceneUniforms s = sceneUniforms(camera, stage);
-    std::memcpy(scene.mapped, &s, sizeof(s));
+    std::memcpy(slot.scene.mapped, &s, sizeof(s));
 
     const PixelRect full{0, 0, options.width, options.height};
     const std::optional<PixelRect> character = characterRect(s.viewProj, draws);
-    const bool sameStage = stageKept && std::memcmp(&s, &keptScene, sizeof(s)) == 0;
+    // The slot's own last image is what this frame starts from, whichever frame that was.
+    const bool sameStage = slot.stageKept && std::memcmp(&s, &slot.keptScene, sizeof(s)) == 0;
     PixelRect area = full;
-    if (options.cropToCharacter && sameStage && character) area = unite(*character, keptCharacter);
+    if (options.cropToCharacter && sameStage && character) area = unite(*character, slot.keptCharacter);
     if (area.empty()) area = {0, 0, 1, 1};  // nothing on screen: a render area cannot be empty
-    stageKept = false;  // until this frame has landed
+    slot.stageKept = false;  // until this frame is submitted
 
-    if (!stage.backdrop) backdropSource = Backdrop::None;
-    else if (!options.cropToCharacter || !sameStage) backdropSource = Backdrop::Draw;
-    else if (backdropScene && std::memcmp(&s, &*backdropScene, sizeof(s)) == 0) backdropSource = Backdrop::Copy;
-    else backdropSource = Backdrop::DrawAndCopy;
-    if (backdropSource == Backdrop::DrawAndCopy) {
-      backdropScene.reset();  // until this frame has landed
+    Backdrop& source = slot.backdropSource;
+    if (!stage.backdrop) source = Backdrop::None;
+    else if (!options.cropToCharacter || !sameStage) source = Backdrop::Draw;
+    else if (backdropScene && std::memcmp(&s, &*backdropScene, sizeof(s)) == 0) source = Backdrop::Copy;
+    else source = Backdrop::DrawAndCopy;
+    if (source == Backdrop::DrawAndCopy) {
+      backdropScene.reset();  // until this frame is submitted
       if (!backdropImage.image)
         backdropImage = createImage(ctx, options.width, options.height, colorFormat(options.format),
                                     VK_IMAGE_USAGE_COLOR_ATTACHMENT_BIT | VK_IMAGE_USAGE_TRANSFER_SRC_BIT, samples,
                                     VK_IMAGE_ASPECT_COLOR_BIT, pipelines.encodedFormat);
     }
-    record(draws, constants, culls, area);
+    record(slot, draws, constants, culls, area);
 
-    submit(ctx, cmd, fence);
-    VK_CHECK(vkWaitForFences(ctx.device, 1, &fence, VK_TRUE, UINT64_MAX));
-    VK_CHECK(vkResetFences(ctx.device, 1, &fence));
-    std::memcpy(pixels.data(), readback.mapped, pixels.size());
-    if (backdropSource == Backdrop::DrawAndCopy) backdropScene = s;
-    shaded = area;
-    stageKept = options.cropToCharacter;
-    keptScene = s;
-    keptCharacter = character ? *character : full;
+    render::submit(ctx, slot.cmd, slot.fence);
+    // Later frames may copy the backdrop image or start from this slot's image: commands run in
+    // submission order, and the barriers order them.
+    slot.pending = true;
+    lastSlot = index;
+    ++inFlight;
+    if (source == Backdrop::DrawAndCopy) backdropScene = s;
+    slot.area = area;
+    slot.stageKept = options.cropToCharacter;
+    slot.keptScene = s;
+    slot.keptCharacter = character ? *character : full;
+  }
+
+  void collect(std::span<std::byte> pixels) {
+    if (inFlight == 0) throw std::logic_error("collect() with no frame in flight");
+    if (pixels.size() != frameBytes()) throw std::invalid_argument("pixel buffer size differs from frameBytes()");
+    Slot& slot = slots[(lastSlot + kMaxFramesInFlight + 1 - inFlight) % kMaxFramesInFlight];
+    const VkResult waited = vkWaitForFences(ctx.device, 1, &slot.fence, VK_TRUE, UINT64_MAX);
+    // The slot is free again whatever happened: a lost device fails every later call anyway.
+    slot.pending = false;
+    --inFlight;
+    if (waited != VK_SUCCESS) {
+      slot.stageKept = false;
+      throwVk(waited, "vkWaitForFences", __FILE__, __LINE__);
+    }
+    VK_CHECK(vkResetFences(ctx.device, 1, &slot.fence));
+    if (hostRead) {
+      const size_t row = size_t(options.width) * bytesPerPixel(options.format);
+      for (uint32_t y = 0; y < options.height; ++y) std::memcpy(pixels.data() + y * row, slot.resolved.mapped + y * slot.resolved.rowPitch, row);
+    } else {
+      std::memcpy(pixels.data(), slot.readback.mapped, pixels.size());
+    }
+    shaded = slot.area;
+    copiedBackdrop = slot.copiesBackdrop();
   }
 
   // llvmpipe compiles a pipeline's shaders at its first draw (about 0.1 s for these), so a renderer
@@ -485,7 +568,7 @@ struct Renderer::Impl {
     const std::array<glm::vec4, 3> whiteColours{glm::vec4(1.0f), glm::vec4(1.0f), glm::vec4(1.0f)};
     if (!plain) m.colors = whiteColours;
     draws.push_back({addMesh(m), std::span(&identity, 1), {}});
-    std::vector<std::byte> scratch(readback.size);
+    std::vector<std::byte> scratch(frameBytes());
     try {
       render(Camera{}, Stage{}, draws, scratch);
     } catch (...) {
@@ -493,7 +576,7 @@ struct Renderer::Impl {
       throw;
     }
     dropMeshesFrom(first);
-    stageKept = false;
+    for (Slot& slot : slots) slot.stageKept = false;
     shaded = {};
   }
 
@@ -553,21 +636,22 @@ struct Renderer::Impl {
   }
 
   // Begins rendering into rect with the frame's viewport, scissor and descriptor set bound.
-  void beginRendering(const VkRect2D& rect, const VkRenderingAttachmentInfo& color, const VkRenderingAttachmentInfo& depthAttachment) {
+  void beginRendering(const Slot& slot, const VkRect2D& rect, const VkRenderingAttachmentInfo& color, const VkRenderingAttachmentInfo& depthAttachment) {
     VkRenderingInfo rendering{VK_STRUCTURE_TYPE_RENDERING_INFO};
     rendering.renderArea = rect;
     rendering.layerCount = 1;
     rendering.colorAttachmentCount = 1;
     rendering.pColorAttachments = &color;
     rendering.pDepthAttachment = &depthAttachment;
+    VkCommandBuffer cmd = slot.cmd;
     vkCmdBeginRendering(cmd, &rendering);
     const VkViewport viewport{0.0f, float(options.height), float(options.width), -float(options.height), 0.0f, 1.0f};
     vkCmdSetViewport(cmd, 0, 1, &viewport);
     vkCmdSetScissor(cmd, 0, 1, &rect);
-    vkCmdBindDescriptorSets(cmd, VK_PIPELINE_BIND_POINT_GRAPHICS, pipelines.layout, PROSODY_SET_FRAME, 1, &frameSet, 0, nullptr);
+    vkCmdBindDescriptorSets(cmd, VK_PIPELINE_BIND_POINT_GRAPHICS, pipelines.layout, PROSODY_SET_FRAME, 1, &slot.frameSet, 0, nullptr);
   }
 
-  void drawBackdrop() {
+  void drawBackdrop(VkCommandBuffer cmd) {
     vkCmdBindPipeline(cmd, VK_PIPELINE_BIND_POINT_GRAPHICS, pipelines.backdrop);
     vkCmdSetCullMode(cmd, VK_CULL_MODE_NONE);
     vkCmdDraw(cmd, 3, 1, 0, 0);
@@ -576,7 +660,8 @@ struct Renderer::Impl {
   // The backdrop alone over the whole image, into backdropImage, left ready to be copied from. Its
   // samples are those the in-pass backdrop gives every sample no mesh covers: the shader runs once
   // per pixel either way, and the meshes drawn over it replace or blend with them as they would.
-  void recordBackdropImage() {
+  void recordBackdropImage(const Slot& slot) {
+    VkCommandBuffer cmd = slot.cmd;
     const auto colorStage = VK_PIPELINE_STAGE_2_COLOR_ATTACHMENT_OUTPUT_BIT;
     const std::array<VkImageMemoryBarrier2, 2> toDraw{
         imageBarrier(backdropImage.image, VK_IMAGE_ASPECT_COLOR_BIT, VK_PIPELINE_STAGE_2_COPY_BIT, 0, VK_IMAGE_LAYOUT_UNDEFINED,
@@ -589,8 +674,8 @@ struct Renderer::Impl {
     color.loadOp = VK_ATTACHMENT_LOAD_OP_CLEAR;
     color.storeOp = VK_ATTACHMENT_STORE_OP_STORE;
     color.clearValue.color = {{0.0f, 0.0f, 0.0f, 1.0f}};
-    beginRendering({{0, 0}, {options.width, options.height}}, color, depthClearedAttachment());
-    drawBackdrop();
+    beginRendering(slot, {{0, 0}, {options.width, options.height}}, color, depthClearedAttachment());
+    drawBackdrop(cmd);
     vkCmdEndRendering(cmd);
     const VkImageMemoryBarrier2 toCopy = imageBarrier(backdropImage.image, VK_IMAGE_ASPECT_COLOR_BIT, colorStage,
                                                       VK_ACCESS_2_COLOR_ATTACHMENT_WRITE_BIT, VK_IMAGE_LAYOUT_COLOR_ATTACHMENT_OPTIMAL,
@@ -599,8 +684,9 @@ struct Renderer::Impl {
     pipelineBarrier(cmd, &toCopy, 1);
   }
 
-  void record(std::span<const Draw> draws, std::span<const gpu::DrawConstants> constants, std::span<const VkCullModeFlags> culls,
+  void record(Slot& slot, std::span<const Draw> draws, std::span<const gpu::DrawConstants> constants, std::span<const VkCullModeFlags> culls,
               const PixelRect& area) {
+    VkCommandBuffer cmd = slot.cmd;
     VK_CHECK(vkResetCommandBuffer(cmd, 0));
     VkCommandBufferBeginInfo begin{VK_STRUCTURE_TYPE_COMMAND_BUFFER_BEGIN_INFO};
     begin.flags = VK_COMMAND_BUFFER_USAGE_ONE_TIME_SUBMIT_BIT;
@@ -609,20 +695,25 @@ struct Renderer::Impl {
     const bool msaa = samples != VK_SAMPLE_COUNT_1_BIT;
     const auto colorStage = VK_PIPELINE_STAGE_2_COLOR_ATTACHMENT_OUTPUT_BIT;
     const bool whole = area == PixelRect{0, 0, options.width, options.height};
-    const bool copyBackdrop = copiesBackdrop();
+    const bool copyBackdrop = slot.copiesBackdrop();
     const bool encode = pipelines.encodes();  // implies msaa
-    if (backdropSource == Backdrop::DrawAndCopy) recordBackdropImage();
+    const Image& msaaColor = slot.msaaColor;
+    const Image& resolved = slot.resolved;
+    // The layouts of the resolved image: always GENERAL where the host reads it in place.
+    auto resolvedAs = [&](VkImageLayout optimal) { return hostRead ? VK_IMAGE_LAYOUT_GENERAL : optimal; };
+    if (slot.backdropSource == Backdrop::DrawAndCopy) recordBackdropImage(slot);
     std::vector<VkImageMemoryBarrier2> before;
     // A part of the image is redrawn: the rest is kept, so its layout is the real one, not UNDEFINED.
-    const VkImageLayout resolvedBefore = whole ? VK_IMAGE_LAYOUT_UNDEFINED : resolvedLayout;
+    const VkImageLayout resolvedBefore = whole ? VK_IMAGE_LAYOUT_UNDEFINED : slot.resolvedLayout;
     const Image& target = msaa ? msaaColor : resolved;  // the attachment the meshes are drawn into
+    auto targetAs = [&](VkImageLayout optimal) { return msaa ? optimal : resolvedAs(optimal); };
     if (copyBackdrop) {
       // The rectangle starts as the backdrop: the target becomes a copy destination first.
       before.push_back(imageBarrier(target.image, VK_IMAGE_ASPECT_COLOR_BIT,
                                     colorStage | VK_PIPELINE_STAGE_2_COPY_BIT | VK_PIPELINE_STAGE_2_RESOLVE_BIT,
                                     VK_ACCESS_2_COLOR_ATTACHMENT_WRITE_BIT, msaa ? VK_IMAGE_LAYOUT_UNDEFINED : resolvedBefore,
                                     VK_PIPELINE_STAGE_2_COPY_BIT, VK_ACCESS_2_TRANSFER_WRITE_BIT,
-                                    VK_IMAGE_LAYOUT_TRANSFER_DST_OPTIMAL));
+                                    targetAs(VK_IMAGE_LAYOUT_TRANSFER_DST_OPTIMAL)));
       pipelineBarrier(cmd, before.data(), static_cast<uint32_t>(before.size()));
       before.clear();
       VkImageCopy region{};
@@ -630,20 +721,20 @@ struct Renderer::Impl {
       region.srcOffset = region.dstOffset = {int32_t(area.x0), int32_t(area.y0), 0};
       region.extent = {area.x1 - area.x0, area.y1 - area.y0, 1};
       vkCmdCopyImage(cmd, backdropImage.image, VK_IMAGE_LAYOUT_TRANSFER_SRC_OPTIMAL, target.image,
-                     VK_IMAGE_LAYOUT_TRANSFER_DST_OPTIMAL, 1, &region);
+                     targetAs(VK_IMAGE_LAYOUT_TRANSFER_DST_OPTIMAL), 1, &region);
       before.push_back(imageBarrier(target.image, VK_IMAGE_ASPECT_COLOR_BIT, VK_PIPELINE_STAGE_2_COPY_BIT,
-                                    VK_ACCESS_2_TRANSFER_WRITE_BIT, VK_IMAGE_LAYOUT_TRANSFER_DST_OPTIMAL, colorStage,
+                                    VK_ACCESS_2_TRANSFER_WRITE_BIT, targetAs(VK_IMAGE_LAYOUT_TRANSFER_DST_OPTIMAL), colorStage,
                                     VK_ACCESS_2_COLOR_ATTACHMENT_READ_BIT | VK_ACCESS_2_COLOR_ATTACHMENT_WRITE_BIT,
-                                    VK_IMAGE_LAYOUT_COLOR_ATTACHMENT_OPTIMAL));
+                                    targetAs(VK_IMAGE_LAYOUT_COLOR_ATTACHMENT_OPTIMAL)));
     }
     if (encode)
       before.push_back(imageBarrier(resolved.image, VK_IMAGE_ASPECT_COLOR_BIT, VK_PIPELINE_STAGE_2_COPY_BIT, 0, resolvedBefore,
                                     VK_PIPELINE_STAGE_2_RESOLVE_BIT, VK_ACCESS_2_TRANSFER_WRITE_BIT,
-                                    VK_IMAGE_LAYOUT_TRANSFER_DST_OPTIMAL));
+                                    resolvedAs(VK_IMAGE_LAYOUT_TRANSFER_DST_OPTIMAL)));
     else if (msaa || !copyBackdrop)
       before.push_back(imageBarrier(resolved.image, VK_IMAGE_ASPECT_COLOR_BIT, VK_PIPELINE_STAGE_2_COPY_BIT, 0, resolvedBefore,
                                     colorStage, VK_ACCESS_2_COLOR_ATTACHMENT_READ_BIT | VK_ACCESS_2_COLOR_ATTACHMENT_WRITE_BIT,
-                                    VK_IMAGE_LAYOUT_COLOR_ATTACHMENT_OPTIMAL));
+                                    resolvedAs(VK_IMAGE_LAYOUT_COLOR_ATTACHMENT_OPTIMAL)));
     if (msaa && !copyBackdrop)
       before.push_back(imageBarrier(msaaColor.image, VK_IMAGE_ASPECT_COLOR_BIT, colorStage | VK_PIPELINE_STAGE_2_RESOLVE_BIT, 0,
                                     VK_IMAGE_LAYOUT_UNDEFINED,
@@ -658,19 +749,19 @@ struct Renderer::Impl {
     const bool blendPass = encode && blends;
     VkRenderingAttachmentInfo color{VK_STRUCTURE_TYPE_RENDERING_ATTACHMENT_INFO};
     color.imageView = encode ? target.rawView : target.view;
-    color.imageLayout = VK_IMAGE_LAYOUT_COLOR_ATTACHMENT_OPTIMAL;
+    color.imageLayout = targetAs(VK_IMAGE_LAYOUT_COLOR_ATTACHMENT_OPTIMAL);
     color.loadOp = copyBackdrop ? VK_ATTACHMENT_LOAD_OP_LOAD : VK_ATTACHMENT_LOAD_OP_CLEAR;
     color.storeOp = msaa && !encode ? VK_ATTACHMENT_STORE_OP_DONT_CARE : VK_ATTACHMENT_STORE_OP_STORE;
-    color.clearValue.color = {{0.0f, 0.0f, 0.0f, backdropSource == Backdrop::None ? 0.0f : 1.0f}};
+    color.clearValue.color = {{0.0f, 0.0f, 0.0f, slot.backdropSource == Backdrop::None ? 0.0f : 1.0f}};
     if (msaa && !encode) {
       color.resolveMode = VK_RESOLVE_MODE_AVERAGE_BIT;
       color.resolveImageView = resolved.view;
-      color.resolveImageLayout = VK_IMAGE_LAYOUT_COLOR_ATTACHMENT_OPTIMAL;
+      color.resolveImageLayout = resolvedAs(VK_IMAGE_LAYOUT_COLOR_ATTACHMENT_OPTIMAL);
     }
     const VkRenderingAttachmentInfo depthAttachment =
         depthClearedAttachment(blendPass ? VK_ATTACHMENT_STORE_OP_STORE : VK_ATTACHMENT_STORE_OP_DONT_CARE);
     const VkRect2D rect{{int32_t(area.x0), int32_t(area.y0)}, {area.x1 - area.x0, area.y1 - area.y0}};
-    beginRendering(rect, color, depthAttachment);
+    beginRendering(slot, rect, color, depthAttachment);
     auto drawMeshes = [&](AlphaMode mode) {
       VkPipeline bound = VK_NULL_HANDLE;
       for (size_t i = 0; i < draws.size(); ++i) {
@@ -696,7 +787,7 @@ struct Renderer::Impl {
     // The backdrop goes after the opaque meshes, at the far plane with a depth test, so the pixels
     // they cover never run its shader (with 1x; with MSAA llvmpipe shades them all); blended meshes
     // (hair cards, glasses) go over both. A copied backdrop is already there.
-    if (backdropSource == Backdrop::Draw) drawBackdrop();
+    if (slot.backdropSource == Backdrop::Draw) drawBackdrop(cmd);
     if (blendPass) {
       vkCmdEndRendering(cmd);
       const VkMemoryBarrier2 attachments{VK_STRUCTURE_TYPE_MEMORY_BARRIER_2, nullptr,
@@ -715,12 +806,12 @@ struct Renderer::Impl {
       VkRenderingAttachmentInfo depthKept = depthAttachment;
       depthKept.loadOp = VK_ATTACHMENT_LOAD_OP_LOAD;
       depthKept.storeOp = VK_ATTACHMENT_STORE_OP_DONT_CARE;
-      beginRendering(rect, linear, depthKept);
+      beginRendering(slot, rect, linear, depthKept);
     }
     if (pipelines.characterBlend) drawMeshes(AlphaMode::Blend);
     vkCmdEndRendering(cmd);
 
-    VkImageLayout resolvedNow = VK_IMAGE_LAYOUT_COLOR_ATTACHMENT_OPTIMAL;
+    VkImageLayout resolvedNow = resolvedAs(VK_IMAGE_LAYOUT_COLOR_ATTACHMENT_OPTIMAL);
     if (encode) {
       const VkImageMemoryBarrier2 toResolve =
           imageBarrier(msaaColor.image, VK_IMAGE_ASPECT_COLOR_BIT, colorStage, VK_ACCESS_2_COLOR_ATTACHMENT_WRITE_BIT,
@@ -732,31 +823,41 @@ struct Renderer::Impl {
       region.srcOffset = region.dstOffset = {rect.offset.x, rect.offset.y, 0};
       region.extent = {rect.extent.width, rect.extent.height, 1};
       vkCmdResolveImage(cmd, msaaColor.image, VK_IMAGE_LAYOUT_TRANSFER_SRC_OPTIMAL, resolved.image,
-                        VK_IMAGE_LAYOUT_TRANSFER_DST_OPTIMAL, 1, &region);
-      resolvedNow = VK_IMAGE_LAYOUT_TRANSFER_DST_OPTIMAL;
+                        resolvedAs(VK_IMAGE_LAYOUT_TRANSFER_DST_OPTIMAL), 1, &region);
+      resolvedNow = resolvedAs(VK_IMAGE_LAYOUT_TRANSFER_DST_OPTIMAL);
+    }
+    const VkPipelineStageFlags2 resolvedBy = encode ? VK_PIPELINE_STAGE_2_RESOLVE_BIT : colorStage;
+    const VkAccessFlags2 resolvedWrite = encode ? VK_ACCESS_2_TRANSFER_WRITE_BIT : VK_ACCESS_2_COLOR_ATTACHMENT_WRITE_BIT;
+    if (hostRead) {
+      // The host reads the image itself after the fence; the rest of it is this slot's last frame.
+      const VkImageMemoryBarrier2 toHost = imageBarrier(resolved.image, VK_IMAGE_ASPECT_COLOR_BIT, resolvedBy, resolvedWrite,
+                                                        VK_IMAGE_LAYOUT_GENERAL, VK_PIPELINE_STAGE_2_HOST_BIT,
+                                                        VK_ACCESS_2_HOST_READ_BIT, VK_IMAGE_LAYOUT_GENERAL);
+      pipelineBarrier(cmd, &toHost, 1);
+      slot.resolvedLayout = VK_IMAGE_LAYOUT_GENERAL;
+      VK_CHECK(vkEndCommandBuffer(cmd));
+      return;
     }
 
     VkImageMemoryBarrier2 toCopy = imageBarrier(
-        resolved.image, VK_IMAGE_ASPECT_COLOR_BIT, encode ? VK_PIPELINE_STAGE_2_RESOLVE_BIT : colorStage,
-        encode ? VK_ACCESS_2_TRANSFER_WRITE_BIT : VK_ACCESS_2_COLOR_ATTACHMENT_WRITE_BIT, resolvedNow,
-        VK_PIPELINE_STAGE_2_COPY_BIT, VK_ACCESS_2_TRANSFER_READ_BIT, VK_IMAGE_LAYOUT_TRANSFER_SRC_OPTIMAL);
+        resolved.image, VK_IMAGE_ASPECT_COLOR_BIT, resolvedBy, resolvedWrite, resolvedNow, VK_PIPELINE_STAGE_2_COPY_BIT, VK_ACCESS_2_TRANSFER_READ_BIT, VK_IMAGE_LAYOUT_TRANSFER_SRC_OPTIMAL);
     pipelineBarrier(cmd, &toCopy, 1);
-    // Only the redrawn rectangle travels; the readback buffer keeps the rest from the last frame.
+    // Only the redrawn rectangle travels; the readback buffer keeps the rest from the slot's last frame.
     VkBufferImageCopy region{};
     region.bufferOffset = (VkDeviceSize(area.y0) * options.width + area.x0) * bytesPerPixel(options.format);
     region.bufferRowLength = options.width;
     region.imageSubresource = {VK_IMAGE_ASPECT_COLOR_BIT, 0, 0, 1};
     region.imageOffset = {int32_t(area.x0), int32_t(area.y0), 0};
     region.imageExtent = {rect.extent.width, rect.extent.height, 1};
-    resolvedLayout = VK_IMAGE_LAYOUT_TRANSFER_SRC_OPTIMAL;
-    vkCmdCopyImageToBuffer(cmd, resolved.image, VK_IMAGE_LAYOUT_TRANSFER_SRC_OPTIMAL, readback.buffer, 1, &region);
+    slot.resolvedLayout = VK_IMAGE_LAYOUT_TRANSFER_SRC_OPTIMAL;
+    vkCmdCopyImageToBuffer(cmd, resolved.image, VK_IMAGE_LAYOUT_TRANSFER_SRC_OPTIMAL, slot.readback.buffer, 1, &region);
     VkBufferMemoryBarrier2 toHost{VK_STRUCTURE_TYPE_BUFFER_MEMORY_BARRIER_2};
     toHost.srcStageMask = VK_PIPELINE_STAGE_2_COPY_BIT;
     toHost.srcAccessMask = VK_ACCESS_2_TRANSFER_WRITE_BIT;
     toHost.dstStageMask = VK_PIPELINE_STAGE_2_HOST_BIT;
     toHost.dstAccessMask = VK_ACCESS_2_HOST_READ_BIT;
     toHost.srcQueueFamilyIndex = toHost.dstQueueFamilyIndex = VK_QUEUE_FAMILY_IGNORED;
-    toHost.buffer = readback.buffer;
+    toHost.buffer = slot.readback.buffer;
     toHost.size = VK_WHOLE_SIZE;
     pipelineBarrier(cmd, nullptr, 0, &toHost, 1);
     VK_CHECK(vkEndCommandBuffer(cmd));
@@ -769,17 +870,18 @@ Renderer::Renderer(Renderer&&) noexcept = default;
 Renderer& Renderer::operator=(Renderer&&) noexcept = default;
 const DeviceInfo& Renderer::device() const { return impl_->ctx.info; }
 const RendererOptions& Renderer::options() const { return impl_->options; }
-size_t Renderer::frameBytes() const {
-  return size_t(impl_->options.width) * impl_->options.height * bytesPerPixel(impl_->options.format);
-}
+size_t Renderer::frameBytes() const { return impl_->frameBytes(); }
 MeshId Renderer::addMesh(const MeshData& mesh) { return impl_->addMesh(mesh); }
 void Renderer::render(const Camera& camera, const Stage& stage, std::span<const Draw> draws, std::span<std::byte> pixels) {
   impl_->render(camera, stage, draws, pixels);
 }
+void Renderer::submit(const Camera& camera, const Stage& stage, std::span<const Draw> draws) { impl_->submit(camera, stage, draws); }
+void Renderer::collect(std::span<std::byte> pixels) { impl_->collect(pixels); }
+uint32_t Renderer::framesInFlight() const { return impl_->inFlight; }
 void Renderer::setTriangles(MeshId mesh, std::span<const uint32_t> indices) { impl_->setTriangles(mesh, indices); }
 void Renderer::prepare(bool plainMaterials) { impl_->prepare(plainMaterials); }
 PixelRect Renderer::lastShaded() const { return impl_->shaded; }
-bool Renderer::lastCopiedBackdrop() const { return impl_->copiesBackdrop(); }
+bool Renderer::lastCopiedBackdrop() const { return impl_->copiedBackdrop; }
 uint32_t Renderer::validationMessages() const { return impl_->ctx.validationMessages; }
 
 }  // namespace prosody::render

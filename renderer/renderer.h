@@ -2,8 +2,9 @@
 // animation: it takes meshes once, then per frame a camera, a stage and, per draw, a joint-matrix
 // palette and morph weights, and returns pixels in host memory. No Vulkan types in this header.
 //
-// Skinning and morph targets run in the vertex shader. Every call is synchronous and the renderer
-// is not thread-safe; use one per thread.
+// Skinning and morph targets run in the vertex shader. render() is synchronous; submit() and
+// collect() keep up to kMaxFramesInFlight frames in flight, so one frame rasterises while the next
+// is recorded and set up. The renderer is not thread-safe; use one per thread.
 #pragma once
 
 #include <cstddef>
@@ -86,6 +87,9 @@ struct MeshData {
 
 using MeshId = uint32_t;
 
+// Frames a renderer can have submitted and not yet collected.
+inline constexpr uint32_t kMaxFramesInFlight = 2;
+
 // One mesh drawn with its palette (model-space matrix per joint index used by the mesh; at least one)
 // and its morph weights (morphTargetCount values).
 struct Draw {
@@ -147,6 +151,15 @@ class Renderer {
   // Throws std::invalid_argument if a draw's palette or weights are too short for its mesh.
   void render(const Camera& camera, const Stage& stage, std::span<const Draw> draws, std::span<std::byte> pixels);
 
+  // Frames in flight: submit() records and submits a frame and returns without waiting for it;
+  // collect() waits for the oldest submitted frame and copies its pixels out (frameBytes() bytes).
+  // Frames come back in submission order and are the pixels render() would give. submit() throws
+  // std::logic_error with kMaxFramesInFlight frames uncollected, collect() with none, render() with
+  // any. Meshes may be added while frames are in flight; setTriangles() waits for them to render.
+  void submit(const Camera& camera, const Stage& stage, std::span<const Draw> draws);
+  void collect(std::span<std::byte> pixels);
+  uint32_t framesInFlight() const;
+
   // Compiles the shaders now rather than at the first render() (llvmpipe compiles at first draw),
   // so a renderer made on another thread while the line is analysed has them ready. Meshes added
   // before are kept; the next render() draws the whole frame. Optional. plainMaterials: the
@@ -154,9 +167,10 @@ class Renderer {
   // have their own pipeline; the other one compiles at its first draw.
   void prepare(bool plainMaterials = false);
 
-  // The pixels the last render() shaded: the whole image, or the character's rectangle.
+  // The pixels the last frame collected (or rendered) shaded: the whole image, or the character's
+  // rectangle with that of the frame its slot drew before.
   PixelRect lastShaded() const;
-  // Whether the last render() started from the kept copy of the backdrop instead of drawing it
+  // Whether that frame started from the kept copy of the backdrop instead of drawing it
   // (a still stage after its first frame).
   bool lastCopiedBackdrop() const;
 

@@ -104,6 +104,54 @@ Image createImage(const Context& ctx, uint32_t width, uint32_t height, VkFormat 
   return img;
 }
 
+bool hostImageSupported(const Context& ctx, VkFormat format, VkImageUsageFlags usage) {
+  VkImageFormatProperties props;
+  return vkGetPhysicalDeviceImageFormatProperties(ctx.physicalDevice, format, VK_IMAGE_TYPE_2D, VK_IMAGE_TILING_LINEAR, usage, 0,
+                                                  &props) == VK_SUCCESS;
+}
+
+Image createHostImage(const Context& ctx, uint32_t width, uint32_t height, VkFormat format, VkImageUsageFlags usage) {
+  Image img;
+  VkImageCreateInfo info{VK_STRUCTURE_TYPE_IMAGE_CREATE_INFO};
+  info.imageType = VK_IMAGE_TYPE_2D;
+  info.format = format;
+  info.extent = {width, height, 1};
+  info.mipLevels = 1;
+  info.arrayLayers = 1;
+  info.samples = VK_SAMPLE_COUNT_1_BIT;
+  info.tiling = VK_IMAGE_TILING_LINEAR;
+  info.usage = usage;
+  info.initialLayout = VK_IMAGE_LAYOUT_UNDEFINED;
+  VK_CHECK(vkCreateImage(ctx.device, &info, nullptr, &img.image));
+  try {
+    VkMemoryRequirements req;
+    vkGetImageMemoryRequirements(ctx.device, img.image, &req);
+    VkMemoryAllocateInfo alloc{VK_STRUCTURE_TYPE_MEMORY_ALLOCATE_INFO};
+    alloc.allocationSize = req.size;
+    alloc.memoryTypeIndex = findMemoryType(ctx, req.memoryTypeBits, VK_MEMORY_PROPERTY_HOST_VISIBLE_BIT | VK_MEMORY_PROPERTY_HOST_COHERENT_BIT,
+                                           VK_MEMORY_PROPERTY_HOST_CACHED_BIT);
+    VK_CHECK(vkAllocateMemory(ctx.device, &alloc, nullptr, &img.memory));
+    VK_CHECK(vkBindImageMemory(ctx.device, img.image, img.memory, 0));
+    void* mapped = nullptr;
+    VK_CHECK(vkMapMemory(ctx.device, img.memory, 0, VK_WHOLE_SIZE, 0, &mapped));
+    const VkImageSubresource sub{VK_IMAGE_ASPECT_COLOR_BIT, 0, 0};
+    VkSubresourceLayout layout;
+    vkGetImageSubresourceLayout(ctx.device, img.image, &sub, &layout);
+    img.mapped = static_cast<std::byte*>(mapped) + layout.offset;
+    img.rowPitch = layout.rowPitch;
+    VkImageViewCreateInfo view{VK_STRUCTURE_TYPE_IMAGE_VIEW_CREATE_INFO};
+    view.image = img.image;
+    view.viewType = VK_IMAGE_VIEW_TYPE_2D;
+    view.format = format;
+    view.subresourceRange = {VK_IMAGE_ASPECT_COLOR_BIT, 0, 1, 0, 1};
+    VK_CHECK(vkCreateImageView(ctx.device, &view, nullptr, &img.view));
+  } catch (...) {
+    destroyImage(ctx, img);
+    throw;
+  }
+  return img;
+}
+
 void destroyImage(const Context& ctx, Image& img) {
   if (img.view) vkDestroyImageView(ctx.device, img.view, nullptr);
   if (img.rawView) vkDestroyImageView(ctx.device, img.rawView, nullptr);

@@ -3,6 +3,7 @@
 
 #include <vulkan/vulkan.h>
 
+#include <cstddef>
 #include <cstdint>
 #include <string>
 
@@ -33,6 +34,8 @@ struct Image {
   VkDeviceMemory memory = VK_NULL_HANDLE;
   VkImageView view = VK_NULL_HANDLE;
   VkImageView rawView = VK_NULL_HANDLE;  // the same texels in another format of the class (createImage's rawFormat)
+  std::byte* mapped = nullptr;            // createHostImage's: its texels, rows rowPitch bytes apart
+  VkDeviceSize rowPitch = 0;
 };
 
 // The device and what every resource needs from it.
@@ -63,6 +66,11 @@ void destroyBuffer(const Context& ctx, Buffer& buffer);
 // writes without encoding it.
 Image createImage(const Context& ctx, uint32_t width, uint32_t height, VkFormat format, VkImageUsageFlags usage,
                   VkSampleCountFlagBits samples, VkImageAspectFlags aspect, VkFormat rawFormat = VK_FORMAT_UNDEFINED);
+// A linear single-sample image in host-visible, coherent memory, mapped, which the host reads in
+// place (in VK_IMAGE_LAYOUT_GENERAL) instead of a copy into a buffer. For CPU devices, whose device
+// memory is host memory; hostImageSupported() says whether the device can make one.
+bool hostImageSupported(const Context& ctx, VkFormat format, VkImageUsageFlags usage);
+Image createHostImage(const Context& ctx, uint32_t width, uint32_t height, VkFormat format, VkImageUsageFlags usage);
 void destroyImage(const Context& ctx, Image& image);
 
 // Barrier builders: return filled structs for vkCmdPipelineBarrier2.

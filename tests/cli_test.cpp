@@ -541,6 +541,29 @@ TEST(Cli, TheBytesDoNotDependOnTheCoreCount) {
   EXPECT_NE(test::readFile(dir / "every.mp4").find(" threads=" + std::to_string(jobs::kX264Threads) + " "), std::string::npos);
 }
 
+// Two devices taking turns on a line's frames (RenderRequest::renderers) write the bytes one does,
+// with the validation layer on both and nothing to say; the choice is a usage error outside 0..2.
+TEST(Cli, TwoRenderersTakingTurnsWriteTheBytesOfOne) {
+  const auto audio = test::sharedData("audio/cmu_arctic_aew_a0002_male_en.wav");
+  PROSODY_REQUIRE_DATA(audio);
+  const auto dir = test::scratchDir("cli_two_renderers");
+  const auto render = [&](const std::string& name, const char* renderers) {
+    return test::runProsody({"render", "--audio", audio.string(), "--out", (dir / name).string(), "--width", "320", "--height", "180",
+                             "--renderers", renderers, "--validation"});
+  };
+  const test::RunResult one = render("one.mp4", "1"), two = render("two.mp4", "2");
+  ASSERT_EQ(one.exitCode, 0) << one.err;
+  ASSERT_EQ(two.exitCode, 0) << two.err;
+  EXPECT_EQ(one.err.find("two devices of"), std::string::npos) << one.err;
+  EXPECT_NE(two.err.find("two devices of"), std::string::npos) << two.err;
+  const std::string a = test::readFile(dir / "one.mp4"), b = test::readFile(dir / "two.mp4");
+  EXPECT_FALSE(a.empty());
+  EXPECT_TRUE(a == b) << "the frames two renderers took turns on differ from one renderer's";
+  const test::RunResult bad = render("three.mp4", "3");
+  EXPECT_EQ(bad.exitCode, 64) << bad.err;
+  EXPECT_FALSE(std::filesystem::exists(dir / "three.mp4"));
+}
+
 TEST(Cli, BadParametersAreClearErrors) {
   const auto audio = test::sharedData("audio/cmu_arctic_aew_a0002_male_en.wav");
   PROSODY_REQUIRE_DATA(audio);

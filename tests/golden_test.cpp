@@ -5,6 +5,7 @@
 #include <cmath>
 #include <functional>
 #include <cstring>
+#include <deque>
 #include <random>
 
 #include <glm/gtc/matrix_transform.hpp>
@@ -539,9 +540,17 @@ TEST(Render, CroppedFramesAreTheWholeFrames) {
     o.format = c.format;
     o.validation = true;
     render::Renderer cropped(o);
+    render::Renderer ahead(o);  // frames in flight: each frame submitted before the one before is collected
     o.cropToCharacter = false;
     render::Renderer whole(o);
-    jobs::CharacterInstance croppedInstance(character, cropped), wholeInstance(character, whole);
+    jobs::CharacterInstance croppedInstance(character, cropped), wholeInstance(character, whole), aheadInstance(character, ahead);
+    std::deque<std::vector<std::byte>> expected;  // the whole frames of those in flight
+    std::vector<std::byte> late(ahead.frameBytes());
+    auto collectAhead = [&] {
+      ahead.collect(late);
+      EXPECT_TRUE(late == expected.front()) << "a frame in flight differs, " << expected.size() << " in flight";
+      expected.pop_front();
+    };
     const jobs::LinePlan plan = jobs::planLine(character, audio, jobs::PlanOptions{});
     const render::Stage stage = jobs::stageFor(character);
     const render::Camera medium = jobs::frameCamera(character, jobs::CameraPreset::Medium, float(w) / h);
@@ -567,7 +576,16 @@ TEST(Render, CroppedFramesAreTheWholeFrames) {
       EXPECT_EQ(cropped.lastCopiedBackdrop(), frames != 0 && frames != 6 && frames != 7) << "frame " << f;
       EXPECT_FALSE(whole.lastCopiedBackdrop());
       if (frames != 0 && frames != 6 && frames != 7) shaded += double(cropped.lastShaded().area()) / (double(w) * h);
+      if (ahead.framesInFlight() == render::kMaxFramesInFlight) collectAhead();
+      ahead.submit(camera, stage, aheadInstance.pose(local, weights));
+      expected.push_back(b);
+      if (frames == 4) aheadInstance.showTriangles({});  // the same triangles, set while frames are in flight
     }
+    EXPECT_THROW(ahead.render(medium, stage, aheadInstance.pose(local, weights), late), std::logic_error);
+    EXPECT_THROW(ahead.submit(medium, stage, aheadInstance.pose(local, weights)), std::logic_error);
+    while (ahead.framesInFlight() != 0) collectAhead();
+    EXPECT_THROW(ahead.collect(late), std::logic_error);
+    EXPECT_EQ(ahead.validationMessages(), 0u);
     const double meanShaded = shaded / (frames - 3);
     std::printf("  %s: %.0f%% of the pixels shaded\n", *c.file ? c.file : "mannequin", 100.0 * meanShaded);
     if (c.figure) {

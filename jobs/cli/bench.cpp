@@ -304,6 +304,7 @@ int runBench(const BenchOptions& o) {
   req.device = o.device;
   req.x264Preset = o.preset;
   req.samples = o.samples;
+  req.renderers = o.renderers;
   req.fullFrames = o.fullFrames;
   req.allTriangles = o.allTriangles;
   const RenderResult e2e = renderLine(req);
@@ -318,7 +319,7 @@ int runBench(const BenchOptions& o) {
   if (renderer.device().type != "cpu") bound = renderMs >= encodeMs ? "render" : "encode (x264)";
   report["machine"] = {{"device", renderer.device().name}, {"deviceType", renderer.device().type}, {"cpus", std::thread::hardware_concurrency()}};
   report["settings"] = {{"width", o.width}, {"height", o.height}, {"fps", o.fps}, {"frames", frames}, {"msaa", o.samples},
-                        {"x264Preset", o.preset}, {"x264Threads", kX264Threads}, {"fullFrames", o.fullFrames},
+                        {"x264Preset", o.preset}, {"x264Threads", kX264Threads}, {"endToEndRenderers", e2e.renderers}, {"fullFrames", o.fullFrames},
                         {"allTriangles", o.allTriangles}, {"character", "built-in mannequin"}};
   report["msPerFrame"] = {{"render", round3(renderMs)},       {"readbackHostCopy", round3(copyMs)}, {"colourConversion", round3(convertMs)},
                           {"x264Alone", round3(x264Ms)},      {"encodeAndMux", round3(encodeMs)},  {"exrWrite", round3(ms(exrSeconds, exrFrames))},
@@ -380,6 +381,9 @@ Subcommand addBenchCommand(CLI::App& app) {
   benchCmd->add_option("--device", bench.device, "Vulkan device by index or name");
   benchCmd->add_option("--x264-preset", bench.preset)->capture_default_str();
   benchCmd->add_option("--samples", bench.samples, "MSAA samples, 1 or 4")->capture_default_str();
+  benchCmd->add_option("--renderers", bench.renderers, "end to end: devices taking turns on the frames, 1 or 2; 0 picks as prosody render does")
+      ->check(CLI::Range(0u, 2u))
+      ->capture_default_str();
   benchCmd->add_option("--reference", bench.reference, "also time composing the review against this video, and its H.264 and ProRes encodes");
   benchCmd->add_flag("--aa-quality", bench.aaQuality, "antialiasing quality: 1x and 4x MSAA against a frame rendered at twice the size, PSNR over all and edge pixels");
   benchCmd->add_option("--aa-crops", bench.aaCrops, "with --aa-quality: write the three crops side by side to this PNG");

@@ -52,9 +52,9 @@ int runRender(RenderRequest request, const ProgressStyle& style) {
   const RenderResult r = renderLine(request);
   for (const std::string& w : r.warnings) std::fprintf(stderr, "prosody: note: %s\n", w.c_str());
   if (!style.quiet)
-    std::fprintf(stderr, "wrote %s: %u frames, %.2f s of audio, in %.2f s (render %.2f s, write %.2f s) on %s\n",
+    std::fprintf(stderr, "wrote %s: %u frames, %.2f s of audio, in %.2f s (render %.2f s, write %.2f s) on %s%s\n",
                  r.outputs.front().path.string().c_str(), r.frames, r.audioSeconds, r.wallSeconds, r.renderSeconds, r.writeSeconds,
-                 r.device.c_str());
+                 r.renderers > 1 ? "two devices of " : "", r.device.c_str());
   if (request.validation && r.validationMessages > 0) {
     std::fprintf(stderr, "prosody: %u Vulkan validation messages\n", r.validationMessages);
     return static_cast<int>(Exit::Software);
@@ -139,6 +139,10 @@ void addRenderOptions(CLI::App* cmd, RenderRequest& req, LineOptions& line) {
   cmd->add_option("--seed", req.seed, "seed for every random choice (blinks, later gestures)")->capture_default_str();
   cmd->add_option("--device", req.device, "Vulkan device by index or name substring (see `prosody devices`)");
   cmd->add_option("--samples", req.samples, "MSAA samples, 1 or 4")->capture_default_str();
+  cmd->add_option("--renderers", req.renderers,
+                  "devices taking turns on the frames, 1 or 2; 0 picks: two on a CPU device (lavapipe) for lines of 3 s or more, with two cores or more (the pixels are the same)")
+      ->check(CLI::Range(0u, 2u))
+      ->capture_default_str();
   cmd->add_option("--x264-preset", req.x264Preset, "x264 speed preset for MP4 output")->capture_default_str();
   cmd->add_flag("--validation", req.validation, "enable the Vulkan validation layer");
 }

@@ -39,6 +39,7 @@ struct BenchOptions {
   std::string device;
   std::string preset = "veryfast";
   uint32_t samples = 4;
+  uint32_t renderers = 0;     // end to end: RenderRequest::renderers
   bool json = false;          // the report as JSON on stdout
   bool aaQuality = false;     // antialiasing quality (PSNR against a supersampled frame) instead of speed
   std::string aaCrops;        // with aaQuality: a PNG of the three crops side by side

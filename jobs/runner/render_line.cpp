@@ -4,7 +4,9 @@
 #include <atomic>
 #include <chrono>
 #include <cstdlib>
+#include <deque>
 #include <future>
+#include <thread>
 
 #include "animation/rig.h"
 #include "jobs/base/error.h"
@@ -47,6 +49,7 @@ struct RenderContext::SharedCharacters {
 
 struct RenderContext::Slot {
   render::RendererOptions options;
+  uint32_t index = 0;
   std::unique_ptr<render::Renderer> renderer;
   std::map<const Character*, std::unique_ptr<CharacterInstance>> instances;
   std::vector<std::shared_ptr<const Character>> keepAlive;  // the characters the instances point at
@@ -69,17 +72,19 @@ std::shared_ptr<const Character> RenderContext::character(const std::optional<st
   return characters_->loaded.emplace(key, std::move(loaded)).first->second;
 }
 
-std::pair<render::Renderer*, CharacterInstance*> RenderContext::renderer(const render::RendererOptions& o, const Character& c) {
+std::pair<render::Renderer*, CharacterInstance*> RenderContext::renderer(const render::RendererOptions& o, const Character& c,
+                                                                         uint32_t index) {
   Slot* slot = nullptr;
   for (auto& s : slots_) {
     const render::RendererOptions& k = s->options;
     if (k.width == o.width && k.height == o.height && k.format == o.format && k.samples == o.samples && k.device == o.device &&
-        k.validation == o.validation)
+        k.validation == o.validation && s->index == index)
       slot = s.get();
   }
   if (!slot) {
     auto fresh = std::make_unique<Slot>();
     fresh->options = o;
+    fresh->index = index;
     fresh->renderer = std::make_unique<render::Renderer>(o);
     ++created_;
     slots_.push_back(std::move(fresh));
@@ -234,6 +239,28 @@ EarlyRenderer startRenderer(const RenderRequest& req, const LineOutputs& outputs
   });
 }
 
+// Two renderers take turns on a line's frames where that is faster: on a CPU device (lavapipe's
+// queue thread waits for its rasterisers at every pipeline barrier, so one device never sets up a
+// frame while it rasterises the last; two devices do, each on its own threads) and a line long
+// enough to repay the second device's start. The pixels are the same whichever renders a frame.
+bool wantsTwoRenderers(const RenderRequest& req, uint32_t frames) {
+  if (req.renderers != 0) return req.renderers >= 2;
+  return frames >= kTwoRenderersFrames && std::thread::hardware_concurrency() >= 2;
+}
+bool takesTurns(const RenderRequest& req, const render::Renderer& first) { return req.renderers >= 2 || first.device().type == "cpu"; }
+
+// The second renderer of a single line's first pass, started once the line's length is known; it
+// joins in at the first frame after it is ready. Null where the device is not a CPU device.
+EarlyRenderer startSecondRenderer(const RenderRequest& req, const LineOutputs& outputs, uint32_t frames) {
+  if (req.context || outputs.passes[outputs.firstPass()].empty() || !wantsTwoRenderers(req, frames)) return {};
+  return std::async(std::launch::async, [forced = req.renderers >= 2, options = passOptions(req, outputs.firstPass()), plain = !req.character] {
+    auto renderer = std::make_unique<render::Renderer>(options);
+    if (!forced && renderer->device().type != "cpu") return std::unique_ptr<render::Renderer>();
+    renderer->prepare(plain);
+    return renderer;
+  });
+}
+
 DecodedAudio decodeLineAudio(const RenderRequest& req) {
   try {
     return decodeAudio(req.audio.empty() ? req.reference : req.audio);
@@ -370,13 +397,18 @@ std::vector<std::unique_ptr<FrameSink>> openSinks(const LineFrames& line, size_t
 struct FrameHashes {
   const char* dir = nullptr;
   std::string text;
-  void add(uint32_t f, std::span<const std::byte> pixels, std::span<const anim::Transform> local, std::span<const float> weights) {
+  std::string pose(std::span<const anim::Transform> local, std::span<const float> weights) const {
+    if (!dir) return {};
+    Fnv h;
+    h.add(local.data(), local.size() * sizeof(anim::Transform));
+    h.add(weights.data(), weights.size() * sizeof(float));
+    return h.hex();
+  }
+  void add(uint32_t f, std::span<const std::byte> pixels, const std::string& poseHash) {
     if (!dir) return;
-    Fnv h, pose;
+    Fnv h;
     h.add(pixels.data(), pixels.size());
-    pose.add(local.data(), local.size() * sizeof(anim::Transform));
-    pose.add(weights.data(), weights.size() * sizeof(float));
-    text += std::to_string(f) + " " + h.hex() + " " + pose.hex() + "\n";
+    text += std::to_string(f) + " " + h.hex() + " " + poseHash + "\n";
   }
   void write(const std::string& name) const {
     if (dir && *dir) writeFileAtomically(std::filesystem::path(dir) / (name + ".framehashes"), text.data(), text.size());
@@ -398,22 +430,56 @@ struct Thumbnail {
   }
 };
 
-// One pass: every frame posed, rendered, then composed and written on the writer thread while the
-// next renders (three buffers in flight). Adds its times and the renderer's messages to `result`.
-void renderPass(LineFrames& line, size_t pass, EarlyRenderer& early, RenderResult& result) {
+// One pass: every frame posed and submitted to a renderer, then collected, composed and written on
+// the writer thread while the next renders (three buffers in flight). With two renderers they take
+// turns, one frame in flight each; one alone keeps render::kMaxFramesInFlight. Adds its times and
+// the renderers' messages to `result`.
+void renderPass(LineFrames& line, size_t pass, EarlyRenderer& early, EarlyRenderer& second, RenderResult& result) {
   const RenderRequest& req = line.req;
-  PassRenderer r = rendererFor(line, pass, early);
-  r.instance->showTriangles(line.triangles);  // a bake's renderer may still hold the last line's
-  const uint32_t validationBefore = r.renderer->validationMessages();
+  std::vector<PassRenderer> renderers;  // grows when a second joins: hold no reference into it
+  renderers.push_back(rendererFor(line, pass, early));
+  render::Renderer& first = *renderers.front().renderer;
+  renderers.front().instance->showTriangles(line.triangles);  // a bake's renderer may still hold the last line's
+  std::vector<uint32_t> validationBefore{first.validationMessages()};
+  auto join = [&](PassRenderer&& next) {
+    next.instance->showTriangles(line.triangles);
+    validationBefore.push_back(next.renderer->validationMessages());
+    renderers.push_back(std::move(next));
+  };
+  if (req.context && wantsTwoRenderers(req, line.frameCount) && takesTurns(req, first)) {
+    PassRenderer next;
+    try {
+      std::tie(next.renderer, next.instance) = req.context->renderer(passOptions(req, pass), line.character, 1);
+      join(std::move(next));
+    } catch (const render::RenderError& e) {
+      result.warnings.push_back(std::string("a second renderer did not start (") + e.what() + "); the line renders on one");
+    }
+  }
+  EarlyRenderer* pending = pass == line.outputs.firstPass() && second.valid() ? &second : nullptr;
+  auto joinWhenReady = [&] {
+    if (!pending || pending->wait_for(std::chrono::seconds(0)) != std::future_status::ready) return;
+    PassRenderer next;
+    try {
+      next.own = pending->get();
+    } catch (const std::exception& e) {
+      result.warnings.push_back(std::string("a second renderer did not start (") + e.what() + "); the line renders on one");
+    }
+    pending = nullptr;
+    if (!next.own) return;
+    next.ownInstance = std::make_unique<CharacterInstance>(line.character, *next.own);
+    next.renderer = next.own.get();
+    next.instance = next.ownInstance.get();
+    join(std::move(next));
+  };
   Review* review = pass == 0 ? line.review : nullptr;  // EXR keeps the render alone
   const uint32_t outW = review ? review->width() : req.width, outH = review ? review->height() : req.height;
   std::vector<std::unique_ptr<FrameSink>> sinks = openSinks(line, pass, outW, outH);
-  result.device = r.renderer->device().name;
+  result.device = first.device().name;
   FrameHashes hashes{pass == 0 ? std::getenv("PROSODY_FRAME_HASHES") : nullptr, {}};
   const bool wantThumbnail = pass == 0 && !req.thumbnail.empty();
   Thumbnail thumbnail{160, std::max<uint32_t>(2, uint32_t(std::lround(160.0 * outH / outW)) & ~1u), {}};
 
-  FramePipeline pipeline(3, r.renderer->frameBytes(), [&](uint32_t f, std::span<const std::byte> pixels) {
+  FramePipeline pipeline(3, first.frameBytes(), [&](uint32_t f, std::span<const std::byte> pixels) {
     const Clock::time_point t1 = Clock::now();
     const std::span<const std::byte> out = review ? review->compose(f, pixels) : pixels;
     for (auto& sink : sinks) sink->write(f, out);
@@ -425,28 +491,59 @@ void renderPass(LineFrames& line, size_t pass, EarlyRenderer& early, RenderResul
   std::vector<anim::Transform> local(line.character.skeleton.size());
   std::vector<float> weights(line.character.morphChannels.size());
   anim::Performance::Scratch scratch;
+  struct InFlight {
+    uint32_t frame = 0;
+    size_t renderer = 0;
+    std::string pose;  // its hash, for PROSODY_FRAME_HASHES
+  };
+  std::deque<InFlight> inFlight;  // in frame order
+  auto renderError = [](const render::RenderError& e) {
+    return Error(e.deviceLost() ? Exit::TempFail : Exit::Software, std::string("renderer: ") + e.what());
+  };
+  // The oldest frame in flight, collected straight into the writer's buffer.
+  auto collectOldest = [&] {
+    const InFlight oldest = inFlight.front();
+    inFlight.pop_front();
+    const std::span<std::byte> pixels = pipeline.acquire();
+    const Clock::time_point t0 = Clock::now();
+    try {
+      renderers[oldest.renderer].renderer->collect(pixels);
+    } catch (const render::RenderError& e) {
+      throw renderError(e);
+    }
+    result.renderSeconds += since(t0);
+    hashes.add(oldest.frame, pixels, oldest.pose);
+    pipeline.submit(oldest.frame);
+  };
+  size_t next = 0;  // the renderer whose turn it is
   for (uint32_t f = 0; f < line.frameCount; ++f) {
     if (gStop.load()) throw Error(Exit::TempFail, req.outputs.front() + ": interrupted at frame " + std::to_string(f) + "; nothing written");
     line.performance.evaluate(f, local, weights, scratch);
     if (review) review->posed(f, local);
-    const std::span<std::byte> pixels = pipeline.acquire();
+    joinWhenReady();
+    const uint32_t depth = renderers.size() > 1 ? 1 : render::kMaxFramesInFlight;
+    PassRenderer& turn = renderers[next];
+    while (turn.renderer->framesInFlight() >= depth) collectOldest();
     const Clock::time_point t0 = Clock::now();
     try {
-      r.renderer->render(line.camera, line.stage, r.instance->pose(local, weights), pixels);
+      turn.renderer->submit(line.camera, line.stage, turn.instance->pose(local, weights));
     } catch (const render::RenderError& e) {
-      throw Error(e.deviceLost() ? Exit::TempFail : Exit::Software, std::string("renderer: ") + e.what());
+      throw renderError(e);
     }
     result.renderSeconds += since(t0);
-    hashes.add(f, pixels, local, weights);
-    pipeline.submit(f);
+    inFlight.push_back({f, next, hashes.pose(local, weights)});
+    next = (next + 1) % renderers.size();
   }
+  while (!inFlight.empty()) collectOldest();
   pipeline.finish();
   hashes.write(lineName(req));
   const Clock::time_point t2 = Clock::now();
   for (auto& sink : sinks) sink->finish();
   thumbnail.write(req.thumbnail);
   result.writeSeconds += since(t2);
-  result.validationMessages += r.renderer->validationMessages() - validationBefore;
+  result.renderers = std::max(result.renderers, uint32_t(renderers.size()));
+  for (size_t i = 0; i < renderers.size(); ++i)
+    result.validationMessages += renderers[i].renderer->validationMessages() - validationBefore[i];
 }
 
 }  // namespace
@@ -472,6 +569,7 @@ RenderResult renderLine(const RenderRequest& req) {
     frames = reviewFrameCount(*review, frames, audio, req.fps);
     review->begin(performance, plan.features, character, frames, audio.seconds());
   }
+  EarlyRenderer second = startSecondRenderer(req, outputs, frames);
   const BakeInfo bake = bakeInfoFor(req, plan, frames);
   RenderResult result = describeLine(req, outputs, plan, review.get(), audio, frames);
   // The analysis signal has done its work (features, lip sync, alignment are planned): only the
@@ -490,7 +588,7 @@ RenderResult renderLine(const RenderRequest& req) {
   if (!req.allTriangles && (!outputs.passes[0].empty() || !outputs.passes[1].empty()))
     line.triangles = shownTriangles(character, performance, frames, &gStop);
   for (size_t pass = 0; pass < outputs.passes.size(); ++pass)
-    if (!outputs.passes[pass].empty()) renderPass(line, pass, early, result);
+    if (!outputs.passes[pass].empty()) renderPass(line, pass, early, second, result);
 
   if (review) result.review = review->finish();
   if (!req.events.empty()) writeEvents(req.events, performance, req.params, bake, result.review ? &*result.review : nullptr);

@@ -32,7 +32,9 @@ class RenderContext {
 
   std::shared_ptr<const Character> character(const std::optional<std::filesystem::path>& path, const std::filesystem::path& assetRoot = {});
   // A renderer for these options, created on first use and kept; the character's meshes uploaded once.
-  std::pair<render::Renderer*, CharacterInstance*> renderer(const render::RendererOptions& options, const Character& character);
+  // index: which of the renderers taking turns on a line's frames (RenderRequest::renderers).
+  std::pair<render::Renderer*, CharacterInstance*> renderer(const render::RendererOptions& options, const Character& character,
+                                                            uint32_t index = 0);
   uint32_t renderersCreated() const { return created_; }
 
  private:
@@ -78,6 +80,10 @@ struct RenderRequest {
   // (jobs/characters/hidden_triangles.h).
   bool allTriangles = false;
   uint32_t samples = 4;
+  // Devices taking turns on the frames, 1 or 2; 0 picks: two on a CPU device (lavapipe) for lines of
+  // kTwoRenderersFrames frames or more on a machine with two cores or more, else one. The pixels
+  // are the same either way. Why two help on lavapipe: "Speed and benchmarks" in the README.
+  uint32_t renderers = 0;
   std::string x264Preset = "veryfast";
   std::string label;                                            // names the line in progress output
   std::function<void(uint32_t done, uint32_t total)> progress;  // called after each frame
@@ -102,12 +108,17 @@ struct RenderResult {
   double renderSeconds = 0.0;  // GPU render + readback
   double writeSeconds = 0.0;   // encode/mux or image writes
   std::string device;
+  uint32_t renderers = 0;  // the most devices that took turns on a pass's frames (RenderRequest::renderers)
   uint32_t validationMessages = 0;
   std::vector<OutputTarget> outputs;
   std::vector<std::string> warnings;  // the character's and the performance's (skipped layers)
   std::optional<ReviewMetrics> review;  // with a reference
   PerformanceChecks checks;
 };
+
+// RenderRequest::renderers = 0 gives a line this long two renderers on a CPU device: the second
+// device's start (about 0.25 s of CPU, beside the first frames) pays off from about here.
+inline constexpr uint32_t kTwoRenderersFrames = 90;
 
 CameraPreset parseCamera(const std::string& name);  // closeup | medium | full; throws Error(Usage)
 
