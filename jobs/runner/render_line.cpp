@@ -240,9 +240,10 @@ EarlyRenderer startRenderer(const RenderRequest& req, const LineOutputs& outputs
 }
 
 // Two renderers take turns on a line's frames where that is faster: on a CPU device (lavapipe's
-// queue thread waits for its rasterisers at every pipeline barrier, so one device never sets up a
-// frame while it rasterises the last; two devices do, each on its own threads) and a line long
-// enough to repay the second device's start. The pixels are the same whichever renders a frame.
+// queue thread waits for its rasterisers inside each frame, most likely at the pipeline barriers,
+// so one device does not set up a frame while it rasterises the last, even with frames in flight;
+// two devices do, each on its own threads) and a line long enough to repay the second device's
+// start. The pixels are the same whichever renders a frame.
 bool wantsTwoRenderers(const RenderRequest& req, uint32_t frames) {
   if (req.renderers != 0) return req.renderers >= 2;
   return frames >= kTwoRenderersFrames && std::thread::hardware_concurrency() >= 2;
