@@ -69,9 +69,10 @@ void destroyBuffer(const Context& ctx, Buffer& b) {
   b = Buffer{};
 }
 
-Image createImage(const Context& ctx, uint32_t width, uint32_t height, VkFormat format, VkImageUsageFlags usage,
-                  VkSampleCountFlagBits samples, VkImageAspectFlags aspect, VkFormat rawFormat) {
-  Image img;
+namespace {
+
+VkImageCreateInfo image2D(uint32_t width, uint32_t height, VkFormat format, VkImageUsageFlags usage, VkSampleCountFlagBits samples,
+                          VkImageTiling tiling) {
   VkImageCreateInfo info{VK_STRUCTURE_TYPE_IMAGE_CREATE_INFO};
   info.imageType = VK_IMAGE_TYPE_2D;
   info.format = format;
@@ -79,27 +80,55 @@ Image createImage(const Context& ctx, uint32_t width, uint32_t height, VkFormat 
   info.mipLevels = 1;
   info.arrayLayers = 1;
   info.samples = samples;
-  info.tiling = VK_IMAGE_TILING_OPTIMAL;
+  info.tiling = tiling;
   info.usage = usage;
   info.initialLayout = VK_IMAGE_LAYOUT_UNDEFINED;
-  if (rawFormat != VK_FORMAT_UNDEFINED) info.flags = VK_IMAGE_CREATE_MUTABLE_FORMAT_BIT;
-  VK_CHECK(vkCreateImage(ctx.device, &info, nullptr, &img.image));
+  return info;
+}
+
+// Memory of the required properties (preferring `preferred`) bound to the image.
+VkDeviceMemory bindMemory(const Context& ctx, VkImage image, VkMemoryPropertyFlags required, VkMemoryPropertyFlags preferred) {
   VkMemoryRequirements req;
-  vkGetImageMemoryRequirements(ctx.device, img.image, &req);
+  vkGetImageMemoryRequirements(ctx.device, image, &req);
   VkMemoryAllocateInfo alloc{VK_STRUCTURE_TYPE_MEMORY_ALLOCATE_INFO};
   alloc.allocationSize = req.size;
-  alloc.memoryTypeIndex = findMemoryType(ctx, req.memoryTypeBits, 0, VK_MEMORY_PROPERTY_DEVICE_LOCAL_BIT);
-  VK_CHECK(vkAllocateMemory(ctx.device, &alloc, nullptr, &img.memory));
-  VK_CHECK(vkBindImageMemory(ctx.device, img.image, img.memory, 0));
+  alloc.memoryTypeIndex = findMemoryType(ctx, req.memoryTypeBits, required, preferred);
+  VkDeviceMemory memory = VK_NULL_HANDLE;
+  VK_CHECK(vkAllocateMemory(ctx.device, &alloc, nullptr, &memory));
+  const VkResult bound = vkBindImageMemory(ctx.device, image, memory, 0);
+  if (bound != VK_SUCCESS) {
+    vkFreeMemory(ctx.device, memory, nullptr);
+    throwVk(bound, "vkBindImageMemory", __FILE__, __LINE__);
+  }
+  return memory;
+}
+
+VkImageView createView(const Context& ctx, VkImage image, VkFormat format, VkImageAspectFlags aspect) {
   VkImageViewCreateInfo view{VK_STRUCTURE_TYPE_IMAGE_VIEW_CREATE_INFO};
-  view.image = img.image;
+  view.image = image;
   view.viewType = VK_IMAGE_VIEW_TYPE_2D;
   view.format = format;
   view.subresourceRange = {aspect, 0, 1, 0, 1};
-  VK_CHECK(vkCreateImageView(ctx.device, &view, nullptr, &img.view));
-  if (rawFormat != VK_FORMAT_UNDEFINED) {
-    view.format = rawFormat;
-    VK_CHECK(vkCreateImageView(ctx.device, &view, nullptr, &img.rawView));
+  VkImageView out = VK_NULL_HANDLE;
+  VK_CHECK(vkCreateImageView(ctx.device, &view, nullptr, &out));
+  return out;
+}
+
+}  // namespace
+
+Image createImage(const Context& ctx, uint32_t width, uint32_t height, VkFormat format, VkImageUsageFlags usage,
+                  VkSampleCountFlagBits samples, VkImageAspectFlags aspect, VkFormat rawFormat) {
+  Image img;
+  VkImageCreateInfo info = image2D(width, height, format, usage, samples, VK_IMAGE_TILING_OPTIMAL);
+  if (rawFormat != VK_FORMAT_UNDEFINED) info.flags = VK_IMAGE_CREATE_MUTABLE_FORMAT_BIT;
+  VK_CHECK(vkCreateImage(ctx.device, &info, nullptr, &img.image));
+  try {
+    img.memory = bindMemory(ctx, img.image, 0, VK_MEMORY_PROPERTY_DEVICE_LOCAL_BIT);
+    img.view = createView(ctx, img.image, format, aspect);
+    if (rawFormat != VK_FORMAT_UNDEFINED) img.rawView = createView(ctx, img.image, rawFormat, aspect);
+  } catch (...) {
+    destroyImage(ctx, img);
+    throw;
   }
   return img;
 }
@@ -112,26 +141,11 @@ bool hostImageSupported(const Context& ctx, VkFormat format, VkImageUsageFlags u
 
 Image createHostImage(const Context& ctx, uint32_t width, uint32_t height, VkFormat format, VkImageUsageFlags usage) {
   Image img;
-  VkImageCreateInfo info{VK_STRUCTURE_TYPE_IMAGE_CREATE_INFO};
-  info.imageType = VK_IMAGE_TYPE_2D;
-  info.format = format;
-  info.extent = {width, height, 1};
-  info.mipLevels = 1;
-  info.arrayLayers = 1;
-  info.samples = VK_SAMPLE_COUNT_1_BIT;
-  info.tiling = VK_IMAGE_TILING_LINEAR;
-  info.usage = usage;
-  info.initialLayout = VK_IMAGE_LAYOUT_UNDEFINED;
+  const VkImageCreateInfo info = image2D(width, height, format, usage, VK_SAMPLE_COUNT_1_BIT, VK_IMAGE_TILING_LINEAR);
   VK_CHECK(vkCreateImage(ctx.device, &info, nullptr, &img.image));
   try {
-    VkMemoryRequirements req;
-    vkGetImageMemoryRequirements(ctx.device, img.image, &req);
-    VkMemoryAllocateInfo alloc{VK_STRUCTURE_TYPE_MEMORY_ALLOCATE_INFO};
-    alloc.allocationSize = req.size;
-    alloc.memoryTypeIndex = findMemoryType(ctx, req.memoryTypeBits, VK_MEMORY_PROPERTY_HOST_VISIBLE_BIT | VK_MEMORY_PROPERTY_HOST_COHERENT_BIT,
-                                           VK_MEMORY_PROPERTY_HOST_CACHED_BIT);
-    VK_CHECK(vkAllocateMemory(ctx.device, &alloc, nullptr, &img.memory));
-    VK_CHECK(vkBindImageMemory(ctx.device, img.image, img.memory, 0));
+    img.memory = bindMemory(ctx, img.image, VK_MEMORY_PROPERTY_HOST_VISIBLE_BIT | VK_MEMORY_PROPERTY_HOST_COHERENT_BIT,
+                            VK_MEMORY_PROPERTY_HOST_CACHED_BIT);
     void* mapped = nullptr;
     VK_CHECK(vkMapMemory(ctx.device, img.memory, 0, VK_WHOLE_SIZE, 0, &mapped));
     const VkImageSubresource sub{VK_IMAGE_ASPECT_COLOR_BIT, 0, 0};
@@ -139,12 +153,7 @@ Image createHostImage(const Context& ctx, uint32_t width, uint32_t height, VkFor
     vkGetImageSubresourceLayout(ctx.device, img.image, &sub, &layout);
     img.mapped = static_cast<std::byte*>(mapped) + layout.offset;
     img.rowPitch = layout.rowPitch;
-    VkImageViewCreateInfo view{VK_STRUCTURE_TYPE_IMAGE_VIEW_CREATE_INFO};
-    view.image = img.image;
-    view.viewType = VK_IMAGE_VIEW_TYPE_2D;
-    view.format = format;
-    view.subresourceRange = {VK_IMAGE_ASPECT_COLOR_BIT, 0, 1, 0, 1};
-    VK_CHECK(vkCreateImageView(ctx.device, &view, nullptr, &img.view));
+    img.view = createView(ctx, img.image, format, VK_IMAGE_ASPECT_COLOR_BIT);
   } catch (...) {
     destroyImage(ctx, img);
     throw;
