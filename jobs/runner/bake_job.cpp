@@ -370,6 +370,7 @@ struct Bake {
   const BakeOptions& options;
   Progress& progress;
   LivePage& page;
+  uint32_t renderers = 0;  // RenderRequest::renderers of every line
 };
 
 // Renders one line that is not up to date and writes its manifest; the result says what happened.
@@ -382,6 +383,7 @@ void renderAndRecord(const Bake& bake, const JobLine& line, const json& inputs, 
   RenderRequest request = line.request;
   request.label = line.id;
   request.context = &context;
+  request.renderers = bake.renderers;
   if (std::any_of(line.outputs.begin(), line.outputs.end(), [](LineOutput k) { return k == LineOutput::Mp4 || k == LineOutput::Mov; }))
     request.thumbnail = job.outDir / (line.id + ".thumb.png");  // for the page
   request.progress = [&progress = bake.progress, id = line.id](uint32_t done, uint32_t total) { progress.frame(id, done, total); };
@@ -500,7 +502,10 @@ int runBake(const std::string& jobFile, BakeOptions o) {
   const size_t workers = std::clamp<size_t>(o.workers > 0 ? size_t(o.workers) : std::max(1u, cores / 2), 1, std::max<size_t>(todo.size(), 1));
   Progress progress(todo.size(), o.machineReadable, o.quiet);
   LivePage page(job, todo, o.quiet);
-  const Bake bake{job, o, progress, page};
+  // A worker's second renderer fills the cores one device leaves idle; where the workers already
+  // have fewer than two cores each, they fill them (bench20 on 2 cores: 1 worker with two renderers
+  // 48.2 s, 2 workers with one each 48.4 s, with two each 49.7 s).
+  const Bake bake{job, o, progress, page, workers * 2 <= cores ? 0u : 1u};
   page.update("", "", "running");
 
   std::vector<LineResult> results(todo.size());
