@@ -96,8 +96,8 @@ struct Renderer::Impl {
   Pipelines pipelines;
   Image depth;  // shared: frames rasterise in submission order, each clearing it first
   // On a CPU device (lavapipe) the resolved image lives in host memory and the host reads it after
-  // the frame's fence: a copy into a buffer would make the queue thread wait for the rasteriser
-  // before it records the next frame, so one frame could not be binned while another rasterises.
+  // the frame's fence, instead of a copy into a buffer in the command buffer, which lavapipe's queue
+  // thread makes after waiting for the rasterisers (README, "Renderer": frames in flight).
   bool hostRead = false;
   // The backdrop alone, with the colour attachment's samples: while the stage stays still each
   // frame starts from a copy of it instead of running the backdrop's shader again (with MSAA
@@ -175,6 +175,15 @@ struct Renderer::Impl {
       VK_IMAGE_USAGE_COLOR_ATTACHMENT_BIT | VK_IMAGE_USAGE_TRANSFER_SRC_BIT | VK_IMAGE_USAGE_TRANSFER_DST_BIT;
 
   void createSlot(Slot& slot) {
+    try {
+      makeSlot(slot);
+    } catch (...) {
+      destroySlot(slot);  // a later frame may try again from nothing
+      throw;
+    }
+  }
+
+  void makeSlot(Slot& slot) {
     const VkFormat format = colorFormat(options.format);
     const uint32_t w = options.width, h = options.height;
     if (samples != VK_SAMPLE_COUNT_1_BIT)
@@ -223,7 +232,8 @@ struct Renderer::Impl {
     destroyBuffer(ctx, slot.readback);
     destroyImage(ctx, slot.resolved);
     destroyImage(ctx, slot.msaaColor);
-    slot = Slot{};  // its command buffer goes back with the pool
+    if (slot.cmd) vkFreeCommandBuffers(ctx.device, ctx.commandPool, 1, &slot.cmd);
+    slot = Slot{};
   }
 
   void destroy() {
