@@ -3,8 +3,10 @@
 // palette and morph weights, and returns pixels in host memory. No Vulkan types in this header.
 //
 // Skinning and morph targets run in the vertex shader. render() is synchronous; submit() and
-// collect() keep up to kMaxFramesInFlight frames in flight, so one frame rasterises while the next
-// is recorded and set up. The renderer is not thread-safe; use one per thread.
+// collect() keep up to kMaxFramesInFlight frames in flight, so a GPU works on one frame while the
+// host poses and records the next (lavapipe's queue thread still finishes each frame before it
+// sets up the next; two renderers overlap there, README "Renderer"). The renderer is not
+// thread-safe; use one per thread.
 #pragma once
 
 #include <cstddef>
