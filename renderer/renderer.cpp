@@ -78,7 +78,6 @@ struct Renderer::Impl {
     VkDescriptorSet frameSet = VK_NULL_HANDLE;
     VkCommandBuffer cmd = VK_NULL_HANDLE;
     VkFence fence = VK_NULL_HANDLE;
-    bool pending = false;  // submitted and not yet collected
     // The still stage: the scene this slot's last image was drawn with and the character's rectangle
     // in it. Outside that rectangle its resolved image and readback buffer hold the bare stage.
     bool stageKept = false;
@@ -420,8 +419,12 @@ struct Renderer::Impl {
 
   // Waits until every frame in flight has rendered; they stay to be collected.
   void waitForFrames() {
-    for (const Slot& slot : slots)
-      if (slot.pending) VK_CHECK(vkWaitForFences(ctx.device, 1, &slot.fence, VK_TRUE, UINT64_MAX));
+    for (uint32_t k = 0; k < inFlight; ++k) VK_CHECK(vkWaitForFences(ctx.device, 1, &inFlightSlot(k).fence, VK_TRUE, UINT64_MAX));
+  }
+
+  // The k-th oldest frame in flight's slot (k < inFlight): they are the inFlight slots up to lastSlot.
+  Slot& inFlightSlot(uint32_t k) {
+    return slots[(lastSlot + kMaxFramesInFlight + 1 - inFlight + k) % kMaxFramesInFlight];
   }
 
   gpu::SceneUniforms sceneUniforms(const Camera& camera, const Stage& stage) const {
@@ -525,7 +528,6 @@ struct Renderer::Impl {
     render::submit(ctx, slot.cmd, slot.fence);
     // Later frames may copy the backdrop image or start from this slot's image: commands run in
     // submission order, and the barriers order them.
-    slot.pending = true;
     lastSlot = index;
     ++inFlight;
     if (source == Backdrop::DrawAndCopy) backdropScene = s;
@@ -538,10 +540,9 @@ struct Renderer::Impl {
   void collect(std::span<std::byte> pixels) {
     if (inFlight == 0) throw std::logic_error("collect() with no frame in flight");
     if (pixels.size() != frameBytes()) throw std::invalid_argument("pixel buffer size differs from frameBytes()");
-    Slot& slot = slots[(lastSlot + kMaxFramesInFlight + 1 - inFlight) % kMaxFramesInFlight];
+    Slot& slot = inFlightSlot(0);
     const VkResult waited = vkWaitForFences(ctx.device, 1, &slot.fence, VK_TRUE, UINT64_MAX);
     // The slot is free again whatever happened: a lost device fails every later call anyway.
-    slot.pending = false;
     --inFlight;
     if (waited != VK_SUCCESS) {
       slot.stageKept = false;

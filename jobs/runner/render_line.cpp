@@ -226,19 +226,6 @@ render::RendererOptions passOptions(const RenderRequest& req, size_t pass) {
   return options;
 }
 
-// The device of the first pass starts and compiles its shaders (about 0.27 s on lavapipe) while
-// the audio is decoded and analysed and the character loaded; a bake's context keeps its own.
-using EarlyRenderer = std::future<std::unique_ptr<render::Renderer>>;
-EarlyRenderer startRenderer(const RenderRequest& req, const LineOutputs& outputs) {
-  if (req.context || outputs.passes[outputs.firstPass()].empty()) return {};
-  // The built-in mannequin's meshes are plain (no texture, no vertex colour): its pipeline is the one to compile.
-  return std::async(std::launch::async, [options = passOptions(req, outputs.firstPass()), plain = !req.character] {
-    auto renderer = std::make_unique<render::Renderer>(options);
-    renderer->prepare(plain);
-    return renderer;
-  });
-}
-
 // Two renderers take turns on a line's frames where that is faster: on a CPU device (lavapipe's
 // queue thread waits for its rasterisers inside each frame, most likely at the pipeline barriers,
 // so one device does not set up a frame while it rasterises the last, even with frames in flight;
@@ -248,18 +235,23 @@ bool wantsTwoRenderers(const RenderRequest& req, uint32_t frames) {
   if (req.renderers != 0) return req.renderers >= 2;
   return frames >= kTwoRenderersFrames && std::thread::hardware_concurrency() >= 2;
 }
-bool takesTurns(const RenderRequest& req, const render::Renderer& first) { return req.renderers >= 2 || first.device().type == "cpu"; }
+bool takesTurns(uint32_t renderers, const render::Renderer& first) { return renderers >= 2 || first.device().type == "cpu"; }
 
-// The second renderer of a single line's first pass, started once the line's length is known; it
-// joins in at the first frame after it is ready. Null where the device is not a CPU device.
-EarlyRenderer startSecondRenderer(const RenderRequest& req, const LineOutputs& outputs, uint32_t frames) {
-  if (req.context || outputs.passes[outputs.firstPass()].empty() || !wantsTwoRenderers(req, frames)) return {};
-  return std::async(std::launch::async, [forced = req.renderers >= 2, options = passOptions(req, outputs.firstPass()), plain = !req.character] {
-    auto renderer = std::make_unique<render::Renderer>(options);
-    if (!forced && renderer->device().type != "cpu") return std::unique_ptr<render::Renderer>();
-    renderer->prepare(plain);
-    return renderer;
-  });
+// The device of the first pass starts and compiles its shaders (about 0.27 s on lavapipe) while
+// the audio is decoded and analysed and the character loaded; a bake's context keeps its own.
+// second: the renderer that takes turns with it (started once the line's length is known, joining
+// at the first frame after it is ready), null where the device is one that does not take turns.
+using EarlyRenderer = std::future<std::unique_ptr<render::Renderer>>;
+EarlyRenderer startRenderer(const RenderRequest& req, const LineOutputs& outputs, bool second = false) {
+  if (req.context || outputs.passes[outputs.firstPass()].empty()) return {};
+  // The built-in mannequin's meshes are plain (no texture, no vertex colour): its pipeline is the one to compile.
+  return std::async(std::launch::async,
+                    [options = passOptions(req, outputs.firstPass()), plain = !req.character, second, renderers = req.renderers] {
+                      auto renderer = std::make_unique<render::Renderer>(options);
+                      if (second && !takesTurns(renderers, *renderer)) return std::unique_ptr<render::Renderer>();
+                      renderer->prepare(plain);
+                      return renderer;
+                    });
 }
 
 DecodedAudio decodeLineAudio(const RenderRequest& req) {
@@ -447,13 +439,16 @@ void renderPass(LineFrames& line, size_t pass, EarlyRenderer& early, EarlyRender
     validationBefore.push_back(next.renderer->validationMessages());
     renderers.push_back(std::move(next));
   };
-  if (req.context && wantsTwoRenderers(req, line.frameCount) && takesTurns(req, first)) {
+  auto noSecond = [&](const std::exception& e) {
+    result.warnings.push_back(std::string("a second renderer did not start (") + e.what() + "); the line renders on one");
+  };
+  if (req.context && wantsTwoRenderers(req, line.frameCount) && takesTurns(req.renderers, first)) {
     PassRenderer next;
     try {
       std::tie(next.renderer, next.instance) = req.context->renderer(passOptions(req, pass), line.character, 1);
       join(std::move(next));
     } catch (const render::RenderError& e) {
-      result.warnings.push_back(std::string("a second renderer did not start (") + e.what() + "); the line renders on one");
+      noSecond(e);
     }
   }
   EarlyRenderer* pending = pass == line.outputs.firstPass() && second.valid() ? &second : nullptr;
@@ -463,7 +458,7 @@ void renderPass(LineFrames& line, size_t pass, EarlyRenderer& early, EarlyRender
     try {
       next.own = pending->get();
     } catch (const std::exception& e) {
-      result.warnings.push_back(std::string("a second renderer did not start (") + e.what() + "); the line renders on one");
+      noSecond(e);
     }
     pending = nullptr;
     if (!next.own) return;
@@ -570,7 +565,7 @@ RenderResult renderLine(const RenderRequest& req) {
     frames = reviewFrameCount(*review, frames, audio, req.fps);
     review->begin(performance, plan.features, character, frames, audio.seconds());
   }
-  EarlyRenderer second = startSecondRenderer(req, outputs, frames);
+  EarlyRenderer second = wantsTwoRenderers(req, frames) ? startRenderer(req, outputs, true) : EarlyRenderer{};
   const BakeInfo bake = bakeInfoFor(req, plan, frames);
   RenderResult result = describeLine(req, outputs, plan, review.get(), audio, frames);
   // The analysis signal has done its work (features, lip sync, alignment are planned): only the
