@@ -117,7 +117,14 @@ void mergeShortShapes(std::vector<Label>& labels, const LipSyncSettings& setting
       if (need > 0) return;  // the whole line is shorter than one shape
       continue;
     }
-    for (size_t k = run.begin; k < run.end; ++k) labels[k].viseme = into;
+    // A consonant absorbed into a wider shape takes its shape, not its opening.
+    const float scale = !isVowel(self) && !isClosure(self) && kAperture[size_t(into)] > kAperture[size_t(self)]
+                            ? kAperture[size_t(self)] / kAperture[size_t(into)]
+                            : 1.0f;
+    for (size_t k = run.begin; k < run.end; ++k) {
+      labels[k].viseme = into;
+      labels[k].strength *= scale;
+    }
   }
 }
 
@@ -326,6 +333,18 @@ VisemeTrack lipSyncFromAudio(const SpeechAnalysis& s, double fps, uint32_t frame
   const std::vector<uint8_t> on = activity(s, settings.voiceActivity);
   const std::vector<uint8_t> dip = closures(s, settings);
   const FormantNorm norm = formantNorm(s, on);
+  // A nasal murmur (m n ng), or the voice bar of a closure, is voiced with its power below 500 Hz:
+  // the centroid falls well under the vowels' (350-700 Hz on GRID's speakers, about 200 Hz in an
+  // "n"), and the lips are near closed. Against forced-aligned phones on four English clips, 0.6 of
+  // the median finds 30% of the nasal frames and takes 2.5% of the vowel frames (README, "Lip sync").
+  std::vector<float> voicedCentroids;
+  for (size_t k = 0; k < s.frames.size(); ++k)
+    if (on[k] && s.frames[k].clarity >= 0.6f) voicedCentroids.push_back(s.frames[k].centroidHz);
+  float medianCentroid = 0.0f;
+  if (!voicedCentroids.empty()) {
+    std::nth_element(voicedCentroids.begin(), voicedCentroids.begin() + long(voicedCentroids.size() / 2), voicedCentroids.end());
+    medianCentroid = voicedCentroids[voicedCentroids.size() / 2];
+  }
   std::vector<Label> labels(s.frames.size());
   Viseme lastVowel = Viseme::E;
   for (size_t k = 0; k < labels.size(); ++k) {
@@ -333,7 +352,10 @@ VisemeTrack lipSyncFromAudio(const SpeechAnalysis& s, double fps, uint32_t frame
     Label& l = labels[k];
     if (!on[k]) continue;
     const float open = openness(s, k, settings);
-    if (f.clarity >= 0.6f && f.f1 > 0.0f && f.f2 > 0.0f) {
+    if (f.clarity >= 0.6f && f.centroidHz < settings.murmurCentroidRatio * medianCentroid) {
+      l.viseme = Viseme::nn;
+      l.strength = std::max(open, 0.3f);
+    } else if (f.clarity >= 0.6f && f.f1 > 0.0f && f.f2 > 0.0f) {
       l.soft = vowelWeights(f, norm);
       l.viseme = Viseme(std::max_element(l.soft.begin(), l.soft.end()) - l.soft.begin());
       if (l.soft[size_t(l.viseme)] < 1e-3f) l.viseme = lastVowel;

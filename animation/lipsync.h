@@ -51,6 +51,7 @@ struct LipSyncSettings {
   double leadSeconds = 0.02;          // the mouth moves ahead of the sound (sound lagging picture is tolerated to ~125 ms, ITU-R BT.1359)
   float speechRangeDb = 30.0f;        // opening goes 0..1 over the 30 dB below loud speech
   float dipDb = 12.0f;                // a closure: this far below both sides within 120 ms
+  float murmurCentroidRatio = 0.6f;   // voiced with the spectral centroid under this share of the clip's voiced median: a murmur (nn)
   bool voiceActivity = true;          // the mouth moves only where the voice activity detector hears speech
 };
 

@@ -1,10 +1,12 @@
 // The actor's track on real footage nobody here made (GRID), and the review's comparison with it.
 #include <gtest/gtest.h>
 
+#include <algorithm>
 #include <cmath>
 #include <cstdio>
 #include <cstdlib>
-#include <algorithm>
+#include <string>
+#include <vector>
 
 #include <nlohmann/json.hpp>
 
@@ -138,6 +140,67 @@ TEST(Track, TheReviewMeasuresTheRenderAgainstTheActorsFace) {
   EXPECT_GE(face["mouthCorrelation"].get<double>(), 0.5) << face.dump();
   EXPECT_GE(face["faceShare"].get<double>(), 0.95);
   for (const char* k : {"nodsPer10s", "headVelocity", "powerAbove3Hz"}) EXPECT_TRUE(face.contains(k)) << k;
+}
+
+// The target for audio-only lip sync: on at least five of the six GRID clips the render's
+// mouth is within 60 ms of the actor's and follows it with r >= 0.5 at lag 0; and each of those
+// renders follows its own actor better than the other five (every GRID sentence has the same shape,
+// so a stranger's mouth correlates too: 0.27 on average, README).
+TEST(Track, TheRenderIsInSyncWithFiveOfTheSixGridActors) {
+  PROSODY_REQUIRE_DATA(grid(kGrid[0]));
+  const auto dir = test::scratchDir("track_grid_sync");
+  std::vector<json> tracks;
+  for (const char* clip : kGrid) {
+    const auto out = dir / (std::string(clip) + ".json");
+    const auto t = test::runProsody({"track", "--reference", grid(clip).string(), "--out", out.string(), "-q"});
+    ASSERT_EQ(t.exitCode, 0) << clip << ": " << t.err;
+    tracks.push_back(json::parse(test::readFile(out)));
+  }
+  // The actor's mouth at a render frame's time, linear between the footage's frames (25 fps).
+  const auto actorMouth = [&](size_t a, double seconds) {
+    const json& frames = tracks[a]["frames"];
+    const double x = std::clamp(seconds * tracks[a]["fps"].get<double>(), 0.0, double(frames.size() - 1));
+    const size_t i = size_t(x), j = std::min(i + 1, frames.size() - 1);
+    return (1.0 - (x - double(i))) * frames[i]["mouthOpen"].get<double>() + (x - double(i)) * frames[j]["mouthOpen"].get<double>();
+  };
+  const auto pearson = [](const std::vector<double>& a, const std::vector<double>& b) {
+    double ma = 0, mb = 0, ab = 0, aa = 0, bb = 0;
+    for (size_t i = 0; i < a.size(); ++i) ma += a[i] / double(a.size()), mb += b[i] / double(b.size());
+    for (size_t i = 0; i < a.size(); ++i) ab += (a[i] - ma) * (b[i] - mb), aa += (a[i] - ma) * (a[i] - ma), bb += (b[i] - mb) * (b[i] - mb);
+    return ab / std::sqrt(aa * bb);
+  };
+  int inSync = 0;
+  std::string summary;
+  for (size_t c = 0; c < std::size(kGrid); ++c) {
+    const auto events = dir / (std::string(kGrid[c]) + ".events.json");
+    const auto r = test::runProsody({"render", "--reference", grid(kGrid[c]).string(), "--out", (dir / "r.mp4").string(), "--width", "96",
+                                     "--height", "64", "--events", events.string(), "-q"});
+    ASSERT_EQ(r.exitCode, 0) << kGrid[c] << ": " << r.err;
+    const json face = json::parse(test::readFile(events))["review"]["face"];
+    ASSERT_TRUE(face.contains("lipSync")) << kGrid[c] << ": " << face.dump();
+    const double offset = face["lipSync"]["offsetMs"].get<double>(), mouthR = face["mouthCorrelation"].get<double>();
+    // The render's aperture, from the lip sync alone, against each actor at lag 0.
+    const auto visemes = dir / (std::string(kGrid[c]) + ".visemes.json");
+    const auto l = test::runProsody({"lipsync", "--audio", grid(kGrid[c]).string(), "--out", visemes.string(), "-q"});
+    ASSERT_EQ(l.exitCode, 0) << l.err;
+    const json v = json::parse(test::readFile(visemes));
+    std::vector<double> aperture = v["aperture"].get<std::vector<double>>();
+    double own = 0.0, bestStranger = -1.0;
+    for (size_t a = 0; a < std::size(kGrid); ++a) {
+      std::vector<double> mouth;
+      for (size_t i = 0; i < aperture.size(); ++i) mouth.push_back(actorMouth(a, double(i) / v["fps"].get<double>()));
+      const double rr = pearson(mouth, aperture);
+      if (a == c) own = rr;
+      else bestStranger = std::max(bestStranger, rr);
+    }
+    EXPECT_NEAR(own, mouthR, 0.05) << kGrid[c] << ": the review's mouth correlation is the lip sync's aperture against the actor";
+    const bool ok = std::abs(offset) <= 60.0 && mouthR >= 0.5 && own > bestStranger;
+    inSync += ok;
+    char line[200];
+    std::snprintf(line, sizeof line, "%s: %+.0f ms, mouth r %.2f, best stranger %.2f%s\n", kGrid[c], offset, mouthR, bestStranger, ok ? "" : " (not in sync)");
+    summary += line;
+  }
+  EXPECT_GE(inSync, 5) << summary;
 }
 
 // The review measures the head the performance nods: a character whose head joint is found only
