@@ -70,8 +70,9 @@ struct VisemeTrack {
 };
 
 // From the audio alone: level (opening), LPC formants normalised per clip (vowel shape, Lobanov
-// z-scores against formant templates), high-band frication (SS, CH, FF), unvoiced bursts (DD),
-// short dips before a burst (PP), silence (sil).
+// z-scores against formant templates), voiced murmurs with their power low (nn: nasals, voice
+// bars), high-band frication (SS, CH, FF), unvoiced bursts (DD), short dips before a burst (PP),
+// silence (sil).
 VisemeTrack lipSyncFromAudio(const audio::SpeechAnalysis& speech, double fps, uint32_t frameCount,
                              const LipSyncSettings& settings = {});
 
