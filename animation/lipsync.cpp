@@ -4,6 +4,8 @@
 #include <cassert>
 #include <cmath>
 
+#include "animation/audio/loudness.h"
+
 namespace prosody::anim {
 namespace {
 
@@ -340,11 +342,7 @@ VisemeTrack lipSyncFromAudio(const SpeechAnalysis& s, double fps, uint32_t frame
   std::vector<float> voicedCentroids;
   for (size_t k = 0; k < s.frames.size(); ++k)
     if (on[k] && s.frames[k].clarity >= 0.6f) voicedCentroids.push_back(s.frames[k].centroidHz);
-  float medianCentroid = 0.0f;
-  if (!voicedCentroids.empty()) {
-    std::nth_element(voicedCentroids.begin(), voicedCentroids.begin() + long(voicedCentroids.size() / 2), voicedCentroids.end());
-    medianCentroid = voicedCentroids[voicedCentroids.size() / 2];
-  }
+  const float medianCentroid = audio::quantile(voicedCentroids, 0.5);
   std::vector<Label> labels(s.frames.size());
   Viseme lastVowel = Viseme::E;
   for (size_t k = 0; k < labels.size(); ++k) {
