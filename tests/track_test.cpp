@@ -10,6 +10,7 @@
 
 #include <nlohmann/json.hpp>
 
+#include "animation/review_metrics.h"
 #include "jobs/base/files.h"
 #include "jobs/characters/character.h"
 #include "jobs/characters/mannequin.h"
@@ -163,12 +164,6 @@ TEST(Track, TheRenderIsInSyncWithFiveOfTheSixGridActors) {
     const size_t i = size_t(x), j = std::min(i + 1, frames.size() - 1);
     return (1.0 - (x - double(i))) * frames[i]["mouthOpen"].get<double>() + (x - double(i)) * frames[j]["mouthOpen"].get<double>();
   };
-  const auto pearson = [](const std::vector<double>& a, const std::vector<double>& b) {
-    double ma = 0, mb = 0, ab = 0, aa = 0, bb = 0;
-    for (size_t i = 0; i < a.size(); ++i) ma += a[i] / double(a.size()), mb += b[i] / double(b.size());
-    for (size_t i = 0; i < a.size(); ++i) ab += (a[i] - ma) * (b[i] - mb), aa += (a[i] - ma) * (a[i] - ma), bb += (b[i] - mb) * (b[i] - mb);
-    return ab / std::sqrt(aa * bb);
-  };
   int inSync = 0;
   std::string summary;
   for (size_t c = 0; c < std::size(kGrid); ++c) {
@@ -184,12 +179,12 @@ TEST(Track, TheRenderIsInSyncWithFiveOfTheSixGridActors) {
     const auto l = test::runProsody({"lipsync", "--audio", grid(kGrid[c]).string(), "--out", visemes.string(), "-q"});
     ASSERT_EQ(l.exitCode, 0) << l.err;
     const json v = json::parse(test::readFile(visemes));
-    std::vector<double> aperture = v["aperture"].get<std::vector<double>>();
+    const std::vector<float> aperture = v["aperture"].get<std::vector<float>>();
     double own = 0.0, bestStranger = -1.0;
     for (size_t a = 0; a < std::size(kGrid); ++a) {
-      std::vector<double> mouth;
-      for (size_t i = 0; i < aperture.size(); ++i) mouth.push_back(actorMouth(a, double(i) / v["fps"].get<double>()));
-      const double rr = pearson(mouth, aperture);
+      std::vector<float> mouth;
+      for (size_t i = 0; i < aperture.size(); ++i) mouth.push_back(float(actorMouth(a, double(i) / v["fps"].get<double>())));
+      const double rr = anim::pearson(mouth, aperture);
       if (a == c) own = rr;
       else bestStranger = std::max(bestStranger, rr);
     }
