@@ -53,7 +53,7 @@ if [ -z "$mesa" ] && ! grep -rqs "^[^#]*$backports" /etc/apt/sources.list /etc/a
     "$backports" | $sudo tee /etc/apt/sources.list.d/$backports.sources > /dev/null
 fi
 if [ -n "$missing" ] || [ -z "$mesa" ]; then
-  $sudo apt-get update -qq
+  $sudo apt-get update -qq || echo "setup: apt-get update reported errors (above)" >&2
 fi
 if [ -n "$missing" ]; then
   echo "setup: installing$missing"
@@ -61,6 +61,9 @@ if [ -n "$missing" ]; then
 fi
 if [ -z "$mesa" ]; then
   echo "setup: installing mesa-vulkan-drivers from $backports"
-  DEBIAN_FRONTEND=noninteractive $sudo apt-get install -y -qq --no-install-recommends -t "$backports" mesa-vulkan-drivers
+  if ! DEBIAN_FRONTEND=noninteractive $sudo apt-get install -y -qq --no-install-recommends -t "$backports" mesa-vulkan-drivers; then
+    echo "setup: $backports unavailable: Debian 12's own mesa-vulkan-drivers instead (Prosody renders 12-18% slower with it)" >&2
+    DEBIAN_FRONTEND=noninteractive $sudo apt-get install -y -qq --no-install-recommends mesa-vulkan-drivers
+  fi
 fi
 echo "setup: all dependencies present"
