@@ -14,7 +14,7 @@ packages="build-essential cmake pkg-config ninja-build
   clang-14 libclang-rt-14-dev chromium"
 
 # Mesa's Vulkan drivers (lavapipe; RADV and ANV on a GPU). On Debian 12 they come from Debian's own
-# bookworm-backports, Mesa 25.0: its lavapipe renders a line 15% faster than Debian 12's 22.3
+# bookworm-backports, Mesa 25.0: its lavapipe renders a line 12-18% faster than Debian 12's 22.3
 # (README, "Speed and benchmarks"), and the tests pass on both. Backports are installed only where
 # asked for (apt-get -t): the rest of Mesa comes along (its OpenGL drivers and libgallium, which must
 # match, and libdrm), everything else keeps Debian 12's packages. PROSODY_MESA=stock keeps Debian
