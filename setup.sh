@@ -62,7 +62,7 @@ fi
 if [ -z "$mesa" ]; then
   echo "setup: installing mesa-vulkan-drivers from $backports"
   if ! DEBIAN_FRONTEND=noninteractive $sudo apt-get install -y -qq --no-install-recommends -t "$backports" mesa-vulkan-drivers; then
-    echo "setup: $backports unavailable: Debian 12's own mesa-vulkan-drivers instead (Prosody renders 12-18% slower with it)" >&2
+    echo "setup: $backports unavailable: Debian 12's own mesa-vulkan-drivers instead (Prosody renders 12-18% faster with the newer one)" >&2
     DEBIAN_FRONTEND=noninteractive $sudo apt-get install -y -qq --no-install-recommends mesa-vulkan-drivers
   fi
 fi
