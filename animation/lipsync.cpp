@@ -12,6 +12,8 @@ namespace {
 using audio::SpeechAnalysis;
 using audio::SpeechFrame;
 constexpr double kHop = SpeechAnalysis::kHopSeconds;
+// A frame is voiced where its McLeod clarity reaches 0.6 (speech_frames.h): vowels and murmurs.
+bool voiced(const SpeechFrame& f) { return f.clarity >= 0.6f; }
 
 constexpr std::array<std::string_view, kVisemeCount> kNames = {"sil", "PP", "FF", "TH", "DD", "kk", "CH", "SS",
                                                                "nn",  "RR", "aa", "E",  "I",  "O",  "U"};
@@ -209,7 +211,7 @@ FormantNorm formantNorm(const SpeechAnalysis& s, const std::vector<uint8_t>& on)
   double n = 0, a1 = 0, a2 = 0, q1 = 0, q2 = 0;
   for (size_t k = 0; k < s.frames.size(); ++k) {
     const SpeechFrame& f = s.frames[k];
-    if (!on[k] || f.clarity < 0.6f || f.f1 <= 0.0f || f.f2 <= 0.0f) continue;
+    if (!on[k] || !voiced(f) || f.f1 <= 0.0f || f.f2 <= 0.0f) continue;
     n += 1;
     a1 += f.f1;
     a2 += f.f2;
@@ -341,7 +343,7 @@ VisemeTrack lipSyncFromAudio(const SpeechAnalysis& s, double fps, uint32_t frame
   // the median finds 30% of the nasal frames and takes 2.5% of the vowel frames (README, "Lip sync").
   std::vector<float> voicedCentroids;
   for (size_t k = 0; k < s.frames.size(); ++k)
-    if (on[k] && s.frames[k].clarity >= 0.6f) voicedCentroids.push_back(s.frames[k].centroidHz);
+    if (on[k] && voiced(s.frames[k])) voicedCentroids.push_back(s.frames[k].centroidHz);
   const float medianCentroid = audio::quantile(voicedCentroids, 0.5);
   std::vector<Label> labels(s.frames.size());
   Viseme lastVowel = Viseme::E;
@@ -350,16 +352,16 @@ VisemeTrack lipSyncFromAudio(const SpeechAnalysis& s, double fps, uint32_t frame
     Label& l = labels[k];
     if (!on[k]) continue;
     const float open = openness(s, k, settings);
-    if (f.clarity >= 0.6f && f.centroidHz < settings.murmurCentroidRatio * medianCentroid) {
+    if (voiced(f) && f.centroidHz < settings.murmurCentroidRatio * medianCentroid) {
       l.viseme = Viseme::nn;
       l.strength = std::max(open, 0.3f);
-    } else if (f.clarity >= 0.6f && f.f1 > 0.0f && f.f2 > 0.0f) {
+    } else if (voiced(f) && f.f1 > 0.0f && f.f2 > 0.0f) {
       l.soft = vowelWeights(f, norm);
       l.viseme = Viseme(std::max_element(l.soft.begin(), l.soft.end()) - l.soft.begin());
       if (l.soft[size_t(l.viseme)] < 1e-3f) l.viseme = lastVowel;
       lastVowel = l.viseme;
       l.strength = std::max(open, 0.2f);
-    } else if (f.clarity >= 0.6f) {
+    } else if (voiced(f)) {
       l.viseme = lastVowel;  // voiced, formants unclear: hold the vowel
       l.strength = std::max(open, 0.2f);
     } else if (f.highShare > 0.45f && f.centroidHz > 4500.0f) {
