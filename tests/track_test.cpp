@@ -180,10 +180,11 @@ TEST(Track, TheRenderIsInSyncWithFiveOfTheSixGridActors) {
     ASSERT_EQ(l.exitCode, 0) << l.err;
     const json v = json::parse(test::readFile(visemes));
     const std::vector<float> aperture = v["aperture"].get<std::vector<float>>();
+    const double fps = v["fps"].get<double>();
     double own = 0.0, bestStranger = -1.0;
     for (size_t a = 0; a < std::size(kGrid); ++a) {
       std::vector<float> mouth;
-      for (size_t i = 0; i < aperture.size(); ++i) mouth.push_back(float(actorMouth(a, double(i) / v["fps"].get<double>())));
+      for (size_t i = 0; i < aperture.size(); ++i) mouth.push_back(float(actorMouth(a, double(i) / fps)));
       const double rr = anim::pearson(mouth, aperture);
       if (a == c) own = rr;
       else bestStranger = std::max(bestStranger, rr);
