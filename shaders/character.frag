@@ -20,8 +20,8 @@ layout(location = 3) in vec4 inColor;
 layout(location = 0) out vec4 outColor;
 
 // Wrapped Lambert: light reaches a little past the terminator, which reads softer, like skin or clay.
-float wrapDiffuse(vec3 n, vec3 l, float wrap) {
-  return max((dot(n, l) + wrap) / (1.0 + wrap), 0.0);
+float wrapDiffuse(float nl, float wrap) {
+  return max((nl + wrap) / (1.0 + wrap), 0.0);
 }
 
 void main() {
@@ -46,18 +46,23 @@ void main() {
   float specularScale = 0.25 * (1.0 - roughness) + 0.03;
 
   vec3 color = vec3(0.0);
+  // The light directions come normalised (Renderer: world space, unit length). The Blinn-Phong
+  // half vector's cosine from the cosines at hand: |l + v|^2 = 2 + 2 l.v for unit l and v.
+  float nv = dot(n, v);
   vec3 lights[3] = vec3[3](scene.keyDirection.xyz, scene.fillDirection.xyz, scene.rimDirection.xyz);
   vec3 colors[3] = vec3[3](scene.keyColor.rgb, scene.fillColor.rgb, scene.rimColor.rgb);
   for (int i = 0; i < 3; ++i) {
-    vec3 l = normalize(lights[i]);
-    float diffuse = wrapDiffuse(n, l, i == 0 ? 0.2 : 0.5);
-    vec3 h = normalize(l + v);
-    float specular = pow(max(dot(n, h), 0.0), shininess) * specularScale * step(0.0, dot(n, l));
+    vec3 l = lights[i];
+    float nl = dot(n, l);
+    float diffuse = wrapDiffuse(nl, i == 0 ? 0.2 : 0.5);
+    float nh = (nl + nv) * inversesqrt(max(2.0 + 2.0 * dot(l, v), 1e-12));
+    float specular = pow(max(nh, 0.0), shininess) * specularScale * step(0.0, nl);
     color += colors[i] * (base.rgb * diffuse + vec3(specular));
   }
   // Rim: a Fresnel-weighted edge light from behind that separates the figure from the backdrop.
-  float fresnel = pow(1.0 - max(dot(n, v), 0.0), 3.0);
-  color += scene.rimColor.rgb * fresnel * max(dot(n, normalize(scene.rimDirection.xyz)) + 0.3, 0.0) * 0.6;
+  float edge = 1.0 - max(nv, 0.0);
+  float fresnel = edge * edge * edge;
+  color += scene.rimColor.rgb * fresnel * max(dot(n, scene.rimDirection.xyz) + 0.3, 0.0) * 0.6;
 
   float up = n.y * 0.5 + 0.5;
   color += base.rgb * mix(scene.groundAmbient.rgb, scene.skyAmbient.rgb, up);
