@@ -60,7 +60,7 @@ bool supportsRequiredFeatures(VkPhysicalDevice pd) {
   VkPhysicalDeviceFeatures2 f{VK_STRUCTURE_TYPE_PHYSICAL_DEVICE_FEATURES_2};
   f.pNext = &f13;
   vkGetPhysicalDeviceFeatures2(pd, &f);
-  return f13.dynamicRendering && f13.synchronization2;
+  return f13.dynamicRendering && f13.synchronization2 && f13.maintenance4;
 }
 
 struct Candidate {
@@ -128,7 +128,7 @@ std::string lower(std::string s) {
 }
 
 const Candidate& pick(const std::vector<Candidate>& list, const std::string& wanted) {
-  if (list.empty()) throw RenderError("no Vulkan 1.3 device with graphics, dynamic rendering and synchronization2 "
+  if (list.empty()) throw RenderError("no Vulkan 1.3 device with graphics, dynamic rendering, synchronization2 and maintenance4 "
                                       "(install mesa-vulkan-drivers for lavapipe)", false);
   if (!wanted.empty()) {
     const bool numeric = std::all_of(wanted.begin(), wanted.end(), [](char c) { return std::isdigit(static_cast<unsigned char>(c)); });
@@ -187,6 +187,7 @@ void createContext(Context& ctx, const RendererOptions& options) {
   VkPhysicalDeviceVulkan13Features f13{VK_STRUCTURE_TYPE_PHYSICAL_DEVICE_VULKAN_1_3_FEATURES};
   f13.dynamicRendering = VK_TRUE;
   f13.synchronization2 = VK_TRUE;
+  f13.maintenance4 = VK_TRUE;  // SPIR-V 1.6 compute shaders (glslang for Vulkan 1.3) declare their size with LocalSizeId
   VkDeviceCreateInfo info{VK_STRUCTURE_TYPE_DEVICE_CREATE_INFO};
   info.pNext = &f13;
   info.queueCreateInfoCount = 1;

@@ -8,6 +8,7 @@
 #include "shaders/backdrop_vert.spv.h"
 #include "shaders/character_frag.spv.h"
 #include "shaders/character_vert.spv.h"
+#include "shaders/yuv420_comp.spv.h"
 #include "shaders/interface.h"
 
 namespace prosody::render {
@@ -196,7 +197,32 @@ Pipelines createPipelines(const Context& ctx, VkFormat colorFormat, VkFormat dep
   return p;
 }
 
+void createPlanesPipeline(const Context& ctx, Pipelines& p) {
+  const std::array<VkDescriptorSetLayoutBinding, 2> bindings{{
+      {PROSODY_BINDING_PLANES_FRAME, VK_DESCRIPTOR_TYPE_COMBINED_IMAGE_SAMPLER, 1, VK_SHADER_STAGE_COMPUTE_BIT, nullptr},
+      {PROSODY_BINDING_PLANES_OUT, VK_DESCRIPTOR_TYPE_STORAGE_BUFFER, 1, VK_SHADER_STAGE_COMPUTE_BIT, nullptr},
+  }};
+  p.planesSetLayout = createSetLayout(ctx, bindings);
+  const VkPushConstantRange push{VK_SHADER_STAGE_COMPUTE_BIT, 0, sizeof(gpu::PlanesConstants)};
+  VkPipelineLayoutCreateInfo layoutInfo{VK_STRUCTURE_TYPE_PIPELINE_LAYOUT_CREATE_INFO};
+  layoutInfo.setLayoutCount = 1;
+  layoutInfo.pSetLayouts = &p.planesSetLayout;
+  layoutInfo.pushConstantRangeCount = 1;
+  layoutInfo.pPushConstantRanges = &push;
+  VK_CHECK(vkCreatePipelineLayout(ctx.device, &layoutInfo, nullptr, &p.planesLayout));
+  VkShaderModule module = createModule(ctx, kSpirv_yuv420_comp);
+  VkComputePipelineCreateInfo info{VK_STRUCTURE_TYPE_COMPUTE_PIPELINE_CREATE_INFO};
+  info.stage = {VK_STRUCTURE_TYPE_PIPELINE_SHADER_STAGE_CREATE_INFO, nullptr, 0, VK_SHADER_STAGE_COMPUTE_BIT, module, "main", nullptr};
+  info.layout = p.planesLayout;
+  const VkResult made = vkCreateComputePipelines(ctx.device, VK_NULL_HANDLE, 1, &info, nullptr, &p.planes);
+  vkDestroyShaderModule(ctx.device, module, nullptr);
+  VK_CHECK(made);
+}
+
 void destroyPipelines(const Context& ctx, Pipelines& p) {
+  if (p.planes) vkDestroyPipeline(ctx.device, p.planes, nullptr);
+  if (p.planesLayout) vkDestroyPipelineLayout(ctx.device, p.planesLayout, nullptr);
+  if (p.planesSetLayout) vkDestroyDescriptorSetLayout(ctx.device, p.planesSetLayout, nullptr);
   if (p.character) vkDestroyPipeline(ctx.device, p.character, nullptr);
   if (p.characterPlain) vkDestroyPipeline(ctx.device, p.characterPlain, nullptr);
   if (p.characterMask) vkDestroyPipeline(ctx.device, p.characterMask, nullptr);

@@ -1,4 +1,4 @@
-// Internal: descriptor layouts and the graphics pipelines (backdrop; character per alpha mode).
+// Internal: descriptor layouts and the pipelines (backdrop; character per alpha mode; Y'CbCr planes).
 #pragma once
 
 #include "renderer/vk_util.h"
@@ -34,6 +34,11 @@ struct Pipelines {
   // colour attachment (UNORM for an sRGB colorFormat) and their shaders encode sRGB themselves.
   VkFormat encodedFormat = VK_FORMAT_UNDEFINED;
   bool encodes() const { return encodedFormat != VK_FORMAT_UNDEFINED; }
+  // The Y'CbCr 4:2:0 conversion (yuv420.comp), made by createPlanesPipeline for a renderer whose
+  // frames go to H.264: its own set (the frame, the planes) and push constants.
+  VkDescriptorSetLayout planesSetLayout = VK_NULL_HANDLE;
+  VkPipelineLayout planesLayout = VK_NULL_HANDLE;
+  VkPipeline planes = VK_NULL_HANDLE;
 };
 
 Pipelines createPipelines(const Context& ctx, VkFormat colorFormat, VkFormat depthFormat, VkSampleCountFlagBits samples,
@@ -41,6 +46,7 @@ Pipelines createPipelines(const Context& ctx, VkFormat colorFormat, VkFormat dep
 // The character pipeline for one alpha mode (PROSODY_ALPHA_*); plain: for meshes with no texture and
 // no vertex colour (PROSODY_CONSTANT_PLAIN).
 VkPipeline characterPipeline(const Context& ctx, const Pipelines& p, int32_t alphaMode, bool plain = false);
+void createPlanesPipeline(const Context& ctx, Pipelines& p);
 void destroyPipelines(const Context& ctx, Pipelines& p);
 
 }  // namespace prosody::render

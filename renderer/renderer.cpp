@@ -61,6 +61,18 @@ struct LightRig {
 
 size_t bytesPerPixel(PixelFormat format) { return format == PixelFormat::Srgb8 ? 4 : 8; }
 
+PlaneLayout planeLayout(uint32_t width, uint32_t height) {
+  // yuv420.comp writes 8x2-pixel blocks as whole words: luma rows padded to 8 samples, rows to 2.
+  PlaneLayout l;
+  l.yStride = (width + 7u) & ~7u;
+  l.cStride = l.yStride / 2;
+  const size_t rows = (size_t(height) + 1) & ~size_t(1);
+  l.cbOffset = size_t(l.yStride) * rows;
+  l.crOffset = l.cbOffset + size_t(l.cStride) * rows / 2;
+  l.bytes = l.crOffset + size_t(l.cStride) * rows / 2;
+  return l;
+}
+
 struct Renderer::Impl {
   // How a frame gets its backdrop, for record().
   enum class Backdrop { None, Draw, Copy, DrawAndCopy };
@@ -71,6 +83,9 @@ struct Renderer::Impl {
     Image msaaColor;  // only with samples > 1
     Image resolved;   // single-sample colour: read in place by the host (hostRead), else copied to readback
     Buffer readback;  // without hostRead
+    Buffer planes;    // with yuvPlanes: the Y'CbCr planes (planeLayout), outside the area the slot's last frame's
+    VkDescriptorPool planesPool = VK_NULL_HANDLE;
+    VkDescriptorSet planesSet = VK_NULL_HANDLE;
     Buffer scene;
     Buffer palette;
     Buffer activeMorphs;  // this frame's gpu::ActiveMorph lists, every draw's in turn
@@ -124,6 +139,7 @@ struct Renderer::Impl {
     if (o.width == 0 || o.height == 0 || o.width > 16384 || o.height > 16384)
       throw std::invalid_argument("image size must be 1..16384 pixels on each side");
     if (o.samples != 1 && o.samples != 4) throw std::invalid_argument("MSAA samples must be 1 or 4");
+    if (o.yuvPlanes && o.format != PixelFormat::Srgb8) throw std::invalid_argument("Y'CbCr planes come from Srgb8 frames only");
     createContext(ctx, o);
     try {
       init();
@@ -149,7 +165,8 @@ struct Renderer::Impl {
     pipelines = createPipelines(ctx, format, kDepthFormat, samples, encodedFormat);
     depth = createImage(ctx, options.width, options.height, kDepthFormat, VK_IMAGE_USAGE_DEPTH_STENCIL_ATTACHMENT_BIT, samples,
                         VK_IMAGE_ASPECT_DEPTH_BIT);
-    hostRead = ctx.info.type == "cpu" && hostImageSupported(ctx, format, kResolvedUsage);
+    hostRead = options.readInPlace && ctx.info.type == "cpu" && hostImageSupported(ctx, format, resolvedUsage(), rawResolvedFormat());
+    if (options.yuvPlanes) createPlanesPipeline(ctx, pipelines);
 
     VkSamplerCreateInfo samplerInfo{VK_STRUCTURE_TYPE_SAMPLER_CREATE_INFO};
     samplerInfo.magFilter = VK_FILTER_LINEAR;
@@ -172,6 +189,9 @@ struct Renderer::Impl {
 
   static constexpr VkImageUsageFlags kResolvedUsage =
       VK_IMAGE_USAGE_COLOR_ATTACHMENT_BIT | VK_IMAGE_USAGE_TRANSFER_SRC_BIT | VK_IMAGE_USAGE_TRANSFER_DST_BIT;
+  // The Y'CbCr conversion reads the resolved image through its UNORM view: the stored bytes.
+  VkImageUsageFlags resolvedUsage() const { return kResolvedUsage | (options.yuvPlanes ? VK_IMAGE_USAGE_SAMPLED_BIT : 0); }
+  VkFormat rawResolvedFormat() const { return options.yuvPlanes ? VK_FORMAT_R8G8B8A8_UNORM : VK_FORMAT_UNDEFINED; }
 
   void createSlot(Slot& slot) {
     try {
@@ -190,27 +210,19 @@ struct Renderer::Impl {
                                    VK_IMAGE_USAGE_COLOR_ATTACHMENT_BIT | VK_IMAGE_USAGE_TRANSFER_DST_BIT | VK_IMAGE_USAGE_TRANSFER_SRC_BIT,
                                    samples, VK_IMAGE_ASPECT_COLOR_BIT, pipelines.encodedFormat);
     if (hostRead) {
-      slot.resolved = createHostImage(ctx, w, h, format, kResolvedUsage);
+      slot.resolved = createHostImage(ctx, w, h, format, resolvedUsage(), rawResolvedFormat());
     } else {
-      slot.resolved = createImage(ctx, w, h, format, kResolvedUsage, VK_SAMPLE_COUNT_1_BIT, VK_IMAGE_ASPECT_COLOR_BIT);
+      slot.resolved = createImage(ctx, w, h, format, resolvedUsage(), VK_SAMPLE_COUNT_1_BIT, VK_IMAGE_ASPECT_COLOR_BIT, rawResolvedFormat());
       slot.readback = createBuffer(ctx, VkDeviceSize(w) * h * bytesPerPixel(options.format), VK_BUFFER_USAGE_TRANSFER_DST_BIT, true);
     }
+    if (options.yuvPlanes) makePlanes(slot);
     slot.scene = createBuffer(ctx, sizeof(gpu::SceneUniforms), VK_BUFFER_USAGE_UNIFORM_BUFFER_BIT);
     slot.palette = createBuffer(ctx, 256 * sizeof(glm::mat4), VK_BUFFER_USAGE_STORAGE_BUFFER_BIT);
     slot.activeMorphs = createBuffer(ctx, 256 * sizeof(gpu::ActiveMorph), VK_BUFFER_USAGE_STORAGE_BUFFER_BIT);
 
     const std::array<VkDescriptorPoolSize, 2> sizes{{{VK_DESCRIPTOR_TYPE_UNIFORM_BUFFER, 1},
                                                      {VK_DESCRIPTOR_TYPE_STORAGE_BUFFER, 2}}};
-    VkDescriptorPoolCreateInfo poolInfo{VK_STRUCTURE_TYPE_DESCRIPTOR_POOL_CREATE_INFO};
-    poolInfo.maxSets = 1;
-    poolInfo.poolSizeCount = static_cast<uint32_t>(sizes.size());
-    poolInfo.pPoolSizes = sizes.data();
-    VK_CHECK(vkCreateDescriptorPool(ctx.device, &poolInfo, nullptr, &slot.framePool));
-    VkDescriptorSetAllocateInfo alloc{VK_STRUCTURE_TYPE_DESCRIPTOR_SET_ALLOCATE_INFO};
-    alloc.descriptorPool = slot.framePool;
-    alloc.descriptorSetCount = 1;
-    alloc.pSetLayouts = &pipelines.frameLayout;
-    VK_CHECK(vkAllocateDescriptorSets(ctx.device, &alloc, &slot.frameSet));
+    slot.frameSet = onlySet(sizes, pipelines.frameLayout, slot.framePool);
     writeFrameSet(slot);
 
     VkCommandBufferAllocateInfo cmdAlloc{VK_STRUCTURE_TYPE_COMMAND_BUFFER_ALLOCATE_INFO};
@@ -222,7 +234,43 @@ struct Renderer::Impl {
     VK_CHECK(vkCreateFence(ctx.device, &fenceInfo, nullptr, &slot.fence));
   }
 
+  // A pool holding one set of `layout` (its descriptors `sizes`), made into `pool`, and the set.
+  VkDescriptorSet onlySet(std::span<const VkDescriptorPoolSize> sizes, VkDescriptorSetLayout layout, VkDescriptorPool& pool) {
+    VkDescriptorPoolCreateInfo poolInfo{VK_STRUCTURE_TYPE_DESCRIPTOR_POOL_CREATE_INFO};
+    poolInfo.maxSets = 1;
+    poolInfo.poolSizeCount = static_cast<uint32_t>(sizes.size());
+    poolInfo.pPoolSizes = sizes.data();
+    VK_CHECK(vkCreateDescriptorPool(ctx.device, &poolInfo, nullptr, &pool));
+    VkDescriptorSetAllocateInfo alloc{VK_STRUCTURE_TYPE_DESCRIPTOR_SET_ALLOCATE_INFO};
+    alloc.descriptorPool = pool;
+    alloc.descriptorSetCount = 1;
+    alloc.pSetLayouts = &layout;
+    VkDescriptorSet set = VK_NULL_HANDLE;
+    VK_CHECK(vkAllocateDescriptorSets(ctx.device, &alloc, &set));
+    return set;
+  }
+
+  // The layout yuv420.comp reads the resolved image in: the host's GENERAL where it reads it in place.
+  VkImageLayout planesReadLayout() const { return hostRead ? VK_IMAGE_LAYOUT_GENERAL : VK_IMAGE_LAYOUT_SHADER_READ_ONLY_OPTIMAL; }
+
+  // The slot's planes buffer and the set yuv420.comp reads its frame and writes them through.
+  void makePlanes(Slot& slot) {
+    slot.planes = createBuffer(ctx, render::planeLayout(options.width, options.height).bytes, VK_BUFFER_USAGE_STORAGE_BUFFER_BIT, true);
+    const std::array<VkDescriptorPoolSize, 2> sizes{{{VK_DESCRIPTOR_TYPE_COMBINED_IMAGE_SAMPLER, 1},
+                                                     {VK_DESCRIPTOR_TYPE_STORAGE_BUFFER, 1}}};
+    slot.planesSet = onlySet(sizes, pipelines.planesSetLayout, slot.planesPool);
+    // Read with texelFetch (the sampler's filter does not matter).
+    const VkDescriptorImageInfo frameInfo{whiteSampler, slot.resolved.rawView, planesReadLayout()};
+    const VkDescriptorBufferInfo planesInfo{slot.planes.buffer, 0, slot.planes.size};
+    const std::array<VkWriteDescriptorSet, 2> writes{
+        descriptorWrite(slot.planesSet, PROSODY_BINDING_PLANES_FRAME, VK_DESCRIPTOR_TYPE_COMBINED_IMAGE_SAMPLER, nullptr, &frameInfo),
+        descriptorWrite(slot.planesSet, PROSODY_BINDING_PLANES_OUT, VK_DESCRIPTOR_TYPE_STORAGE_BUFFER, &planesInfo)};
+    vkUpdateDescriptorSets(ctx.device, static_cast<uint32_t>(writes.size()), writes.data(), 0, nullptr);
+  }
+
   void destroySlot(Slot& slot) {
+    if (slot.planesPool) vkDestroyDescriptorPool(ctx.device, slot.planesPool, nullptr);
+    destroyBuffer(ctx, slot.planes);
     if (slot.framePool) vkDestroyDescriptorPool(ctx.device, slot.framePool, nullptr);
     if (slot.fence) vkDestroyFence(ctx.device, slot.fence, nullptr);
     destroyBuffer(ctx, slot.activeMorphs);
@@ -455,6 +503,7 @@ struct Renderer::Impl {
   }
 
   size_t frameBytes() const { return size_t(options.width) * options.height * bytesPerPixel(options.format); }
+  size_t slotPlanesBytes() const { return render::planeLayout(options.width, options.height).bytes; }
 
   void render(const Camera& camera, const Stage& stage, std::span<const Draw> draws, std::span<std::byte> pixels) {
     if (inFlight != 0) throw std::logic_error("render() with frames in flight: collect them first");
@@ -537,9 +586,11 @@ struct Renderer::Impl {
     slot.keptCharacter = character ? *character : full;
   }
 
-  void collect(std::span<std::byte> pixels) {
+  void collect(std::span<std::byte> pixels, std::span<std::byte> planes = {}) {
     if (inFlight == 0) throw std::logic_error("collect() with no frame in flight");
-    if (pixels.size() != frameBytes()) throw std::invalid_argument("pixel buffer size differs from frameBytes()");
+    if (!pixels.empty() && pixels.size() != frameBytes()) throw std::invalid_argument("pixel buffer size differs from frameBytes()");
+    if (!planes.empty() && (!options.yuvPlanes || planes.size() != slotPlanesBytes()))
+      throw std::invalid_argument(options.yuvPlanes ? "planes buffer size differs from planeLayout().bytes" : "planes without RendererOptions::yuvPlanes");
     Slot& slot = inFlightSlot(0);
     const VkResult waited = vkWaitForFences(ctx.device, 1, &slot.fence, VK_TRUE, UINT64_MAX);
     // The slot is free again whatever happened: a lost device fails every later call anyway.
@@ -549,12 +600,14 @@ struct Renderer::Impl {
       throwVk(waited, "vkWaitForFences", __FILE__, __LINE__);
     }
     VK_CHECK(vkResetFences(ctx.device, 1, &slot.fence));
-    if (hostRead) {
+    if (pixels.empty()) {
+    } else if (hostRead) {
       const size_t row = size_t(options.width) * bytesPerPixel(options.format);
       for (uint32_t y = 0; y < options.height; ++y) std::memcpy(pixels.data() + y * row, slot.resolved.mapped + y * slot.resolved.rowPitch, row);
     } else {
       std::memcpy(pixels.data(), slot.readback.mapped, pixels.size());
     }
+    if (!planes.empty()) std::memcpy(planes.data(), slot.planes.mapped, planes.size());
     shaded = slot.area;
     copiedBackdrop = slot.copiesBackdrop();
   }
@@ -695,6 +748,36 @@ struct Renderer::Impl {
     pipelineBarrier(cmd, &toCopy, 1);
   }
 
+  // The frame's Y'CbCr planes over the blocks of 8x2 pixels that hold `area` (the rest of the planes
+  // buffer is the slot's last frame's, like the rest of its image): the resolved image goes to
+  // planesReadLayout() for yuv420.comp, whose writes are made visible to the host.
+  void recordPlanes(const Slot& slot, const PixelRect& area, VkPipelineStageFlags2 resolvedBy, VkAccessFlags2 resolvedWrite,
+                    VkImageLayout resolvedNow) {
+    VkCommandBuffer cmd = slot.cmd;
+    const VkImageMemoryBarrier2 toRead = imageBarrier(slot.resolved.image, VK_IMAGE_ASPECT_COLOR_BIT, resolvedBy, resolvedWrite, resolvedNow,
+                                                      VK_PIPELINE_STAGE_2_COMPUTE_SHADER_BIT, VK_ACCESS_2_SHADER_SAMPLED_READ_BIT,
+                                                      planesReadLayout());
+    pipelineBarrier(cmd, &toRead, 1);
+    const PlaneLayout layout = render::planeLayout(options.width, options.height);
+    gpu::PlanesConstants pc{};
+    pc.originX = area.x0 & ~7u;
+    pc.originY = area.y0 & ~1u;
+    pc.blocksX = (((area.x1 + 7u) & ~7u) - pc.originX) / 8u;
+    pc.blocksY = (((area.y1 + 1u) & ~1u) - pc.originY) / 2u;
+    pc.width = options.width;
+    pc.height = options.height;
+    pc.yStride = layout.yStride;
+    pc.cStride = layout.cStride;
+    pc.cbOffset = static_cast<uint32_t>(layout.cbOffset);
+    pc.crOffset = static_cast<uint32_t>(layout.crOffset);
+    vkCmdBindPipeline(cmd, VK_PIPELINE_BIND_POINT_COMPUTE, pipelines.planes);
+    vkCmdBindDescriptorSets(cmd, VK_PIPELINE_BIND_POINT_COMPUTE, pipelines.planesLayout, 0, 1, &slot.planesSet, 0, nullptr);
+    vkCmdPushConstants(cmd, pipelines.planesLayout, VK_SHADER_STAGE_COMPUTE_BIT, 0, sizeof(pc), &pc);
+    vkCmdDispatch(cmd, (pc.blocksX + 7u) / 8u, (pc.blocksY + 7u) / 8u, 1);
+    const VkBufferMemoryBarrier2 toHost = hostReadBarrier(slot.planes.buffer, VK_PIPELINE_STAGE_2_COMPUTE_SHADER_BIT, VK_ACCESS_2_SHADER_STORAGE_WRITE_BIT);
+    pipelineBarrier(cmd, nullptr, 0, &toHost, 1);
+  }
+
   void record(Slot& slot, std::span<const Draw> draws, std::span<const gpu::DrawConstants> constants, std::span<const VkCullModeFlags> culls,
               const PixelRect& area) {
     VkCommandBuffer cmd = slot.cmd;
@@ -712,6 +795,7 @@ struct Renderer::Impl {
     const Image& resolved = slot.resolved;
     // The layouts of the resolved image: always GENERAL where the host reads it in place.
     auto resolvedAs = [&](VkImageLayout optimal) { return hostRead ? VK_IMAGE_LAYOUT_GENERAL : optimal; };
+    const VkImageLayout resolvedEnd = hostRead ? VK_IMAGE_LAYOUT_GENERAL : VK_IMAGE_LAYOUT_TRANSFER_SRC_OPTIMAL;
     if (slot.backdropSource == Backdrop::DrawAndCopy) recordBackdropImage(slot);
     std::vector<VkImageMemoryBarrier2> before;
     // A part of the image is redrawn: the rest is kept, so its layout is the real one, not UNDEFINED.
@@ -837,8 +921,13 @@ struct Renderer::Impl {
                         resolvedAs(VK_IMAGE_LAYOUT_TRANSFER_DST_OPTIMAL), 1, &region);
       resolvedNow = resolvedAs(VK_IMAGE_LAYOUT_TRANSFER_DST_OPTIMAL);
     }
-    const VkPipelineStageFlags2 resolvedBy = encode ? VK_PIPELINE_STAGE_2_RESOLVE_BIT : colorStage;
+    VkPipelineStageFlags2 resolvedBy = encode ? VK_PIPELINE_STAGE_2_RESOLVE_BIT : colorStage;
     const VkAccessFlags2 resolvedWrite = encode ? VK_ACCESS_2_TRANSFER_WRITE_BIT : VK_ACCESS_2_COLOR_ATTACHMENT_WRITE_BIT;
+    if (options.yuvPlanes) {
+      recordPlanes(slot, area, resolvedBy, resolvedWrite, resolvedNow);
+      resolvedBy |= VK_PIPELINE_STAGE_2_COMPUTE_SHADER_BIT;
+      resolvedNow = planesReadLayout();
+    }
     if (hostRead) {
       // The host reads the image itself after the fence; the rest of it is this slot's last frame.
       const VkImageMemoryBarrier2 toHost = imageBarrier(resolved.image, VK_IMAGE_ASPECT_COLOR_BIT, resolvedBy, resolvedWrite,
@@ -850,8 +939,8 @@ struct Renderer::Impl {
       return;
     }
 
-    VkImageMemoryBarrier2 toCopy = imageBarrier(
-        resolved.image, VK_IMAGE_ASPECT_COLOR_BIT, resolvedBy, resolvedWrite, resolvedNow, VK_PIPELINE_STAGE_2_COPY_BIT, VK_ACCESS_2_TRANSFER_READ_BIT, VK_IMAGE_LAYOUT_TRANSFER_SRC_OPTIMAL);
+    VkImageMemoryBarrier2 toCopy = imageBarrier(resolved.image, VK_IMAGE_ASPECT_COLOR_BIT, resolvedBy, resolvedWrite, resolvedNow,
+                                                VK_PIPELINE_STAGE_2_COPY_BIT, VK_ACCESS_2_TRANSFER_READ_BIT, resolvedEnd);
     pipelineBarrier(cmd, &toCopy, 1);
     // Only the redrawn rectangle travels; the readback buffer keeps the rest from the slot's last frame.
     VkBufferImageCopy region{};
@@ -860,16 +949,9 @@ struct Renderer::Impl {
     region.imageSubresource = {VK_IMAGE_ASPECT_COLOR_BIT, 0, 0, 1};
     region.imageOffset = {int32_t(area.x0), int32_t(area.y0), 0};
     region.imageExtent = {rect.extent.width, rect.extent.height, 1};
-    slot.resolvedLayout = VK_IMAGE_LAYOUT_TRANSFER_SRC_OPTIMAL;
-    vkCmdCopyImageToBuffer(cmd, resolved.image, VK_IMAGE_LAYOUT_TRANSFER_SRC_OPTIMAL, slot.readback.buffer, 1, &region);
-    VkBufferMemoryBarrier2 toHost{VK_STRUCTURE_TYPE_BUFFER_MEMORY_BARRIER_2};
-    toHost.srcStageMask = VK_PIPELINE_STAGE_2_COPY_BIT;
-    toHost.srcAccessMask = VK_ACCESS_2_TRANSFER_WRITE_BIT;
-    toHost.dstStageMask = VK_PIPELINE_STAGE_2_HOST_BIT;
-    toHost.dstAccessMask = VK_ACCESS_2_HOST_READ_BIT;
-    toHost.srcQueueFamilyIndex = toHost.dstQueueFamilyIndex = VK_QUEUE_FAMILY_IGNORED;
-    toHost.buffer = slot.readback.buffer;
-    toHost.size = VK_WHOLE_SIZE;
+    slot.resolvedLayout = resolvedEnd;
+    vkCmdCopyImageToBuffer(cmd, resolved.image, resolvedEnd, slot.readback.buffer, 1, &region);
+    const VkBufferMemoryBarrier2 toHost = hostReadBarrier(slot.readback.buffer, VK_PIPELINE_STAGE_2_COPY_BIT, VK_ACCESS_2_TRANSFER_WRITE_BIT);
     pipelineBarrier(cmd, nullptr, 0, &toHost, 1);
     VK_CHECK(vkEndCommandBuffer(cmd));
   }
@@ -888,6 +970,10 @@ void Renderer::render(const Camera& camera, const Stage& stage, std::span<const 
 }
 void Renderer::submit(const Camera& camera, const Stage& stage, std::span<const Draw> draws) { impl_->submit(camera, stage, draws); }
 void Renderer::collect(std::span<std::byte> pixels) { impl_->collect(pixels); }
+void Renderer::collect(std::span<std::byte> pixels, std::span<std::byte> planes) { impl_->collect(pixels, planes); }
+PlaneLayout Renderer::planeLayout() const {
+  return impl_->options.yuvPlanes ? render::planeLayout(impl_->options.width, impl_->options.height) : PlaneLayout{};
+}
 uint32_t Renderer::framesInFlight() const { return impl_->inFlight; }
 void Renderer::setTriangles(MeshId mesh, std::span<const uint32_t> indices) { impl_->setTriangles(mesh, indices); }
 void Renderer::prepare(bool plainMaterials) { impl_->prepare(plainMaterials); }

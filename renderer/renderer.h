@@ -40,7 +40,27 @@ struct RendererOptions {
   // this frame or covered last frame, and keep the rest of the last image (screen_bounds.h). The
   // pixels are the same either way; false draws every pixel of every frame.
   bool cropToCharacter = true;
+  // Also convert each frame on the device into the planes H.264 takes (BT.709 Y'CbCr, limited
+  // range, 4:2:0; planeLayout() says where they lie), which collect() hands out with or instead of
+  // the RGBA pixels: the encoder's input without a colour conversion on the host. Srgb8 only.
+  bool yuvPlanes = false;
+  // On a CPU device the host reads the finished frame where the device left it; false copies it into
+  // a buffer first, as on a GPU (so lavapipe can test the path a GPU takes). The pixels are the same.
+  bool readInPlace = true;
 };
+
+// Where a frame's Y'CbCr 4:2:0 planes lie in the bytes collect() gives: Y' from 0, Cb from cbOffset,
+// Cr from crOffset; rows of yStride bytes (luma) and cStride bytes (chroma), (height + 1) / 2
+// chroma rows. A luma row holds width samples, a chroma row (width + 1) / 2, then padding; an odd
+// last column or row is averaged with itself.
+struct PlaneLayout {
+  uint32_t yStride = 0;
+  uint32_t cStride = 0;
+  size_t cbOffset = 0;
+  size_t crOffset = 0;
+  size_t bytes = 0;
+};
+PlaneLayout planeLayout(uint32_t width, uint32_t height);
 
 struct DeviceInfo {
   uint32_t index = 0;
@@ -160,7 +180,12 @@ class Renderer {
   // any. Meshes may be added while frames are in flight; setTriangles() waits for them to render.
   void submit(const Camera& camera, const Stage& stage, std::span<const Draw> draws);
   void collect(std::span<std::byte> pixels);
+  // The same with the frame's Y'CbCr planes (RendererOptions::yuvPlanes; planeLayout().bytes bytes)
+  // too. Either span may be empty: that one is not copied.
+  void collect(std::span<std::byte> pixels, std::span<std::byte> planes);
   uint32_t framesInFlight() const;
+  // The planes' layout at this renderer's size; bytes 0 without RendererOptions::yuvPlanes.
+  PlaneLayout planeLayout() const;
 
   // Compiles the shaders now rather than at the first render() (llvmpipe compiles at first draw),
   // so a renderer made on another thread while the line is analysed has them ready. Meshes added

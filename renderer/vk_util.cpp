@@ -133,15 +133,17 @@ Image createImage(const Context& ctx, uint32_t width, uint32_t height, VkFormat 
   return img;
 }
 
-bool hostImageSupported(const Context& ctx, VkFormat format, VkImageUsageFlags usage) {
+bool hostImageSupported(const Context& ctx, VkFormat format, VkImageUsageFlags usage, VkFormat rawFormat) {
+  const VkImageCreateFlags flags = rawFormat != VK_FORMAT_UNDEFINED ? VK_IMAGE_CREATE_MUTABLE_FORMAT_BIT : 0;
   VkImageFormatProperties props;
-  return vkGetPhysicalDeviceImageFormatProperties(ctx.physicalDevice, format, VK_IMAGE_TYPE_2D, VK_IMAGE_TILING_LINEAR, usage, 0,
+  return vkGetPhysicalDeviceImageFormatProperties(ctx.physicalDevice, format, VK_IMAGE_TYPE_2D, VK_IMAGE_TILING_LINEAR, usage, flags,
                                                   &props) == VK_SUCCESS;
 }
 
-Image createHostImage(const Context& ctx, uint32_t width, uint32_t height, VkFormat format, VkImageUsageFlags usage) {
+Image createHostImage(const Context& ctx, uint32_t width, uint32_t height, VkFormat format, VkImageUsageFlags usage, VkFormat rawFormat) {
   Image img;
-  const VkImageCreateInfo info = image2D(width, height, format, usage, VK_SAMPLE_COUNT_1_BIT, VK_IMAGE_TILING_LINEAR);
+  VkImageCreateInfo info = image2D(width, height, format, usage, VK_SAMPLE_COUNT_1_BIT, VK_IMAGE_TILING_LINEAR);
+  if (rawFormat != VK_FORMAT_UNDEFINED) info.flags = VK_IMAGE_CREATE_MUTABLE_FORMAT_BIT;
   VK_CHECK(vkCreateImage(ctx.device, &info, nullptr, &img.image));
   try {
     img.memory = bindMemory(ctx, img.image, VK_MEMORY_PROPERTY_HOST_VISIBLE_BIT | VK_MEMORY_PROPERTY_HOST_COHERENT_BIT,
@@ -154,6 +156,7 @@ Image createHostImage(const Context& ctx, uint32_t width, uint32_t height, VkFor
     img.mapped = static_cast<std::byte*>(mapped) + layout.offset;
     img.rowPitch = layout.rowPitch;
     img.view = createView(ctx, img.image, format, VK_IMAGE_ASPECT_COLOR_BIT);
+    if (rawFormat != VK_FORMAT_UNDEFINED) img.rawView = createView(ctx, img.image, rawFormat, VK_IMAGE_ASPECT_COLOR_BIT);
   } catch (...) {
     destroyImage(ctx, img);
     throw;
@@ -167,6 +170,18 @@ void destroyImage(const Context& ctx, Image& img) {
   if (img.image) vkDestroyImage(ctx.device, img.image, nullptr);
   if (img.memory) vkFreeMemory(ctx.device, img.memory, nullptr);
   img = Image{};
+}
+
+VkBufferMemoryBarrier2 hostReadBarrier(VkBuffer buffer, VkPipelineStageFlags2 srcStage, VkAccessFlags2 srcAccess) {
+  VkBufferMemoryBarrier2 b{VK_STRUCTURE_TYPE_BUFFER_MEMORY_BARRIER_2};
+  b.srcStageMask = srcStage;
+  b.srcAccessMask = srcAccess;
+  b.dstStageMask = VK_PIPELINE_STAGE_2_HOST_BIT;
+  b.dstAccessMask = VK_ACCESS_2_HOST_READ_BIT;
+  b.srcQueueFamilyIndex = b.dstQueueFamilyIndex = VK_QUEUE_FAMILY_IGNORED;
+  b.buffer = buffer;
+  b.size = VK_WHOLE_SIZE;
+  return b;
 }
 
 VkImageMemoryBarrier2 imageBarrier(VkImage image, VkImageAspectFlags aspect, VkPipelineStageFlags2 srcStage,

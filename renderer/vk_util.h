@@ -68,15 +68,19 @@ Image createImage(const Context& ctx, uint32_t width, uint32_t height, VkFormat 
                   VkSampleCountFlagBits samples, VkImageAspectFlags aspect, VkFormat rawFormat = VK_FORMAT_UNDEFINED);
 // A linear single-sample image in host-visible, coherent memory, mapped, which the host reads in
 // place (in VK_IMAGE_LAYOUT_GENERAL) instead of a copy into a buffer. For CPU devices, whose device
-// memory is host memory; hostImageSupported() says whether the device can make one.
-bool hostImageSupported(const Context& ctx, VkFormat format, VkImageUsageFlags usage);
-Image createHostImage(const Context& ctx, uint32_t width, uint32_t height, VkFormat format, VkImageUsageFlags usage);
+// memory is host memory; hostImageSupported() says whether the device can make one. rawFormat: as
+// createImage's.
+bool hostImageSupported(const Context& ctx, VkFormat format, VkImageUsageFlags usage, VkFormat rawFormat = VK_FORMAT_UNDEFINED);
+Image createHostImage(const Context& ctx, uint32_t width, uint32_t height, VkFormat format, VkImageUsageFlags usage,
+                      VkFormat rawFormat = VK_FORMAT_UNDEFINED);
 void destroyImage(const Context& ctx, Image& image);
 
 // Barrier builders: return filled structs for vkCmdPipelineBarrier2.
 VkImageMemoryBarrier2 imageBarrier(VkImage image, VkImageAspectFlags aspect, VkPipelineStageFlags2 srcStage,
                                    VkAccessFlags2 srcAccess, VkImageLayout oldLayout, VkPipelineStageFlags2 dstStage,
                                    VkAccessFlags2 dstAccess, VkImageLayout newLayout);
+// The whole of `buffer`, written at `srcStage`, made visible to the host's reads.
+VkBufferMemoryBarrier2 hostReadBarrier(VkBuffer buffer, VkPipelineStageFlags2 srcStage, VkAccessFlags2 srcAccess);
 void pipelineBarrier(VkCommandBuffer cmd, const VkImageMemoryBarrier2* images, uint32_t imageCount,
                      const VkBufferMemoryBarrier2* buffers = nullptr, uint32_t bufferCount = 0);
 

@@ -1,6 +1,6 @@
 # GLSL -> SPIR-V at build time; each module becomes a C header holding a uint32_t array that the
 # renderer embeds. Nothing compiled is committed. Header dependencies come from glslang's depfile.
-set(PROSODY_SHADERS character.vert character.frag backdrop.vert backdrop.frag)
+set(PROSODY_SHADERS character.vert character.frag backdrop.vert backdrop.frag yuv420.comp)
 set(generated_dir ${CMAKE_CURRENT_BINARY_DIR}/generated)
 file(MAKE_DIRECTORY ${generated_dir}/shaders)
 

@@ -24,6 +24,9 @@ using uint = std::uint32_t;
 #define PROSODY_SET_MESH 1
 #define PROSODY_BINDING_MORPHS 0
 #define PROSODY_BINDING_BASE_COLOR 1
+// The Y'CbCr conversion's own set (yuv420.comp): the frame through its UNORM view, and the planes.
+#define PROSODY_BINDING_PLANES_FRAME 0
+#define PROSODY_BINDING_PLANES_OUT 1
 
 // Scene constants for one frame (uniform buffer, std140). Directions point from the surface
 // towards the light, in world space; colours are linear and already multiplied by intensity.
@@ -84,7 +87,23 @@ PROSODY_STRUCT(ActiveMorph) {
   float weight;
 };
 
+// The Y'CbCr conversion of one frame (push constants): which 8x2-pixel blocks to convert, and
+// where the planes lie in the output buffer (bytes; every offset and stride a multiple of 4).
+PROSODY_STRUCT(PlanesConstants) {
+  uint originX;   // first pixel column (a multiple of 8) and row (a multiple of 2)
+  uint originY;
+  uint blocksX;   // blocks across and down from there
+  uint blocksY;
+  uint width;     // the frame's size: reads past it take its last column or row
+  uint height;
+  uint yStride;   // bytes per luma row
+  uint cStride;   // bytes per chroma row (Cb and Cr alike)
+  uint cbOffset;  // where the Cb and Cr planes start (luma starts at 0)
+  uint crOffset;
+};
+
 #ifdef __cplusplus
+static_assert(sizeof(PlanesConstants) == 40);
 static_assert(sizeof(ActiveMorph) == 8);
 static_assert(sizeof(SceneUniforms) == 2 * 64 + 14 * 16);
 static_assert(sizeof(DrawConstants) == 80);

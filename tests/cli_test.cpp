@@ -25,7 +25,9 @@ extern "C" {
 #include <glm/gtc/quaternion.hpp>
 
 #include "jobs/media/audio_decode.h"
+#include "jobs/media/image_quality.h"
 #include "jobs/media/output.h"
+#include "jobs/media/video_decode.h"
 #include "jobs/media/video_encoder.h"
 #include "tests/support.h"
 
@@ -195,6 +197,66 @@ TEST(Cli, BenchAaQualityAtATinySizeWritesItsCrops) {
   ASSERT_EQ(r.exitCode, 0) << r.err;
   EXPECT_NE(r.out.find("4x MSAA:"), std::string::npos) << r.out;
   EXPECT_TRUE(std::filesystem::exists(dir / "crops.png"));
+}
+
+namespace {
+
+// A PNG's pixels as RGBA8.
+std::vector<std::byte> readPngRgba(const std::filesystem::path& path) {
+  auto in = OIIO::ImageInput::open(path.string());
+  if (!in) return {};
+  const OIIO::ImageSpec& spec = in->spec();
+  std::vector<uint8_t> px(size_t(spec.width) * spec.height * spec.nchannels);
+  in->read_image(0, 0, 0, spec.nchannels, OIIO::TypeDesc::UINT8, px.data());
+  std::vector<std::byte> rgba(size_t(spec.width) * spec.height * 4, std::byte{255});
+  for (size_t i = 0; i < size_t(spec.width) * spec.height; ++i)
+    for (int c = 0; c < std::min(3, spec.nchannels); ++c) rgba[i * 4 + c] = std::byte(px[i * spec.nchannels + c]);
+  return rgba;
+}
+
+}  // namespace
+
+// An MP4 is encoded from the Y'CbCr planes the renderer converts on the device; where the RGBA is
+// wanted too (here the frame hashes, PROSODY_FRAME_HASHES), from the RGBA, converted by swscale.
+// Both are the pictures the line's PNG sequence holds, as H.264 at CRF 18 keeps them, and the same
+// as each other to within the two encodes.
+TEST(Cli, Mp4FromTheRenderersPlanesShowsTheFrames) {
+  const auto audio = test::sharedData("audio/cmu_arctic_aew_a0002_male_en.wav");
+  PROSODY_REQUIRE_DATA(audio);
+  const auto dir = test::scratchDir("cli_planes");
+  const uint32_t w = 320, h = 180;
+  auto render = [&](const std::string& out) {
+    return test::runProsody({"render", "--audio", audio.string(), "--width", std::to_string(w), "--height", std::to_string(h), "--validation",
+                             "-q", "--out", (dir / out).string()});
+  };
+  const test::RunResult planes = render("planes.mp4");
+  ASSERT_EQ(planes.exitCode, 0) << planes.err;
+  ::setenv("PROSODY_FRAME_HASHES", (dir / "hashes").c_str(), 1);
+  const test::RunResult rgba = render("rgba.mp4");
+  ::unsetenv("PROSODY_FRAME_HASHES");
+  ASSERT_EQ(rgba.exitCode, 0) << rgba.err;
+  ASSERT_TRUE(std::filesystem::exists(dir / "hashes")) << "the RGBA path was not taken";
+  const test::RunResult pngs = render("frames/%05d.png");
+  ASSERT_EQ(pngs.exitCode, 0) << pngs.err;
+  jobs::VideoReader a(dir / "planes.mp4"), b(dir / "rgba.mp4");
+  ASSERT_EQ(a.width(), w);
+  for (uint32_t f : {0u, 29u, 60u, 90u, 119u}) {
+    SCOPED_TRACE("frame " + std::to_string(f));
+    char name[32];
+    std::snprintf(name, sizeof(name), "frames/%05u.png", f);
+    const std::vector<std::byte> png = readPngRgba(dir / name);
+    ASSERT_EQ(png.size(), size_t(w) * h * 4);
+    const double t = (f + 0.5) / 30.0;
+    const std::vector<uint8_t>& fa = a.frameAt(t, w, h);
+    const std::vector<std::byte> pa(reinterpret_cast<const std::byte*>(fa.data()), reinterpret_cast<const std::byte*>(fa.data()) + fa.size());
+    const std::vector<uint8_t>& fb = b.frameAt(t, w, h);
+    const std::vector<std::byte> pb(reinterpret_cast<const std::byte*>(fb.data()), reinterpret_cast<const std::byte*>(fb.data()) + fb.size());
+    const double planesDb = jobs::imagePsnr(pa, png, w, h).all, rgbaDb = jobs::imagePsnr(pb, png, w, h).all, between = jobs::imagePsnr(pa, pb, w, h).all;
+    std::printf("  frame %u: planes MP4 %.1f dB, RGBA MP4 %.1f dB against the PNG; %.1f dB between\n", f, planesDb, rgbaDb, between);
+    EXPECT_GT(planesDb, 38.0);
+    EXPECT_GT(planesDb, rgbaDb - 1.0) << "the device's conversion loses more than swscale's";
+    EXPECT_GT(between, 40.0);
+  }
 }
 
 TEST(Cli, RendersJfkToAnMp4InSync) {

@@ -19,6 +19,7 @@
 #include "jobs/characters/scene.h"
 #include "jobs/media/audio_decode.h"
 #include "jobs/media/image_quality.h"
+#include "jobs/media/video_encoder.h"
 #include "jobs/runner/render_line.h"
 #include "renderer/renderer.h"
 #include "tests/support.h"
@@ -709,4 +710,121 @@ TEST(Render, MsaaEdgesAgainstASupersampledFrame) {
   const uint32_t cw = w / 8, ch = h / 8, zoom = 4, gap = 8;
   const std::vector<std::byte> crops = jobs::sideBySideCrops(images, w, w / 2 - cw / 2 + w / 16, h / 4, cw, ch, zoom, gap);
   EXPECT_TRUE(test::matchesGolden("aa_crops", crops, jobs::sideBySideWidth(3, cw, zoom, gap), ch * zoom));
+}
+
+namespace {
+
+// BT.709 limited-range Y'CbCr 4:2:0 of 8-bit sRGB-encoded RGBA, in double precision: each chroma
+// sample its 2x2 cell's mean, an odd last column or row taken twice (the renderer's definition).
+std::vector<uint8_t> referencePlanes(const std::vector<std::byte>& rgba, uint32_t w, uint32_t h, const render::PlaneLayout& l) {
+  std::vector<uint8_t> out(l.bytes, 0);
+  auto at = [&](uint32_t x, uint32_t y, int c) { return double(rgba[(size_t(std::min(y, h - 1)) * w + std::min(x, w - 1)) * 4 + c]) / 255.0; };
+  auto byte = [](double v) { return uint8_t(std::clamp(std::floor(v + 0.5), 0.0, 255.0)); };
+  const double kr = 0.2126, kg = 0.7152, kb = 0.0722;
+  for (uint32_t y = 0; y < h; ++y)
+    for (uint32_t x = 0; x < w; ++x) out[size_t(y) * l.yStride + x] = byte(16.0 + 219.0 * (kr * at(x, y, 0) + kg * at(x, y, 1) + kb * at(x, y, 2)));
+  for (uint32_t cy = 0; cy < (h + 1) / 2; ++cy)
+    for (uint32_t cx = 0; cx < (w + 1) / 2; ++cx) {
+      double m[3] = {0, 0, 0};
+      for (uint32_t dy = 0; dy < 2; ++dy)
+        for (uint32_t dx = 0; dx < 2; ++dx)
+          for (int c = 0; c < 3; ++c) m[c] += 0.25 * at(2 * cx + dx, 2 * cy + dy, c);
+      const double luma = kr * m[0] + kg * m[1] + kb * m[2];
+      out[l.cbOffset + size_t(cy) * l.cStride + cx] = byte(128.0 + 224.0 * (m[2] - luma) / (2.0 * (1.0 - kb)));
+      out[l.crOffset + size_t(cy) * l.cStride + cx] = byte(128.0 + 224.0 * (m[0] - luma) / (2.0 * (1.0 - kr)));
+    }
+  return out;
+}
+
+}  // namespace
+
+// The renderer's Y'CbCr planes (what H.264 gets from `prosody render`) are the BT.709 conversion
+// of its own RGBA frame: through a performance, with frames in flight and the character's
+// rectangle cropped (the planes outside it kept from the slot's last frame), at an odd size (the
+// last column and row averaged with themselves) and at 640x360, read in place and copied out.
+TEST(Render, YuvPlanesAreTheFramesInBt709) {
+  const auto audioPath = test::sharedData("audio/cmu_arctic_aew_a0002_male_en.wav");
+  PROSODY_REQUIRE_DATA(audioPath);
+  const jobs::DecodedAudio audio = jobs::decodeAudio(audioPath, 48000, 1.0);
+  const jobs::Character character = mannequin();
+  const jobs::LinePlan plan = jobs::planLine(character, audio, jobs::PlanOptions{});
+  struct Case {
+    uint32_t w, h;
+    bool inPlace;  // false: the frame copied to a buffer, as on a GPU
+  };
+  for (const Case& run : {Case{241, 135, true}, Case{640, 360, true}, Case{241, 135, false}}) {
+    const uint32_t w = run.w, h = run.h;
+    SCOPED_TRACE(std::to_string(w) + "x" + std::to_string(h) + (run.inPlace ? "" : ", copied"));
+    render::RendererOptions o;
+    o.width = w;
+    o.height = h;
+    o.validation = true;
+    o.yuvPlanes = true;
+    o.readInPlace = run.inPlace;
+    render::Renderer renderer(o);
+    jobs::CharacterInstance instance(character, renderer);
+    const render::PlaneLayout layout = renderer.planeLayout();
+    ASSERT_EQ(layout.bytes, render::planeLayout(w, h).bytes);
+    ASSERT_GE(layout.yStride, w);
+    const render::Camera camera = jobs::frameCamera(character, jobs::CameraPreset::Medium, float(w) / float(h));
+    const render::Stage stage = jobs::stageFor(character);
+    std::vector<anim::Transform> local(character.skeleton.size());
+    std::vector<float> weights(character.morphChannels.size());
+    std::vector<std::byte> rgba(renderer.frameBytes()), planes(layout.bytes);
+    size_t samples = 0, off = 0, frames = 0;
+    int worst = 0;
+    auto check = [&] {
+      renderer.collect(rgba, planes);
+      const std::vector<uint8_t> expected = referencePlanes(rgba, w, h, layout);
+      auto compare = [&](size_t offset, uint32_t stride, uint32_t across, uint32_t down) {
+        for (uint32_t y = 0; y < down; ++y)
+          for (uint32_t x = 0; x < across; ++x) {
+            const size_t i = offset + size_t(y) * stride + x;
+            const int d = std::abs(int(planes[i]) - int(expected[i]));
+            worst = std::max(worst, d);
+            off += d != 0;
+            ++samples;
+          }
+      };
+      compare(0, layout.yStride, w, h);
+      compare(layout.cbOffset, layout.cStride, (w + 1) / 2, (h + 1) / 2);
+      compare(layout.crOffset, layout.cStride, (w + 1) / 2, (h + 1) / 2);
+      ++frames;
+    };
+    for (uint32_t f = 0; f < plan.clock.frameCount; f += 2) {
+      plan.performance->evaluate(f, local, weights);
+      if (renderer.framesInFlight() == render::kMaxFramesInFlight) check();
+      renderer.submit(camera, stage, instance.pose(local, weights));
+    }
+    while (renderer.framesInFlight() != 0) check();
+    std::printf("  %ux%u: %zu frames, %zu of %zu samples off by one (worst %d)\n", w, h, frames, off, samples, worst);
+    if (w % 2 == 0 && h % 2 == 0) {
+      // Against swscale's conversion of the same frame (what the MP4 writer used before, with
+      // accurate rounding): the same luma; chroma filtered a little differently.
+      jobs::VideoEncoder encoder(jobs::VideoSettings{w, h, 30.0}, "swscale", false);
+      const AVFrame* sws = encoder.convert(rgba, 0);
+      int lumaWorst = 0, chromaWorst = 0;
+      double chromaSum = 0.0;
+      for (uint32_t y = 0; y < h; ++y)
+        for (uint32_t x = 0; x < w; ++x)
+          lumaWorst = std::max(lumaWorst, std::abs(int(sws->data[0][size_t(y) * size_t(sws->linesize[0]) + x]) - int(planes[size_t(y) * layout.yStride + x])));
+      for (int c = 1; c < 3; ++c)
+        for (uint32_t y = 0; y < h / 2; ++y)
+          for (uint32_t x = 0; x < w / 2; ++x) {
+            const int d = std::abs(int(sws->data[c][size_t(y) * size_t(sws->linesize[c]) + x]) -
+                                   int(planes[(c == 1 ? layout.cbOffset : layout.crOffset) + size_t(y) * layout.cStride + x]));
+            chromaWorst = std::max(chromaWorst, d);
+            chromaSum += d;
+          }
+      const double chromaMean = chromaSum / (double(w) * h / 2.0);
+      std::printf("  against swscale: luma worst %d, chroma worst %d, mean %.3f\n", lumaWorst, chromaWorst, chromaMean);
+      EXPECT_LE(lumaWorst, 1);
+      EXPECT_LE(chromaWorst, 8) << "chroma far from swscale's, at an edge";
+      EXPECT_LT(chromaMean, 0.2) << "chroma unlike swscale's";
+    }
+    EXPECT_LE(worst, 1) << "a sample further than rounding from the BT.709 conversion of the frame";
+    EXPECT_LT(double(off) / double(samples), 1e-3) << "more than rounding differences";
+    EXPECT_LT(renderer.lastShaded().area(), uint64_t(w) * h) << "the last frame was cropped, so the kept planes were tested";
+    EXPECT_EQ(renderer.validationMessages(), 0u);
+  }
 }

@@ -175,7 +175,8 @@ int runBench(const BenchOptions& o) {
   const uint32_t frames = plan.clock.frameCount;
   // 0. What prosody render does before the first frame: the triangles no frame shows left out.
   const Clock::time_point h0 = Clock::now();
-  if (!o.allTriangles) instance.showTriangles(shownTriangles(character, perf, frames));
+  const std::vector<std::vector<uint32_t>> shown = o.allTriangles ? std::vector<std::vector<uint32_t>>() : shownTriangles(character, perf, frames);
+  instance.showTriangles(shown);
   const double cullSeconds = std::chrono::duration<double>(Clock::now() - h0).count();
   const render::Camera camera = frameCamera(character, CameraPreset::Medium, float(o.width) / float(o.height));
   const render::Stage stage = stageFor(character);
@@ -197,7 +198,26 @@ int runBench(const BenchOptions& o) {
   const double renderSeconds = std::chrono::duration<double>(Clock::now() - r0).count();
   const double shadedShare = shadedPixels / (double(frames) * o.width * o.height);
 
-  // 1b. Readback's host side: the copy out of the mapped buffer every frame makes.
+  // 1b. The same frames rendered to the encoder's Y'CbCr planes, as prosody render does for an MP4
+  // (RendererOptions::yuvPlanes): the conversion on the device, the planes read back instead of RGBA.
+  double planesSeconds = 0.0;
+  {
+    render::RendererOptions po = ro;
+    po.yuvPlanes = true;
+    render::Renderer planesRenderer(po);
+    CharacterInstance planesInstance(character, planesRenderer);
+    planesInstance.showTriangles(shown);
+    std::vector<std::byte> planes(planesRenderer.planeLayout().bytes);
+    const Clock::time_point p0 = Clock::now();
+    for (uint32_t f = 0; f < frames; ++f) {
+      perf.evaluate(f, local, weights, scratch);
+      planesRenderer.submit(camera, stage, planesInstance.pose(local, weights));
+      planesRenderer.collect({}, planes);
+    }
+    planesSeconds = std::chrono::duration<double>(Clock::now() - p0).count();
+  }
+
+  // 1c. Readback's host side: the copy out of the mapped buffer every frame makes.
   double copySeconds = 0.0;
   {
     std::vector<std::byte> to(pixels.size());
@@ -312,6 +332,7 @@ int runBench(const BenchOptions& o) {
   // Per frame, in milliseconds, and what bounds the run.
   auto ms = [&](double seconds, uint32_t n) { return 1000.0 * seconds / std::max<uint32_t>(n, 1); };
   const double renderMs = ms(renderSeconds, frames), copyMs = ms(copySeconds, frames), convertMs = ms(convertSeconds, frames);
+  const double planesMs = ms(planesSeconds, frames);
   const double x264Ms = ms(x264Seconds, frames), encodeMs = ms(encodeSeconds, frames), e2eMs = ms(e2e.wallSeconds, frames);
   // Render and encode overlap (frames in flight), so the slower of the two bounds a line when each
   // has cores to itself; on lavapipe they share the same cores, and the sum is the honest limit.
@@ -321,7 +342,8 @@ int runBench(const BenchOptions& o) {
   report["settings"] = {{"width", o.width}, {"height", o.height}, {"fps", o.fps}, {"frames", frames}, {"msaa", o.samples},
                         {"x264Preset", o.preset}, {"x264Threads", kX264Threads}, {"endToEndRenderers", e2e.renderers}, {"fullFrames", o.fullFrames},
                         {"allTriangles", o.allTriangles}, {"character", "built-in mannequin"}};
-  report["msPerFrame"] = {{"render", round3(renderMs)},       {"readbackHostCopy", round3(copyMs)}, {"colourConversion", round3(convertMs)},
+  report["msPerFrame"] = {{"render", round3(renderMs)},       {"renderToPlanes", round3(planesMs)}, {"readbackHostCopy", round3(copyMs)},
+                          {"colourConversion", round3(convertMs)},
                           {"x264Alone", round3(x264Ms)},      {"encodeAndMux", round3(encodeMs)},  {"exrWrite", round3(ms(exrSeconds, exrFrames))},
                           {"endToEnd", round3(e2eMs)}};
   report["shadedShare"] = round3(shadedShare);
@@ -349,6 +371,7 @@ int runBench(const BenchOptions& o) {
   std::printf("  finding the triangles no frame shows (before the first frame): %.3f s (%.2f ms/frame)%s\n", cullSeconds,
               ms(cullSeconds, frames), o.allTriangles ? " (--all-triangles: all drawn)" : "");
   std::printf("    of which readback's host copy:               %7.1f fps  (%6.2f ms/frame)\n", 1000.0 / copyMs, copyMs);
+  std::printf("  render to Y'CbCr planes (the MP4 path: converted on the device): %.1f fps  (%.2f ms/frame)\n", 1000.0 / planesMs, planesMs);
   std::printf("  colour conversion alone (swscale to yuv420p):  %7.1f fps  (%6.2f ms/frame)\n", 1000.0 / convertMs, convertMs);
   std::printf("  x264 alone (converted frames, no mux):         %7.1f fps  (%6.2f ms/frame)\n", 1000.0 / x264Ms, x264Ms);
   std::printf("  encode and mux (swscale + x264 + AAC + MP4):   %7.1f fps  (%6.2f ms/frame)\n", 1000.0 / encodeMs, encodeMs);

@@ -85,6 +85,14 @@ class Mp4Sink final : public FrameSink {
     frames_ = frame + 1;
   }
 
+  bool takesPlanes() const override { return !video_.prores; }
+  void writePlanes(uint32_t frame, const Yuv420Frame& planes) override {
+    if (!takesPlanes()) FrameSink::writePlanes(frame, planes);
+    writeAudioUntil((frame + 1) / video_.fps);
+    encodeVideo(encoder_->fromPlanes(planes, frame));
+    frames_ = frame + 1;
+  }
+
   void finish() override {
     writeAudioUntil(1e30);
     if (audioCodec_) encodeAudio(nullptr);
@@ -244,6 +252,21 @@ const AVFrame* VideoEncoder::convert(std::span<const std::byte> rgba, int64_t fr
   const uint8_t* src[1] = {reinterpret_cast<const uint8_t*>(rgba.data())};
   const int srcStride[1] = {static_cast<int>(video_.width * 4)};
   sws_scale(sws_.get(), src, srcStride, 0, static_cast<int>(video_.height), picture_->data, picture_->linesize);
+  picture_->pts = frame;
+  return picture_.get();
+}
+
+const AVFrame* VideoEncoder::fromPlanes(const Yuv420Frame& planes, int64_t frame) {
+  if (video_.prores) throw std::logic_error("ProRes takes RGBA frames, not 4:2:0 planes");
+  av::check(av_frame_make_writable(picture_.get()), "av_frame_make_writable", file_, Exit::Software);
+  const uint32_t cw = (video_.width + 1) / 2, ch = (video_.height + 1) / 2;
+  auto copy = [&](int plane, const std::byte* src, uint32_t stride, uint32_t across, uint32_t down) {
+    for (uint32_t y = 0; y < down; ++y)
+      std::memcpy(picture_->data[plane] + size_t(y) * size_t(picture_->linesize[plane]), src + size_t(y) * stride, across);
+  };
+  copy(0, planes.y, planes.yStride, video_.width, video_.height);
+  copy(1, planes.cb, planes.cStride, cw, ch);
+  copy(2, planes.cr, planes.cStride, cw, ch);
   picture_->pts = frame;
   return picture_.get();
 }

@@ -5,6 +5,7 @@
 #include <cstdint>
 #include <filesystem>
 #include <memory>
+#include <stdexcept>
 #include <span>
 #include <string>
 #include <vector>
@@ -54,17 +55,31 @@ struct SequenceSettings {
   const DecodedAudio* audio = nullptr;  // the sidecar WAV's sound (48 kHz 24-bit, the sequence's length); null: none
 };
 
+// A frame as H.264 takes it, converted by the renderer (render::PlaneLayout): BT.709 Y'CbCr in
+// limited range, 4:2:0, rows of yStride (Y') and cStride (Cb, Cr) bytes.
+struct Yuv420Frame {
+  const std::byte* y = nullptr;
+  const std::byte* cb = nullptr;
+  const std::byte* cr = nullptr;
+  uint32_t yStride = 0, cStride = 0;
+};
+
 class FrameSink {
  public:
   virtual ~FrameSink() = default;
   // Frames arrive in order 0, 1, 2...; pixels as the renderer returns them.
   virtual void write(uint32_t frame, std::span<const std::byte> pixels) = 0;
+  // Whether the sink can take frames as Y'CbCr 4:2:0 planes instead (writePlanes): an H.264 MP4.
+  virtual bool takesPlanes() const { return false; }
+  virtual void writePlanes(uint32_t /*frame*/, const Yuv420Frame& /*planes*/) {
+    throw std::logic_error("this output takes RGBA frames, not Y'CbCr planes");
+  }
   // Flushes, closes, fsyncs and renames into place. Without it the destructor removes the temporaries.
   virtual void finish() = 0;
 };
 
 // H.264 (libx264, yuv420p, BT.709) + AAC of `audio` in MP4, or ProRes 422 + 16-bit PCM in MOV
-// (video.prores), +faststart. Expects Srgb8 pixels.
+// (video.prores), +faststart. Expects Srgb8 pixels, or for H.264 the planes the renderer converted them to.
 std::unique_ptr<FrameSink> openMp4(const std::filesystem::path& path, const VideoSettings& video, const DecodedAudio& audio);
 // EXR (half RGBA, linear, zip) from LinearHalf pixels, or PNG (8-bit RGB, sRGB) from Srgb8 pixels,
 // with the sidecar WAV beside them (sidecarWavPath). Frame rate, timecode, chromaticities, owner

@@ -1,5 +1,6 @@
 // The video half of the MP4/MOV writer, on its own so `prosody bench` can time its stages alone:
-// RGBA8 full-range sRGB frames -> BT.709 limited-range Y'CbCr (swscale) -> x264 or ProRes packets.
+// RGBA8 full-range sRGB frames -> BT.709 limited-range Y'CbCr (swscale) -> x264 or ProRes packets;
+// or, for x264, the renderer's own Y'CbCr planes, copied in.
 // x264 runs a fixed number of frame threads and ProRes slice threads, so the bytes do not depend on
 // the machine's core count; llvmpipe's threads, which follow the cores, change only how fast pixels
 // arrive, never which.
@@ -38,6 +39,8 @@ class VideoEncoder {
 
   // Colour-converts one frame into the encoder's picture (pts = frame index) and returns it.
   const AVFrame* convert(std::span<const std::byte> rgba, int64_t frame);
+  // The same from a frame already in the encoder's Y'CbCr 4:2:0 (H.264 only): copied, not converted.
+  const AVFrame* fromPlanes(const Yuv420Frame& planes, int64_t frame);
 
   // Sends a picture (nullptr: flush) and hands every packet that comes out to `packet`.
   void encode(const AVFrame* picture, const std::function<void(AVPacket*)>& packet);

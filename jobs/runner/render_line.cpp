@@ -78,7 +78,7 @@ std::pair<render::Renderer*, CharacterInstance*> RenderContext::renderer(const r
   for (auto& s : slots_) {
     const render::RendererOptions& k = s->options;
     if (k.width == o.width && k.height == o.height && k.format == o.format && k.samples == o.samples && k.device == o.device &&
-        k.validation == o.validation && s->index == index)
+        k.validation == o.validation && k.cropToCharacter == o.cropToCharacter && k.yuvPlanes == o.yuvPlanes && s->index == index)
       slot = s.get();
   }
   if (!slot) {
@@ -214,7 +214,15 @@ LineOutputs checkRequest(const RenderRequest& req) {
   return out;
 }
 
-render::RendererOptions passOptions(const RenderRequest& req, size_t pass) {
+// A pass whose every output is an H.264 MP4 of the render alone (no review to compose, no frame
+// hashes of the RGBA) takes the frames as the renderer's Y'CbCr planes: no colour conversion on the
+// host, and 1.5 bytes a pixel instead of 4 from the renderer to the encoder.
+bool planesPass(const RenderRequest& req, const LineOutputs& outputs, size_t pass) {
+  if (pass != 0 || outputs.passes[0].empty() || !req.reference.empty() || std::getenv("PROSODY_FRAME_HASHES")) return false;
+  return std::all_of(outputs.passes[0].begin(), outputs.passes[0].end(), [](const OutputTarget& t) { return t.kind == OutputKind::Mp4; });
+}
+
+render::RendererOptions passOptions(const RenderRequest& req, const LineOutputs& outputs, size_t pass) {
   render::RendererOptions options;
   options.width = req.width;
   options.height = req.height;
@@ -223,6 +231,7 @@ render::RendererOptions passOptions(const RenderRequest& req, size_t pass) {
   options.device = req.device;
   options.validation = req.validation;
   options.cropToCharacter = !req.fullFrames;
+  options.yuvPlanes = planesPass(req, outputs, pass);
   return options;
 }
 
@@ -246,7 +255,7 @@ EarlyRenderer startRenderer(const RenderRequest& req, const LineOutputs& outputs
   if (req.context || outputs.passes[outputs.firstPass()].empty()) return {};
   // The built-in mannequin's meshes are plain (no texture, no vertex colour): its pipeline is the one to compile.
   return std::async(std::launch::async,
-                    [options = passOptions(req, outputs.firstPass()), plain = !req.character, second, renderers = req.renderers] {
+                    [options = passOptions(req, outputs, outputs.firstPass()), plain = !req.character, second, renderers = req.renderers] {
                       auto renderer = std::make_unique<render::Renderer>(options);
                       if (second && !takesTurns(renderers, *renderer)) return std::unique_ptr<render::Renderer>();
                       renderer->prepare(plain);
@@ -353,7 +362,7 @@ struct PassRenderer {
 };
 PassRenderer rendererFor(const LineFrames& line, size_t pass, EarlyRenderer& early) {
   PassRenderer r;
-  const render::RendererOptions options = passOptions(line.req, pass);
+  const render::RendererOptions options = passOptions(line.req, line.outputs, pass);
   try {
     if (line.req.context) {
       std::tie(r.renderer, r.instance) = line.req.context->renderer(options, line.character);
@@ -445,7 +454,7 @@ void renderPass(LineFrames& line, size_t pass, EarlyRenderer& early, EarlyRender
   if (req.context && wantsTwoRenderers(req, line.frameCount) && takesTurns(req.renderers, first)) {
     PassRenderer next;
     try {
-      std::tie(next.renderer, next.instance) = req.context->renderer(passOptions(req, pass), line.character, 1);
+      std::tie(next.renderer, next.instance) = req.context->renderer(passOptions(req, line.outputs, pass), line.character, 1);
       join(std::move(next));
     } catch (const render::RenderError& e) {
       noSecond(e);
@@ -475,11 +484,24 @@ void renderPass(LineFrames& line, size_t pass, EarlyRenderer& early, EarlyRender
   const bool wantThumbnail = pass == 0 && !req.thumbnail.empty();
   Thumbnail thumbnail{160, std::max<uint32_t>(2, uint32_t(std::lround(160.0 * outH / outW)) & ~1u), {}};
 
-  FramePipeline pipeline(3, first.frameBytes(), [&](uint32_t f, std::span<const std::byte> pixels) {
+  // H.264 alone takes the renderer's Y'CbCr planes (planesPass); a buffer then holds the planes, and
+  // behind them, where a thumbnail is wanted, the RGBA of the one frame it is made from.
+  const render::PlaneLayout planes = first.planeLayout();
+  const bool byPlanes = planes.bytes != 0 && std::all_of(sinks.begin(), sinks.end(), [](const auto& s) { return s->takesPlanes(); });
+  const uint32_t thumbnailFrame = line.frameCount / 2;
+  const size_t bufferBytes = byPlanes ? planes.bytes + (wantThumbnail ? first.frameBytes() : 0) : first.frameBytes();
+  FramePipeline pipeline(3, bufferBytes, [&](uint32_t f, std::span<const std::byte> buffer) {
     const Clock::time_point t1 = Clock::now();
-    const std::span<const std::byte> out = review ? review->compose(f, pixels) : pixels;
-    for (auto& sink : sinks) sink->write(f, out);
-    if (wantThumbnail && f == line.frameCount / 2)
+    std::span<const std::byte> out = buffer;
+    if (byPlanes) {
+      const Yuv420Frame yuv{buffer.data(), buffer.data() + planes.cbOffset, buffer.data() + planes.crOffset, planes.yStride, planes.cStride};
+      for (auto& sink : sinks) sink->writePlanes(f, yuv);
+      out = buffer.subspan(planes.bytes);
+    } else {
+      if (review) out = review->compose(f, buffer);
+      for (auto& sink : sinks) sink->write(f, out);
+    }
+    if (wantThumbnail && f == thumbnailFrame)
       thumbnail.pixels = shrinkRgba8(reinterpret_cast<const uint8_t*>(out.data()), outW, outH, thumbnail.width, thumbnail.height);
     result.writeSeconds += since(t1);
     if (req.progress) req.progress(++line.framesDone, line.totalFrames);
@@ -503,7 +525,11 @@ void renderPass(LineFrames& line, size_t pass, EarlyRenderer& early, EarlyRender
     const std::span<std::byte> pixels = pipeline.acquire();
     const Clock::time_point t0 = Clock::now();
     try {
-      renderers[oldest.renderer].renderer->collect(pixels);
+      render::Renderer& r = *renderers[oldest.renderer].renderer;
+      if (!byPlanes)
+        r.collect(pixels);
+      else
+        r.collect(wantThumbnail && oldest.frame == thumbnailFrame ? pixels.subspan(planes.bytes) : std::span<std::byte>(), pixels.first(planes.bytes));
     } catch (const render::RenderError& e) {
       throw renderError(e);
     }
