@@ -255,7 +255,7 @@ struct Renderer::Impl {
 
   // The slot's planes buffer and the set yuv420.comp reads its frame and writes them through.
   void makePlanes(Slot& slot) {
-    slot.planes = createBuffer(ctx, render::planeLayout(options.width, options.height).bytes, VK_BUFFER_USAGE_STORAGE_BUFFER_BIT, true);
+    slot.planes = createBuffer(ctx, planeLayout().bytes, VK_BUFFER_USAGE_STORAGE_BUFFER_BIT, true);
     const std::array<VkDescriptorPoolSize, 2> sizes{{{VK_DESCRIPTOR_TYPE_COMBINED_IMAGE_SAMPLER, 1},
                                                      {VK_DESCRIPTOR_TYPE_STORAGE_BUFFER, 1}}};
     slot.planesSet = onlySet(sizes, pipelines.planesSetLayout, slot.planesPool);
@@ -503,7 +503,8 @@ struct Renderer::Impl {
   }
 
   size_t frameBytes() const { return size_t(options.width) * options.height * bytesPerPixel(options.format); }
-  size_t slotPlanesBytes() const { return render::planeLayout(options.width, options.height).bytes; }
+  // The Y'CbCr planes' layout; bytes 0 without yuvPlanes.
+  PlaneLayout planeLayout() const { return options.yuvPlanes ? render::planeLayout(options.width, options.height) : PlaneLayout{}; }
 
   void render(const Camera& camera, const Stage& stage, std::span<const Draw> draws, std::span<std::byte> pixels) {
     if (inFlight != 0) throw std::logic_error("render() with frames in flight: collect them first");
@@ -589,7 +590,7 @@ struct Renderer::Impl {
   void collect(std::span<std::byte> pixels, std::span<std::byte> planes = {}) {
     if (inFlight == 0) throw std::logic_error("collect() with no frame in flight");
     if (!pixels.empty() && pixels.size() != frameBytes()) throw std::invalid_argument("pixel buffer size differs from frameBytes()");
-    if (!planes.empty() && (!options.yuvPlanes || planes.size() != slotPlanesBytes()))
+    if (!planes.empty() && planes.size() != planeLayout().bytes)
       throw std::invalid_argument(options.yuvPlanes ? "planes buffer size differs from planeLayout().bytes" : "planes without RendererOptions::yuvPlanes");
     Slot& slot = inFlightSlot(0);
     const VkResult waited = vkWaitForFences(ctx.device, 1, &slot.fence, VK_TRUE, UINT64_MAX);
@@ -758,7 +759,7 @@ struct Renderer::Impl {
                                                       VK_PIPELINE_STAGE_2_COMPUTE_SHADER_BIT, VK_ACCESS_2_SHADER_SAMPLED_READ_BIT,
                                                       planesReadLayout());
     pipelineBarrier(cmd, &toRead, 1);
-    const PlaneLayout layout = render::planeLayout(options.width, options.height);
+    const PlaneLayout layout = planeLayout();
     gpu::PlanesConstants pc{};
     pc.originX = area.x0 & ~7u;
     pc.originY = area.y0 & ~1u;
@@ -972,7 +973,7 @@ void Renderer::submit(const Camera& camera, const Stage& stage, std::span<const 
 void Renderer::collect(std::span<std::byte> pixels) { impl_->collect(pixels); }
 void Renderer::collect(std::span<std::byte> pixels, std::span<std::byte> planes) { impl_->collect(pixels, planes); }
 PlaneLayout Renderer::planeLayout() const {
-  return impl_->options.yuvPlanes ? render::planeLayout(impl_->options.width, impl_->options.height) : PlaneLayout{};
+  return impl_->planeLayout();
 }
 uint32_t Renderer::framesInFlight() const { return impl_->inFlight; }
 void Renderer::setTriangles(MeshId mesh, std::span<const uint32_t> indices) { impl_->setTriangles(mesh, indices); }

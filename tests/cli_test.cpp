@@ -247,10 +247,7 @@ TEST(Cli, Mp4FromTheRenderersPlanesShowsTheFrames) {
     const std::vector<std::byte> png = readPngRgba(dir / name);
     ASSERT_EQ(png.size(), size_t(w) * h * 4);
     const double t = (f + 0.5) / 30.0;
-    const std::vector<uint8_t>& fa = a.frameAt(t, w, h);
-    const std::vector<std::byte> pa(reinterpret_cast<const std::byte*>(fa.data()), reinterpret_cast<const std::byte*>(fa.data()) + fa.size());
-    const std::vector<uint8_t>& fb = b.frameAt(t, w, h);
-    const std::vector<std::byte> pb(reinterpret_cast<const std::byte*>(fb.data()), reinterpret_cast<const std::byte*>(fb.data()) + fb.size());
+    const std::span<const std::byte> pa = std::as_bytes(std::span(a.frameAt(t, w, h))), pb = std::as_bytes(std::span(b.frameAt(t, w, h)));
     const double planesDb = jobs::imagePsnr(pa, png, w, h).all, rgbaDb = jobs::imagePsnr(pb, png, w, h).all, between = jobs::imagePsnr(pa, pb, w, h).all;
     std::printf("  frame %u: planes MP4 %.1f dB, RGBA MP4 %.1f dB against the PNG; %.1f dB between\n", f, planesDb, rgbaDb, between);
     EXPECT_GT(planesDb, 38.0);

@@ -87,7 +87,6 @@ class Mp4Sink final : public FrameSink {
 
   bool takesPlanes() const override { return !video_.prores; }
   void writePlanes(uint32_t frame, const Yuv420Frame& planes) override {
-    if (!takesPlanes()) FrameSink::writePlanes(frame, planes);
     writeAudioUntil((frame + 1) / video_.fps);
     encodeVideo(encoder_->fromPlanes(planes, frame));
     frames_ = frame + 1;
