@@ -3,14 +3,28 @@
 # what is missing, so a second run takes a second. Needs root (or sudo).
 set -eu
 
-# clang-14 and its sanitizer and libFuzzer runtimes build the fuzz targets (tests/fuzz, run in CI).
-# chromium opens a bake's report.html in the browser test (driven by playwright-core from npm).
+# What the build links and includes. A -dev package whose CMake or pkg-config file links a library
+# its own dependencies do not bring in gets that library's package here too, with the reason;
+# tests/link_closure_test.py checks the generated link lines against this list's closure.
 packages="build-essential cmake pkg-config ninja-build
   libvulkan-dev vulkan-validationlayers glslang-tools
   libglm-dev libtinygltf-dev libstb-dev nlohmann-json3-dev libcli11-dev libgtest-dev
   libavformat-dev libavcodec-dev libavutil-dev libswscale-dev libswresample-dev
-  libopenimageio-dev openimageio-tools libopencolorio-dev libdlib-dev libdlib-data libopencv-dev ffmpeg espeak-ng libkissfft-dev fonts-dejavu-core
-  libmeshoptimizer-dev libwebp-dev libpocketsphinx-dev pocketsphinx-en-us slurm-wlm munge
+  libopenimageio-dev openimageio-tools libopencolorio-dev libopencv-dev libkissfft-dev
+  libmeshoptimizer-dev libwebp-dev libpocketsphinx-dev pocketsphinx-en-us
+  libdlib-dev libdlib-data"
+# dlib's CMake package (dlib.cmake) links libblas.so, liblapack.so and libjpeg.so by path;
+# libdlib-dev depends on none of their -dev packages (only the runtimes come, through libdlib19.1).
+packages="$packages libblas-dev liblapack-dev libjpeg-dev"
+# GTest's CMake config reads GMock's targets where they are installed (an OPTIONAL include): with
+# libgmock-dev every machine configures from the same files, which the closure test checks.
+packages="$packages libgmock-dev"
+# What the tests run: ffmpeg and ffprobe read the outputs back, espeak-ng speaks the demo and test
+# lines, the DejaVu font burns in the review's captions, Slurm and munge make the localhost cluster
+# of the farm test, python3 runs the link-closure test, clang-14 with its sanitizer and libFuzzer
+# runtimes builds the fuzz targets (tests/fuzz, run in CI), and chromium opens a bake's report.html
+# in the browser test (driven by playwright-core from npm).
+packages="$packages ffmpeg espeak-ng fonts-dejavu-core slurm-wlm munge python3
   clang-14 libclang-rt-14-dev chromium"
 
 # Mesa's Vulkan drivers (lavapipe; RADV and ANV on a GPU). On Debian 12 they come from Debian's own
@@ -34,6 +48,12 @@ else
   mesa=present
 fi
 
+# --print-packages: the list, one a line, for tests/link_closure_test.py (nothing installed).
+if [ "${1:-}" = --print-packages ]; then
+  for p in $packages mesa-vulkan-drivers; do echo "$p"; done
+  exit 0
+fi
+
 missing=""
 for p in $packages; do
   dpkg-query -W -f='${Status}' "$p" 2>/dev/null | grep -q "install ok installed" || missing="$missing $p"
@@ -47,10 +67,58 @@ fi
 
 sudo=""
 [ "$(id -u)" -eq 0 ] || sudo="sudo"
+# The Debian archive this machine already uses, read from apt's own sources (deb822 .sources and
+# one-line .list files): the first enabled "deb" entry whose suites include the release itself.
+# Prints "URI KEYRING" (the keyring empty where the entry names none). Nothing here names a host.
+release_archive() {
+  for f in /etc/apt/sources.list /etc/apt/sources.list.d/*.list /etc/apt/sources.list.d/*.sources; do
+    [ -r "$f" ] || continue
+    case "$f" in
+      *.sources) awk -v suite="$1" '
+          function flush() {
+            if (types ~ /(^| )deb( |$)/ && (" " suites " ") ~ (" " suite " ") && enabled != "no" && uris != "")
+              { split(uris, u, " "); print u[1], (signed ~ /^\//) ? signed : ""; found = 1; exit }
+            types = suites = uris = signed = enabled = ""
+          }
+          /^[[:space:]]*#/ { next }
+          /^[[:space:]]*$/ { flush(); next }
+          /^[^[:space:]]+:/ {
+            key = tolower(substr($0, 1, index($0, ":") - 1)); value = substr($0, index($0, ":") + 1)
+            gsub(/^[[:space:]]+|[[:space:]]+$/, "", value); gsub(/[[:space:]]+/, " ", value)
+            if (key == "types") types = value; else if (key == "suites") suites = value
+            else if (key == "uris") uris = value; else if (key == "signed-by") signed = value
+            else if (key == "enabled") enabled = tolower(value)
+            next
+          }
+          END { if (!found) flush() }' "$f" ;;
+      *) awk -v suite="$1" '
+          $1 == "deb" {
+            i = 2; signed = ""
+            if ($2 ~ /^\[/) {
+              for (; i <= NF; i++) {
+                if ($i ~ /^\[?signed-by=/) { signed = $i; sub(/^\[?signed-by=/, "", signed); sub(/\]$/, "", signed) }
+                if ($i ~ /\]$/) { i++; break }
+              }
+            }
+            if ($(i + 1) == suite) { print $i, (signed ~ /^\//) ? signed : ""; exit }
+          }' "$f" ;;
+    esac
+  done | head -n 1
+}
+
 if [ -z "$mesa" ] && ! grep -rqs "^[^#]*$backports" /etc/apt/sources.list /etc/apt/sources.list.d; then
-  echo "setup: adding Debian's $backports to apt's sources (for mesa-vulkan-drivers)"
-  printf 'Types: deb\nURIs: http://deb.debian.org/debian\nSuites: %s\nComponents: main\nSigned-By: /usr/share/keyrings/debian-archive-keyring.gpg\n' \
-    "$backports" | $sudo tee /etc/apt/sources.list.d/$backports.sources > /dev/null
+  archive=$(release_archive "$VERSION_CODENAME")
+  if [ -n "$archive" ]; then
+    uri=${archive%% *} keyring=${archive#* }
+    [ -n "$keyring" ] || [ ! -r /usr/share/keyrings/debian-archive-keyring.gpg ] ||
+      keyring=/usr/share/keyrings/debian-archive-keyring.gpg
+    echo "setup: adding Debian's $backports to apt's sources (for mesa-vulkan-drivers), from the archive apt already uses"
+    { printf 'Types: deb\nURIs: %s\nSuites: %s\nComponents: main\n' "$uri" "$backports"
+      [ -z "$keyring" ] || printf 'Signed-By: %s\n' "$keyring"; } |
+      $sudo tee /etc/apt/sources.list.d/$backports.sources > /dev/null
+  else
+    echo "setup: no apt source serves $VERSION_CODENAME itself, so $backports cannot be added" >&2
+  fi
 fi
 if [ -n "$missing" ] || [ -z "$mesa" ]; then
   $sudo apt-get update -qq || echo "setup: apt-get update reported errors (above)" >&2

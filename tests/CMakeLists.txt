@@ -46,6 +46,20 @@ add_test(NAME layering COMMAND ${CMAKE_COMMAND} -DSOURCE_DIR=${PROJECT_SOURCE_DI
 # .ci/run must run the README's test command, word for word.
 add_test(NAME ci_runs_readme_command COMMAND ${CMAKE_COMMAND} -DSOURCE_DIR=${PROJECT_SOURCE_DIR} -P ${CMAKE_CURRENT_SOURCE_DIR}/check_ci.cmake)
 
+# Every system file the build links, includes or configures from belongs to a package that setup.sh
+# or its packages' dependencies install, so a fresh Debian 12 builds what this machine builds; and the
+# check fails when setup.sh lacks one (dlib's CMake package links libblas.so and liblapack.so, which
+# libdlib-dev does not bring in).
+find_package(Python3 COMPONENTS Interpreter REQUIRED)
+set(link_closure ${Python3_EXECUTABLE} ${CMAKE_CURRENT_SOURCE_DIR}/link_closure_test.py)
+add_test(NAME link_closure_setup_sh_covers_the_build
+         COMMAND ${link_closure} ${PROJECT_SOURCE_DIR}/setup.sh ${PROJECT_BINARY_DIR} ${GLSLANG_VALIDATOR})
+add_test(NAME link_closure_names_a_missing_package
+         COMMAND ${link_closure} --without libblas-dev,liblapack-dev ${PROJECT_SOURCE_DIR}/setup.sh ${PROJECT_BINARY_DIR})
+set_tests_properties(link_closure_setup_sh_covers_the_build PROPERTIES SKIP_RETURN_CODE 77)
+set_tests_properties(link_closure_names_a_missing_package PROPERTIES
+  PASS_REGULAR_EXPRESSION "libblas\\.so: from libblas-dev, which neither setup\\.sh.*\n.*liblapack\\.so: from liblapack-dev.*2 not covered")
+
 # Where Blender is installed (not in CI), check that it imports a baked performance with its animation.
 find_program(BLENDER blender)
 if(BLENDER)
