@@ -39,6 +39,7 @@ prosody_test(cli_tests "${PROSODY_DEVICE_TEST_ENV}" cli_test.cpp)
 prosody_test(job_tests "${PROSODY_DEVICE_TEST_ENV}" job_test.cpp)
 prosody_test(interchange_tests "${PROSODY_DEVICE_TEST_ENV}" interchange_test.cpp)
 prosody_test(track_tests "${PROSODY_DEVICE_TEST_ENV}" track_test.cpp)
+prosody_test(hostile_input_tests "${PROSODY_DEVICE_TEST_ENV}" hostile_input_test.cpp)
 
 # animation/ is pure computation; renderer/ knows nothing of audio, glTF or files.
 add_test(NAME layering COMMAND ${CMAKE_COMMAND} -DSOURCE_DIR=${PROJECT_SOURCE_DIR} -P ${CMAKE_CURRENT_SOURCE_DIR}/check_layering.cmake)

@@ -15,6 +15,7 @@
 #include <webp/decode.h>
 
 #include "jobs/base/error.h"
+#include "jobs/base/inputs.h"
 #include "jobs/characters/character.h"
 #include "jobs/characters/glb_container.h"
 #include "jobs/characters/gltf_accessors.h"
@@ -67,6 +68,8 @@ std::string firstLine(const std::string& s) {
 nlohmann::json checkJson(std::span<const uint8_t> json, const std::string& file) {
   if (json.size() >= 3 && json[0] == 0xEF && json[1] == 0xBB && json[2] == 0xBF)
     badData(file, "byte 0: JSON starts with a UTF-8 byte order mark, which glTF forbids");
+  // Before any parser: tinygltf converts JSON values recursively (a crash at 20,000 levels).
+  checkJsonDepth(std::string_view(reinterpret_cast<const char*>(json.data()), json.size()), file);
   nlohmann::json doc;
   try {
     doc = nlohmann::json::parse(json.begin(), json.end());
@@ -828,6 +831,9 @@ void checkUris(const nlohmann::json& doc, const std::string& file, const std::st
       if (r != root.end())
         badData(file, where + ": \"" + uri.substr(0, 80) + "\" leads outside " + root.string() +
                           (assetRoot.empty() ? " (give --asset-root DIR, or assetRoot in the job, for a shared texture tree)" : " (the asset root)"));
+      // A FIFO or device there would block tinygltf's read or never end; a missing file is tinygltf's to name.
+      if (std::filesystem::exists(target, ec) && !std::filesystem::is_regular_file(target, ec))
+        badData(file, where + ": \"" + uri.substr(0, 80) + "\" is not a regular file");
     }
   }
 }
@@ -882,8 +888,7 @@ anim::HumanoidRig humanoidRig(const Character& c, const std::vector<std::pair<st
 
 Character importCharacter(const std::filesystem::path& path, const std::filesystem::path& assetRoot) {
   const std::string name = path.string();
-  std::error_code ec;
-  if (!std::filesystem::is_regular_file(path, ec)) throw Error(Exit::NoInput, name + ": no such character file");
+  requireRegularFile(path, "character file");
   std::ifstream in(path, std::ios::binary);
   if (!in) throw Error(Exit::NoInput, name + ": cannot open for reading");
   std::vector<uint8_t> bytes((std::istreambuf_iterator<char>(in)), std::istreambuf_iterator<char>());

@@ -5,6 +5,7 @@
 
 #include "animation/audio/features.h"
 #include "jobs/base/error.h"
+#include "jobs/base/stop.h"
 #include "jobs/base/timecode.h"
 #include "jobs/cli/commands.h"
 #include "jobs/cli/subcommands.h"
@@ -39,6 +40,7 @@ int runAnalyze(const AnalyzeOptions& o) {
       decoded.mono, decoded.sampleRate, audio::frameCountFor(decoded.mono.size(), decoded.sampleRate, o.fps), settings);
   const double seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
   const std::string name = std::filesystem::path(o.audio).filename().string();
+  throwIfStopped(out);  // SIGINT/SIGTERM during the analysis: 75, nothing written
   writeFeatureTable(out, track, name);
   if (!o.plot.empty()) writeTimeline(o.plot, track, decoded.mono, name);
   size_t voiced = 0, peaks = 0, emphasis = 0, pauses = 0, speech = 0;

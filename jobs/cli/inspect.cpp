@@ -2,8 +2,8 @@
 // layer will do with it, as text, and a contact sheet rendered through the real renderer (front and
 // three-quarter views in the rest pose and the base pose, the mouth at aa, O and PP, a blink) so a
 // person sees it in one glance.
+#include <algorithm>
 #include <cstdio>
-#include <functional>
 #include <map>
 
 #include "animation/face_map.h"
@@ -64,14 +64,21 @@ void printTree(const Character& c, const anim::HumanoidRig& rig) {
   std::map<int32_t, std::string> roles;
   for (size_t b = 0; b < anim::kBoneCount; ++b)
     if (rig.joints[b] >= 0) roles[rig.joints[b]] += (roles[rig.joints[b]].empty() ? "" : ",") + std::string(anim::boneName(Bone(b)));
-  std::function<void(size_t, int)> walk = [&](size_t j, int depth) {
+  // Depth first with an explicit stack: the file decides the depth (a chain of 100,000 nodes), so no
+  // recursion, and the indent stops growing at kIndentLevels, the level printed beside the name.
+  constexpr int kIndentLevels = 32;
+  std::vector<std::pair<size_t, int>> stack;
+  for (auto r = roots.rbegin(); r != roots.rend(); ++r) stack.emplace_back(*r, 0);
+  while (!stack.empty()) {
+    const auto [j, depth] = stack.back();
+    stack.pop_back();
     const bool skin = j < c.isSkinJoint.size() && c.isSkinJoint[j];
     const auto role = roles.find(int32_t(j));
-    std::printf("    %*s%s%s%s\n", 2 * depth, "", c.skeleton.names[j].c_str(), skin ? " *" : "",
-                role != roles.end() ? (" [" + role->second + "]").c_str() : "");
-    for (size_t k : children[j]) walk(k, depth + 1);
-  };
-  for (size_t r : roots) walk(r, 0);
+    const std::string level = depth > kIndentLevels ? "(level " + std::to_string(depth) + ") " : "";
+    std::printf("    %*s%s%s%s%s\n", 2 * std::min(depth, kIndentLevels), "", level.c_str(), c.skeleton.names[j].c_str(),
+                skin ? " *" : "", role != roles.end() ? (" [" + role->second + "]").c_str() : "");
+    for (auto k = children[j].rbegin(); k != children[j].rend(); ++k) stack.emplace_back(*k, depth + 1);
+  }
 }
 
 // The contact sheet: 4 x 2 tiles of kTile pixels under a header.

@@ -9,6 +9,7 @@
 
 #include "animation/audio/features.h"
 #include "jobs/base/error.h"
+#include "jobs/base/stop.h"
 #include "jobs/base/files.h"
 #include "jobs/base/timecode.h"
 #include "jobs/cli/commands.h"
@@ -129,6 +130,7 @@ void writeText(const std::string& path, const std::string& text) { writeFileAtom
 
 int runLipSync(const LipSyncOptions& o) {
   const LineLipSync l = analyse(o.audio, o.transcript, o.fps, o.minAlignment);
+  throwIfStopped(o.out.empty() ? o.cues : o.out);  // SIGINT/SIGTERM during the alignment: 75, nothing written
   if (!o.out.empty()) writeJsonAtomically(o.out, visemeJson(l, o.audio));
   if (!o.cues.empty()) writeText(o.cues, cueText(anim::rhubarbCues(l.track), std::filesystem::path(o.cues).extension() == ".json", o.audio));
   for (const std::string& w : l.alignment.guessed) std::fprintf(stderr, "prosody: transcript: \"%s\" is not in the dictionary; spelled by letter rules\n", w.c_str());

@@ -2,7 +2,7 @@
 // every failure becomes one line and a sysexits code.
 #include <CLI/CLI.hpp>
 
-#include <csignal>
+#include <signal.h>
 #include <cstdio>
 #include <vector>
 
@@ -11,6 +11,7 @@ extern "C" {
 }
 
 #include "jobs/base/error.h"
+#include "jobs/base/stop.h"
 #include "jobs/cli/subcommands.h"
 #include "jobs/runner/render_line.h"
 #include "renderer/renderer.h"
@@ -19,11 +20,27 @@ using namespace prosody::jobs;
 
 extern "C" void onSignal(int) { prosody::jobs::requestStop(); }
 
+// Ctrl-C or a scheduler's SIGTERM stops every command at its next frame, packet or output, with 75
+// (retry), temporaries removed and each output path left as it was. The handlers go in before main
+// and before this binary's other static initialisers, so a signal in the first milliseconds (a
+// scheduler's quick cancel) is a stop too, not a kill (143).
+__attribute__((constructor(101))) static void installStopHandlers() {
+  struct sigaction action{};
+  action.sa_handler = onSignal;
+  sigemptyset(&action.sa_mask);
+  sigaction(SIGINT, &action, nullptr);
+  sigaction(SIGTERM, &action, nullptr);
+}
+
+// A command that ran to its end though a stop was asked for (it had no frame or packet left to
+// stop at) still says so: the scheduler asked for it to end, and a rerun gives the same outputs.
+int interruptedOr(int code) {
+  if (!stopRequested() || code != 0) return code;
+  std::fprintf(stderr, "prosody: interrupted (SIGINT or SIGTERM)\n");
+  return static_cast<int>(Exit::TempFail);
+}
+
 int main(int argc, char** argv) {
-  // Ctrl-C or a scheduler's SIGTERM stops between frames, so temporaries are removed and the
-  // output path is left as it was.
-  std::signal(SIGINT, onSignal);
-  std::signal(SIGTERM, onSignal);
   av_log_set_level(AV_LOG_ERROR);  // libav chatter would bury our one-line messages
   CLI::App app{"Prosody: turns dialogue audio into video of a character performing it.\n"
                "Exit codes: 0 ok, 64 usage, 65 bad data, 66 missing input, 69 missing tool, 70 internal, 74 I/O, 75 retry."};
@@ -55,7 +72,7 @@ int main(int argc, char** argv) {
 
   try {
     for (const auto& [cmd, run] : subcommands)
-      if (*cmd) return run();
+      if (*cmd) return interruptedOr(run());
   } catch (const Error& e) {
     std::fprintf(stderr, "prosody: %s\n", e.what());
     return static_cast<int>(e.code());

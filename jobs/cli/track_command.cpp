@@ -6,6 +6,7 @@
 #include <unistd.h>
 
 #include "jobs/base/error.h"
+#include "jobs/base/stop.h"
 #include "jobs/base/timecode.h"
 #include "jobs/cli/commands.h"
 #include "jobs/cli/subcommands.h"
@@ -33,6 +34,7 @@ int runTrack(const TrackOptions& o) {
   const size_t tracked = native.frames.size();
   const ActorTrack track = resampleTrack(native, o.fps);  // as it is without --fps
   const AudioSync sync = audioSync(track, footageEnvelope(track));
+  throwIfStopped(o.out.empty() ? o.plot : o.out);  // SIGINT/SIGTERM while tracking: 75, nothing written
   if (!o.out.empty()) writeActorTrack(o.out, track, sync);
   if (!o.plot.empty()) plotActorTrack(o.plot, track);
   std::printf("%s: %zu frames at %.3f fps (%ux%u), face in %.1f%%, %u detections, %.1f ms a frame\n", o.reference.c_str(), track.frames.size(),

@@ -8,6 +8,8 @@ extern "C" {
 #include <libavutil/opt.h>
 }
 
+#include "jobs/base/inputs.h"
+#include "jobs/base/stop.h"
 #include "jobs/media/av_util.h"
 
 namespace prosody::jobs {
@@ -76,8 +78,7 @@ struct Converter {
 DecodedAudio decodeAudio(const std::filesystem::path& path, int analysisRate, double maxSeconds) {
   const std::string file = path.string();
   std::error_code ec;
-  if (!std::filesystem::exists(path, ec)) throw Error(Exit::NoInput, file + ": no such audio file");
-  if (std::filesystem::is_directory(path, ec)) throw Error(Exit::NoInput, file + ": is a directory, expected an audio file");
+  requireRegularFile(path, "audio file");  // a FIFO with no writer would block avformat_open_input forever
   if (std::filesystem::file_size(path, ec) == 0) throw Error(Exit::DataErr, file + ": the file is empty, expected audio");
 
   AVFormatContext* rawInput = nullptr;
@@ -133,6 +134,7 @@ DecodedAudio decodeAudio(const std::filesystem::path& path, int analysisRate, do
   };
   const size_t limit = maxSeconds > 0 ? static_cast<size_t>(maxSeconds * analysisRate) : SIZE_MAX;
   while (result.mono.size() < limit) {
+    throwIfStopped(file);  // SIGINT/SIGTERM: a 2-hour file stops within a packet
     const int err = av_read_frame(input.get(), packet.get());
     if (err == AVERROR_EOF) break;
     if (err < 0) {

@@ -3,6 +3,8 @@
 #include <cmath>
 #include <cstring>
 
+#include "jobs/base/inputs.h"
+#include "jobs/base/stop.h"
 #include "jobs/media/av_util.h"
 
 namespace prosody::jobs {
@@ -41,6 +43,7 @@ struct VideoReader::Impl {
       }
       if (got == AVERROR_EOF || (got < 0 && got != AVERROR(EAGAIN))) return false;
       if (eof) return false;
+      throwIfStopped(file);  // SIGINT/SIGTERM: tracking a long video stops within a packet
       const int read = av_read_frame(input.get(), packet.get());
       if (read < 0) {
         eof = true;
@@ -59,8 +62,7 @@ struct VideoReader::Impl {
 VideoReader::VideoReader(const std::filesystem::path& path) : impl_(std::make_unique<Impl>()) {
   Impl& m = *impl_;
   m.file = path.string();
-  std::error_code ec;
-  if (!std::filesystem::is_regular_file(path, ec)) throw Error(Exit::NoInput, m.file + ": no such reference video");
+  requireRegularFile(path, "reference video");
   AVFormatContext* raw = nullptr;
   if (avformat_open_input(&raw, m.file.c_str(), nullptr, nullptr) < 0) throw Error(Exit::DataErr, m.file + ": not a video ffmpeg can read");
   m.input.reset(raw);

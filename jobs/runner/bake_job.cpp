@@ -21,6 +21,7 @@
 #include "jobs/base/error.h"
 #include "jobs/base/files.h"
 #include "jobs/base/fnv.h"
+#include "jobs/base/inputs.h"
 #include "jobs/characters/mannequin.h"
 #include "jobs/media/output.h"
 #include "jobs/runner/edit_list.h"
@@ -37,6 +38,8 @@ constexpr const char* kVersion = "0.1.0";
 // FNV-1a, 64 bit: change detection for manifests, not security.
 
 std::string fileHash(const std::filesystem::path& p) {
+  std::error_code ec;
+  if (!std::filesystem::is_regular_file(p, ec)) return "missing";  // a FIFO would block: the render names it
   std::ifstream in(p, std::ios::binary);
   if (!in) return "missing";
   Fnv f;
@@ -75,14 +78,26 @@ std::vector<std::filesystem::path> outputsOf(const Job& job, const JobLine& line
   return out;
 }
 
+// A manifest or failure record: a JSON object, or nothing. A torn, foreign, non-object or
+// over-deep file counts as absent, so its line renders again (a stale manifest, not an error).
 std::optional<json> readJson(const std::filesystem::path& p) {
-  std::ifstream in(p);
-  if (!in) return std::nullopt;
+  std::error_code ec;
+  if (!std::filesystem::exists(p, ec)) return std::nullopt;
   try {
-    return json::parse(in);
+    const std::string text = readInputFile(p, "manifest");
+    if (jsonNestingBeyond(text) != std::string_view::npos) return std::nullopt;
+    json doc = json::parse(text);
+    if (doc.is_object()) return doc;
+  } catch (const Error&) {
   } catch (const json::exception&) {
-    return std::nullopt;  // a torn or foreign file counts as absent
   }
+  return std::nullopt;
+}
+
+// A manifest that exists but does not read as one (a warning: the line renders again).
+bool manifestUnreadable(const Job& job, const JobLine& line) {
+  std::error_code ec;
+  return std::filesystem::exists(manifestPath(job, line), ec) && !readJson(manifestPath(job, line));
 }
 
 bool isDone(const Job& job, const JobLine& line, const json& inputs) {
@@ -419,6 +434,9 @@ void bakeLine(const Bake& bake, const JobLine& line, RenderContext& context, Lin
     removeStale(job, line);
     const json inputs = inputsOf(line);
     for (const auto& p : outputsOf(job, line)) r.outputs.push_back(p.string());
+    if (!bake.options.force && !bake.options.quiet && manifestUnreadable(job, line))
+      std::fprintf(stderr, "prosody: warning: %s: not a manifest Prosody wrote; line %s renders again\n",
+                   manifestPath(job, line).c_str(), line.id.c_str());
     if (!bake.options.force && isDone(job, line, inputs)) {
       r.status = "skipped";
       bake.progress.finished(line.id, "skipped (up to date)");

@@ -9,6 +9,7 @@
 #include <nlohmann/json.hpp>
 
 #include "jobs/base/error.h"
+#include "jobs/base/inputs.h"
 
 namespace prosody::jobs {
 namespace {
@@ -91,10 +92,10 @@ const std::map<std::string, Field>& fields() {
 }  // namespace
 
 nlohmann::json readJsonFile(const std::string& file, const std::string& what) {
-  std::ifstream in(file);
-  if (!in) throw Error(Exit::NoInput, file + ": cannot open the " + what);
+  const std::string text = readInputFile(file, what);
+  checkJsonDepth(text, file);
   try {
-    return nlohmann::json::parse(in);
+    return nlohmann::json::parse(text);
   } catch (const nlohmann::json::parse_error& e) {
     badData(file, "byte " + std::to_string(e.byte) + ": invalid JSON");
   } catch (const nlohmann::json::exception& e) {  // out_of_range for numbers such as 1e999

@@ -27,13 +27,7 @@ namespace {
 using Clock = std::chrono::steady_clock;
 double since(Clock::time_point t) { return std::chrono::duration<double>(Clock::now() - t).count(); }
 
-std::atomic<bool> gStop{false};
-
-
 }  // namespace
-
-void requestStop() { gStop.store(true); }
-bool stopRequested() { return gStop.load(); }
 
 CameraPreset parseCamera(const std::string& name) {
   if (name == "closeup") return CameraPreset::Closeup;
@@ -539,7 +533,7 @@ void renderPass(LineFrames& line, size_t pass, EarlyRenderer& early, EarlyRender
   };
   size_t next = 0;  // the renderer whose turn it is
   for (uint32_t f = 0; f < line.frameCount; ++f) {
-    if (gStop.load()) throw Error(Exit::TempFail, req.outputs.front() + ": interrupted at frame " + std::to_string(f) + "; nothing written");
+    if (stopRequested()) throw Error(Exit::TempFail, req.outputs.front() + ": interrupted at frame " + std::to_string(f) + "; nothing written");
     line.performance.evaluate(f, local, weights, scratch);
     if (review) review->posed(f, local);
     joinWhenReady();
@@ -608,7 +602,7 @@ RenderResult renderLine(const RenderRequest& req) {
   LineFrames line{req, outputs, character, performance, camera, stage, audio, frames, review.get(),
                   frames * uint32_t(!outputs.passes[0].empty() + !outputs.passes[1].empty()), 0, {}};
   if (!req.allTriangles && (!outputs.passes[0].empty() || !outputs.passes[1].empty()))
-    line.triangles = shownTriangles(character, performance, frames, &gStop);
+    line.triangles = shownTriangles(character, performance, frames, &stopFlag());
   for (size_t pass = 0; pass < outputs.passes.size(); ++pass)
     if (!outputs.passes[pass].empty()) renderPass(line, pass, early, second, result);
 

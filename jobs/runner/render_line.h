@@ -13,6 +13,7 @@
 #include "animation/audio/features.h"
 #include "animation/audio/loudness.h"
 #include "animation/performance.h"
+#include "jobs/base/stop.h"
 #include "jobs/characters/scene.h"
 #include "jobs/media/output.h"
 #include "jobs/review/review.h"
@@ -125,10 +126,6 @@ CameraPreset parseCamera(const std::string& name);  // closeup | medium | full; 
 // Throws Error with the exit code the failure deserves; nothing is left at the output path then.
 // Stops between frames, with Error(TempFail), once requestStop() has been called.
 RenderResult renderLine(const RenderRequest& request);
-
-// Async-signal-safe: asks running renders to stop at the next frame (SIGINT/SIGTERM handlers).
-void requestStop();
-bool stopRequested();
 
 // Everything computed before a line's first frame: the frame clock, the per-frame loudness and the
 // performance, which refers to `character` (it must outlive the result).

@@ -18,6 +18,7 @@ extern "C" {
 }
 
 #include "jobs/base/error.h"
+#include "jobs/base/inputs.h"
 #include "jobs/media/av_util.h"
 
 namespace prosody::jobs {
@@ -324,8 +325,7 @@ Alignment alignTranscript(std::span<const float> mono, double sampleRate, const 
 
 // GRID .align files: "<start> <end> <word>" in 1/1000 of a 25 fps frame (40 us units).
 std::vector<AlignedWord> readGridAlign(const std::string& file) {
-  std::ifstream in(file);
-  if (!in) throw Error(Exit::NoInput, file + ": cannot open the alignment");
+  std::istringstream in(readInputFile(file, "alignment file"));
   std::vector<AlignedWord> out;
   long start = 0, end = 0;
   std::string word;
@@ -342,12 +342,6 @@ std::vector<AlignedWord> readGridAlign(const std::string& file) {
 }
 
 
-std::string readTranscriptFile(const std::string& file) {
-  std::ifstream in(file);
-  if (!in) throw Error(Exit::NoInput, file + ": cannot open the transcript");
-  std::ostringstream text;
-  text << in.rdbuf();
-  return text.str();
-}
+std::string readTranscriptFile(const std::string& file) { return readInputFile(file, "transcript file"); }
 
 }  // namespace prosody::jobs
