@@ -1156,7 +1156,8 @@ TEST(Cli, AFullDiskOrAReadOnlyFolderIsAnIoErrorAndLeavesNothing) {
   const auto mnt = dir / "mnt";
   std::filesystem::create_directories(mnt);
   // unshare -m as root, -rm (a user namespace) otherwise: the mount is private to the child.
-  const std::string unshare = ::getuid() == 0 ? "unshare -m" : "unshare -rm";
+  const std::string unshare = test::privateMountNamespace();
+  if (unshare.empty()) GTEST_SKIP() << "no private mount namespace here (a chroot?): the full-disk cases need one";
   auto run = [&](const std::string& mountOptions, const std::string& args) {
     const std::string script = "mount -t tmpfs -o " + mountOptions + " tmpfs '" + mnt.string() + "' && '" PROSODY_BINARY "' render --audio '" +
                                audio.string() + "' --width 64 --height 64 --samples 1 -q " + args + "; rc=\\$?; find '" + mnt.string() +

@@ -11,9 +11,16 @@
 #include <sys/wait.h>
 #include <unistd.h>
 
+#include <algorithm>
 #include <chrono>
+#include <cstdlib>
 #include <cstring>
 #include <fstream>
+#include <map>
+#include <regex>
+#include <set>
+#include <sstream>
+#include <thread>
 
 #include <nlohmann/json.hpp>
 
@@ -259,40 +266,54 @@ TEST(Inputs, AManifestThatIsNotOneIsStale) {
 
 namespace {
 
-// Starts prosody, waits until it has installed its SIGTERM handler (SigCgt in /proc, so the test
-// does not race the dynamic loader), sends SIGTERM and returns the exit code and stderr.
-test::RunResult terminated(const std::vector<std::string>& args, const std::filesystem::path& dir) {
+// Starts prosody with stdout to /dev/null and stderr to `errPath`; the child's pid, or -1.
+pid_t spawnProsody(const std::vector<std::string>& args, const std::string& errPath) {
   std::vector<std::string> full = {PROSODY_BINARY};
   full.insert(full.end(), args.begin(), args.end());
   std::vector<char*> argv;
   for (std::string& a : full) argv.push_back(a.data());
   argv.push_back(nullptr);
-  const std::string errPath = (dir / "stderr.txt").string();
   posix_spawn_file_actions_t actions;
   posix_spawn_file_actions_init(&actions);
   posix_spawn_file_actions_addopen(&actions, 1, "/dev/null", O_WRONLY, 0);
   posix_spawn_file_actions_addopen(&actions, 2, errPath.c_str(), O_WRONLY | O_CREAT | O_TRUNC, 0644);
-  pid_t pid = 0;
-  test::RunResult r;
-  if (posix_spawn(&pid, PROSODY_BINARY, &actions, nullptr, argv.data(), environ) != 0) return r;
+  pid_t pid = -1;
+  const int rc = posix_spawn(&pid, PROSODY_BINARY, &actions, nullptr, argv.data(), environ);
   posix_spawn_file_actions_destroy(&actions);
-  const std::string status = "/proc/" + std::to_string(pid) + "/status";
-  for (int i = 0; i < 20000; ++i) {  // up to 20 s
-    std::ifstream in(status);
-    std::string line;
-    bool caught = false;
-    while (std::getline(in, line))
-      if (line.rfind("SigCgt:", 0) == 0) caught = (std::stoull(line.substr(7), nullptr, 16) >> (SIGTERM - 1)) & 1;
-    if (caught) break;
-    ::usleep(1000);
-  }
-  ::kill(pid, SIGTERM);
+  return rc == 0 ? pid : -1;
+}
+
+test::RunResult waitFor(pid_t pid, const std::string& errPath) {
+  test::RunResult r;
   int wstatus = 0;
   ::waitpid(pid, &wstatus, 0);
   r.exitCode = WIFEXITED(wstatus) ? WEXITSTATUS(wstatus) : -1;
   r.signal = WIFSIGNALED(wstatus) ? WTERMSIG(wstatus) : 0;
   r.err = test::readFile(errPath);
   return r;
+}
+
+// Whether SIGTERM is in any of the given signal masks of /proc/<pid>/status ("SigCgt:" caught,
+// "SigBlk:" blocked).
+bool sigtermIn(pid_t pid, const std::vector<std::string>& fields) {
+  std::ifstream in("/proc/" + std::to_string(pid) + "/status");
+  std::string line;
+  uint64_t mask = 0;
+  while (std::getline(in, line))
+    for (const std::string& f : fields)
+      if (line.rfind(f, 0) == 0) mask |= std::stoull(line.substr(f.size()), nullptr, 16);
+  return (mask >> (SIGTERM - 1)) & 1;
+}
+
+// Starts prosody, waits until it has installed its SIGTERM handler (SigCgt in /proc, so the test
+// does not race the dynamic loader), sends SIGTERM and returns the exit code and stderr.
+test::RunResult terminated(const std::vector<std::string>& args, const std::filesystem::path& dir) {
+  const std::string errPath = (dir / "stderr.txt").string();
+  const pid_t pid = spawnProsody(args, errPath);
+  if (pid < 0) return {};
+  for (int i = 0; i < 20000 && !sigtermIn(pid, {"SigCgt:"}); ++i) ::usleep(1000);  // up to 20 s
+  ::kill(pid, SIGTERM);
+  return waitFor(pid, errPath);
 }
 
 bool partialsIn(const std::filesystem::path& dir) {
@@ -328,5 +349,380 @@ TEST(Signals, EveryLongCommandStopsWith75AndWritesNothing) {
     EXPECT_NE(r.err.find("interrupted"), std::string::npos) << args[0] << ": " << r.err;
     EXPECT_FALSE(std::filesystem::exists(output)) << output;
     EXPECT_FALSE(partialsIn(dir)) << args[0];
+  }
+}
+
+// Two bakes of one job into one folder had no lock: one deleted the other's live temporaries and
+// the other failed lines with 75. Each line is now baked by one process at a time: the second bake
+// waits on each line the first holds, names the holder, then finds it done; the bytes are a lone bake's.
+TEST(Bake, TwoBakesIntoOneFolderTakeTurnsByLine) {
+  const auto jfk = test::sharedData("audio/jfk_inaugural_1961_male_en.wav");
+  const auto lj = test::sharedData("audio/ljspeech_LJ001-0001_female_en.wav");
+  PROSODY_REQUIRE_DATA(jfk);
+  const auto dir = test::scratchDir("bake_two");
+  json job = tinyJob(jfk.string());
+  job["defaults"]["outputs"] = {"mp4", "events"};
+  // Ids that share a prefix: each line's cleanup must take only its own temporaries.
+  job["lines"].push_back({{"id", "a.b"}, {"audio", lj.string()}});
+  job["lines"].push_back({{"id", "a_2"}, {"audio", lj.string()}});
+  for (const char* folder : {"alone", "two"}) {
+    std::filesystem::create_directories(dir / folder);
+    std::ofstream(dir / folder / "job.json") << job.dump();
+  }
+  ASSERT_EQ(test::runProsody({"bake", (dir / "alone/job.json").string(), "-q"}, 300).exitCode, 0);
+
+  const std::string firstErr = (dir / "first.txt").string();
+  const pid_t first = spawnProsody({"bake", (dir / "two/job.json").string(), "--workers", "1"}, firstErr);
+  ASSERT_GT(first, 0);
+  for (int i = 0; i < 20000 && !std::filesystem::exists(dir / "two/out/.a.lock"); ++i) ::usleep(1000);
+  const auto second = test::runProsody({"bake", (dir / "two/job.json").string(), "--workers", "1"}, 300);
+  const auto firstResult = waitFor(first, firstErr);
+  EXPECT_EQ(firstResult.exitCode, 0) << firstResult.err;
+  EXPECT_EQ(second.exitCode, 0) << second.err;
+  // The second waits on the line the first holds (or, should it take a line between two of the
+  // first's, the first waits on it): either way one names the other.
+  const bool secondWaited = second.err.find(" is being baked by pid " + std::to_string(first) + " on ") != std::string::npos;
+  const bool firstWaited = firstResult.err.find(" is being baked by pid ") != std::string::npos;
+  EXPECT_TRUE(secondWaited || firstWaited) << second.err;
+  for (const char* file : {"a.mp4", "a.events.json", "a.b.mp4", "a_2.mp4"})
+    EXPECT_EQ(test::readFile(dir / "two/out" / file), test::readFile(dir / "alone/out" / file)) << file;
+  EXPECT_FALSE(partialsIn(dir / "two/out"));
+  for (const auto& e : std::filesystem::directory_iterator(dir / "two/out"))
+    EXPECT_NE(e.path().extension(), ".lock") << "left behind: " << e.path();
+
+  // A killed run's temporaries go with their own line only.
+  writeText(dir / "two/out/.a.partial-999999-0.mp4", "stale");
+  writeText(dir / "two/out/.a.b.partial-999999-0.mp4", "another line's");
+  writeText(dir / "two/out/.a_2.events.partial-999999-1.json", "another line's");
+  EXPECT_EQ(test::runProsody({"bake", (dir / "two/job.json").string(), "--only", "a", "-q"}, 300).exitCode, 0);
+  EXPECT_FALSE(std::filesystem::exists(dir / "two/out/.a.partial-999999-0.mp4"));
+  EXPECT_TRUE(std::filesystem::exists(dir / "two/out/.a.b.partial-999999-0.mp4"));
+  EXPECT_TRUE(std::filesystem::exists(dir / "two/out/.a_2.events.partial-999999-1.json"));
+}
+
+namespace {
+
+// Runs prosody with `args` (OUT in them replaced by the folder) on a tmpfs of 8 MiB with `freeBytes`
+// left, in a mount namespace of its own: "rc=<code>", then prosody's stderr, then "--", then every
+// file left in the folder (the filler aside). Empty when this machine may not mount (not root).
+std::string onAFullDisk(const std::vector<std::string>& args, size_t freeBytes, const std::filesystem::path& dir) {
+  const std::string mount = (dir / "disk").string();
+  std::filesystem::create_directories(mount);
+  std::string command = "'" + std::string(PROSODY_BINARY) + "'";
+  for (std::string a : args) {
+    if (const size_t at = a.find("OUT"); at != std::string::npos) a.replace(at, 3, mount);
+    command += " '" + a + "'";
+  }
+  const std::string err = (dir / "err.txt").string();
+  std::ofstream(dir / "disk.sh") << "mount -t tmpfs -o size=8m tmpfs '" << mount << "' || exit 0\n"
+                                 << "head -c " << ((size_t(8) << 20) - freeBytes) << " /dev/zero > '" << mount << "/filler' 2>/dev/null\n"
+                                 << command << " -q 2> '" << err << "'\n"
+                                 << "echo rc=$?; cat '" << err << "'; echo --\n"
+                                 << "cd '" << mount << "' && find . -mindepth 1 ! -name filler | sort\n";
+  return test::commandOutput(test::privateMountNamespace() + " sh '" + (dir / "disk.sh").string() + "' 2>&1");
+}
+
+}  // namespace
+
+// A render that failed with 74 on a full disk left a 0-byte ".x.partial-PID-0.mp4"; a sequence left
+// the folder it made. At the header, in mid-stream and at the trailer (where the MP4's index moves
+// to the front), every output kind fails with 74 and leaves the folder as it was, or succeeds whole.
+TEST(Output, AFullDiskLeavesNothingBehind) {
+  const auto audio = test::sharedData("audio/cmu_arctic_aew_a0002_male_en.wav");
+  PROSODY_REQUIRE_DATA(audio);
+  const auto dir = test::scratchDir("full_disk_points");
+  if (test::privateMountNamespace().empty() || onAFullDisk({"--version"}, 1 << 20, dir).empty())
+    GTEST_SKIP() << "no private mount namespace with a tmpfs here (a chroot, or not root)";
+  const std::vector<std::string> render = {"render", "--audio", audio.string(), "--width", "64", "--height", "36"};
+  struct Kind {
+    std::string out;
+    std::vector<std::string> failsAt;  // at no space, half the file's size, and a page short of it
+  };
+  const std::vector<Kind> kinds = {
+      {"x.mp4", {"avformat_write_header", "av_write_trailer", "av_write_trailer"}},
+      {"x.mov", {"avformat_write_header", "av_interleaved_write_frame", "av_write_trailer"}},
+      {"p/x.%04d.png", {"", "", ""}},
+      {"e/x.%04d.exr", {"", "", ""}},
+  };
+  for (const Kind& k : kinds) {
+    std::vector<std::string> args = render;
+    args.insert(args.end(), {"--out", "OUT/" + k.out});
+    const std::string whole = onAFullDisk(args, size_t(6) << 20, dir);
+    ASSERT_NE(whole.find("rc=0\n"), std::string::npos) << whole;
+    // The whole output's size, from a render with room to spare (a sequence: its folder's files).
+    size_t bytes = 0;
+    std::vector<std::string> sized = args;
+    sized.back() = (dir / "sized" / k.out).string();
+    ASSERT_EQ(test::runProsody(sized).exitCode, 0);
+    if (k.out.find('/') == std::string::npos)
+      bytes = std::filesystem::file_size(dir / "sized" / k.out);
+    else
+      for (const auto& e : std::filesystem::directory_iterator((dir / "sized" / k.out).parent_path())) bytes += e.file_size();
+    const size_t page = 4096;
+    const std::vector<size_t> room = {0, bytes / 2 / page * page, bytes / page * page - page};
+    for (size_t i = 0; i < room.size(); ++i) {
+      const std::string r = onAFullDisk(args, room[i], dir);
+      EXPECT_NE(r.find("rc=74\n"), std::string::npos) << k.out << " with " << room[i] << " bytes free: " << r;
+      EXPECT_NE(r.find("No space left on device"), std::string::npos) << r;
+      EXPECT_NE(r.find(k.failsAt[i]), std::string::npos) << k.out << " with " << room[i] << " bytes free: " << r;
+      EXPECT_TRUE(r.ends_with("\n--")) << k.out << " left behind with " << room[i] << " bytes free: " << r;
+    }
+  }
+  // A bake: its lines fail (75: retry once there is room), and nothing partial stays.
+  json job = tinyJob(audio.string());
+  job["outDir"] = (dir / "disk/out").string();
+  job["lines"].push_back({{"id", "b"}, {"audio", audio.string()}, {"outputs", {"mov", "exr"}}});
+  std::ofstream(dir / "job.json") << job.dump();
+  for (size_t free : {size_t(0), size_t(16) << 10, size_t(200) << 10}) {
+    const std::string r = onAFullDisk({"bake", (dir / "job.json").string()}, free, dir);
+    EXPECT_EQ(r.find(".partial-"), std::string::npos) << free << ": " << r;
+    EXPECT_EQ(r.find("rc=0\n"), std::string::npos) << r;
+  }
+}
+
+// Values that reached the renderer (70 "internal error"), wrapped around (a seed of -1 became
+// 2^64-1, a task index of -1 baked the whole job) or were taken for a default (track --fps 0):
+// each is a usage error naming its option, and a frame rate above 60 no longer trips --poll-rate.
+TEST(Codes, BadOptionValuesAreUsageErrorsNamingTheOption) {
+  const auto audio = test::sharedData("audio/cmu_arctic_aew_a0002_male_en.wav");
+  const auto video = test::sharedData("video/grid/grid_bbaf2n.mpg");
+  PROSODY_REQUIRE_DATA(audio);
+  PROSODY_REQUIRE_DATA(video);
+  const auto dir = test::scratchDir("codes");
+  std::ofstream(dir / "job.json") << tinyJob(audio.string()).dump();
+  const std::string a = audio.string(), out = (dir / "x.mp4").string();
+  const std::vector<std::pair<std::vector<std::string>, std::string>> cases = {
+      {{"render", "--audio", a, "--samples", "3", "--out", out}, "--samples"},
+      {{"bench", "--width", "20000", "--height", "20000"}, "--width"},
+      {{"bench", "--samples", "2"}, "--samples"},
+      {{"render", "--audio", a, "--seed", "-1", "--out", out}, "--seed"},
+      {{"render", "--audio", a, "--seed", "18446744073709551616", "--out", out}, "--seed"},
+      {{"render", "--audio", a, "--width", "0", "--out", out}, "--width"},
+      {{"bake", (dir / "job.json").string(), "--task-index", "-1"}, "--task-index"},
+      {{"track", "--reference", video.string(), "--fps", "0", "--out", (dir / "t.json").string()}, "--fps"},
+      {{"render", "--audio", a, "--out", (dir / "f/f%0200d.png").string()}, "%0200d"},
+      {{"render", "--audio", a, "--out", out, "--events", out}, "--events"},
+      {{"analyze", "--audio", a, "--fps", "120", "--poll-rate", "60", "--out", (dir / "a.json").string()}, "--poll-rate"},
+  };
+  for (const auto& [args, option] : cases) {
+    const auto r = test::runProsody(args, 60);
+    EXPECT_EQ(r.exitCode, 64) << args[0] << " " << option << ": " << r.err;
+    EXPECT_NE(r.err.find(option), std::string::npos) << r.err;
+    EXPECT_EQ(std::count(r.err.begin(), r.err.end(), '\n'), 1) << "one line: " << r.err;
+  }
+  EXPECT_FALSE(std::filesystem::exists(out));
+  EXPECT_FALSE(std::filesystem::exists(dir / "f"));
+  EXPECT_FALSE(std::filesystem::exists(dir / "out/a.mp4"));  // --task-index -1 baked nothing
+  const auto fast = test::runProsody({"analyze", "--audio", a, "--fps", "120", "--out", (dir / "a.json").string()}, 60);
+  EXPECT_EQ(fast.exitCode, 0) << fast.err;
+
+  // The task index from the scheduler's environment, negative: refused, naming the variable.
+  const auto env = test::commandOutput("JOB_COMPLETION_INDEX=-3 '" + std::string(PROSODY_BINARY) + "' bake '" + (dir / "job.json").string() +
+                                       "' -q 2>&1; echo rc=$?");
+  EXPECT_NE(env.find("JOB_COMPLETION_INDEX=-3: expected a task index"), std::string::npos) << env;
+  EXPECT_NE(env.find("rc=64"), std::string::npos) << env;
+}
+
+// An accessor count of 2^62 or 2^63 wrapped the size check and ended in 70 "cannot create
+// std::vector larger than max_size()", naming no file.
+TEST(Inputs, HugeAccessorCountsAreNamed) {
+  const auto dir = test::scratchDir("inputs_count");
+  for (const char* count : {"4611686018427387904", "9223372036854775808", "18446744073709551615"}) {
+    std::vector<uint8_t> bytes = triangleGlb(1, "");
+    std::string text(bytes.begin() + 20, bytes.begin() + 20 + (bytes[12] | bytes[13] << 8));
+    const size_t at = text.find("\"count\":3");
+    ASSERT_NE(at, std::string::npos);
+    text.replace(at, 9, std::string("\"count\":") + count);
+    std::vector<uint8_t> bin(bytes.end() - 36, bytes.end());
+    writeBytes(dir / "huge.glb", glb(text, bin));
+    const auto r = test::runProsody({"inspect", (dir / "huge.glb").string()}, 60);
+    EXPECT_EQ(r.exitCode, 65) << count << ": " << r.err;
+    EXPECT_NE(r.err.find("huge.glb: "), std::string::npos) << r.err;
+    EXPECT_EQ(r.err.find("internal error"), std::string::npos) << r.err;
+  }
+}
+
+// A WAV whose header says 4.02 s and holds 3.00 s rendered 3.00 s with no word.
+TEST(Inputs, AWavShorterThanItsHeaderSaysSo) {
+  const auto audio = test::sharedData("audio/cmu_arctic_aew_a0002_male_en.wav");
+  PROSODY_REQUIRE_DATA(audio);
+  const auto dir = test::scratchDir("inputs_short_wav");
+  const std::string whole = test::readFile(audio);
+  writeText(dir / "cut.wav", whole.substr(0, 44 + 16000 * 2 * 3));  // 16 kHz 16-bit mono: 3 s of 4.02
+  const auto r = test::runProsody({"render", "--audio", (dir / "cut.wav").string(), "--width", "32", "--height", "32", "--out",
+                                   (dir / "cut.mp4").string()}, 120);
+  EXPECT_EQ(r.exitCode, 0) << r.err;
+  EXPECT_NE(r.err.find("cut.wav: its header says 4.02 s of audio, the file holds 3.00 s"), std::string::npos) << r.err;
+  const auto intact = test::runProsody({"analyze", "--audio", audio.string(), "--out", (dir / "a.json").string()}, 60);
+  EXPECT_EQ(intact.err.find("header says"), std::string::npos) << intact.err;
+}
+
+// libav's own lines ("[mp3 @ 0x...] Header missing") reached stderr between Prosody's; now only
+// with -v, and then marked as libav's.
+TEST(Codes, LibavSpeaksOnlyWhenAsked) {
+  const auto audio = test::sharedData("audio/cmu_arctic_aew_a0002_male_en.wav");
+  PROSODY_REQUIRE_DATA(audio);
+  const auto dir = test::scratchDir("libav_log");
+  const std::string mp3 = (dir / "bad.mp3").string();
+  ASSERT_EQ(std::system(("ffmpeg -v error -y -t 0.5 -i '" + audio.string() + "' -c:a libmp3lame '" + mp3 + "'").c_str()), 0);
+  std::string bytes = test::readFile(mp3).substr(0, 3000);
+  for (int i = 0; i < 2000; ++i) bytes += char((i * 7919) & 0xff);  // garbage after a good start
+  writeText(mp3, bytes);
+  const auto quiet = test::runProsody({"analyze", "--audio", mp3, "--out", (dir / "a.json").string()}, 60);
+  EXPECT_EQ(quiet.err.find(" @ 0x"), std::string::npos) << quiet.err;
+  const auto verbose = test::runProsody({"-v", "analyze", "--audio", mp3, "--out", (dir / "a.json").string()}, 60);
+  EXPECT_NE(verbose.err.find("prosody: libav: [mp3"), std::string::npos) << verbose.err;
+  EXPECT_EQ(quiet.exitCode, verbose.exitCode);
+}
+
+namespace {
+
+struct OptionSpec {
+  std::string name;  // "--width"
+  int values = 1;    // "--gaze FLOAT x 3" takes 3
+  bool text = true;  // TEXT, not a number
+};
+
+// The options of a subcommand that take values, read from its own --help (CLI11's layout:
+// "  --name TYPE..." with TYPE in capitals; flags have none), so a new option is swept unasked.
+std::vector<OptionSpec> valueOptions(const std::string& help) {
+  std::vector<OptionSpec> out;
+  std::istringstream in(help);
+  std::string line;
+  static const std::regex option(R"(^  (?:-[A-Za-z],)?(--[a-z0-9-]+) ([A-Z]+)[^ ]*(?: x ([0-9]+))?)");
+  std::smatch m;
+  while (std::getline(in, line))
+    if (std::regex_search(line, m, option) && m[1] != "--help") out.push_back({m[1], m[3].matched ? std::stoi(m[3]) : 1, m[2] == "TEXT"});
+  return out;
+}
+
+}  // namespace
+
+// Every option of every subcommand, given values a stranger or a script gets wrong (negative,
+// huge, non-numeric, out of a double's range, empty): never 70, a crash or a hang; a failure is one
+// "prosody: " line with a sysexits code, and a usage error names the option.
+TEST(Codes, EveryOptionOfEverySubcommandSweep) {
+  const auto audio = test::sharedData("audio/cmu_arctic_aew_a0002_male_en.wav");
+  const auto video = test::sharedData("video/grid/grid_bbaf2n.mpg");
+  PROSODY_REQUIRE_DATA(audio);
+  PROSODY_REQUIRE_DATA(video);
+  const auto dir = test::scratchDir("sweep");
+  const std::string d = dir.string() + "/";
+  ASSERT_EQ(std::system(("ffmpeg -v error -y -t 0.5 -i '" + audio.string() + "' '" + d + "short.wav'").c_str()), 0);
+  json job = tinyJob(d + "short.wav");
+  job["defaults"]["width"] = 16;
+  job["defaults"]["height"] = 16;
+  std::ofstream(dir / "job.json") << job.dump();
+  ASSERT_EQ(test::runProsody({"character", "--out", d + "c.glb"}).exitCode, 0);
+  const std::vector<std::string> small = {"--width", "16", "--height", "16", "--fps", "6"};
+  auto with = [](std::vector<std::string> a, const std::vector<std::string>& b) {
+    a.insert(a.end(), b.begin(), b.end());
+    return a;
+  };
+  // What each subcommand needs to run at all, small and short.
+  const std::map<std::string, std::vector<std::string>> base = {
+      {"render", with({"--audio", d + "short.wav", "--out", d + "r.mp4"}, small)},
+      {"character", {"--out", d + "c2.glb"}},
+      {"inspect", {d + "c.glb"}},
+      {"devices", {}},
+      {"demo", with({"--out", d + "demo.mp4", "--text", "Hi."}, small)},
+      {"analyze", {"--audio", d + "short.wav", "--out", d + "a.json"}},
+      {"motion-report", {d + "short.wav"}},
+      {"lipsync", {"--audio", d + "short.wav", "--out", d + "l.json"}},
+      {"lipsync-report", {d + "short.wav"}},
+      {"track", {"--reference", video.string(), "--out", d + "t.json"}},
+      {"bake", {d + "job.json", "--out-dir", d + "bake"}},
+      {"plan", {d + "job.json"}},
+      {"status", {d + "job.json"}},
+      {"report", {d + "job.json"}},
+      {"bench", {"--seconds", "0.5", "--width", "16", "--height", "16", "--fps", "6"}},
+  };
+  // Numbers get the out-of-range ones too; for a text option they are just more text.
+  const std::vector<std::string> badNumbers = {"-1", "abc", "1e999", "99999999999999999999", ""};
+  const std::vector<std::string> badText = {"-1", "abc", ""};
+
+  struct Run {
+    std::string command, option, value;
+    std::vector<std::string> args;
+    test::RunResult result;
+  };
+  std::vector<Run> runs;
+  const std::string top = test::runProsody({"--help"}).out;
+  const std::string subcommands = top.substr(top.find("Subcommands:"));
+  std::istringstream names(subcommands);
+  std::string line;
+  std::getline(names, line);
+  while (std::getline(names, line)) {
+    std::istringstream words(line);
+    std::string command;
+    if (!(words >> command)) continue;
+    ASSERT_TRUE(base.count(command)) << "a new subcommand: give it its arguments in this test: " << command;
+    const auto options = valueOptions(test::runProsody({command, "--help"}).out);
+    EXPECT_TRUE(command == "devices" || command == "plan" || !options.empty()) << command;
+    for (const OptionSpec& o : options)
+      for (const std::string& value : o.text ? badText : badNumbers) {
+        std::vector<std::string> args = {command};
+        const std::vector<std::string>& b = base.at(command);
+        for (size_t i = 0; i < b.size(); ++i) {
+          if (b[i] == o.name) {  // the option under test replaces its base value
+            i += size_t(o.values);
+            continue;
+          }
+          args.push_back(b[i]);
+        }
+        args.push_back(o.name);
+        for (int k = 0; k < o.values; ++k) args.push_back(value);
+        args.push_back("-q");
+        runs.push_back({command, o.name, value, args, {}});
+      }
+  }
+  ASSERT_GT(runs.size(), 250u);
+  // Two at a time: the machine's two cores, each run a process of its own.
+  std::atomic<size_t> next{0};
+  auto worker = [&] {
+    for (size_t i = next++; i < runs.size(); i = next++) runs[i].result = test::runProsody(runs[i].args, 120);
+  };
+  std::thread other(worker);
+  worker();
+  other.join();
+  const std::set<int> codes = {0, 64, 65, 66, 69, 74, 75};
+  for (const Run& r : runs) {
+    const std::string what = r.command + " " + r.option + " \"" + r.value + "\"";
+    EXPECT_EQ(r.result.signal, 0) << what << ": killed by signal " << r.result.signal;
+    EXPECT_TRUE(codes.count(r.result.exitCode)) << what << ": exit " << r.result.exitCode << ": " << r.result.err;
+    if (r.result.exitCode == 0) continue;
+    // status answers "not all done" with 75 and its table on stdout, by design.
+    if (r.command == "status" && r.result.exitCode == 75 && r.result.out.find(" lines: ") != std::string::npos) continue;
+    std::string last = r.result.err.substr(0, r.result.err.find_last_not_of('\n') + 1);
+    last = last.substr(last.rfind('\n') == std::string::npos ? 0 : last.rfind('\n') + 1);
+    EXPECT_EQ(last.rfind("prosody: ", 0), 0u) << what << ": " << r.result.err;
+    if (r.result.exitCode == 64) {
+      EXPECT_NE(last.find(r.option.substr(2)), std::string::npos) << what << ": " << last;
+    }
+  }
+}
+
+// A render signalled in its first 50 ms exited 143: the signal came while the dynamic loader was
+// still mapping the engine's libraries, before any handler. The launcher holds SIGINT/SIGTERM
+// from its first instructions (SigBlk), so a signal sent then waits and arrives as a stop.
+TEST(Signals, ASignalInTheFirstMillisecondsIsAStopNotAKill) {
+  const auto jfk = test::sharedData("audio/jfk_inaugural_1961_male_en.wav");
+  PROSODY_REQUIRE_DATA(jfk);
+  const auto dir = test::scratchDir("signals_early");
+  const std::string errPath = (dir / "stderr.txt").string();
+  for (int run = 0; run < 5; ++run) {
+    const std::string out = (dir / ("r" + std::to_string(run) + ".mp4")).string();
+    const auto t0 = std::chrono::steady_clock::now();
+    const pid_t pid = spawnProsody({"render", "--audio", jfk.string(), "--width", "64", "--height", "36", "--out", out}, errPath);
+    ASSERT_GT(pid, 0);
+    // As soon as it is protected, and at most 10 ms after the start (the engine's loader takes 40-70).
+    // Blocked or caught: the process cannot be killed by it now.
+    while (!sigtermIn(pid, {"SigBlk:", "SigCgt:"}) && std::chrono::steady_clock::now() - t0 < std::chrono::milliseconds(10)) ::usleep(100);
+    ::kill(pid, SIGTERM);
+    const auto r = waitFor(pid, errPath);
+    EXPECT_EQ(r.signal, 0) << "run " << run << ": killed by signal " << r.signal;
+    EXPECT_EQ(r.exitCode, 75) << "run " << run << ": " << r.err;
+    EXPECT_FALSE(std::filesystem::exists(out));
+    EXPECT_FALSE(partialsIn(dir));
   }
 }

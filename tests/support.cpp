@@ -6,6 +6,7 @@
 #include <sys/wait.h>
 #include <unistd.h>
 
+#include <atomic>
 #include <cmath>
 #include <cstdio>
 #include <cstdlib>
@@ -43,10 +44,18 @@ std::string commandOutput(const std::string& command) {
   return out;
 }
 
+std::string privateMountNamespace() {
+  static const std::string command = [] {
+    const std::string unshare = ::getuid() == 0 ? "unshare -m" : "unshare -rm";
+    return std::system((unshare + " true 2> /dev/null").c_str()) == 0 ? unshare : std::string();
+  }();
+  return command;
+}
+
 RunResult runProsody(const std::vector<std::string>& args, int timeoutSeconds) {
   const std::filesystem::path dir = std::filesystem::path(PROSODY_TEST_OUTPUT) / "runs";
   std::filesystem::create_directories(dir);
-  static int counter = 0;
+  static std::atomic<int> counter{0};  // runs may start from several threads
   const std::string tag = std::to_string(::getpid()) + "-" + std::to_string(counter++);
   const std::string outPath = (dir / (tag + ".out")).string(), errPath = (dir / (tag + ".err")).string();
 
@@ -184,7 +193,7 @@ std::filesystem::path gltfValidatorModules() {
 nlohmann::json validateGltf(const std::filesystem::path& file) {
   const std::filesystem::path modules = gltfValidatorModules();
   if (modules.empty()) return nlohmann::json{{"errors", -1}, {"warnings", -1}};
-  static int counter = 0;
+  static std::atomic<int> counter{0};  // runs may start from several threads
   const auto report = std::filesystem::path(PROSODY_TEST_OUTPUT) / "node" / ("report-" + std::to_string(::getpid()) + "-" + std::to_string(counter++) + ".json");
   const std::string cmd = "NODE_PATH='" + modules.string() + "' node '" PROSODY_SOURCE_DIR "/tests/validate_gltf.js' '" + file.string() + "' > '" +
                           report.string() + "'";

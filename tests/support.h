@@ -35,6 +35,11 @@ struct RunResult {
 // Runs the prosody binary with arguments; never through a shell.
 RunResult runProsody(const std::vector<std::string>& args, int timeoutSeconds = 300);
 
+// The unshare command that gives a child a private mount namespace ("unshare -m" as root,
+// "unshare -rm" otherwise), or "" where none can be made: inside a chroot, whose "/" is not a mount
+// point, unshare cannot make the mounts private ("cannot change root filesystem propagation").
+std::string privateMountNamespace();
+
 // What a shell command (a tool such as ffprobe) prints on stdout, trailing newlines dropped.
 std::string commandOutput(const std::string& command);
 

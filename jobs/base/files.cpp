@@ -1,6 +1,8 @@
 #include "jobs/base/files.h"
 
 #include <fcntl.h>
+#include <sys/file.h>
+#include <sys/stat.h>
 #include <unistd.h>
 
 #include <atomic>
@@ -9,6 +11,7 @@
 #include <string>
 
 #include "jobs/base/error.h"
+#include "jobs/base/stop.h"
 
 namespace prosody::jobs {
 
@@ -67,6 +70,49 @@ void writeFileAtomically(const std::filesystem::path& path, const void* data, si
     std::filesystem::remove(temp, ec);
     throw Error(Exit::IoErr, path.string() + ": cannot move into place (" + ec.message() + ")");
   }
+}
+
+FileLock::FileLock(const std::filesystem::path& path, const std::function<void(const std::string& holder)>& waiting)
+    : path_(path) {
+  bool told = false;
+  for (;;) {
+    fd_ = ::open(path.c_str(), O_RDWR | O_CREAT | O_CLOEXEC, 0644);
+    if (fd_ < 0) throw Error(Exit::IoErr, path.string() + ": cannot create the lock (" + std::strerror(errno) + ")");
+    if (::flock(fd_, LOCK_EX | LOCK_NB) != 0) {
+      if (errno != EWOULDBLOCK) {
+        const int err = errno;
+        ::close(fd_);
+        throw Error(Exit::IoErr, path.string() + ": cannot lock (" + std::strerror(err) + ")");
+      }
+      if (!told && waiting) {
+        char holder[256] = {};
+        const ssize_t n = ::pread(fd_, holder, sizeof holder - 1, 0);
+        waiting(n > 0 ? std::string(holder, size_t(n)) : std::string("another process"));
+        told = true;
+      }
+      while (::flock(fd_, LOCK_EX) != 0) {
+        if (errno != EINTR || stopRequested()) {
+          ::close(fd_);
+          throw Error(Exit::TempFail, path.string() + ": interrupted while waiting for the lock");
+        }
+      }
+    }
+    // The holder before us may have removed the file after we opened it: then ours is an orphan
+    // that nobody else will lock, so take the one now at the path instead.
+    struct stat held{}, named{};
+    if (::fstat(fd_, &held) == 0 && ::stat(path.c_str(), &named) == 0 && held.st_ino == named.st_ino && held.st_dev == named.st_dev) break;
+    ::close(fd_);
+  }
+  char host[256] = {};
+  ::gethostname(host, sizeof host - 1);
+  const std::string me = "pid " + std::to_string(::getpid()) + " on " + host;
+  // The holder's name is a courtesy to waiters: the lock holds without it.
+  if (::ftruncate(fd_, 0) == 0) (void)!::pwrite(fd_, me.data(), me.size(), 0);
+}
+
+FileLock::~FileLock() {
+  ::unlink(path_.c_str());  // before the release: a waiter that wakes then sees the orphan and retries
+  ::close(fd_);
 }
 
 }  // namespace prosody::jobs

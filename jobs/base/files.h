@@ -5,6 +5,7 @@
 
 #include <cstddef>
 #include <filesystem>
+#include <functional>
 #include <string>
 
 #include <nlohmann/json_fwd.hpp>
@@ -32,5 +33,22 @@ void writeJsonAtomically(const std::filesystem::path& path, const Json& doc) {
 
 // fsync a file or folder; throws Error(IoErr).
 void syncPath(const std::filesystem::path& path);
+
+// An advisory lock (flock) on `path` for as long as the object lives: created if need be, holding
+// "pid <pid> on <host>" while held, and removed on release (a lock file that was removed while a
+// waiter opened it is detected and taken again, so two holders never coexist). While another process
+// holds it, calls `waiting` once with the holder's words and waits; SIGINT/SIGTERM end the wait with
+// Error(TempFail). A process that dies releases it (the kernel drops its locks).
+class FileLock {
+ public:
+  FileLock(const std::filesystem::path& path, const std::function<void(const std::string& holder)>& waiting);
+  ~FileLock();
+  FileLock(const FileLock&) = delete;
+  FileLock& operator=(const FileLock&) = delete;
+
+ private:
+  std::filesystem::path path_;
+  int fd_ = -1;
+};
 
 }  // namespace prosody::jobs

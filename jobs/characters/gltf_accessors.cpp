@@ -55,7 +55,10 @@ const uint8_t* AccessorReader::viewBytes(int viewIndex, size_t offset, size_t st
   if (view.byteOffset > buffer.data.size() || view.byteLength > buffer.data.size() - view.byteOffset)
     badData(file_, "/bufferViews/" + std::to_string(viewIndex) + ": byte range " + std::to_string(view.byteOffset) + "+" +
                        std::to_string(view.byteLength) + " does not fit its buffer of " + std::to_string(buffer.data.size()) + " bytes");
-  if (count > 0 && (offset > view.byteLength || stride * (count - 1) + elemBytes > view.byteLength - offset))
+  // In this order so that nothing overflows: a count of 2^62 times a stride wraps to a small number.
+  const size_t room = offset <= view.byteLength ? view.byteLength - offset : 0;
+  const bool fits = offset <= view.byteLength && elemBytes <= room && (stride == 0 || (count - 1) <= (room - elemBytes) / stride);
+  if (count > 0 && !fits)
     badData(file_, where + ": " + std::to_string(count) + " elements do not fit bufferView " + std::to_string(viewIndex) + " (" +
                        std::to_string(view.byteLength) + " bytes)");
   return buffer.data.data() + view.byteOffset;

@@ -1,5 +1,7 @@
 // `prosody analyze`: a line's audio features as a table and a timeline.
+#include <algorithm>
 #include <chrono>
+#include <cmath>
 #include <cstdio>
 #include <filesystem>
 
@@ -14,10 +16,10 @@
 
 namespace prosody::jobs {
 
-audio::AnalysisMode parseAnalysisMode(const std::string& name) {
+audio::AnalysisMode parseAnalysisMode(const std::string& name, const std::string& option) {
   if (name == "robust") return audio::AnalysisMode::Robust;
   if (name == "faithful") return audio::AnalysisMode::Faithful;
-  throw Error(Exit::Usage, "--mode " + name + ": expected faithful or robust");
+  throw Error(Exit::Usage, option + " " + name + ": expected faithful or robust");
 }
 
 int runAnalyze(const AnalyzeOptions& o) {
@@ -28,12 +30,16 @@ int runAnalyze(const AnalyzeOptions& o) {
   if (!o.plot.empty() && std::filesystem::path(o.plot).extension() != ".png")
     throw Error(Exit::Usage, "--plot " + o.plot + ": expected a .png file");
   if (o.contextRate != 44100 && o.contextRate != 48000) throw Error(Exit::Usage, "--context-rate: expected 44100 or 48000");
-  if (!(o.pollRate >= o.fps && o.pollRate <= 1000.0)) throw Error(Exit::Usage, "--poll-rate: expected the frame rate .. 1000 polls per second");
+  // A page polls at requestAnimationFrame's 60 Hz, or at the frame rate where that is higher.
+  const double pollRate = o.pollRate.value_or(std::max(60.0, o.fps));
+  if (!(pollRate >= o.fps && pollRate <= 1000.0))
+    throw Error(Exit::Usage, "--poll-rate: expected the frame rate (" + std::to_string(int(std::ceil(o.fps))) + ") .. 1000 polls per second");
   DecodedAudio decoded = decodeAudio(o.audio, o.contextRate);
+  for (const std::string& w : decoded.warnings) std::fprintf(stderr, "prosody: note: %s\n", w.c_str());
   audio::FeatureSettings settings;
   settings.mode = o.mode;
   settings.fps = o.fps;
-  settings.browserFrameRate = o.pollRate;
+  settings.browserFrameRate = pollRate;
   if (o.mode == audio::AnalysisMode::Faithful) toWebAudioPcm16(decoded);
   const auto t0 = std::chrono::steady_clock::now();
   const audio::FeatureTrack track = audio::analyzeFeatures(
@@ -73,9 +79,9 @@ Subcommand addAnalyzeCommand(CLI::App& app) {
   analyzeCmd->add_option("--mode", s->analyzeMode, "faithful (Web Audio AnalyserNode) or robust")->capture_default_str();
   analyzeCmd->add_option("--fps", s->analyzeFps, "frames per second of the table (29.97 means 30000/1001)")->capture_default_str();
   analyzeCmd->add_option("--context-rate", analyze.contextRate, "the AudioContext's sample rate: 44100 or 48000")->capture_default_str();
-  analyzeCmd->add_option("--poll-rate", analyze.pollRate, "faithful: how often a page polls the analyser (Hz)")->capture_default_str();
+  analyzeCmd->add_option("--poll-rate", analyze.pollRate, "faithful: how often a page polls the analyser (Hz; default 60, or the frame rate if higher)");
   return {analyzeCmd, [s] {
-            s->analyze.mode = parseAnalysisMode(s->analyzeMode);
+            s->analyze.mode = parseAnalysisMode(s->analyzeMode, "--mode");
             s->analyze.fps = parseFrameRate(s->analyzeFps).value();
             return runAnalyze(s->analyze);
           }};

@@ -21,7 +21,8 @@ Subcommand addBakeCommand(CLI::App& app, const ProgressStyle& style) {
   bakeCmd->add_option("--only", s->onlyList, "comma-separated line ids");
   bakeCmd->add_flag("--force", bakeOptions.force, "re-render lines that are up to date");
   bakeCmd->add_option("--out-dir", bakeOptions.outDir, "output folder (default: the job's outDir)");
-  bakeCmd->add_option("--task-index", s->taskIndex, "run only this task: one line, or the job's chunk of lines (plan order); default from SLURM_ARRAY_TASK_ID or JOB_COMPLETION_INDEX");
+  bakeCmd->add_option("--task-index", s->taskIndex, "run only this task: one line, or the job's chunk of lines (plan order); default from SLURM_ARRAY_TASK_ID or JOB_COMPLETION_INDEX")
+      ->check(digitsUpTo(uint64_t(INT32_MAX)));
   bakeCmd->add_flag("--machine-readable", bakeOptions.machineReadable, "openjd_progress / openjd_status lines on stdout");
   return {bakeCmd, [s, &style] {
             const std::string& onlyList = s->onlyList;

@@ -104,6 +104,10 @@ int runAaQuality(const BenchOptions& o, const Character& character, const LinePl
 }
 
 int runBench(const BenchOptions& o) {
+  // What CLI11's checks let through as an empty value ("--samples ''" keeps the default's type but not its value).
+  if (o.samples != 1 && o.samples != 4) throw Error(Exit::Usage, "--samples: expected 1 or 4");
+  if (!(o.seconds >= 0.1 && o.seconds <= 3600.0)) throw Error(Exit::Usage, "--seconds: expected 0.1..3600");
+  if (!isX264Preset(o.preset)) throw Error(Exit::Usage, "--x264-preset " + o.preset + ": expected one of x264's presets (ultrafast .. placebo)");
   std::error_code ec;
   const std::filesystem::path dir = std::filesystem::temp_directory_path() / ("prosody-bench-" + std::to_string(::getpid()));
   std::filesystem::create_directories(dir, ec);
@@ -396,14 +400,14 @@ Subcommand addBenchCommand(CLI::App& app) {
   auto s = std::make_shared<WithFps<BenchOptions>>(WithFps<BenchOptions>{{}, "30"});
   BenchOptions& bench = s->options;
   CLI::App* benchCmd = app.add_subcommand("bench", "measure render, encode and end-to-end speed on this machine");
-  benchCmd->add_option("--seconds", bench.seconds, "line length")->capture_default_str();
-  benchCmd->add_option("--width", bench.width)->capture_default_str();
-  benchCmd->add_option("--height", bench.height)->capture_default_str();
+  benchCmd->add_option("--seconds", bench.seconds, "line length")->check(CLI::Range(0.1, 3600.0))->capture_default_str();
+  benchCmd->add_option("--width", bench.width)->check(CLI::Range(1u, 8192u))->capture_default_str();
+  benchCmd->add_option("--height", bench.height)->check(CLI::Range(1u, 8192u))->capture_default_str();
   benchCmd->add_option("--fps", s->fps)->capture_default_str();
   benchCmd->add_option("--audio", bench.audio, "use this line instead of a synthetic one");
   benchCmd->add_option("--device", bench.device, "Vulkan device by index or name");
-  benchCmd->add_option("--x264-preset", bench.preset)->capture_default_str();
-  benchCmd->add_option("--samples", bench.samples, "MSAA samples, 1 or 4")->capture_default_str();
+  benchCmd->add_option("--x264-preset", bench.preset)->check(kX264Presets)->capture_default_str();
+  benchCmd->add_option("--samples", bench.samples, "MSAA samples, 1 or 4")->check(kSampleCounts)->capture_default_str();
   benchCmd->add_option("--renderers", bench.renderers, "end to end: devices taking turns on the frames, 1 or 2; 0 picks as prosody render does")
       ->check(CLI::Range(0u, 2u))
       ->capture_default_str();

@@ -125,8 +125,8 @@ void addRenderOptions(CLI::App* cmd, RenderRequest& req, LineOptions& line) {
   cmd->add_option("--viseme-map", line.visemeMap, "JSON object of viseme -> morph target name(s), e.g. {\"aa\": \"MouthA\"}");
   cmd->add_option("--character", character, "glTF/GLB/VRM character (default: the built-in mannequin)");
   cmd->add_option("--asset-root", req.assetRoot, "folder the character's external buffers and textures may come from (default: the character's own)");
-  cmd->add_option("--width", req.width, "image width in pixels")->capture_default_str();
-  cmd->add_option("--height", req.height, "image height in pixels")->capture_default_str();
+  cmd->add_option("--width", req.width, "image width in pixels")->check(CLI::Range(1u, 8192u))->capture_default_str();
+  cmd->add_option("--height", req.height, "image height in pixels")->check(CLI::Range(1u, 8192u))->capture_default_str();
   cmd->add_option("--fps", line.fps, "frames per second: 24, 25, 30, 29.97 (30000/1001), 23.976, 59.94 or a fraction like 24000/1001")
       ->capture_default_str();
   cmd->add_option("--start-timecode", req.startTimecode, "the first frame's timecode, HH:MM:SS:FF (HH:MM:SS;FF drop-frame at 29.97/59.94); default 00:00:00:00");
@@ -136,14 +136,16 @@ void addRenderOptions(CLI::App* cmd, RenderRequest& req, LineOptions& line) {
   cmd->add_option("--camera", camera, "framing: closeup, medium or full")->capture_default_str();
   cmd->add_option("--camera-turn", req.cameraTurn, "degrees the camera is turned about the character from its front, -180..180 (+: towards its left; 90: its left profile), to match the footage's angle")
       ->capture_default_str();
-  cmd->add_option("--seed", req.seed, "seed for every random choice (blinks, later gestures)")->capture_default_str();
+  cmd->add_option("--seed", req.seed, "seed for every random choice (blinks, later gestures)")
+      ->check(digitsUpTo(uint64_t(INT64_MAX)))
+      ->capture_default_str();
   cmd->add_option("--device", req.device, "Vulkan device by index or name substring (see `prosody devices`)");
-  cmd->add_option("--samples", req.samples, "MSAA samples, 1 or 4")->capture_default_str();
+  cmd->add_option("--samples", req.samples, "MSAA samples, 1 or 4")->check(kSampleCounts)->capture_default_str();
   cmd->add_option("--renderers", req.renderers,
                   "devices taking turns on the frames, 1 or 2; 0 picks: two on a CPU device (lavapipe) for lines of 3 s or more, with two cores or more (the pixels are the same)")
       ->check(CLI::Range(0u, 2u))
       ->capture_default_str();
-  cmd->add_option("--x264-preset", req.x264Preset, "x264 speed preset for MP4 output")->capture_default_str();
+  cmd->add_option("--x264-preset", req.x264Preset, "x264 speed preset for MP4 output")->check(kX264Presets)->capture_default_str();
   cmd->add_flag("--validation", req.validation, "enable the Vulkan validation layer");
 }
 
@@ -159,7 +161,7 @@ void applyLineOptions(RenderRequest& req, const LineOptions& line) {
     throw Error(Exit::Usage, "--background: expected stage or none, got \"" + line.background + "\"");
   req.transparent = line.background == "none";
   req.colorSpace = parseColorSpace(line.colorspace);
-  req.analysis = parseAnalysisMode(line.analysis);
+  req.analysis = parseAnalysisMode(line.analysis, "--analysis");
   req.params = loadParams(req.style, line.params);
   if (!line.character.empty()) req.character = line.character;
   if (!line.boneMap.empty()) req.boneMap = loadBoneMap(line.boneMap);

@@ -1,6 +1,7 @@
 // The subcommands behind `prosody`. Each returns an exit code or throws Error.
 #pragma once
 
+#include <optional>
 #include <string>
 #include <vector>
 
@@ -20,14 +21,15 @@ int runInspect(const std::string& path, const std::string& sheet = "", const ani
 int runDevices();
 int runDemo(RenderRequest request, const std::string& text, const ProgressStyle& style);
 
-audio::AnalysisMode parseAnalysisMode(const std::string& name);  // faithful | robust; throws Error(Usage)
+// faithful | robust; throws Error(Usage) naming `option` (--mode, --analysis).
+audio::AnalysisMode parseAnalysisMode(const std::string& name, const std::string& option);
 
 struct AnalyzeOptions {
   std::string audio, out, plot;
   audio::AnalysisMode mode = audio::AnalysisMode::Robust;
   double fps = 30.0;
   int contextRate = 48000;   // the AudioContext's rate the audio is resampled to (44100 or 48000)
-  double pollRate = 60.0;    // faithful: how often the page polls the analyser (requestAnimationFrame)
+  std::optional<double> pollRate;  // faithful: how often the page polls the analyser; default 60 Hz (requestAnimationFrame) or the fps if higher
 };
 int runAnalyze(const AnalyzeOptions& options);
 

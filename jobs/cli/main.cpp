@@ -3,7 +3,12 @@
 #include <CLI/CLI.hpp>
 
 #include <signal.h>
+
+#include <atomic>
+#include <cstdarg>
 #include <cstdio>
+#include <cstdlib>
+#include <string>
 #include <vector>
 
 extern "C" {
@@ -30,6 +35,16 @@ __attribute__((constructor(101))) static void installStopHandlers() {
   sigemptyset(&action.sa_mask);
   sigaction(SIGINT, &action, nullptr);
   sigaction(SIGTERM, &action, nullptr);
+  // The launcher (launcher.cpp) held them while this binary loaded: a signal that came meanwhile
+  // is delivered now, to the handler. Children (espeak-ng, ffmpeg) start with them unheld.
+  if (const char* held = std::getenv("PROSODY_SIGNALS_HELD"); held && held[0] == '1') {
+    unsetenv("PROSODY_SIGNALS_HELD");
+    sigset_t set;
+    sigemptyset(&set);
+    sigaddset(&set, SIGINT);
+    sigaddset(&set, SIGTERM);
+    sigprocmask(SIG_UNBLOCK, &set, nullptr);
+  }
 }
 
 // A command that ran to its end though a stop was asked for (it had no frame or packet left to
@@ -40,8 +55,22 @@ int interruptedOr(int code) {
   return static_cast<int>(Exit::TempFail);
 }
 
+// libav's own lines ("[mp4 @ 0x55d0...] ...") would bury Prosody's one-line messages, which already
+// say what failed: they are dropped unless -v asks for them, then printed as "prosody: libav: ...".
+// A line at a time, whole, from any thread.
+std::atomic<int> gLibavLevel{AV_LOG_QUIET};
+extern "C" void libavLog(void* avcl, int level, const char* format, va_list args) {
+  if (level > gLibavLevel.load()) return;
+  char line[1024];
+  int prefix = 1;
+  if (av_log_format_line2(avcl, level, format, args, line, sizeof line, &prefix) < 0) return;
+  std::string text(line);
+  while (!text.empty() && (text.back() == '\n' || text.back() == '\r')) text.pop_back();
+  if (!text.empty()) std::fprintf(stderr, "prosody: libav: %s\n", text.c_str());
+}
+
 int main(int argc, char** argv) {
-  av_log_set_level(AV_LOG_ERROR);  // libav chatter would bury our one-line messages
+  av_log_set_callback(libavLog);
   CLI::App app{"Prosody: turns dialogue audio into video of a character performing it.\n"
                "Exit codes: 0 ok, 64 usage, 65 bad data, 66 missing input, 69 missing tool, 70 internal, 74 I/O, 75 retry."};
   app.require_subcommand(1);
@@ -49,6 +78,9 @@ int main(int argc, char** argv) {
   app.set_version_flag("--version", "prosody 0.1.0");
   ProgressStyle style;
   app.add_flag("-q,--quiet", style.quiet, "no progress output");
+  bool verbose = false;
+  app.add_flag("-v,--verbose", verbose, "also print libav's own warnings and errors (prefixed \"prosody: libav:\")")
+      ->each([](const std::string&) { gLibavLevel.store(AV_LOG_WARNING); });
 
   // In the order --help lists them.
   const std::vector<Subcommand> subcommands = {

@@ -11,6 +11,7 @@
 #include "jobs/base/error.h"
 #include "jobs/base/files.h"
 #include "jobs/cli/commands.h"
+#include "jobs/runner/params_json.h"
 #include "jobs/cli/subcommands.h"
 #include "jobs/media/output.h"
 #include "jobs/runner/render_line.h"
@@ -101,6 +102,7 @@ ClipReport measure(const std::string& audioPath, const Character& character, dou
 }  // namespace
 
 int runMotionReport(const std::vector<std::string>& audioFiles, const std::string& out, const std::string& style) {
+  (void)loadParams(style, "");  // an unknown style is a usage error before any clip is measured
   if (audioFiles.empty()) throw Error(Exit::Usage, "motion-report: give one or more audio files");
   const Character character = loadCharacter(std::nullopt);
   std::ostringstream md;

@@ -22,6 +22,24 @@ struct WithFps {
   std::string fps;
 };
 
+// A whole number written in decimal digits only, at most `max`: CLI11 reads "-1" into an unsigned
+// option as 2^64-1, so unsigned options (seeds, indices) take this check, as job files do.
+inline CLI::Validator digitsUpTo(uint64_t max) {
+  return CLI::Validator(
+      [max](std::string& text) -> std::string {
+        const bool digits = !text.empty() && text.size() <= 20 && text.find_first_not_of("0123456789") == std::string::npos;
+        if (digits && (text.size() < 20 || text <= "18446744073709551615") && std::stoull(text) <= max) return {};
+        return "expected a whole number 0.." + std::to_string(max) + ", got " + text;
+      },
+      "UINT");
+}
+
+// The MSAA sample counts the renderer takes.
+inline const CLI::Validator kSampleCounts = CLI::IsMember({1u, 4u});
+// x264's speed presets (x264_preset_names); anything else failed inside the encoder with 70.
+inline const CLI::Validator kX264Presets =
+    CLI::IsMember({"ultrafast", "superfast", "veryfast", "faster", "fast", "medium", "slow", "slower", "veryslow", "placebo"});
+
 // `style` is the global -q, read when the subcommand runs.
 Subcommand addRenderCommand(CLI::App& app, const ProgressStyle& style);
 Subcommand addCharacterCommand(CLI::App& app);

@@ -65,7 +65,7 @@ int runTrack(const TrackOptions& o) {
 }
 
 Subcommand addTrackCommand(CLI::App& app, const ProgressStyle& style) {
-  auto s = std::make_shared<WithFps<TrackOptions>>(WithFps<TrackOptions>{{}, "0"});
+  auto s = std::make_shared<WithFps<TrackOptions>>(WithFps<TrackOptions>{{}, ""});
   TrackOptions& track = s->options;
   CLI::App* trackCmd = app.add_subcommand("track", "measure the actor in a reference video: face landmarks, head pose, mouth opening");
   trackCmd->add_option("--reference", track.reference, "the actor's video (any format ffmpeg reads)")->required();
@@ -74,7 +74,7 @@ Subcommand addTrackCommand(CLI::App& app, const ProgressStyle& style) {
   trackCmd->add_option("--align", track.align, "a GRID .align file: report the mouth in its words and silences");
   trackCmd->add_option("--fps", s->fps, "frames per second of the track: tracked at the video's own rate, pose and mouth interpolated to these frame times (default: the video's own)");
   return {trackCmd, [s, &style] {
-            if (s->fps != "0") s->options.fps = parseFrameRate(s->fps).value();
+            if (!s->fps.empty()) s->options.fps = parseFrameRate(s->fps).value();
             s->options.quiet = style.quiet;
             return runTrack(s->options);
           }};

@@ -1,6 +1,10 @@
 #include "jobs/media/audio_decode.h"
 
 #include <algorithm>
+#include <cstdio>
+#include <optional>
+#include <fstream>
+#include <cstring>
 #include <cmath>
 
 extern "C" {
@@ -72,6 +76,36 @@ struct Converter {
     out->resize(start + size_t(got) * size_t(channels));
   }
 };
+
+// The length a RIFF/WAVE file's header promises: its data chunk's size over the fmt chunk's byte
+// rate. libav reads a cut-short WAV to its end and reports the length it found, so a copy that lost
+// its tail would otherwise render short without a word. nullopt for other files, streamed WAVs
+// (size 0 or 0xFFFFFFFF) and RF64.
+std::optional<double> wavDeclaredSeconds(const std::filesystem::path& path) {
+  std::ifstream in(path, std::ios::binary);
+  unsigned char header[12];
+  if (!in.read(reinterpret_cast<char*>(header), 12) || std::memcmp(header, "RIFF", 4) != 0 || std::memcmp(header + 8, "WAVE", 4) != 0)
+    return std::nullopt;
+  auto u32 = [](const unsigned char* b) { return uint32_t(b[0]) | uint32_t(b[1]) << 8 | uint32_t(b[2]) << 16 | uint32_t(b[3]) << 24; };
+  uint32_t byteRate = 0;
+  for (int chunks = 0; chunks < 64; ++chunks) {
+    unsigned char chunk[8];
+    if (!in.read(reinterpret_cast<char*>(chunk), 8)) return std::nullopt;
+    const uint32_t size = u32(chunk + 4);
+    if (std::memcmp(chunk, "fmt ", 4) == 0 && size >= 16) {
+      unsigned char fmt[16];
+      if (!in.read(reinterpret_cast<char*>(fmt), 16)) return std::nullopt;
+      byteRate = u32(fmt + 8);
+      in.seekg(std::streamoff(size - 16 + (size & 1)), std::ios::cur);
+    } else if (std::memcmp(chunk, "data", 4) == 0) {
+      if (byteRate == 0 || size == 0 || size == 0xFFFFFFFFu) return std::nullopt;
+      return double(size) / double(byteRate);
+    } else {
+      in.seekg(std::streamoff(size + (size & 1)), std::ios::cur);
+    }
+  }
+  return std::nullopt;
+}
 
 }  // namespace
 
@@ -165,6 +199,13 @@ DecodedAudio decodeAudio(const std::filesystem::path& path, int analysisRate, do
   // silence, like a corrupt frame, and both signals are clipped to full scale as a DAC would.
   for (std::vector<float>* signal : {&result.mono, &result.mux})
     for (float& x : *signal) x = std::isfinite(x) ? std::clamp(x, -1.0f, 1.0f) : 0.0f;
+  if (maxSeconds <= 0.0)
+    if (const std::optional<double> declared = wavDeclaredSeconds(path); declared && *declared - result.seconds() > std::max(0.1, 0.02 * *declared)) {
+      char note[256];
+      std::snprintf(note, sizeof note, "%s: its header says %.2f s of audio, the file holds %.2f s (cut short?); the line is %.2f s long",
+                    file.c_str(), *declared, result.seconds(), result.seconds());
+      result.warnings.push_back(note);
+    }
   if (result.mono.size() > limit) {
     result.mono.resize(limit);
     result.mux.resize(std::min(result.mux.size(), static_cast<size_t>(maxSeconds * result.muxRate) * size_t(result.muxChannels)));

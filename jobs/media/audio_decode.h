@@ -3,6 +3,7 @@
 #pragma once
 
 #include <filesystem>
+#include <string>
 #include <vector>
 
 namespace prosody::jobs {
@@ -16,6 +17,7 @@ struct DecodedAudio {
   int sourceChannels = 0;
   int sourceRate = 0;
   bool pcm16Mono = false;   // 16-bit PCM, one channel, at the analysis rate: `mono` is the samples / 32768
+  std::vector<std::string> warnings;  // e.g. a file shorter than its header says (truncated in a copy)
   double seconds() const { return sampleRate > 0 ? static_cast<double>(mono.size()) / sampleRate : 0.0; }
 };
 

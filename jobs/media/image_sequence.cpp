@@ -104,7 +104,22 @@ class SequenceSink final : public FrameSink {
   void finish() override {
     if (written_ != frameCount_) throw Error(Exit::Software, "image sequence finished with missing frames");
     std::error_code ec;
+    const bool existed = std::filesystem::is_directory(finalDir_, ec);
     std::filesystem::create_directories(finalDir_, ec);
+    try {
+      moveIntoPlace();
+    } catch (...) {  // a full disk at the sound: the folder this made goes too (remove() keeps a non-empty one)
+      if (!existed) std::filesystem::remove(finalDir_, ec);
+      throw;
+    }
+    syncPath(finalDir_);
+    std::filesystem::remove_all(staging_, ec);
+    staging_.clear();
+  }
+
+  // The staged frames and the sound into the destination folder (which exists, or is reported).
+  void moveIntoPlace() {
+    std::error_code ec;
     if (!std::filesystem::is_directory(finalDir_, ec)) throw Error(Exit::IoErr, finalDir_.string() + ": cannot create the output folder");
     const std::filesystem::path sidecar = sidecarWavPath(target_);
     if (settings_.audio) writeSidecarWav(staging_ / sidecar.filename(), *settings_.audio, frameCount_, settings_.fps, settings_.start);
@@ -117,9 +132,6 @@ class SequenceSink final : public FrameSink {
       std::filesystem::rename(staging_ / sidecar.filename(), sidecar, ec);
       if (ec) throw Error(Exit::IoErr, sidecar.string() + ": cannot move into place (" + ec.message() + ")");
     }
-    syncPath(finalDir_);
-    std::filesystem::remove_all(staging_, ec);
-    staging_.clear();
   }
 
  private:

@@ -56,13 +56,19 @@ class Mp4Sink final : public FrameSink {
     if (const int err = avio_open(&out_->pb, temp_.c_str(), AVIO_FLAG_WRITE); err < 0)
       throw Error(Exit::IoErr, file_ + ": cannot create its temporary beside it (" + av::errorText(err) + ")");
     opened_ = true;
-    AVDictionary* opts = nullptr;
-    av_dict_set(&opts, "movflags", "+faststart", 0);
-    const int err = avformat_write_header(out_.get(), &opts);
-    const bool leftover = av_dict_count(opts) > 0;  // an option the muxer did not take
-    av_dict_free(&opts);
-    av::check(err, "avformat_write_header", file_, Exit::IoErr);
-    if (leftover) throw Error(Exit::Software, file_ + ": the mp4 muxer did not accept movflags=+faststart");
+    try {
+      AVDictionary* opts = nullptr;
+      av_dict_set(&opts, "movflags", "+faststart", 0);
+      const int err = avformat_write_header(out_.get(), &opts);
+      const bool leftover = av_dict_count(opts) > 0;  // an option the muxer did not take
+      av_dict_free(&opts);
+      av::check(err, "avformat_write_header", file_, Exit::IoErr);
+      if (leftover) throw Error(Exit::Software, file_ + ": the mp4 muxer did not accept movflags=+faststart");
+    } catch (...) {  // no destructor runs for a constructor that throws: a full disk left a 0-byte temporary
+      out_.reset();
+      std::filesystem::remove(temp_, ec);
+      throw;
+    }
   }
 
   ~Mp4Sink() override {

@@ -28,6 +28,15 @@ OutputTarget parseOutput(const std::string& out) {
     const auto percents = std::count(name.begin(), name.end(), '%');
     if (fields != 1 || percents != 1 || p.parent_path().string().find('%') != std::string::npos)
       throw Error(Exit::Usage, "--out " + out + ": a sequence needs one frame-number field in the file name, e.g. frames/%05d" + ext);
+    // %0200d printed names cut short, so frames overwrote each other: a frame number has at most
+    // 10 digits, and the name must stay within a file system's 255 bytes.
+    std::smatch m;
+    std::regex_search(name, m, field);
+    const std::string digits = m.str().substr(1, m.str().size() - 2);
+    const size_t width = digits.empty() ? 0 : std::stoul(digits.size() > 3 ? "999" : digits);
+    if (width > 10) throw Error(Exit::Usage, "--out " + out + ": the frame-number field " + m.str() + " is wider than a frame number's 10 digits");
+    if (name.size() - m.str().size() + std::max<size_t>(width, 10) > 255)
+      throw Error(Exit::Usage, "--out " + out + ": the frame file name would be longer than 255 bytes");
     return {ext == ".exr" ? OutputKind::Exr : OutputKind::Png, p};
   }
   throw Error(Exit::Usage, "--out " + out + ": unknown output kind; use .mp4, .mov (ProRes), .glb, a frames/%05d.exr or frames/%05d.png pattern, or a folder");

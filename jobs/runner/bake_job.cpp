@@ -108,16 +108,28 @@ bool isDone(const Job& job, const JobLine& line, const json& inputs) {
   return true;
 }
 
-// Temporaries a killed run left for this line: ".<id>.partial-..." and ".<id>_exr.partial-..." in the
-// output folder. Only this line's worker touches them, so removing them is safe.
+// Held while a process bakes the line: ".<id>.lock" beside its outputs.
+std::filesystem::path lockPath(const Job& job, const JobLine& line) { return job.outDir / ("." + line.id + ".lock"); }
+
+// Whether `name` is a temporary of line `id`'s files: ".<stem>.partial-<pid>-<n><ext>" (temporaryBeside)
+// where <stem> is exactly the stem of one of them (<id>.mp4, <id>.review.png, <id>_exr/, <id>.events.json,
+// ...). Exact, not a prefix: line "a" must not take line "a.b"'s or "a_2"'s temporaries.
+bool temporaryOfLine(const std::string& name, const std::string& id) {
+  const size_t at = name.find(".partial-");
+  if (name.empty() || name[0] != '.' || at == std::string::npos) return false;
+  const std::string stem = name.substr(1, at - 1);
+  for (const char* suffix : {"", ".review", "_exr", "_png", ".events", ".manifest", ".error", ".thumb"})
+    if (stem == id + suffix) return true;
+  return false;
+}
+
+// Temporaries a killed run left for this line in the output folder. The caller holds the line's
+// lock, so no live process is writing them.
 void removeStale(const Job& job, const JobLine& line) {
   std::error_code ec;
   if (!std::filesystem::is_directory(job.outDir, ec)) return;
-  for (const auto& e : std::filesystem::directory_iterator(job.outDir, ec)) {
-    const std::string name = e.path().filename().string();
-    const bool mine = name.rfind("." + line.id + ".", 0) == 0 || name.rfind("." + line.id + "_", 0) == 0;
-    if (mine && name.find(".partial-") != std::string::npos) std::filesystem::remove_all(e.path(), ec);
-  }
+  for (const auto& e : std::filesystem::directory_iterator(job.outDir, ec))
+    if (temporaryOfLine(e.path().filename().string(), line.id)) std::filesystem::remove_all(e.path(), ec);
 }
 
 struct LineResult {
@@ -245,7 +257,7 @@ std::optional<size_t> taskIndexFromEnvironment() {
     if (v && *v) {
       char* end = nullptr;
       const unsigned long long n = std::strtoull(v, &end, 10);
-      if (end && *end == '\0') return size_t(n);
+      if (v[0] >= '0' && v[0] <= '9' && end && *end == '\0' && n <= SIZE_MAX / 2) return size_t(n);  // strtoull takes "-3"
       throw Error(Exit::Usage, std::string(name) + "=" + v + ": expected a task index");
     }
   }
@@ -430,7 +442,15 @@ void bakeLine(const Bake& bake, const JobLine& line, RenderContext& context, Lin
     return;
   }
   const Clock::time_point t0 = Clock::now();
+  std::optional<FileLock> lock;
   try {
+    // One process a line: a second bake into this folder (or an array task given the same line)
+    // waits here, then finds the line done. Only the holder touches the line's temporaries.
+    lock.emplace(lockPath(job, line), [&](const std::string& holder) {
+      if (!bake.options.quiet)
+        std::fprintf(stderr, "prosody: line %s is being baked by %s (%s); waiting\n", line.id.c_str(), holder.c_str(),
+                     lockPath(job, line).c_str());
+    });
     removeStale(job, line);
     const json inputs = inputsOf(line);
     for (const auto& p : outputsOf(job, line)) r.outputs.push_back(p.string());

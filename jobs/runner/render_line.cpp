@@ -29,6 +29,12 @@ double since(Clock::time_point t) { return std::chrono::duration<double>(Clock::
 
 }  // namespace
 
+bool isX264Preset(const std::string& name) {
+  for (const char* p : {"ultrafast", "superfast", "veryfast", "faster", "fast", "medium", "slow", "slower", "veryslow", "placebo"})
+    if (name == p) return true;
+  return false;
+}
+
 CameraPreset parseCamera(const std::string& name) {
   if (name == "closeup") return CameraPreset::Closeup;
   if (name == "medium") return CameraPreset::Medium;
@@ -185,11 +191,33 @@ struct LineOutputs {
   size_t firstPass() const { return passes[0].empty() ? 1 : 0; }
 };
 
+// Every file the request writes names a different path: "--events x.mp4 --out x.mp4" wrote the
+// event log inside the video and exited 0. Paths are compared after resolving "." and links.
+void checkDistinctOutputs(const RenderRequest& req, const LineOutputs& out) {
+  std::vector<std::pair<std::string, std::filesystem::path>> files;
+  for (const OutputTarget& t : out.targets) {
+    files.emplace_back("--out " + t.path.string(), t.path);
+    if (t.kind == OutputKind::Exr || t.kind == OutputKind::Png) files.emplace_back("--out " + t.path.string() + "'s sound", sidecarWavPath(t));
+  }
+  if (!req.events.empty()) files.emplace_back("--events " + req.events, req.events);
+  if (!req.reviewSheet.empty()) files.emplace_back("--review-sheet " + req.reviewSheet, req.reviewSheet);
+  if (!req.thumbnail.empty()) files.emplace_back("the thumbnail " + req.thumbnail.string(), req.thumbnail);
+  std::error_code ec;
+  for (auto& [name, path] : files) path = std::filesystem::weakly_canonical(std::filesystem::absolute(path, ec), ec);
+  for (size_t i = 0; i < files.size(); ++i)
+    for (size_t j = 0; j < i; ++j)
+      if (files[i].second == files[j].second)
+        throw Error(Exit::Usage, files[i].first + ": the same file as " + files[j].first + "; give each output its own path");
+}
+
 // Everything a request can get wrong that needs no file opened: Error(Usage).
 LineOutputs checkRequest(const RenderRequest& req) {
   if (req.width == 0 || req.height == 0 || req.width > 8192 || req.height > 8192)
     throw Error(Exit::Usage, "--width/--height: expected 1..8192 pixels");
   if (!(req.fps >= 1.0 && req.fps <= 240.0)) throw Error(Exit::Usage, "--fps: expected 1..240 frames per second");
+  if (req.samples != 1 && req.samples != 4) throw Error(Exit::Usage, "--samples: expected 1 or 4");
+  if (!isX264Preset(req.x264Preset))
+    throw Error(Exit::Usage, "--x264-preset " + req.x264Preset + ": expected one of x264's presets (ultrafast .. placebo)");
   if (req.outputs.empty()) throw Error(Exit::Usage, "--out: no output given");
   LineOutputs out;
   for (const std::string& o : req.outputs) out.targets.push_back(parseOutput(o));
@@ -205,6 +233,7 @@ LineOutputs checkRequest(const RenderRequest& req) {
   if (!req.reviewSheet.empty() && req.reference.empty()) throw Error(Exit::Usage, "--review-sheet: needs --reference, the actor's video");
   for (const OutputTarget& t : out.targets)
     if (t.kind != OutputKind::Glb) out.passes[t.kind == OutputKind::Exr ? 1 : 0].push_back(t);
+  checkDistinctOutputs(req, out);
   return out;
 }
 
@@ -320,6 +349,7 @@ RenderResult describeLine(const RenderRequest& req, const LineOutputs& outputs, 
   result.warnings = plan.performance->warnings();
   result.checks = checkPerformance(*plan.performance, req.fps);
   result.warnings.insert(result.warnings.end(), plan.warnings.begin(), plan.warnings.end());
+  result.warnings.insert(result.warnings.end(), audio.warnings.begin(), audio.warnings.end());
   if (review && std::abs(review->referenceSeconds() - audio.seconds()) > 0.5 / req.fps) {
     char note[200];
     std::snprintf(note, sizeof(note), "reference %.2f s, audio %.2f s: %s to %.2f s", review->referenceSeconds(), audio.seconds(),

@@ -123,6 +123,9 @@ inline constexpr uint32_t kTwoRenderersFrames = 90;
 
 CameraPreset parseCamera(const std::string& name);  // closeup | medium | full; throws Error(Usage)
 
+// One of x264's speed presets, ultrafast .. placebo.
+bool isX264Preset(const std::string& name);
+
 // Throws Error with the exit code the failure deserves; nothing is left at the output path then.
 // Stops between frames, with Error(TempFail), once requestStop() has been called.
 RenderResult renderLine(const RenderRequest& request);
