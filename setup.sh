@@ -6,6 +6,12 @@ set -eu
 # What the build links and includes. A -dev package whose CMake or pkg-config file links a library
 # its own dependencies do not bring in gets that library's package here too, with the reason;
 # tests/link_closure_test.py checks the generated link lines against this list's closure.
+#   the toolchain; Vulkan with its validation layer (on in every test) and glslang (the shaders);
+#   GLM, tinygltf (and its stb), nlohmann-json, CLI11, GoogleTest; libav (decode, encode, scale,
+#   resample); OpenImageIO with its tools and OpenColorIO (EXR/PNG, ACEScg); OpenCV's calib3d (the
+#   actor's head pose); kissfft (the pitch and band analysis); meshoptimizer and libwebp (compressed
+#   characters); PocketSphinx with its US English model (transcript alignment); dlib with its face
+#   models (the actor's landmarks).
 packages="build-essential cmake pkg-config ninja-build
   libvulkan-dev vulkan-validationlayers glslang-tools
   libglm-dev libtinygltf-dev libstb-dev nlohmann-json3-dev libcli11-dev libgtest-dev
@@ -23,7 +29,7 @@ packages="$packages libgmock-dev"
 # lines, the DejaVu font burns in the review's captions, Slurm and munge make the localhost cluster
 # of the farm test, python3 runs the link-closure test, clang-14 with its sanitizer and libFuzzer
 # runtimes builds the fuzz targets (tests/fuzz, run in CI), and chromium opens a bake's report.html
-# in the browser test (driven by playwright-core from npm).
+# in the browser test (driven by playwright-core from npm, pinned to a version Debian's Node.js 18 runs).
 packages="$packages ffmpeg espeak-ng fonts-dejavu-core slurm-wlm munge python3
   clang-14 libclang-rt-14-dev chromium"
 

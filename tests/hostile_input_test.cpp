@@ -704,20 +704,23 @@ TEST(Codes, EveryOptionOfEverySubcommandSweep) {
 
 // A render signalled in its first 50 ms exited 143: the signal came while the dynamic loader was
 // still mapping the engine's libraries, before any handler. The launcher holds SIGINT/SIGTERM
-// from its first instructions (SigBlk), so a signal sent then waits and arrives as a stop.
+// from its first instructions, so the test sends SIGTERM the moment /proc shows it held or caught,
+// and requires (1) a stop, never a kill, every time, and (2) that in most runs it was held before
+// the engine's handler was in, the window that killed it before: the loader's 40-70 ms, which a
+// poll every 0.1 ms does not miss (no deadline, so a loaded machine only makes the window wider).
 TEST(Signals, ASignalInTheFirstMillisecondsIsAStopNotAKill) {
   const auto jfk = test::sharedData("audio/jfk_inaugural_1961_male_en.wav");
   PROSODY_REQUIRE_DATA(jfk);
   const auto dir = test::scratchDir("signals_early");
   const std::string errPath = (dir / "stderr.txt").string();
-  for (int run = 0; run < 5; ++run) {
+  int heldBeforeHandler = 0;
+  const int runs = 5;
+  for (int run = 0; run < runs; ++run) {
     const std::string out = (dir / ("r" + std::to_string(run) + ".mp4")).string();
-    const auto t0 = std::chrono::steady_clock::now();
     const pid_t pid = spawnProsody({"render", "--audio", jfk.string(), "--width", "64", "--height", "36", "--out", out}, errPath);
     ASSERT_GT(pid, 0);
-    // As soon as it is protected, and at most 10 ms after the start (the engine's loader takes 40-70).
-    // Blocked or caught: the process cannot be killed by it now.
-    while (!sigtermIn(pid, {"SigBlk:", "SigCgt:"}) && std::chrono::steady_clock::now() - t0 < std::chrono::milliseconds(10)) ::usleep(100);
+    for (int i = 0; i < 200000 && !sigtermIn(pid, {"SigBlk:", "SigCgt:"}); ++i) ::usleep(100);  // up to 20 s
+    heldBeforeHandler += !sigtermIn(pid, {"SigCgt:"});
     ::kill(pid, SIGTERM);
     const auto r = waitFor(pid, errPath);
     EXPECT_EQ(r.signal, 0) << "run " << run << ": killed by signal " << r.signal;
@@ -725,4 +728,5 @@ TEST(Signals, ASignalInTheFirstMillisecondsIsAStopNotAKill) {
     EXPECT_FALSE(std::filesystem::exists(out));
     EXPECT_FALSE(partialsIn(dir));
   }
+  EXPECT_GE(heldBeforeHandler, 3) << "of " << runs << " runs, the signal was sent before the engine's handler was in";
 }

@@ -12,9 +12,12 @@ command -v npm > /dev/null || { echo "FAIL: npm not installed (./setup.sh instal
 [ -d "$data" ] || { echo "SKIP: shared test data not found: $data"; exit 77; }
 
 # playwright-core drives the system's Chromium; it downloads no browser. One install for the build.
-node_dir=$(dirname "$work")/node-playwright
+# Pinned: 1.61 is the last that runs on Debian 12's own Node.js 18, which setup.sh installs where a
+# machine has no node (1.62 and later need Node 20 and refuse to start on a fresh Debian 12).
+playwright=1.61.1
+node_dir=$(dirname "$work")/node-playwright-$playwright
 mkdir -p "$node_dir"
-flock "$node_dir/lock" sh -c "[ -d '$node_dir/node_modules/playwright-core' ] || npm install --silent --no-audit --no-fund --prefix '$node_dir' playwright-core" \
+flock "$node_dir/lock" sh -c "[ -d '$node_dir/node_modules/playwright-core' ] || npm install --silent --no-audit --no-fund --prefix '$node_dir' playwright-core@$playwright" \
   > "$node_dir/install.log" 2>&1 || { echo "FAIL: npm could not install playwright-core"; cat "$node_dir/install.log"; exit 1; }
 
 rm -rf "$work" && mkdir -p "$work"
