@@ -1,6 +1,6 @@
 // Ctrl-C and a scheduler's SIGTERM: prosody's handlers set one flag, which the long loops (frames,
-// audio packets, video frames) and every atomic write poll, so any command stops with 75 (retry)
-// and leaves each output path as it was.
+// audio packets, video frames) poll and the commands check before they write, so any command stops
+// with 75 (retry) and leaves each output path as it was.
 #pragma once
 
 #include <atomic>

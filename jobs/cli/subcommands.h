@@ -6,6 +6,7 @@
 #include <functional>
 #include <string>
 #include <utility>
+#include <vector>
 
 #include <CLI/CLI.hpp>
 
@@ -36,9 +37,8 @@ inline CLI::Validator digitsUpTo(uint64_t max) {
 
 // The MSAA sample counts the renderer takes.
 inline const CLI::Validator kSampleCounts = CLI::IsMember({1u, 4u});
-// x264's speed presets (x264_preset_names); anything else failed inside the encoder with 70.
-inline const CLI::Validator kX264Presets =
-    CLI::IsMember({"ultrafast", "superfast", "veryfast", "faster", "fast", "medium", "slow", "slower", "veryslow", "placebo"});
+// x264's speed presets, the runner's list (kX264PresetNames).
+inline const CLI::Validator kX264Presets = CLI::IsMember(std::vector<std::string>(kX264PresetNames.begin(), kX264PresetNames.end()));
 
 // `style` is the global -q, read when the subcommand runs.
 Subcommand addRenderCommand(CLI::App& app, const ProgressStyle& style);

@@ -94,14 +94,8 @@ std::optional<json> readJson(const std::filesystem::path& p) {
   return std::nullopt;
 }
 
-// A manifest that exists but does not read as one (a warning: the line renders again).
-bool manifestUnreadable(const Job& job, const JobLine& line) {
-  std::error_code ec;
-  return std::filesystem::exists(manifestPath(job, line), ec) && !readJson(manifestPath(job, line));
-}
-
-bool isDone(const Job& job, const JobLine& line, const json& inputs) {
-  const auto manifest = readJson(manifestPath(job, line));
+// Whether the line's manifest (as readJson gave it) matches `inputs` and its outputs all exist.
+bool isDone(const Job& job, const JobLine& line, const json& inputs, const std::optional<json>& manifest) {
   if (!manifest || manifest->value("inputs", json()) != inputs) return false;
   for (const auto& p : outputsOf(job, line))
     if (!std::filesystem::exists(p)) return false;
@@ -283,7 +277,7 @@ int runStatus(const std::string& jobFile, const std::string& outDir) {
   std::map<std::string, int> counts;
   for (const JobLine& line : job.lines) {
     std::string state = "missing";
-    if (isDone(job, line, inputsOf(line))) state = "done";
+    if (isDone(job, line, inputsOf(line), readJson(manifestPath(job, line)))) state = "done";
     else if (const auto err = readJson(job.outDir / (line.id + ".error.json"))) state = "failed: " + err->value("error", std::string());
     else if (std::filesystem::exists(manifestPath(job, line))) state = "stale (inputs changed)";
     std::printf("%-24s %s\n", line.id.c_str(), state.c_str());
@@ -454,10 +448,12 @@ void bakeLine(const Bake& bake, const JobLine& line, RenderContext& context, Lin
     removeStale(job, line);
     const json inputs = inputsOf(line);
     for (const auto& p : outputsOf(job, line)) r.outputs.push_back(p.string());
-    if (!bake.options.force && !bake.options.quiet && manifestUnreadable(job, line))
+    const std::optional<json> manifest = bake.options.force ? std::nullopt : readJson(manifestPath(job, line));
+    std::error_code ec;
+    if (!bake.options.force && !bake.options.quiet && !manifest && std::filesystem::exists(manifestPath(job, line), ec))
       std::fprintf(stderr, "prosody: warning: %s: not a manifest Prosody wrote; line %s renders again\n",
                    manifestPath(job, line).c_str(), line.id.c_str());
-    if (!bake.options.force && isDone(job, line, inputs)) {
+    if (!bake.options.force && isDone(job, line, inputs, manifest)) {
       r.status = "skipped";
       bake.progress.finished(line.id, "skipped (up to date)");
       bake.page.update(line.id, "skipped", "running");

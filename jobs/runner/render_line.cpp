@@ -1,5 +1,6 @@
 #include "jobs/runner/render_line.h"
 
+#include <algorithm>
 #include <array>
 #include <atomic>
 #include <chrono>
@@ -30,9 +31,7 @@ double since(Clock::time_point t) { return std::chrono::duration<double>(Clock::
 }  // namespace
 
 bool isX264Preset(const std::string& name) {
-  for (const char* p : {"ultrafast", "superfast", "veryfast", "faster", "fast", "medium", "slow", "slower", "veryslow", "placebo"})
-    if (name == p) return true;
-  return false;
+  return std::find(kX264PresetNames.begin(), kX264PresetNames.end(), name) != kX264PresetNames.end();
 }
 
 CameraPreset parseCamera(const std::string& name) {

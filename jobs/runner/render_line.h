@@ -1,6 +1,7 @@
 // One dialogue line from audio file to finished output: decode, analyse, perform, render, write.
 #pragma once
 
+#include <array>
 #include <cstdint>
 #include <filesystem>
 #include <functional>
@@ -123,7 +124,10 @@ inline constexpr uint32_t kTwoRenderersFrames = 90;
 
 CameraPreset parseCamera(const std::string& name);  // closeup | medium | full; throws Error(Usage)
 
-// One of x264's speed presets, ultrafast .. placebo.
+// x264's speed presets (x264_preset_names), fastest first; anything else failed inside the encoder
+// with 70.
+inline constexpr std::array<const char*, 10> kX264PresetNames = {"ultrafast", "superfast", "veryfast", "faster", "fast",
+                                                                 "medium",    "slow",      "slower",   "veryslow", "placebo"};
 bool isX264Preset(const std::string& name);
 
 // Throws Error with the exit code the failure deserves; nothing is left at the output path then.
