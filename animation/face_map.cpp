@@ -161,6 +161,52 @@ void resolveBlinks(FaceMap& m, const Names& names, std::span<const Expression> e
     m.blinkRight.clear();
 }
 
+bool contains(std::string_view haystack, std::string_view needle) { return haystack.find(needle) != std::string_view::npos; }
+
+// A name that says brow and up: "browInnerUp", "Brow_Up_L", "brows_raise", not "browDown" or "BrowAngry".
+bool raisesBrow(std::string_view name) {
+  const std::string n = lower(tail(name));
+  return contains(n, "brow") && (contains(n, "up") || contains(n, "raise")) && !contains(n, "down") && !contains(n, "lower");
+}
+
+void resolveBrows(FaceMap& m, const Names& names, std::span<const std::string> channels, std::span<const Expression> expressions,
+                  std::span<const std::string> joints) {
+  if (!m.browRaise.empty()) {
+    m.browScheme = "map";
+    return;
+  }
+  // Inner brows fully, outer ones less: a raise lifts the inner brow most (AU1 with some AU2).
+  const auto table = [&](std::initializer_list<Named> binds) {
+    for (const Named& b : binds) bindAll(m.browRaise, names.find(b.name), b.weight);
+    return !m.browRaise.empty();
+  };
+  if (table({{"browInnerUp", 1.0f}, {"browOuterUpLeft", 0.6f}, {"browOuterUpRight", 0.6f}})) {
+    m.browScheme = "arkit";
+    return;
+  }
+  if (table({{"LbrowUp_h", 1.0f}, {"RbrowUp_h", 1.0f}, {"LLbrowUp_h", 0.6f}, {"RRbrowUp_h", 0.6f}})) {
+    m.browScheme = "rocketbox";
+    return;
+  }
+  for (const Expression& e : expressions)
+    if (raisesBrow(e.name)) m.browRaise.insert(m.browRaise.end(), e.binds.begin(), e.binds.end());
+  if (!m.browRaise.empty()) {
+    m.browScheme = "expression";
+    return;
+  }
+  for (size_t i = 0; i < channels.size(); ++i)
+    if (raisesBrow(channels[i])) m.browRaise.push_back({int32_t(i), 1.0f});
+  if (!m.browRaise.empty()) {
+    m.browScheme = "names";
+    return;
+  }
+  for (size_t j = 0; j < joints.size(); ++j) {
+    const std::string n = lower(joints[j]);
+    if (contains(n, "brow") && !contains(n, "end")) m.browJoints.push_back(int32_t(j));
+  }
+  if (!m.browJoints.empty()) m.browScheme = "bones";
+}
+
 }  // namespace
 
 bool FaceMap::hasMouthMorphs() const {
@@ -174,7 +220,7 @@ bool FaceMap::hasLook() const {
 }
 
 FaceMap resolveFaceMap(std::span<const std::string> channels, std::span<const Expression> expressions, const VisemeMapSpec& spec,
-                       bool hasJawBone) {
+                       bool hasJawBone, std::span<const std::string> joints) {
   FaceMap m;
   const Names names(channels);
 
@@ -207,15 +253,16 @@ FaceMap resolveFaceMap(std::span<const std::string> channels, std::span<const Ex
   }
   if (!spec.empty()) {
     std::array<bool, kVisemeCount> replaced{};
-    bool blinkLeftReplaced = false, blinkRightReplaced = false;
+    bool blinkLeftReplaced = false, blinkRightReplaced = false, browReplaced = false;
     for (const auto& [key, binds] : spec) {
       Viseme v;
       std::vector<MorphBind>* slot = nullptr;
       bool* fresh = nullptr;
       if (key == "blinkLeft") slot = &m.blinkLeft, fresh = &blinkLeftReplaced;
       else if (key == "blinkRight") slot = &m.blinkRight, fresh = &blinkRightReplaced;
+      else if (key == "browRaise") slot = &m.browRaise, fresh = &browReplaced;
       else if (visemeFromName(key, v)) slot = &m.visemes[size_t(v)], fresh = &replaced[size_t(v)];
-      else throw std::invalid_argument("viseme map: unknown viseme \"" + key + "\" (expected sil PP FF TH DD kk CH SS nn RR aa E I O U, blinkLeft, blinkRight)");
+      else throw std::invalid_argument("viseme map: unknown viseme \"" + key + "\" (expected sil PP FF TH DD kk CH SS nn RR aa E I O U, blinkLeft, blinkRight, browRaise)");
       if (!*fresh) slot->clear();  // the map's entry replaces what detection found
       *fresh = true;
       for (const auto& [morph, weight] : binds) {
@@ -228,6 +275,7 @@ FaceMap resolveFaceMap(std::span<const std::string> channels, std::span<const Ex
     m.jaw = m.jaw && !m.hasMouthMorphs();
   }
   resolveBlinks(m, names, expressions);
+  resolveBrows(m, names, channels, expressions, joints);
   const std::array<std::string_view, 4> looks = {"lookUp", "lookDown", "lookLeft", "lookRight"};
   for (size_t k = 0; k < looks.size(); ++k)
     if (const Expression* e = findExpression(expressions, looks[k])) m.look[k] = e->binds;

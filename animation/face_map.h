@@ -9,6 +9,14 @@
 // A map from the job or --viseme-map (viseme -> morph names and weights) then replaces the entries
 // it names; the visemes it leaves out keep what detection found.
 // The tables (README.md, "Lip sync") are our own starting weights after the research's section 3.1.
+//
+// The brows are found on their own, whatever scheme the mouth has (first that gives a raise wins):
+//   1. a map's "browRaise" entry;
+//   2. ARKit browInnerUp, browOuterUpLeft / Right;
+//   3. Rocketbox / VALID LbrowUp_h, RbrowUp_h (inner), LLbrowUp_h, RRbrowUp_h (outer);
+//   4. VRM expressions or morph targets whose names say brow and up or raise ("Brow_Up", "browsRaise");
+//   5. joints named for a brow ("brow.L", "Eyebrow_R", "BrowInner"): they rise along the character's up.
+// VRM's "surprised" is left alone: it opens the eyes and the mouth as well.
 #pragma once
 
 #include <array>
@@ -33,7 +41,7 @@ struct Expression {
   std::vector<MorphBind> binds;
 };
 
-// A user's map: viseme name ("aa", "PP", ..., or "blinkLeft" / "blinkRight") -> morph names, weights.
+// A user's map: viseme name ("aa", "PP", ..., "blinkLeft" / "blinkRight", "browRaise") -> morph names, weights.
 using VisemeMapSpec = std::vector<std::pair<std::string, std::vector<std::pair<std::string, float>>>>;
 
 struct FaceMap {
@@ -46,6 +54,11 @@ struct FaceMap {
   std::array<std::vector<MorphBind>, 4> look;
   std::array<float, 4> lookRangeDegrees{90.0f, 90.0f, 90.0f, 90.0f};
   bool jaw = false;  // no mouth morphs: lip sync turns the jaw bone
+  // The brows: what a full raise sets, or the brow joints that rise instead.
+  std::string browScheme = "none";  // "map", "arkit", "rocketbox", "expression", "names", "bones", "none"
+  std::vector<MorphBind> browRaise;
+  std::vector<int32_t> browJoints;
+  bool hasBrows() const { return !browRaise.empty() || !browJoints.empty(); }
   bool hasMouthMorphs() const;  // some viseme binds a morph target
   bool hasMouth() const;        // morphs or the jaw
   bool hasLook() const;
@@ -53,8 +66,9 @@ struct FaceMap {
 
 // `channels`: the character's morph channel names ("mesh.target" tails are matched too).
 // Throws std::invalid_argument naming the entry for a map with an unknown viseme or morph name.
+// `joints`: the skeleton's joint names, for brow joints.
 FaceMap resolveFaceMap(std::span<const std::string> channels, std::span<const Expression> expressions = {},
-                       const VisemeMapSpec& map = {}, bool hasJawBone = false);
+                       const VisemeMapSpec& map = {}, bool hasJawBone = false, std::span<const std::string> joints = {});
 
 // Morph weights for one frame: each bound channel gets the sum over visemes of viseme weight x bind
 // weight, clamped to 0..1. Channels no viseme binds keep their value (blinks, expressions).

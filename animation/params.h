@@ -50,6 +50,33 @@ struct PerformanceParams {
   double gestureCooldownSeconds[2] = {2.0, 4.0};
   double gestureScale = 1.0;    // amplitude of the authored poses
   std::vector<double> gestureWeights = {1.0, 1.0, 1.0, 1.0, 1.0};  // palm raise, lean, point, spread, shrug
+  // Brows: "pitch contour drives head tilt and eyebrow movement". A raise on a pitch accent: the
+  // contour (voiced frames, lightly smoothed as the tilt's) at a local high that rose at least
+  // browAccentSemitones above its low of the browAccentWindowSeconds before (about the smallest
+  // excursion heard as a prominence, 1.5-2 semitones: 't Hart, Collier and Cohen 1990) and is at or
+  // above the line's median. Weight from the rise (full at 4 semitones over the threshold), x
+  // browEmphasisBoost where an emphasis point falls within 150 ms; the strongest accents win the
+  // cooldown. Brief: onset browLeadSeconds before the accent's high, rise, hold, release (the
+  // issue's 100-200 / - / 300-500 ms), eased as the nod is; done before any pause.
+  double browAccentSemitones = 1.5;
+  double browAccentWindowSeconds = 0.4;
+  double browMinWeight = 0.45, browMaxWeight = 0.8;
+  double browEmphasisBoost = 1.25;
+  double browLeadSeconds = 0.1;
+  double browRiseSeconds[2] = {0.10, 0.20};     // the stronger, the quicker
+  double browHoldSeconds[2] = {0.10, 0.30};     // the stronger, the longer
+  double browReleaseSeconds[2] = {0.30, 0.50};
+  double browCooldownSeconds = 2.0;             // seconds of speech from one raise to the next
+  double browMaxPer10Seconds = 4.5;             // of speech: more reads as surprise, not emphasis
+  // Weight shifts: "a pause in speech triggers a weight shift". In every pause of at least
+  // weightShiftMinPauseSeconds that follows speech the weight goes to the other leg: the hips slide
+  // weightShiftMetres to the standing leg and drop weightShiftDegrees on the free side, the legs
+  // lean so the feet stay planted, and the spine and neck take the roll back so the head stays
+  // level; eased over min(weightShiftSeconds, the pause), then held to the next shift.
+  double weightShiftMinPauseSeconds = 0.6;
+  double weightShiftSeconds = 1.0;
+  double weightShiftMetres = 0.02;
+  double weightShiftDegrees = 2.0;
   // Gaze: eyes on the target with small saccades.
   double saccadeDegrees = 1.5;
   double saccadeIntervalSeconds[2] = {0.6, 2.2};

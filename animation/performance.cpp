@@ -8,6 +8,7 @@
 #include "animation/audio/loudness.h"
 #include "animation/base_pose.h"
 #include "animation/gestures.h"
+#include "animation/review_metrics.h"
 
 namespace prosody::anim {
 namespace {
@@ -55,6 +56,17 @@ Performance::Performance(const Skeleton& skeleton, const HumanoidRig& rig, FaceM
   for (size_t j = 0; j < skeleton.size(); ++j)
     if (skeleton.parents[j] != kNoParent) parentRest_[j] = rotationOf(model[size_t(skeleton.parents[j])]);
 
+  // Directions the weight shift and the brow joints move along, in their parents' frames.
+  const auto inParent = [&](int32_t joint, glm::vec3 characterSpace) {
+    const int32_t parent = skeleton.parents[size_t(joint)];
+    const glm::vec3 d = context.facing * characterSpace;
+    return parent == kNoParent ? d : glm::vec3(glm::inverse(model[size_t(parent)]) * glm::vec4(d, 0.0f));
+  };
+  if (rig.has(Bone::Hips)) hipsLeft_ = inParent(rig[Bone::Hips], {1.0f, 0.0f, 0.0f});
+  if (rig.has(Bone::LeftUpperLeg) && rig.has(Bone::LeftFoot))
+    legLength_ = glm::distance(glm::vec3(model[size_t(rig[Bone::LeftUpperLeg])][3]), glm::vec3(model[size_t(rig[Bone::LeftFoot])][3]));
+  for (int32_t j : face_.browJoints) browUp_.push_back(j >= 0 && size_t(j) < skeleton.size() ? inParent(j, {0.0f, 0.001f, 0.0f}) : glm::vec3(0.0f));
+
   for (Bone b : {Bone::Chest, Bone::Hips, Bone::Head, Bone::LeftEye, Bone::RightEye})
     if (!rig.has(b)) warnings_.push_back("no " + std::string(boneName(b)) + " joint: its layer is skipped");
 
@@ -63,6 +75,7 @@ Performance::Performance(const Skeleton& skeleton, const HumanoidRig& rig, FaceM
   visemes_.aperture.resize(n, 0.0f);
   visemes_.openWeight.resize(n, 0.0f);
   if (!face_.hasMouth()) warnings_.push_back("no mouth morph targets or jaw joint: lip sync is skipped");
+  if (!face_.hasBrows()) warnings_.push_back("no brow morph targets, expressions or joints: the brow layer is skipped");
 
   // Breathing amplitude: halved in speech, full in phrase breaks, blended at 0.1 per 30 fps frame.
   breathAmplitude_.assign(n, 1.0f);
@@ -75,9 +88,12 @@ Performance::Performance(const Skeleton& skeleton, const HumanoidRig& rig, FaceM
 
   nodDegrees_.assign(n, 0.0f);
   tiltDegrees_.assign(n, 0.0f);
+  planPauseRelease(features);
   planNods(features);
   planTilts(features);
   planGestures(features, context.seed);
+  planBrows(features);
+  planWeightShifts(features, context.seed);
   planGaze(context.seed);
   planHeadSteadying();
 
@@ -89,11 +105,37 @@ Performance::Performance(const Skeleton& skeleton, const HumanoidRig& rig, FaceM
       if (!flag(i) || (i > 0 && flag(i - 1))) continue;
       size_t end = i;
       while (end < features.frames.size() && flag(end)) ++end;
-      events_.push_back({kind, "", double(i) / fps, double(i) / fps, double(end) / fps, 0.0, features.frames[i].loudness, features.frames[i].rmsAverage,
+      events_.push_back({kind, "", double(i) / fps, double(i) / fps, double(end) / fps, 0.0, 0.0, features.frames[i].loudness, features.frames[i].rmsAverage,
                          features.frames[i].broadband, 0.0f});
     }
   }
   std::stable_sort(events_.begin(), events_.end(), [](const PerformanceEvent& a, const PerformanceEvent& b) { return a.start < b.start; });
+}
+
+void Performance::planPauseRelease(const audio::FeatureTrack& f) {
+  const double fps = context_.fps;
+  release_.assign(std::max<size_t>(f.frames.size(), 1), 1.0f);
+  for (size_t i = 0; i < f.frames.size(); ++i) {
+    if (!f.frames[i].pause || (i > 0 && f.frames[i - 1].pause)) continue;
+    size_t end = i;
+    while (end < f.frames.size() && f.frames[end].pause) ++end;
+    pauses_.push_back({i, end});
+    // Eased from 1 at the pause's first frame to 0 at its deadline (its last frame, if sooner).
+    const double span = std::max(std::min(1.0, double(end - 1 - i) / fps), 1.0 / fps);
+    for (size_t j = i; j < end; ++j) release_[j] = static_cast<float>(1.0 - smoothstep(double(j - i) / fps / span));
+  }
+}
+
+double Performance::secondsToPause(size_t i) const {
+  for (const auto& [start, end] : pauses_)
+    if (end > i) return (double(start) - double(i)) / context_.fps;
+  return 1e9;
+}
+
+double Performance::secondsToPauseDeadline(size_t i) const {
+  for (const auto& [start, end] : pauses_)
+    if (end > i) return (std::min(double(start) + context_.fps, double(end)) - double(i)) / context_.fps;
+  return 1e9;
 }
 
 void Performance::planNods(const audio::FeatureTrack& f) {
@@ -141,12 +183,12 @@ void Performance::planNods(const audio::FeatureTrack& f) {
     const double s = std::clamp((ratio - params_.nodMinStrength) / (params_.nodFullStrength - params_.nodMinStrength), 0.0, 1.0);
     const double depth = params_.nodMinDegrees + s * (params_.nodMaxDegrees - params_.nodMinDegrees);
     const double back = std::clamp(deadline[i] - t - attack, std::min(release, 0.1), release);
-    events_.push_back({"nod", "", t, t + attack, t + attack + back, depth, fr.loudness, fr.rmsAverage, fr.broadband, fr.semitones});
+    events_.push_back({"nod", "", t, t + attack, t + attack + back, depth, 0.0, fr.loudness, fr.rmsAverage, fr.broadband, fr.semitones});
     for (size_t j = i; j < raw.size() && double(j) / fps - t <= attack + back; ++j)
       raw[j] = std::max(raw[j], gain * depth * shape(double(j) / fps - t, back));
   }
   double y = 0.0;
-  for (size_t j = 0; j < raw.size(); ++j) nodDegrees_[j] = static_cast<float>(y += blend * (raw[j] - y));
+  for (size_t j = 0; j < raw.size(); ++j) nodDegrees_[j] = static_cast<float>(y = (y + blend * (raw[j] - y)) * release_[j]);
   // The events carry the apex and end that the smoothed nod has (later than the literal shape's).
   for (size_t e = firstNod; e < events_.size() && blend < 1.0; ++e) {
     PerformanceEvent& nod = events_[e];
@@ -173,7 +215,7 @@ void Performance::planTilts(const audio::FeatureTrack& f) {
     const audio::FeatureFrame& fr = f.frames[i];
     if (fr.pause) {
       contour = 0.0;
-      if (target != 0.0) events_.push_back({"tilt", "neutral", double(i) / fps, double(i) / fps, double(i) / fps, 0.0, fr.loudness, fr.rmsAverage, fr.broadband, 0.0f});
+      if (target != 0.0) events_.push_back({"tilt", "neutral", double(i) / fps, double(i) / fps, double(i) / fps, 0.0, 0.0, fr.loudness, fr.rmsAverage, fr.broadband, 0.0f});
       target = 0.0;
       state = 0;
     } else if (fr.voiced) {
@@ -187,11 +229,15 @@ void Performance::planTilts(const audio::FeatureTrack& f) {
       const double degrees = params_.tiltMinDegrees + extent * (params_.tiltMaxDegrees - params_.tiltMinDegrees);
       target = (now == 1 ? side : -side) * degrees;
       events_.push_back({"tilt", target > 0 ? "right" : "left",  // +z rolls the crown to the character's right
- double(i) / fps, double(i) / fps, double(i) / fps, target, fr.loudness, fr.rmsAverage,
+ double(i) / fps, double(i) / fps, double(i) / fps, target, 0.0, fr.loudness, fr.rmsAverage,
                          fr.broadband, fr.semitones});
       state = now;
     }
     angle += (fr.pause ? pauseBlend : blend) * (target - angle);
+    // The blend alone returns in a time of its own (0.4 s to a third): a short pause ended with a
+    // tilt still standing. The release brings it to neutral by the pause's deadline.
+    if (fr.pause) angle *= release_[i] / std::max(i > 0 ? release_[i - 1] : 1.0f, 1e-6f);
+    if (release_[i] == 0.0f) angle = 0.0;
     tiltDegrees_[i] = static_cast<float>(angle);
   }
 }
@@ -231,8 +277,14 @@ void Performance::planGestures(const audio::FeatureTrack& f, uint64_t seed) {
     ActiveGesture a{chosen, t, rng.uniform(params_.gestureEaseInSeconds[0], params_.gestureEaseInSeconds[1]),
                     rng.uniform(params_.gestureHoldSeconds[0], params_.gestureHoldSeconds[1]),
                     rng.uniform(params_.gestureEaseOutSeconds[0], params_.gestureEaseOutSeconds[1])};
+    // Done by the next pause's deadline: the hold gives way first, then the ease-out down to the
+    // method's shortest; a gesture that still does not fit is not started (the speaker is stopping).
+    const double room = secondsToPauseDeadline(i);
+    if (a.easeIn + a.hold + a.easeOut > room) a.hold = std::max(0.0, room - a.easeIn - a.easeOut);
+    if (a.easeIn + a.hold + a.easeOut > room) a.easeOut = std::max(params_.gestureEaseOutSeconds[0], room - a.easeIn);
+    if (a.easeIn + a.hold + a.easeOut > room + 1e-9) continue;
     gestures_.push_back(a);
-    events_.push_back({"gesture", std::string(pool[chosen].name), t, t + a.easeIn, t + a.easeIn + a.hold + a.easeOut, 0.0, fr.loudness,
+    events_.push_back({"gesture", std::string(pool[chosen].name), t, t + a.easeIn, t + a.easeIn + a.hold + a.easeOut, 0.0, 0.0, fr.loudness,
                        fr.rmsAverage, fr.broadband, fr.semitones});
     previous = int(chosen);
     const auto lo = static_cast<size_t>(std::max<double>(0.0, double(i) - 5.0 * fps));
@@ -242,6 +294,105 @@ void Performance::planGestures(const audio::FeatureTrack& f, uint64_t seed) {
     const double cooldown = params_.gestureCooldownSeconds[0] + density * (params_.gestureCooldownSeconds[1] - params_.gestureCooldownSeconds[0]);
     nextAllowed = speechClock + std::max(cooldown, a.easeIn + a.hold + a.easeOut);
   }
+}
+
+void Performance::planBrows(const audio::FeatureTrack& f) {
+  const double fps = context_.fps;
+  const size_t n = f.frames.size();
+  browWeight_.assign(std::max<size_t>(n, 1), 0.0f);
+  std::vector<float> semitones(n);
+  std::vector<uint8_t> voiced(n);
+  double speechSeconds = 0.0;
+  std::vector<double> speechClock(n);  // seconds of speech before each frame: the cooldown runs in it
+  for (size_t i = 0; i < n; ++i) {
+    semitones[i] = f.frames[i].semitones;
+    voiced[i] = f.frames[i].voiced && !f.frames[i].pause;
+    speechClock[i] = speechSeconds;
+    speechSeconds += f.frames[i].pause ? 0.0 : 1.0 / fps;
+  }
+  struct Accent {
+    size_t frame;
+    double rise, weight;
+  };
+  std::vector<Accent> accents;
+  std::vector<float> rises;
+  const std::vector<uint32_t> found = pitchAccents(semitones, voiced, fps, float(params_.browAccentSemitones), params_.browAccentWindowSeconds, &rises);
+  const auto emphasisReach = static_cast<size_t>(std::lround(0.15 * fps));
+  for (size_t k = 0; k < found.size(); ++k) {
+    const size_t i = found[k];
+    if (semitones[i] < 0.0f) continue;  // a high: at or above the line's median pitch
+    bool emphasis = false;
+    for (size_t j = i > emphasisReach ? i - emphasisReach : 0; j <= std::min(n - 1, i + emphasisReach); ++j) emphasis = emphasis || f.frames[j].emphasis;
+    const double s = std::clamp((rises[k] - params_.browAccentSemitones) / 4.0, 0.0, 1.0);
+    const double w = (params_.browMinWeight + s * (params_.browMaxWeight - params_.browMinWeight)) * (emphasis ? params_.browEmphasisBoost : 1.0);
+    accents.push_back({i, rises[k], std::min(w, 1.0)});
+  }
+  // A line without a pitch accent (a flat or sparsely voiced contour) still raises them once, "at
+  // the start of a new point": its first emphasis point, at the smallest weight.
+  for (size_t i = 0; i < n && accents.empty(); ++i)
+    if (f.frames[i].emphasis && !f.frames[i].pause) accents.push_back({i, params_.browAccentSemitones, params_.browMinWeight});
+  // The strongest win the cooldown (in speech time, as the gestures'), ties the earlier, up to
+  // browMaxPer10Seconds of speech (one at least).
+  std::stable_sort(accents.begin(), accents.end(), [](const Accent& a, const Accent& b) { return a.weight > b.weight; });
+  const auto budget = std::max<size_t>(1, size_t(std::floor(speechSeconds * params_.browMaxPer10Seconds / 10.0)));
+  std::vector<Accent> chosen;
+  for (const Accent& a : accents) {
+    bool free = chosen.size() < budget;
+    for (const Accent& b : chosen) free = free && std::abs(speechClock[a.frame] - speechClock[b.frame]) >= params_.browCooldownSeconds;
+    if (free) chosen.push_back(a);
+  }
+  std::sort(chosen.begin(), chosen.end(), [](const Accent& a, const Accent& b) { return a.frame < b.frame; });
+  const auto mix = [](const double (&r)[2], double s) { return r[0] + s * (r[1] - r[0]); };
+  for (const Accent& a : chosen) {
+    const audio::FeatureFrame& fr = f.frames[a.frame];
+    const double s = std::clamp((a.rise - params_.browAccentSemitones) / 4.0, 0.0, 1.0);
+    size_t spoken = a.frame;  // the onset leads the accent, but not back into the pause before it
+    while (spoken > 0 && !f.frames[spoken - 1].pause && double(a.frame - spoken + 1) / fps <= params_.browLeadSeconds) --spoken;
+    const double onset = std::max(double(spoken) / fps, double(a.frame) / fps - params_.browLeadSeconds);
+    const double rise = params_.browRiseSeconds[1] - s * (params_.browRiseSeconds[1] - params_.browRiseSeconds[0]);
+    double hold = mix(params_.browHoldSeconds, s), release = mix(params_.browReleaseSeconds, s);
+    // Relaxed in pauses: down by the next pause's first 150 ms, the hold giving way first, then the
+    // release to its shortest; a raise that cannot be done by then is left out.
+    const double room = double(a.frame) / fps + secondsToPause(a.frame) + 0.15 - onset;
+    if (rise + hold + release > room) hold = std::max(0.0, room - rise - release);
+    if (rise + hold + release > room) release = std::max(params_.browReleaseSeconds[0], room - rise);
+    if (rise + hold + release > room + 1e-9) continue;
+    events_.push_back({"brow", "raise", onset, onset + rise, onset + rise + hold + release, 0.0, a.weight, fr.loudness, fr.rmsAverage,
+                       fr.broadband, fr.semitones});
+    for (size_t j = size_t(std::ceil(onset * fps)); j < browWeight_.size() && double(j) / fps <= onset + rise + hold + release; ++j) {
+      const double dt = double(j) / fps - onset;
+      const double e = dt < rise ? smoothstep(dt / rise) : dt < rise + hold ? 1.0 : 1.0 - smoothstep((dt - rise - hold) / release);
+      browWeight_[j] = std::max(browWeight_[j], static_cast<float>(a.weight * e));
+    }
+  }
+}
+
+void Performance::planWeightShifts(const audio::FeatureTrack& f, uint64_t seed) {
+  const double fps = context_.fps;
+  weightShift_.assign(std::max<size_t>(f.frames.size(), 1), 0.0f);
+  SplitMix64 rng{seed ^ 0x5e1f5ull};
+  double side = rng.uniform(0.0, 1.0) < 0.5 ? 1.0 : -1.0, from = 0.0;
+  size_t done = 0;  // frames up to here are planned
+  for (const auto& [start, end] : pauses_) {
+    const double length = double(end - start) / fps;
+    bool spoken = false;
+    for (size_t j = 0; j < start && !spoken; ++j) spoken = !f.frames[j].pause;
+    if (!spoken || length < params_.weightShiftMinPauseSeconds) continue;
+    // The speaker settles for a tenth of a second, then shifts; done before the pause ends.
+    const double begin = double(start) / fps + 0.1, duration = std::min(params_.weightShiftSeconds, length - 0.15);
+    if (duration <= 0.0) continue;
+    for (size_t j = done; j < weightShift_.size() && double(j) / fps < begin; ++j) weightShift_[j] = static_cast<float>(from);
+    size_t j = size_t(std::ceil(begin * fps));
+    for (; j < weightShift_.size() && double(j) / fps <= begin + duration; ++j)
+      weightShift_[j] = static_cast<float>(from + (side - from) * smoothstep((double(j) / fps - begin) / duration));
+    done = j;
+    const audio::FeatureFrame& fr = f.frames[start];
+    events_.push_back({"weightShift", side > 0 ? "left" : "right", begin, begin + duration, begin + duration, params_.weightShiftDegrees, 0.0,
+                       fr.loudness, fr.rmsAverage, fr.broadband, 0.0f});
+    from = side;
+    side = -side;
+  }
+  for (size_t j = done; j < weightShift_.size(); ++j) weightShift_[j] = static_cast<float>(from);
 }
 
 void Performance::planGaze(uint64_t seed) {
@@ -349,6 +500,19 @@ void Performance::evaluate(uint32_t frame, std::span<Transform> local, std::span
   addRotation(local, rig_[Bone::Hips], characterRotation({0.0f, 0.0f, static_cast<float>(sway)}));
   // Keep the head level over the swaying hips, as people do.
   addRotation(local, rig_[Bone::Spine], characterRotation({0.0f, 0.0f, static_cast<float>(-0.6 * sway)}));
+  // The weight shift: the hips slide over the standing leg and drop on the free side (+z rolls the
+  // left hip up); the legs lean back under them so the feet stay where they were; the spine and the
+  // neck take the roll back.
+  if (const float shift = weightShift_[i]; shift != 0.0f && rig_.has(Bone::Hips)) {
+    const double slide = params_.weightShiftMetres * shift, drop = params_.weightShiftDegrees * shift;
+    local[size_t(rig_[Bone::Hips])].translation += hipsLeft_ * static_cast<float>(slide);
+    addRotation(local, rig_[Bone::Hips], characterRotation({0.0f, 0.0f, static_cast<float>(drop)}));
+    const double lean = glm::degrees(std::asin(std::clamp(slide / std::max(legLength_, 0.1), -1.0, 1.0)));
+    for (Bone leg : {Bone::LeftUpperLeg, Bone::RightUpperLeg})
+      addRotation(local, rig_[leg], characterRotation({0.0f, 0.0f, static_cast<float>(-drop - lean)}));
+    addRotation(local, rig_[Bone::Spine], characterRotation({0.0f, 0.0f, static_cast<float>(-0.6 * drop)}));
+    addRotation(local, rig_[rig_.has(Bone::Neck) ? Bone::Neck : Bone::Chest], characterRotation({0.0f, 0.0f, static_cast<float>(-0.4 * drop)}));
+  }
 
   // 4 (base). Gaze: the head turns a share of the way to the target; the eyes do the rest below.
   glm::quat gazeBase = glm::identity<glm::quat>();
@@ -377,6 +541,14 @@ void Performance::evaluate(uint32_t frame, std::span<Transform> local, std::span
   }
   // The head holds steady over the torso's turn and catches up (planHeadSteadying).
   addRotation(local, rig_[Bone::Head], headSteady_[i]);
+
+  // 3b. Brows: the raise's morphs, or the brow joints lifted up to 4 mm.
+  if (const float brow = browWeight_[i]; brow > 0.0f) {
+    for (const MorphBind& b : face_.browRaise)
+      if (b.channel >= 0 && size_t(b.channel) < weights.size()) weights[size_t(b.channel)] = std::clamp(brow * b.weight, 0.0f, 1.0f);
+    for (size_t k = 0; k < face_.browJoints.size(); ++k)
+      if (const int32_t j = face_.browJoints[k]; j >= 0 && size_t(j) < local.size()) local[size_t(j)].translation += browUp_[k] * (4.0f * brow);
+  }
 
   // 4. Gaze: each eye turned from where it points now to the target, plus the current saccade.
   if (rig_.has(Bone::LeftEye) || rig_.has(Bone::RightEye)) {

@@ -5,9 +5,18 @@
 //
 // Layers, in the method's order, each adding a delta rotation to the pose the previous left, from
 // the character's base pose (base_pose.h: arms hanging, whatever pose the rig was authored in):
-//   1. breathing (chest Y scale) and hip sway   2. nod and tilt (head)   3. gestures (arms, torso)
+//   1. breathing (chest Y scale), hip sway and the weight shifts of the pauses
+//   2. nod and tilt (head)   3. gestures (arms, torso)   3b. brows (face morphs or brow joints)
 //   4. gaze (eyes on the target with saccades; the head's base turn)    5. lip sync (morphs, jaw)
-// On the head, gaze is the base rotation and nod and tilt are applied on top of it.
+// On the head, gaze is the base rotation and nod and tilt are applied on top of it. The brows sit
+// after the head and the gestures and before the gaze: the method has pitch drive "head tilt and
+// eyebrow movement" together, speech-driven at the head's medium rate, and the brows write morphs
+// that only the eye layers (blinks, VRM look expressions) and the lip sync write after them, so a
+// map that binds a brow shape into a viseme or a blink still has the last word, as the mouth and
+// eyes must.
+//
+// Every pause releases the head, the gestures and the brows by min(its start + 1 s, its end): a
+// return whose time depended on the pause's length (a blend) left a short pause's tilt standing.
 #pragma once
 
 #include <cstdint>
@@ -36,10 +45,11 @@ struct PerformanceContext {
 };
 
 struct PerformanceEvent {
-  std::string kind;   // "nod", "tilt", "gesture", "pause", "phraseBreak"
-  std::string name;   // gesture name; tilt: "left" / "right" / "neutral"
+  std::string kind;   // "nod", "tilt", "gesture", "brow", "weightShift", "pause", "phraseBreak"
+  std::string name;   // gesture name; tilt: "left" / "right" / "neutral"; brow: "raise"; weightShift: the leg it goes to
   double start = 0.0, peak = 0.0, end = 0.0;  // seconds
-  double degrees = 0.0;                       // nod depth, tilt target
+  double degrees = 0.0;                       // nod depth, tilt target, the weight shift's hip drop
+  double weight = 0.0;                        // brow: the raise's weight at its apex, 0..1
   // The feature values at the trigger frame.
   float loudness = 0.0f, average = 0.0f, broadband = 0.0f, semitones = 0.0f;
 };
@@ -73,6 +83,11 @@ class Performance {
   std::span<const float> breathAmplitude() const { return breathAmplitude_; }
   std::span<const float> nodDegrees() const { return nodDegrees_; }
   std::span<const float> tiltDegrees() const { return tiltDegrees_; }
+  std::span<const float> browWeight() const { return browWeight_; }   // 0..1, whether or not the face can show it
+  std::span<const float> weightShift() const { return weightShift_; } // -1 (right leg) .. 1 (left leg)
+  // 1 outside pauses; in a pause it falls to 0 by min(start + 1 s, end): what the head, the gestures
+  // and the brows are multiplied by.
+  std::span<const float> pauseRelease() const { return release_; }
   float blinkClosure(uint32_t frame) const;
   float gestureWeight(uint32_t frame) const;  // 0..1 envelope of the active gesture
   // How far nod, tilt and gesture turn the head from its gaze-neutral pose (degrees).
@@ -87,6 +102,13 @@ class Performance {
   void planTilts(const audio::FeatureTrack& f);
   void planGestures(const audio::FeatureTrack& f, uint64_t seed);
   void planGaze(uint64_t seed);
+  void planPauseRelease(const audio::FeatureTrack& f);
+  void planBrows(const audio::FeatureTrack& f);
+  void planWeightShifts(const audio::FeatureTrack& f, uint64_t seed);
+  // Seconds from frame i to the start of the next pause, or to its deadline (min(start + 1 s, end)),
+  // negative inside one; 1e9 when no pause follows.
+  double secondsToPause(size_t i) const;
+  double secondsToPauseDeadline(size_t i) const;
   void planHeadSteadying();
   void addRotation(std::span<Transform> local, int32_t joint, const glm::quat& characterSpace) const;
 
@@ -99,7 +121,11 @@ class Performance {
   PerformanceContext context_;
   std::vector<Transform> base_;        // the base pose every frame starts from
   std::vector<glm::quat> parentRest_;  // model-space rotation of each joint's parent in the base pose
-  std::vector<float> breathAmplitude_, nodDegrees_, tiltDegrees_;
+  std::vector<float> breathAmplitude_, nodDegrees_, tiltDegrees_, browWeight_, weightShift_, release_;
+  std::vector<std::pair<size_t, size_t>> pauses_;  // frame ranges [start, end) of the pauses
+  glm::vec3 hipsLeft_{0.0f};                 // one metre to the character's left in the hips' parent frame
+  double legLength_ = 0.9;                   // hip to ankle in the base pose, metres
+  std::vector<glm::vec3> browUp_;            // per face_.browJoints: a millimetre up, in the joint's parent frame
   std::vector<ActiveGesture> gestures_;
   std::vector<glm::quat> headSteady_;  // per frame, character space: what keeps the head steady over a gesturing torso
   std::vector<double> blinkStarts_;

@@ -112,6 +112,49 @@ std::vector<uint32_t> findNods(std::span<const float> pitch, double fps, float m
   return out;
 }
 
+std::vector<uint32_t> pitchAccents(std::span<const float> st, std::span<const uint8_t> voiced, double fps, float minSemitones,
+                                   double windowSeconds, std::vector<float>* rises) {
+  std::vector<uint32_t> out;
+  std::vector<float> rise;
+  const long n = long(std::min(st.size(), voiced.size()));
+  const long near = std::max(1L, long(std::lround(0.1 * fps))), w = std::max(1L, long(std::lround(windowSeconds * fps)));
+  const long bridge = long(std::lround(0.15 * fps)), gap = std::max(1L, long(std::lround(0.3 * fps)));
+  for (long i = 0; i < n; ++i) {
+    if (!voiced[size_t(i)]) continue;
+    bool high = true;
+    for (long j = std::max(0L, i - near); j <= std::min(n - 1, i + near) && high; ++j) high = !voiced[size_t(j)] || st[size_t(j)] <= st[size_t(i)];
+    if (!high) continue;
+    float low = st[size_t(i)];
+    long unvoiced = 0;
+    for (long j = i - 1; j >= std::max(0L, i - w) && unvoiced <= bridge; --j) {
+      if (!voiced[size_t(j)]) {
+        ++unvoiced;
+        continue;
+      }
+      unvoiced = 0;
+      low = std::min(low, st[size_t(j)]);
+    }
+    if (st[size_t(i)] - low < minSemitones) continue;
+    if (!out.empty() && i - long(out.back()) < gap) {
+      if (st[size_t(i)] > st[out.back()]) out.back() = uint32_t(i), rise.back() = st[size_t(i)] - low;
+      continue;
+    }
+    out.push_back(uint32_t(i));
+    rise.push_back(st[size_t(i)] - low);
+  }
+  if (rises) *rises = std::move(rise);
+  return out;
+}
+
+double standardDeviation(std::span<const float> x) {
+  if (x.size() < 2) return 0.0;
+  double mean = 0.0, sq = 0.0;
+  for (float v : x) mean += v;
+  mean /= double(x.size());
+  for (float v : x) sq += (v - mean) * (v - mean);
+  return std::sqrt(sq / double(x.size()));
+}
+
 double powerShareAbove(std::span<const std::span<const float>> curves, double fps, double hz) {
   const size_t n = curves.empty() ? 0 : curves.front().size();
   if (n < 8) return 0.0;

@@ -40,6 +40,17 @@ double stillness(std::span<const float> motion);
 // (the deeper of two closer ones counts). Returns the frames of the nods' deepest points.
 std::vector<uint32_t> findNods(std::span<const float> pitch, double fps, float minDegrees = 1.5f, double windowSeconds = 0.4);
 
+// Pitch accents, the yardstick the brows are judged by (not the rule that places them): frames of a
+// voiced contour (semitones; `voiced` 0 elsewhere) that are its highest within +-100 ms and rise at
+// least `minSemitones` above its lowest voiced value of the `windowSeconds` before, within the same
+// voiced stretch (unvoiced gaps of up to 150 ms bridged); at least 0.3 s apart (the higher wins).
+// `rises`, when given, gets each accent's rise in semitones.
+std::vector<uint32_t> pitchAccents(std::span<const float> semitones, std::span<const uint8_t> voiced, double fps,
+                                   float minSemitones = 1.5f, double windowSeconds = 0.3, std::vector<float>* rises = nullptr);
+
+// Standard deviation of x (population), 0 for fewer than two samples.
+double standardDeviation(std::span<const float> x);
+
 // Share of the summed power of velocity curves (one per axis, equal lengths) above `hz`, from their
 // discrete Fourier transforms; 0 for fewer than 8 frames or no power.
 double powerShareAbove(std::span<const std::span<const float>> curves, double fps, double hz = 3.0);

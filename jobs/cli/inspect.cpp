@@ -171,7 +171,7 @@ int runInspect(const std::string& path, const std::string& sheet, const anim::Ba
   const anim::HumanoidRig rig = humanoidRig(c);
   anim::FaceMap face;
   try {
-    face = anim::resolveFaceMap(c.morphChannels, c.expressions, {}, rig.has(Bone::Jaw));
+    face = anim::resolveFaceMap(c.morphChannels, c.expressions, {}, rig.has(Bone::Jaw), c.skeleton.names);
   } catch (const std::invalid_argument& e) {
     throw Error(Exit::DataErr, path + ": " + e.what());
   }
@@ -213,6 +213,15 @@ int runInspect(const std::string& path, const std::string& sheet, const anim::Ba
     for (size_t v = 1; v < anim::kVisemeCount && face.hasMouth(); ++v)
       std::printf("    %-3s %s\n", std::string(anim::visemeName(Viseme(v))).c_str(), bindText(c, face.visemes[v]).c_str());
   std::printf("    blink %s | %s\n", bindText(c, face.blinkLeft).c_str(), bindText(c, face.blinkRight).c_str());
+  if (!face.browRaise.empty()) {
+    std::printf("    brows (%s) %s\n", face.browScheme.c_str(), bindText(c, face.browRaise).c_str());
+  } else if (!face.browJoints.empty()) {
+    std::vector<std::string> names;
+    for (int32_t j : face.browJoints) names.push_back(c.skeleton.names[size_t(j)]);
+    std::printf("    brows (joints) %s rise up to 4 mm\n", join(names).c_str());
+  } else {
+    std::printf("    brows: nothing can raise them (no brow morph target, expression or joint); the brow layer is skipped\n");
+  }
   if (!c.expressions.empty()) {
     std::vector<std::string> names;
     for (const anim::Expression& e : c.expressions) names.push_back(e.name + "(" + std::to_string(e.binds.size()) + ")");

@@ -1,11 +1,13 @@
 // `prosody motion-report`: the method's measured targets for the performance on real speech, one
 // row per clip, as a Markdown table. Pure computation (no rendering), so it runs in seconds.
+#include <array>
 #include <cmath>
 #include <complex>
 #include <cstdio>
 #include <numbers>
 #include <sstream>
 
+#include "animation/audio/loudness.h"
 #include "animation/review_metrics.h"
 #include "animation/rig.h"
 #include "jobs/base/error.h"
@@ -24,7 +26,32 @@ struct ClipReport {
   double seconds = 0.0, speechSeconds = 0.0;
   int gestures = 0, maxGesturesIn10s = 0, nods = 0, peakOnsets = 0, pauses = 0, pausesNeutral = 0;
   double minNodGap = 0.0, worstPauseDegrees = 0.0, highPowerShare = 0.0, fastFrameShare = 0.0;
+  // The statistics `prosody track` gives for footage, from the render's own poses.
+  double pitchSd = 0.0, yawSd = 0.0, rollSd = 0.0, speedMedian = 0.0, speed90 = 0.0, browSd = 0.0;
+  int browRaises = 0, raisesNearAccent = 0, raisesInPauses = 0, accents = 0;
+  int weightShifts = 0, longPauses = 0, longPausesShifted = 0, shiftFramesInSpeech = 0;
 };
+
+// Head pitch (> 0 down), yaw and roll in degrees per frame, from the head's turn since the base pose
+// in the character's frame (its rotation vector: small angles, no Euler order to choose).
+std::array<std::vector<float>, 3> headAngles(const Character& c, const anim::Performance& p, const std::vector<glm::quat>& head) {
+  std::array<std::vector<float>, 3> out;
+  const anim::HumanoidRig& rig = p.rig();
+  if (head.empty()) return out;
+  std::vector<glm::mat4> model(c.skeleton.size());
+  anim::localToModel(c.skeleton, p.basePose(), model);
+  const glm::dquat base(anim::rotationOf(model[size_t(rig[anim::Bone::Head])]));
+  const glm::dquat facing(characterFacing(c, rig));
+  for (const glm::quat& q : head) {
+    glm::dquat d = glm::inverse(facing) * glm::dquat(q) * glm::inverse(base) * facing;
+    if (d.w < 0.0) d = -d;
+    const glm::dvec3 v(d.x, d.y, d.z);
+    const double sine = glm::length(v), angle = glm::degrees(2.0 * std::atan2(sine, d.w));
+    const glm::dvec3 r = sine > 0.0 ? v / sine * angle : glm::dvec3(0.0);
+    for (int a = 0; a < 3; ++a) out[size_t(a)].push_back(float(r[a]));
+  }
+  return out;
+}
 
 // Head orientation per frame in model space, from the full pose (all layers).
 std::vector<glm::quat> headTrack(const Character& c, const anim::Performance& p) {
@@ -95,6 +122,49 @@ ClipReport measure(const std::string& audioPath, const Character& character, dou
       for (int a = 0; a < 3; ++a) axes[a].push_back(w[a]);
     const std::span<const float> curves[3] = {axes[0], axes[1], axes[2]};
     r.highPowerShare = anim::powerShareAbove(curves, fps, 3.0);
+    std::vector<float> speed;
+    for (const glm::vec3& w : omega) speed.push_back(glm::length(w));
+    r.speedMedian = audio::quantile(speed, 0.5);
+    r.speed90 = audio::quantile(speed, 0.9);
+  }
+  const auto angles = headAngles(character, p, head);
+  r.pitchSd = anim::standardDeviation(angles[0]);
+  r.yawSd = anim::standardDeviation(angles[1]);
+  r.rollSd = anim::standardDeviation(angles[2]);
+  r.browSd = anim::standardDeviation(p.browWeight());
+
+  std::vector<float> semitones;
+  std::vector<uint8_t> voiced;
+  for (const audio::FeatureFrame& fr : frames) {
+    semitones.push_back(fr.semitones);
+    voiced.push_back(fr.voiced);
+  }
+  const std::vector<uint32_t> accents = anim::pitchAccents(semitones, voiced, fps);
+  r.accents = int(accents.size());
+  const auto pausedAt = [&](double t) { return frames[std::min(frames.size() - 1, size_t(std::lround(t * fps)))].pause; };
+  for (const anim::PerformanceEvent& e : p.events()) {
+    if (e.kind == "brow") {
+      ++r.browRaises;
+      bool near = false;
+      for (uint32_t a : accents) near = near || std::abs(double(a) / fps - e.peak) <= 0.2 + 1e-9;
+      r.raisesNearAccent += near;
+      r.raisesInPauses += pausedAt(e.start);
+    }
+    if (e.kind == "weightShift") ++r.weightShifts;
+  }
+  const std::span<const float> shift = p.weightShift();
+  bool spoken = false;
+  for (size_t i = 0; i < frames.size(); ++i) {
+    if (!frames[i].pause) spoken = true;
+    if (!frames[i].pause && i > 0 && i < shift.size() && shift[i] != shift[i - 1]) ++r.shiftFramesInSpeech;
+    if (!frames[i].pause || (i > 0 && frames[i - 1].pause) || !spoken) continue;
+    size_t end = i;
+    while (end < frames.size() && frames[end].pause) ++end;
+    if (double(end - i) / fps < 0.7) continue;
+    ++r.longPauses;
+    bool shifted = false;
+    for (size_t j = i + 1; j < end && j < shift.size(); ++j) shifted = shifted || shift[j] != shift[j - 1];
+    r.longPausesShifted += shifted;
   }
   return r;
 }
@@ -110,8 +180,9 @@ int runMotionReport(const std::vector<std::string>& audioFiles, const std::strin
         "nods per peak | pauses > 300 ms neutral within 1 s | head power above 3 Hz | frames head > 10 deg/s |\n"
         "|---|---|---|---|---|---|---|---|---|---|---|---|\n";
   double totalGestures = 0.0, totalSpeech = 0.0;
+  std::vector<ClipReport> reports;
   for (const std::string& file : audioFiles) {
-    const ClipReport r = measure(file, character, 30.0, style);
+    const ClipReport& r = reports.emplace_back(measure(file, character, 30.0, style));
     char row[512];
     std::snprintf(row, sizeof(row), "| %s | %.1f | %.1f | %d | %.2f | %d | %d | %.2f | %.2f | %d/%d (worst %.2f deg) | %.1f%% | %.1f%% |\n",
                   r.name.c_str(), r.seconds, r.speechSeconds, r.gestures, r.speechSeconds > 0 ? 10.0 * r.gestures / r.speechSeconds : 0.0,
@@ -120,6 +191,18 @@ int runMotionReport(const std::vector<std::string>& audioFiles, const std::strin
     md << row;
     totalGestures += r.gestures;
     totalSpeech += r.speechSeconds;
+  }
+  md << "\n| clip | head pitch SD (deg) | yaw SD | roll SD | head speed median / 90% (deg/s) | brow raises per 10 s of speech | "
+        "raises within 200 ms of a pitch accent | raises in pauses | brow weight SD | weight shifts | pauses >= 0.7 s with a shift | "
+        "shifting frames in speech |\n"
+        "|---|---|---|---|---|---|---|---|---|---|---|---|\n";
+  for (const ClipReport& r : reports) {
+    char row[512];
+    std::snprintf(row, sizeof(row), "| %s | %.2f | %.2f | %.2f | %.1f / %.1f | %.2f | %d/%d | %d | %.3f | %d | %d/%d | %d |\n", r.name.c_str(),
+                  r.pitchSd, r.yawSd, r.rollSd, r.speedMedian, r.speed90, r.speechSeconds > 0 ? 10.0 * r.browRaises / r.speechSeconds : 0.0,
+                  r.raisesNearAccent, r.browRaises, r.raisesInPauses, r.browSd, r.weightShifts, r.longPausesShifted, r.longPauses,
+                  r.shiftFramesInSpeech);
+    md << row;
   }
   char total[160];
   std::snprintf(total, sizeof(total), "\nAll clips: %.2f gestures per 10 s of speech (style %s, 30 fps, built-in mannequin).\n",

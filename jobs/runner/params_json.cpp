@@ -81,6 +81,21 @@ const std::map<std::string, Field>& fields() {
           p.gestureWeights = w;
         },
         [](const PerformanceParams& p) { return nlohmann::json(p.gestureWeights); }}},
+      {"browAccentSemitones", number(&PerformanceParams::browAccentSemitones, 0.1, 24.0)},
+      {"browAccentWindowSeconds", number(&PerformanceParams::browAccentWindowSeconds, 0.05, 5.0)},
+      {"browMinWeight", number(&PerformanceParams::browMinWeight, 0.0, 1.0)},
+      {"browMaxWeight", number(&PerformanceParams::browMaxWeight, 0.0, 1.0)},
+      {"browEmphasisBoost", number(&PerformanceParams::browEmphasisBoost, 1.0, 4.0)},
+      {"browLeadSeconds", number(&PerformanceParams::browLeadSeconds, 0.0, 1.0)},
+      {"browRiseSeconds", range(&PerformanceParams::browRiseSeconds, 0.01, 2.0)},
+      {"browHoldSeconds", range(&PerformanceParams::browHoldSeconds, 0.0, 5.0)},
+      {"browReleaseSeconds", range(&PerformanceParams::browReleaseSeconds, 0.01, 5.0)},
+      {"browCooldownSeconds", number(&PerformanceParams::browCooldownSeconds, 0.0, 60.0)},
+      {"browMaxPer10Seconds", number(&PerformanceParams::browMaxPer10Seconds, 0.0, 100.0)},
+      {"weightShiftMinPauseSeconds", number(&PerformanceParams::weightShiftMinPauseSeconds, 0.0, 60.0)},
+      {"weightShiftSeconds", number(&PerformanceParams::weightShiftSeconds, 0.05, 10.0)},
+      {"weightShiftMetres", number(&PerformanceParams::weightShiftMetres, 0.0, 0.2)},
+      {"weightShiftDegrees", number(&PerformanceParams::weightShiftDegrees, 0.0, 10.0)},
       {"saccadeDegrees", number(&PerformanceParams::saccadeDegrees, 0.0, 10.0)},
       {"saccadeIntervalSeconds", range(&PerformanceParams::saccadeIntervalSeconds, 0.05, 30.0)},
       {"headFollowsGaze", number(&PerformanceParams::headFollowsGaze, 0.0, 1.0)},
@@ -114,6 +129,7 @@ void applyParams(anim::PerformanceParams& params, const nlohmann::json& override
   if (params.tiltMinDegrees > params.tiltMaxDegrees) badData(where, "tiltMinDegrees: expected <= tiltMaxDegrees");
   if (params.inhaleSeconds >= params.breathCycleSeconds) badData(where, "inhaleSeconds: expected < breathCycleSeconds");
   if (params.nodMinStrength >= params.nodFullStrength) badData(where, "nodMinStrength: expected < nodFullStrength");
+  if (params.browMinWeight > params.browMaxWeight) badData(where, "browMinWeight: expected <= browMaxWeight");
 }
 
 anim::PerformanceParams loadParams(const std::string& style, const std::string& overridesFile) {
@@ -144,8 +160,8 @@ anim::VisemeMapSpec parseVisemeMap(const nlohmann::json& map, const std::string&
   anim::VisemeMapSpec out;
   for (const auto& [key, value] : map.items()) {
     anim::Viseme v;
-    if (!anim::visemeFromName(key, v) && key != "blinkLeft" && key != "blinkRight")
-      badData(where, key + ": unknown viseme; expected sil PP FF TH DD kk CH SS nn RR aa E I O U, blinkLeft or blinkRight");
+    if (!anim::visemeFromName(key, v) && key != "blinkLeft" && key != "blinkRight" && key != "browRaise")
+      badData(where, key + ": unknown viseme; expected sil PP FF TH DD kk CH SS nn RR aa E I O U, blinkLeft, blinkRight or browRaise");
     std::vector<std::pair<std::string, float>> binds;
     if (value.is_string()) {
       binds.emplace_back(value.get<std::string>(), 1.0f);

@@ -161,7 +161,7 @@ LinePlan planLine(const Character& character, const DecodedAudio& audio, const P
   plan.warnings = std::move(mouth.warnings);  // the first the plan has
   anim::FaceMap face;
   try {
-    face = anim::resolveFaceMap(character.morphChannels, character.expressions, o.visemeMap, rig.has(anim::Bone::Jaw));
+    face = anim::resolveFaceMap(character.morphChannels, character.expressions, o.visemeMap, rig.has(anim::Bone::Jaw), character.skeleton.names);
     face.lookRangeDegrees = character.lookRangeDegrees;
   } catch (const std::invalid_argument& e) {
     throw Error(Exit::DataErr, character.source + ": " + e.what());
