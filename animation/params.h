@@ -77,6 +77,19 @@ struct PerformanceParams {
   double weightShiftSeconds = 1.0;
   double weightShiftMetres = 0.02;
   double weightShiftDegrees = 2.0;
+  // Head carriage: speakers carry the head in a posture of the moment, taken at the start of each
+  // phrase and of each new point within one (an emphasis at least carriageHoldSeconds after the last
+  // posture), and let it go in the pauses. A posture is a seeded draw of pitch, yaw and roll (the
+  // roll alternating sides), eased with the tilt's heavy smoothing. Its size is not a fixed angle:
+  // it is what brings the line's head pitch and roll standard deviations, with the nods, tilts and
+  // sway, to headPitchSdDegrees and headRollSdDegrees, the statistics measured on real speakers'
+  // footage (README, "Styles"); it never takes motion away (0: no carriage) and stays under
+  // carriageMaxDegrees. Yaw is carriageYawShare of the roll's size.
+  double headPitchSdDegrees = 1.7;
+  double headRollSdDegrees = 1.7;
+  double carriageHoldSeconds = 2.0;
+  double carriageMaxDegrees = 8.0;
+  double carriageYawShare = 0.5;
   // Gaze: eyes on the target with small saccades.
   double saccadeDegrees = 1.5;
   double saccadeIntervalSeconds[2] = {0.6, 2.2};

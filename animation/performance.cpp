@@ -96,6 +96,7 @@ Performance::Performance(const Skeleton& skeleton, const HumanoidRig& rig, FaceM
   planWeightShifts(features, context.seed);
   planGaze(context.seed);
   planHeadSteadying();
+  planCarriage(features, context.seed);  // last: it measures what the other layers give the head
 
   // Pauses and phrase breaks, for the event log.
   for (const char* kind : {"pause", "phraseBreak"}) {
@@ -296,6 +297,83 @@ void Performance::planGestures(const audio::FeatureTrack& f, uint64_t seed) {
   }
 }
 
+void Performance::planCarriage(const audio::FeatureTrack& f, uint64_t seed) {
+  const double fps = context_.fps;
+  const size_t n = f.frames.size();
+  carriage_.assign(std::max<size_t>(n, 1), glm::vec3(0.0f));
+  if (n < 2 || (params_.headPitchSdDegrees <= 0.0 && params_.headRollSdDegrees <= 0.0)) return;
+  SplitMix64 rng{seed ^ 0xca7713e5ull};
+  // Unit postures (each axis about 1 standard deviation), held from one change to the next.
+  std::vector<glm::dvec3> unit(n, glm::dvec3(0.0));
+  glm::dvec3 posture(0.0);
+  double side = rng.uniform(0.0, 1.0) < 0.5 ? 1.0 : -1.0, last = -1e9;
+  for (size_t i = 0; i < n; ++i) {
+    const audio::FeatureFrame& fr = f.frames[i];
+    const double t = double(i) / fps;
+    if (fr.pause) {
+      posture = glm::dvec3(0.0);
+      last = -1e9;
+      continue;
+    }
+    if (last < -1e8 || (fr.emphasis && t - last >= params_.carriageHoldSeconds)) {
+      // Pitch and roll alternate (up then down, one side then the other), so that a line of few
+      // postures still swings; yaw is free.
+      const double r = std::sqrt(3.0);
+      posture = {-side * rng.uniform(0.5, 1.5), rng.uniform(-r, r), side * rng.uniform(0.5, 1.5)};
+      side = -side;
+      last = t;
+    }
+    unit[i] = posture;
+  }
+  // Heavily smoothed, released in pauses.
+  const double blend = blendAt(params_.tiltBlend, fps);
+  glm::dvec3 y(0.0);
+  for (size_t i = 0; i < n; ++i) unit[i] = y = (y + blend * (unit[i] - y)) * double(release_[i]);
+  // The size that brings each axis to its target with what the other layers give it: solve
+  // var(x + a c) = target^2 for a >= 0.
+  const auto size = [&](const std::vector<double>& x, int axis, double target) {
+    double mx = 0.0, mc = 0.0;
+    for (size_t i = 0; i < n; ++i) mx += x[i], mc += unit[i][axis];
+    mx /= double(n), mc /= double(n);
+    double vx = 0.0, vc = 0.0, cov = 0.0;
+    for (size_t i = 0; i < n; ++i) {
+      const double dx = x[i] - mx, dc = unit[i][axis] - mc;
+      vx += dx * dx, vc += dc * dc, cov += dx * dc;
+    }
+    vx /= double(n), vc /= double(n), cov /= double(n);
+    if (vc <= 1e-12 || vx >= target * target) return 0.0;
+    const double a = (-cov + std::sqrt(std::max(cov * cov - vc * (vx - target * target), 0.0))) / vc;
+    double peak = 0.0;
+    for (size_t i = 0; i < n; ++i) peak = std::max(peak, std::abs(unit[i][axis]));
+    return std::clamp(a, 0.0, peak > 0.0 ? params_.carriageMaxDegrees / peak : 0.0);
+  };
+  // What the other layers give the head: its turn from the base pose, in the character's frame, as
+  // the motion report measures it (every layer but this one, evaluated frame by frame).
+  std::vector<double> pitch(n, 0.0), roll(n, 0.0);
+  if (rig_.has(Bone::Head)) {
+    std::vector<Transform> local(skeleton_->size());
+    std::vector<float> weights(morphChannelCount_);
+    Scratch model;
+    std::vector<glm::mat4> pose(skeleton_->size());
+    localToModel(*skeleton_, base_, pose);
+    const glm::dquat base(rotationOf(pose[size_t(rig_[Bone::Head])])), facing(context_.facing);
+    for (size_t i = 0; i < n; ++i) {
+      evaluate(uint32_t(i), local, weights, model);
+      localToModel(*skeleton_, local, pose);
+      glm::dquat d = glm::inverse(facing) * glm::dquat(rotationOf(pose[size_t(rig_[Bone::Head])])) * glm::inverse(base) * facing;
+      if (d.w < 0.0) d = -d;
+      const glm::dvec3 v(d.x, d.y, d.z);
+      const double sine = glm::length(v);
+      const glm::dvec3 r = sine > 0.0 ? v / sine * glm::degrees(2.0 * std::atan2(sine, d.w)) : glm::dvec3(0.0);
+      pitch[i] = r.x;
+      roll[i] = r.z;
+    }
+  }
+  const double ap = size(pitch, 0, params_.headPitchSdDegrees), ar = size(roll, 2, params_.headRollSdDegrees);
+  for (size_t i = 0; i < n; ++i)
+    carriage_[i] = glm::vec3(float(ap * unit[i].x), float(ar * params_.carriageYawShare * unit[i].y), float(ar * unit[i].z));
+}
+
 void Performance::planBrows(const audio::FeatureTrack& f) {
   const double fps = context_.fps;
   const size_t n = f.frames.size();
@@ -455,7 +533,7 @@ void Performance::planHeadSteadying() {
 
 float Performance::headOffsetDegrees(uint32_t frame) const {
   const uint32_t i = std::min(frame, frameCount() - 1);
-  glm::quat q = characterRotation({nodDegrees_[i], 0.0f, tiltDegrees_[i]});
+  glm::quat q = characterRotation(glm::vec3(nodDegrees_[i], 0.0f, tiltDegrees_[i]) + carriage_[i]);
   const float g = gestureWeight(frame) * static_cast<float>(params_.gestureScale);
   const double t = frame / context_.fps;
   for (const ActiveGesture& a : gestures_) {
@@ -498,8 +576,9 @@ void Performance::evaluate(uint32_t frame, std::span<Transform> local, std::span
   }
   const double sway = params_.swayDegrees * std::sin(2.0 * std::numbers::pi * t / params_.swayPeriodSeconds);
   addRotation(local, rig_[Bone::Hips], characterRotation({0.0f, 0.0f, static_cast<float>(sway)}));
-  // Keep the head level over the swaying hips, as people do.
+  // Keep the head level over the swaying hips, as people do, and the feet where they stand.
   addRotation(local, rig_[Bone::Spine], characterRotation({0.0f, 0.0f, static_cast<float>(-0.6 * sway)}));
+  for (Bone leg : {Bone::LeftUpperLeg, Bone::RightUpperLeg}) addRotation(local, rig_[leg], characterRotation({0.0f, 0.0f, static_cast<float>(-sway)}));
   // The weight shift: the hips slide over the standing leg and drop on the free side (+z rolls the
   // left hip up); the legs lean back under them so the feet stay where they were; the spine and the
   // neck take the roll back.
@@ -527,7 +606,7 @@ void Performance::evaluate(uint32_t frame, std::span<Transform> local, std::span
   }
 
   // 2. Nod and tilt, added on top of the gaze base: forward pitch (+x) and lateral roll (z).
-  const glm::quat nodTilt = characterRotation({nodDegrees_[i], 0.0f, tiltDegrees_[i]});
+  const glm::quat nodTilt = characterRotation(glm::vec3(nodDegrees_[i], 0.0f, tiltDegrees_[i]) + carriage_[i]);
   addRotation(local, rig_[Bone::Head], nodTilt * gazeBase);
 
   // 3. Gestures: the active one's authored deltas, scaled by its envelope.

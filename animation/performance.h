@@ -6,7 +6,7 @@
 // Layers, in the method's order, each adding a delta rotation to the pose the previous left, from
 // the character's base pose (base_pose.h: arms hanging, whatever pose the rig was authored in):
 //   1. breathing (chest Y scale), hip sway and the weight shifts of the pauses
-//   2. nod and tilt (head)   3. gestures (arms, torso)   3b. brows (face morphs or brow joints)
+//   2. nod, tilt and carriage (head)   3. gestures (arms, torso)   3b. brows (face morphs or brow joints)
 //   4. gaze (eyes on the target with saccades; the head's base turn)    5. lip sync (morphs, jaw)
 // On the head, gaze is the base rotation and nod and tilt are applied on top of it. The brows sit
 // after the head and the gestures and before the gaze: the method has pitch drive "head tilt and
@@ -83,7 +83,8 @@ class Performance {
   std::span<const float> breathAmplitude() const { return breathAmplitude_; }
   std::span<const float> nodDegrees() const { return nodDegrees_; }
   std::span<const float> tiltDegrees() const { return tiltDegrees_; }
-  std::span<const float> browWeight() const { return browWeight_; }   // 0..1, whether or not the face can show it
+  std::span<const float> browWeight() const { return browWeight_; }
+  std::span<const glm::vec3> carriageDegrees() const { return carriage_; }  // pitch, yaw, roll of the head's carriage   // 0..1, whether or not the face can show it
   std::span<const float> weightShift() const { return weightShift_; } // -1 (right leg) .. 1 (left leg)
   // 1 outside pauses; in a pause it falls to 0 by min(start + 1 s, end): what the head, the gestures
   // and the brows are multiplied by.
@@ -104,6 +105,7 @@ class Performance {
   void planGaze(uint64_t seed);
   void planPauseRelease(const audio::FeatureTrack& f);
   void planBrows(const audio::FeatureTrack& f);
+  void planCarriage(const audio::FeatureTrack& f, uint64_t seed);
   void planWeightShifts(const audio::FeatureTrack& f, uint64_t seed);
   // Seconds from frame i to the start of the next pause, or to its deadline (min(start + 1 s, end)),
   // negative inside one; 1e9 when no pause follows.
@@ -122,6 +124,7 @@ class Performance {
   std::vector<Transform> base_;        // the base pose every frame starts from
   std::vector<glm::quat> parentRest_;  // model-space rotation of each joint's parent in the base pose
   std::vector<float> breathAmplitude_, nodDegrees_, tiltDegrees_, browWeight_, weightShift_, release_;
+  std::vector<glm::vec3> carriage_;
   std::vector<std::pair<size_t, size_t>> pauses_;  // frame ranges [start, end) of the pauses
   glm::vec3 hipsLeft_{0.0f};                 // one metre to the character's left in the hips' parent frame
   double legLength_ = 0.9;                   // hip to ankle in the base pose, metres

@@ -1218,7 +1218,7 @@ TEST(Cli, MotionReportHeadLayersMeetTheirTargetsOnEveryClip) {
     args.push_back(test::sharedData(std::string("video/grid/") + clip + ".mpg").string());
   const auto r = test::runProsody(args);
   ASSERT_EQ(r.exitCode, 0) << r.err;
-  std::istringstream table(r.out);
+  std::istringstream table(r.out.substr(0, r.out.find("\n\n")));  // the first table
   int rows = 0;
   for (std::string line; std::getline(table, line);) {
     if (line.rfind("| ", 0) != 0 || line.rfind("| clip", 0) == 0) continue;
@@ -1234,4 +1234,89 @@ TEST(Cli, MotionReportHeadLayersMeetTheirTargetsOnEveryClip) {
     ++rows;
   }
   EXPECT_EQ(rows, 13);
+}
+
+// The motion report's second table (the statistics `prosody track` gives for footage) on the same
+// clips, in every style. Brows: 1-5 raises per 10 s of speech on every speech recording, at least
+// 70% of all raises within 200 ms of a pitch accent, none starting in a pause. Weight shifts: one
+// in every pause of 0.7 s or more after speech, no shifting frame in speech. Head carriage: animated
+// inside two expressive speakers' measured range (pitch SD 3.5-4.0 degrees, roll 3.3-4.7) on every
+// clip, calm inside GRID's readers' (0.7-0.8, 0.5-1.1) on GRID's own audio, default between them.
+TEST(Cli, MotionReportStylesBrowsAndWeightShiftsOnEveryClip) {
+  const auto dir = test::sharedData("audio");
+  PROSODY_REQUIRE_DATA(dir);
+  std::vector<std::string> clips;
+  for (const char* clip : {"aishell1_BAC009S0724W0121_zh.wav", "cmu_arctic_aew_a0002_male_en.wav", "jfk_inaugural_1961_male_en.wav",
+                           "librispeech_1995-1837-0001_female_en.wav", "ljspeech_LJ001-0001_female_en.wav",
+                           "derived/gb0_excerpt_0-28.7s_16k_mono.wav", "gb0_bush_radio_address_2008_male_en_full.wav"})
+    clips.push_back((dir / clip).string());
+  for (const char* clip : {"grid_id2_vcd_swwp2s", "grid_bbaf2n", "grid_brbk7n", "grid_lbax4n", "grid_lbbc2a", "grid_lwbsza"})
+    clips.push_back(test::sharedData(std::string("video/grid/") + clip + ".mpg").string());
+  struct Row {
+    double pitch = 0, roll = 0, raisesPer10s = 0;
+    int near = 0, raises = 0, inPauses = 0, shiftedPauses = 0, longPauses = 0, shiftingInSpeech = 0;
+  };
+  std::map<std::string, std::map<std::string, Row>> byStyle;
+  for (const std::string style : {"calm", "default", "animated"}) {
+    std::vector<std::string> args = {"motion-report", "--style", style};
+    args.insert(args.end(), clips.begin(), clips.end());
+    const auto r = test::runProsody(args);
+    ASSERT_EQ(r.exitCode, 0) << r.err;
+    const size_t second = r.out.find("| clip | head pitch SD");
+    ASSERT_NE(second, std::string::npos) << r.out;
+    std::istringstream table(r.out.substr(second));
+    for (std::string line; std::getline(table, line);) {
+      if (line.rfind("| ", 0) != 0 || line.rfind("| clip", 0) == 0) continue;
+      std::vector<std::string> cells;
+      std::istringstream cellsIn(line.substr(1));
+      for (std::string cell; std::getline(cellsIn, cell, '|');) cells.push_back(cell);
+      ASSERT_GE(cells.size(), 12u) << line;
+      Row row;
+      row.pitch = std::stod(cells[1]);
+      row.roll = std::stod(cells[3]);
+      row.raisesPer10s = std::stod(cells[5]);
+      ASSERT_EQ(std::sscanf(cells[6].c_str(), " %d/%d", &row.near, &row.raises), 2) << line;
+      row.inPauses = std::stoi(cells[7]);
+      ASSERT_EQ(std::sscanf(cells[10].c_str(), " %d/%d", &row.shiftedPauses, &row.longPauses), 2) << line;
+      row.shiftingInSpeech = std::stoi(cells[11]);
+      byStyle[style][cells[0]] = row;
+    }
+    EXPECT_EQ(byStyle[style].size(), clips.size()) << style;
+  }
+  int near = 0, raises = 0;
+  for (const auto& [clip, row] : byStyle["default"]) {
+    const bool grid = clip.find("grid_") != std::string::npos;
+    if (!grid) {  // GRID's 1.5 s of speech hold one raise at most: its rate says nothing
+      EXPECT_GE(row.raisesPer10s, 1.0) << clip;
+      EXPECT_LE(row.raisesPer10s, 5.0) << clip;
+    }
+    near += row.near;
+    raises += row.raises;
+  }
+  EXPECT_GE(double(near), 0.7 * raises) << near << " of " << raises << " raises near a pitch accent";
+  for (const auto& [style, rows] : byStyle)
+    for (const auto& [clip, row] : rows) {
+      const std::string what = style + " " + clip;
+      EXPECT_EQ(row.inPauses, 0) << what;
+      EXPECT_EQ(row.shiftedPauses, row.longPauses) << what;
+      EXPECT_EQ(row.shiftingInSpeech, 0) << what;
+      const Row& calm = byStyle["calm"].at(clip);
+      const Row& animated = byStyle["animated"].at(clip);
+      if (style == "animated") {
+        EXPECT_GE(row.pitch, 3.5) << what;
+        EXPECT_LE(row.pitch, 4.0) << what;
+        EXPECT_GE(row.roll, 3.3) << what;
+        EXPECT_LE(row.roll, 4.7) << what;
+      } else if (style == "calm" && clip.find("grid_") != std::string::npos) {
+        EXPECT_GE(row.pitch, 0.7) << what;
+        EXPECT_LE(row.pitch, 0.8) << what;
+        EXPECT_GE(row.roll, 0.5) << what;
+        EXPECT_LE(row.roll, 1.1) << what;
+      } else if (style == "default") {
+        EXPECT_GT(row.pitch, calm.pitch) << what;
+        EXPECT_LT(row.pitch, animated.pitch) << what;
+        EXPECT_GT(row.roll, calm.roll) << what;
+        EXPECT_LT(row.roll, animated.roll) << what;
+      }
+    }
 }

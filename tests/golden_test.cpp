@@ -250,6 +250,34 @@ TEST(Golden, LipSyncClosedInAPauseOpenOnAVowel) {
   EXPECT_TRUE(test::matchesGolden("lipsync_open", openPixels, kW, kH));
 }
 
+// The brows at a raise's apex, on every shared character that has brow shapes: the line's own
+// performance posed at its strongest raise, against the same pose with the brows left out.
+TEST(Golden, BrowsRiseAtARaisesApex) {
+  const auto audio = test::sharedData("audio/ljspeech_LJ001-0001_female_en.wav");
+  const auto valid = test::sharedData("characters/VALID_Black_M_1_Default.glb");
+  PROSODY_REQUIRE_DATA(audio);
+  PROSODY_REQUIRE_DATA(valid);
+  const jobs::DecodedAudio line = jobs::decodeAudio(audio);
+  for (const auto& [name, character] : {std::pair<std::string, jobs::Character>{"mannequin", mannequin()}, {"valid", jobs::importCharacter(valid)}}) {
+    Scene s(character);
+    const jobs::LinePlan plan = jobs::planLine(s.character, line, {});
+    const anim::Performance& p = *plan.performance;
+    ASSERT_TRUE(p.face().hasBrows()) << name;
+    const anim::PerformanceEvent* strongest = nullptr;
+    for (const anim::PerformanceEvent& e : p.events())
+      if (e.kind == "brow" && (!strongest || e.weight > strongest->weight)) strongest = &e;
+    ASSERT_NE(strongest, nullptr) << name;
+    const auto apex = static_cast<uint32_t>(std::lround(strongest->peak * 30.0));
+    EXPECT_GT(p.browWeight()[apex], 0.9f * float(strongest->weight)) << name;
+    p.evaluate(apex, s.local, s.weights);
+    const auto raised = s.render(jobs::CameraPreset::Closeup);
+    for (const anim::MorphBind& b : p.face().browRaise) s.weights[size_t(b.channel)] = 0.0f;
+    const auto relaxed = s.render(jobs::CameraPreset::Closeup);
+    EXPECT_GT(differingPixels(raised, relaxed, 4), 12u) << name << ": the brows do not visibly move";
+    EXPECT_TRUE(test::matchesGolden(name + "_brows_raised", raised, kW, kH)) << name;
+  }
+}
+
 TEST(Golden, EverySharedCharacterAtRest) {
   struct Case {
     const char* file;

@@ -244,7 +244,9 @@ TEST(Performance, GazeIsTheBaseAndTheNodIsAddedOnTop) {
   audio::FeatureTrack t = speech(3.0);
   burst(t, 1.0);
   // A target to the character's left and above: the head's base turns towards it.
-  const auto p = r.make(t, 7, glm::vec3(1.5f, 2.2f, 2.5f));
+  anim::PerformanceParams nodOnly;
+  nodOnly.headPitchSdDegrees = nodOnly.headRollSdDegrees = 0.0;  // no carriage
+  const auto p = r.make(t, 7, glm::vec3(1.5f, 2.2f, 2.5f), nodOnly);
   const glm::quat neutral = r.head(p, 10), apex = r.head(p, 35);
   EXPECT_GT(degreesBetween(neutral, glm::identity<glm::quat>()), 3.0f);  // gaze base
   // The difference between apex and neutral is the nod alone, about the character's x axis.
@@ -394,6 +396,7 @@ TEST(Performance, TheHeadHoldsSteadyOverALeaningTorso) {
   anim::PerformanceParams steady;
   steady.gestureWeights = {0.0, 1.0, 0.0, 0.0, 0.0};  // forwardLean only
   steady.nodMaxDegrees = steady.nodMinDegrees = 0.0;  // no nod on the burst: the gesture alone
+  steady.headPitchSdDegrees = steady.headRollSdDegrees = 0.0;  // no carriage either
   anim::PerformanceParams riding = steady;
   riding.headSteadyBlend = 1.0;
   const auto a = r.make(t, 7, {0.0f, 1.62f, 3.0f}, steady), b = r.make(t, 7, {0.0f, 1.62f, 3.0f}, riding);
@@ -417,4 +420,116 @@ TEST(Performance, TheHeadHoldsSteadyOverALeaningTorso) {
   EXPECT_LT(fastestSteady, 0.6f * fastestRiding);
   const auto hold = uint32_t(std::lround((gestures[0].peak + 0.25) * kFps));
   EXPECT_LT(degreesBetween(headWorld(a, hold), headWorld(b, hold)), 0.25f);
+}
+
+// A pitch accent (a rise of 4 semitones over 200 ms, at the line's high) raises the brows once,
+// briefly, with the method's envelope; the cooldown keeps a second accent 0.8 s later from raising
+// them again; a flat contour raises them at most once (its first emphasis: a new point).
+TEST(Performance, PitchAccentsRaiseTheBrowsBrieflyWithACooldown) {
+  Rig r;
+  audio::FeatureTrack t = speech(8.0);
+  auto accent = [&](double at) {
+    for (int k = -6; k <= 3; ++k) t.frames[size_t(std::lround(at * kFps)) + size_t(k)].semitones = k <= 0 ? 4.0f + 0.67f * float(k) : 4.0f - float(k);
+  };
+  accent(2.0);
+  accent(2.8);
+  accent(6.0);
+  const auto p = r.make(t);
+  ASSERT_TRUE(p.face().hasBrows());
+  const auto raises = eventsOf(p, "brow");
+  ASSERT_EQ(raises.size(), 2u);
+  EXPECT_NEAR(raises[0].peak, 2.0, 0.2);
+  EXPECT_NEAR(raises[1].peak, 6.0, 0.2);
+  for (const auto& e : raises) {
+    EXPECT_GE(e.peak - e.start, 0.1 - 1e-9);
+    EXPECT_LE(e.peak - e.start, 0.2 + 1e-9);
+    EXPECT_GE(e.end - e.peak, 0.3);  // hold + release 300-500 ms
+    EXPECT_LE(e.end - e.peak, 0.8 + 1e-9);
+    EXPECT_GE(e.weight, 0.45);
+    EXPECT_LE(e.weight, 1.0);
+  }
+  // The morph follows the curve: browInnerUp at the apex, nothing between raises.
+  std::vector<anim::Transform> local(r.c.skeleton.size());
+  std::vector<float> w(r.c.morphChannels.size());
+  const auto channel = size_t(std::find(r.c.morphChannels.begin(), r.c.morphChannels.end(), "browInnerUp") - r.c.morphChannels.begin());
+  p.evaluate(uint32_t(std::lround(raises[0].peak * kFps)), local, w);
+  EXPECT_GT(w[channel], 0.4f);
+  p.evaluate(uint32_t(4.0 * kFps), local, w);
+  EXPECT_EQ(w[channel], 0.0f);
+  EXPECT_LE(eventsOf(r.make(speech(8.0)), "brow").size(), 1u);
+}
+
+// Relaxed in pauses: an accent just before a pause still comes down by the pause's first 150 ms,
+// and no raise starts in a pause.
+TEST(Performance, BrowsAreDownInPauses) {
+  Rig r;
+  audio::FeatureTrack t = speech(6.0);
+  for (int k = -6; k <= 0; ++k) t.frames[size_t(2.6 * kFps) + size_t(k)].semitones = 4.0f + 0.67f * float(k);
+  for (size_t i = size_t(2.7 * kFps); i < size_t(4.0 * kFps); ++i) t.frames[i].pause = t.frames[i].phraseBreak = true;
+  const auto p = r.make(t);
+  for (size_t i = size_t((2.7 + 0.15) * kFps) + 1; i < size_t(4.0 * kFps); ++i) EXPECT_EQ(p.browWeight()[i], 0.0f) << i;
+  for (const auto& e : eventsOf(p, "brow")) EXPECT_FALSE(t.frames[size_t(std::lround(e.start * kFps))].pause);
+}
+
+// "A pause in speech triggers a weight shift": one in each pause of 0.7 s or more after speech,
+// alternating legs, eased inside the pause and never in speech; the feet stay where they were and
+// the head stays level.
+TEST(Performance, PausesShiftTheWeightAndTheFeetStay) {
+  Rig r;
+  audio::FeatureTrack t = speech(12.0);
+  for (auto [from, to] : {std::pair{0.0, 1.0}, {3.0, 3.4}, {5.0, 5.8}, {8.0, 9.5}})
+    for (size_t i = size_t(from * kFps); i < size_t(to * kFps); ++i) t.frames[i].pause = t.frames[i].phraseBreak = true;
+  const auto p = r.make(t);
+  const auto shifts = eventsOf(p, "weightShift");
+  ASSERT_EQ(shifts.size(), 2u);  // not the opening pause (no speech before) nor the 0.4 s one
+  EXPECT_GE(shifts[0].start, 5.0);
+  EXPECT_LE(shifts[0].end, 5.8);
+  EXPECT_GE(shifts[1].start, 8.0);
+  EXPECT_LE(shifts[1].end, 9.5);
+  EXPECT_NE(shifts[0].name, shifts[1].name);
+  for (size_t i = 1; i < t.frames.size(); ++i)
+    if (!t.frames[i].pause) {
+      EXPECT_EQ(p.weightShift()[i], p.weightShift()[i - 1]) << "shifting in speech at frame " << i;
+    }
+  // Feet and head: the same frame (weight over one leg, at 7 s) with and without the shift, and the
+  // feet over the whole line (the sway turns the legs back under the hips too).
+  anim::PerformanceParams still;
+  still.weightShiftMetres = still.weightShiftDegrees = 0.0;
+  const auto q = r.make(t, 7, {0.0f, 1.62f, 3.0f}, still);
+  std::vector<anim::Transform> local(r.c.skeleton.size());
+  std::vector<float> w(r.c.morphChannels.size());
+  std::vector<glm::mat4> model(r.c.skeleton.size());
+  auto at = [&](const anim::Performance& perf, double seconds, anim::Bone b) {
+    perf.evaluate(uint32_t(seconds * kFps), local, w);
+    anim::localToModel(r.c.skeleton, local, model);
+    return model[size_t(r.rig[b])];
+  };
+  for (anim::Bone foot : {anim::Bone::LeftFoot, anim::Bone::RightFoot})
+    for (double s : {2.0, 4.0, 7.0, 10.0}) {
+      const glm::vec3 rest(at(q, 0.0, foot)[3]), shifted(at(p, s, foot)[3]);
+      EXPECT_LT(glm::distance(rest, shifted), 0.006f) << "a foot slid " << glm::distance(rest, shifted) << " m at " << s << " s";
+    }
+  const glm::vec3 hipsStill(at(q, 7.0, anim::Bone::Hips)[3]), hipsShifted(at(p, 7.0, anim::Bone::Hips)[3]);
+  EXPECT_GT(glm::distance(hipsStill, hipsShifted), 0.015f);
+  EXPECT_LT(degreesBetween(anim::rotationOf(at(q, 7.0, anim::Bone::Head)), anim::rotationOf(at(p, 7.0, anim::Bone::Head))), 0.5f);
+}
+
+// Pauses of 0.3 to 1.5 s built into speech at several points of a tilt: the head (nod, tilt,
+// carriage, gesture) is within 1 degree of neutral by min(the pause's start + 1 s, its end), in
+// every style. The blend alone left 37% of a tilt standing at the end of a 0.4 s pause.
+TEST(Performance, EveryPauseReleasesTheHeadWhateverItsLength) {
+  Rig r;
+  for (const std::string& style : anim::styleNames())
+    for (double pause : {0.3, 0.4, 0.6, 0.9, 1.2, 1.5})
+      for (double into : {0.1, 0.3, 0.8, 1.5}) {  // seconds after the rise that sets the tilt
+        audio::FeatureTrack t = speech(8.0);
+        for (size_t i = size_t(1.0 * kFps); i < size_t(4.0 * kFps); ++i) t.frames[i].semitones = 6.0f;
+        for (double at = 0.6; at < 7.5; at += 0.45) burst(t, at, true);
+        const double start = 1.0 + into;
+        const auto from = size_t(std::lround(start * kFps)), to = size_t(std::lround((start + pause) * kFps));
+        for (size_t i = from; i < to; ++i) t.frames[i] = audio::FeatureFrame{}, t.frames[i].pause = t.frames[i].phraseBreak = true;
+        const auto p = r.make(t, 7, {0.0f, 1.62f, 3.0f}, anim::styleParams(style));
+        const uint32_t check = uint32_t(std::min(from + size_t(kFps), to - 1));
+        EXPECT_LE(p.headOffsetDegrees(check), 1.0f) << style << ", a " << pause << " s pause " << into << " s into the tilt";
+      }
 }

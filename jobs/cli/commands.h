@@ -53,7 +53,7 @@ struct BenchOptions {
 int runBench(const BenchOptions& options);
 
 // The method's measured targets on the given clips, as a Markdown table (stdout, and `out` if set).
-int runMotionReport(const std::vector<std::string>& audioFiles, const std::string& out, const std::string& style);
+int runMotionReport(const std::vector<std::string>& audioFiles, const std::string& out, const std::string& style, const std::string& paramsFile = "");
 
 struct LipSyncOptions {
   std::string audio, transcript;  // transcript text; empty: from the audio alone

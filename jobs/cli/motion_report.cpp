@@ -70,11 +70,11 @@ std::vector<glm::quat> headTrack(const Character& c, const anim::Performance& p)
   return out;
 }
 
-ClipReport measure(const std::string& audioPath, const Character& character, double fps, const std::string& style) {
+ClipReport measure(const std::string& audioPath, const Character& character, double fps, const anim::PerformanceParams& params) {
   const DecodedAudio audio = decodeAudio(audioPath);
   PlanOptions o;
   o.fps = fps;
-  o.params = anim::styleParams(style);
+  o.params = params;
   o.gazeTarget = glm::vec3(glm::inverse(frameCamera(character, CameraPreset::Medium, 16.0f / 9.0f).view)[3]);
   const LinePlan plan = planLine(character, audio, o);
   const anim::Performance& p = *plan.performance;
@@ -171,8 +171,8 @@ ClipReport measure(const std::string& audioPath, const Character& character, dou
 
 }  // namespace
 
-int runMotionReport(const std::vector<std::string>& audioFiles, const std::string& out, const std::string& style) {
-  (void)loadParams(style, "");  // an unknown style is a usage error before any clip is measured
+int runMotionReport(const std::vector<std::string>& audioFiles, const std::string& out, const std::string& style, const std::string& paramsFile) {
+  const anim::PerformanceParams params = loadParams(style, paramsFile);  // a bad style or file fails before any clip is measured
   if (audioFiles.empty()) throw Error(Exit::Usage, "motion-report: give one or more audio files");
   const Character character = loadCharacter(std::nullopt);
   std::ostringstream md;
@@ -182,7 +182,7 @@ int runMotionReport(const std::vector<std::string>& audioFiles, const std::strin
   double totalGestures = 0.0, totalSpeech = 0.0;
   std::vector<ClipReport> reports;
   for (const std::string& file : audioFiles) {
-    const ClipReport& r = reports.emplace_back(measure(file, character, 30.0, style));
+    const ClipReport& r = reports.emplace_back(measure(file, character, 30.0, params));
     char row[512];
     std::snprintf(row, sizeof(row), "| %s | %.1f | %.1f | %d | %.2f | %d | %d | %.2f | %.2f | %d/%d (worst %.2f deg) | %.1f%% | %.1f%% |\n",
                   r.name.c_str(), r.seconds, r.speechSeconds, r.gestures, r.speechSeconds > 0 ? 10.0 * r.gestures / r.speechSeconds : 0.0,
@@ -217,14 +217,15 @@ int runMotionReport(const std::vector<std::string>& audioFiles, const std::strin
 Subcommand addMotionReportCommand(CLI::App& app) {
   struct State {
     std::vector<std::string> reportAudio;
-    std::string reportOut, reportStyle = "default";
+    std::string reportOut, reportStyle = "default", reportParams;
   };
   auto s = std::make_shared<State>();
   CLI::App* reportCmd = app.add_subcommand("motion-report", "measure the performance against the method's targets on speech clips");
   reportCmd->add_option("audio", s->reportAudio, "speech clips")->required();
   reportCmd->add_option("--out", s->reportOut, "also write the table to this Markdown file");
   reportCmd->add_option("--style", s->reportStyle, "performance style")->capture_default_str();
-  return {reportCmd, [s] { return runMotionReport(s->reportAudio, s->reportOut, s->reportStyle); }};
+  reportCmd->add_option("--params", s->reportParams, "params.json: parameter overrides on top of the style");
+  return {reportCmd, [s] { return runMotionReport(s->reportAudio, s->reportOut, s->reportStyle, s->reportParams); }};
 }
 
 }  // namespace prosody::jobs
