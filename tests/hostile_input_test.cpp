@@ -680,7 +680,8 @@ TEST(Codes, EveryOptionOfEverySubcommandSweep) {
   // Two at a time: the machine's two cores, each run a process of its own.
   std::atomic<size_t> next{0};
   auto worker = [&] {
-    for (size_t i = next++; i < runs.size(); i = next++) runs[i].result = test::runProsody(runs[i].args, 120);
+    // In the scratch folder: a path option given "-1" or "abc" writes a file of that name there.
+    for (size_t i = next++; i < runs.size(); i = next++) runs[i].result = test::runProsody(runs[i].args, 120, dir);
   };
   std::thread other(worker);
   worker();

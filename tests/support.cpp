@@ -52,7 +52,7 @@ std::string privateMountNamespace() {
   return command;
 }
 
-RunResult runProsody(const std::vector<std::string>& args, int timeoutSeconds) {
+RunResult runProsody(const std::vector<std::string>& args, int timeoutSeconds, const std::filesystem::path& cwd) {
   const std::filesystem::path dir = std::filesystem::path(PROSODY_TEST_OUTPUT) / "runs";
   std::filesystem::create_directories(dir);
   static std::atomic<int> counter{0};  // runs may start from several threads
@@ -68,6 +68,7 @@ RunResult runProsody(const std::vector<std::string>& args, int timeoutSeconds) {
   posix_spawn_file_actions_init(&actions);
   posix_spawn_file_actions_addopen(&actions, 1, outPath.c_str(), O_WRONLY | O_CREAT | O_TRUNC, 0644);
   posix_spawn_file_actions_addopen(&actions, 2, errPath.c_str(), O_WRONLY | O_CREAT | O_TRUNC, 0644);
+  if (!cwd.empty()) posix_spawn_file_actions_addchdir_np(&actions, cwd.c_str());
   pid_t pid;
   RunResult r;
   if (posix_spawnp(&pid, "timeout", &actions, nullptr, cargs.data(), environ) != 0) return r;

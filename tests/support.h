@@ -33,7 +33,8 @@ struct RunResult {
   std::string out, err;
 };
 // Runs the prosody binary with arguments; never through a shell.
-RunResult runProsody(const std::vector<std::string>& args, int timeoutSeconds = 300);
+// `cwd`: where it runs (empty: the test's own working directory), for arguments that are relative paths.
+RunResult runProsody(const std::vector<std::string>& args, int timeoutSeconds = 300, const std::filesystem::path& cwd = {});
 
 // The unshare command that gives a child a private mount namespace ("unshare -m" as root,
 // "unshare -rm" otherwise), or "" where none can be made: inside a chroot, whose "/" is not a mount

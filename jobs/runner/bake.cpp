@@ -111,7 +111,8 @@ void writeEvents(const std::filesystem::path& path, const anim::Performance& p, 
     j["start"] = e.start;
     j["peak"] = e.peak;
     j["end"] = e.end;
-    if (e.kind == "nod" || e.kind == "tilt") j["degrees"] = e.degrees;
+    if (e.kind == "nod" || e.kind == "tilt" || e.kind == "weightShift") j["degrees"] = e.degrees;
+    if (e.kind == "brow") j["weight"] = e.weight;
     j["trigger"] = {{"loudness", e.loudness}, {"movingAverage", e.average}, {"broadband", e.broadband}, {"semitones", e.semitones}};
     events.push_back(std::move(j));
   }
