@@ -5,6 +5,8 @@
 #include <cmath>
 #include <cstdio>
 #include <cstdlib>
+#include <map>
+#include <sstream>
 #include <string>
 #include <vector>
 
@@ -140,7 +142,74 @@ TEST(Track, TheReviewMeasuresTheRenderAgainstTheActorsFace) {
   EXPECT_LE(std::abs(face["lipSync"]["offsetMs"].get<double>()), 60.0) << face.dump();
   EXPECT_GE(face["mouthCorrelation"].get<double>(), 0.5) << face.dump();
   EXPECT_GE(face["faceShare"].get<double>(), 0.95);
-  for (const char* k : {"nodsPer10s", "headVelocity", "powerAbove3Hz"}) EXPECT_TRUE(face.contains(k)) << k;
+  for (const char* k : {"nodsPer10s", "headVelocity", "powerAbove3Hz", "brows"}) EXPECT_TRUE(face.contains(k)) << k;
+  // The brows compared: the actor's height varies as a face's does (not 0, not a lost track), the
+  // render's raises and the line's pitch accents counted (this sentence has none by the yardstick).
+  const json& brows = face["brows"];
+  EXPECT_GT(brows["actorHeightSd"].get<double>(), 0.002) << brows.dump();
+  EXPECT_LT(brows["actorHeightSd"].get<double>(), 0.1) << brows.dump();
+  EXPECT_GE(brows["raisesPer10s"]["render"].get<double>(), 0.0) << brows.dump();
+  for (const char* k : {"pitchAccents", "raisesOnPitchAccents", "correlation", "bestCorrelation", "bestLagSeconds"}) EXPECT_TRUE(brows.contains(k)) << k;
+}
+
+// The statistics `prosody track` reports for footage, on GRID's readers: a still-ish face reading
+// a sentence. Every frame's brow height is a face's (the brows 0.2-0.7 inter-ocular distances over
+// the eyes), and the head's and brows' variation sits where the issue measured these speakers.
+TEST(Track, GridReadersStatistics) {
+  const auto dir = test::scratchDir("track_statistics");
+  for (const char* clip : kGrid) {
+    PROSODY_REQUIRE_DATA(grid(clip));
+    const auto out = dir / (std::string(clip) + ".json");
+    const auto t = test::runProsody({"track", "--reference", grid(clip).string(), "--out", out.string(), "-q"});
+    ASSERT_EQ(t.exitCode, 0) << clip << ": " << t.err;
+    EXPECT_NE(t.out.find("brow height SD"), std::string::npos) << t.out;
+    const json doc = json::parse(test::readFile(out));
+    for (const json& f : doc["frames"])
+      if (f["face"].get<bool>()) {
+        EXPECT_GT(f["browHeight"].get<double>(), 0.2) << clip << " frame " << f["frame"];
+        EXPECT_LT(f["browHeight"].get<double>(), 0.7) << clip << " frame " << f["frame"];
+      }
+    const json& st = doc["statistics"];
+    EXPECT_GT(st["headPitchSd"].get<double>(), 0.2) << clip << ": " << st.dump();
+    EXPECT_LT(st["headPitchSd"].get<double>(), 2.0) << clip << ": " << st.dump();
+    EXPECT_LT(st["headRollSd"].get<double>(), 2.0) << clip << ": " << st.dump();
+    EXPECT_GT(st["browHeightSd"].get<double>(), 0.002) << clip << ": " << st.dump();
+    EXPECT_LT(st["browHeightSd"].get<double>(), 0.05) << clip << ": " << st.dump();
+  }
+}
+
+// motion-report --track: the render measured as footage is. A line of speech moves the tracked head
+// well above what the tracker reads on the same character rendered over silence (its floor), and
+// the brows above theirs.
+TEST(Track, MotionReportTracksItsRendersAboveTheTrackersFloor) {
+  const auto valid = test::sharedData("characters/VALID_Black_M_1_Default.glb");
+  const auto speech = test::sharedData("audio/cmu_arctic_aew_a0002_male_en.wav");
+  PROSODY_REQUIRE_DATA(valid);
+  PROSODY_REQUIRE_DATA(speech);
+  const auto dir = test::scratchDir("track_motion_report");
+  const auto silence = dir / "silence.wav";
+  ASSERT_EQ(std::system(("ffmpeg -v error -y -f lavfi -i anullsrc=r=16000:cl=mono -t 4 '" + silence.string() + "'").c_str()), 0);
+  const auto r = test::runProsody({"motion-report", "--track", "--track-size", "256", "--character", valid.string(), silence.string(), speech.string(), "-q"});
+  ASSERT_EQ(r.exitCode, 0) << r.err;
+  const size_t table = r.out.find("| clip | tracked render");
+  ASSERT_NE(table, std::string::npos) << r.out;
+  std::map<std::string, std::vector<double>> rows;
+  std::istringstream in(r.out.substr(table));
+  for (std::string line; std::getline(in, line);) {
+    if (line.rfind("| ", 0) != 0 || line.rfind("| clip", 0) == 0) continue;
+    std::vector<std::string> cells;
+    std::istringstream cellsIn(line.substr(1));
+    for (std::string cell; std::getline(cellsIn, cell, '|');) cells.push_back(cell);
+    ASSERT_GE(cells.size(), 8u) << line;
+    rows[cells[0].substr(1, cells[0].find(' ', 1) - 1)] = {std::stod(cells[1]), std::stod(cells[3]), std::stod(cells[5]), std::stod(cells[7])};
+  }
+  ASSERT_EQ(rows.size(), 2u) << r.out;
+  const auto& still = rows.at("silence.wav");
+  const auto& line = rows.at(speech.filename().string());
+  EXPECT_GE(line[3], 115.0) << "a face in every frame but a few: " << r.out;
+  EXPECT_GE(line[0], 2.0 * still[0]) << "head pitch SD: " << r.out;
+  EXPECT_GE(line[1], 2.0 * still[1]) << "head roll SD: " << r.out;
+  EXPECT_GT(line[2], still[2]) << "brow height SD: " << r.out;
 }
 
 // The issue's target for audio-only lip sync: on at least five of the six GRID clips the render's

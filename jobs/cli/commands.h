@@ -53,7 +53,13 @@ struct BenchOptions {
 int runBench(const BenchOptions& options);
 
 // The method's measured targets on the given clips, as a Markdown table (stdout, and `out` if set).
-int runMotionReport(const std::vector<std::string>& audioFiles, const std::string& out, const std::string& style, const std::string& paramsFile = "");
+struct MotionReportOptions {
+  std::vector<std::string> audio;
+  std::string out, style = "default", params, character;
+  bool track = false;
+  uint32_t trackSize = 512;
+};
+int runMotionReport(const MotionReportOptions& options);
 
 struct LipSyncOptions {
   std::string audio, transcript;  // transcript text; empty: from the audio alone

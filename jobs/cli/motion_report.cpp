@@ -1,7 +1,10 @@
 // `prosody motion-report`: the method's measured targets for the performance on real speech, one
 // row per clip, as a Markdown table. Pure computation (no rendering), so it runs in seconds.
 #include <array>
+#include <cerrno>
 #include <cmath>
+#include <cstdlib>
+#include <cstring>
 #include <complex>
 #include <cstdio>
 #include <numbers>
@@ -16,6 +19,7 @@
 #include "jobs/runner/params_json.h"
 #include "jobs/cli/subcommands.h"
 #include "jobs/media/output.h"
+#include "jobs/review/actor_track.h"
 #include "jobs/runner/render_line.h"
 
 namespace prosody::jobs {
@@ -169,12 +173,47 @@ ClipReport measure(const std::string& audioPath, const Character& character, dou
   return r;
 }
 
+std::filesystem::path makeTemporaryFolder(const std::string& stem) {
+  std::string t = (std::filesystem::temp_directory_path() / (stem + "-XXXXXX")).string();
+  if (!::mkdtemp(t.data())) throw Error(Exit::IoErr, t + ": cannot make a temporary folder: " + std::strerror(errno));
+  return t;
+}
+
+// The render tracked as footage is: the line rendered close-up at `size` pixels square with the
+// same character, style and seed, then `prosody track`'s tracker over the video.
+FaceStatistics trackedRender(const std::string& audioPath, const std::optional<std::filesystem::path>& character,
+                             const anim::PerformanceParams& params, const std::string& style, uint32_t size) {
+  const std::filesystem::path dir = makeTemporaryFolder("prosody-motion-report");
+  const std::filesystem::path video = dir / "render.mp4";
+  RenderRequest req;
+  req.audio = audioPath;
+  req.outputs = {video.string()};
+  req.character = character;
+  req.width = req.height = size;
+  req.camera = CameraPreset::Closeup;
+  req.params = params;
+  req.style = style;
+  try {
+    renderLine(req);
+    const FaceStatistics st = faceStatistics(trackActor(video));
+    std::filesystem::remove_all(dir);
+    return st;
+  } catch (...) {
+    std::error_code ec;
+    std::filesystem::remove_all(dir, ec);
+    throw;
+  }
+}
+
 }  // namespace
 
-int runMotionReport(const std::vector<std::string>& audioFiles, const std::string& out, const std::string& style, const std::string& paramsFile) {
-  const anim::PerformanceParams params = loadParams(style, paramsFile);  // a bad style or file fails before any clip is measured
+int runMotionReport(const MotionReportOptions& o) {
+  const std::vector<std::string>& audioFiles = o.audio;
+  const std::string& style = o.style;
+  const anim::PerformanceParams params = loadParams(style, o.params);  // a bad style or file fails before any clip is measured
   if (audioFiles.empty()) throw Error(Exit::Usage, "motion-report: give one or more audio files");
-  const Character character = loadCharacter(std::nullopt);
+  const std::optional<std::filesystem::path> characterPath = o.character.empty() ? std::nullopt : std::optional<std::filesystem::path>(o.character);
+  const Character character = loadCharacter(characterPath);
   std::ostringstream md;
   md << "| clip | length (s) | speech (s) | gestures | per 10 s of speech | most in any 10 s | nods | closest nods (s) | "
         "nods per peak | pauses > 300 ms neutral within 1 s | head power above 3 Hz | frames head > 10 deg/s |\n"
@@ -204,28 +243,40 @@ int runMotionReport(const std::vector<std::string>& audioFiles, const std::strin
                   r.shiftFramesInSpeech);
     md << row;
   }
+  if (o.track) {
+    md << "\n| clip | tracked render: head pitch SD (deg) | yaw SD | roll SD | head speed median / 90% (deg/s) | brow height SD (/ inter-ocular) | "
+          "brow raises per 10 s | frames with a face |\n"
+          "|---|---|---|---|---|---|---|---|\n";
+    for (const std::string& file : audioFiles) {
+      const FaceStatistics st = trackedRender(file, characterPath, params, style, o.trackSize);
+      char row[512];
+      std::snprintf(row, sizeof(row), "| %s | %.2f | %.2f | %.2f | %.1f / %.1f | %.3f | %.1f | %zu |\n", std::filesystem::path(file).filename().string().c_str(),
+                    st.pitchSd, st.yawSd, st.rollSd, st.speedMedian, st.speed90, st.browSd, st.browRaisesPer10s, st.frames);
+      md << row;
+    }
+  }
   char total[160];
-  std::snprintf(total, sizeof(total), "\nAll clips: %.2f gestures per 10 s of speech (style %s, 30 fps, built-in mannequin).\n",
-                totalSpeech > 0 ? 10.0 * totalGestures / totalSpeech : 0.0, style.c_str());
+  std::snprintf(total, sizeof(total), "\nAll clips: %.2f gestures per 10 s of speech (style %s, 30 fps, %s).\n",
+                totalSpeech > 0 ? 10.0 * totalGestures / totalSpeech : 0.0, style.c_str(),
+                o.character.empty() ? "built-in mannequin" : std::filesystem::path(o.character).filename().string().c_str());
   md << total;
   const std::string text = md.str();
   std::fputs(text.c_str(), stdout);
-  if (!out.empty()) writeFileAtomically(out, text.data(), text.size());
+  if (!o.out.empty()) writeFileAtomically(o.out, text.data(), text.size());
   return 0;
 }
 
 Subcommand addMotionReportCommand(CLI::App& app) {
-  struct State {
-    std::vector<std::string> reportAudio;
-    std::string reportOut, reportStyle = "default", reportParams;
-  };
-  auto s = std::make_shared<State>();
+  auto s = std::make_shared<MotionReportOptions>();
   CLI::App* reportCmd = app.add_subcommand("motion-report", "measure the performance against the method's targets on speech clips");
-  reportCmd->add_option("audio", s->reportAudio, "speech clips")->required();
-  reportCmd->add_option("--out", s->reportOut, "also write the table to this Markdown file");
-  reportCmd->add_option("--style", s->reportStyle, "performance style")->capture_default_str();
-  reportCmd->add_option("--params", s->reportParams, "params.json: parameter overrides on top of the style");
-  return {reportCmd, [s] { return runMotionReport(s->reportAudio, s->reportOut, s->reportStyle, s->reportParams); }};
+  reportCmd->add_option("audio", s->audio, "speech clips")->required();
+  reportCmd->add_option("--out", s->out, "also write the table to this Markdown file");
+  reportCmd->add_option("--style", s->style, "performance style")->capture_default_str();
+  reportCmd->add_option("--params", s->params, "params.json: parameter overrides on top of the style");
+  reportCmd->add_option("--character", s->character, "a glTF/GLB/VRM character (default: the built-in mannequin)");
+  reportCmd->add_flag("--track", s->track, "also render each clip close-up and measure the video with prosody track's tracker (a third table)");
+  reportCmd->add_option("--track-size", s->trackSize, "pixels square of the tracked renders")->capture_default_str()->check(CLI::Range(64u, 2048u));
+  return {reportCmd, [s] { return runMotionReport(*s); }};
 }
 
 }  // namespace prosody::jobs

@@ -39,6 +39,10 @@ int runTrack(const TrackOptions& o) {
   if (!o.plot.empty()) plotActorTrack(o.plot, track);
   std::printf("%s: %zu frames at %.3f fps (%ux%u), face in %.1f%%, %u detections, %.1f ms a frame\n", o.reference.c_str(), track.frames.size(),
               track.fps, track.width, track.height, 100.0 * track.faceShare(), track.detections, 1000.0 * seconds / double(std::max<size_t>(1, tracked)));
+  const FaceStatistics st = faceStatistics(track);
+  std::printf("head pitch / yaw / roll SD %.2f / %.2f / %.2f deg, head speed median %.1f, 90%% %.1f deg/s; brow height SD %.3f (/ inter-ocular), "
+              "%.1f brow raises per 10 s\n",
+              st.pitchSd, st.yawSd, st.rollSd, st.speedMedian, st.speed90, st.browSd, st.browRaisesPer10s);
   if (sync.measured)
     std::printf("audio to mouth: %+.0f ms (r = %.2f; %.2f at 0 ms); > 0: the mouth moves after the sound\n", sync.offsetMs, sync.r, sync.rAtZero);
   if (!words.empty()) {

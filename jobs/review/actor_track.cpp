@@ -21,6 +21,7 @@
 
 #include "animation/audio/speech_frames.h"
 #include "animation/lipsync.h"
+#include "animation/audio/loudness.h"
 #include "animation/review_metrics.h"
 #include "jobs/base/error.h"
 #include "jobs/base/files.h"
@@ -78,6 +79,14 @@ void measure(FaceFrame& f, uint32_t width, uint32_t height) {
   const float iod = std::max(1e-3f, dist(rightEye, leftEye));
   f.mouthOpen = (dist(p[61], p[67]) + dist(p[62], p[66]) + dist(p[63], p[65])) / 3.0f / iod;
   f.mouthWidth = dist(p[48], p[54]) / iod;
+  // Up the face: perpendicular to the line from the right eye to the left, towards the brows.
+  Point up{-(leftEye.y - rightEye.y) / iod, (leftEye.x - rightEye.x) / iod};
+  const Point centre{(leftEye.x + rightEye.x) / 2.0f, (leftEye.y + rightEye.y) / 2.0f};
+  const Point brows = mid(std::span<const Point>(&p[17], 10));
+  if ((brows.x - centre.x) * up.x + (brows.y - centre.y) * up.y < 0.0f) up = {-up.x, -up.y};
+  float above = 0.0f;
+  for (size_t k = 17; k <= 26; ++k) above += ((p[k].x - centre.x) * up.x + (p[k].y - centre.y) * up.y) / 10.0f;
+  f.browHeight = above / iod;
   std::vector<cv::Point2d> image;
   for (int k : kModelLandmarks) image.emplace_back(p[size_t(k)].x, p[size_t(k)].y);
   const double focal = width;
@@ -113,6 +122,7 @@ void smooth(ActorTrack& t) {
   t.smoothYaw = binomial5(t, &FaceFrame::yaw);
   t.smoothRoll = binomial5(t, &FaceFrame::roll);
   t.smoothMouthOpen = binomial5(t, &FaceFrame::mouthOpen);
+  t.smoothBrowHeight = binomial5(t, &FaceFrame::browHeight);
 }
 
 }  // namespace
@@ -265,7 +275,7 @@ ActorTrack resampleTrack(const ActorTrack& track, double fps) {
     const FaceFrame& next = track.frames[std::min(last, k + 1)];
     if (f.face && next.face && a > 1e-9) {
       const auto lerp = [&](float FaceFrame::*v) { f.*v = static_cast<float>(double(f.*v) + a * double(next.*v - f.*v)); };
-      for (float FaceFrame::*v : {&FaceFrame::pitch, &FaceFrame::yaw, &FaceFrame::roll, &FaceFrame::mouthOpen, &FaceFrame::mouthWidth}) lerp(v);
+      for (float FaceFrame::*v : {&FaceFrame::pitch, &FaceFrame::yaw, &FaceFrame::roll, &FaceFrame::mouthOpen, &FaceFrame::mouthWidth, &FaceFrame::browHeight}) lerp(v);
     }
     f.time = double(i) / fps;
     t.frames.push_back(f);
@@ -309,6 +319,34 @@ AudioSync audioSync(const ActorTrack& t, std::span<const float> envelope) {
   return s;
 }
 
+FaceStatistics faceStatistics(const ActorTrack& t) {
+  FaceStatistics s;
+  std::vector<float> pitch, yaw, roll, brow, speed;
+  for (size_t i = 0; i < t.frames.size(); ++i) {
+    if (!t.frames[i].face) continue;
+    pitch.push_back(t.smoothPitch[i]);
+    yaw.push_back(t.smoothYaw[i]);
+    roll.push_back(t.smoothRoll[i]);
+    brow.push_back(t.smoothBrowHeight[i]);
+    if (i > 0 && t.frames[i - 1].face)
+      speed.push_back(static_cast<float>(std::sqrt(std::pow(t.smoothPitch[i] - t.smoothPitch[i - 1], 2.0f) + std::pow(t.smoothYaw[i] - t.smoothYaw[i - 1], 2.0f) +
+                                                   std::pow(t.smoothRoll[i] - t.smoothRoll[i - 1], 2.0f)) * t.fps));
+  }
+  s.frames = pitch.size();
+  s.seconds = t.fps > 0.0 ? double(t.frames.size()) / t.fps : 0.0;
+  s.pitchSd = anim::standardDeviation(pitch);
+  s.yawSd = anim::standardDeviation(yaw);
+  s.rollSd = anim::standardDeviation(roll);
+  s.browSd = anim::standardDeviation(brow);
+  if (!speed.empty()) {
+    s.speedMedian = audio::quantile(speed, 0.5);
+    s.speed90 = audio::quantile(speed, 0.9);
+  }
+  const double faceSeconds = t.fps > 0.0 ? double(s.frames) / t.fps : 0.0;
+  if (faceSeconds > 0.0) s.browRaisesPer10s = 10.0 * double(anim::findNods(brow, t.fps, 0.02f, 0.5).size()) / faceSeconds;
+  return s;
+}
+
 void writeActorTrack(const std::filesystem::path& path, const ActorTrack& t, const AudioSync& sync) {
   std::string ext = path.extension().string();
   for (char& c : ext) c = char(std::tolower(static_cast<unsigned char>(c)));
@@ -316,14 +354,15 @@ void writeActorTrack(const std::filesystem::path& path, const ActorTrack& t, con
   const auto r4 = [](double v) { return std::round(v * 10000.0) / 10000.0; };
   if (ext == ".csv") {
     std::ostringstream o;
-    o << "frame,time,face,detected,box_x,box_y,box_w,box_h,pitch,yaw,roll,mouth_open,mouth_width,pitch_smooth,yaw_smooth,roll_smooth,mouth_open_smooth";
+    o << "frame,time,face,detected,box_x,box_y,box_w,box_h,pitch,yaw,roll,mouth_open,mouth_width,pitch_smooth,yaw_smooth,roll_smooth,mouth_open_smooth,brow_height,brow_height_smooth";
     for (int i = 0; i < 68; ++i) o << ",x" << i << ",y" << i;
     o << "\n";
     for (size_t i = 0; i < t.frames.size(); ++i) {
       const FaceFrame& f = t.frames[i];
       o << i << "," << r4(f.time) << "," << int(f.face) << "," << int(f.detected) << "," << f.box[0] << "," << f.box[1] << "," << f.box[2] << ","
         << f.box[3] << "," << r4(f.pitch) << "," << r4(f.yaw) << "," << r4(f.roll) << "," << r4(f.mouthOpen) << "," << r4(f.mouthWidth) << ","
-        << r4(t.smoothPitch[i]) << "," << r4(t.smoothYaw[i]) << "," << r4(t.smoothRoll[i]) << "," << r4(t.smoothMouthOpen[i]);
+        << r4(t.smoothPitch[i]) << "," << r4(t.smoothYaw[i]) << "," << r4(t.smoothRoll[i]) << "," << r4(t.smoothMouthOpen[i]) << ","
+        << r4(f.browHeight) << "," << r4(t.smoothBrowHeight[i]);
       for (const auto& p : f.landmarks) o << "," << p[0] << "," << p[1];
       o << "\n";
     }
@@ -337,8 +376,9 @@ void writeActorTrack(const std::filesystem::path& path, const ActorTrack& t, con
         nlohmann::json lm = nlohmann::json::array();
         for (const auto& p : f.landmarks) lm.push_back({p[0], p[1]});
         j.update({{"detected", f.detected}, {"box", f.box}, {"pitch", r4(f.pitch)}, {"yaw", r4(f.yaw)}, {"roll", r4(f.roll)},
-                  {"mouthOpen", r4(f.mouthOpen)}, {"mouthWidth", r4(f.mouthWidth)},
-                  {"smooth", {{"pitch", r4(t.smoothPitch[i])}, {"yaw", r4(t.smoothYaw[i])}, {"roll", r4(t.smoothRoll[i])}, {"mouthOpen", r4(t.smoothMouthOpen[i])}}},
+                  {"mouthOpen", r4(f.mouthOpen)}, {"mouthWidth", r4(f.mouthWidth)}, {"browHeight", r4(f.browHeight)},
+                  {"smooth", {{"pitch", r4(t.smoothPitch[i])}, {"yaw", r4(t.smoothYaw[i])}, {"roll", r4(t.smoothRoll[i])}, {"mouthOpen", r4(t.smoothMouthOpen[i])},
+                              {"browHeight", r4(t.smoothBrowHeight[i])}}},
                   {"landmarks", lm}});
       }
       frames.push_back(j);
@@ -350,12 +390,18 @@ void writeActorTrack(const std::filesystem::path& path, const ActorTrack& t, con
         {"fps", t.fps},
         {"faceShare", r4(t.faceShare())},
         {"detections", t.detections},
+        {"statistics", [&] {
+           const FaceStatistics st = faceStatistics(t);
+           return nlohmann::json{{"framesWithFace", st.frames}, {"headPitchSd", r4(st.pitchSd)}, {"headYawSd", r4(st.yawSd)}, {"headRollSd", r4(st.rollSd)},
+                                 {"headSpeedMedian", r4(st.speedMedian)}, {"headSpeed90", r4(st.speed90)}, {"browHeightSd", r4(st.browSd)},
+                                 {"browRaisesPer10s", r4(st.browRaisesPer10s)}};
+         }()},
         {"audioSync", sync.measured ? nlohmann::json{{"offsetMs", r4(sync.offsetMs)}, {"r", r4(sync.r)}, {"rAtZero", r4(sync.rAtZero)},
                                                      {"meaning", "lag within +-300 ms at which the mouth opening best follows the footage's speech envelope; > 0: the mouth moves after the sound"}}
                                     : nlohmann::json()},
         {"model", {{"detector", "dlib HOG frontal face detector"}, {"landmarks", "dlib shape predictor, iBUG 300-W 68 points"},
                    {"pose", "OpenCV solvePnP (iterative), six-point generic face; focal length = frame width, centred, no distortion"},
-                   {"units", "degrees; pitch > 0 looks down, yaw > 0 turns toward the image's left, roll > 0 clockwise; mouth / inter-ocular distance"},
+                   {"units", "degrees; pitch > 0 looks down, yaw > 0 turns toward the image's left, roll > 0 clockwise; mouth and brow height / inter-ocular distance"},
                    {"smoothing", "centred 5-tap binomial (1 4 6 4 1)/16 over frames with a face"}}},
         {"frames", frames}};
     writeJsonAtomically(path, doc);

@@ -29,6 +29,9 @@ struct FaceFrame {
   float pitch = 0.0f, yaw = 0.0f, roll = 0.0f;
   float mouthOpen = 0.0f;   // inner lips apart (mean of the three inner pairs) / inter-ocular distance
   float mouthWidth = 0.0f;  // mouth corners apart / inter-ocular distance
+  // The brows over the eyes: the mean height of landmarks 17-26 above the line through the eye
+  // centres, perpendicular to it, over the inter-ocular distance (about 0.3-0.5 on a face at rest).
+  float browHeight = 0.0f;
 };
 
 struct ActorTrack {
@@ -38,7 +41,7 @@ struct ActorTrack {
   std::vector<FaceFrame> frames;   // raw values
   // The stated filter, over frames with a face: a centred 5-tap binomial (1 4 6 4 1)/16, taps
   // without a face left out and the rest renormalised; 0 where there is no face.
-  std::vector<float> smoothPitch, smoothYaw, smoothRoll, smoothMouthOpen;
+  std::vector<float> smoothPitch, smoothYaw, smoothRoll, smoothMouthOpen, smoothBrowHeight;
   uint32_t detections = 0;         // frames the detector ran on
   double faceShare() const;        // frames with a face / all frames
 };
@@ -87,6 +90,19 @@ struct AudioSync {
 AudioSync audioSync(const ActorTrack& track, std::span<const float> envelope);
 // The speech envelope of the footage's own audio at the track's frames; empty without audio.
 std::vector<float> footageEnvelope(const ActorTrack& track);
+
+// How much a face moves, the same statistics for an actor's footage and a tracked render (and, from
+// its own poses, `prosody motion-report`): over the frames with a face, the standard deviations of
+// the smoothed head pitch, yaw and roll (degrees) and brow height (inter-ocular distances), the
+// head's angular speed from frame to frame (median and 90th percentile, degrees per second), and
+// brow raises per 10 s (anim::findNods on the brow height: a rise of at least 0.02 inter-ocular
+// distances that falls back within 0.5 s).
+struct FaceStatistics {
+  size_t frames = 0;  // with a face
+  double seconds = 0.0;
+  double pitchSd = 0.0, yawSd = 0.0, rollSd = 0.0, speedMedian = 0.0, speed90 = 0.0, browSd = 0.0, browRaisesPer10s = 0.0;
+};
+FaceStatistics faceStatistics(const ActorTrack& track);
 
 // The track as JSON or CSV (by extension), raw and smoothed values per frame; atomic.
 void writeActorTrack(const std::filesystem::path& path, const ActorTrack& track, const AudioSync& sync = {});

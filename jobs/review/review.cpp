@@ -112,6 +112,9 @@ struct Review::Impl {
   std::vector<float> envelope, semitones, actor, loudness;
   RenderMotion motion;             // the render's motion and head angles, from the render loop's poses
   std::vector<float> renderMouth;  // the lip sync's aperture per frame
+  std::vector<float> renderBrow;   // the brow weight per frame
+  std::vector<double> renderBrowRaises;  // the brow events' apexes, seconds
+  std::vector<uint8_t> voiced;
   std::optional<ActorTrack> track;  // the actor's face at the render's frame times
   std::string trackNote;
   std::vector<uint8_t> pauses, previousProbe;
@@ -263,7 +266,36 @@ struct Review::Impl {
     const std::span<const float> actorAxes[2] = {avP, avR}, renderAxes[2] = {rvP, rvR};
     f.actorHighPowerShare = anim::powerShareAbove(actorAxes, fps, 3.0);
     f.renderHighPowerShare = anim::powerShareAbove(renderAxes, fps, 3.0);
+    compareBrows(f, n, filled(track->smoothBrowHeight));
     return f;
+  }
+
+  void compareBrows(FaceComparison& f, size_t n, const std::vector<float>& actorBrow) const {
+    const double seconds = double(n) / fps;
+    std::vector<float> faced;
+    for (size_t i = 0; i < n; ++i)
+      if (track->frames[i].face) faced.push_back(track->smoothBrowHeight[i]);
+    f.actorBrowSd = anim::standardDeviation(faced);
+    const std::vector<uint32_t> actorRaises = anim::findNods(actorBrow, fps, 0.02f, 0.5);
+    size_t renderRaises = 0;
+    for (double t : renderBrowRaises) renderRaises += t * fps < double(n);
+    f.actorBrowRaisesPer10s = 10.0 * double(actorRaises.size()) / seconds;
+    f.renderBrowRaisesPer10s = 10.0 * double(renderRaises) / seconds;
+    const std::vector<uint32_t> accents = anim::pitchAccents(std::span<const float>(semitones.data(), n), std::span<const uint8_t>(voiced.data(), n), fps);
+    f.pitchAccents = int(accents.size());
+    const auto onAccent = [&](double t) {
+      return std::any_of(accents.begin(), accents.end(), [&](uint32_t a) { return std::abs(double(a) / fps - t) <= 0.2 + 1e-9; });
+    };
+    size_t actorOn = 0, renderOn = 0;
+    for (uint32_t r : actorRaises) actorOn += onAccent(double(r) / fps);
+    for (double t : renderBrowRaises) renderOn += t * fps < double(n) && onAccent(t);
+    f.actorBrowRaisesOnAccents = actorRaises.empty() ? 0.0 : double(actorOn) / double(actorRaises.size());
+    f.renderBrowRaisesOnAccents = renderRaises ? double(renderOn) / double(renderRaises) : 0.0;
+    const std::span<const float> render(renderBrow.data(), std::min(n, renderBrow.size()));
+    f.browCorrelation = anim::pearson(actorBrow, render);
+    const anim::LagCorrelation best = anim::bestLag(actorBrow, render, int(std::lround(fps)));
+    f.browBestCorrelation = best.r;
+    f.browBestLagSeconds = best.lagFrames / fps;
   }
 };
 
@@ -286,7 +318,11 @@ void Review::begin(const anim::Performance& performance, const audio::FeatureTra
     m.loudness.push_back(inside ? features.frames[i].loudness : 0.0f);
     m.semitones.push_back(inside && features.frames[i].voiced ? features.frames[i].semitones : 0.0f);
     m.pauses.push_back(!inside || features.frames[i].pause);
+    m.voiced.push_back(inside && features.frames[i].voiced && !features.frames[i].pause);
+    m.renderBrow.push_back(i < performance.browWeight().size() ? performance.browWeight()[i] : 0.0f);
   }
+  for (const anim::PerformanceEvent& e : performance.events())
+    if (e.kind == "brow") m.renderBrowRaises.push_back(e.peak);
   m.motion = RenderMotion(character, performance.rig(), frameCount, m.fps);
   const std::span<const float> aperture = performance.mouthOpen();
   for (uint32_t i = 0; i < frameCount; ++i) m.renderMouth.push_back(i < aperture.size() ? aperture[i] : 0.0f);
@@ -391,7 +427,7 @@ ReviewMetrics Review::finish() {
 }
 
 void Review::Impl::writeSheet(const ReviewMetrics& r) {
-  constexpr int W = kSheetWidth, H = 1090, left = 70, right = W - 20;
+  constexpr int W = kSheetWidth, H = 1210, left = 70, right = W - 20;
   Canvas c(W, H, {1.0f, 1.0f, 1.0f});
   char line[320];
   c.text(20, 30, request.lineId + " - review against " + request.reference.filename().string(), 20, kInk);
@@ -484,6 +520,27 @@ void Review::Impl::writeSheet(const ReviewMetrics& r) {
                   f.renderNodsPer10s, f.actorNodsPer10s, f.pitchCorrelation, f.pitchBestCorrelation, f.pitchBestLagSeconds, f.rollCorrelation,
                   f.rollBestCorrelation, f.rollBestLagSeconds, 100 * f.renderHighPowerShare, 100 * f.actorHighPowerShare);
     c.text(20, 1055, line, 13, kInk);
+    // Brows: the actor's height about its median, the render's weight, the line's pitch accents.
+    const int bTop = 1070, bBottom = 1160;
+    panel(bTop, bBottom, "brows");
+    std::vector<float> faced;
+    for (size_t i = 0; i < track->frames.size() && i < frameCount; ++i)
+      if (track->frames[i].face) faced.push_back(track->smoothBrowHeight[i]);
+    const float median = faced.empty() ? 0.0f : audio::quantile(faced, 0.5);
+    const auto yb = [&](float v) { return bBottom - 6 - int(std::lround(std::clamp(v, 0.0f, 1.0f) * float(bBottom - bTop - 24))); };
+    for (size_t i = 1; i < track->frames.size() && i < frameCount; ++i)
+      if (track->frames[i].face && track->frames[i - 1].face)
+        c.line(xf(i - 1), yb(0.5f + (track->smoothBrowHeight[i - 1] - median) / 0.1f), xf(i), yb(0.5f + (track->smoothBrowHeight[i] - median) / 0.1f), kActorInk);
+    for (size_t i = 1; i < renderBrow.size(); ++i) c.line(xf(i - 1), yb(renderBrow[i - 1]), xf(i), yb(renderBrow[i]), kRenderInk);
+    std::vector<uint8_t> voicedAll(voiced.begin(), voiced.end());
+    for (uint32_t a : anim::pitchAccents(semitones, voicedAll, fps)) c.rect(xf(a) - 1, bTop + 2, xf(a) + 2, bTop + 10, {0.1f, 0.55f, 0.25f});
+    c.text(left + 4, bTop + 22, "actor: brow height about its median, +-0.05 inter-ocular (red); render: brow weight 0..1 (blue); pitch accents (green)", 12, kInk);
+    std::snprintf(line, sizeof(line),
+                  "brow raises per 10 s: render %.1f, actor %.1f; on a pitch accent (200 ms): render %.0f%%, actor %.0f%% of %d accents; "
+                  "brow r = %.2f (best %.2f at %+.2f s); actor brow SD %.3f",
+                  f.renderBrowRaisesPer10s, f.actorBrowRaisesPer10s, 100 * f.renderBrowRaisesOnAccents, 100 * f.actorBrowRaisesOnAccents, f.pitchAccents,
+                  f.browCorrelation, f.browBestCorrelation, f.browBestLagSeconds, f.actorBrowSd);
+    c.text(20, 1185, line, 13, kInk);
   } else {
     c.text(left + 4, qTop + 40, "no face measured on the actor: " + f.note, 13, kInk);
   }

@@ -45,6 +45,14 @@ struct FaceComparison {
   double pitchCorrelation = 0.0, rollCorrelation = 0.0;  // head velocity, lag 0
   double pitchBestCorrelation = 0.0, pitchBestLagSeconds = 0.0, rollBestCorrelation = 0.0, rollBestLagSeconds = 0.0;  // within +-1 s
   double actorHighPowerShare = 0.0, renderHighPowerShare = 0.0;  // pitch and roll velocity power above 3 Hz
+  // Brows: the actor's brow height (landmarks 17-26 over the eyes, / inter-ocular distance) against
+  // the render's brow weight. Raises per 10 s (the actor's by anim::findNods on the height, 0.02
+  // rise; the render's its brow events), the share of each one's raises within 200 ms of a pitch
+  // accent of the line (anim::pitchAccents), and how the two curves go together (lag 0, best within 1 s).
+  double actorBrowSd = 0.0, actorBrowRaisesPer10s = 0.0, renderBrowRaisesPer10s = 0.0;
+  double actorBrowRaisesOnAccents = 0.0, renderBrowRaisesOnAccents = 0.0;
+  double browCorrelation = 0.0, browBestCorrelation = 0.0, browBestLagSeconds = 0.0;
+  int pitchAccents = 0;
 };
 
 struct ReviewMetrics {

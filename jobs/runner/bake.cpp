@@ -76,7 +76,15 @@ nlohmann::ordered_json reviewJson(const ReviewMetrics& r) {
                  {"headVelocity",
                   {{"pitch", {{"correlation", round3(f.pitchCorrelation)}, {"bestCorrelation", round3(f.pitchBestCorrelation)}, {"bestLagSeconds", round3(f.pitchBestLagSeconds)}}},
                    {"roll", {{"correlation", round3(f.rollCorrelation)}, {"bestCorrelation", round3(f.rollBestCorrelation)}, {"bestLagSeconds", round3(f.rollBestLagSeconds)}}}}},
-                 {"powerAbove3Hz", {{"render", round3(f.renderHighPowerShare)}, {"actor", round3(f.actorHighPowerShare)}}}};
+                 {"powerAbove3Hz", {{"render", round3(f.renderHighPowerShare)}, {"actor", round3(f.actorHighPowerShare)}}},
+                 {"brows",
+                  {{"raisesPer10s", {{"render", round3(f.renderBrowRaisesPer10s)}, {"actor", round3(f.actorBrowRaisesPer10s)}}},
+                   {"raisesOnPitchAccents", {{"render", round3(f.renderBrowRaisesOnAccents)}, {"actor", round3(f.actorBrowRaisesOnAccents)}}},
+                   {"pitchAccents", f.pitchAccents},
+                   {"actorHeightSd", round3(f.actorBrowSd)},
+                   {"correlation", round3(f.browCorrelation)},
+                   {"bestCorrelation", round3(f.browBestCorrelation)},
+                   {"bestLagSeconds", round3(f.browBestLagSeconds)}}}};
   } else {
     j["face"] = {{"tracked", false}, {"note", f.note}};
   }

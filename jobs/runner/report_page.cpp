@@ -258,8 +258,8 @@ std::string reportPageHtml(const json& report, const std::filesystem::path& outD
        "<th data-sort=\"number\">most gestures in 10 s</th><th data-sort=\"number\">pauses neutral</th>"
        "<th data-sort=\"number\">motion r vs actor</th><th data-sort=\"number\">best lag (s)</th>"
        "<th data-sort=\"number\">stillness render / actor</th><th data-sort=\"number\">lip sync vs actor (ms)</th>"
-       "<th data-sort=\"number\">mouth r vs actor</th></tr></thead>\n";
-  constexpr int kColumns = 16;
+       "<th data-sort=\"number\">mouth r vs actor</th><th data-sort=\"number\">brow raises per 10 s render / actor</th></tr></thead>\n";
+  constexpr int kColumns = 17;
   for (size_t i : order) {
     const json& l = lines[i];
     const std::string id = str(l, "id"), status = str(l, "status");
@@ -295,6 +295,11 @@ std::string reportPageHtml(const json& report, const std::filesystem::path& outD
       h << cell("&ndash;", "");
     const json& face = field(review, "face");
     h << numberCell(num(field(face, "lipSync"), "offsetMs"), "%.0f") << numberCell(num(face, "mouthCorrelation"));
+    const json& browRaises = field(field(face, "brows"), "raisesPer10s");
+    if (browRaises.is_object())
+      h << cell(number(num(browRaises, "render"), "%.1f") + " / " + number(num(browRaises, "actor"), "%.1f"), number(num(browRaises, "render"), "%.6f"), "n");
+    else
+      h << cell("&ndash;", "");
     h << "</tr>\n<tr class=\"detail\"><td colspan=\"" << kColumns << "\"><details";
 
     // The files this line left, linked relatively; the video and the sheet shown when opened.
