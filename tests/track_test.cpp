@@ -152,32 +152,6 @@ TEST(Track, TheReviewMeasuresTheRenderAgainstTheActorsFace) {
   for (const char* k : {"pitchAccents", "raisesOnPitchAccents", "correlation", "bestCorrelation", "bestLagSeconds"}) EXPECT_TRUE(brows.contains(k)) << k;
 }
 
-// The statistics `prosody track` reports for footage, on GRID's readers: a still-ish face reading
-// a sentence. Every frame's brow height is a face's (the brows 0.2-0.7 inter-ocular distances over
-// the eyes), and the head's and brows' variation sits where the issue measured these speakers.
-TEST(Track, GridReadersStatistics) {
-  const auto dir = test::scratchDir("track_statistics");
-  for (const char* clip : kGrid) {
-    PROSODY_REQUIRE_DATA(grid(clip));
-    const auto out = dir / (std::string(clip) + ".json");
-    const auto t = test::runProsody({"track", "--reference", grid(clip).string(), "--out", out.string(), "-q"});
-    ASSERT_EQ(t.exitCode, 0) << clip << ": " << t.err;
-    EXPECT_NE(t.out.find("brow height SD"), std::string::npos) << t.out;
-    const json doc = json::parse(test::readFile(out));
-    for (const json& f : doc["frames"])
-      if (f["face"].get<bool>()) {
-        EXPECT_GT(f["browHeight"].get<double>(), 0.2) << clip << " frame " << f["frame"];
-        EXPECT_LT(f["browHeight"].get<double>(), 0.7) << clip << " frame " << f["frame"];
-      }
-    const json& st = doc["statistics"];
-    EXPECT_GT(st["headPitchSd"].get<double>(), 0.2) << clip << ": " << st.dump();
-    EXPECT_LT(st["headPitchSd"].get<double>(), 2.0) << clip << ": " << st.dump();
-    EXPECT_LT(st["headRollSd"].get<double>(), 2.0) << clip << ": " << st.dump();
-    EXPECT_GT(st["browHeightSd"].get<double>(), 0.002) << clip << ": " << st.dump();
-    EXPECT_LT(st["browHeightSd"].get<double>(), 0.05) << clip << ": " << st.dump();
-  }
-}
-
 // motion-report --track: the render measured as footage is. A line of speech moves the tracked head
 // well above what the tracker reads on the same character rendered over silence (its floor), and
 // the brows above theirs.
@@ -188,7 +162,7 @@ TEST(Track, MotionReportTracksItsRendersAboveTheTrackersFloor) {
   PROSODY_REQUIRE_DATA(speech);
   const auto dir = test::scratchDir("track_motion_report");
   const auto silence = dir / "silence.wav";
-  ASSERT_EQ(std::system(("ffmpeg -v error -y -f lavfi -i anullsrc=r=16000:cl=mono -t 4 '" + silence.string() + "'").c_str()), 0);
+  ASSERT_EQ(std::system(("ffmpeg -v error -y -f lavfi -i anullsrc=r=16000:cl=mono -t 3 '" + silence.string() + "'").c_str()), 0);
   const auto r = test::runProsody({"motion-report", "--track", "--track-size", "256", "--character", valid.string(), silence.string(), speech.string(), "-q"});
   ASSERT_EQ(r.exitCode, 0) << r.err;
   const size_t table = r.out.find("| clip | tracked render");
@@ -225,6 +199,21 @@ TEST(Track, TheRenderIsInSyncWithFiveOfTheSixGridActors) {
     const auto t = test::runProsody({"track", "--reference", grid(clip).string(), "--out", out.string(), "-q"});
     ASSERT_EQ(t.exitCode, 0) << clip << ": " << t.err;
     tracks.push_back(json::parse(test::readFile(out)));
+    // The statistics it reports, on GRID's readers (still-ish faces reading a sentence): every
+    // frame's brow height is a face's (0.2-0.7 inter-ocular distances over the eyes), and the head's
+    // and brows' variation sits where the issue measured these speakers.
+    EXPECT_NE(t.out.find("brow height SD"), std::string::npos) << t.out;
+    for (const json& f : tracks.back()["frames"])
+      if (f["face"].get<bool>()) {
+        EXPECT_GT(f["browHeight"].get<double>(), 0.2) << clip << " frame " << f["frame"];
+        EXPECT_LT(f["browHeight"].get<double>(), 0.7) << clip << " frame " << f["frame"];
+      }
+    const json& st = tracks.back()["statistics"];
+    EXPECT_GT(st["headPitchSd"].get<double>(), 0.2) << clip << ": " << st.dump();
+    EXPECT_LT(st["headPitchSd"].get<double>(), 2.0) << clip << ": " << st.dump();
+    EXPECT_LT(st["headRollSd"].get<double>(), 2.0) << clip << ": " << st.dump();
+    EXPECT_GT(st["browHeightSd"].get<double>(), 0.002) << clip << ": " << st.dump();
+    EXPECT_LT(st["browHeightSd"].get<double>(), 0.05) << clip << ": " << st.dump();
   }
   // The actor's mouth at a render frame's time, linear between the footage's frames (25 fps).
   const auto actorMouth = [&](size_t a, double seconds) {
