@@ -68,6 +68,10 @@ struct PerformanceParams {
   double browReleaseSeconds[2] = {0.30, 0.50};
   double browCooldownSeconds = 2.0;             // seconds of speech from one raise to the next
   double browMaxPer10Seconds = 4.5;             // of speech: more reads as surprise, not emphasis
+  // The brow shapes' weight at a full raise. Above 1 it extrapolates a shape authored smaller than a
+  // speaker's raise (VALID's full LbrowUp_h lifts the brows 0.025 inter-ocular distances, where an
+  // expressive speaker's vary by 0.045 SD); up to 2.
+  double browGain = 1.0;
   // Weight shifts: "a pause in speech triggers a weight shift". In every pause of at least
   // weightShiftMinPauseSeconds that follows speech the weight goes to the other leg: the hips slide
   // weightShiftMetres to the standing leg and drop weightShiftDegrees on the free side, the legs

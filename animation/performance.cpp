@@ -624,9 +624,11 @@ void Performance::evaluate(uint32_t frame, std::span<Transform> local, std::span
   // 3b. Brows: the raise's morphs, or the brow joints lifted up to 4 mm.
   if (const float brow = browWeight_[i]; brow > 0.0f) {
     for (const MorphBind& b : face_.browRaise)
-      if (b.channel >= 0 && size_t(b.channel) < weights.size()) weights[size_t(b.channel)] = std::clamp(brow * b.weight, 0.0f, 1.0f);
+      if (b.channel >= 0 && size_t(b.channel) < weights.size())
+        weights[size_t(b.channel)] = std::clamp(brow * b.weight * float(params_.browGain), 0.0f, 2.0f);
     for (size_t k = 0; k < face_.browJoints.size(); ++k)
-      if (const int32_t j = face_.browJoints[k]; j >= 0 && size_t(j) < local.size()) local[size_t(j)].translation += browUp_[k] * (4.0f * brow);
+      if (const int32_t j = face_.browJoints[k]; j >= 0 && size_t(j) < local.size())
+        local[size_t(j)].translation += browUp_[k] * (4.0f * brow * float(params_.browGain));
   }
 
   // 4. Gaze: each eye turned from where it points now to the target, plus the current saccade.

@@ -79,14 +79,17 @@ void measure(FaceFrame& f, uint32_t width, uint32_t height) {
   const float iod = std::max(1e-3f, dist(rightEye, leftEye));
   f.mouthOpen = (dist(p[61], p[67]) + dist(p[62], p[66]) + dist(p[63], p[65])) / 3.0f / iod;
   f.mouthWidth = dist(p[48], p[54]) / iod;
-  // Up the face: perpendicular to the line from the right eye to the left, towards the brows.
-  Point up{-(leftEye.y - rightEye.y) / iod, (leftEye.x - rightEye.x) / iod};
-  const Point centre{(leftEye.x + rightEye.x) / 2.0f, (leftEye.y + rightEye.y) / 2.0f};
+  // Up the face: perpendicular to the line between the eyes' corners (36, 39 and 42, 45: the lids'
+  // points would carry every blink into the brows), towards the brows.
+  const Point rightCorners{(p[36].x + p[39].x) / 2.0f, (p[36].y + p[39].y) / 2.0f}, leftCorners{(p[42].x + p[45].x) / 2.0f, (p[42].y + p[45].y) / 2.0f};
+  const float span = std::max(1e-3f, dist(rightCorners, leftCorners));
+  Point up{-(leftCorners.y - rightCorners.y) / span, (leftCorners.x - rightCorners.x) / span};
+  const Point centre{(leftCorners.x + rightCorners.x) / 2.0f, (leftCorners.y + rightCorners.y) / 2.0f};
   const Point brows = mid(std::span<const Point>(&p[17], 10));
   if ((brows.x - centre.x) * up.x + (brows.y - centre.y) * up.y < 0.0f) up = {-up.x, -up.y};
   float above = 0.0f;
   for (size_t k = 17; k <= 26; ++k) above += ((p[k].x - centre.x) * up.x + (p[k].y - centre.y) * up.y) / 10.0f;
-  f.browHeight = above / iod;
+  f.browHeight = above / span;
   std::vector<cv::Point2d> image;
   for (int k : kModelLandmarks) image.emplace_back(p[size_t(k)].x, p[size_t(k)].y);
   const double focal = width;

@@ -29,8 +29,9 @@ struct FaceFrame {
   float pitch = 0.0f, yaw = 0.0f, roll = 0.0f;
   float mouthOpen = 0.0f;   // inner lips apart (mean of the three inner pairs) / inter-ocular distance
   float mouthWidth = 0.0f;  // mouth corners apart / inter-ocular distance
-  // The brows over the eyes: the mean height of landmarks 17-26 above the line through the eye
-  // centres, perpendicular to it, over the inter-ocular distance (about 0.3-0.5 on a face at rest).
+  // The brows over the eyes: the mean height of landmarks 17-26 above the line through the eyes'
+  // corners (36, 39 and 42, 45; the lids move in a blink), perpendicular to it, over the distance
+  // between the eyes (about 0.3-0.5 on a face at rest).
   float browHeight = 0.0f;
 };
 

@@ -92,6 +92,7 @@ const std::map<std::string, Field>& fields() {
       {"browReleaseSeconds", range(&PerformanceParams::browReleaseSeconds, 0.01, 5.0)},
       {"browCooldownSeconds", number(&PerformanceParams::browCooldownSeconds, 0.0, 60.0)},
       {"browMaxPer10Seconds", number(&PerformanceParams::browMaxPer10Seconds, 0.0, 100.0)},
+      {"browGain", number(&PerformanceParams::browGain, 0.0, 2.0)},
       {"weightShiftMinPauseSeconds", number(&PerformanceParams::weightShiftMinPauseSeconds, 0.0, 60.0)},
       {"weightShiftSeconds", number(&PerformanceParams::weightShiftSeconds, 0.05, 10.0)},
       {"weightShiftMetres", number(&PerformanceParams::weightShiftMetres, 0.0, 0.2)},
