@@ -124,11 +124,13 @@ void writeSheet(const std::string& path, const std::string& source, const Charac
   tiles.push_back(mouth(Viseme::aa));
   tiles.push_back(mouth(Viseme::O));
   tiles.push_back(mouth(Viseme::PP));
-  Tile blink{"blink", "", CameraPreset::Closeup, 0.0f, rest, c.skeleton.rest};
-  for (const auto* binds : {&face.blinkLeft, &face.blinkRight})
+  // A blink with the brows at a full raise: the two eye-region layers in one tile.
+  Tile blink{"blink, brows up", "", CameraPreset::Closeup, 0.0f, rest, c.skeleton.rest};
+  for (const auto* binds : {&face.blinkLeft, &face.blinkRight, &face.browRaise})
     for (const anim::MorphBind& b : *binds) blink.weights[size_t(b.channel)] = b.weight;
-  blink.caption = face.blinkLeft.empty() && face.blinkRight.empty() ? "no blink shapes: at rest"
+  blink.caption = face.blinkLeft.empty() && face.blinkRight.empty() ? "no blink shapes"
                                                                     : bindText(c, face.blinkLeft) + (face.blinkRight.empty() ? "" : " + " + bindText(c, face.blinkRight));
+  blink.caption += face.browRaise.empty() ? "; no brow shapes" : "; " + bindText(c, face.browRaise);
   tiles.push_back(blink);
 
   render::RendererOptions options;
@@ -257,7 +259,7 @@ Subcommand addInspectCommand(CLI::App& app) {
   auto s = std::make_shared<State>();
   CLI::App* inspectCmd = app.add_subcommand("inspect", "print a character's skeleton, humanoid and face maps, materials; render a contact sheet");
   inspectCmd->add_option("character", s->inspectPath, "glTF/GLB/VRM file")->required();
-  inspectCmd->add_option("--sheet", s->inspectSheet, "sheet.png: front and three-quarter views (rest and base pose), the mouth at aa, O, PP, a blink");
+  inspectCmd->add_option("--sheet", s->inspectSheet, "sheet.png: front and three-quarter views (rest and base pose), the mouth at aa, O, PP, a blink with the brows raised");
   inspectCmd->add_option("--asset-root", s->inspectAssetRoot, "folder its external buffers and textures may come from (default: its own)");
   inspectCmd->add_option("--base-pose", s->inspectBasePose, "natural, rest or a JSON file of role -> [x, y, z] degrees")->capture_default_str();
   return {inspectCmd, [s] { return runInspect(s->inspectPath, s->inspectSheet, parseBasePose(s->inspectBasePose), s->inspectAssetRoot); }};
