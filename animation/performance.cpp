@@ -171,7 +171,11 @@ void Performance::planNods(const audio::FeatureTrack& f) {
   for (const audio::FeatureFrame& fr : f.frames)
     if (!fr.pause) speech.push_back(fr.loudness);
   const double stressed = params_.nodStressLoudness * audio::quantile(speech, 0.9);
-  std::vector<double> raw(nodDegrees_.size(), 0.0);
+  struct Planned {
+    size_t frame;
+    double depth, back;
+  };
+  std::vector<Planned> planned;
   const size_t firstNod = events_.size();
   double last = -1e9;
   for (size_t i = 0; i < f.frames.size(); ++i) {
@@ -185,11 +189,33 @@ void Performance::planNods(const audio::FeatureTrack& f) {
     const double depth = params_.nodMinDegrees + s * (params_.nodMaxDegrees - params_.nodMinDegrees);
     const double back = std::clamp(deadline[i] - t - attack, std::min(release, 0.1), release);
     events_.push_back({"nod", "", t, t + attack, t + attack + back, depth, 0.0, fr.loudness, fr.rmsAverage, fr.broadband, fr.semitones});
-    for (size_t j = i; j < raw.size() && double(j) / fps - t <= attack + back; ++j)
-      raw[j] = std::max(raw[j], gain * depth * shape(double(j) / fps - t, back));
+    planned.push_back({i, depth, back});
   }
-  double y = 0.0;
-  for (size_t j = 0; j < raw.size(); ++j) nodDegrees_[j] = static_cast<float>(y = (y + blend * (raw[j] - y)) * release_[j]);
+  std::vector<uint8_t> kept(planned.size(), 1);
+  const auto draw = [&] {
+    std::vector<double> raw(nodDegrees_.size(), 0.0);
+    for (size_t k = 0; k < planned.size(); ++k) {
+      if (!kept[k]) continue;
+      const double t = double(planned[k].frame) / fps;
+      for (size_t j = planned[k].frame; j < raw.size() && double(j) / fps - t <= attack + planned[k].back; ++j)
+        raw[j] = std::max(raw[j], gain * planned[k].depth * shape(double(j) / fps - t, planned[k].back));
+    }
+    double y = 0.0;
+    for (size_t j = 0; j < raw.size(); ++j) nodDegrees_[j] = static_cast<float>(y = (y + blend * (raw[j] - y)) * release_[j]);
+  };
+  draw();
+  // Restraint by the style's measure: while the nods alone move the head's pitch more than the
+  // style's headPitchSdDegrees (calm on evenly loud speech), the weakest nod goes (the later of
+  // equals), never the last one. Every nod left keeps its depth inside the method's range.
+  for (size_t left = planned.size(); left > 1 && params_.headPitchSdDegrees > 0.0 && standardDeviation(nodDegrees_) > params_.headPitchSdDegrees; --left) {
+    size_t weakest = planned.size();
+    for (size_t k = 0; k < planned.size(); ++k)
+      if (kept[k] && (weakest == planned.size() || planned[k].depth <= planned[weakest].depth)) weakest = k;
+    kept[weakest] = 0;
+    draw();
+  }
+  for (size_t k = planned.size(); k-- > 0;)
+    if (!kept[k]) events_.erase(events_.begin() + long(firstNod + k));
   // The events carry the apex and end that the smoothed nod has (later than the literal shape's).
   for (size_t e = firstNod; e < events_.size() && blend < 1.0; ++e) {
     PerformanceEvent& nod = events_[e];
@@ -205,6 +231,17 @@ void Performance::planNods(const audio::FeatureTrack& f) {
 }
 
 void Performance::planTilts(const audio::FeatureTrack& f) {
+  // Restraint by the style's measure, as the nods': while the tilts alone roll the head more than
+  // headRollSdDegrees, only wider pitch swings tilt it (half a semitone more each time, up to 12).
+  const size_t firstTilt = events_.size();
+  for (double semitones = params_.tiltSemitones;; semitones += 0.5) {
+    planTiltsAt(f, semitones);
+    if (params_.headRollSdDegrees <= 0.0 || standardDeviation(tiltDegrees_) <= params_.headRollSdDegrees || semitones >= 12.0) break;
+    events_.erase(events_.begin() + long(firstTilt), events_.end());
+  }
+}
+
+void Performance::planTiltsAt(const audio::FeatureTrack& f, double semitonesToTilt) {
   // The pitch contour, held across unvoiced frames within speech and released in pauses, is
   // compared with the baseline: a rise past tiltSemitones tilts one way, a fall the other, and the
   // side alternates from one rise to the next so the head never settles to one side.
@@ -222,7 +259,7 @@ void Performance::planTilts(const audio::FeatureTrack& f) {
     } else if (fr.voiced) {
       contour += 0.35 * (fr.semitones - contour);  // a light smoothing of the contour itself
     }
-    const double thr = params_.tiltSemitones;
+    const double thr = semitonesToTilt;
     const int now = contour > thr ? 1 : (contour < -thr ? -1 : state);
     if (now != state && now != 0 && !fr.pause) {
       if (now == 1 && state != 0) side = -side;  // alternate from one rise to the next

@@ -101,6 +101,7 @@ class Performance {
   };
   void planNods(const audio::FeatureTrack& f);
   void planTilts(const audio::FeatureTrack& f);
+  void planTiltsAt(const audio::FeatureTrack& f, double semitonesToTilt);
   void planGestures(const audio::FeatureTrack& f, uint64_t seed);
   void planGaze(uint64_t seed);
   void planPauseRelease(const audio::FeatureTrack& f);

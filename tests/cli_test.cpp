@@ -1240,8 +1240,8 @@ TEST(Cli, MotionReportHeadLayersMeetTheirTargetsOnEveryClip) {
 // clips, in every style. Brows: 1-5 raises per 10 s of speech on every speech recording, at least
 // 70% of all raises within 200 ms of a pitch accent, none starting in a pause. Weight shifts: one
 // in every pause of 0.7 s or more after speech, no shifting frame in speech. Head carriage: animated
-// inside two expressive speakers' measured range (pitch SD 3.5-4.0 degrees, roll 3.3-4.7) on every
-// clip, calm inside GRID's readers' (0.7-0.8, 0.5-1.1) on GRID's own audio, default between them.
+// inside two expressive speakers' measured range (pitch SD 3.5-4.0 degrees, roll 3.3-4.7) and calm
+// inside GRID's readers' (0.7-0.8, 0.5-1.1) on every clip, default between them.
 TEST(Cli, MotionReportStylesBrowsAndWeightShiftsOnEveryClip) {
   const auto dir = test::sharedData("audio");
   PROSODY_REQUIRE_DATA(dir);
@@ -1307,7 +1307,7 @@ TEST(Cli, MotionReportStylesBrowsAndWeightShiftsOnEveryClip) {
         EXPECT_LE(row.pitch, 4.0) << what;
         EXPECT_GE(row.roll, 3.3) << what;
         EXPECT_LE(row.roll, 4.7) << what;
-      } else if (style == "calm" && clip.find("grid_") != std::string::npos) {
+      } else if (style == "calm") {
         EXPECT_GE(row.pitch, 0.7) << what;
         EXPECT_LE(row.pitch, 0.8) << what;
         EXPECT_GE(row.roll, 0.5) << what;

@@ -208,7 +208,9 @@ TEST(Performance, RisingThenFallingPitchGivesAlternatingTilts) {
   setPitch(5.0, 5.5, 0.0f);
   setPitch(6.0, 8.0, 5.0f);    // rise again
   setPitch(8.0, 10.0, -5.0f);  // fall again
-  const auto p = r.make(t);
+  anim::PerformanceParams literal;  // the method's tilts alone: no restraint by the style's roll target, no carriage
+  literal.headPitchSdDegrees = literal.headRollSdDegrees = 0.0;
+  const auto p = r.make(t, 7, {0.0f, 1.62f, 3.0f}, literal);
   std::vector<anim::PerformanceEvent> tilts;
   for (const auto& e : eventsOf(p, "tilt"))
     if (e.name != "neutral") tilts.push_back(e);
