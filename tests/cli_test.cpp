@@ -843,6 +843,13 @@ TEST(Cli, EveryHumanoidCharacterPerformsALine) {
     EXPECT_GE(events["counts"].value("nod", 0), 1) << name;
     EXPECT_EQ(events["lipSync"]["faceScheme"], c.scheme) << name;
     EXPECT_EQ(events["lipSync"]["source"], "transcript") << name;
+    // Brows: a character with brow shapes raises them; one without says so in its warnings.
+    const bool brows = c.scheme == "oculus" || c.scheme == "rocketbox";
+    const std::string warnings = events["warnings"].dump();
+    EXPECT_EQ(warnings.find("the brow layer is skipped") == std::string::npos, brows) << name << ": " << warnings;
+    if (brows) {
+      EXPECT_GE(events["counts"].value("brow", 0), 1) << name;
+    }
     // Frames in the pause before the speech and on it differ: the figure moves.
     auto pixels = [&](int frame) {
       char file[16];
@@ -913,7 +920,8 @@ TEST(Cli, InspectPrintsTheMapsAndRendersAContactSheet) {
   const auto r = test::runProsody({"inspect", valid.string(), "--sheet", (dir / "sheet.png").string()});
   ASSERT_EQ(r.exitCode, 0) << r.err;
   for (const char* expect : {"face: rocketbox", "PP  h_expressions.MPB_Up_h", "extensions used: EXT_texture_webp", "skeleton (* deforms",
-                             "Head * [head]", "humanoid (21 of 22 roles)", "missing: jaw"})
+                             "Head * [head]", "humanoid (21 of 22 roles)", "missing: jaw",
+                             "brows (rocketbox) h_expressions.LbrowUp_h, h_expressions.RbrowUp_h, h_expressions.LLbrowUp_h 0.6"})
     EXPECT_NE(r.out.find(expect), std::string::npos) << expect << "\n" << r.out.substr(0, 3000);
   auto in = OIIO::ImageInput::open((dir / "sheet.png").string());
   ASSERT_TRUE(in);
@@ -947,6 +955,7 @@ TEST(Cli, InspectPrintsTheMapsAndRendersAContactSheet) {
   ASSERT_EQ(v.exitCode, 0) << v.err;
   EXPECT_NE(v.out.find("facing (-0.00, 0.00, -1.00)"), std::string::npos) << v.out.substr(0, 600);
   EXPECT_NE(v.out.find("face: none"), std::string::npos);
+  EXPECT_NE(v.out.find("brows: nothing can raise them"), std::string::npos) << v.out.substr(0, 3000);
   EXPECT_TRUE(std::filesystem::exists(dir / "vrm.png"));
   EXPECT_EQ(test::runProsody({"inspect", (dir / "missing.glb").string()}).exitCode, 66);
 }
@@ -1218,13 +1227,9 @@ TEST(Cli, MotionReportHeadLayersMeetTheirTargetsOnEveryClip) {
     args.push_back(test::sharedData(std::string("video/grid/") + clip + ".mpg").string());
   const auto r = test::runProsody(args);
   ASSERT_EQ(r.exitCode, 0) << r.err;
-  std::istringstream table(r.out.substr(0, r.out.find("\n\n")));  // the first table
   int rows = 0;
-  for (std::string line; std::getline(table, line);) {
-    if (line.rfind("| ", 0) != 0 || line.rfind("| clip", 0) == 0) continue;
-    std::vector<std::string> cells;
-    std::istringstream row(line.substr(1));
-    for (std::string cell; std::getline(row, cell, '|');) cells.push_back(cell);
+  for (const std::vector<std::string>& cells : test::markdownRows(r.out, "| clip | length")) {
+    const std::string line = cells.front();
     ASSERT_GE(cells.size(), 12u) << line;
     int neutral = -1, pauses = -1;
     ASSERT_EQ(std::sscanf(cells[9].c_str(), " %d/%d", &neutral, &pauses), 2) << line;
@@ -1262,14 +1267,9 @@ TEST(Cli, MotionReportStylesBrowsAndWeightShiftsOnEveryClip) {
     args.insert(args.end(), clips.begin(), clips.end());
     const auto r = test::runProsody(args);
     ASSERT_EQ(r.exitCode, 0) << r.err;
-    const size_t second = r.out.find("| clip | head pitch SD");
-    ASSERT_NE(second, std::string::npos) << r.out;
-    std::istringstream table(r.out.substr(second));
-    for (std::string line; std::getline(table, line);) {
-      if (line.rfind("| ", 0) != 0 || line.rfind("| clip", 0) == 0) continue;
-      std::vector<std::string> cells;
-      std::istringstream cellsIn(line.substr(1));
-      for (std::string cell; std::getline(cellsIn, cell, '|');) cells.push_back(cell);
+    ASSERT_NE(r.out.find("| clip | head pitch SD"), std::string::npos) << r.out;
+    for (const std::vector<std::string>& cells : test::markdownRows(r.out, "| clip | head pitch SD")) {
+      const std::string line = cells.front();
       ASSERT_GE(cells.size(), 12u) << line;
       Row row;
       row.pitch = std::stod(cells[1]);

@@ -11,6 +11,7 @@
 #include <cstdio>
 #include <cstdlib>
 #include <fstream>
+#include <sstream>
 #include <numbers>
 
 #include "jobs/characters/mannequin.h"
@@ -50,6 +51,23 @@ std::string privateMountNamespace() {
     return std::system((unshare + " true 2> /dev/null").c_str()) == 0 ? unshare : std::string();
   }();
   return command;
+}
+
+std::vector<std::vector<std::string>> markdownRows(const std::string& text, const std::string& header) {
+  std::vector<std::vector<std::string>> rows;
+  const size_t at = text.find(header);
+  if (at == std::string::npos) return rows;
+  std::istringstream in(text.substr(at));
+  std::string line;
+  std::getline(in, line);  // the header
+  while (std::getline(in, line) && line.rfind("|", 0) == 0) {
+    if (line.rfind("|---", 0) == 0) continue;
+    std::vector<std::string> cells;
+    std::istringstream row(line.substr(1));
+    for (std::string cell; std::getline(row, cell, '|');) cells.push_back(cell);
+    rows.push_back(std::move(cells));
+  }
+  return rows;
 }
 
 RunResult runProsody(const std::vector<std::string>& args, int timeoutSeconds, const std::filesystem::path& cwd) {

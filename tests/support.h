@@ -33,6 +33,10 @@ struct RunResult {
   std::string out, err;
 };
 // Runs the prosody binary with arguments; never through a shell.
+// The body rows of the Markdown table in `text` whose header row starts with `header` ("| clip |"),
+// each as the cells between its pipes (untrimmed), up to the table's last row; empty without one.
+std::vector<std::vector<std::string>> markdownRows(const std::string& text, const std::string& header);
+
 // `cwd`: where it runs (empty: the test's own working directory), for arguments that are relative paths.
 RunResult runProsody(const std::vector<std::string>& args, int timeoutSeconds = 300, const std::filesystem::path& cwd = {});
 

@@ -165,16 +165,10 @@ TEST(Track, MotionReportTracksItsRendersAboveTheTrackersFloor) {
   ASSERT_EQ(std::system(("ffmpeg -v error -y -f lavfi -i anullsrc=r=16000:cl=mono -t 3 '" + silence.string() + "'").c_str()), 0);
   const auto r = test::runProsody({"motion-report", "--track", "--track-size", "256", "--character", valid.string(), silence.string(), speech.string(), "-q"});
   ASSERT_EQ(r.exitCode, 0) << r.err;
-  const size_t table = r.out.find("| clip | tracked render");
-  ASSERT_NE(table, std::string::npos) << r.out;
+  ASSERT_NE(r.out.find("| clip | tracked render"), std::string::npos) << r.out;
   std::map<std::string, std::vector<double>> rows;
-  std::istringstream in(r.out.substr(table));
-  for (std::string line; std::getline(in, line);) {
-    if (line.rfind("| ", 0) != 0 || line.rfind("| clip", 0) == 0) continue;
-    std::vector<std::string> cells;
-    std::istringstream cellsIn(line.substr(1));
-    for (std::string cell; std::getline(cellsIn, cell, '|');) cells.push_back(cell);
-    ASSERT_GE(cells.size(), 8u) << line;
+  for (const std::vector<std::string>& cells : test::markdownRows(r.out, "| clip | tracked render")) {
+    ASSERT_GE(cells.size(), 8u) << cells.front();
     rows[cells[0].substr(1, cells[0].find(' ', 1) - 1)] = {std::stod(cells[1]), std::stod(cells[3]), std::stod(cells[5]), std::stod(cells[7])};
   }
   ASSERT_EQ(rows.size(), 2u) << r.out;

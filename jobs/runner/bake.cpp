@@ -228,10 +228,16 @@ void writeAnimatedGlb(const std::filesystem::path& path, const std::optional<std
   };
   for (size_t j = 0; j < c.skeleton.size(); ++j) {
     const anim::Transform& rest = c.skeleton.rest[j];
-    bool rotates = false, scales = false;
+    bool rotates = false, scales = false, translates = false;  // translation: the weight shift's hips, brow joints
     for (const auto& pose : poses) {
       rotates = rotates || pose[j].rotation != rest.rotation;
       scales = scales || pose[j].scale != rest.scale;
+      translates = translates || pose[j].translation != rest.translation;
+    }
+    if (translates) {
+      std::vector<float> t;
+      for (const auto& pose : poses) t.insert(t.end(), {pose[j].translation.x, pose[j].translation.y, pose[j].translation.z});
+      addChannel(c.jointNode[j], "translation", t, TINYGLTF_TYPE_VEC3);
     }
     if (rotates) {
       std::vector<float> q;
