@@ -260,6 +260,15 @@ glm::quat characterRotation(glm::vec3 degrees) {
   return glm::angleAxis(r.y, glm::vec3(0, 1, 0)) * glm::angleAxis(r.x, glm::vec3(1, 0, 0)) * glm::angleAxis(r.z, glm::vec3(0, 0, 1));
 }
 
+glm::dvec3 turnDegrees(const glm::quat& now, const glm::quat& base, const glm::quat& facing) {
+  const glm::dquat f(facing);
+  glm::dquat d = glm::inverse(f) * glm::dquat(now) * glm::inverse(glm::dquat(base)) * f;
+  if (d.w < 0.0) d = -d;
+  const glm::dvec3 v(d.x, d.y, d.z);
+  const double sine = glm::length(v);
+  return sine > 0.0 ? v / sine * glm::degrees(2.0 * std::atan2(sine, d.w)) : glm::dvec3(0.0);
+}
+
 std::string_view restPoseClassName(RestPoseClass c) {
   switch (c) {
     case RestPoseClass::TPose: return "T-pose";

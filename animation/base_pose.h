@@ -75,4 +75,10 @@ PoseMeasure measurePose(const Skeleton& skeleton, const HumanoidRig& rig, const 
 // Character-space rotation from degrees about x (pitch forward), y (turn left), z (roll): y * x * z.
 glm::quat characterRotation(glm::vec3 degrees);
 
+// How far a joint has turned from `base` to `now` (both model space), in degrees about the
+// character's x (pitch forward), y and z (roll): the turn's rotation vector in character space,
+// in double (small angles, no Euler order to choose). What the motion report and the head carriage
+// measure the head by.
+glm::dvec3 turnDegrees(const glm::quat& now, const glm::quat& base, const glm::quat& facing);
+
 }  // namespace prosody::anim

@@ -393,15 +393,11 @@ void Performance::planCarriage(const audio::FeatureTrack& f, uint64_t seed) {
     Scratch model;
     std::vector<glm::mat4> pose(skeleton_->size());
     localToModel(*skeleton_, base_, pose);
-    const glm::dquat base(rotationOf(pose[size_t(rig_[Bone::Head])])), facing(context_.facing);
+    const glm::quat base = rotationOf(pose[size_t(rig_[Bone::Head])]);
     for (size_t i = 0; i < n; ++i) {
       evaluate(uint32_t(i), local, weights, model);
       localToModel(*skeleton_, local, pose);
-      glm::dquat d = glm::inverse(facing) * glm::dquat(rotationOf(pose[size_t(rig_[Bone::Head])])) * glm::inverse(base) * facing;
-      if (d.w < 0.0) d = -d;
-      const glm::dvec3 v(d.x, d.y, d.z);
-      const double sine = glm::length(v);
-      const glm::dvec3 r = sine > 0.0 ? v / sine * glm::degrees(2.0 * std::atan2(sine, d.w)) : glm::dvec3(0.0);
+      const glm::dvec3 r = turnDegrees(rotationOf(pose[size_t(rig_[Bone::Head])]), base, context_.facing);
       pitch[i] = r.x;
       roll[i] = r.z;
     }
@@ -490,9 +486,8 @@ void Performance::planWeightShifts(const audio::FeatureTrack& f, uint64_t seed) 
   size_t done = 0;  // frames up to here are planned
   for (const auto& [start, end] : pauses_) {
     const double length = double(end - start) / fps;
-    bool spoken = false;
-    for (size_t j = 0; j < start && !spoken; ++j) spoken = !f.frames[j].pause;
-    if (!spoken || length < params_.weightShiftMinPauseSeconds) continue;
+    // A pause is a whole run of pause frames, so one that starts after frame 0 follows speech.
+    if (start == 0 || length < params_.weightShiftMinPauseSeconds) continue;
     // The speaker settles for a tenth of a second, then shifts; done before the pause ends.
     const double begin = double(start) / fps + 0.1, duration = std::min(params_.weightShiftSeconds, length - 0.15);
     if (duration <= 0.0) continue;

@@ -44,14 +44,9 @@ std::array<std::vector<float>, 3> headAngles(const Character& c, const anim::Per
   if (head.empty()) return out;
   std::vector<glm::mat4> model(c.skeleton.size());
   anim::localToModel(c.skeleton, p.basePose(), model);
-  const glm::dquat base(anim::rotationOf(model[size_t(rig[anim::Bone::Head])]));
-  const glm::dquat facing(characterFacing(c, rig));
+  const glm::quat base = anim::rotationOf(model[size_t(rig[anim::Bone::Head])]), facing = characterFacing(c, rig);
   for (const glm::quat& q : head) {
-    glm::dquat d = glm::inverse(facing) * glm::dquat(q) * glm::inverse(base) * facing;
-    if (d.w < 0.0) d = -d;
-    const glm::dvec3 v(d.x, d.y, d.z);
-    const double sine = glm::length(v), angle = glm::degrees(2.0 * std::atan2(sine, d.w));
-    const glm::dvec3 r = sine > 0.0 ? v / sine * angle : glm::dvec3(0.0);
+    const glm::dvec3 r = anim::turnDegrees(q, base, facing);
     for (int a = 0; a < 3; ++a) out[size_t(a)].push_back(float(r[a]));
   }
   return out;

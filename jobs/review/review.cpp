@@ -532,8 +532,7 @@ void Review::Impl::writeSheet(const ReviewMetrics& r) {
       if (track->frames[i].face && track->frames[i - 1].face)
         c.line(xf(i - 1), yb(0.5f + (track->smoothBrowHeight[i - 1] - median) / 0.1f), xf(i), yb(0.5f + (track->smoothBrowHeight[i] - median) / 0.1f), kActorInk);
     for (size_t i = 1; i < renderBrow.size(); ++i) c.line(xf(i - 1), yb(renderBrow[i - 1]), xf(i), yb(renderBrow[i]), kRenderInk);
-    std::vector<uint8_t> voicedAll(voiced.begin(), voiced.end());
-    for (uint32_t a : anim::pitchAccents(semitones, voicedAll, fps)) c.rect(xf(a) - 1, bTop + 2, xf(a) + 2, bTop + 10, {0.1f, 0.55f, 0.25f});
+    for (uint32_t a : anim::pitchAccents(semitones, voiced, fps)) c.rect(xf(a) - 1, bTop + 2, xf(a) + 2, bTop + 10, {0.1f, 0.55f, 0.25f});
     c.text(left + 4, bTop + 22, "actor: brow height about its median, +-0.05 inter-ocular (red); render: brow weight 0..1 (blue); pitch accents (green)", 12, kInk);
     std::snprintf(line, sizeof(line),
                   "brow raises per 10 s: render %.1f, actor %.1f; on a pitch accent (200 ms): render %.0f%%, actor %.0f%% of %d accents; "
