@@ -13,8 +13,9 @@ struct Vertex {
   glm::u16vec4 joints;
   glm::vec4 weights;
   glm::vec4 color;  // COLOR_0, linear; white when the mesh has none
+  uint32_t morphIndex;  // its row in the mesh's packed morph deltas; PROSODY_UNMORPHED when no target moves it
 };
-static_assert(sizeof(Vertex) == 72);
+static_assert(sizeof(Vertex) == 76);
 
 struct Pipelines {
   VkDescriptorSetLayout frameLayout = VK_NULL_HANDLE;

@@ -27,12 +27,14 @@ struct GpuMesh {
   Buffer vertices;
   Buffer indices;
   Buffer morphs;
-  Image texture;  // VK_NULL_HANDLE image: uses the renderer's white texture
+  TextureId texture = kNoTexture;  // kNoTexture: the renderer's white texture
   VkDescriptorSet set = VK_NULL_HANDLE;
   uint32_t indexCount = 0;     // drawn
   uint32_t indexCapacity = 0;  // in the index buffer
   uint32_t vertexCount = 0;
   uint32_t morphCount = 0;
+  uint32_t morphStride = 0;          // rows of packed deltas: the vertices some target moves
+  std::vector<uint8_t> targetMoves;  // per target: it moves some vertex (a target of zeros is never bound)
   uint32_t maxJoint = 0;
   glm::vec4 baseColor{1.0f};
   float roughness = 0.6f;
@@ -119,6 +121,7 @@ struct Renderer::Impl {
   Image backdropImage;
   std::optional<gpu::SceneUniforms> backdropScene;  // the scene backdropImage was drawn with, once a frame drawing it was submitted
   Image white;
+  std::vector<Image> textures;  // by TextureId
   VkSampler sampler = VK_NULL_HANDLE;
   VkSampler whiteSampler = VK_NULL_HANDLE;
   std::vector<VkDescriptorPool> meshPools;
@@ -287,6 +290,7 @@ struct Renderer::Impl {
     if (ctx.device) vkDeviceWaitIdle(ctx.device);
     if (ctx.device) {
       for (GpuMesh& m : meshes) destroyMesh(m);
+      for (Image& t : textures) destroyImage(ctx, t);
       for (VkDescriptorPool pool : meshPools) vkDestroyDescriptorPool(ctx.device, pool, nullptr);
       for (Slot& slot : slots) destroySlot(slot);
       if (sampler) vkDestroySampler(ctx.device, sampler, nullptr);
@@ -345,6 +349,11 @@ struct Renderer::Impl {
     return img;
   }
 
+  TextureId addTexture(const TextureData& data) {
+    textures.push_back(uploadTexture(data));
+    return static_cast<TextureId>(textures.size() - 1);
+  }
+
   VkDescriptorSet allocateMeshSet() {
     if (meshSetsInLastPool == kMeshSetsPerPool) {
       const std::array<VkDescriptorPoolSize, 2> sizes{{{VK_DESCRIPTOR_TYPE_STORAGE_BUFFER, kMeshSetsPerPool},
@@ -375,9 +384,12 @@ struct Renderer::Impl {
     if (!sized(m.normals.size(), false) || !sized(m.uvs.size(), true) || !sized(m.joints.size(), true) || !sized(m.colors.size(), true) ||
         m.weights.size() != m.joints.size())
       throw std::invalid_argument("mesh attribute counts differ from the position count");
-    if (m.morphPositions.size() != size_t(m.morphTargetCount) * v ||
+    if (m.morphPositions.size() != size_t(m.morphTargetCount) * m.morphVertices.size() ||
         (!m.morphNormals.empty() && m.morphNormals.size() != m.morphPositions.size()))
-      throw std::invalid_argument("morph target deltas do not match targets x vertices");
+      throw std::invalid_argument("morph target deltas do not match targets x moved vertices");
+    for (size_t r = 0; r < m.morphVertices.size(); ++r)
+      if (m.morphVertices[r] >= v || (r > 0 && m.morphVertices[r] <= m.morphVertices[r - 1]))
+        throw std::invalid_argument("morph vertices out of range or not ascending");
     for (uint32_t i : m.indices) {
       if (i >= v) throw std::invalid_argument("mesh index out of range");
     }
@@ -389,7 +401,8 @@ struct Renderer::Impl {
     g.baseColor = m.baseColor;
     g.roughness = m.roughness;
     g.alphaMode = m.alphaMode;
-    g.plain = m.colors.empty() && !m.baseColorTexture;
+    if (m.baseColorTexture != kNoTexture && m.baseColorTexture >= textures.size()) throw std::invalid_argument("mesh names an unknown texture");
+    g.plain = m.colors.empty() && m.baseColorTexture == kNoTexture;
     g.alphaCutoff = m.alphaCutoff;
     g.unlit = m.unlit;
     g.doubleSided = m.doubleSided;
@@ -403,13 +416,22 @@ struct Renderer::Impl {
       pipelines.characterMask = characterPipeline(ctx, pipelines, PROSODY_ALPHA_MASK);
     if (m.alphaMode == AlphaMode::Blend && !pipelines.characterBlend)
       pipelines.characterBlend = characterPipeline(ctx, pipelines, PROSODY_ALPHA_BLEND);
+    // Morph deltas by row, a row per vertex some target moves (MeshData::morphVertices); the other
+    // vertices skip the shader's morph loop. A target of zeros only is never bound.
+    std::vector<uint32_t> morphRow(v, PROSODY_UNMORPHED);
+    g.morphStride = static_cast<uint32_t>(m.morphVertices.size());
+    for (uint32_t r = 0; r < g.morphStride; ++r) morphRow[m.morphVertices[r]] = r;
+    g.targetMoves.assign(m.morphTargetCount, 0);
+    for (uint32_t t = 0; t < m.morphTargetCount; ++t)
+      for (size_t r = 0, at = size_t(t) * g.morphStride; r < g.morphStride && !g.targetMoves[t]; ++r, ++at)
+        g.targetMoves[t] = m.morphPositions[at] != glm::vec3(0.0f) || (!m.morphNormals.empty() && m.morphNormals[at] != glm::vec3(0.0f));
     try {
       g.vertices = createBuffer(ctx, v * sizeof(Vertex), VK_BUFFER_USAGE_VERTEX_BUFFER_BIT);
       auto* out = static_cast<Vertex*>(g.vertices.mapped);
       for (size_t i = 0; i < v; ++i) {
         Vertex vert{m.positions[i], m.normals[i], m.uvs.empty() ? glm::vec2(0.0f) : m.uvs[i],
                     m.joints.empty() ? glm::u16vec4(0) : m.joints[i],
-                    m.weights.empty() ? glm::vec4(1, 0, 0, 0) : m.weights[i], m.colors.empty() ? glm::vec4(1.0f) : m.colors[i]};
+                    m.weights.empty() ? glm::vec4(1, 0, 0, 0) : m.weights[i], m.colors.empty() ? glm::vec4(1.0f) : m.colors[i], morphRow[i]};
         for (int k = 0; k < 4; ++k) {
           if (vert.weights[k] > 0.0f) g.maxJoint = std::max<uint32_t>(g.maxJoint, vert.joints[k]);
           else vert.joints[k] = 0;  // unweighted slots must not point past a short palette
@@ -418,25 +440,23 @@ struct Renderer::Impl {
       }
       g.indices = createBuffer(ctx, m.indices.size() * sizeof(uint32_t), VK_BUFFER_USAGE_INDEX_BUFFER_BIT);
       std::memcpy(g.indices.mapped, m.indices.data(), m.indices.size() * sizeof(uint32_t));
-      const size_t deltas = m.morphPositions.size();
-      g.morphs = createBuffer(ctx, std::max<size_t>(deltas, 1) * 2 * sizeof(glm::vec4), VK_BUFFER_USAGE_STORAGE_BUFFER_BIT);
+      const size_t rows = size_t(g.morphStride) * m.morphTargetCount;
+      g.morphs = createBuffer(ctx, std::max<size_t>(rows, 1) * 2 * sizeof(glm::vec4), VK_BUFFER_USAGE_STORAGE_BUFFER_BIT);
       auto* morphOut = static_cast<glm::vec4*>(g.morphs.mapped);
-      std::memset(morphOut, 0, g.morphs.size);
-      for (size_t i = 0; i < deltas; ++i) {
-        morphOut[2 * i] = glm::vec4(m.morphPositions[i], 0.0f);
-        if (!m.morphNormals.empty()) morphOut[2 * i + 1] = glm::vec4(m.morphNormals[i], 0.0f);
+      if (rows == 0) std::memset(morphOut, 0, g.morphs.size);
+      for (size_t at = 0; at < rows; ++at) {
+        morphOut[2 * at] = glm::vec4(m.morphPositions[at], 0.0f);
+        morphOut[2 * at + 1] = glm::vec4(m.morphNormals.empty() ? glm::vec3(0.0f) : m.morphNormals[at], 0.0f);
       }
-      if (m.baseColorTexture) {
-        g.texture = uploadTexture(*m.baseColorTexture);
-        g.textured = true;
-      }
+      g.texture = m.baseColorTexture;
+      g.textured = m.baseColorTexture != kNoTexture;
       g.set = allocateMeshSet();
     } catch (...) {
       destroyMesh(g);
       throw;
     }
     const VkDescriptorBufferInfo morphInfo{g.morphs.buffer, 0, g.morphs.size};
-    const VkDescriptorImageInfo imageInfo{g.textured ? sampler : whiteSampler, g.textured ? g.texture.view : white.view,
+    const VkDescriptorImageInfo imageInfo{g.textured ? sampler : whiteSampler, g.textured ? textures[g.texture].view : white.view,
                                           VK_IMAGE_LAYOUT_SHADER_READ_ONLY_OPTIMAL};
     const std::array<VkWriteDescriptorSet, 2> writes{
         descriptorWrite(g.set, PROSODY_BINDING_MORPHS, VK_DESCRIPTOR_TYPE_STORAGE_BUFFER, &morphInfo),
@@ -531,16 +551,16 @@ struct Renderer::Impl {
       constants[i].baseColor = m.baseColor;
       constants[i].jointOffset = static_cast<uint32_t>(paletteScratch.size());
       constants[i].morphOffset = static_cast<uint32_t>(morphScratch.size());
-      constants[i].vertexCount = m.vertexCount;
+      constants[i].morphStride = m.morphStride;
       constants[i].material = glm::vec4(m.roughness, m.textured ? 1.0f : 0.0f, 0.0f, m.unlit ? 1.0f : 0.0f);
       const glm::mat3& uv = m.uvTransform;  // column-major: uv[col][row]
       constants[i].uvRow0 = glm::vec4(uv[0][0], uv[1][0], uv[2][0], m.alphaCutoff);
       constants[i].uvRow1 = glm::vec4(uv[0][1], uv[1][1], uv[2][1], 0.0f);
       culls[i] = cullMode(m, d.palette);
       paletteScratch.insert(paletteScratch.end(), d.palette.begin(), d.palette.end());
-      // Targets at weight 0 add nothing, and the shader skipped them before: the same sums, in the same order.
+      // Targets at weight 0, or of zeros only, add nothing: the same sums, in the same order.
       for (uint32_t t = 0; t < m.morphCount; ++t) {
-        if (d.morphWeights[t] != 0.0f) morphScratch.push_back({t, d.morphWeights[t]});
+        if (d.morphWeights[t] != 0.0f && m.targetMoves[t]) morphScratch.push_back({t, d.morphWeights[t]});
       }
       constants[i].morphCount = static_cast<uint32_t>(morphScratch.size()) - constants[i].morphOffset;
     }
@@ -654,7 +674,6 @@ struct Renderer::Impl {
     destroyBuffer(ctx, m.vertices);
     destroyBuffer(ctx, m.indices);
     destroyBuffer(ctx, m.morphs);
-    destroyImage(ctx, m.texture);
   }
 
   // Where this frame's draws can land, with a margin for the MSAA samples' spread; nullopt when any
@@ -965,6 +984,7 @@ Renderer& Renderer::operator=(Renderer&&) noexcept = default;
 const DeviceInfo& Renderer::device() const { return impl_->ctx.info; }
 const RendererOptions& Renderer::options() const { return impl_->options; }
 size_t Renderer::frameBytes() const { return impl_->frameBytes(); }
+TextureId Renderer::addTexture(const TextureData& texture) { return impl_->addTexture(texture); }
 MeshId Renderer::addMesh(const MeshData& mesh) { return impl_->addMesh(mesh); }
 void Renderer::render(const Camera& camera, const Stage& stage, std::span<const Draw> draws, std::span<std::byte> pixels) {
   impl_->render(camera, stage, draws, pixels);

@@ -81,6 +81,10 @@ struct TextureData {
   bool srgb = true;
 };
 
+// A texture uploaded once for any number of meshes (Renderer::addTexture).
+using TextureId = uint32_t;
+inline constexpr TextureId kNoTexture = ~0u;
+
 // glTF material alpha modes. Blend meshes are drawn after the opaque ones and the backdrop, in draw
 // order, blended over them without writing depth (order them back to front where it matters).
 enum class AlphaMode { Opaque, Mask, Blend };
@@ -94,12 +98,13 @@ struct MeshData {
   std::span<const glm::vec4> weights;      // V entries, each summing to 1, or empty
   std::span<const uint32_t> indices;       // triangle list, each < V
   uint32_t morphTargetCount = 0;
-  std::span<const glm::vec3> morphPositions;  // morphTargetCount * V deltas, target-major
+  std::span<const uint32_t> morphVertices;    // the vertices the targets move, ascending, each < V
+  std::span<const glm::vec3> morphPositions;  // morphTargetCount * morphVertices.size() deltas, target-major
   std::span<const glm::vec3> morphNormals;    // same size, or empty
   std::span<const glm::vec4> colors;          // V linear RGBA vertex colours (COLOR_0), or empty
   glm::vec4 baseColor{1.0f};                  // linear RGBA factor
   float roughness = 0.6f;
-  const TextureData* baseColorTexture = nullptr;  // optional
+  TextureId baseColorTexture = kNoTexture;    // from addTexture, or none
   AlphaMode alphaMode = AlphaMode::Opaque;
   float alphaCutoff = 0.5f;                   // Mask: fragments with less alpha are not drawn
   bool unlit = false;                         // KHR_materials_unlit: base colour without lighting
@@ -160,7 +165,12 @@ class Renderer {
   const RendererOptions& options() const;
   size_t frameBytes() const;  // width * height * bytesPerPixel(format)
 
-  // Uploads a mesh. Throws std::invalid_argument on inconsistent sizes or indices out of range.
+  // Uploads a texture for meshes to share (a character's meshes mostly sample one atlas: uploaded
+  // once, not once a mesh). Throws std::invalid_argument when its size does not match its pixels.
+  TextureId addTexture(const TextureData& texture);
+
+  // Uploads a mesh. Throws std::invalid_argument on inconsistent sizes, indices out of range or a
+  // texture addTexture did not give.
   MeshId addMesh(const MeshData& mesh);
 
   // From now on draws only these triangles of a mesh: a subset of the indices addMesh had, such as

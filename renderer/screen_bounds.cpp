@@ -73,7 +73,7 @@ SkinBounds::SkinBounds(std::span<const glm::vec3> positions, std::span<const glm
     groups_.push_back(std::move(g));
   }
   morphReach_.assign(morphTargetCount, 0.0f);
-  const size_t v = positions.size();
+  const size_t v = morphTargetCount ? morphPositions.size() / morphTargetCount : 0;
   for (uint32_t t = 0; t < morphTargetCount && v > 0; ++t) {
     float reach = 0.0f;
     for (size_t i = 0; i < v; ++i) reach = std::max(reach, glm::length(morphPositions[t * v + i]));

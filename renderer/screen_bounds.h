@@ -41,7 +41,7 @@ class SkinBounds {
  public:
   SkinBounds() = default;
   // joints/weights: V entries or empty (then every vertex follows joint 0). morphPositions:
-  // morphTargetCount * V deltas, target-major.
+  // morphTargetCount rows of deltas, target-major (of every vertex, or of those the targets move).
   SkinBounds(std::span<const glm::vec3> positions, std::span<const glm::u16vec4> joints, std::span<const glm::vec4> weights,
              uint32_t morphTargetCount, std::span<const glm::vec3> morphPositions);
 

@@ -10,6 +10,7 @@ layout(location = 2) in vec2 inUv;
 layout(location = 3) in uvec4 inJoints;
 layout(location = 4) in vec4 inWeights;
 layout(location = 5) in vec4 inColor;
+layout(location = 6) in uint inMorphIndex;
 
 layout(set = PROSODY_SET_FRAME, binding = PROSODY_BINDING_PALETTE, std430) readonly buffer PaletteBlock {
   mat4 palette[];
@@ -17,7 +18,8 @@ layout(set = PROSODY_SET_FRAME, binding = PROSODY_BINDING_PALETTE, std430) reado
 layout(set = PROSODY_SET_FRAME, binding = PROSODY_BINDING_ACTIVE_MORPHS, std430) readonly buffer ActiveMorphBlock {
   ActiveMorph activeMorphs[];
 };
-// Two vec4 per (target, vertex): position delta then normal delta, target-major.
+// Two vec4 per (target, moved vertex): position delta then normal delta, target-major, a row per
+// vertex that some target moves (Renderer::addMesh packs them; most of a body never moves).
 layout(set = PROSODY_SET_MESH, binding = PROSODY_BINDING_MORPHS, std430) readonly buffer MorphBlock {
   vec4 morphDeltas[];
 };
@@ -33,11 +35,14 @@ layout(location = 3) out vec4 outColor;
 void main() {
   vec3 position = inPosition;
   vec3 normal = inNormal;
-  for (uint i = 0u; i < draw.morphCount; ++i) {
-    ActiveMorph morph = activeMorphs[draw.morphOffset + i];
-    uint base = (morph.target * draw.vertexCount + uint(gl_VertexIndex)) * 2u;
-    position += morph.weight * morphDeltas[base].xyz;
-    normal += morph.weight * morphDeltas[base + 1u].xyz;
+  // A vertex no target moves would add zeros: the same position and normal without the loop.
+  if (inMorphIndex != PROSODY_UNMORPHED) {
+    for (uint i = 0u; i < draw.morphCount; ++i) {
+      ActiveMorph morph = activeMorphs[draw.morphOffset + i];
+      uint base = (morph.target * draw.morphStride + inMorphIndex) * 2u;
+      position += morph.weight * morphDeltas[base].xyz;
+      normal += morph.weight * morphDeltas[base + 1u].xyz;
+    }
   }
 
   mat4 skin = inWeights.x * palette[draw.jointOffset + inJoints.x] +

@@ -67,21 +67,25 @@ PROSODY_STRUCT(SceneUniforms) {
 // interpolates every input a shader reads, per triangle and per 4x4 block it runs on.
 #define PROSODY_CONSTANT_PLAIN 2
 
+// A vertex's row in its mesh's packed morph deltas when no target moves it (the vertex attribute
+// morphIndex): its shader skips the morph loop.
+#define PROSODY_UNMORPHED 0xFFFFFFFFu
+
 // Per draw (push constants, 80 bytes of the 128 every device guarantees).
 PROSODY_STRUCT(DrawConstants) {
   vec4 baseColor;   // linear RGBA factor, multiplied with the texture and the vertex colour
   uint jointOffset;  // first palette matrix of this draw
   uint morphOffset;  // first ActiveMorph of this draw
   uint morphCount;   // ActiveMorphs of this draw: the mesh's targets with a non-zero weight
-  uint vertexCount;  // vertices of this mesh (stride of the morph delta array)
+  uint morphStride;  // rows of this mesh's packed morph deltas: the vertices some target moves
   vec4 material;     // x roughness 0..1, y has texture (0/1), z unused, w unlit (0/1)
   vec4 uvRow0;       // KHR_texture_transform: u' = dot(xy, uv) + z; w alpha cutoff (MASK)
   vec4 uvRow1;       // v' = dot(xy, uv) + z; w unused
 };
 
 // A morph target a draw uses this frame (storage buffer, std430): the mesh's target index and its
-// weight. A draw lists only the targets whose weight is not zero, so the vertex shader loops over
-// the two or three a face shows at once, not all its targets.
+// weight. A draw lists only the targets whose weight is not zero and that move some vertex, so the
+// vertex shader loops over the few a face shows at once, not all its targets.
 PROSODY_STRUCT(ActiveMorph) {
   uint target;
   float weight;

@@ -91,7 +91,8 @@ TEST(HiddenTriangles, OnlyClosedOutwardOpaqueStillPartsHide) {
   EXPECT_EQ(hidden(blended), 0u) << "a blended box hides nothing";
   jobs::Character morphing = boxAndTriangle(inside);
   morphing.primitives[1].morphCount = 1;
-  morphing.primitives[1].morphPositions = {glm::vec3(0.0f), glm::vec3(0.0f), glm::vec3(0.0f, 0.0f, 0.01f)};
+  morphing.primitives[1].morphVertices = {2};
+  morphing.primitives[1].morphPositions = {glm::vec3(0.0f, 0.0f, 0.01f)};
   EXPECT_EQ(hidden(morphing), 0u) << "a morph target can move the triangle where no pose shows";
 }
 

@@ -28,7 +28,11 @@ struct Primitive {
   std::vector<glm::vec4> weights;
   std::vector<uint32_t> indices;     // triangle list
   uint32_t morphCount = 0;
-  std::vector<glm::vec3> morphPositions;  // morphCount * vertex count, target-major
+  // Morph deltas, sparse by vertex: the vertices some target moves (ascending), and per target a
+  // delta for each of them (morphCount * morphVertices.size(), target-major). A face's targets move
+  // its head, a few thousand vertices of a body mesh ten times that; the rest would be zeros.
+  std::vector<uint32_t> morphVertices;
+  std::vector<glm::vec3> morphPositions;
   std::vector<glm::vec3> morphNormals;    // same size or empty
   std::vector<int32_t> morphChannels;     // per target: index into Character::morphChannels
   std::vector<glm::vec4> colors;     // COLOR_0, linear; empty when the primitive has none

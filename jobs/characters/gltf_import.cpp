@@ -29,32 +29,39 @@ namespace {
 const std::vector<std::string> kSupportedRequired = {"KHR_mesh_quantization", "EXT_meshopt_compression", "EXT_texture_webp",
                                                      "KHR_texture_transform", "KHR_materials_unlit"};
 
-// Image decoding for tinygltf: WebP (EXT_texture_webp) through libwebp, everything else through
-// tinygltf's own stb_image loader. A failure leaves the image empty; the importer then draws the
-// material untextured with a note rather than refusing the character.
-bool loadImage(tinygltf::Image* image, const int index, std::string* err, std::string* warn, int w, int h,
-               const unsigned char* bytes, int size, void* user) {
+// Images for tinygltf: kept encoded (as_is), and decoded by the importer only when a drawn
+// material samples them as its base colour (decodeImage): a character's normal, roughness and
+// occlusion maps, which Prosody does not draw, cost neither the decode nor the memory.
+bool keepEncoded(tinygltf::Image* image, const int, std::string*, std::string*, int, int, const unsigned char* bytes, int size, void*) {
+  image->as_is = true;
+  image->width = image->height = image->component = image->bits = 0;
+  image->image.assign(bytes, bytes + size);
+  return true;
+}
+
+// An image kept encoded, decoded: WebP (EXT_texture_webp) through libwebp, everything else through
+// tinygltf's own stb_image loader. A failure leaves it empty; the importer then draws the material
+// untextured with a note rather than refusing the character.
+tinygltf::Image decodeImage(const tinygltf::Image& encoded, int index) {
+  tinygltf::Image image;
+  const unsigned char* bytes = encoded.image.data();
+  const int size = static_cast<int>(encoded.image.size());
   if (size >= 12 && std::memcmp(bytes, "RIFF", 4) == 0 && std::memcmp(bytes + 8, "WEBP", 4) == 0) {
     int width = 0, height = 0;
     uint8_t* rgba = WebPDecodeRGBA(bytes, static_cast<size_t>(size), &width, &height);
-    if (!rgba) {
-      if (warn) *warn += "image " + std::to_string(index) + ": WebP data does not decode\n";
-      return true;
-    }
-    image->width = width;
-    image->height = height;
-    image->component = 4;
-    image->bits = 8;
-    image->pixel_type = TINYGLTF_COMPONENT_TYPE_UNSIGNED_BYTE;
-    image->image.assign(rgba, rgba + size_t(width) * size_t(height) * 4);
+    if (!rgba) return image;
+    image.width = width;
+    image.height = height;
+    image.component = 4;
+    image.bits = 8;
+    image.pixel_type = TINYGLTF_COMPONENT_TYPE_UNSIGNED_BYTE;
+    image.image.assign(rgba, rgba + size_t(width) * size_t(height) * 4);
     WebPFree(rgba);
-    return true;
+    return image;
   }
-  if (!tinygltf::LoadImageData(image, index, err, warn, w, h, bytes, size, user)) {
-    if (warn) *warn += "image " + std::to_string(index) + " does not decode\n";
-    if (err) err->clear();
-  }
-  return true;
+  std::string err, warn;
+  if (size == 0 || !tinygltf::LoadImageData(&image, index, &err, &warn, 0, 0, bytes, size, nullptr)) return tinygltf::Image{};
+  return image;
 }
 
 std::string firstLine(const std::string& s) {
@@ -383,7 +390,7 @@ class Importer {
       source = webp->second.Get("source").Get<int>();
     if (source < 0 || size_t(source) >= m_.images.size()) return -1;
     if (auto it = textureCache_.find(source); it != textureCache_.end()) return it->second;
-    const tinygltf::Image& img = m_.images[size_t(source)];
+    const tinygltf::Image img = decodeImage(m_.images[size_t(source)], source);
     int32_t result = -1;
     if (img.width > 0 && img.height > 0 && (img.bits == 8 || img.bits == 16) && img.component >= 1 && img.component <= 4 &&
         img.image.size() == size_t(img.width) * size_t(img.height) * size_t(img.component) * size_t(img.bits / 8)) {
@@ -568,25 +575,37 @@ class Importer {
       }
     }
 
-    // Morph targets: POSITION and NORMAL deltas.
+    // Morph targets: POSITION and NORMAL deltas, kept for the vertices some target moves (Primitive::
+    // morphVertices). Two passes over the targets, one buffer each: which vertices move, then theirs.
     out.morphCount = static_cast<uint32_t>(prim.targets.size());
-    out.morphPositions.assign(v * out.morphCount, glm::vec3(0.0f));
-    bool anyNormals = false;
-    std::vector<glm::vec3> normals(v * out.morphCount, glm::vec3(0.0f));
-    for (size_t t = 0; t < prim.targets.size(); ++t) {
-      const std::string tw = where + "/targets/" + std::to_string(t);
-      for (const auto& [name, accessor] : prim.targets[t]) {
-        if (name != "POSITION" && name != "NORMAL") continue;
-        const std::vector<float> d = reader_.floats(accessor, tw + "/" + name, 3);
-        if (d.size() != v * 3)
-          badData(file_, tw + "/" + name + ": " + std::to_string(d.size() / 3) + " elements, expected " + std::to_string(v) +
-                             " like the base POSITION");
-        glm::vec3* dst = (name == "POSITION" ? out.morphPositions.data() : normals.data()) + t * v;
-        std::memcpy(dst, d.data(), d.size() * sizeof(float));
-        anyNormals = anyNormals || name == "NORMAL";
+    auto eachDelta = [&](auto&& use) {
+      for (size_t t = 0; t < prim.targets.size(); ++t) {
+        const std::string tw = where + "/targets/" + std::to_string(t);
+        for (const auto& [name, accessor] : prim.targets[t]) {
+          if (name != "POSITION" && name != "NORMAL") continue;
+          const std::vector<float> d = reader_.floats(accessor, tw + "/" + name, 3);
+          if (d.size() != v * 3)
+            badData(file_, tw + "/" + name + ": " + std::to_string(d.size() / 3) + " elements, expected " + std::to_string(v) +
+                               " like the base POSITION");
+          use(t, name == "NORMAL", d.data());
+        }
       }
-    }
-    if (anyNormals) out.morphNormals = std::move(normals);
+    };
+    std::vector<uint8_t> moved(v, 0);
+    bool anyNormals = false;
+    eachDelta([&](size_t, bool normal, const float* d) {
+      anyNormals = anyNormals || normal;
+      for (size_t i = 0; i < v; ++i) moved[i] |= d[3 * i] != 0.0f || d[3 * i + 1] != 0.0f || d[3 * i + 2] != 0.0f;
+    });
+    for (uint32_t i = 0; i < v; ++i)
+      if (moved[i]) out.morphVertices.push_back(i);
+    const size_t rows = out.morphVertices.size();
+    out.morphPositions.assign(rows * out.morphCount, glm::vec3(0.0f));
+    if (anyNormals) out.morphNormals.assign(rows * out.morphCount, glm::vec3(0.0f));
+    eachDelta([&](size_t t, bool normal, const float* d) {
+      glm::vec3* dst = (normal ? out.morphNormals.data() : out.morphPositions.data()) + t * rows;
+      for (size_t r = 0; r < rows; ++r) dst[r] = glm::vec3(d[3 * out.morphVertices[r]], d[3 * out.morphVertices[r] + 1], d[3 * out.morphVertices[r] + 2]);
+    });
 
     // Material: base colour factor and texture, roughness.
     if (prim.material >= 0 && size_t(prim.material) < m_.materials.size()) {
@@ -842,7 +861,7 @@ Character load(std::span<const uint8_t> bytes, const std::string& name, const st
                const std::filesystem::path& assetRoot = {}) {
   if (bytes.empty()) badData(name, "byte 0: the file is empty, expected glTF JSON or a GLB container");
   tinygltf::TinyGLTF loader;
-  loader.SetImageLoader(loadImage, nullptr);
+  loader.SetImageLoader(keepEncoded, nullptr);
   tinygltf::Model model;
   std::string err, warn;
   bool ok;

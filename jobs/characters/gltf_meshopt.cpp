@@ -31,8 +31,20 @@ std::vector<uint8_t> decompressMeshopt(const GlbChunks& chunks, nlohmann::json d
   const auto used = doc.value("extensionsUsed", nlohmann::json::array());
   if (!used.is_array() || std::find(used.begin(), used.end(), kExtension) == used.end()) return {};
 
-  std::vector<uint8_t> bin(chunks.bin.begin(), chunks.bin.end());
   auto& views = doc["bufferViews"];
+  // The decoded views' room, reserved at once: grown view by view, the buffer was copied each time
+  // it doubled (tens of megabytes for a face's morph targets).
+  size_t decoded = chunks.bin.size();
+  for (size_t i = 0; views.is_array() && i < views.size(); ++i) {
+    const nlohmann::json* ext = views[i].contains("extensions") ? &views[i]["extensions"] : nullptr;
+    if (!ext || !ext->contains(kExtension)) continue;
+    const nlohmann::json& e = (*ext)[kExtension];
+    const auto number = [&](const char* key) { return e.contains(key) && e[key].is_number_unsigned() ? e[key].get<size_t>() : size_t(0); };
+    decoded += 16 + std::min<size_t>(number("count"), 1u << 26) * std::min<size_t>(number("byteStride"), 256);
+  }
+  std::vector<uint8_t> bin;
+  bin.reserve(decoded + 4);
+  bin.assign(chunks.bin.begin(), chunks.bin.end());
   for (size_t i = 0; views.is_array() && i < views.size(); ++i) {
     auto& view = views[i];
     if (!view.contains("extensions") || !view["extensions"].contains(kExtension)) continue;

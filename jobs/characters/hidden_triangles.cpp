@@ -70,8 +70,9 @@ HiddenTriangles::HiddenTriangles(const Character& character, float margin)
         parent[std::max(a, b)] = std::min(a, b);
       }
     std::vector<bool> moves(v, false);  // some morph target displaces it
+    const size_t rows = prim.morphVertices.size();
     for (uint32_t m = 0; m < prim.morphCount; ++m)
-      for (size_t i = 0; i < v; ++i) moves[i] = moves[i] || prim.morphPositions[m * v + i] != glm::vec3(0.0f);
+      for (size_t r = 0; r < rows; ++r) moves[prim.morphVertices[r]] = moves[prim.morphVertices[r]] || prim.morphPositions[m * rows + r] != glm::vec3(0.0f);
 
     std::unordered_map<uint32_t, uint32_t> partOfRoot;
     for (uint32_t t = 0; t < triangles; ++t) {

@@ -184,6 +184,8 @@ render::Stage stageFor(const Character& c, std::span<const anim::Transform> pose
 }
 
 CharacterInstance::CharacterInstance(const Character& c, render::Renderer& renderer) : character_(&c), renderer_(&renderer) {
+  // Each texture the meshes sample, uploaded once however many meshes share it.
+  std::vector<render::TextureId> textures(c.textures.size(), render::kNoTexture);
   for (const Primitive& p : c.primitives) {
     render::MeshData m;
     m.positions = p.positions;
@@ -199,11 +201,13 @@ CharacterInstance::CharacterInstance(const Character& c, render::Renderer& rende
     m.doubleSided = p.doubleSided;
     m.uvTransform = p.uvTransform;
     m.morphTargetCount = p.morphCount;
+    m.morphVertices = p.morphVertices;
     m.morphPositions = p.morphPositions;
     m.morphNormals = p.morphNormals;
     m.baseColor = p.baseColor;
     m.roughness = p.roughness;
-    m.baseColorTexture = p.texture >= 0 ? &c.textures[size_t(p.texture)] : nullptr;
+    if (p.texture >= 0 && textures[size_t(p.texture)] == render::kNoTexture) textures[size_t(p.texture)] = renderer.addTexture(c.textures[size_t(p.texture)]);
+    m.baseColorTexture = p.texture >= 0 ? textures[size_t(p.texture)] : render::kNoTexture;
     meshes_.push_back(renderer.addMesh(m));
   }
   model_.resize(c.skeleton.size());
