@@ -186,6 +186,47 @@ TEST(Cli, BenchReportsEveryStageAsJson) {
   EXPECT_FALSE(j["bound"].get<std::string>().empty());
   EXPECT_GT(j["shadedShare"].get<double>(), 0.0);
   EXPECT_LE(j["shadedShare"].get<double>(), 1.0);
+  // The character and what it draws, the geometry's share, and prosody render in its own process.
+  EXPECT_EQ(j["character"]["name"], "built-in mannequin");
+  EXPECT_GT(j["character"]["trianglesDrawn"].get<size_t>(), 0u);
+  EXPECT_LT(j["character"]["trianglesDrawn"].get<size_t>(), j["character"]["triangles"].get<size_t>()) << "the hidden ends left out";
+  EXPECT_GT(j["msPerFrame"]["render64High"].get<double>(), 0.0);
+  for (const char* run : {"process", "fixedCost"}) {
+    EXPECT_GT(j[run]["wallSeconds"].get<double>(), 0.05) << run;
+    // A process of its own: its peak is its own, below the bench's (which renders the line five ways).
+    EXPECT_GT(j[run]["peakRssMiB"].get<double>(), 10.0) << run;
+    EXPECT_LT(j[run]["peakRssMiB"].get<double>(), j["peakRssMiB"].get<double>()) << run;
+  }
+  EXPECT_FALSE(j["boundBy"].get<std::string>().empty());
+}
+
+// A table over characters: the built-in mannequin and each file given, at each size, from benches
+// in processes of their own; a character file that is not there is named, with 66.
+TEST(Cli, BenchTablesEveryCharacterAtEverySize) {
+  const auto cesium = test::sharedData("characters/CesiumMan.glb");
+  PROSODY_REQUIRE_DATA(cesium);
+  const auto r = test::runProsody({"bench", "--characters", cesium.string(), "--sizes", "32x18,48x28", "--seconds", "0.3", "--json"});
+  ASSERT_EQ(r.exitCode, 0) << r.err;
+  const nlohmann::json j = nlohmann::json::parse(r.out);
+  ASSERT_EQ(j["rows"].size(), 4u);
+  EXPECT_EQ(j["rows"][0]["character"]["name"], "built-in mannequin");
+  EXPECT_EQ(j["rows"][3]["character"]["name"], "CesiumMan.glb");
+  EXPECT_EQ(j["rows"][2]["character"]["triangles"], 4672);
+  EXPECT_EQ(j["rows"][1]["settings"]["width"], 48);
+  EXPECT_EQ(j["rows"][1]["settings"]["height"], 28);
+  for (const auto& row : j["rows"]) EXPECT_GT(row["process"]["peakRssMiB"].get<double>(), 10.0);
+  const auto text = test::runProsody({"bench", "--characters", cesium.string(), "--sizes", "32x18", "--seconds", "0.3"});
+  ASSERT_EQ(text.exitCode, 0) << text.err;
+  const auto rows = test::markdownRows(text.out, "| character |");
+  ASSERT_EQ(rows.size(), 2u) << text.out;
+  EXPECT_EQ(rows[1][0], " CesiumMan.glb ");
+  EXPECT_EQ(rows[1][2], " 4672 / 4672 ");
+  const auto missing = test::runProsody({"bench", "--characters", "no-such-character.glb", "--sizes", "32x18"});
+  EXPECT_EQ(missing.exitCode, 66);
+  EXPECT_NE(missing.err.find("no-such-character.glb"), std::string::npos) << missing.err;
+  EXPECT_EQ(test::runProsody({"bench", "--characters", cesium.string(), "--sizes", "32by18"}).exitCode, 64);
+  EXPECT_EQ(test::runProsody({"bench", "--characters", cesium.string(), "--sizes", "33x18"}).exitCode, 64) << "H.264 needs even sizes";
+  EXPECT_EQ(test::runProsody({"bench", "--width", "33", "--height", "18"}).exitCode, 64);
 }
 
 // The antialiasing comparison at a size smaller than its crop (8x8 pixels, a quarter down): the

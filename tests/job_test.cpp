@@ -116,6 +116,14 @@ TEST(Job, MixedJobCompletesTheGoodLinesAndReportsTheBad) {
   for (const auto& l : report["lines"]) byId[l["id"]] = l;
   EXPECT_EQ(byId["good1"]["status"], "done");
   EXPECT_EQ(byId["good2"]["status"], "done");
+  // Each rendered line's overhead (its time but for its frames), and the bake's median and worst.
+  for (const char* id : {"good1", "good2"}) {
+    EXPECT_GE(byId[id]["overheadSeconds"].get<double>(), 0.0) << id;
+    EXPECT_LT(byId[id]["overheadSeconds"].get<double>(), byId[id]["seconds"].get<double>()) << id;
+  }
+  EXPECT_FALSE(byId["broken"].contains("overheadSeconds"));
+  EXPECT_EQ(report["overheadSeconds"]["lines"], 2);
+  EXPECT_LE(report["overheadSeconds"]["median"].get<double>(), report["overheadSeconds"]["max"].get<double>());
   EXPECT_EQ(byId["missing"]["code"], 66);
   EXPECT_EQ(byId["broken"]["code"], 65);
   EXPECT_EQ(byId["badchar"]["code"], 65);

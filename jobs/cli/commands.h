@@ -49,6 +49,9 @@ struct BenchOptions {
   bool allTriangles = false;  // draw the triangles no frame shows too (no per-line cull)
   bool featuresOnly = false;  // time the audio analysis alone
   std::string reference;      // also time the review composition against this video
+  std::string character;      // glTF/GLB/VRM to bench; empty: the built-in mannequin
+  std::vector<std::string> characters;  // a table instead: the mannequin and these, each in its own process
+  std::vector<std::string> sizes{"640x360", "1280x720"};  // the table's image sizes, WxH
 };
 int runBench(const BenchOptions& options);
 

@@ -131,6 +131,7 @@ struct LineResult {
   int code = 0;
   std::string error;
   double seconds = 0.0, audioSeconds = 0.0;
+  double overheadSeconds = 0.0;  // seconds but for its frames' (RenderResult::framesSeconds)
   uint32_t frames = 0;
   std::vector<std::string> outputs;
   json review;  // the review metrics, for a line with a reference
@@ -416,8 +417,9 @@ void renderAndRecord(const Bake& bake, const JobLine& line, const json& inputs, 
   r.warnings = done.warnings;
   r.checks = checksJson(done.checks);
   r.seconds = std::chrono::duration<double>(Clock::now() - t0).count();
+  r.overheadSeconds = std::max(0.0, r.seconds - done.framesSeconds);
   json manifest = {{"id", line.id},         {"inputs", inputs},   {"outputs", r.outputs}, {"frames", r.frames},
-                   {"audioSeconds", r.audioSeconds}, {"seconds", round3(r.seconds)}, {"device", r.device},
+                   {"audioSeconds", r.audioSeconds}, {"seconds", round3(r.seconds)}, {"overheadSeconds", round3(r.overheadSeconds)}, {"device", r.device},
                    {"warnings", r.warnings}, {"checks", r.checks}};
   if (!r.review.is_null()) manifest["review"] = r.review;
   writeJsonAtomically(manifestPath(job, line), manifest);
@@ -490,9 +492,14 @@ int finishBake(const Bake& bake, const std::vector<LineResult>& results, size_t 
   json lines = json::array();
   double audio = 0.0;
   int done = 0, skipped = 0, failed = 0, pending = 0;
+  std::vector<double> overheads;  // of the lines rendered
   for (const LineResult& r : results) {
     lines.push_back({{"id", r.id}, {"status", r.status}, {"code", r.code}, {"error", r.error}, {"frames", r.frames},
                      {"audioSeconds", r.audioSeconds}, {"seconds", r.seconds}, {"outputs", r.outputs}});
+    if (r.status == "done") {
+      lines.back()["overheadSeconds"] = round3(r.overheadSeconds);
+      overheads.push_back(r.overheadSeconds);
+    }
     if (!r.review.is_null()) lines.back()["review"] = r.review;
     if (!r.checks.is_null()) lines.back()["checks"] = r.checks;
     if (!r.device.empty()) lines.back()["device"] = r.device;
@@ -506,15 +513,27 @@ int finishBake(const Bake& bake, const std::vector<LineResult>& results, size_t 
   const int code = exitCodeFor(results);
   bake.page.update("", "", pending > 0 ? "interrupted" : "finished");
   writeEditLists(job);
+  // A line's overhead: its time but for its frames (audio, character, plan, renderer, outputs'
+  // finish); the character and the renderer are loaded once a worker, not once a line.
+  std::sort(overheads.begin(), overheads.end());
+  json overhead = json::object();
+  if (!overheads.empty())
+    overhead = {{"median", round3(overheads[overheads.size() / 2])}, {"max", round3(overheads.back())}, {"lines", overheads.size()}};
   writeJsonAtomically(job.outDir / "report.json", {{"job", job.file.string()}, {"exitCode", code}, {"workers", workers},
                                                    {"done", done}, {"skipped", skipped}, {"failed", failed}, {"pending", pending},
-                                                   {"renderersCreated", renderersCreated}, {"lines", lines}});
+                                                   {"renderersCreated", renderersCreated}, {"overheadSeconds", overhead}, {"lines", lines}});
   if (!bake.options.quiet) {
     if (::isatty(STDERR_FILENO)) std::fprintf(stderr, "\n");
-    std::fprintf(stderr, "%-24s %-8s %7s %8s  %s\n", "line", "status", "frames", "seconds", "outputs / error");
-    for (const LineResult& r : results)
-      std::fprintf(stderr, "%-24s %-8s %7u %8.1f  %s\n", r.id.c_str(), r.status.c_str(), r.frames, r.seconds,
+    std::fprintf(stderr, "%-24s %-8s %7s %8s %9s  %s\n", "line", "status", "frames", "seconds", "overhead", "outputs / error");
+    for (const LineResult& r : results) {
+      char overheadCell[32] = "";
+      if (r.status == "done") std::snprintf(overheadCell, sizeof(overheadCell), "%.2f", r.overheadSeconds);
+      std::fprintf(stderr, "%-24s %-8s %7u %8.1f %9s  %s\n", r.id.c_str(), r.status.c_str(), r.frames, r.seconds, overheadCell,
                    r.status == "failed" ? r.error.c_str() : (r.outputs.empty() ? "" : r.outputs.front().c_str()));
+    }
+    if (!overheads.empty())
+      std::fprintf(stderr, "per-line overhead (time but for the frames): median %.2f s, at most %.2f s\n", overheads[overheads.size() / 2],
+                   overheads.back());
     std::fprintf(stderr, "%d done, %d skipped (up to date), %d failed, %d not finished (interrupted); %.1f s of dialogue; report: %s, %s\n",
                  done, skipped, failed, pending, audio, (job.outDir / "report.json").string().c_str(),
                  (job.outDir / "report.html").string().c_str());

@@ -561,6 +561,7 @@ void renderPass(LineFrames& line, size_t pass, EarlyRenderer& early, EarlyRender
     pipeline.submit(oldest.frame);
   };
   size_t next = 0;  // the renderer whose turn it is
+  const Clock::time_point firstFrame = Clock::now();
   for (uint32_t f = 0; f < line.frameCount; ++f) {
     if (stopRequested()) throw Error(Exit::TempFail, req.outputs.front() + ": interrupted at frame " + std::to_string(f) + "; nothing written");
     line.performance.evaluate(f, local, weights, scratch);
@@ -581,6 +582,7 @@ void renderPass(LineFrames& line, size_t pass, EarlyRenderer& early, EarlyRender
   }
   while (!inFlight.empty()) collectOldest();
   pipeline.finish();
+  result.framesSeconds += since(firstFrame);
   hashes.write(lineName(req));
   const Clock::time_point t2 = Clock::now();
   for (auto& sink : sinks) sink->finish();

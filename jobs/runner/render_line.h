@@ -109,6 +109,9 @@ struct RenderResult {
   double wallSeconds = 0.0;
   double renderSeconds = 0.0;  // GPU render + readback
   double writeSeconds = 0.0;   // encode/mux or image writes
+  // From each pass's first frame submitted to its last collected, summed: the rest of wallSeconds
+  // is the line's overhead (audio, character, plan, renderer, and the outputs' finish).
+  double framesSeconds = 0.0;
   std::string device;
   uint32_t renderers = 0;  // the most devices that took turns on a pass's frames (RenderRequest::renderers)
   uint32_t validationMessages = 0;
