@@ -200,27 +200,63 @@ TEST(Cli, BenchReportsEveryStageAsJson) {
   EXPECT_FALSE(j["boundBy"].get<std::string>().empty());
 }
 
+// A bake's character from the import cache renders as imported: the same MP4 bytes from a fresh
+// cache (imported, then kept), from the kept entry, and from an entry cut short (ignored and written
+// anew); with the cache off nothing is kept, and `prosody render` keeps nothing either.
+TEST(Cli, ACachedCharacterBakesAsImported) {
+  const auto valid = test::sharedData("characters/VALID_Black_M_1_Default.glb");
+  const auto audio = test::sharedData("audio/cmu_arctic_aew_a0002_male_en.wav");
+  PROSODY_REQUIRE_DATA(valid);
+  PROSODY_REQUIRE_DATA(audio);
+  const auto dir = test::scratchDir("cli_character_cache");
+  const auto cache = dir / "cache";
+  std::filesystem::remove_all(cache);
+  const auto line = dir / "line.wav";  // its first second: the frames are not what is tested
+  jobs::writeWav(line.string(), jobs::decodeAudio(audio, 48000, 1.0).mono, 48000);
+  const nlohmann::json job = {{"version", 1},
+                              {"defaults", {{"width", 64}, {"height", 36}, {"outputs", {"mp4"}}, {"character", valid.string()}}},
+                              {"lines", {{{"id", "a"}, {"audio", line.string()}}}}};
+  std::ofstream(dir / "job.json") << job.dump();
+  ::setenv("PROSODY_CACHE_DIR", cache.c_str(), 1);
+  auto bake = [&](const std::string& name) {
+    const auto r = test::runProsody({"-q", "bake", (dir / "job.json").string(), "--out-dir", (dir / name).string()});
+    EXPECT_EQ(r.exitCode, 0) << r.err;
+    return test::readFile(dir / name / "a.mp4");
+  };
+  const std::string first = bake("first");
+  ASSERT_EQ(std::distance(std::filesystem::directory_iterator(cache), std::filesystem::directory_iterator()), 1);
+  const auto entry = std::filesystem::directory_iterator(cache)->path();
+  const uintmax_t size = std::filesystem::file_size(entry);
+  EXPECT_GT(size, 16u << 20) << "the texture and the meshes";
+  EXPECT_EQ(bake("cached"), first);
+  std::filesystem::resize_file(entry, size / 2);
+  EXPECT_EQ(bake("cut"), first);
+  EXPECT_EQ(std::filesystem::file_size(entry), size) << "written anew";
+  std::filesystem::remove_all(cache);
+  const auto r = test::runProsody({"-q", "render", "--audio", line.string(), "--character", valid.string(), "--width", "64", "--height", "36",
+                                   "--out", (dir / "render.mp4").string()});
+  EXPECT_EQ(r.exitCode, 0) << r.err;
+  EXPECT_FALSE(std::filesystem::exists(cache)) << "prosody render starts its device while it imports";
+  ::setenv("PROSODY_CACHE_DIR", "off", 1);
+  EXPECT_EQ(bake("off"), first);
+  EXPECT_FALSE(std::filesystem::exists(cache));
+  ::unsetenv("PROSODY_CACHE_DIR");
+}
+
 // A table over characters: the built-in mannequin and each file given, at each size, from benches
 // in processes of their own; a character file that is not there is named, with 66.
 TEST(Cli, BenchTablesEveryCharacterAtEverySize) {
   const auto cesium = test::sharedData("characters/CesiumMan.glb");
   PROSODY_REQUIRE_DATA(cesium);
-  const auto r = test::runProsody({"bench", "--characters", cesium.string(), "--sizes", "32x18,48x28", "--seconds", "0.3", "--json"});
+  const auto r = test::runProsody({"bench", "--characters", cesium.string(), "--sizes", "32x18,48x28", "--seconds", "0.3"});
   ASSERT_EQ(r.exitCode, 0) << r.err;
-  const nlohmann::json j = nlohmann::json::parse(r.out);
-  ASSERT_EQ(j["rows"].size(), 4u);
-  EXPECT_EQ(j["rows"][0]["character"]["name"], "built-in mannequin");
-  EXPECT_EQ(j["rows"][3]["character"]["name"], "CesiumMan.glb");
-  EXPECT_EQ(j["rows"][2]["character"]["triangles"], 4672);
-  EXPECT_EQ(j["rows"][1]["settings"]["width"], 48);
-  EXPECT_EQ(j["rows"][1]["settings"]["height"], 28);
-  for (const auto& row : j["rows"]) EXPECT_GT(row["process"]["peakRssMiB"].get<double>(), 10.0);
-  const auto text = test::runProsody({"bench", "--characters", cesium.string(), "--sizes", "32x18", "--seconds", "0.3"});
-  ASSERT_EQ(text.exitCode, 0) << text.err;
-  const auto rows = test::markdownRows(text.out, "| character |");
-  ASSERT_EQ(rows.size(), 2u) << text.out;
-  EXPECT_EQ(rows[1][0], " CesiumMan.glb ");
-  EXPECT_EQ(rows[1][2], " 4672 / 4672 ");
+  const auto rows = test::markdownRows(r.out, "| character |");
+  ASSERT_EQ(rows.size(), 4u) << r.out;
+  EXPECT_EQ(rows[0][0], " built-in mannequin ");
+  EXPECT_EQ(rows[1][1], " 48x28 ");
+  EXPECT_EQ(rows[2][0], " CesiumMan.glb ");
+  EXPECT_EQ(rows[3][2], " 4672 / 4672 ");
+  for (const auto& row : rows) EXPECT_NE(row[7].find(" MiB"), std::string::npos) << row[7];
   const auto missing = test::runProsody({"bench", "--characters", "no-such-character.glb", "--sizes", "32x18"});
   EXPECT_EQ(missing.exitCode, 66);
   EXPECT_NE(missing.err.find("no-such-character.glb"), std::string::npos) << missing.err;

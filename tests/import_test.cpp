@@ -1,5 +1,6 @@
 #include <gtest/gtest.h>
 
+#include <cstring>
 #include <fstream>
 #include <functional>
 
@@ -8,6 +9,7 @@
 #include "animation/performance.h"
 #include "jobs/base/error.h"
 #include "jobs/characters/character.h"
+#include "jobs/characters/character_cache.h"
 #include "jobs/characters/mannequin.h"
 #include "tests/support.h"
 
@@ -289,4 +291,49 @@ TEST(Import, ExternalUrisStayInsideTheAssetRoot) {
   }
   // A studio's shared tree: with the folder above as the asset root, ".." inside it is fine.
   EXPECT_NO_THROW(jobs::importCharacter(write("shared.gltf", "../outside.bin"), dir));
+}
+
+// The import cache (character_cache.h): every shared GLB and VRM written and read back is the same
+// character byte for byte; a second import of the file comes from the cache and is the first's; a
+// cache file cut short or not one at all reads as nothing (and never crashes), and the file is
+// imported again.
+TEST(Import, EverySharedCharacterComesBackFromTheCacheAsImported) {
+  const auto dir = test::scratchDir("import_cache");
+  std::filesystem::remove_all(dir);
+  ::setenv("PROSODY_CACHE_DIR", dir.c_str(), 1);
+  for (const char* file : {"characters/VALID_Black_M_1_Default.glb", "characters/CesiumMan.glb", "characters/RiggedFigure.glb",
+                           "characters/RobotExpressive.glb", "characters/vrm/cryptovoxels_vrm0x.vrm"}) {
+    SCOPED_TRACE(file);
+    const auto path = test::sharedData(file);
+    PROSODY_REQUIRE_DATA(path);
+    const jobs::Character imported = jobs::importCharacter(path, {}, true);
+    const std::vector<uint8_t> bytes = jobs::writeCharacter(imported);
+    const std::optional<jobs::Character> back = jobs::readCharacter(bytes);
+    ASSERT_TRUE(back.has_value());
+    EXPECT_EQ(jobs::writeCharacter(*back), bytes);
+    EXPECT_EQ(back->primitives.size(), imported.primitives.size());
+    EXPECT_EQ(back->textures.size(), imported.textures.size());
+    const jobs::Character again = jobs::importCharacter(path, {}, true);  // from the cache now
+    EXPECT_EQ(jobs::writeCharacter(again), bytes);
+    // Cut anywhere, or not a cache file: nothing, never a crash or a huge allocation.
+    for (size_t cut : {size_t(0), size_t(7), size_t(8), size_t(9), bytes.size() / 3, bytes.size() / 2, bytes.size() - 1})
+      EXPECT_FALSE(jobs::readCharacter(std::span<const uint8_t>(bytes).first(cut)).has_value()) << cut;
+    std::vector<uint8_t> flipped = bytes;
+    flipped[0] ^= 1;
+    EXPECT_FALSE(jobs::readCharacter(flipped).has_value());
+    std::vector<uint8_t> huge = bytes;
+    std::memset(huge.data() + 8, 0xff, 8);  // the first string's length
+    EXPECT_FALSE(jobs::readCharacter(huge).has_value());
+  }
+  size_t files = 0;
+  for (const auto& e : std::filesystem::directory_iterator(dir)) {
+    ++files;
+    std::filesystem::resize_file(e.path(), std::filesystem::file_size(e.path()) / 2);  // every entry cut short
+  }
+  EXPECT_EQ(files, 5u);
+  const auto valid = test::sharedData("characters/VALID_Black_M_1_Default.glb");
+  const jobs::Character fresh = jobs::importCharacter(valid, {}, true);  // the cut entry is ignored, and written anew
+  ::setenv("PROSODY_CACHE_DIR", "off", 1);
+  EXPECT_EQ(jobs::writeCharacter(fresh), jobs::writeCharacter(jobs::importCharacter(valid, {}, true)));
+  ::unsetenv("PROSODY_CACHE_DIR");
 }

@@ -20,6 +20,15 @@ extern char** environ;
 
 namespace prosody::test {
 
+namespace {
+// The suite's imports, in process and in the programs it runs, keep their character cache
+// (jobs/characters/character_cache.h) in the build's test output, not in the user's home.
+const bool kCacheInTestOutput = [] {
+  ::setenv("PROSODY_CACHE_DIR", PROSODY_TEST_OUTPUT "/character-cache", 0);
+  return true;
+}();
+}  // namespace
+
 std::filesystem::path sharedData(const std::string& relative) { return std::filesystem::path(PROSODY_SHARED_DATA) / relative; }
 
 std::string readFile(const std::filesystem::path& path) {

@@ -1,6 +1,7 @@
 # Characters: the GLB container, glTF import and validation, meshopt and WebP, VRM, the built-in
 # mannequin, and the step from a pose to the renderer's draws.
 add_library(prosody_characters STATIC
+  character_cache.cpp
   glb_container.cpp
   gltf_meshopt.cpp
   gltf_accessors.cpp

@@ -88,7 +88,9 @@ anim::HumanoidRig humanoidRig(const Character& character,
 // extension Prosody does not support.
 // External buffer and image URIs must lead inside `assetRoot` (default: the file's own folder);
 // absolute paths and schemes other than data: are refused with the URI named.
-Character importCharacter(const std::filesystem::path& path, const std::filesystem::path& assetRoot = {});
+// useCache: read and keep the import in the character cache (character_cache.h), for a bake, where
+// the import is on the way to the first frame; `prosody render` starts its device meanwhile.
+Character importCharacter(const std::filesystem::path& path, const std::filesystem::path& assetRoot = {}, bool useCache = false);
 // From memory: a GLB (binary) or glTF JSON with embedded (data URI) buffers.
 Character importCharacterFromMemory(std::span<const uint8_t> bytes, const std::string& name, bool binary = true);
 

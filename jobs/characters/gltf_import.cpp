@@ -17,6 +17,7 @@
 #include "jobs/base/error.h"
 #include "jobs/base/inputs.h"
 #include "jobs/characters/character.h"
+#include "jobs/characters/character_cache.h"
 #include "jobs/characters/glb_container.h"
 #include "jobs/characters/gltf_accessors.h"
 #include "jobs/characters/gltf_meshopt.h"
@@ -857,8 +858,20 @@ void checkUris(const nlohmann::json& doc, const std::string& file, const std::st
   }
 }
 
+// Whether the file reads anything beside it: a buffer or an image by URI, other than data: URIs.
+bool namesExternalFiles(const nlohmann::json& doc) {
+  for (const char* list : {"buffers", "images"}) {
+    const auto it = doc.find(list);
+    if (it == doc.end() || !it->is_array()) continue;
+    for (const auto& item : *it)
+      if (item.is_object() && item.contains("uri") && item["uri"].is_string() && item["uri"].get<std::string>().rfind("data:", 0) != 0)
+        return true;
+  }
+  return false;
+}
+
 Character load(std::span<const uint8_t> bytes, const std::string& name, const std::string& baseDir, bool binary,
-               const std::filesystem::path& assetRoot = {}) {
+               const std::filesystem::path& assetRoot = {}, bool* external = nullptr) {
   if (bytes.empty()) badData(name, "byte 0: the file is empty, expected glTF JSON or a GLB container");
   tinygltf::TinyGLTF loader;
   loader.SetImageLoader(keepEncoded, nullptr);
@@ -880,6 +893,7 @@ Character load(std::span<const uint8_t> bytes, const std::string& name, const st
                                     static_cast<unsigned>(bytes.size()), baseDir);
   }
   if (!ok) badData(name, firstLine(err.empty() ? "tinygltf could not load the file" : err));
+  if (external) *external = namesExternalFiles(doc);
   Character c = Importer(model, name).run();
   // From the file as written: the meshopt step removes its own extension before tinygltf reads it.
   for (const auto& [key, list] : {std::pair{"extensionsUsed", &c.extensionsUsed}, std::pair{"extensionsRequired", &c.extensionsRequired}})
@@ -905,7 +919,7 @@ anim::HumanoidRig humanoidRig(const Character& c, const std::vector<std::pair<st
   return rig;
 }
 
-Character importCharacter(const std::filesystem::path& path, const std::filesystem::path& assetRoot) {
+Character importCharacter(const std::filesystem::path& path, const std::filesystem::path& assetRoot, bool useCache) {
   const std::string name = path.string();
   requireRegularFile(path, "character file");
   std::ifstream in(path, std::ios::binary);
@@ -915,7 +929,17 @@ Character importCharacter(const std::filesystem::path& path, const std::filesyst
   std::string base = path.parent_path().string();
   std::string ext = path.extension().string();
   for (char& ch : ext) ch = static_cast<char>(std::tolower(static_cast<unsigned char>(ch)));
-  return load(bytes, name, base.empty() ? "." : base, ext == ".glb" || ext == ".vrm", assetRoot);
+  const bool binary = ext == ".glb" || ext == ".vrm";
+  // Imported before by this build from these very bytes (character_cache.h): the same character.
+  if (binary && useCache)
+    if (std::optional<Character> cached = cachedCharacter(bytes)) {
+      cached->source = name;
+      return std::move(*cached);
+    }
+  bool external = true;
+  Character c = load(bytes, name, base.empty() ? "." : base, binary, assetRoot, &external);
+  if (binary && useCache && !external) cacheCharacter(bytes, c);
+  return c;
 }
 
 Character importCharacterFromMemory(std::span<const uint8_t> bytes, const std::string& name, bool binary) {

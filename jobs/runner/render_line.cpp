@@ -66,7 +66,9 @@ std::shared_ptr<const Character> RenderContext::character(const std::optional<st
   }
   // Loaded outside the lock so workers import different characters at once; a bad file throws here
   // each time it is asked for and is never cached.
-  auto loaded = std::make_shared<const Character>(loadCharacter(path, assetRoot));
+  // A bake's import is on the way to its first frame (its renderers start when a line needs them):
+  // the import cache takes a quarter second off a farm task's first line on VALID.
+  auto loaded = std::make_shared<const Character>(loadCharacter(path, assetRoot, true));
   std::lock_guard lock(characters_->mutex);
   return characters_->loaded.emplace(key, std::move(loaded)).first->second;
 }
@@ -99,8 +101,8 @@ std::pair<render::Renderer*, CharacterInstance*> RenderContext::renderer(const r
   return {slot->renderer.get(), instance.get()};
 }
 
-Character loadCharacter(const std::optional<std::filesystem::path>& path, const std::filesystem::path& assetRoot) {
-  if (path) return importCharacter(*path, assetRoot);
+Character loadCharacter(const std::optional<std::filesystem::path>& path, const std::filesystem::path& assetRoot, bool useCache) {
+  if (path) return importCharacter(*path, assetRoot, useCache);
   return importCharacterFromMemory(mannequinGlb(), "built-in mannequin");
 }
 

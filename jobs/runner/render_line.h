@@ -166,6 +166,7 @@ LinePlan planLine(const Character& character, const DecodedAudio& audio, const P
 
 // The character a request names: a file, or the built-in mannequin through the same importer.
 // `assetRoot`: where its external buffers and images may come from (default: the file's folder).
-Character loadCharacter(const std::optional<std::filesystem::path>& path, const std::filesystem::path& assetRoot = {});
+// useCache: through the import cache (importCharacter).
+Character loadCharacter(const std::optional<std::filesystem::path>& path, const std::filesystem::path& assetRoot = {}, bool useCache = false);
 
 }  // namespace prosody::jobs
