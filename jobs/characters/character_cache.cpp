@@ -97,6 +97,14 @@ class Reader {
   bool ok_ = true;
 };
 
+// A field added to these without a place in fields() below would come back from the cache empty:
+// the sizes (x86-64, libstdc++) make the build stop here instead. Add the field there, then here.
+static_assert(sizeof(void*) != 8 || sizeof(Character) == 432, "Character changed: keep fields() in step");
+static_assert(sizeof(void*) != 8 || sizeof(Primitive) == 384, "Primitive changed: keep fields() in step");
+static_assert(sizeof(void*) != 8 || sizeof(MaterialInfo) == 96, "MaterialInfo changed: keep fields() in step");
+static_assert(sizeof(void*) != 8 || sizeof(render::TextureData) == 40, "TextureData changed: keep fields() in step");
+static_assert(sizeof(void*) != 8 || sizeof(anim::Skeleton) == 72, "Skeleton changed: keep fields() in step");
+
 // Every field of a character, in one order for both directions.
 template <typename IO, typename C>
 void fields(IO& io, C& c) {
