@@ -65,6 +65,11 @@ double peakRssMiB() {
   return double(usage.ru_maxrss) / 1024.0;
 }
 
+// How the bench names a character: its file's name, or the built-in mannequin for none.
+std::string characterLabel(const std::string& path) {
+  return path.empty() ? "built-in mannequin" : std::filesystem::path(path).filename().string();
+}
+
 // A folder of the bench's own in the temporary directory, removed with everything in it.
 struct ScratchDir {
   std::filesystem::path path;
@@ -174,7 +179,6 @@ int runAaQuality(const BenchOptions& o, const Character& character, const LinePl
   std::printf("antialiasing, frame %u at %ux%u against %ux%u with 4x MSAA, area-downscaled (%zu edge pixels):\n", frame, o.width, o.height,
               2 * o.width, 2 * o.height, p1.edgePixels);
   std::printf("  1x:      %.1f dB, edges %.1f dB\n  4x MSAA: %.1f dB, edges %.1f dB\n", p1.all, p1.edges, p4.all, p4.edges);
-
   if (!crops.empty()) {
     // An eighth of the frame each way, right of the centre a quarter down (chin, neck, shoulder), 4x.
     const uint32_t cw = std::min(o.width, std::max(8u, o.width / 8)), ch = std::min(o.height, std::max(8u, o.height / 8));
@@ -220,7 +224,7 @@ int runBenchTable(const BenchOptions& o) {
       if (!o.device.empty()) args.insert(args.end(), {"--device", o.device});
       if (o.fullFrames) args.push_back("--full-frames");
       if (o.allTriangles) args.push_back("--all-triangles");
-      const std::string name = c.empty() ? "built-in mannequin" : std::filesystem::path(c).filename().string();
+      const std::string name = characterLabel(c);
       if (!o.json) std::fprintf(stderr, "bench: %s at %ux%u ...\n", name.c_str(), w, h);
       const ChildRun run = runChild(args, dir);
       if (run.exitCode != 0) {
@@ -317,7 +321,7 @@ int runBench(const BenchOptions& o) {
   const std::optional<std::filesystem::path> characterPath =
       o.character.empty() ? std::nullopt : std::optional<std::filesystem::path>(o.character);
   const Character character = loadCharacter(characterPath);
-  const std::string characterName = o.character.empty() ? "built-in mannequin" : std::filesystem::path(o.character).filename().string();
+  const std::string characterName = characterLabel(o.character);
   PlanOptions planOptions;
   planOptions.fps = o.fps;
   // The camera the line is seen from, which the gaze follows (as prosody render plans it).
@@ -339,15 +343,14 @@ int runBench(const BenchOptions& o) {
   const Clock::time_point h0 = Clock::now();
   const std::vector<std::vector<uint32_t>> shown = o.allTriangles ? std::vector<std::vector<uint32_t>>() : shownTriangles(character, perf, frames);
   const double cullSeconds = std::chrono::duration<double>(Clock::now() - h0).count();
-  const std::vector<std::vector<uint32_t>>& drawnTriangles = shown;
-  instance.showTriangles(drawnTriangles);
+  instance.showTriangles(shown);
   const render::Stage stage = stageFor(character, perf.basePose());
   size_t vertices = 0, triangles = 0, drawn = 0, morphTargets = 0;
   for (size_t p = 0; p < character.primitives.size(); ++p) {
     const Primitive& prim = character.primitives[p];
     vertices += prim.positions.size();
     triangles += prim.indices.size() / 3;
-    drawn += (drawnTriangles.empty() ? prim.indices.size() : drawnTriangles[p].size()) / 3;
+    drawn += (shown.empty() ? prim.indices.size() : shown[p].size()) / 3;
     morphTargets += prim.morphCount;
   }
   // Morph channels a frame drives (non-zero weight on a channel some target has).
@@ -386,13 +389,12 @@ int runBench(const BenchOptions& o) {
     go.width = std::max(1u, uint32_t(std::lround(64.0 * o.width / o.height)));
     render::Renderer small(go);
     CharacterInstance smallInstance(character, small);
-    smallInstance.showTriangles(drawnTriangles);
-    const render::Camera& smallCamera = camera;
+    smallInstance.showTriangles(shown);
     std::vector<std::byte> tiny(small.frameBytes());
     const Clock::time_point g0 = Clock::now();
     for (uint32_t f = 0; f < frames; ++f) {
       perf.evaluate(f, local, weights, scratch);
-      small.render(smallCamera, stage, smallInstance.pose(local, weights), tiny);
+      small.render(camera, stage, smallInstance.pose(local, weights), tiny);
     }
     geometrySeconds = std::chrono::duration<double>(Clock::now() - g0).count();
   }
@@ -406,7 +408,7 @@ int runBench(const BenchOptions& o) {
     po.yuvPlanes = true;
     render::Renderer planesRenderer(po);
     CharacterInstance planesInstance(character, planesRenderer);
-    planesInstance.showTriangles(drawnTriangles);
+    planesInstance.showTriangles(shown);
     std::vector<std::byte> planes(planesRenderer.planeLayout().bytes);
     const Clock::time_point p0 = Clock::now();
     for (uint32_t f = 0; f < frames; ++f) {
@@ -546,7 +548,8 @@ int runBench(const BenchOptions& o) {
   // has cores to itself; on lavapipe they share the same cores, and the sum is the honest limit.
   const double geometryMs = ms(geometrySeconds, frames);
   // Which part of the render: the geometry (what a frame 64 pixels high costs) or the pixels (the rest).
-  const std::string part = geometryMs >= renderMs - geometryMs ? "geometry: vertices and triangles" : "pixels: raster and shading";
+  const bool byGeometry = geometryMs >= renderMs - geometryMs;
+  const std::string part = byGeometry ? "geometry: vertices and triangles" : "pixels: raster and shading";
   std::string bound = renderMs >= encodeMs ? "render (" + part + "; lavapipe on the same cores as the encoder)" : "encode (x264)";
   if (renderer.device().type != "cpu") bound = renderMs >= encodeMs ? "render (" + part + ")" : "encode (x264)";
   report["machine"] = {{"device", renderer.device().name}, {"deviceType", renderer.device().type}, {"cpus", std::thread::hardware_concurrency()}};
@@ -567,7 +570,7 @@ int runBench(const BenchOptions& o) {
                         {"realTimeFactor", round3(audio.seconds() / e2e.wallSeconds)}};
   report["ratios"] = {{"endToEndOverRenderPlusX264", round3(e2eMs / (renderMs + x264Ms))}, {"endToEndOverX264", round3(e2eMs / x264Ms)}};
   report["bound"] = bound;
-  report["boundBy"] = renderMs >= encodeMs ? "render (" + std::string(geometryMs >= renderMs - geometryMs ? "geometry" : "pixels") + ")" : "encode";
+  report["boundBy"] = renderMs >= encodeMs ? std::string(byGeometry ? "render (geometry)" : "render (pixels)") : "encode";
   report["peakRssMiB"] = round3(peakRssMiB());
   report["process"] = {{"wallSeconds", round3(process.seconds)}, {"realTimeFactor", round3(audio.seconds() / process.seconds)},
                        {"peakRssMiB", round3(process.peakRssMiB)}};
