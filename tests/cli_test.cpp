@@ -263,6 +263,9 @@ TEST(Cli, BenchTablesEveryCharacterAtEverySize) {
   EXPECT_EQ(test::runProsody({"bench", "--characters", cesium.string(), "--sizes", "32by18"}).exitCode, 64);
   EXPECT_EQ(test::runProsody({"bench", "--characters", cesium.string(), "--sizes", "33x18"}).exitCode, 64) << "H.264 needs even sizes";
   EXPECT_EQ(test::runProsody({"bench", "--width", "33", "--height", "18"}).exitCode, 64);
+  const auto one = test::runProsody({"bench", "--character", "no-such-character.glb"}, 20);
+  EXPECT_EQ(one.exitCode, 66) << "named before the stages run, not after";
+  EXPECT_NE(one.err.find("no-such-character.glb"), std::string::npos) << one.err;
 }
 
 // The antialiasing comparison at a size smaller than its crop (8x8 pixels, a quarter down): the

@@ -269,6 +269,7 @@ int runBench(const BenchOptions& o) {
     throw Error(Exit::Usage, "--width " + std::to_string(o.width) + " --height " + std::to_string(o.height) +
                                  ": the bench encodes H.264 (yuv420p), which needs an even width and height");
   if (!isX264Preset(o.preset)) throw Error(Exit::Usage, "--x264-preset " + o.preset + ": expected one of x264's presets (ultrafast .. placebo)");
+  if (!o.character.empty()) requireRegularFile(o.character, "character file");  // before a minute of stages, not after
   const ScratchDir scratchDir("prosody-bench-");
   const std::filesystem::path& dir = scratchDir.path;
 
