@@ -29,9 +29,11 @@ packages="$packages libgmock-dev"
 # lines, the DejaVu font burns in the review's captions, Slurm and munge make the localhost cluster
 # of the farm test, python3 runs the link-closure test, clang-14 with its sanitizer and libFuzzer
 # runtimes builds the fuzz targets (tests/fuzz, run in CI), and chromium opens a bake's report.html
-# in the browser test (driven by playwright-core from npm, pinned to a version Debian's Node.js 18 runs).
+# in the browser test (driven by playwright-core from npm, pinned to a version Debian's Node.js 18 runs),
+# and Blender imports every baked GLB and takes the MOV and EXR outputs in its sequencer (52 MB; its
+# glTF importer needs NumPy, which Debian's blender package does not bring).
 packages="$packages ffmpeg espeak-ng fonts-dejavu-core slurm-wlm munge python3
-  clang-14 libclang-rt-14-dev chromium"
+  clang-14 libclang-rt-14-dev chromium blender python3-numpy"
 
 # Mesa's Vulkan drivers (lavapipe; RADV and ANV on a GPU). On Debian 12 they come from Debian's own
 # bookworm-backports, Mesa 25.0: its lavapipe renders a line 12-18% faster than Debian 12's 22.3

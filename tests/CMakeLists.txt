@@ -61,18 +61,22 @@ set_tests_properties(link_closure_setup_sh_covers_the_build PROPERTIES SKIP_RETU
 set_tests_properties(link_closure_names_a_missing_package PROPERTIES
   PASS_REGULAR_EXPRESSION "libblas\\.so: from libblas-dev, which neither setup\\.sh.*\n.*liblapack\\.so: from liblapack-dev.*2 not covered")
 
-# Where Blender is installed (not in CI), check that it imports a baked performance with its animation.
+# Blender (setup.sh installs Debian's 3.4) imports the baked GLB of the mannequin and of every shared
+# character, and its Video Sequencer takes the MOV and the EXR sequence with its WAV. A machine
+# without it fails these tests (run ./setup.sh) rather than skipping them.
 find_program(BLENDER blender)
-if(BLENDER)
-  add_test(NAME blender_imports_baked_glb
-           COMMAND sh -c "'$<TARGET_FILE:prosody>' render --audio '${PROSODY_SHARED_DATA}/audio/cmu_arctic_aew_a0002_male_en.wav' --out '${CMAKE_CURRENT_BINARY_DIR}/output/blender.glb' -q && '${BLENDER}' -b --factory-startup --python '${CMAKE_CURRENT_SOURCE_DIR}/blender_import.py' -- '${CMAKE_CURRENT_BINARY_DIR}/output/blender.glb'")
-  set_tests_properties(blender_imports_baked_glb PROPERTIES TIMEOUT 300)
-  # A MOV and an EXR sequence with its WAV at 29.97 in the Video Sequencer: same length, rate and sound.
-  set(seq ${CMAKE_CURRENT_BINARY_DIR}/output/blender_seq)
-  add_test(NAME blender_sequencer_takes_the_outputs
-           COMMAND sh -c "rm -rf '${seq}' && '$<TARGET_FILE:prosody>' render --audio '${PROSODY_SHARED_DATA}/audio/cmu_arctic_aew_a0002_male_en.wav' --fps 29.97 --start-timecode 01:00:00:00 --width 64 --height 48 --out '${seq}/line.mov' -q && '$<TARGET_FILE:prosody>' render --audio '${PROSODY_SHARED_DATA}/audio/cmu_arctic_aew_a0002_male_en.wav' --fps 29.97 --width 64 --height 48 --out '${seq}/exr/line.%05d.exr' -q && '${BLENDER}' -b --factory-startup --python '${CMAKE_CURRENT_SOURCE_DIR}/blender_sequencer.py' -- '${seq}/line.mov' '${seq}/exr/line.00000.exr' '${seq}/exr/line.wav'")
-  set_tests_properties(blender_sequencer_takes_the_outputs PROPERTIES TIMEOUT 300)
+if(NOT BLENDER)
+  set(BLENDER blender)  # found at test time where it has been installed since; else the tests say so
 endif()
+set(need_blender "command -v '${BLENDER}' > /dev/null || { echo 'blender: not installed (./setup.sh installs it)' >&2; exit 1; }")
+add_test(NAME blender_imports_every_baked_glb
+         COMMAND sh -c "${need_blender} && sh '${CMAKE_CURRENT_SOURCE_DIR}/blender_import_test.sh' '$<TARGET_FILE:prosody>' '${BLENDER}' '${PROJECT_SOURCE_DIR}' '${PROSODY_SHARED_DATA}' '${CMAKE_CURRENT_BINARY_DIR}/output/blender_import'")
+set_tests_properties(blender_imports_every_baked_glb PROPERTIES TIMEOUT 300)
+# A MOV and an EXR sequence with its WAV at 29.97 in the Video Sequencer: same length, rate and sound.
+set(seq ${CMAKE_CURRENT_BINARY_DIR}/output/blender_seq)
+add_test(NAME blender_sequencer_takes_the_outputs
+         COMMAND sh -c "${need_blender} && rm -rf '${seq}' && '$<TARGET_FILE:prosody>' render --audio '${PROSODY_SHARED_DATA}/audio/cmu_arctic_aew_a0002_male_en.wav' --fps 29.97 --start-timecode 01:00:00:00 --width 64 --height 48 --out '${seq}/line.mov' -q && '$<TARGET_FILE:prosody>' render --audio '${PROSODY_SHARED_DATA}/audio/cmu_arctic_aew_a0002_male_en.wav' --fps 29.97 --width 64 --height 48 --out '${seq}/exr/line.%05d.exr' -q && '${BLENDER}' -b --factory-startup --python-exit-code 1 --python '${CMAKE_CURRENT_SOURCE_DIR}/blender_sequencer.py' -- '${seq}/line.mov' '${seq}/exr/line.00000.exr' '${seq}/exr/line.wav'")
+set_tests_properties(blender_sequencer_takes_the_outputs PROPERTIES TIMEOUT 300)
 
 # A real Slurm cluster on localhost (slurm-wlm and munge from setup.sh): the job as an array gives the
 # local bake's bytes. Skipped (exit 77) where Slurm is not installed or not root.

@@ -2,6 +2,10 @@
 // libavcodec, read EXR frames back with OpenImageIO, and check failures lose nothing.
 #include <gtest/gtest.h>
 
+#include <sys/stat.h>
+
+#include <ctime>
+
 #include <OpenImageIO/imageio.h>
 
 #include <cmath>
@@ -396,7 +400,15 @@ TEST(Cli, WritesAnExrSequence) {
   std::vector<float> px(64 * 48 * 4);
   ASSERT_TRUE(in->read_image(0, 0, 0, 4, OIIO::TypeDesc::FLOAT, px.data()));
   EXPECT_FLOAT_EQ(px[3], 1.0f);  // opaque
-  EXPECT_TRUE(in->spec().get_string_attribute("DateTime").empty()) << "wall clock in the output";
+  // No wall clock in the output: capDate is the sound's own date (its modification time), so the
+  // same job writes the same bytes tomorrow.
+  struct stat st {};
+  ASSERT_EQ(::stat(audio.c_str(), &st), 0);
+  const std::string stamp = in->spec().get_string_attribute("DateTime");
+  ASSERT_EQ(stamp.size(), 19u) << stamp;
+  std::tm tm{};
+  ASSERT_NE(strptime(stamp.c_str(), "%Y:%m:%d %H:%M:%S", &tm), nullptr) << stamp;
+  EXPECT_EQ(timegm(&tm), st.st_mtime) << stamp;
   EXPECT_GT(px[0], 0.0f);
   EXPECT_LT(px[0], 0.5f);  // linear, not sRGB-encoded: the backdrop is a dark linear grey
 }

@@ -3,8 +3,11 @@
 #include <gtest/gtest.h>
 
 #include <OpenImageIO/imageio.h>
+#include <sys/stat.h>
 
+#include <algorithm>
 #include <cmath>
+#include <ctime>
 #include <cstdio>
 #include <fstream>
 #include <map>
@@ -87,7 +90,7 @@ TEST(Timecode, DropFrameSkipsTheLabelsTheStandardSkips) {
   EXPECT_EQ(frame("00:01:00;02", df), 1800);  // ;00 and ;01 do not exist
   EXPECT_EQ(frame("00:10:00;00", df), 17982);
   EXPECT_EQ(frame("01:00:00;00", df), 107892);
-  EXPECT_EQ(frame("01:00:00:00", df), 107892);  // the separator may be ':'; the rate's convention decides
+  EXPECT_EQ(frame("01:00:00:00", df), 108000);  // ':' is non-drop at 29.97 too: one label per frame
   EXPECT_EQ(frame("23:59:59;29", df), 2589407);
   EXPECT_EQ(frame("00:01:00;04", df60), 3600);  // ;00-;03 do not exist
   EXPECT_EQ(frame("00:10:00;00", df60), 35964);
@@ -105,6 +108,28 @@ TEST(Timecode, DropFrameSkipsTheLabelsTheStandardSkips) {
   // The SMPTE word: BCD digits, bit 6 for drop-frame.
   EXPECT_EQ(jobs::parseTimecode("01:23:45;29", df).smpteTimeAndFlags(), 0x01234529u | 0x40u);
   EXPECT_EQ(jobs::parseTimecode("12:34:56:07", jobs::parseFrameRate("25")).smpteTimeAndFlags(), 0x12345607u);
+}
+
+// SMPTE's separators say which count a code is in, at 29.97 and 59.94 alike: what the user wrote
+// comes back as written, and a line without a start gets the rate's usual count.
+TEST(Timecode, TheSeparatorSaysDropFrameOrNonDrop) {
+  for (const char* fps : {"29.97", "59.94"}) {
+    const jobs::FrameRate rate = jobs::parseFrameRate(fps);
+    const jobs::Timecode ndf = jobs::parseTimecode("01:00:00:00", rate), df = jobs::parseTimecode("01:00:00;00", rate);
+    EXPECT_FALSE(ndf.dropFrame) << fps;
+    EXPECT_TRUE(df.dropFrame) << fps;
+    EXPECT_EQ(ndf.frame, int64_t(rate.nominal()) * 3600) << fps;
+    EXPECT_LT(df.frame, ndf.frame) << fps;  // an hour of drop-frame labels is 3.6 s fewer frames
+    EXPECT_EQ(ndf.text(), "01:00:00:00") << fps;
+    EXPECT_EQ(df.text(), "01:00:00;00") << fps;
+    EXPECT_EQ(ndf.plus(rate.nominal() * 60).text(), "01:01:00:00") << fps;  // non-drop skips nothing
+    EXPECT_EQ(jobs::parseTimecode("00:01:00:00", rate).frame, rate.nominal() * 60) << fps;  // a label drop-frame skips exists here
+    EXPECT_EQ(ndf.smpteTimeAndFlags() & 0x40u, 0u) << fps;
+    EXPECT_EQ(df.smpteTimeAndFlags() & 0x40u, 0x40u) << fps;
+    EXPECT_TRUE(jobs::midnight(rate).dropFrame) << fps;
+  }
+  EXPECT_FALSE(jobs::midnight(jobs::parseFrameRate("23.976")).dropFrame);
+  EXPECT_FALSE(jobs::midnight(jobs::parseFrameRate("25")).dropFrame);
 }
 
 TEST(Timecode, BadCodesAreUsageErrors) {
@@ -164,6 +189,32 @@ TEST(Interchange, AnExrSequenceCarriesItsRateTimecodeColourAndSound) {
   const int64_t samples = (*a)["duration_ts"].get<int64_t>();
   EXPECT_NEAR(double(samples), double(frames) * 1001.0 / 30000.0 * 48000.0, 1.0);
   EXPECT_EQ(probe["format"]["tags"]["time_reference"], std::to_string(std::llround(107892.0 * 1001.0 / 30000.0 * 48000.0)));
+  // Broadcast WAV as EBU Tech 3285 defines it: a plain PCM fmt chunk (format tag 1, not
+  // WAVE_FORMAT_EXTENSIBLE), and bext's fields filled: the date and time are the source sound's
+  // (its modification time, UTC), the same as each EXR's capDate, the reference the line's id.
+  const std::string wav = test::readFile(dir / "shot/line.wav");
+  ASSERT_GT(wav.size(), 44u + 602u);
+  ASSERT_EQ(wav.substr(12, 4), "fmt ");
+  EXPECT_EQ(uint8_t(wav[16]), 16u) << "fmt chunk size";
+  EXPECT_EQ(uint8_t(wav[20]) | uint8_t(wav[21]) << 8, 1) << "format tag";
+  const json& tags = probe["format"]["tags"];
+  struct stat st {};
+  ASSERT_EQ(::stat(audioClip().c_str(), &st), 0);
+  const std::time_t mtime = st.st_mtime;
+  char date[16], time[16];
+  std::strftime(date, sizeof date, "%Y-%m-%d", std::gmtime(&mtime));
+  std::strftime(time, sizeof time, "%H:%M:%S", std::gmtime(&mtime));
+  EXPECT_EQ(tags.value("date", ""), date);           // bext OriginationDate, as libav names it
+  EXPECT_EQ(tags.value("creation_time", ""), time);  // OriginationTime
+  EXPECT_EQ(tags.value("encoded_by", ""), "Prosody 0.1.0");  // Originator
+  EXPECT_EQ(tags.value("originator_reference", ""), "cmu_arctic_aew_a0002_male_en");
+  EXPECT_EQ(tags.value("coding_history", ""), "A=PCM,F=48000,W=24,M=mono,T=Prosody 0.1.0\r\n");
+  EXPECT_NE(tags.value("comment", "").find("01:00:00;00"), std::string::npos) << tags.dump();  // Description
+  auto first = OIIO::ImageInput::open((dir / "shot/line.0000.exr").string());
+  ASSERT_TRUE(first);
+  std::string capDate = first->spec().get_string_attribute("DateTime");  // "YYYY:MM:DD HH:MM:SS"
+  std::replace(capDate.begin(), capDate.begin() + std::min<std::ptrdiff_t>(10, std::ssize(capDate)), ':', '-');
+  EXPECT_EQ(capDate, std::string(date) + " " + time) << "EXR capDate";
 }
 
 // MP4 and MOV name their rate as editorial does and carry the start as a tmcd track.
@@ -178,7 +229,8 @@ TEST(Interchange, VideosCarryTheirStartTimecodeAndExactRate) {
     const char* shown;
   };
   for (const Case& c : {Case{"a.mp4", "23.976", "10:00:00:00", "24000/1001", "10:00:00:00"}, Case{"b.mov", "59.94", "00:59:50;00", "60000/1001", "00:59:50;00"},
-                        Case{"c.mp4", "24000/1001", "", "24000/1001", "00:00:00:00"}}) {
+                        Case{"c.mp4", "24000/1001", "", "24000/1001", "00:00:00:00"}, Case{"d.mov", "29.97", "01:00:00:00", "30000/1001", "01:00:00:00"},
+                        Case{"e.mp4", "29.97", "01:00:00;00", "30000/1001", "01:00:00;00"}, Case{"f.mov", "29.97", "", "30000/1001", "00:00:00;00"}}) {
     std::vector<std::string> args = {"render", "--audio", audioClip(), "--out", (dir / c.file).string(), "--width", "64", "--height", "48", "--fps", c.fps, "-q"};
     if (*c.start) args.insert(args.end(), {"--start-timecode", c.start});
     const auto r = test::runProsody(args);
@@ -230,6 +282,36 @@ TEST(Interchange, AnAlphaPassHasTransparentBackgroundAndAnOpaqueCharacter) {
 
 // --colorspace acescg: the same render's pixels through the Rec.709 -> AP1 matrix (Bradford D65 ->
 // D60), and the chromaticities saying so.
+// ProRes carries its colour in every frame's header as well as in the MOV's colr atom, and
+// ffmpeg's remux and transcode read the frames': each frame of a 422 and of a 4444 MOV says BT.709
+// after a `-c copy` remux, and a transcode keeps it.
+TEST(Interchange, ProResFramesSayBt709AfterARemux) {
+  PROSODY_REQUIRE_DATA(audioClip());
+  const auto dir = test::scratchDir("interchange_prores_colour");
+  for (const char* background : {"", "none"}) {
+    const auto mov = dir / (std::string(*background ? "alpha" : "opaque") + ".mov");
+    std::vector<std::string> args = {"render", "--audio", audioClip(), "--out", mov.string(), "--width", "64", "--height", "48", "-q"};
+    if (*background) args.insert(args.end(), {"--background", background});
+    const auto r = test::runProsody(args);
+    ASSERT_EQ(r.exitCode, 0) << r.err;
+    const auto remuxed = dir / ("remuxed_" + mov.filename().string()), transcoded = dir / ("transcoded_" + mov.stem().string() + ".mkv");
+    run("ffmpeg -v error -y -i '" + mov.string() + "' -c copy '" + remuxed.string() + "'");
+    run("ffmpeg -v error -y -i '" + mov.string() + "' -an -c:v ffv1 '" + transcoded.string() + "'");
+    for (const auto& file : {mov, remuxed, transcoded}) {
+      // The first frames as the decoder reports them (their headers), and the stream as a player reads it.
+      const std::string frames = run("ffprobe -v error -read_intervals %+#3 -select_streams v:0 -show_entries "
+                                     "frame=color_primaries,color_transfer,color_space -of csv=p=0 '" + file.string() + "'");
+      EXPECT_EQ(frames, "bt709,bt709,bt709\nbt709,bt709,bt709\nbt709,bt709,bt709") << file.filename();
+      const json probe = ffprobe(file);
+      const json* v = stream(probe, "video");
+      ASSERT_TRUE(v) << file;
+      EXPECT_EQ(v->value("color_primaries", ""), "bt709") << file.filename();
+      EXPECT_EQ(v->value("color_transfer", ""), "bt709") << file.filename();
+      EXPECT_EQ(v->value("color_space", ""), "bt709") << file.filename();
+    }
+  }
+}
+
 TEST(Interchange, AcesCgFramesAreTheLinearFramesInAp1) {
   PROSODY_REQUIRE_DATA(audioClip());
   const auto dir = test::scratchDir("interchange_aces");
@@ -237,6 +319,18 @@ TEST(Interchange, AcesCgFramesAreTheLinearFramesInAp1) {
     const auto r = test::runProsody({"render", "--audio", audioClip(), "--out", (dir / space / "%04d.exr").string(), "--width", "64", "--height",
                                      "48", "--colorspace", space, "-q"});
     ASSERT_EQ(r.exitCode, 0) << space << ": " << r.err;
+  }
+  // Each encoding named in the file by the Color Interop Forum's colorInteropID (OpenImageIO 2.4's
+  // reader calls every EXR "Linear" whatever it says, so its oiio:ColorSpace cannot carry this).
+  for (const auto& [space, id] : {std::pair{"linear-rec709", "lin_rec709_scene"}, std::pair{"acescg", "lin_ap1_scene"}, std::pair{"srgb", "srgb_rec709_scene"}}) {
+    auto frame = OIIO::ImageInput::open((dir / space / "0000.exr").string());
+    ASSERT_TRUE(frame) << space;
+    EXPECT_EQ(frame->spec().get_string_attribute("colorInteropID"), id) << space;
+    EXPECT_NE(frame->spec().get_string_attribute("ImageDescription").find(space), std::string::npos) << space;
+    for (const OIIO::ParamValue& p : frame->spec().extra_attribs)  // no empty attribute (capDate was one)
+      if (p.type() == OIIO::TypeString) {
+        EXPECT_NE(p.get_string(), "") << space << ": " << p.name();
+      }
   }
   auto in = OIIO::ImageInput::open((dir / "acescg/0005.exr").string());
   ASSERT_TRUE(in);
@@ -304,6 +398,13 @@ TEST(EditList, TimelineAndEdlPlaceTheClipsBackToBack) {
   EXPECT_DOUBLE_EQ(v[1]["source_range"]["duration"]["rate"].get<double>(), 30000.0 / 1001.0);
   EXPECT_EQ(v[1]["source_range"]["start_time"]["value"], double(jobs::parseTimecode("02:00:00;00", df).frame));
 
+  std::vector<jobs::EditClip> mono = clips;
+  mono[0].audioChannels = 1;
+  mono[1].audioChannels = 0;
+  const std::string monoEdl = jobs::cmx3600Edl("job", mono, record);  // CMX 3600: B is A1 and video, V video alone
+  EXPECT_NE(monoEdl.find("001  AX       B     C        01:00:10;00"), std::string::npos) << monoEdl;
+  EXPECT_NE(monoEdl.find("002  AX       V     C        02:00:00;00"), std::string::npos) << monoEdl;
+
   const std::string edl = jobs::cmx3600Edl("job", clips, record);
   EXPECT_EQ(edl.rfind("TITLE: job\nFCM: DROP FRAME\n", 0), 0u) << edl;
   EXPECT_NE(edl.find("001  AX       AA/V  C        01:00:10;00 01:00:14;01 01:00:00;00 01:00:04;01\n* FROM CLIP NAME: a.mov\n"),
@@ -354,7 +455,9 @@ TEST(EditList, ABakeOpensAsOneTimeline) {
   const json job = {{"outDir", "out"},
                     {"defaults", {{"width", 48}, {"height", 32}, {"fps", "24000/1001"}, {"outputs", {"mp4", "exr"}}, {"startTimecode", "01:00:00:00"}}},
                     {"lines", {{{"id", "one"}, {"audio", audioClip()}},
-                               {{"id", "two"}, {"audio", test::sharedData("audio/ljspeech_LJ001-0001_female_en.wav").string()}, {"startTimecode", "02:00:00:00"}, {"outputs", {"mov"}}}}}};
+                               {{"id", "two"}, {"audio", test::sharedData("audio/ljspeech_LJ001-0001_female_en.wav").string()}, {"startTimecode", "02:00:00:00"}, {"outputs", {"mov"}}},
+                               {{"id", "three"}, {"audio", (dir / "stereo.wav").string()}, {"startTimecode", "03:00:00:00"}}}}};
+  run("ffmpeg -v error -y -i '" + audioClip() + "' -t 1 -ac 2 '" + (dir / "stereo.wav").string() + "'");
   std::ofstream(dir / "scene.json") << job.dump(2);
   const auto r = test::runProsody({"bake", (dir / "scene.json").string(), "-q"}, 600);
   ASSERT_EQ(r.exitCode, 0) << r.err;
@@ -365,7 +468,7 @@ TEST(EditList, ABakeOpensAsOneTimeline) {
   checkRationalTimes(otio, times);
   EXPECT_GT(times, 10);
   const json& clips = otio["tracks"]["children"][0]["children"];
-  ASSERT_EQ(clips.size(), 2u);
+  ASSERT_EQ(clips.size(), 3u);
   const char* files[] = {"one.mp4", "two.mov"};
   const char* starts[] = {"01:00:00:00", "02:00:00:00"};
   for (size_t i = 0; i < 2; ++i) {
@@ -385,4 +488,9 @@ TEST(EditList, ABakeOpensAsOneTimeline) {
   EXPECT_EQ(edl.rfind("TITLE: scene\nFCM: NON-DROP FRAME\n", 0), 0u) << edl;
   EXPECT_NE(edl.find("* FROM CLIP NAME: one.mp4"), std::string::npos) << edl;
   EXPECT_NE(edl.find("* FROM CLIP NAME: two.mov"), std::string::npos) << edl;
+  // The channel field from each video's own sound: the mono lines as one audio channel and video
+  // (B), the stereo line as two (AA/V), which OpenTimelineIO's CMX 3600 reader makes one and two audio tracks.
+  EXPECT_NE(edl.find("001  AX       B     C        01:00:00:00"), std::string::npos) << edl;
+  EXPECT_NE(edl.find("002  AX       B     C        02:00:00:00"), std::string::npos) << edl;
+  EXPECT_NE(edl.find("003  AX       AA/V  C        03:00:00:00"), std::string::npos) << edl;
 }

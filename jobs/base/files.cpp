@@ -5,7 +5,11 @@
 #include <sys/stat.h>
 #include <unistd.h>
 
+#include <algorithm>
 #include <atomic>
+#include <cstdio>
+#include <cstdlib>
+#include <ctime>
 #include <cerrno>
 #include <cstring>
 #include <string>
@@ -29,6 +33,28 @@ void syncPath(const std::filesystem::path& path) {
   const int rc = ::fsync(fd);
   ::close(fd);
   if (rc != 0) throw Error(Exit::IoErr, path.string() + ": fsync failed");
+}
+
+int64_t sourceDateEpoch(const std::filesystem::path& input) {
+  if (const char* env = std::getenv("SOURCE_DATE_EPOCH"); env && *env) {
+    char* end = nullptr;
+    errno = 0;
+    const long long v = std::strtoll(env, &end, 10);
+    if (errno == 0 && *end == '\0' && v >= 0 && v < 253402300800LL) return v;  // before year 10000, as the stamps can write it
+  }
+  struct stat st {};
+  if (input.empty() || ::stat(input.c_str(), &st) != 0 || st.st_mtime < 0) return 0;
+  return int64_t(st.st_mtime);
+}
+
+std::string utcStamp(int64_t unixSeconds, char dateSep, char timeSep) {
+  const std::time_t t = std::time_t(std::clamp<int64_t>(unixSeconds, 0, 253402300799LL));
+  std::tm utc{};
+  gmtime_r(&t, &utc);
+  char buf[80];
+  std::snprintf(buf, sizeof buf, "%04d%c%02d%c%02d %02d%c%02d%c%02d", utc.tm_year + 1900, dateSep, utc.tm_mon + 1, dateSep, utc.tm_mday,
+                utc.tm_hour, timeSep, utc.tm_min, timeSep, utc.tm_sec);
+  return buf;
 }
 
 void writeFileChecked(const std::filesystem::path& path, const void* data, size_t size) {

@@ -4,6 +4,7 @@
 #pragma once
 
 #include <cstddef>
+#include <cstdint>
 #include <filesystem>
 #include <functional>
 #include <string>
@@ -33,6 +34,14 @@ void writeJsonAtomically(const std::filesystem::path& path, const Json& doc) {
 
 // fsync a file or folder; throws Error(IoErr).
 void syncPath(const std::filesystem::path& path);
+
+// When an output made from `input` was made, as Unix seconds, without the wall clock (the same job
+// writes the same bytes): $SOURCE_DATE_EPOCH where set (the reproducible-builds convention), else
+// the input's modification time; 0 when neither can be read.
+int64_t sourceDateEpoch(const std::filesystem::path& input);
+// Unix seconds as UTC "YYYY:MM:DD HH:MM:SS" (TIFF/EXIF DateTime, EXR capDate); `dateSep` and
+// `timeSep` replace the ':' separators (BWF's OriginationDate is "YYYY-MM-DD").
+std::string utcStamp(int64_t unixSeconds, char dateSep = ':', char timeSep = ':');
 
 // An advisory lock (flock) on `path` for as long as the object lives: created if need be, holding
 // "pid <pid> on <host>" while held, and removed on release (a lock file that was removed while a

@@ -113,7 +113,7 @@ Timecode parseTimecode(std::string_view text, FrameRate rate, const std::string&
     bad("a drop-frame timecode (';') exists only at 29.97 and 59.94 fps, not at " + rate.text() + " fps");
   if (v[0] > 23 || v[1] > 59 || v[2] > 59) bad("expected hours 00-23, minutes and seconds 00-59");
   if (v[3] >= n) bad("expected frames 00-" + std::to_string(n - 1) + " at " + rate.text() + " fps");
-  Timecode tc{0, rate, rate.dropFrame()};
+  Timecode tc{0, rate, dropMark};  // as written: ':' is non-drop at any rate, ';' drop-frame (SMPTE ST 12-1)
   const int64_t minutes = v[0] * 60 + v[1];
   tc.frame = ((int64_t(v[0]) * 60 + v[1]) * 60 + v[2]) * n + v[3];
   if (tc.dropFrame) {

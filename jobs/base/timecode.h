@@ -1,5 +1,6 @@
-// Frame rates and SMPTE timecode as editorial knows them: 29.97 means 30000/1001, timecode at the
-// NTSC rates 29.97 and 59.94 is drop-frame, at 23.976 non-drop (SMPTE ST 12-1).
+// Frame rates and SMPTE timecode as editorial knows them: 29.97 means 30000/1001; timecode at the
+// NTSC rates 29.97 and 59.94 is drop-frame by default and non-drop when written with ':', at 23.976
+// always non-drop (SMPTE ST 12-1).
 #pragma once
 
 #include <array>
@@ -15,7 +16,7 @@ struct FrameRate {
   // Frames of a timecode second: 30 for 29.97, 24 for 23.976, 25 for 25.
   int nominal() const { return int((num + den / 2) / den); }
   bool ntsc() const { return den == 1001; }
-  // Drop-frame by convention: 29.97 and 59.94 (and their multiples), not 23.976.
+  // Drop-frame exists (and is the default): 29.97 and 59.94 (and their multiples), not 23.976.
   bool dropFrame() const { return ntsc() && nominal() % 30 == 0; }
   std::string text() const;  // "30", "30000/1001", "25/2"
   bool operator==(const FrameRate&) const = default;
@@ -39,9 +40,14 @@ struct Timecode {
   uint32_t smpteTimeAndFlags() const;
 };
 
-// "HH:MM:SS:FF" (or ';' / '.' before the frames for drop-frame) at `rate`: hours < 24, frames <
-// nominal(); drop-frame is the rate's convention (a ';' code at a non-drop rate is refused), and a
-// dropped label (00:01:00;00) does not exist. Throws Error(Usage) naming `what` and the value.
+// "HH:MM:SS:FF" (non-drop) or "HH:MM:SS;FF" ("." and "," also mean drop-frame) at `rate`: hours < 24,
+// frames < nominal(). The separator decides, as SMPTE ST 12-1 writes it: 29.97 non-drop is legal (its
+// labels run 3.6 s an hour behind the wall clock); a drop-frame code at a rate without drop-frame
+// (25, 23.976) is refused, and a dropped label (00:01:00;00) does not exist. Throws Error(Usage)
+// naming `what` and the value.
 Timecode parseTimecode(std::string_view text, FrameRate rate, const std::string& what = "--start-timecode");
+// Frame 0 in the rate's usual convention, for a line without a start timecode: drop-frame at 29.97
+// and 59.94, non-drop elsewhere.
+inline Timecode midnight(FrameRate rate) { return Timecode{0, rate, rate.dropFrame()}; }
 
 }  // namespace prosody::jobs

@@ -11,7 +11,8 @@ add_library(prosody_characters STATIC
   mannequin_body.cpp
   mannequin_face.cpp
   mannequin.cpp
-  scene.cpp)
+  scene.cpp
+  texture_image.cpp)
 target_link_libraries(prosody_characters
   PUBLIC prosody_base prosody_animation prosody_renderer
   PRIVATE TinyGLTF::TinyGLTF meshoptimizer::meshoptimizer PkgConfig::WEBP nlohmann_json::nlohmann_json prosody_warnings)

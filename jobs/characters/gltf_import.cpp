@@ -12,7 +12,6 @@
 #include <glm/gtx/matrix_decompose.hpp>
 #include <nlohmann/json.hpp>
 #include <tiny_gltf.h>
-#include <webp/decode.h>
 
 #include "jobs/base/error.h"
 #include "jobs/base/inputs.h"
@@ -22,6 +21,7 @@
 #include "jobs/characters/gltf_accessors.h"
 #include "jobs/characters/gltf_meshopt.h"
 #include "jobs/characters/scene.h"
+#include "jobs/characters/texture_image.h"
 
 namespace prosody::jobs {
 namespace {
@@ -47,17 +47,15 @@ tinygltf::Image decodeImage(const tinygltf::Image& encoded, int index) {
   tinygltf::Image image;
   const unsigned char* bytes = encoded.image.data();
   const int size = static_cast<int>(encoded.image.size());
-  if (size >= 12 && std::memcmp(bytes, "RIFF", 4) == 0 && std::memcmp(bytes + 8, "WEBP", 4) == 0) {
-    int width = 0, height = 0;
-    uint8_t* rgba = WebPDecodeRGBA(bytes, static_cast<size_t>(size), &width, &height);
-    if (!rgba) return image;
-    image.width = width;
-    image.height = height;
+  if (const std::span<const uint8_t> file(bytes, size_t(size)); isWebp(file)) {
+    std::optional<RgbaImage> webp = decodeWebp(file);
+    if (!webp) return image;
+    image.width = int(webp->width);
+    image.height = int(webp->height);
     image.component = 4;
     image.bits = 8;
     image.pixel_type = TINYGLTF_COMPONENT_TYPE_UNSIGNED_BYTE;
-    image.image.assign(rgba, rgba + size_t(width) * size_t(height) * 4);
-    WebPFree(rgba);
+    image.image = std::move(webp->rgba);
     return image;
   }
   std::string err, warn;

@@ -493,7 +493,7 @@ int runBench(const BenchOptions& o) {
   uint32_t reviewWidth = 0, reviewHeight = 0;
   ActorTrack track;
   if (!o.reference.empty()) {
-    Review review(ReviewRequest{o.reference, false, {}, "bench", false, Timecode{0, frameRateOf(o.fps), frameRateOf(o.fps).dropFrame()}},
+    Review review(ReviewRequest{o.reference, false, {}, "bench", false, midnight(frameRateOf(o.fps))},
                   o.width, o.height, o.fps);
     review.begin(*plan.performance, plan.features, character, frames, audio.seconds());  // tracks the actor, loading the landmark model once
     const Clock::time_point t0 = Clock::now();

@@ -12,6 +12,7 @@ extern "C" {
 #include <libavutil/opt.h>
 }
 
+#include "jobs/base/files.h"
 #include "jobs/base/inputs.h"
 #include "jobs/base/stop.h"
 #include "jobs/media/av_util.h"
@@ -107,7 +108,26 @@ std::optional<double> wavDeclaredSeconds(const std::filesystem::path& path) {
   return std::nullopt;
 }
 
+// The file opened by libavformat with its streams probed; NoInput or DataErr naming the file.
+av::InputPtr openMedia(const std::string& file) {
+  AVFormatContext* rawInput = nullptr;
+  const int openErr = avformat_open_input(&rawInput, file.c_str(), nullptr, nullptr);
+  if (openErr == AVERROR(ENOENT) || openErr == AVERROR(EACCES)) throw Error(Exit::NoInput, file + ": " + av::errorText(openErr));
+  if (openErr < 0) throw Error(Exit::DataErr, file + ": not a media file ffmpeg can read (" + av::errorText(openErr) + ")");
+  av::InputPtr input(rawInput);
+  av::check(avformat_find_stream_info(input.get(), nullptr), "avformat_find_stream_info", file, Exit::DataErr);
+  return input;
+}
+
 }  // namespace
+
+int audioChannelsOf(const std::filesystem::path& path) {
+  const std::string file = path.string();
+  requireRegularFile(path, "media file");
+  const av::InputPtr input = openMedia(file);
+  const int stream = av_find_best_stream(input.get(), AVMEDIA_TYPE_AUDIO, -1, -1, nullptr, 0);
+  return stream < 0 ? 0 : input->streams[stream]->codecpar->ch_layout.nb_channels;
+}
 
 DecodedAudio decodeAudio(const std::filesystem::path& path, int analysisRate, double maxSeconds) {
   const std::string file = path.string();
@@ -115,12 +135,7 @@ DecodedAudio decodeAudio(const std::filesystem::path& path, int analysisRate, do
   requireRegularFile(path, "audio file");  // a FIFO with no writer would block avformat_open_input forever
   if (std::filesystem::file_size(path, ec) == 0) throw Error(Exit::DataErr, file + ": the file is empty, expected audio");
 
-  AVFormatContext* rawInput = nullptr;
-  const int openErr = avformat_open_input(&rawInput, file.c_str(), nullptr, nullptr);
-  if (openErr == AVERROR(ENOENT) || openErr == AVERROR(EACCES)) throw Error(Exit::NoInput, file + ": " + av::errorText(openErr));
-  if (openErr < 0) throw Error(Exit::DataErr, file + ": not a media file ffmpeg can read (" + av::errorText(openErr) + ")");
-  av::InputPtr input(rawInput);
-  av::check(avformat_find_stream_info(input.get(), nullptr), "avformat_find_stream_info", file, Exit::DataErr);
+  const av::InputPtr input = openMedia(file);
 
   const AVCodec* codec = nullptr;
   const int stream = av_find_best_stream(input.get(), AVMEDIA_TYPE_AUDIO, -1, -1, &codec, 0);
@@ -135,6 +150,7 @@ DecodedAudio decodeAudio(const std::filesystem::path& path, int analysisRate, do
   if (decoder->sample_rate < 1000 || decoder->sample_rate > 768000)
     throw Error(Exit::DataErr, file + ": audio sample rate " + std::to_string(decoder->sample_rate) + " Hz: expected 1000..768000");
   DecodedAudio result;
+  result.createdUnix = sourceDateEpoch(path);
   result.sampleRate = analysisRate;
   result.sourceChannels = decoder->ch_layout.nb_channels;
   result.sourceRate = decoder->sample_rate;

@@ -22,13 +22,14 @@ struct ColorSpaceInfo {
   ExrColorSpace space;
   const char* name;
   const char* oiioName;
+  const char* interopId;  // the Color Interop Forum's identifier (EXR colorInteropID)
   std::array<float, 8> chromaticities;
 };
 constexpr std::array<float, 8> kRec709{0.64f, 0.33f, 0.30f, 0.60f, 0.15f, 0.06f, 0.3127f, 0.3290f};  // Rec.709 / sRGB, D65
 constexpr ColorSpaceInfo kColorSpaces[] = {
-    {ExrColorSpace::LinearRec709, "linear-rec709", "Linear", kRec709},
-    {ExrColorSpace::AcesCg, "acescg", "ACEScg", {0.713f, 0.293f, 0.165f, 0.830f, 0.128f, 0.044f, 0.32168f, 0.33767f}},  // AP1, ACES white
-    {ExrColorSpace::Srgb, "srgb", "sRGB", kRec709}};
+    {ExrColorSpace::LinearRec709, "linear-rec709", "Linear", "lin_rec709_scene", kRec709},
+    {ExrColorSpace::AcesCg, "acescg", "ACEScg", "lin_ap1_scene", {0.713f, 0.293f, 0.165f, 0.830f, 0.128f, 0.044f, 0.32168f, 0.33767f}},  // AP1, ACES white
+    {ExrColorSpace::Srgb, "srgb", "sRGB", "srgb_rec709_scene", kRec709}};
 
 const ColorSpaceInfo& infoOf(ExrColorSpace space) {
   for (const ColorSpaceInfo& c : kColorSpaces)
@@ -57,6 +58,7 @@ class SequenceSink final : public FrameSink {
     info_.fpsDen = rate.den;
     info_.hasTimecode = true;
     info_.owner = "Prosody 0.1.0";
+    if (settings.audio && settings.audio->createdUnix > 0) info_.dateTime = utcStamp(settings.audio->createdUnix);  // the sound's date
     info_.comments = (settings.lineId.empty() ? std::string() : "line " + settings.lineId + ", ") + "rendered by Prosody 0.1.0, " +
                      colorSpaceName(info_.exr ? settings.colorSpace : ExrColorSpace::Srgb) + ", " + rate.text() + " fps, starting at " +
                      settings.start.text();
@@ -64,6 +66,7 @@ class SequenceSink final : public FrameSink {
       info_.hasChromaticities = true;
       info_.chromaticities = infoOf(settings.colorSpace).chromaticities;
       info_.colorSpace = infoOf(settings.colorSpace).oiioName;
+      info_.colorInteropId = infoOf(settings.colorSpace).interopId;
       info_.exrEncoding = settings.colorSpace == ExrColorSpace::AcesCg ? 1 : settings.colorSpace == ExrColorSpace::Srgb ? 2 : 0;
     }
   }
@@ -122,7 +125,7 @@ class SequenceSink final : public FrameSink {
     std::error_code ec;
     if (!std::filesystem::is_directory(finalDir_, ec)) throw Error(Exit::IoErr, finalDir_.string() + ": cannot create the output folder");
     const std::filesystem::path sidecar = sidecarWavPath(target_);
-    if (settings_.audio) writeSidecarWav(staging_ / sidecar.filename(), *settings_.audio, frameCount_, settings_.fps, settings_.start);
+    if (settings_.audio) writeSidecarWav(staging_ / sidecar.filename(), *settings_.audio, frameCount_, settings_.fps, settings_.start, settings_.lineId);
     syncPath(staging_);
     for (uint32_t f = 0; f < frameCount_; ++f) {
       std::filesystem::rename(staging_ / frameName(f), finalDir_ / frameName(f), ec);

@@ -45,9 +45,11 @@ struct FrameInfo {
   // built-in AP1 <-> linear Rec.709 transform, Bradford-adapted) or sRGB-encoded (2). Alpha is kept.
   int exrEncoding = 0;
   std::string owner, comments;            // EXR owner and comments; PNG Copyright and Description
+  std::string colorInteropId;             // EXR colorInteropID (the Color Interop Forum's name); "": none
+  std::string dateTime;                   // "YYYY:MM:DD HH:MM:SS" (EXR capDate, PNG creation time); "": none
 };
 
-constexpr uint32_t kApiVersion = 2;
+constexpr uint32_t kApiVersion = 3;
 
 struct Api {
   uint32_t version = kApiVersion;

@@ -124,6 +124,10 @@ std::string encodeFrame(const FrameInfo& info, uint32_t w, uint32_t h, const std
       spec.attribute("smpte:TimeCode", OIIO::TypeTimeCode, tc);  // timeCode
     }
     if (info.hasChromaticities) spec.attribute("chromaticities", OIIO::TypeDesc(OIIO::TypeDesc::FLOAT, 8), info.chromaticities.data());  // the chromaticities type
+    // OpenImageIO 2.4 keeps oiio:ColorSpace out of the file (its reader calls every EXR "Linear"):
+    // the encoding is named by the Color Interop Forum's colorInteropID, which OpenEXR 3.4 and
+    // OpenImageIO 3 read, beside the chromaticities and the comments.
+    if (!info.colorInteropId.empty()) spec.attribute("colorInteropID", info.colorInteropId);
   } else {
     spec.attribute("oiio:ColorSpace", info.colorSpace.empty() ? "sRGB" : info.colorSpace);
     if (info.alpha) spec.attribute("oiio:UnassociatedAlpha", 1);  // PNG's alpha is straight, as its spec says
@@ -131,9 +135,9 @@ std::string encodeFrame(const FrameInfo& info, uint32_t w, uint32_t h, const std
   if (!info.owner.empty()) spec.attribute("Copyright", info.owner);             // EXR owner
   if (!info.comments.empty()) spec.attribute("ImageDescription", info.comments);  // EXR comments
   spec.attribute("Software", "Prosody");
-  // OpenImageIO stamps EXRs with the wall clock unless DateTime is set; empty leaves it out, so the
-  // same job writes byte-identical frames.
-  spec.attribute("DateTime", "");
+  // OpenImageIO stamps EXRs with the wall clock unless DateTime is set: the caller's date (the
+  // source's, never the clock), so the same job writes byte-identical frames.
+  spec.attribute("DateTime", info.dateTime);
   const OIIO::stride_t pixelBytes = exr ? 8 : 4;  // PNG drops the opaque alpha of RGBA8 input unless asked to keep it
   if (exr && info.exrEncoding != 0) {
     thread_local std::vector<Imath::half> converted;

@@ -244,6 +244,12 @@ VideoEncoder::VideoEncoder(const VideoSettings& video, const std::string& file, 
   picture_->width = c->width;
   picture_->height = c->height;
   av::check(av_frame_get_buffer(picture_.get(), 0), "av_frame_get_buffer", file_, Exit::Software);
+  // prores_ks writes each frame header's colour from the frame, not from the codec context (2/2/2,
+  // unspecified, otherwise): every picture says BT.709 limited range, as the container does.
+  picture_->color_primaries = c->color_primaries;
+  picture_->color_trc = c->color_trc;
+  picture_->colorspace = c->colorspace;
+  picture_->color_range = c->color_range;
   // The renderer's pixels are full-range sRGB; BT.709 limited-range Y'CbCr is what players expect.
   sws_.reset(sws_getContext(c->width, c->height, AV_PIX_FMT_RGBA, c->width, c->height, format, SWS_BILINEAR | SWS_ACCURATE_RND,
                             nullptr, nullptr, nullptr));
@@ -295,6 +301,42 @@ void encodeFrame(AVCodecContext* codec, AVPacket* scratch, const AVFrame* frame,
     av::check(err, "avcodec_receive_packet", file, Exit::Software);
     packet(scratch);
   }
+}
+
+std::vector<uint8_t> encodePng(const uint8_t* rgba, uint32_t width, uint32_t height, const std::string& what) {
+  const AVCodec* codec = avcodec_find_encoder(AV_CODEC_ID_PNG);
+  if (!codec) throw Error(Exit::Unavailable, "no PNG encoder in this FFmpeg build");
+  const size_t pixels = size_t(width) * height;
+  bool opaque = true;
+  for (size_t i = 0; i < pixels && opaque; ++i) opaque = rgba[i * 4 + 3] == 255;
+  av::CodecPtr context(avcodec_alloc_context3(codec));
+  AVCodecContext* c = context.get();
+  c->width = int(width);
+  c->height = int(height);
+  c->pix_fmt = opaque ? AV_PIX_FMT_RGB24 : AV_PIX_FMT_RGBA;
+  c->time_base = AVRational{1, 1};
+  c->flags |= AV_CODEC_FLAG_BITEXACT;
+  av::check(avcodec_open2(c, codec, nullptr), "avcodec_open2(png)", what, Exit::Software);
+  av::FramePtr frame(av_frame_alloc());
+  frame->format = c->pix_fmt;
+  frame->width = c->width;
+  frame->height = c->height;
+  av::check(av_frame_get_buffer(frame.get(), 0), "av_frame_get_buffer", what, Exit::Software);
+  const size_t channels = opaque ? 3 : 4;
+  for (uint32_t y = 0; y < height; ++y) {
+    uint8_t* row = frame->data[0] + size_t(y) * size_t(frame->linesize[0]);
+    const uint8_t* src = rgba + size_t(y) * width * 4;
+    for (uint32_t x = 0; x < width; ++x)
+      for (size_t ch = 0; ch < channels; ++ch) row[x * channels + ch] = src[x * 4 + ch];
+  }
+  frame->pts = 0;
+  std::vector<uint8_t> png;
+  av::PacketPtr packet(av_packet_alloc());
+  const auto take = [&](AVPacket* p) { png.insert(png.end(), p->data, p->data + p->size); };
+  encodeFrame(c, packet.get(), frame.get(), what, take);
+  encodeFrame(c, packet.get(), nullptr, what, take);
+  if (png.empty()) throw Error(Exit::Software, what + ": the PNG encoder gave no picture");
+  return png;
 }
 
 void VideoEncoder::encode(const AVFrame* picture, const std::function<void(AVPacket*)>& packet) {

@@ -91,9 +91,15 @@ std::unique_ptr<FrameSink> openSequence(const OutputTarget& target, uint32_t wid
 // ("frames/%05d.exr" -> "frames/frames.wav").
 std::filesystem::path sidecarWavPath(const OutputTarget& target);
 // `frames` frames' worth of `audio` at `fps` (padded with silence or cut), 48 kHz 24-bit PCM, as a
-// Broadcast WAV whose time reference is `start` in samples since midnight. Atomic; throws Error(IoErr).
-void writeSidecarWav(const std::filesystem::path& path, const DecodedAudio& audio, uint32_t frames, double fps, const Timecode& start);
+// Broadcast WAV whose time reference is `start` in samples since midnight, dated audio.createdUnix,
+// `lineId` its originator reference. Atomic; throws Error(IoErr).
+void writeSidecarWav(const std::filesystem::path& path, const DecodedAudio& audio, uint32_t frames, double fps, const Timecode& start,
+                     const std::string& lineId = "");
 // Writes mono 16-bit PCM WAV atomically (the demo line, the benchmark's synthetic line).
 void writeWav(const std::string& path, const std::vector<float>& samples, int sampleRate);
+
+// A PNG file's bytes of straight-alpha RGBA8 pixels (rows top to bottom), through libav's PNG
+// encoder: RGB when every pixel is opaque, RGBA otherwise. Throws Error(Software) naming `what`.
+std::vector<uint8_t> encodePng(const uint8_t* rgba, uint32_t width, uint32_t height, const std::string& what);
 
 }  // namespace prosody::jobs

@@ -1,5 +1,6 @@
 #include "jobs/runner/bake.h"
 
+#include <algorithm>
 #include <cmath>
 #include <fstream>
 #include <iterator>
@@ -14,6 +15,7 @@
 #include "jobs/characters/glb_container.h"
 #include "jobs/characters/gltf_meshopt.h"
 #include "jobs/characters/mannequin.h"
+#include "jobs/characters/texture_image.h"
 #include "jobs/media/output.h"
 #include "jobs/runner/params_json.h"
 
@@ -49,6 +51,67 @@ int appendAccessor(tinygltf::Model& m, const std::vector<float>& data, int type,
   }
   m.accessors.push_back(a);
   return static_cast<int>(m.accessors.size() - 1);
+}
+
+// An image's stored bytes: its bufferView's slice of the (single) buffer, or the file its relative
+// URI names beside the source; empty for a data URI or anything unreadable.
+std::vector<uint8_t> imageBytes(const tinygltf::Model& m, const tinygltf::Image& image, const std::filesystem::path& dir) {
+  if (image.bufferView >= 0 && size_t(image.bufferView) < m.bufferViews.size()) {
+    const tinygltf::BufferView& v = m.bufferViews[size_t(image.bufferView)];
+    if (v.buffer < 0 || size_t(v.buffer) >= m.buffers.size()) return {};
+    const std::vector<unsigned char>& buf = m.buffers[size_t(v.buffer)].data;
+    if (v.byteOffset > buf.size() || v.byteLength > buf.size() - v.byteOffset) return {};
+    return std::vector<uint8_t>(buf.begin() + std::ptrdiff_t(v.byteOffset), buf.begin() + std::ptrdiff_t(v.byteOffset + v.byteLength));
+  }
+  if (image.uri.empty() || image.uri.rfind("data:", 0) == 0 || dir.empty()) return {};
+  std::ifstream in(dir / image.uri, std::ios::binary);
+  return std::vector<uint8_t>((std::istreambuf_iterator<char>(in)), std::istreambuf_iterator<char>());
+}
+
+// EXT_texture_webp rewritten as core glTF, which allows PNG and JPEG only: each WebP image decoded
+// (libwebp) and stored as a PNG in the BIN chunk, under the same index, so every texture samples
+// it through its plain `source`, and the extension leaves extensionsUsed and extensionsRequired.
+// Blender 3.4's importer refuses a file that requires EXT_texture_webp; a WebP beside a PNG
+// fallback would double the textures' bytes for the importers that read either.
+void rewriteWebpAsPng(tinygltf::Model& m, const std::filesystem::path& dir, const std::string& file) {
+  bool rewrote = false;
+  for (size_t i = 0; i < m.images.size(); ++i) {
+    tinygltf::Image& image = m.images[i];
+    const std::vector<uint8_t> bytes = imageBytes(m, image, dir);
+    if (!isWebp(bytes)) continue;
+    const std::optional<RgbaImage> pixels = decodeWebp(bytes);
+    if (!pixels) throw Error(Exit::DataErr, file + ": /images/" + std::to_string(i) + ": a WebP image libwebp cannot decode");
+    const std::vector<uint8_t> png = encodePng(pixels->rgba.data(), pixels->width, pixels->height, file + ": /images/" + std::to_string(i));
+    std::vector<unsigned char>& bin = m.buffers[0].data;
+    while (bin.size() % 4) bin.push_back(0);
+    tinygltf::BufferView view;
+    view.buffer = 0;
+    view.byteOffset = bin.size();
+    view.byteLength = png.size();
+    bin.insert(bin.end(), png.begin(), png.end());
+    // The WebP's own view, pointed at the PNG where no other image shares it (no unused view is
+    // left behind); a new view otherwise.
+    const bool shared = image.bufferView >= 0 && std::count_if(m.images.begin(), m.images.end(), [&](const tinygltf::Image& o) {
+                                                    return o.bufferView == image.bufferView;
+                                                  }) > 1;
+    if (image.bufferView >= 0 && !shared) {
+      m.bufferViews[size_t(image.bufferView)] = view;
+    } else {
+      m.bufferViews.push_back(view);
+      image.bufferView = int(m.bufferViews.size() - 1);
+    }
+    image.uri.clear();
+    image.mimeType = "image/png";
+    rewrote = true;
+  }
+  for (tinygltf::Texture& t : m.textures) {
+    const auto ext = t.extensions.find("EXT_texture_webp");
+    if (ext == t.extensions.end()) continue;
+    if (t.source < 0 && ext->second.Has("source")) t.source = ext->second.Get("source").GetNumberAsInt();  // no fallback: the WebP, now a PNG
+    t.extensions.erase(ext);
+  }
+  if (!rewrote && std::find(m.extensionsUsed.begin(), m.extensionsUsed.end(), "EXT_texture_webp") == m.extensionsUsed.end()) return;
+  for (auto* list : {&m.extensionsUsed, &m.extensionsRequired}) list->erase(std::remove(list->begin(), list->end(), "EXT_texture_webp"), list->end());
 }
 
 }  // namespace
@@ -194,7 +257,9 @@ void writeAnimatedGlb(const std::filesystem::path& path, const std::optional<std
       }
   }
   if (model.buffers.size() > 1) model.buffers.resize(1);
+  if (model.buffers.empty()) model.buffers.emplace_back();
   model.buffers[0].uri.clear();
+  rewriteWebpAsPng(model, source ? source->parent_path() : std::filesystem::path(), source ? source->string() : std::string("mannequin"));
 
   // Bake every frame's pose.
   const uint32_t frames = info.frames;

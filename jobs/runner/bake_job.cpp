@@ -23,6 +23,7 @@
 #include "jobs/base/fnv.h"
 #include "jobs/base/inputs.h"
 #include "jobs/characters/mannequin.h"
+#include "jobs/media/audio_decode.h"
 #include "jobs/media/output.h"
 #include "jobs/runner/edit_list.h"
 #include "jobs/runner/job_file.h"
@@ -304,11 +305,17 @@ void writeEditLists(const Job& job) {
     if (video.empty() || !std::filesystem::is_regular_file(video, ec)) continue;
     const FrameRate rate = frameRateOf(line.request.fps);
     const std::string& tc = line.request.startTimecode;
-    clips.push_back({line.id, video.filename().string(), (*manifest)["frames"].get<int64_t>(), parseTimecode(tc.empty() ? "00:00:00:00" : tc, rate)});
+    int channels = 2;
+    try {
+      channels = audioChannelsOf(video);  // what the file carries: one channel reads as one audio track
+    } catch (const Error&) {  // a video that cannot be probed keeps the usual stereo field; its line's own check reports it
+    }
+    clips.push_back({line.id, video.filename().string(), (*manifest)["frames"].get<int64_t>(), tc.empty() ? midnight(rate) : parseTimecode(tc, rate),
+                     channels});
   }
   if (clips.empty()) return;
   const FrameRate rate = clips.front().start.rate;
-  const Timecode record = parseTimecode(rate.dropFrame() ? "01:00:00;00" : "01:00:00:00", rate);
+  const Timecode record = parseTimecode(clips.front().start.dropFrame ? "01:00:00;00" : "01:00:00:00", rate);  // the first clip's convention
   const std::string name = job.file.stem().string();
   const std::string otio = otioTimeline(name, clips, record), edl = cmx3600Edl(name, clips, record);
   writeFileAtomically(job.outDir / (name + ".otio"), otio.data(), otio.size());

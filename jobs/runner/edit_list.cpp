@@ -58,6 +58,9 @@ json track(const std::string& name, const char* kind, std::span<const EditClip> 
           {"markers", json::array()}, {"enabled", true}, {"metadata", json::object()}, {"name", name}, {"source_range", nullptr}};
 }
 
+// CMX 3600's channel field for a clip: video alone, A1 and video ("B"), or A1, A2 and video.
+const char* channelField(const EditClip& c) { return c.audioChannels <= 0 ? "V" : c.audioChannels == 1 ? "B" : "AA/V"; }
+
 int64_t conformed(const EditClip& c, const FrameRate& to) {  // the clip's length in frames of another rate
   if (c.start.rate == to) return c.frames;
   return std::llround(double(c.frames) / c.start.rate.value() * to.value());
@@ -90,7 +93,7 @@ std::string cmx3600Edl(const std::string& title, std::span<const EditClip> clips
   for (const EditClip& c : clips) {
     const int64_t length = conformed(c, recordStart.rate);
     char line[160];
-    std::snprintf(line, sizeof line, "%03d  AX       AA/V  C        %s %s %s %s\n", event++, c.start.text().c_str(),
+    std::snprintf(line, sizeof line, "%03d  AX       %-4s  C        %s %s %s %s\n", event++, channelField(c), c.start.text().c_str(),
                   c.start.plus(c.frames).text().c_str(), record.text().c_str(), record.plus(length).text().c_str());
     edl += line;
     edl += "* FROM CLIP NAME: " + c.media + "\n";

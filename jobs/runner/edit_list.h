@@ -16,6 +16,7 @@ struct EditClip {
   std::string media;  // the video's file name, relative to the edit list (both live in the bake's folder)
   int64_t frames = 0;
   Timecode start;     // the video's own first timecode (its tmcd track), at its rate
+  int audioChannels = 2;  // of the video's sound: the EDL's channel field (V, B = A1 + V, AA/V)
 };
 
 // Clips back to back from `recordStart` (01:00:00:00 by convention) at the timeline's rate, the

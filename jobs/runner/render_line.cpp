@@ -222,7 +222,7 @@ LineOutputs checkRequest(const RenderRequest& req) {
   if (req.outputs.empty()) throw Error(Exit::Usage, "--out: no output given");
   LineOutputs out;
   for (const std::string& o : req.outputs) out.targets.push_back(parseOutput(o));
-  out.start = parseTimecode(req.startTimecode.empty() ? "00:00:00:00" : req.startTimecode, frameRateOf(req.fps));
+  out.start = req.startTimecode.empty() ? midnight(frameRateOf(req.fps)) : parseTimecode(req.startTimecode, frameRateOf(req.fps));
   if (req.transparent) {
     if (!req.reference.empty()) throw Error(Exit::Usage, "--background none: a review against --reference needs the stage; render the alpha pass separately");
     for (const OutputTarget& t : out.targets)
