@@ -31,7 +31,7 @@ endif()
 
 prosody_test(unit_tests "" math_test.cpp rig_test.cpp loudness_test.cpp performance_test.cpp base_pose_test.cpp output_test.cpp review_test.cpp
   frame_pipeline_test.cpp hidden_triangles_test.cpp)
-prosody_test(import_tests "" import_test.cpp)
+prosody_test(import_tests "" import_test.cpp validator_codes_test.cpp)
 prosody_test(lipsync_tests "" lipsync_test.cpp)
 prosody_test(audio_tests "" audio_decode_test.cpp features_test.cpp voice_activity_test.cpp)
 prosody_test(render_tests "${PROSODY_DEVICE_TEST_ENV}" golden_test.cpp)

@@ -149,6 +149,13 @@ TEST(Import, EveryFileTheValidatorRefusesIsRefused) {
         const std::string msg = e.what();
         EXPECT_EQ(msg.find(file.string()), 0u) << "message does not start with the file: " << msg;
         EXPECT_EQ(msg.find('\n'), std::string::npos) << "message is not one line: " << msg;
+        // The code named at the end of the line is one the validator reports for this file.
+        const size_t open = msg.rfind(" ["), close = msg.rfind(']');
+        EXPECT_TRUE(open != std::string::npos && close == msg.size() - 1) << "no validator code at the end: " << msg;
+        const std::string code = open != std::string::npos && close == msg.size() - 1 ? msg.substr(open + 2, close - open - 2) : "";
+        bool reported = false;
+        for (const auto& m : report["issues"]["messages"]) reported = reported || (m["code"] == code && m["severity"] == 0);
+        EXPECT_TRUE(reported) << file << ": Prosody names " << code << ", the validator does not: " << report["issues"]["messages"].dump();
         ++refused;
       }
     }

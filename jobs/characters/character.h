@@ -83,9 +83,15 @@ struct Character {
 anim::HumanoidRig humanoidRig(const Character& character,
                               const std::vector<std::pair<std::string, std::string>>& overrides = {});
 
+// What a file without one triangle in its scene is told, by `prosody render` (which refuses it) and
+// by `prosody inspect` (which describes it): the file may be valid glTF, just not a character.
+inline constexpr const char* kNothingToDraw = "nothing to draw: the scene has no mesh with triangles (expected a character)";
+
 // Loads .glb / .gltf / .vrm. Throws Error: NoInput when the file cannot be read, DataErr naming the
-// file, the JSON pointer or byte offset, and what was expected when it is malformed or needs an
-// extension Prosody does not support.
+// file, the JSON pointer or byte offset, what was expected and the Khronos validator's code for it
+// ("[SKIN_NO_COMMON_ROOT]") when it is malformed, or the extension Prosody does not support. What
+// published files carry and Prosody repairs (non-normalised weights, a joint listed twice) is
+// named with its code in Character::warnings.
 // External buffer and image URIs must lead inside `assetRoot` (default: the file's own folder);
 // absolute paths and schemes other than data: are refused with the URI named.
 // useCache: read and keep the import in the character cache (character_cache.h), for a bake, where

@@ -38,7 +38,7 @@ double decode(const uint8_t* p, int type, bool normalized) {
 const tinygltf::Accessor& AccessorReader::get(int accessor, const std::string& pointer) const {
   if (accessor < 0 || accessor >= static_cast<int>(model_.accessors.size()))
     badData(file_, pointer + ": accessor " + std::to_string(accessor) + " does not exist (file has " +
-                       std::to_string(model_.accessors.size()) + ")");
+                       std::to_string(model_.accessors.size()) + ") [UNRESOLVED_REFERENCE]");
   return model_.accessors[static_cast<size_t>(accessor)];
 }
 
@@ -47,20 +47,20 @@ size_t AccessorReader::count(int accessor, const std::string& pointer) const { r
 const uint8_t* AccessorReader::viewBytes(int viewIndex, size_t offset, size_t stride, size_t count, size_t elemBytes,
                                          const std::string& where) const {
   if (viewIndex < 0 || viewIndex >= static_cast<int>(model_.bufferViews.size()))
-    badData(file_, where + ": bufferView " + std::to_string(viewIndex) + " does not exist");
+    badData(file_, where + ": bufferView " + std::to_string(viewIndex) + " does not exist [UNRESOLVED_REFERENCE]");
   const tinygltf::BufferView& view = model_.bufferViews[static_cast<size_t>(viewIndex)];
   if (view.buffer < 0 || view.buffer >= static_cast<int>(model_.buffers.size()))
-    badData(file_, "/bufferViews/" + std::to_string(viewIndex) + ": buffer " + std::to_string(view.buffer) + " does not exist");
+    badData(file_, "/bufferViews/" + std::to_string(viewIndex) + ": buffer " + std::to_string(view.buffer) + " does not exist [UNRESOLVED_REFERENCE]");
   const tinygltf::Buffer& buffer = model_.buffers[static_cast<size_t>(view.buffer)];
   if (view.byteOffset > buffer.data.size() || view.byteLength > buffer.data.size() - view.byteOffset)
     badData(file_, "/bufferViews/" + std::to_string(viewIndex) + ": byte range " + std::to_string(view.byteOffset) + "+" +
-                       std::to_string(view.byteLength) + " does not fit its buffer of " + std::to_string(buffer.data.size()) + " bytes");
+                       std::to_string(view.byteLength) + " does not fit its buffer of " + std::to_string(buffer.data.size()) + " bytes [BUFFER_VIEW_TOO_LONG]");
   // In this order so that nothing overflows: a count of 2^62 times a stride wraps to a small number.
   const size_t room = offset <= view.byteLength ? view.byteLength - offset : 0;
   const bool fits = offset <= view.byteLength && elemBytes <= room && (stride == 0 || (count - 1) <= (room - elemBytes) / stride);
   if (count > 0 && !fits)
     badData(file_, where + ": " + std::to_string(count) + " elements do not fit bufferView " + std::to_string(viewIndex) + " (" +
-                       std::to_string(view.byteLength) + " bytes)");
+                       std::to_string(view.byteLength) + " bytes) [ACCESSOR_TOO_LONG]");
   return buffer.data.data() + view.byteOffset;
 }
 
@@ -68,28 +68,28 @@ void AccessorReader::validate(int accessor, const std::string& pointer) const {
   const tinygltf::Accessor& a = get(accessor, pointer);
   const int n = tinygltf::GetNumComponentsInType(static_cast<uint32_t>(a.type));
   const int size = componentSize(a.componentType);
-  if (n <= 0) badData(file_, pointer + "/type: not SCALAR, VEC2, VEC3, VEC4, MAT2, MAT3 or MAT4");
-  if (size == 0) badData(file_, pointer + "/componentType: " + std::to_string(a.componentType) + " is not a glTF component type");
-  if (a.count < 1) badData(file_, pointer + "/count: expected at least 1");
+  if (n <= 0) badData(file_, pointer + "/type: not SCALAR, VEC2, VEC3, VEC4, MAT2, MAT3 or MAT4 [VALUE_NOT_IN_LIST]");
+  if (size == 0) badData(file_, pointer + "/componentType: " + std::to_string(a.componentType) + " is not a glTF component type [VALUE_NOT_IN_LIST]");
+  if (a.count < 1) badData(file_, pointer + "/count: expected at least 1 [VALUE_NOT_IN_RANGE]");
   if (a.normalized && (size == 4))
-    badData(file_, pointer + "/normalized: only (unsigned) byte and short accessors can be normalized");
+    badData(file_, pointer + "/normalized: only (unsigned) byte and short accessors can be normalized [ACCESSOR_NORMALIZED_INVALID]");
   if (a.byteOffset % size_t(size) != 0)
-    badData(file_, pointer + "/byteOffset: " + std::to_string(a.byteOffset) + " is not a multiple of the component size " + std::to_string(size));
+    badData(file_, pointer + "/byteOffset: " + std::to_string(a.byteOffset) + " is not a multiple of the component size " + std::to_string(size) + " [ACCESSOR_OFFSET_ALIGNMENT]");
   const size_t elementBytes = size_t(size) * size_t(n);
   if (a.bufferView >= 0) {
     const size_t stride = a.bufferView < int(model_.bufferViews.size()) && model_.bufferViews[size_t(a.bufferView)].byteStride
                               ? model_.bufferViews[size_t(a.bufferView)].byteStride
                               : elementBytes;
-    if (stride < elementBytes) badData(file_, pointer + ": byteStride is smaller than one element");
+    if (stride < elementBytes) badData(file_, pointer + ": byteStride is smaller than one element [ACCESSOR_SMALL_BYTESTRIDE]");
     viewBytes(a.bufferView, a.byteOffset, stride, a.count, elementBytes, pointer);
   }
   if (a.sparse.isSparse) {
     if (a.sparse.count < 1 || size_t(a.sparse.count) > a.count)
-      badData(file_, pointer + "/sparse/count: " + std::to_string(a.sparse.count) + ", expected 1.." + std::to_string(a.count));
+      badData(file_, pointer + "/sparse/count: " + std::to_string(a.sparse.count) + ", expected 1.." + std::to_string(a.count) + " [ACCESSOR_SPARSE_COUNT_OUT_OF_RANGE]");
     const int indexSize = componentSize(a.sparse.indices.componentType);
     if (indexSize == 0 || a.sparse.indices.componentType == TINYGLTF_COMPONENT_TYPE_FLOAT || a.sparse.indices.componentType == TINYGLTF_COMPONENT_TYPE_BYTE ||
         a.sparse.indices.componentType == TINYGLTF_COMPONENT_TYPE_SHORT)
-      badData(file_, pointer + "/sparse/indices/componentType: expected an unsigned integer type");
+      badData(file_, pointer + "/sparse/indices/componentType: expected an unsigned integer type [VALUE_NOT_IN_LIST]");
     viewBytes(a.sparse.indices.bufferView, size_t(a.sparse.indices.byteOffset), size_t(indexSize), size_t(a.sparse.count), size_t(indexSize),
               pointer + "/sparse/indices");
     viewBytes(a.sparse.values.bufferView, size_t(a.sparse.values.byteOffset), elementBytes, size_t(a.sparse.count), elementBytes,
@@ -111,10 +111,10 @@ std::vector<double> AccessorReader::read(const tinygltf::Accessor& a, const std:
 
   if (a.bufferView >= 0) {
     if (a.bufferView >= static_cast<int>(model_.bufferViews.size()))
-      badData(file_, pointer + ": bufferView " + std::to_string(a.bufferView) + " does not exist");
+      badData(file_, pointer + ": bufferView " + std::to_string(a.bufferView) + " does not exist [UNRESOLVED_REFERENCE]");
     const tinygltf::BufferView& view = model_.bufferViews[static_cast<size_t>(a.bufferView)];
     const size_t stride = view.byteStride ? view.byteStride : elementBytes;
-    if (stride < elementBytes) badData(file_, pointer + ": byteStride is smaller than one element");
+    if (stride < elementBytes) badData(file_, pointer + ": byteStride is smaller than one element [ACCESSOR_SMALL_BYTESTRIDE]");
     const uint8_t* base = viewBytes(a.bufferView, a.byteOffset, stride, a.count, elementBytes, pointer);
     for (size_t i = 0; i < a.count; ++i) {
       const uint8_t* e = base + a.byteOffset + i * stride;
@@ -133,7 +133,7 @@ std::vector<double> AccessorReader::read(const tinygltf::Accessor& a, const std:
     for (size_t s = 0; s < sparseCount; ++s) {
       const auto target = static_cast<size_t>(decode(idx + a.sparse.indices.byteOffset + s * size_t(indexSize),
                                                      a.sparse.indices.componentType, false));
-      if (target >= a.count) badData(file_, pointer + ": sparse index " + std::to_string(target) + " is past the accessor's count");
+      if (target >= a.count) badData(file_, pointer + ": sparse index " + std::to_string(target) + " is past the accessor's count [ACCESSOR_SPARSE_INDEX_OOB]");
       const uint8_t* e = val + a.sparse.values.byteOffset + s * elementBytes;
       for (int c = 0; c < n; ++c) out[target * size_t(n) + size_t(c)] = decode(e + c * size, a.componentType, a.normalized && !asInteger);
     }
@@ -146,7 +146,7 @@ std::vector<float> AccessorReader::floats(int accessor, const std::string& point
   std::vector<float> out(v.size());
   for (size_t i = 0; i < v.size(); ++i) {
     out[i] = static_cast<float>(v[i]);
-    if (!std::isfinite(out[i])) badData(file_, pointer + ": element " + std::to_string(i / size_t(components)) + " is not finite");
+    if (!std::isfinite(out[i])) badData(file_, pointer + ": element " + std::to_string(i / size_t(components)) + " is not finite [ACCESSOR_INVALID_FLOAT]");
   }
   return out;
 }

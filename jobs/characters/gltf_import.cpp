@@ -7,6 +7,7 @@
 #include <fstream>
 #include <map>
 #include <numeric>
+#include <optional>
 #include <regex>
 
 #include <glm/gtx/matrix_decompose.hpp>
@@ -73,24 +74,24 @@ std::string firstLine(const std::string& s) {
 // Returns the parsed document for the steps that rewrite the file before tinygltf reads it.
 nlohmann::json checkJson(std::span<const uint8_t> json, const std::string& file) {
   if (json.size() >= 3 && json[0] == 0xEF && json[1] == 0xBB && json[2] == 0xBF)
-    badData(file, "byte 0: JSON starts with a UTF-8 byte order mark, which glTF forbids");
+    badData(file, "byte 0: JSON starts with a UTF-8 byte order mark, which glTF forbids [INVALID_JSON]");
   // Before any parser: tinygltf converts JSON values recursively (a crash at 20,000 levels).
   checkJsonDepth(std::string_view(reinterpret_cast<const char*>(json.data()), json.size()), file);
   nlohmann::json doc;
   try {
     doc = nlohmann::json::parse(json.begin(), json.end());
   } catch (const nlohmann::json::parse_error& e) {
-    badData(file, "byte " + std::to_string(e.byte > 0 ? e.byte - 1 : 0) + ": invalid JSON, expected a glTF object");
+    badData(file, "byte " + std::to_string(e.byte > 0 ? e.byte - 1 : 0) + ": invalid JSON, expected a glTF object [INVALID_JSON]");
   } catch (const nlohmann::json::exception& e) {  // e.g. a number too large for a double (found by fuzzing)
     badData(file, std::string("invalid JSON: ") + e.what());
   }
-  if (!doc.is_object()) badData(file, "/: the JSON root is " + std::string(doc.type_name()) + ", expected an object");
+  if (!doc.is_object()) badData(file, "/: the JSON root is " + std::string(doc.type_name()) + ", expected an object [TYPE_MISMATCH]");
   // Nodes with a matrix and TRS (NODE_MATRIX_TRS): tinygltf would keep the matrix silently.
   if (auto nodes = doc.find("nodes"); nodes != doc.end() && nodes->is_array())
     for (size_t i = 0; i < nodes->size(); ++i) {
       const nlohmann::json& n = (*nodes)[i];
       if (n.is_object() && n.contains("matrix") && (n.contains("translation") || n.contains("rotation") || n.contains("scale")))
-        badData(file, "/nodes/" + std::to_string(i) + ": a matrix and translation/rotation/scale together; glTF allows one or the other");
+        badData(file, "/nodes/" + std::to_string(i) + ": a matrix and translation/rotation/scale together; glTF allows one or the other [NODE_MATRIX_TRS]");
     }
   // Images, before tinygltf (whose message names no JSON pointer): exactly one of uri and
   // bufferView, an existing bufferView, and a mimeType beside it.
@@ -102,12 +103,12 @@ nlohmann::json checkJson(std::span<const uint8_t> json, const std::string& file)
       const std::string where = "/images/" + std::to_string(i);
       if (!image.is_object()) badData(file, where + ": expected an object");
       const bool uri = image.contains("uri"), view = image.contains("bufferView");
-      if (uri == view) badData(file, where + ": expected exactly one of uri and bufferView");
+      if (uri == view) badData(file, where + ": expected exactly one of uri and bufferView [ONE_OF_MISMATCH]");
       if (view) {
         const nlohmann::json& v = image["bufferView"];
         if (!v.is_number_integer() || v.get<int64_t>() < 0 || size_t(v.get<int64_t>()) >= viewCount)
-          badData(file, where + "/bufferView: bufferView " + v.dump() + " does not exist (file has " + std::to_string(viewCount) + ")");
-        if (!image.contains("mimeType")) badData(file, where + "/mimeType: required with a bufferView");
+          badData(file, where + "/bufferView: bufferView " + v.dump() + " does not exist (file has " + std::to_string(viewCount) + ") [UNRESOLVED_REFERENCE]");
+        if (!image.contains("mimeType")) badData(file, where + "/mimeType: required with a bufferView [UNSATISFIED_DEPENDENCY]");
       }
     }
   }
@@ -148,6 +149,29 @@ anim::Transform nodeTransform(const tinygltf::Node& n) {
   return t;
 }
 
+// What the importer repaired, one note per validator code for the whole file: the first place it
+// was found and how many primitives more have it, however many vertices share it.
+class Repairs {
+ public:
+  // Whether `code` has no note yet for this primitive: callers build the text only then.
+  bool first(const char* code) const { return std::find(current_.begin(), current_.end(), code) == current_.end(); }
+  void note(const char* code, const std::string& text) {
+    if (!first(code)) return;
+    current_.push_back(code);
+    auto [it, added] = found_.try_emplace(code, text, 0);
+    if (!added) ++it->second.second;
+  }
+  void nextPrimitive() { current_.clear(); }
+  void addTo(std::vector<std::string>& warnings) const {
+    for (const auto& [code, place] : found_)
+      warnings.push_back(place.first + (place.second ? " (and in " + std::to_string(place.second) + " more primitives)" : "") + " [" + code + "]");
+  }
+
+ private:
+  std::vector<std::string> current_;
+  std::map<std::string, std::pair<std::string, int>> found_;
+};
+
 class Importer {
  public:
   Importer(const tinygltf::Model& model, const std::string& file) : m_(model), file_(file), reader_(model, file) {}
@@ -166,6 +190,7 @@ class Importer {
     readVrmExpressions(c);
     readMaterials(c);
     computeBounds(c);
+    repairs_.addTo(c.warnings);
     if (!m_.animations.empty()) c.warnings.push_back(std::to_string(m_.animations.size()) + " animation(s) ignored");
     return c;
   }
@@ -176,12 +201,12 @@ class Importer {
     for (size_t i = 0; i < m_.bufferViews.size(); ++i) {
       const tinygltf::BufferView& v = m_.bufferViews[i];
       if (v.buffer < 0 || size_t(v.buffer) >= m_.buffers.size())
-        badData(file_, ptr("bufferViews", i) + "/buffer: buffer " + std::to_string(v.buffer) + " does not exist");
+        badData(file_, ptr("bufferViews", i) + "/buffer: buffer " + std::to_string(v.buffer) + " does not exist [UNRESOLVED_REFERENCE]");
       const size_t size = m_.buffers[size_t(v.buffer)].data.size();
       if (v.byteOffset > size || v.byteLength > size - v.byteOffset)
         badData(file_, ptr("bufferViews", i) + "/byteLength: bytes " + std::to_string(v.byteOffset) + ".." +
                            std::to_string(v.byteOffset + v.byteLength) + " do not fit buffer " + std::to_string(v.buffer) + " of " +
-                           std::to_string(size) + " bytes");
+                           std::to_string(size) + " bytes [BUFFER_VIEW_TOO_LONG]");
     }
   }
 
@@ -191,17 +216,30 @@ class Importer {
     for (size_t i = 0; i < m_.accessors.size(); ++i) reader_.validate(int(i), ptr("accessors", i));
     const auto index = [&](int value, size_t size, const std::string& where, const char* what) {
       if (value >= 0 && size_t(value) >= size)
-        badData(file_, where + ": " + what + " " + std::to_string(value) + " does not exist (file has " + std::to_string(size) + ")");
+        badData(file_, where + ": " + what + " " + std::to_string(value) + " does not exist (file has " + std::to_string(size) + ") [UNRESOLVED_REFERENCE]");
     };
+    // Default morph weights, one per target (of the mesh's first primitive: all have as many).
+    const auto targetsOf = [&](int mesh) {
+      return mesh >= 0 && size_t(mesh) < m_.meshes.size() && !m_.meshes[size_t(mesh)].primitives.empty()
+                 ? m_.meshes[size_t(mesh)].primitives[0].targets.size()
+                 : size_t(0);
+    };
+    for (size_t i = 0; i < m_.meshes.size(); ++i)
+      if (!m_.meshes[i].weights.empty() && m_.meshes[i].weights.size() != targetsOf(int(i)))
+        badData(file_, ptr("meshes", i) + "/weights: " + std::to_string(m_.meshes[i].weights.size()) + " weights for " +
+                           std::to_string(targetsOf(int(i))) + " morph targets [MESH_INVALID_WEIGHTS_COUNT]");
     for (size_t i = 0; i < m_.nodes.size(); ++i) {
       const tinygltf::Node& n = m_.nodes[i];
+      if (!n.weights.empty() && n.mesh >= 0 && size_t(n.mesh) < m_.meshes.size() && n.weights.size() != targetsOf(n.mesh))
+        badData(file_, ptr("nodes", i) + "/weights: " + std::to_string(n.weights.size()) + " weights for mesh " + std::to_string(n.mesh) + "'s " +
+                           std::to_string(targetsOf(n.mesh)) + " morph targets [NODE_WEIGHTS_INVALID]");
       index(n.mesh, m_.meshes.size(), ptr("nodes", i) + "/mesh", "mesh");
       index(n.skin, m_.skins.size(), ptr("nodes", i) + "/skin", "skin");
       index(n.camera, m_.cameras.size(), ptr("nodes", i) + "/camera", "camera");
       if (n.rotation.size() == 4) {
         const double len = std::sqrt(n.rotation[0] * n.rotation[0] + n.rotation[1] * n.rotation[1] + n.rotation[2] * n.rotation[2] +
                                      n.rotation[3] * n.rotation[3]);
-        if (std::abs(len - 1.0) > 5e-4) badData(file_, ptr("nodes", i) + "/rotation: not a unit quaternion (length " + std::to_string(len) + ")");
+        if (std::abs(len - 1.0) > 5e-4) badData(file_, ptr("nodes", i) + "/rotation: not a unit quaternion (length " + std::to_string(len) + ") [ROTATION_NON_UNIT]");
       }
     }
     index(m_.defaultScene, m_.scenes.size(), "/scene", "scene");
@@ -229,7 +267,7 @@ class Importer {
         const std::string where = ptr("animations", a) + "/samplers/" + std::to_string(k);
         for (auto [value, name] : {std::pair{sampler.input, "/input"}, std::pair{sampler.output, "/output"}})
           if (value < 0 || size_t(value) >= m_.accessors.size())
-            badData(file_, where + name + ": accessor " + std::to_string(value) + " does not exist (file has " + std::to_string(m_.accessors.size()) + ")");
+            badData(file_, where + name + ": accessor " + std::to_string(value) + " does not exist (file has " + std::to_string(m_.accessors.size()) + ") [UNRESOLVED_REFERENCE]");
       }
   }
 
@@ -239,9 +277,9 @@ class Importer {
       for (size_t k = 0; k < m_.scenes[s].nodes.size(); ++k) {
         const int n = m_.scenes[s].nodes[k];
         const std::string where = ptr("scenes", s) + "/nodes/" + std::to_string(k);
-        if (n < 0 || size_t(n) >= m_.nodes.size()) badData(file_, where + ": node " + std::to_string(n) + " does not exist");
+        if (n < 0 || size_t(n) >= m_.nodes.size()) badData(file_, where + ": node " + std::to_string(n) + " does not exist [UNRESOLVED_REFERENCE]");
         if (c.skeleton.parents[size_t(nodeToJoint_[size_t(n)])] != anim::kNoParent)
-          badData(file_, where + ": node " + std::to_string(n) + " is not a root node; a scene lists roots only");
+          badData(file_, where + ": node " + std::to_string(n) + " is not a root node; a scene lists roots only [SCENE_NON_ROOT_NODE]");
       }
   }
 
@@ -253,9 +291,9 @@ class Importer {
       for (size_t k = 0; k < m_.nodes[i].children.size(); ++k) {
         const int child = m_.nodes[i].children[k];
         const std::string where = ptr("nodes", i) + "/children/" + std::to_string(k);
-        if (child < 0 || size_t(child) >= n) badData(file_, where + ": node " + std::to_string(child) + " does not exist");
-        if (size_t(child) == i) badData(file_, where + ": a node cannot be its own child");
-        if (parent[size_t(child)] >= 0) badData(file_, where + ": node " + std::to_string(child) + " has more than one parent");
+        if (child < 0 || size_t(child) >= n) badData(file_, where + ": node " + std::to_string(child) + " does not exist [UNRESOLVED_REFERENCE]");
+        if (size_t(child) == i) badData(file_, where + ": a node cannot be its own child [NODE_LOOP]");
+        if (parent[size_t(child)] >= 0) badData(file_, where + ": node " + std::to_string(child) + " has more than one parent [NODE_PARENT_OVERRIDE]");
         parent[size_t(child)] = static_cast<int>(i);
       }
     }
@@ -266,7 +304,7 @@ class Importer {
     for (size_t head = 0; head < order.size(); ++head) {
       for (int child : m_.nodes[size_t(order[head])].children) order.push_back(child);
     }
-    if (order.size() != n) badData(file_, "/nodes: the node hierarchy has a cycle");
+    if (order.size() != n) badData(file_, "/nodes: the node hierarchy has a cycle [NODE_LOOP]");
     for (size_t j = 0; j < order.size(); ++j) nodeToJoint_[size_t(order[j])] = static_cast<int32_t>(j);
     c.jointNode.assign(order.begin(), order.end());
     for (int node : order) {
@@ -282,14 +320,23 @@ class Importer {
     for (size_t s = 0; s < m_.skins.size(); ++s) {
       const tinygltf::Skin& skin = m_.skins[s];
       const std::string where = ptr("skins", s);
-      if (skin.joints.empty()) badData(file_, where + "/joints: a skin needs at least one joint");
+      if (skin.joints.empty()) badData(file_, where + "/joints: a skin needs at least one joint [EMPTY_ENTITY]");
       std::vector<int32_t> joints;
       for (size_t k = 0; k < skin.joints.size(); ++k) {
         const int node = skin.joints[k];
         if (node < 0 || size_t(node) >= m_.nodes.size())
-          badData(file_, where + "/joints/" + std::to_string(k) + ": node " + std::to_string(node) + " does not exist");
+          badData(file_, where + "/joints/" + std::to_string(k) + ": node " + std::to_string(node) + " does not exist [UNRESOLVED_REFERENCE]");
         joints.push_back(nodeToJoint_[size_t(node)]);
       }
+      // The joints hang from one root (a skeleton is one tree), whether or not `skeleton` names it.
+      const auto rootOf = [&](int32_t j) {
+        while (c.skeleton.parents[size_t(j)] != anim::kNoParent) j = c.skeleton.parents[size_t(j)];
+        return j;
+      };
+      for (size_t k = 1; k < joints.size(); ++k)
+        if (rootOf(joints[k]) != rootOf(joints[0]))
+          badData(file_, where + "/joints: nodes " + std::to_string(skin.joints[0]) + " and " + std::to_string(skin.joints[k]) +
+                             " have no common root [SKIN_NO_COMMON_ROOT]");
       std::vector<glm::mat4> ibm(joints.size(), glm::mat4(1.0f));
       if (skin.inverseBindMatrices >= 0) {
         const std::string ibmWhere = where + "/inverseBindMatrices";
@@ -298,23 +345,23 @@ class Importer {
         const bool hasData = a.bufferView >= 0 || a.sparse.isSparse;
         if (v.size() / 16 < joints.size())
           badData(file_, ibmWhere + ": " + std::to_string(v.size() / 16) + " matrices for " + std::to_string(joints.size()) +
-                             " joints, expected at least one per joint");
+                             " joints, expected at least one per joint [INVALID_IBM_ACCESSOR_COUNT]");
         if (!hasData) c.warnings.push_back(ibmWhere + ": accessor has no data (all zeros); identity used instead");
         for (size_t k = 0; k < joints.size() && hasData; ++k) {
           const float* e = &v[k * 16];
           // Inverse bind matrices are affine: the last row must be 0 0 0 1 (column-major 3, 7, 11, 15).
           if (std::abs(e[3]) > 1e-5f || std::abs(e[7]) > 1e-5f || std::abs(e[11]) > 1e-5f || std::abs(e[15] - 1.0f) > 1e-5f)
-            badData(file_, ibmWhere + ": matrix " + std::to_string(k) + " is not affine (last row must be 0 0 0 1)");
+            badData(file_, ibmWhere + ": matrix " + std::to_string(k) + " is not affine (last row must be 0 0 0 1) [ACCESSOR_INVALID_IBM]");
           std::memcpy(&ibm[k][0][0], e, 16 * sizeof(float));
         }
       }
       if (skin.skeleton >= 0) {
-        if (size_t(skin.skeleton) >= m_.nodes.size()) badData(file_, where + "/skeleton: node does not exist");
+        if (size_t(skin.skeleton) >= m_.nodes.size()) badData(file_, where + "/skeleton: node does not exist [UNRESOLVED_REFERENCE]");
         const int32_t root = nodeToJoint_[size_t(skin.skeleton)];
         for (int32_t j : joints) {
           int32_t a = j;
           while (a != anim::kNoParent && a != root) a = c.skeleton.parents[size_t(a)];
-          if (a != root) badData(file_, where + "/skeleton: node " + std::to_string(skin.skeleton) + " is not a common root of the joints");
+          if (a != root) badData(file_, where + "/skeleton: node " + std::to_string(skin.skeleton) + " is not a common root of the joints [SKIN_SKELETON_INVALID]");
         }
       }
       // Parents-first joint order; JOINTS_0 is remapped through remap_[s] with the same permutation.
@@ -341,7 +388,7 @@ class Importer {
     if (!m_.scenes.empty()) {
       const size_t s = m_.defaultScene >= 0 && size_t(m_.defaultScene) < m_.scenes.size() ? size_t(m_.defaultScene) : 0;
       for (int r : m_.scenes[s].nodes) {
-        if (r < 0 || size_t(r) >= m_.nodes.size()) badData(file_, ptr("scenes", s) + "/nodes: node " + std::to_string(r) + " does not exist");
+        if (r < 0 || size_t(r) >= m_.nodes.size()) badData(file_, ptr("scenes", s) + "/nodes: node " + std::to_string(r) + " does not exist [UNRESOLVED_REFERENCE]");
         roots.push_back(r);
       }
     } else {
@@ -417,28 +464,51 @@ class Importer {
     return result;
   }
 
-  void buildMeshes(Character& c) {
-    std::vector<uint8_t> used(m_.meshes.size(), 0);
+  // A primitive glTF allows without POSITION (an extension may supply it) has nothing Prosody can draw.
+  static bool hasPosition(const tinygltf::Primitive& prim) { return prim.attributes.count("POSITION") > 0; }
+
+  // What the scene does not draw is still checked, so a file that carries broken data is refused
+  // wherever it is: meshes no node uses (without a skin), and meshes of nodes outside the scene
+  // (with their node's skin, as the validator checks them).
+  void checkUndrawnMeshes(Character& c, const std::vector<int>& drawn) {
+    std::vector<uint8_t> used(m_.meshes.size(), 0), inScene(m_.nodes.size(), 0);
     for (const tinygltf::Node& n : m_.nodes)
       if (n.mesh >= 0 && size_t(n.mesh) < used.size()) used[size_t(n.mesh)] = 1;
-    // Meshes no node uses are not drawn, but a file that carries broken data is still broken.
+    for (int node : drawn) inScene[size_t(node)] = 1;
+    const auto check = [&](size_t mi, const tinygltf::Node& nd, int node) {
+      for (size_t p = 0; p < m_.meshes[mi].primitives.size(); ++p) {
+        const std::string where = ptr("meshes", mi) + "/primitives/" + std::to_string(p);
+        if (m_.meshes[mi].primitives[p].targets.size() != m_.meshes[mi].primitives[0].targets.size())
+          badData(file_, where + "/targets: all primitives of a mesh need the same number of morph targets [MESH_PRIMITIVES_UNEQUAL_TARGETS_COUNT]");
+        if (hasPosition(m_.meshes[mi].primitives[p])) buildPrimitive(c, nd, m_.meshes[mi].primitives[p], where, node, false);
+      }
+    };
     for (size_t mi = 0; mi < m_.meshes.size(); ++mi) {
       if (used[mi]) continue;
       tinygltf::Node unused;
       unused.mesh = static_cast<int>(mi);
-      for (size_t p = 0; p < m_.meshes[mi].primitives.size(); ++p) {
-        const std::string where = ptr("meshes", mi) + "/primitives/" + std::to_string(p);
-        if (m_.meshes[mi].primitives[p].targets.size() != m_.meshes[mi].primitives[0].targets.size())
-          badData(file_, where + "/targets: all primitives of a mesh need the same number of morph targets");
-        buildPrimitive(c, unused, m_.meshes[mi].primitives[p], where, -1);
-      }
+      check(mi, unused, -1);
       c.warnings.push_back(ptr("meshes", mi) + ": no node uses this mesh");
     }
-    for (int node : sceneMeshNodes()) {
+    size_t outside = 0;
+    for (size_t n = 0; n < m_.nodes.size(); ++n) {
+      const tinygltf::Node& nd = m_.nodes[n];
+      if (nd.mesh < 0 || size_t(nd.mesh) >= m_.meshes.size() || inScene[n]) continue;
+      if (nd.skin >= 0 && size_t(nd.skin) >= m_.skins.size()) badData(file_, ptr("nodes", n) + "/skin: skin " + std::to_string(nd.skin) + " does not exist [UNRESOLVED_REFERENCE]");
+      check(size_t(nd.mesh), nd, int(n));
+      ++outside;
+    }
+    if (outside > 0) c.warnings.push_back(std::to_string(outside) + " node(s) with a mesh outside the scene: checked, not drawn");
+  }
+
+  void buildMeshes(Character& c) {
+    const std::vector<int> drawn = sceneMeshNodes();
+    checkUndrawnMeshes(c, drawn);
+    for (int node : drawn) {
       const tinygltf::Node& nd = m_.nodes[size_t(node)];
       const std::string nodeWhere = ptr("nodes", size_t(node));
-      if (size_t(nd.mesh) >= m_.meshes.size()) badData(file_, nodeWhere + "/mesh: mesh " + std::to_string(nd.mesh) + " does not exist");
-      if (nd.skin >= 0 && size_t(nd.skin) >= m_.skins.size()) badData(file_, nodeWhere + "/skin: skin " + std::to_string(nd.skin) + " does not exist");
+      if (size_t(nd.mesh) >= m_.meshes.size()) badData(file_, nodeWhere + "/mesh: mesh " + std::to_string(nd.mesh) + " does not exist [UNRESOLVED_REFERENCE]");
+      if (nd.skin >= 0 && size_t(nd.skin) >= m_.skins.size()) badData(file_, nodeWhere + "/skin: skin " + std::to_string(nd.skin) + " does not exist [UNRESOLVED_REFERENCE]");
       const tinygltf::Mesh& mesh = m_.meshes[size_t(nd.mesh)];
       const std::string meshWhere = ptr("meshes", size_t(nd.mesh));
       for (size_t p = 0; p < mesh.primitives.size(); ++p) {
@@ -446,13 +516,17 @@ class Importer {
         const std::string where = meshWhere + "/primitives/" + std::to_string(p);
         if (prim.targets.size() != mesh.primitives[0].targets.size())
           badData(file_, where + "/targets: " + std::to_string(prim.targets.size()) + " morph targets, but primitive 0 has " +
-                             std::to_string(mesh.primitives[0].targets.size()) + "; all primitives need the same number");
+                             std::to_string(mesh.primitives[0].targets.size()) + "; all primitives need the same number [MESH_PRIMITIVES_UNEQUAL_TARGETS_COUNT]");
         if (prim.mode != TINYGLTF_MODE_TRIANGLES && prim.mode != TINYGLTF_MODE_TRIANGLE_STRIP && prim.mode != TINYGLTF_MODE_TRIANGLE_FAN &&
             prim.mode != -1) {
           c.warnings.push_back(where + ": points/lines primitive ignored");
           continue;
         }
-        Primitive out = buildPrimitive(c, nd, prim, where, node);
+        if (!hasPosition(prim)) {
+          c.warnings.push_back(where + "/attributes: no POSITION, not drawn [MESH_PRIMITIVE_NO_POSITION]");
+          continue;
+        }
+        Primitive out = buildPrimitive(c, nd, prim, where, node, true);
         out.name = (mesh.name.empty() ? "mesh" + std::to_string(nd.mesh) : mesh.name) + "/" + std::to_string(p);
         for (size_t t = 0; t < out.morphCount; ++t) {
           out.morphChannels.push_back(channelFor(c, targetName(size_t(nd.mesh), t)));
@@ -462,8 +536,10 @@ class Importer {
     }
   }
 
+  // One primitive, every accessor it names checked; `drawn` false checks it only (its material's
+  // texture is not decoded).
   Primitive buildPrimitive(Character& c, const tinygltf::Node& nd, const tinygltf::Primitive& prim, const std::string& where,
-                           int node) {
+                           int node, bool drawn) {
     Primitive out;
     out.node = node >= 0 ? nodeToJoint_[size_t(node)] : -1;
     auto attr = [&](const char* name) {
@@ -481,7 +557,7 @@ class Importer {
     auto sameCount = [&](const std::vector<float>& data, int comps, const std::string& name) {
       if (data.size() != v * size_t(comps))
         badData(file_, attrWhere + "/" + name + ": " + std::to_string(data.size() / size_t(comps)) + " elements, expected " +
-                           std::to_string(v) + " like POSITION");
+                           std::to_string(v) + " like POSITION [MESH_PRIMITIVE_UNEQUAL_ACCESSOR_COUNT]");
     };
     if (attr("NORMAL") >= 0) {
       const std::vector<float> n = reader_.floats(attr("NORMAL"), attrWhere + "/NORMAL", 3);
@@ -516,7 +592,7 @@ class Importer {
     }
     for (size_t i = 0; i < idx.size(); ++i)
       if (idx[i] >= v) badData(file_, where + "/indices: index " + std::to_string(idx[i]) + " at " + std::to_string(i) +
-                                          " is past the vertex count " + std::to_string(v));
+                                          " is past the vertex count " + std::to_string(v) + " [ACCESSOR_INDEX_OOB]");
     if (prim.mode == TINYGLTF_MODE_TRIANGLE_STRIP) {
       for (size_t i = 2; i < idx.size(); ++i) {
         const bool odd = (i % 2) != 0;
@@ -537,9 +613,11 @@ class Importer {
     while (attr(("WEIGHTS_" + std::to_string(weightSets)).c_str()) >= 0) ++weightSets;
     if (sets != weightSets)
       badData(file_, attrWhere + ": " + std::to_string(sets) + " JOINTS_n attribute(s) but " + std::to_string(weightSets) +
-                         " WEIGHTS_n; they must pair up");
-    if (nd.skin >= 0 && sets == 0) badData(file_, ptr("nodes", size_t(std::max(node, 0))) + ": node has a skin, but its mesh has no JOINTS_0/WEIGHTS_0");
+                         " WEIGHTS_n; they must pair up [MESH_PRIMITIVE_JOINTS_WEIGHTS_MISMATCH]");
+    if (nd.skin >= 0 && sets == 0) badData(file_, ptr("nodes", size_t(std::max(node, 0))) + ": node has a skin, but its mesh has no JOINTS_0/WEIGHTS_0 [NODE_SKIN_WITH_NON_SKINNED_MESH]");
     if (nd.skin >= 0) {
+      Repairs& repairs = repairs_;
+      repairs.nextPrimitive();
       out.skin = nd.skin;
       const std::vector<uint16_t>& remap = remap_[size_t(nd.skin)];
       std::vector<std::pair<float, uint32_t>> influences(v * size_t(sets) * 4);
@@ -547,15 +625,18 @@ class Importer {
         const std::string jn = "JOINTS_" + std::to_string(s), wn = "WEIGHTS_" + std::to_string(s);
         const std::vector<uint32_t> j = reader_.uints(attr(jn.c_str()), attrWhere + "/" + jn, 4);
         const std::vector<float> w = reader_.floats(attr(wn.c_str()), attrWhere + "/" + wn, 4);
-        if (j.size() != v * 4 || w.size() != v * 4) badData(file_, attrWhere + "/" + jn + ": element count differs from POSITION");
+        if (j.size() != v * 4 || w.size() != v * 4) badData(file_, attrWhere + "/" + jn + ": element count differs from POSITION [MESH_PRIMITIVE_UNEQUAL_ACCESSOR_COUNT]");
         for (size_t i = 0; i < v; ++i)
           for (size_t k = 0; k < 4; ++k) {
             const uint32_t joint = j[i * 4 + k];
             const float weight = w[i * 4 + k];
             if (weight > 0.0f && joint >= remap.size())
               badData(file_, attrWhere + "/" + jn + ": vertex " + std::to_string(i) + " uses joint " + std::to_string(joint) +
-                                 " but the skin has " + std::to_string(remap.size()));
-            if (weight < 0.0f) badData(file_, attrWhere + "/" + wn + ": vertex " + std::to_string(i) + " has a negative weight");
+                                 " but the skin has " + std::to_string(remap.size()) + " [ACCESSOR_JOINTS_INDEX_OOB]");
+            if (weight < 0.0f) badData(file_, attrWhere + "/" + wn + ": vertex " + std::to_string(i) + " has a negative weight [ACCESSOR_WEIGHTS_NEGATIVE]");
+            if (joint >= remap.size() && repairs.first("ACCESSOR_JOINTS_INDEX_OOB"))
+              repairs.note("ACCESSOR_JOINTS_INDEX_OOB", attrWhere + "/" + jn + ": joint indices past the skin's " + std::to_string(remap.size()) +
+                                                            " joints with zero weight (first at vertex " + std::to_string(i) + "), ignored");
             influences[(i * size_t(sets) + size_t(s)) * 4 + k] = {weight, joint < remap.size() ? remap[joint] : 0u};
           }
       }
@@ -564,6 +645,19 @@ class Importer {
       for (size_t i = 0; i < v; ++i) {
         auto first = influences.begin() + static_cast<std::ptrdiff_t>(i * size_t(sets) * 4);
         auto last = first + sets * 4;
+        // Published files carry these two; skinning adds a repeated joint's weights and the four
+        // kept are renormalised, so they are repaired with a note rather than refused.
+        float total = 0.0f;
+        for (auto a = first; a != last; ++a) {
+          total += a->first;
+          for (auto b = first; b != a; ++b)
+            if (a->first > 0.0f && b->first > 0.0f && a->second == b->second && repairs.first("ACCESSOR_JOINTS_INDEX_DUPLICATE"))
+              repairs.note("ACCESSOR_JOINTS_INDEX_DUPLICATE",
+                           attrWhere + ": a joint listed twice for one vertex (first at vertex " + std::to_string(i) + "), its weights added");
+        }
+        if (std::abs(total - 1.0f) > 2e-3f && repairs.first("ACCESSOR_WEIGHTS_NON_NORMALIZED"))
+          repairs.note("ACCESSOR_WEIGHTS_NON_NORMALIZED", attrWhere + ": weights that do not sum to 1 (first at vertex " + std::to_string(i) + ", " +
+                                                              std::to_string(total) + "), renormalised");
         std::partial_sort(first, first + 4, last, [](const auto& a, const auto& b) { return a.first > b.first; });
         float sum = 0.0f;
         for (int k = 0; k < 4; ++k) sum += first[k].first;
@@ -585,7 +679,7 @@ class Importer {
           const std::vector<float> d = reader_.floats(accessor, tw + "/" + name, 3);
           if (d.size() != v * 3)
             badData(file_, tw + "/" + name + ": " + std::to_string(d.size() / 3) + " elements, expected " + std::to_string(v) +
-                               " like the base POSITION");
+                               " like the base POSITION [MESH_PRIMITIVE_MORPH_TARGET_INVALID_ATTRIBUTE_COUNT]");
           use(t, name == "NORMAL", d.data());
         }
       }
@@ -607,7 +701,7 @@ class Importer {
     });
 
     // Material: base colour factor and texture, roughness.
-    if (prim.material >= 0 && size_t(prim.material) < m_.materials.size()) {
+    if (drawn && prim.material >= 0 && size_t(prim.material) < m_.materials.size()) {
       const tinygltf::Material& mat = m_.materials[size_t(prim.material)];
       const auto& f = mat.pbrMetallicRoughness.baseColorFactor;
       if (f.size() == 4) out.baseColor = glm::vec4(f[0], f[1], f[2], f[3]);
@@ -781,15 +875,15 @@ class Importer {
         const tinygltf::AnimationChannel& channel = anim.channels[ch];
         const std::string where = ptr("animations", a) + "/channels/" + std::to_string(ch);
         if (channel.sampler < 0 || size_t(channel.sampler) >= anim.samplers.size())
-          badData(file_, where + "/sampler: sampler " + std::to_string(channel.sampler) + " does not exist");
+          badData(file_, where + "/sampler: sampler " + std::to_string(channel.sampler) + " does not exist [UNRESOLVED_REFERENCE]");
         if (channel.target_node < 0) continue;  // channels may target extensions only
         if (size_t(channel.target_node) >= m_.nodes.size())
-          badData(file_, where + "/target/node: node " + std::to_string(channel.target_node) + " does not exist");
+          badData(file_, where + "/target/node: node " + std::to_string(channel.target_node) + " does not exist [UNRESOLVED_REFERENCE]");
         if (channel.target_path == "weights") {
           const tinygltf::Node& nd = m_.nodes[size_t(channel.target_node)];
           const bool morphs = nd.mesh >= 0 && size_t(nd.mesh) < m_.meshes.size() && !m_.meshes[size_t(nd.mesh)].primitives.empty() &&
                               !m_.meshes[size_t(nd.mesh)].primitives[0].targets.empty();
-          if (!morphs) badData(file_, where + "/target: targets weights, but node " + std::to_string(channel.target_node) + " has no morph targets");
+          if (!morphs) badData(file_, where + "/target: targets weights, but node " + std::to_string(channel.target_node) + " has no morph targets [ANIMATION_CHANNEL_TARGET_NODE_WEIGHTS_NO_MORPHS]");
         }
       }
     }
@@ -804,6 +898,7 @@ class Importer {
   const tinygltf::Model& m_;
   const std::string& file_;
   AccessorReader reader_;
+  Repairs repairs_;
   std::vector<int32_t> nodeToJoint_;
   std::vector<std::vector<uint16_t>> remap_;
   std::map<int, int32_t> textureCache_;
@@ -856,6 +951,33 @@ void checkUris(const nlohmann::json& doc, const std::string& file, const std::st
   }
 }
 
+// glTF JSON may declare a buffer without a uri that nothing reads (the validator passes it);
+// tinygltf refuses any. Such buffers get their bytes as zeros in a data URI, and the document is
+// given back rewritten; nullopt when there is nothing to fill (a buffer a view reads stays as it
+// is, for tinygltf to name).
+std::optional<std::string> withUnusedBuffersFilled(nlohmann::json doc, const std::string& file) {
+  const auto buffers = doc.find("buffers");
+  if (buffers == doc.end() || !buffers->is_array()) return std::nullopt;
+  std::vector<uint8_t> read(buffers->size(), 0);
+  if (const auto views = doc.find("bufferViews"); views != doc.end() && views->is_array())
+    for (const auto& v : *views)
+      if (v.is_object() && v.contains("buffer") && v["buffer"].is_number_unsigned() && v["buffer"].get<size_t>() < read.size()) read[v["buffer"].get<size_t>()] = 1;
+  bool filled = false;
+  for (size_t i = 0; i < buffers->size(); ++i) {
+    nlohmann::json& b = (*buffers)[i];
+    if (!b.is_object() || b.contains("uri") || read[i]) continue;
+    const uint64_t length = b.value("byteLength", uint64_t(0));
+    if (length == 0 || length > (16u << 20))
+      badData(file, ptr("buffers", i) + "/byteLength: " + std::to_string(length) + " for a buffer without data, expected 1..16 MiB [VALUE_NOT_IN_RANGE]");
+    std::string zeros(size_t(length / 3) * 4, 'A');  // base64 of zero bytes
+    zeros += length % 3 == 1 ? "AA==" : length % 3 == 2 ? "AAA=" : "";
+    b["uri"] = "data:application/octet-stream;base64," + zeros;
+    filled = true;
+  }
+  if (!filled) return std::nullopt;
+  return doc.dump();
+}
+
 // Whether the file reads anything beside it: a buffer or an image by URI, other than data: URIs.
 bool namesExternalFiles(const nlohmann::json& doc) {
   for (const char* list : {"buffers", "images"}) {
@@ -870,29 +992,40 @@ bool namesExternalFiles(const nlohmann::json& doc) {
 
 Character load(std::span<const uint8_t> bytes, const std::string& name, const std::string& baseDir, bool binary,
                const std::filesystem::path& assetRoot = {}, bool* external = nullptr) {
-  if (bytes.empty()) badData(name, "byte 0: the file is empty, expected glTF JSON or a GLB container");
+  if (bytes.empty())
+    badData(name, std::string("byte 0: the file is empty, expected glTF JSON or a GLB container") + (binary ? " [GLB_UNEXPECTED_END_OF_HEADER]" : " [INVALID_JSON]"));
   tinygltf::TinyGLTF loader;
   loader.SetImageLoader(keepEncoded, nullptr);
   tinygltf::Model model;
   std::string err, warn;
   bool ok;
   nlohmann::json doc;
+  std::vector<std::string> containerWarnings;
   if (binary || looksLikeGlb(bytes)) {
     const GlbChunks chunks = checkGlb(bytes, name);
     doc = checkJson(chunks.json, name);
+    // Buffer 0 without a uri is the BIN chunk's (glTF 2.0, 4.4.3.3).
+    if (const auto buffers = doc.find("buffers"); chunks.bin.empty() && buffers != doc.end() && buffers->is_array() && !buffers->empty() &&
+                                                  (*buffers)[0].is_object() && !(*buffers)[0].contains("uri"))
+      badData(name, "/buffers/0: the GLB has no BIN chunk to hold this buffer [BUFFER_MISSING_GLB_DATA]");
     checkUris(doc, name, baseDir, assetRoot);
     const std::vector<uint8_t> plain = decompressMeshopt(chunks, doc, name);
-    const std::span<const uint8_t> glb = plain.empty() ? bytes : std::span<const uint8_t>(plain);
+    const std::span<const uint8_t> glb = plain.empty() ? chunks.glb : std::span<const uint8_t>(plain);
     ok = loader.LoadBinaryFromMemory(&model, &err, &warn, glb.data(), static_cast<unsigned>(glb.size()), baseDir);
+    containerWarnings = chunks.warnings;
   } else {
     doc = checkJson(bytes, name);
     checkUris(doc, name, baseDir, assetRoot);
-    ok = loader.LoadASCIIFromString(&model, &err, &warn, reinterpret_cast<const char*>(bytes.data()),
-                                    static_cast<unsigned>(bytes.size()), baseDir);
+    if (const std::optional<std::string> filled = withUnusedBuffersFilled(doc, name)) {
+      ok = loader.LoadASCIIFromString(&model, &err, &warn, filled->data(), static_cast<unsigned>(filled->size()), baseDir);
+    } else {
+      ok = loader.LoadASCIIFromString(&model, &err, &warn, reinterpret_cast<const char*>(bytes.data()), static_cast<unsigned>(bytes.size()), baseDir);
+    }
   }
   if (!ok) badData(name, firstLine(err.empty() ? "tinygltf could not load the file" : err));
   if (external) *external = namesExternalFiles(doc);
   Character c = Importer(model, name).run();
+  c.warnings.insert(c.warnings.begin(), containerWarnings.begin(), containerWarnings.end());
   // From the file as written: the meshopt step removes its own extension before tinygltf reads it.
   for (const auto& [key, list] : {std::pair{"extensionsUsed", &c.extensionsUsed}, std::pair{"extensionsRequired", &c.extensionsRequired}})
     if (auto it = doc.find(key); it != doc.end() && it->is_array())

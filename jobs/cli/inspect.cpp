@@ -180,6 +180,12 @@ int runInspect(const std::string& path, const std::string& sheet, const anim::Ba
 
   std::printf("%s\n  %zu joints, %zu skins, %zu primitives, %zu vertices, %zu triangles, %zu textures, %zu morph targets\n", path.c_str(),
               c.skeleton.size(), c.skins.size(), c.primitives.size(), vertices, triangles, c.textures.size(), c.morphChannels.size());
+  if (c.primitives.empty()) {  // valid, perhaps, but no character: said as render says it, and nothing more to measure
+    std::printf("  %s; prosody render refuses it\n", kNothingToDraw);
+    for (const std::string& w : c.warnings) std::printf("  note: %s\n", w.c_str());
+    if (!sheet.empty()) throw Error(Exit::DataErr, path + ": " + kNothingToDraw + "; no contact sheet");
+    return 0;
+  }
   const glm::vec3 forward = characterFacing(c) * glm::vec3(0, 0, 1);
   std::printf("  %.3f m tall, facing (%.2f, %.2f, %.2f); bounds (%.3f, %.3f, %.3f) .. (%.3f, %.3f, %.3f) m\n",
               double(c.boundsMax.y - c.boundsMin.y), double(forward.x), double(forward.y), double(forward.z), c.boundsMin.x, c.boundsMin.y,

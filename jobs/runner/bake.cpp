@@ -239,7 +239,7 @@ void writeAnimatedGlb(const std::filesystem::path& path, const std::optional<std
     const std::span<const uint8_t> file(reinterpret_cast<const uint8_t*>(bytes.data()), bytes.size());
     const GlbChunks chunks = checkGlb(file, source->string());
     const std::vector<uint8_t> plain = decompressMeshopt(chunks, nlohmann::json::parse(chunks.json.begin(), chunks.json.end()), source->string());
-    const std::span<const uint8_t> glb = plain.empty() ? file : std::span<const uint8_t>(plain);
+    const std::span<const uint8_t> glb = plain.empty() ? chunks.glb : std::span<const uint8_t>(plain);
     ok = loader.LoadBinaryFromMemory(&model, &err, &warn, glb.data(), static_cast<unsigned>(glb.size()), source->parent_path().string());
   }
   if (!ok) throw Error(Exit::DataErr, (source ? source->string() : std::string("mannequin")) + ": " + err);

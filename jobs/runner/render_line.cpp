@@ -301,7 +301,7 @@ std::shared_ptr<const Character> lineCharacter(const RenderRequest& req) {
   std::shared_ptr<const Character> character =
       req.context ? req.context->character(req.character, req.assetRoot) : std::make_shared<const Character>(loadCharacter(req.character, req.assetRoot));
   if (character->primitives.empty())
-    throw Error(Exit::DataErr, character->source + ": nothing to draw: the scene has no mesh with triangles (expected a character)");
+    throw Error(Exit::DataErr, character->source + ": " + kNothingToDraw);
   return character;
 }
 
