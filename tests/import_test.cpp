@@ -213,6 +213,7 @@ TEST(Import, BrokenObjectsNothingUsesAreStillRefused) {
     } catch (const jobs::Error& e) {
       EXPECT_EQ(e.code(), jobs::Exit::DataErr) << c.code;
       EXPECT_NE(std::string(e.what()).find(c.pointer), std::string::npos) << c.code << ": " << e.what();
+      EXPECT_NE(std::string(e.what()).find(std::string("[") + c.code + "]"), std::string::npos) << c.code << ": " << e.what();
     }
   }
   // The unedited mannequin loads: the checks refuse only what is broken.

@@ -122,7 +122,9 @@ const std::vector<Case>& cases() {
          t.joints[1] = 7;
          t.doc["scenes"][0]["nodes"] = {0};
        }},
+      {"NODE_SKIN_NO_SCENE", Outcome::Refused, [](Triangle& t) { t.doc["scenes"][0]["nodes"] = {2}; }},
       // The mesh and its accessors.
+      {"MESH_PRIMITIVE_INVALID_ATTRIBUTE", Outcome::Refused, [](Triangle& t) { t.doc["meshes"][0]["primitives"][0]["attributes"]["UNKNOWN"] = 0; }},
       {"MESH_INVALID_WEIGHTS_COUNT", Outcome::Refused, [](Triangle& t) { t.doc["meshes"][0]["weights"] = {0.5}; }},
       {"NODE_WEIGHTS_INVALID", Outcome::Refused, [](Triangle& t) { t.doc["nodes"][2]["weights"] = {1.0}; }},
       {"ACCESSOR_INDEX_OOB", Outcome::Refused, [](Triangle& t) { t.indices[2] = 9; }},
@@ -139,9 +141,20 @@ const std::vector<Case>& cases() {
          t.doc["meshes"][0]["primitives"].push_back(second);
        }, nullptr, true},
       // The node tree.
+      {"NODE_MATRIX_NON_TRS", Outcome::Refused, [](Triangle& t) { t.doc["nodes"][1]["matrix"] = {1, 0, 0, 0, 0, 1, 0, 0, 0, 0, 1, 0.5, 0, 1, 0, 1}; t.doc["nodes"][1].erase("translation"); }},
+      {"UNSATISFIED_DEPENDENCY", Outcome::Refused, [](Triangle& t) { t.doc["nodes"][1]["skin"] = 0; }},
+      {"UNSATISFIED_DEPENDENCY", Outcome::Refused, [](Triangle& t) { t.doc["nodes"][1]["weights"] = {0.5}; }},
+      {"EMPTY_ENTITY", Outcome::Refused, [](Triangle& t) { t.doc["nodes"][2]["children"] = json::array(); }},
       {"NODE_LOOP", Outcome::Refused, [](Triangle& t) { t.doc["nodes"][1]["children"] = {0}; }},
       {"NODE_PARENT_OVERRIDE", Outcome::Refused, [](Triangle& t) { t.doc["nodes"][2]["children"] = {1}; }},
       {"UNRESOLVED_REFERENCE", Outcome::Refused, [](Triangle& t) { t.doc["nodes"][2]["skin"] = 4; }},
+      // Buffer views.
+      {"VALUE_MULTIPLE_OF", Outcome::Refused, [](Triangle& t) { t.doc["bufferViews"][2]["byteStride"] = 18; }},
+      {"BUFFER_VIEW_TOO_BIG_BYTE_STRIDE", Outcome::Refused, [](Triangle& t) { t.doc["bufferViews"][1]["byteStride"] = 16; }},
+      {"BUFFER_VIEW_INVALID_BYTE_STRIDE", Outcome::Refused, [](Triangle& t) {
+         t.doc["bufferViews"][3]["byteStride"] = 4;
+         t.doc["bufferViews"][3]["byteLength"] = 8;
+       }},
       // The GLB container.
       {"GLB_CHUNK_LENGTH_UNALIGNED", Outcome::Refused, nullptr, [](std::vector<uint8_t>& g) {
          const uint32_t unaligned = 13;  // the JSON chunk's length, its padding counted as data no more

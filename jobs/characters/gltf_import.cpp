@@ -83,9 +83,33 @@ nlohmann::json checkJson(std::span<const uint8_t> json, const std::string& file)
   } catch (const nlohmann::json::parse_error& e) {
     badData(file, "byte " + std::to_string(e.byte > 0 ? e.byte - 1 : 0) + ": invalid JSON, expected a glTF object [INVALID_JSON]");
   } catch (const nlohmann::json::exception& e) {  // e.g. a number too large for a double (found by fuzzing)
-    badData(file, std::string("invalid JSON: ") + e.what());
+    badData(file, std::string("invalid JSON: ") + e.what() + (e.id == 406 ? " [VALUE_NOT_IN_RANGE]" : " [INVALID_JSON]"));
   }
   if (!doc.is_object()) badData(file, "/: the JSON root is " + std::string(doc.type_name()) + ", expected an object [TYPE_MISMATCH]");
+  // Buffer views' lengths and strides (glTF 2.0 5.11), before tinygltf, whose messages name no code.
+  if (auto views = doc.find("bufferViews"); views != doc.end() && views->is_array())
+    for (size_t i = 0; i < views->size(); ++i) {
+      const nlohmann::json& v = (*views)[i];
+      const std::string where = "/bufferViews/" + std::to_string(i);
+      if (!v.is_object()) continue;
+      if (v.contains("byteLength") && v["byteLength"].is_number() && !(v["byteLength"].get<double>() >= 1))
+        badData(file, where + "/byteLength: " + v["byteLength"].dump() + ", expected at least 1 [VALUE_NOT_IN_RANGE]");
+      if (!v.contains("byteStride") || !v["byteStride"].is_number()) continue;
+      const double stride = v["byteStride"].get<double>();
+      if (!(stride >= 4 && stride <= 252)) badData(file, where + "/byteStride: " + v["byteStride"].dump() + ", expected 4..252 [VALUE_NOT_IN_RANGE]");
+      if (std::fmod(stride, 4.0) != 0.0) badData(file, where + "/byteStride: " + v["byteStride"].dump() + ", expected a multiple of 4 [VALUE_MULTIPLE_OF]");
+      if (v.contains("byteLength") && v["byteLength"].is_number() && stride > v["byteLength"].get<double>())
+        badData(file, where + "/byteStride: " + v["byteStride"].dump() + " is more than the view's byteLength " + v["byteLength"].dump() +
+                          " [BUFFER_VIEW_TOO_BIG_BYTE_STRIDE]");
+      if (v.value("target", 0) == 34963)
+        badData(file, where + "/byteStride: an index buffer view (target 34963) has no stride; only vertex data does [BUFFER_VIEW_INVALID_BYTE_STRIDE]");
+    }
+  // Arrays the schema gives at least one item (EMPTY_ENTITY), which tinygltf reads as absent.
+  for (const auto& [list, field] : {std::pair{"nodes", "children"}, std::pair{"scenes", "nodes"}, std::pair{"meshes", "primitives"}, std::pair{"skins", "joints"}})
+    if (auto items = doc.find(list); items != doc.end() && items->is_array())
+      for (size_t i = 0; i < items->size(); ++i)
+        if (const nlohmann::json& item = (*items)[i]; item.is_object() && item.contains(field) && item[field].is_array() && item[field].empty())
+          badData(file, std::string("/") + list + "/" + std::to_string(i) + "/" + field + ": an empty array; leave it out, or give at least one [EMPTY_ENTITY]");
   // Nodes with a matrix and TRS (NODE_MATRIX_TRS): tinygltf would keep the matrix silently.
   if (auto nodes = doc.find("nodes"); nodes != doc.end() && nodes->is_array())
     for (size_t i = 0; i < nodes->size(); ++i) {
@@ -127,6 +151,22 @@ nlohmann::json checkJson(std::span<const uint8_t> json, const std::string& file)
                         (compressed ? " (decompress the file first, e.g. with gltf-transform copy)" : ""));
   }
   return doc;
+}
+
+// glTF's attribute semantics (3.7.2.1): POSITION, NORMAL, TANGENT, TEXCOORD_n, COLOR_n, JOINTS_n,
+// WEIGHTS_n (n without leading zeros), or application-specific names starting with '_'. Morph
+// targets take the first five. No std::regex: its recursive matcher overflows the stack on the
+// megabyte-long names a hostile file can carry.
+bool isAttributeName(std::string_view name, bool target) {
+  if (!name.empty() && name[0] == '_') return true;
+  if (name == "POSITION" || name == "NORMAL" || name == "TANGENT") return true;
+  for (std::string_view prefix : {"TEXCOORD_", "COLOR_", "JOINTS_", "WEIGHTS_"}) {
+    if (target && (prefix == "JOINTS_" || prefix == "WEIGHTS_")) continue;
+    if (name.substr(0, prefix.size()) != prefix) continue;
+    const std::string_view n = name.substr(prefix.size());
+    return !n.empty() && n.size() <= 9 && std::all_of(n.begin(), n.end(), [](char c) { return c >= '0' && c <= '9'; }) && (n == "0" || n[0] != '0');
+  }
+  return false;
 }
 
 std::string ptr(const char* kind, size_t i) { return std::string("/") + kind + "/" + std::to_string(i); }
@@ -230,12 +270,20 @@ class Importer {
                            std::to_string(targetsOf(int(i))) + " morph targets [MESH_INVALID_WEIGHTS_COUNT]");
     for (size_t i = 0; i < m_.nodes.size(); ++i) {
       const tinygltf::Node& n = m_.nodes[i];
+      if (n.matrix.size() == 16) {  // a matrix glTF allows is a TRS: affine (last row 0 0 0 1), every axis scaled by more than 0
+        const auto& e = n.matrix;
+        const double sx = std::hypot(e[0], e[1], e[2]), sy = std::hypot(e[4], e[5], e[6]), sz = std::hypot(e[8], e[9], e[10]);
+        if (e[3] != 0.0 || e[7] != 0.0 || e[11] != 0.0 || e[15] != 1.0 || !(sx > 0.0 && sy > 0.0 && sz > 0.0))
+          badData(file_, ptr("nodes", i) + "/matrix: not a translation, rotation and scale (a projection or a zero scale) [NODE_MATRIX_NON_TRS]");
+      }
       if (!n.weights.empty() && n.mesh >= 0 && size_t(n.mesh) < m_.meshes.size() && n.weights.size() != targetsOf(n.mesh))
         badData(file_, ptr("nodes", i) + "/weights: " + std::to_string(n.weights.size()) + " weights for mesh " + std::to_string(n.mesh) + "'s " +
                            std::to_string(targetsOf(n.mesh)) + " morph targets [NODE_WEIGHTS_INVALID]");
       index(n.mesh, m_.meshes.size(), ptr("nodes", i) + "/mesh", "mesh");
       index(n.skin, m_.skins.size(), ptr("nodes", i) + "/skin", "skin");
       index(n.camera, m_.cameras.size(), ptr("nodes", i) + "/camera", "camera");
+      if (n.skin >= 0 && n.mesh < 0) badData(file_, ptr("nodes", i) + "/skin: a skin on a node without a mesh [UNSATISFIED_DEPENDENCY]");
+      if (!n.weights.empty() && n.mesh < 0) badData(file_, ptr("nodes", i) + "/weights: morph weights on a node without a mesh [UNSATISFIED_DEPENDENCY]");
       if (n.rotation.size() == 4) {
         const double len = std::sqrt(n.rotation[0] * n.rotation[0] + n.rotation[1] * n.rotation[1] + n.rotation[2] * n.rotation[2] +
                                      n.rotation[3] * n.rotation[3]);
@@ -257,6 +305,17 @@ class Importer {
       index(mat.occlusionTexture.index, m_.textures.size(), where + "/occlusionTexture/index", "texture");
       index(mat.emissiveTexture.index, m_.textures.size(), where + "/emissiveTexture/index", "texture");
     }
+    for (size_t mi = 0; mi < m_.meshes.size(); ++mi)
+      for (size_t p = 0; p < m_.meshes[mi].primitives.size(); ++p) {
+        const tinygltf::Primitive& prim = m_.meshes[mi].primitives[p];
+        const std::string where = ptr("meshes", mi) + "/primitives/" + std::to_string(p);
+        for (const auto& [name, accessor] : prim.attributes)
+          if (!isAttributeName(name, false)) badData(file_, where + "/attributes/" + name.substr(0, 60) + ": not a glTF attribute name [MESH_PRIMITIVE_INVALID_ATTRIBUTE]");
+        for (size_t t = 0; t < prim.targets.size(); ++t)
+          for (const auto& [name, accessor] : prim.targets[t])
+            if (!isAttributeName(name, true))
+              badData(file_, where + "/targets/" + std::to_string(t) + "/" + name.substr(0, 60) + ": not a morph target attribute name [MESH_PRIMITIVE_INVALID_ATTRIBUTE]");
+      }
     for (size_t mi = 0; mi < m_.meshes.size(); ++mi)
       for (size_t p = 0; p < m_.meshes[mi].primitives.size(); ++p)
         index(m_.meshes[mi].primitives[p].material, m_.materials.size(), ptr("meshes", mi) + "/primitives/" + std::to_string(p) + "/material",
@@ -281,6 +340,26 @@ class Importer {
         if (c.skeleton.parents[size_t(nodeToJoint_[size_t(n)])] != anim::kNoParent)
           badData(file_, where + ": node " + std::to_string(n) + " is not a root node; a scene lists roots only [SCENE_NON_ROOT_NODE]");
       }
+    // A skinned mesh a scene draws has its skeleton in that scene: at least one of its joints.
+    for (size_t s = 0; s < m_.scenes.size(); ++s) {
+      std::vector<uint8_t> in(m_.nodes.size(), 0);
+      std::vector<int> stack(m_.scenes[s].nodes.begin(), m_.scenes[s].nodes.end());
+      while (!stack.empty()) {
+        const int n = stack.back();
+        stack.pop_back();
+        if (in[size_t(n)]) continue;
+        in[size_t(n)] = 1;
+        stack.insert(stack.end(), m_.nodes[size_t(n)].children.begin(), m_.nodes[size_t(n)].children.end());
+      }
+      for (size_t n = 0; n < m_.nodes.size(); ++n) {
+        const int skin = m_.nodes[n].skin;
+        if (!in[n] || m_.nodes[n].mesh < 0 || skin < 0 || size_t(skin) >= m_.skins.size()) continue;
+        const std::vector<int>& joints = m_.skins[size_t(skin)].joints;
+        if (!joints.empty() && std::none_of(joints.begin(), joints.end(), [&](int j) { return j >= 0 && size_t(j) < m_.nodes.size() && in[size_t(j)]; }))
+          badData(file_, ptr("nodes", n) + "/skin: scene " + std::to_string(s) + " draws this skinned mesh but none of skin " +
+                             std::to_string(skin) + "'s joints [NODE_SKIN_NO_SCENE]");
+      }
+    }
   }
 
   // Every node, parents first. Roots are nodes nobody lists as a child.
