@@ -149,6 +149,7 @@ const std::vector<Case>& cases() {
       {"NODE_PARENT_OVERRIDE", Outcome::Refused, [](Triangle& t) { t.doc["nodes"][2]["children"] = {1}; }},
       {"UNRESOLVED_REFERENCE", Outcome::Refused, [](Triangle& t) { t.doc["nodes"][2]["skin"] = 4; }},
       // Buffer views.
+      {"VALUE_NOT_IN_RANGE", Outcome::Refused, [](Triangle& t) { t.doc["bufferViews"].push_back({{"buffer", 0}, {"byteLength", 0}}); }},
       {"VALUE_MULTIPLE_OF", Outcome::Refused, [](Triangle& t) { t.doc["bufferViews"][2]["byteStride"] = 18; }},
       {"BUFFER_VIEW_TOO_BIG_BYTE_STRIDE", Outcome::Refused, [](Triangle& t) { t.doc["bufferViews"][1]["byteStride"] = 16; }},
       {"BUFFER_VIEW_INVALID_BYTE_STRIDE", Outcome::Refused, [](Triangle& t) {

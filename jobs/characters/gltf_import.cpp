@@ -101,7 +101,7 @@ nlohmann::json checkJson(std::span<const uint8_t> json, const std::string& file)
       if (v.contains("byteLength") && v["byteLength"].is_number() && stride > v["byteLength"].get<double>())
         badData(file, where + "/byteStride: " + v["byteStride"].dump() + " is more than the view's byteLength " + v["byteLength"].dump() +
                           " [BUFFER_VIEW_TOO_BIG_BYTE_STRIDE]");
-      if (v.value("target", 0) == 34963)
+      if (v.contains("target") && v["target"] == 34963)
         badData(file, where + "/byteStride: an index buffer view (target 34963) has no stride; only vertex data does [BUFFER_VIEW_INVALID_BYTE_STRIDE]");
     }
   // Arrays the schema gives at least one item (EMPTY_ENTITY), which tinygltf reads as absent.
@@ -1045,7 +1045,7 @@ std::optional<std::string> withUnusedBuffersFilled(nlohmann::json doc, const std
   for (size_t i = 0; i < buffers->size(); ++i) {
     nlohmann::json& b = (*buffers)[i];
     if (!b.is_object() || b.contains("uri") || read[i]) continue;
-    const uint64_t length = b.value("byteLength", uint64_t(0));
+    const uint64_t length = b.contains("byteLength") && b["byteLength"].is_number_unsigned() ? b["byteLength"].get<uint64_t>() : 0;
     if (length == 0 || length > (16u << 20))
       badData(file, ptr("buffers", i) + "/byteLength: " + std::to_string(length) + " for a buffer without data, expected 1..16 MiB [VALUE_NOT_IN_RANGE]");
     std::string zeros(size_t(length / 3) * 4, 'A');  // base64 of zero bytes

@@ -107,7 +107,9 @@ void rewriteWebpAsPng(tinygltf::Model& m, const std::filesystem::path& dir, cons
   for (tinygltf::Texture& t : m.textures) {
     const auto ext = t.extensions.find("EXT_texture_webp");
     if (ext == t.extensions.end()) continue;
-    if (t.source < 0 && ext->second.Has("source")) t.source = ext->second.Get("source").GetNumberAsInt();  // no fallback: the WebP, now a PNG
+    const tinygltf::Value& webp = ext->second.Get("source");
+    if (t.source < 0 && webp.IsInt() && webp.Get<int>() >= 0 && size_t(webp.Get<int>()) < m.images.size())
+      t.source = webp.Get<int>();  // no fallback: the WebP, now a PNG
     t.extensions.erase(ext);
   }
   if (!rewrote && std::find(m.extensionsUsed.begin(), m.extensionsUsed.end(), "EXT_texture_webp") == m.extensionsUsed.end()) return;
