@@ -41,6 +41,9 @@ prosody_test(interchange_tests "${PROSODY_DEVICE_TEST_ENV}" interchange_test.cpp
 prosody_test(track_tests "${PROSODY_DEVICE_TEST_ENV}" track_test.cpp)
 prosody_test(hostile_input_tests "${PROSODY_DEVICE_TEST_ENV}" hostile_input_test.cpp)
 
+# The longest tests first where ctest has no timing history (a fresh clone, as in CI).
+set_property(DIRECTORY APPEND PROPERTY TEST_INCLUDE_FILES ${CMAKE_CURRENT_SOURCE_DIR}/test_costs.cmake)
+
 # animation/ is pure computation; renderer/ knows nothing of audio, glTF or files.
 add_test(NAME layering COMMAND ${CMAKE_COMMAND} -DSOURCE_DIR=${PROJECT_SOURCE_DIR} -P ${CMAKE_CURRENT_SOURCE_DIR}/check_layering.cmake)
 
