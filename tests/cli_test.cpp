@@ -10,6 +10,7 @@
 
 #include <cmath>
 #include <cstring>
+#include <cstdlib>
 #include <fstream>
 #include <optional>
 #include <set>
@@ -408,7 +409,8 @@ TEST(Cli, WritesAnExrSequence) {
   ASSERT_EQ(stamp.size(), 19u) << stamp;
   std::tm tm{};
   ASSERT_NE(strptime(stamp.c_str(), "%Y:%m:%d %H:%M:%S", &tm), nullptr) << stamp;
-  EXPECT_EQ(timegm(&tm), st.st_mtime) << stamp;
+  const char* epoch = std::getenv("SOURCE_DATE_EPOCH");  // where the environment sets it, that is the date
+  EXPECT_EQ(timegm(&tm), epoch && *epoch ? std::time_t(std::atoll(epoch)) : st.st_mtime) << stamp;
   EXPECT_GT(px[0], 0.0f);
   EXPECT_LT(px[0], 0.5f);  // linear, not sRGB-encoded: the backdrop is a dark linear grey
 }

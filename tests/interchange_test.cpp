@@ -9,6 +9,7 @@
 #include <cmath>
 #include <ctime>
 #include <cstdio>
+#include <cstdlib>
 #include <fstream>
 #include <map>
 #include <set>
@@ -200,7 +201,9 @@ TEST(Interchange, AnExrSequenceCarriesItsRateTimecodeColourAndSound) {
   const json& tags = probe["format"]["tags"];
   struct stat st {};
   ASSERT_EQ(::stat(audioClip().c_str(), &st), 0);
-  const std::time_t mtime = st.st_mtime;
+  // Where the environment sets SOURCE_DATE_EPOCH (some build farms do), that is the date instead.
+  const char* epoch = std::getenv("SOURCE_DATE_EPOCH");
+  const std::time_t mtime = epoch && *epoch ? std::time_t(std::atoll(epoch)) : st.st_mtime;
   char date[16], time[16];
   std::strftime(date, sizeof date, "%Y-%m-%d", std::gmtime(&mtime));
   std::strftime(time, sizeof time, "%H:%M:%S", std::gmtime(&mtime));
