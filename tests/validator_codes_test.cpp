@@ -9,13 +9,13 @@
 #include <algorithm>
 #include <array>
 #include <cstring>
-#include <fstream>
 #include <functional>
 #include <limits>
 
 #include <nlohmann/json.hpp>
 
 #include "jobs/base/error.h"
+#include "jobs/base/files.h"
 #include "jobs/characters/character.h"
 #include "tests/support.h"
 
@@ -224,11 +224,11 @@ TEST(ValidatorCodes, EveryGeneratedDefectIsNamedByTheValidatorAndByProsody) {
     if (cases()[i].edit) cases()[i].edit(t);
     std::vector<uint8_t> glb = glbOf(t);
     if (cases()[i].bytes) cases()[i].bytes(glb);
-    std::ofstream(dir / name(i), std::ios::binary).write(reinterpret_cast<const char*>(glb.data()), std::streamsize(glb.size()));
+    jobs::writeFileAtomically(dir / name(i), glb.data(), glb.size());
     files += " '" + (dir / name(i)).string() + "'";
   }
   const std::vector<uint8_t> untouched = glbOf(Triangle{});
-  std::ofstream(dir / "valid.glb", std::ios::binary).write(reinterpret_cast<const char*>(untouched.data()), std::streamsize(untouched.size()));
+  jobs::writeFileAtomically(dir / "valid.glb", untouched.data(), untouched.size());
   const std::filesystem::path modules = test::gltfValidatorModules();
   ASSERT_FALSE(modules.empty());
   const std::string out = test::commandOutput("NODE_PATH='" + modules.string() + "' node '" PROSODY_SOURCE_DIR "/tests/validator_codes.js' '" +
@@ -284,7 +284,7 @@ TEST(ValidatorCodes, InspectAndRenderAgree) {
   empty.doc.erase("meshes");
   for (const auto& [file, t] : {std::pair{"broken.glb", &broken}, std::pair{"empty.glb", &empty}}) {
     const std::vector<uint8_t> glb = glbOf(*t);
-    std::ofstream(dir / file, std::ios::binary).write(reinterpret_cast<const char*>(glb.data()), std::streamsize(glb.size()));
+    jobs::writeFileAtomically(dir / file, glb.data(), glb.size());
   }
   const auto inspectBroken = test::runProsody({"inspect", (dir / "broken.glb").string()});
   const auto renderBroken = test::runProsody({"render", "--audio", audio.string(), "--character", (dir / "broken.glb").string(), "--out",
@@ -310,7 +310,7 @@ TEST(ValidatorCodes, InspectAndRenderAgree) {
 TEST(ValidatorCodes, FilesTheValidatorPassesImport) {
   const auto dir = test::scratchDir("validator_passes");
   const auto write = [&](const std::string& file, const std::string& bytes) {
-    std::ofstream(dir / file, std::ios::binary) << bytes;
+    jobs::writeFileAtomically(dir / file, bytes.data(), bytes.size());
     return dir / file;
   };
   std::vector<std::filesystem::path> files;

@@ -70,7 +70,6 @@ GlbChunks checkGlb(std::span<const uint8_t> bytes, const std::string& name) {
   if (length > bytes.size())
     fail(8, "declared GLB length " + std::to_string(length) + " is more than the file's " + std::to_string(bytes.size()) + " bytes",
          "GLB_LENGTH_MISMATCH");
-  if (!json) fail(12, "no JSON chunk", "GLB_UNEXPECTED_END_OF_CHUNK_HEADER");
   return chunks;
 }
 

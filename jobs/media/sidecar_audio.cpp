@@ -36,7 +36,8 @@ namespace {
 // some BWF readers refuse for mono and stereo), then the bext chunk where there is one, then data.
 class WavBuilder {
  public:
-  WavBuilder(int channels, int rate, int bits, size_t frames, const std::string& file) : channels_(channels), bytesPerSample_(bits / 8) {
+  WavBuilder(int channels, int rate, int bits, size_t frames, const std::string& file)
+      : channels_(channels), bytesPerSample_(bits / 8), frames_(frames) {
     const uint64_t dataBytes = uint64_t(frames) * uint64_t(channels) * uint64_t(bytesPerSample_);
     if (dataBytes > 0xFFFFFFFFull - 1024)
       throw Error(Exit::DataErr, file + ": " + std::to_string(frames / size_t(rate)) + " s of sound is more than a WAV's 4 GiB can hold");
@@ -73,14 +74,14 @@ class WavBuilder {
     text(codingHistory, history);
   }
 
-  // The data chunk's header; `sample` then gives each sample, as a signed value of `bits`.
-  void data(size_t frames, const std::function<int32_t(size_t frame, int channel)>& sample) {
+  // The data chunk: `sample` gives each of the constructor's frames' samples, as a signed value of `bits`.
+  void data(const std::function<int32_t(size_t frame, int channel)>& sample) {
     append("data");
     put32(dataBytes_);
     const size_t at = bytes_.size();
     bytes_.resize(at + dataBytes_);
     uint8_t* out = bytes_.data() + at;
-    for (size_t f = 0; f < frames; ++f)
+    for (size_t f = 0; f < frames_; ++f)
       for (int ch = 0; ch < channels_; ++ch) {
         const auto v = uint32_t(sample(f, ch));
         for (int b = 0; b < bytesPerSample_; ++b) *out++ = uint8_t(v >> (8 * b));
@@ -105,6 +106,7 @@ class WavBuilder {
   }
 
   int channels_, bytesPerSample_;
+  size_t frames_;
   uint32_t dataBytes_ = 0;
   std::vector<uint8_t> bytes_;
 };
@@ -130,7 +132,7 @@ void writeSidecarWav(const std::filesystem::path& path, const DecodedAudio& audi
   WavBuilder wav(channels, kRate, 24, length, file);
   wav.bext("Prosody line audio, starting at " + start.text() + ", " + rate.text() + " fps", "Prosody 0.1.0",
            lineId.empty() ? std::string("Prosody") : lineId, stamp.substr(0, 10), stamp.substr(11), reference, history);
-  wav.data(length, [&](size_t i, int ch) {
+  wav.data([&](size_t i, int ch) {
     return i < have ? quantise(audio.mux[i * size_t(channels) + size_t(ch)], 8388607.0f) : 0;  // silence past the sound
   });
   writeFileAtomically(path, wav.bytes().data(), wav.bytes().size());
@@ -138,7 +140,7 @@ void writeSidecarWav(const std::filesystem::path& path, const DecodedAudio& audi
 
 void writeWav(const std::string& path, const std::vector<float>& samples, int sampleRate) {
   WavBuilder wav(1, sampleRate, 16, samples.size(), path);
-  wav.data(samples.size(), [&](size_t i, int) { return quantise(samples[i], 32767.0f); });
+  wav.data([&](size_t i, int) { return quantise(samples[i], 32767.0f); });
   writeFileAtomically(path, wav.bytes().data(), wav.bytes().size());
 }
 
