@@ -591,14 +591,9 @@ void Performance::evaluate(uint32_t frame, std::span<Transform> local, std::span
   evaluate(frame, local, weights, scratch);
 }
 
-void Performance::evaluate(uint32_t frame, std::span<Transform> local, std::span<float> weights, Scratch& model) const {
-  assert(local.size() == skeleton_->size() && weights.size() == morphChannelCount_);
-  std::copy(base_.begin(), base_.end(), local.begin());
-  std::fill(weights.begin(), weights.end(), 0.0f);
-  const uint32_t i = std::min(frame, frameCount() - 1);
-  const double t = frame / context_.fps;
-
-  // 1. Breathing and hip sway. Inhale and exhale as raised cosines so the chest never jerks.
+// 1. Breathing and hip sway, and the weight shift held at frame i.
+void Performance::poseBreathSwayAndWeight(uint32_t i, double t, std::span<Transform> local) const {
+  // Inhale and exhale as raised cosines so the chest never jerks.
   if (rig_.has(Bone::Chest)) {
     const double phase = std::fmod(t, params_.breathCycleSeconds);
     const double inhale = params_.inhaleSeconds, exhale = params_.breathCycleSeconds - inhale;
@@ -624,8 +619,10 @@ void Performance::evaluate(uint32_t frame, std::span<Transform> local, std::span
     addRotation(local, rig_[Bone::Spine], characterRotation({0.0f, 0.0f, static_cast<float>(-0.6 * drop)}));
     addRotation(local, rig_[rig_.has(Bone::Neck) ? Bone::Neck : Bone::Chest], characterRotation({0.0f, 0.0f, static_cast<float>(-0.4 * drop)}));
   }
+}
 
-  // 4 (base). Gaze: the head turns a share of the way to the target; the eyes do the rest below.
+// The head's share of the turn towards the gaze target, from where the body has put it.
+glm::quat Performance::headGazeBase(std::span<Transform> local, Scratch& model) const {
   glm::quat gazeBase = glm::identity<glm::quat>();
   if (rig_.has(Bone::Head)) {
     model.resize(skeleton_->size());
@@ -637,11 +634,10 @@ void Performance::evaluate(uint32_t frame, std::span<Transform> local, std::span
     gazeBase = glm::angleAxis(yaw * share, glm::vec3(0, 1, 0)) * glm::angleAxis(pitch * share, glm::vec3(1, 0, 0));
   }
 
-  // 2. Nod and tilt, added on top of the gaze base: forward pitch (+x) and lateral roll (z).
-  const glm::quat nodTilt = characterRotation(glm::vec3(nodDegrees_[i], 0.0f, tiltDegrees_[i]) + carriage_[i]);
-  addRotation(local, rig_[Bone::Head], nodTilt * gazeBase);
+  return gazeBase;
+}
 
-  // 3. Gestures: the active one's authored deltas, scaled by its envelope.
+void Performance::poseGestures(uint32_t frame, double t, std::span<Transform> local) const {
   const float g = gestureWeight(frame) * static_cast<float>(params_.gestureScale);
   if (g > 0.0f) {
     for (const ActiveGesture& a : gestures_) {
@@ -650,70 +646,94 @@ void Performance::evaluate(uint32_t frame, std::span<Transform> local, std::span
       for (const GestureKey& key : gesturePool()[a.pool].keys) addRotation(local, rig_[key.bone], characterRotation(key.degrees * g));
     }
   }
+}
+
+void Performance::poseBrows(uint32_t i, std::span<Transform> local, std::span<float> weights) const {
+  const float brow = browWeight_[i];
+  if (!(brow > 0.0f)) return;
+  for (const MorphBind& b : face_.browRaise)
+    if (b.channel >= 0 && size_t(b.channel) < weights.size())
+      weights[size_t(b.channel)] = std::clamp(brow * b.weight * float(params_.browGain), 0.0f, 2.0f);
+  for (size_t k = 0; k < face_.browJoints.size(); ++k)
+    if (const int32_t j = face_.browJoints[k]; j >= 0 && size_t(j) < local.size())
+      local[size_t(j)].translation += browUp_[k] * (4.0f * brow * float(params_.browGain));
+}
+
+// Each eye turned from where it points now to the target, plus the current saccade.
+void Performance::poseEyes(double t, std::span<Transform> local, Scratch& model) const {
+  model.resize(skeleton_->size());
+  localToModel(*skeleton_, local, model);
+  glm::vec2 saccade(0.0f);
+  for (const auto& [start, offset] : saccades_) {
+    if (start > t) break;
+    const glm::vec2 previous = saccade;
+    saccade = glm::mix(previous, offset, static_cast<float>(std::clamp((t - start) / kSaccadeSeconds, 0.0, 1.0)));
+  }
+  for (Bone eye : {Bone::LeftEye, Bone::RightEye}) {
+    const int32_t j = rig_[eye];
+    if (j < 0) continue;
+    // Rest forward is the character's facing; the head's motion since rest carried it to `now`.
+    const glm::quat sinceRest = rotationOf(model[size_t(j)]) *
+                                glm::inverse(glm::normalize(parentRest_[size_t(j)] * base_[size_t(j)].rotation));
+    const glm::vec3 now = sinceRest * (context_.facing * glm::vec3(0, 0, 1));
+    glm::vec3 want = glm::normalize(context_.gazeTarget - glm::vec3(model[size_t(j)][3]));
+    want = context_.facing * characterRotation({-saccade.y, saccade.x, 0.0f}) * glm::inverse(context_.facing) * want;
+    const float angle = std::acos(std::clamp(glm::dot(now, want), -1.0f, 1.0f));
+    if (angle < 1e-5f) continue;
+    const glm::vec3 axis = glm::normalize(glm::cross(now, want));
+    const glm::quat turn = glm::angleAxis(std::min(angle, glm::radians(30.0f)), axis);  // eyes turn at most 30 degrees
+    // Into the eye's parent frame as it is posed now.
+    const glm::quat parentNow = skeleton_->parents[size_t(j)] == kNoParent
+                                    ? glm::identity<glm::quat>()
+                                    : rotationOf(model[size_t(skeleton_->parents[size_t(j)])]);
+    local[size_t(j)].rotation = glm::normalize(glm::inverse(parentNow) * turn * parentNow * local[size_t(j)].rotation);
+  }
+}
+
+// No eye bones, but look expressions (VRM lookAt "expression"): the angle between where the head
+// points and the target, plus the saccade, onto lookUp/Down/Left/Right.
+void Performance::poseLookExpressions(double t, std::span<Transform> local, std::span<float> weights, Scratch& model) const {
+  model.resize(skeleton_->size());
+  localToModel(*skeleton_, local, model);
+  const int32_t h = rig_[Bone::Head];
+  const glm::quat sinceRest = rotationOf(model[size_t(h)]) * glm::inverse(glm::normalize(parentRest_[size_t(h)] * base_[size_t(h)].rotation));
+  const glm::vec3 ahead = glm::inverse(context_.facing) * (sinceRest * (context_.facing * glm::vec3(0, 0, 1)));
+  const glm::vec3 want = glm::inverse(context_.facing) * (context_.gazeTarget - glm::vec3(model[size_t(h)][3]));
+  glm::vec2 saccade(0.0f);
+  for (const auto& [start, offset] : saccades_)
+    if (start <= t) saccade = offset;
+  const float yaw = glm::degrees(std::atan2(want.x, want.z) - std::atan2(ahead.x, ahead.z)) + saccade.x;
+  const float pitch = glm::degrees(std::atan2(want.y, glm::length(glm::vec2(want.x, want.z))) -
+                                   std::atan2(ahead.y, glm::length(glm::vec2(ahead.x, ahead.z)))) + saccade.y;
+  const std::array<float, 4> amount = {std::max(pitch, 0.0f), std::max(-pitch, 0.0f), std::max(yaw, 0.0f), std::max(-yaw, 0.0f)};
+  for (size_t k = 0; k < 4; ++k)
+    for (const MorphBind& b : face_.look[k])
+      if (size_t(b.channel) < weights.size())
+        weights[size_t(b.channel)] = std::clamp(amount[k] / std::max(face_.lookRangeDegrees[k], 1.0f), 0.0f, 1.0f) * b.weight;
+}
+
+void Performance::evaluate(uint32_t frame, std::span<Transform> local, std::span<float> weights, Scratch& model) const {
+  assert(local.size() == skeleton_->size() && weights.size() == morphChannelCount_);
+  std::copy(base_.begin(), base_.end(), local.begin());
+  std::fill(weights.begin(), weights.end(), 0.0f);
+  const uint32_t i = std::min(frame, frameCount() - 1);
+  const double t = frame / context_.fps;
+  poseBreathSwayAndWeight(i, t, local);
+  // 4 (base). Gaze: the head turns a share of the way to the target; the eyes do the rest below.
+  const glm::quat gazeBase = headGazeBase(local, model);
+  // 2. Nod and tilt, added on top of the gaze base: forward pitch (+x) and lateral roll (z).
+  const glm::quat nodTilt = characterRotation(glm::vec3(nodDegrees_[i], 0.0f, tiltDegrees_[i]) + carriage_[i]);
+  addRotation(local, rig_[Bone::Head], nodTilt * gazeBase);
+  // 3. Gestures: the active one's authored deltas, scaled by its envelope.
+  poseGestures(frame, t, local);
   // The head holds steady over the torso's turn and catches up (planHeadSteadying).
   addRotation(local, rig_[Bone::Head], headSteady_[i]);
-
   // 3b. Brows: the raise's morphs, or the brow joints lifted up to 4 mm.
-  if (const float brow = browWeight_[i]; brow > 0.0f) {
-    for (const MorphBind& b : face_.browRaise)
-      if (b.channel >= 0 && size_t(b.channel) < weights.size())
-        weights[size_t(b.channel)] = std::clamp(brow * b.weight * float(params_.browGain), 0.0f, 2.0f);
-    for (size_t k = 0; k < face_.browJoints.size(); ++k)
-      if (const int32_t j = face_.browJoints[k]; j >= 0 && size_t(j) < local.size())
-        local[size_t(j)].translation += browUp_[k] * (4.0f * brow * float(params_.browGain));
-  }
-
-  // 4. Gaze: each eye turned from where it points now to the target, plus the current saccade.
-  if (rig_.has(Bone::LeftEye) || rig_.has(Bone::RightEye)) {
-    model.resize(skeleton_->size());
-    localToModel(*skeleton_, local, model);
-    glm::vec2 saccade(0.0f);
-    for (const auto& [start, offset] : saccades_) {
-      if (start > t) break;
-      const glm::vec2 previous = saccade;
-      saccade = glm::mix(previous, offset, static_cast<float>(std::clamp((t - start) / kSaccadeSeconds, 0.0, 1.0)));
-    }
-    for (Bone eye : {Bone::LeftEye, Bone::RightEye}) {
-      const int32_t j = rig_[eye];
-      if (j < 0) continue;
-      // Rest forward is the character's facing; the head's motion since rest carried it to `now`.
-      const glm::quat sinceRest = rotationOf(model[size_t(j)]) *
-                                  glm::inverse(glm::normalize(parentRest_[size_t(j)] * base_[size_t(j)].rotation));
-      const glm::vec3 now = sinceRest * (context_.facing * glm::vec3(0, 0, 1));
-      glm::vec3 want = glm::normalize(context_.gazeTarget - glm::vec3(model[size_t(j)][3]));
-      want = context_.facing * characterRotation({-saccade.y, saccade.x, 0.0f}) * glm::inverse(context_.facing) * want;
-      const float angle = std::acos(std::clamp(glm::dot(now, want), -1.0f, 1.0f));
-      if (angle < 1e-5f) continue;
-      const glm::vec3 axis = glm::normalize(glm::cross(now, want));
-      const glm::quat turn = glm::angleAxis(std::min(angle, glm::radians(30.0f)), axis);  // eyes turn at most 30 degrees
-      // Into the eye's parent frame as it is posed now.
-      const glm::quat parentNow = skeleton_->parents[size_t(j)] == kNoParent
-                                      ? glm::identity<glm::quat>()
-                                      : rotationOf(model[size_t(skeleton_->parents[size_t(j)])]);
-      local[size_t(j)].rotation = glm::normalize(glm::inverse(parentNow) * turn * parentNow * local[size_t(j)].rotation);
-    }
-  }
-  if (!rig_.has(Bone::LeftEye) && !rig_.has(Bone::RightEye) && face_.hasLook() && rig_.has(Bone::Head)) {
-    // No eye bones, but look expressions (VRM lookAt "expression"): the angle between where the head
-    // points and the target, plus the saccade, onto lookUp/Down/Left/Right.
-    model.resize(skeleton_->size());
-    localToModel(*skeleton_, local, model);
-    const int32_t h = rig_[Bone::Head];
-    const glm::quat sinceRest = rotationOf(model[size_t(h)]) * glm::inverse(glm::normalize(parentRest_[size_t(h)] * base_[size_t(h)].rotation));
-    const glm::vec3 ahead = glm::inverse(context_.facing) * (sinceRest * (context_.facing * glm::vec3(0, 0, 1)));
-    const glm::vec3 want = glm::inverse(context_.facing) * (context_.gazeTarget - glm::vec3(model[size_t(h)][3]));
-    glm::vec2 saccade(0.0f);
-    for (const auto& [start, offset] : saccades_)
-      if (start <= t) saccade = offset;
-    const float yaw = glm::degrees(std::atan2(want.x, want.z) - std::atan2(ahead.x, ahead.z)) + saccade.x;
-    const float pitch = glm::degrees(std::atan2(want.y, glm::length(glm::vec2(want.x, want.z))) -
-                                     std::atan2(ahead.y, glm::length(glm::vec2(ahead.x, ahead.z)))) + saccade.y;
-    const std::array<float, 4> amount = {std::max(pitch, 0.0f), std::max(-pitch, 0.0f), std::max(yaw, 0.0f), std::max(-yaw, 0.0f)};
-    for (size_t k = 0; k < 4; ++k)
-      for (const MorphBind& b : face_.look[k])
-        if (size_t(b.channel) < weights.size())
-          weights[size_t(b.channel)] = std::clamp(amount[k] / std::max(face_.lookRangeDegrees[k], 1.0f), 0.0f, 1.0f) * b.weight;
-  }
+  poseBrows(i, local, weights);
+  // 4. Gaze: each eye turned from where it points now to the target, plus the current saccade; or,
+  // with no eye bones, the look expressions.
+  if (rig_.has(Bone::LeftEye) || rig_.has(Bone::RightEye)) poseEyes(t, local, model);
+  else if (face_.hasLook() && rig_.has(Bone::Head)) poseLookExpressions(t, local, weights, model);
   const float blink = blinkClosure(frame);
   for (const std::vector<MorphBind>* binds : {&face_.blinkLeft, &face_.blinkRight})
     for (const MorphBind& b : *binds)

@@ -113,6 +113,13 @@ class Performance {
   double secondsToPause(size_t i) const;
   double secondsToPauseDeadline(size_t i) const;
   void planHeadSteadying();
+  // The layers of evaluate(), in the order it applies them.
+  void poseBreathSwayAndWeight(uint32_t i, double t, std::span<Transform> local) const;
+  glm::quat headGazeBase(std::span<Transform> local, Scratch& model) const;
+  void poseGestures(uint32_t frame, double t, std::span<Transform> local) const;
+  void poseBrows(uint32_t i, std::span<Transform> local, std::span<float> weights) const;
+  void poseEyes(double t, std::span<Transform> local, Scratch& model) const;
+  void poseLookExpressions(double t, std::span<Transform> local, std::span<float> weights, Scratch& model) const;
   void addRotation(std::span<Transform> local, int32_t joint, const glm::quat& characterSpace) const;
 
   const Skeleton* skeleton_;

@@ -798,6 +798,14 @@ struct Renderer::Impl {
     pipelineBarrier(cmd, nullptr, 0, &toHost, 1);
   }
 
+  // The layouts of the resolved image: always GENERAL where the host reads it in place.
+  VkImageLayout resolvedAs(VkImageLayout optimal) const { return hostRead ? VK_IMAGE_LAYOUT_GENERAL : optimal; }
+  // The attachment the meshes are drawn into: the MSAA image, or the resolved one at one sample.
+  const Image& drawTarget(const Slot& slot) const { return samples != VK_SAMPLE_COUNT_1_BIT ? slot.msaaColor : slot.resolved; }
+  VkImageLayout targetAs(VkImageLayout optimal) const { return samples != VK_SAMPLE_COUNT_1_BIT ? optimal : resolvedAs(optimal); }
+
+  // One frame's commands: the images made ready (the rectangle started from the kept backdrop where
+  // the slot copies it), the meshes and the backdrop drawn, then resolved and read back.
   void record(Slot& slot, std::span<const Draw> draws, std::span<const gpu::DrawConstants> constants, std::span<const VkCullModeFlags> culls,
               const PixelRect& area) {
     VkCommandBuffer cmd = slot.cmd;
@@ -805,23 +813,28 @@ struct Renderer::Impl {
     VkCommandBufferBeginInfo begin{VK_STRUCTURE_TYPE_COMMAND_BUFFER_BEGIN_INFO};
     begin.flags = VK_COMMAND_BUFFER_USAGE_ONE_TIME_SUBMIT_BIT;
     VK_CHECK(vkBeginCommandBuffer(cmd, &begin));
+    recordTargetsReady(slot, area);
+    const VkRect2D rect{{int32_t(area.x0), int32_t(area.y0)}, {area.x1 - area.x0, area.y1 - area.y0}};
+    recordPasses(slot, draws, constants, culls, rect);
+    recordReadback(slot, area, rect);
+    VK_CHECK(vkEndCommandBuffer(cmd));
+  }
 
+  // The barriers before the pass; where the slot copies the backdrop, the copy of it into the
+  // rectangle. A part of the image is redrawn: the rest is kept, so its layout is the real one.
+  void recordTargetsReady(Slot& slot, const PixelRect& area) {
     const bool msaa = samples != VK_SAMPLE_COUNT_1_BIT;
     const auto colorStage = VK_PIPELINE_STAGE_2_COLOR_ATTACHMENT_OUTPUT_BIT;
-    const bool whole = area == PixelRect{0, 0, options.width, options.height};
-    const bool copyBackdrop = slot.copiesBackdrop();
     const bool encode = pipelines.encodes();  // implies msaa
     const Image& msaaColor = slot.msaaColor;
     const Image& resolved = slot.resolved;
-    // The layouts of the resolved image: always GENERAL where the host reads it in place.
-    auto resolvedAs = [&](VkImageLayout optimal) { return hostRead ? VK_IMAGE_LAYOUT_GENERAL : optimal; };
-    const VkImageLayout resolvedEnd = hostRead ? VK_IMAGE_LAYOUT_GENERAL : VK_IMAGE_LAYOUT_TRANSFER_SRC_OPTIMAL;
+    VkCommandBuffer cmd = slot.cmd;
+    const bool whole = area == PixelRect{0, 0, options.width, options.height};
+    const bool copyBackdrop = slot.copiesBackdrop();
     if (slot.backdropSource == Backdrop::DrawAndCopy) recordBackdropImage(slot);
     std::vector<VkImageMemoryBarrier2> before;
-    // A part of the image is redrawn: the rest is kept, so its layout is the real one, not UNDEFINED.
     const VkImageLayout resolvedBefore = whole ? VK_IMAGE_LAYOUT_UNDEFINED : slot.resolvedLayout;
-    const Image& target = msaa ? msaaColor : resolved;  // the attachment the meshes are drawn into
-    auto targetAs = [&](VkImageLayout optimal) { return msaa ? optimal : resolvedAs(optimal); };
+    const Image& target = drawTarget(slot);
     if (copyBackdrop) {
       // The rectangle starts as the backdrop: the target becomes a copy destination first.
       before.push_back(imageBarrier(target.image, VK_IMAGE_ASPECT_COLOR_BIT,
@@ -856,8 +869,19 @@ struct Renderer::Impl {
                                     colorStage, VK_ACCESS_2_COLOR_ATTACHMENT_WRITE_BIT, VK_IMAGE_LAYOUT_COLOR_ATTACHMENT_OPTIMAL));
     before.push_back(depthBarrier());
     pipelineBarrier(cmd, before.data(), static_cast<uint32_t>(before.size()));
+  }
 
-    // Blended meshes draw in a second pass through the sRGB view (blending needs linear light).
+  // The opaque and masked meshes, the backdrop behind them, and the blended ones over both (in a
+  // second pass through the sRGB view when the shaders encode: blending needs linear light).
+  void recordPasses(const Slot& slot, std::span<const Draw> draws, std::span<const gpu::DrawConstants> constants,
+                    std::span<const VkCullModeFlags> culls, const VkRect2D& rect) {
+    const bool msaa = samples != VK_SAMPLE_COUNT_1_BIT;
+    const auto colorStage = VK_PIPELINE_STAGE_2_COLOR_ATTACHMENT_OUTPUT_BIT;
+    const bool encode = pipelines.encodes();  // implies msaa
+    const Image& resolved = slot.resolved;
+    VkCommandBuffer cmd = slot.cmd;
+    const bool copyBackdrop = slot.copiesBackdrop();
+    const Image& target = drawTarget(slot);
     const bool blends = pipelines.characterBlend && std::any_of(draws.begin(), draws.end(), [&](const Draw& d) {
       return meshes[d.mesh].alphaMode == AlphaMode::Blend && meshes[d.mesh].indexCount != 0;
     });
@@ -875,7 +899,6 @@ struct Renderer::Impl {
     }
     const VkRenderingAttachmentInfo depthAttachment =
         depthClearedAttachment(blendPass ? VK_ATTACHMENT_STORE_OP_STORE : VK_ATTACHMENT_STORE_OP_DONT_CARE);
-    const VkRect2D rect{{int32_t(area.x0), int32_t(area.y0)}, {area.x1 - area.x0, area.y1 - area.y0}};
     beginRendering(slot, rect, color, depthAttachment);
     auto drawMeshes = [&](AlphaMode mode) {
       VkPipeline bound = VK_NULL_HANDLE;
@@ -925,7 +948,17 @@ struct Renderer::Impl {
     }
     if (pipelines.characterBlend) drawMeshes(AlphaMode::Blend);
     vkCmdEndRendering(cmd);
+  }
 
+  // The resolve (a command of its own where the shaders encode), the Y'CbCr planes, and the
+  // rectangle made visible to the host: in place, or copied into the readback buffer.
+  void recordReadback(Slot& slot, const PixelRect& area, const VkRect2D& rect) {
+    const auto colorStage = VK_PIPELINE_STAGE_2_COLOR_ATTACHMENT_OUTPUT_BIT;
+    const bool encode = pipelines.encodes();  // implies msaa
+    const Image& msaaColor = slot.msaaColor;
+    const Image& resolved = slot.resolved;
+    VkCommandBuffer cmd = slot.cmd;
+    const VkImageLayout resolvedEnd = hostRead ? VK_IMAGE_LAYOUT_GENERAL : VK_IMAGE_LAYOUT_TRANSFER_SRC_OPTIMAL;
     VkImageLayout resolvedNow = resolvedAs(VK_IMAGE_LAYOUT_COLOR_ATTACHMENT_OPTIMAL);
     if (encode) {
       const VkImageMemoryBarrier2 toResolve =
@@ -955,7 +988,6 @@ struct Renderer::Impl {
                                                         VK_ACCESS_2_HOST_READ_BIT, VK_IMAGE_LAYOUT_GENERAL);
       pipelineBarrier(cmd, &toHost, 1);
       slot.resolvedLayout = VK_IMAGE_LAYOUT_GENERAL;
-      VK_CHECK(vkEndCommandBuffer(cmd));
       return;
     }
 
@@ -973,7 +1005,6 @@ struct Renderer::Impl {
     vkCmdCopyImageToBuffer(cmd, resolved.image, resolvedEnd, slot.readback.buffer, 1, &region);
     const VkBufferMemoryBarrier2 toHost = hostReadBarrier(slot.readback.buffer, VK_PIPELINE_STAGE_2_COPY_BIT, VK_ACCESS_2_TRANSFER_WRITE_BIT);
     pipelineBarrier(cmd, nullptr, 0, &toHost, 1);
-    VK_CHECK(vkEndCommandBuffer(cmd));
   }
 };
 

@@ -615,17 +615,30 @@ class Importer {
     }
   }
 
+  // The index of a primitive's attribute accessor, -1 when it has none.
+  static int attributeOf(const tinygltf::Primitive& prim, const std::string& name) {
+    auto it = prim.attributes.find(name);
+    return it == prim.attributes.end() ? -1 : it->second;
+  }
+
   // One primitive, every accessor it names checked; `drawn` false checks it only (its material's
   // texture is not decoded).
   Primitive buildPrimitive(Character& c, const tinygltf::Node& nd, const tinygltf::Primitive& prim, const std::string& where,
                            int node, bool drawn) {
     Primitive out;
     out.node = node >= 0 ? nodeToJoint_[size_t(node)] : -1;
-    auto attr = [&](const char* name) {
-      auto it = prim.attributes.find(name);
-      return it == prim.attributes.end() ? -1 : it->second;
-    };
-    const std::string attrWhere = where + "/attributes";
+    readVertices(out, prim, where + "/attributes");
+    readTriangles(out, prim, where);
+    if (out.normals.empty()) computeNormals(out);
+    readSkinning(out, nd, prim, where + "/attributes", node);
+    readMorphTargets(out, prim, where);
+    if (drawn && prim.material >= 0 && size_t(prim.material) < m_.materials.size()) readMaterial(c, out, m_.materials[size_t(prim.material)]);
+    return out;
+  }
+
+  // POSITION, and NORMAL, TEXCOORD_0 and COLOR_0 where present, each as many as the positions.
+  void readVertices(Primitive& out, const tinygltf::Primitive& prim, const std::string& attrWhere) {
+    auto attr = [&](const char* name) { return attributeOf(prim, name); };
     if (attr("POSITION") < 0) badData(file_, attrWhere + ": POSITION is required");
     const std::vector<float> pos = reader_.floats(attr("POSITION"), attrWhere + "/POSITION", 3);
     const size_t v = pos.size() / 3;
@@ -660,8 +673,11 @@ class Importer {
         out.colors[i] = glm::vec4(col[i * size_t(components)], col[i * size_t(components) + 1], col[i * size_t(components) + 2],
                                   components == 4 ? col[i * 4 + 3] : 1.0f);
     }
+  }
 
-    // Indices, converted to a triangle list.
+  // The indices (or 0..n-1 without them), checked against the vertices and made a triangle list.
+  void readTriangles(Primitive& out, const tinygltf::Primitive& prim, const std::string& where) {
+    const size_t v = out.positions.size();
     std::vector<uint32_t> idx;
     if (prim.indices >= 0) {
       idx = reader_.uints(prim.indices, where + "/indices", 1);
@@ -683,9 +699,14 @@ class Importer {
       out.indices.assign(idx.begin(), idx.end() - static_cast<std::ptrdiff_t>(idx.size() % 3));
     }
     if (out.indices.empty()) badData(file_, where + ": no triangles");
-    if (out.normals.empty()) computeNormals(out);
+  }
 
-    // Skinning: up to two sets of four influences, reduced to the strongest four.
+  // Skinning: up to two sets of four influences, reduced to the strongest four, remapped to the
+  // skin's joints in parents-first order; a joint past the skin with zero weight, a joint listed
+  // twice and weights that do not sum to 1 are repaired with a note.
+  void readSkinning(Primitive& out, const tinygltf::Node& nd, const tinygltf::Primitive& prim, const std::string& attrWhere, int node) {
+    auto attr = [&](const char* name) { return attributeOf(prim, name); };
+    const size_t v = out.positions.size();
     int sets = 0;
     while (attr(("JOINTS_" + std::to_string(sets)).c_str()) >= 0) ++sets;
     int weightSets = 0;
@@ -746,9 +767,12 @@ class Importer {
         }
       }
     }
+  }
 
-    // Morph targets: POSITION and NORMAL deltas, kept for the vertices some target moves (Primitive::
-    // morphVertices). Two passes over the targets, one buffer each: which vertices move, then theirs.
+  // Morph targets: POSITION and NORMAL deltas, kept for the vertices some target moves (Primitive::
+  // morphVertices). Two passes over the targets, one buffer each: which vertices move, then theirs.
+  void readMorphTargets(Primitive& out, const tinygltf::Primitive& prim, const std::string& where) {
+    const size_t v = out.positions.size();
     out.morphCount = static_cast<uint32_t>(prim.targets.size());
     auto eachDelta = [&](auto&& use) {
       for (size_t t = 0; t < prim.targets.size(); ++t) {
@@ -778,22 +802,20 @@ class Importer {
       glm::vec3* dst = (normal ? out.morphNormals.data() : out.morphPositions.data()) + t * rows;
       for (size_t r = 0; r < rows; ++r) dst[r] = glm::vec3(d[3 * out.morphVertices[r]], d[3 * out.morphVertices[r] + 1], d[3 * out.morphVertices[r] + 2]);
     });
+  }
 
-    // Material: base colour factor and texture, roughness.
-    if (drawn && prim.material >= 0 && size_t(prim.material) < m_.materials.size()) {
-      const tinygltf::Material& mat = m_.materials[size_t(prim.material)];
-      const auto& f = mat.pbrMetallicRoughness.baseColorFactor;
-      if (f.size() == 4) out.baseColor = glm::vec4(f[0], f[1], f[2], f[3]);
-      out.roughness = static_cast<float>(mat.pbrMetallicRoughness.roughnessFactor);
-      out.texture = textureFor(c, mat.pbrMetallicRoughness.baseColorTexture.index);
-      if (out.texture >= 0 && out.uvs.empty()) out.texture = -1;
-      out.alphaMode = mat.alphaMode == "MASK" ? render::AlphaMode::Mask : mat.alphaMode == "BLEND" ? render::AlphaMode::Blend : render::AlphaMode::Opaque;
-      out.alphaCutoff = static_cast<float>(mat.alphaCutoff);
-      out.unlit = mat.extensions.count("KHR_materials_unlit") > 0;
-      out.doubleSided = mat.doubleSided;
-      out.uvTransform = textureTransform(mat.pbrMetallicRoughness.baseColorTexture.extensions);
-    }
-    return out;
+  // The material: base colour factor and texture, roughness, alpha, unlit, sides, texture transform.
+  void readMaterial(Character& c, Primitive& out, const tinygltf::Material& mat) {
+    const auto& f = mat.pbrMetallicRoughness.baseColorFactor;
+    if (f.size() == 4) out.baseColor = glm::vec4(f[0], f[1], f[2], f[3]);
+    out.roughness = static_cast<float>(mat.pbrMetallicRoughness.roughnessFactor);
+    out.texture = textureFor(c, mat.pbrMetallicRoughness.baseColorTexture.index);
+    if (out.texture >= 0 && out.uvs.empty()) out.texture = -1;
+    out.alphaMode = mat.alphaMode == "MASK" ? render::AlphaMode::Mask : mat.alphaMode == "BLEND" ? render::AlphaMode::Blend : render::AlphaMode::Opaque;
+    out.alphaCutoff = static_cast<float>(mat.alphaCutoff);
+    out.unlit = mat.extensions.count("KHR_materials_unlit") > 0;
+    out.doubleSided = mat.doubleSided;
+    out.uvTransform = textureTransform(mat.pbrMetallicRoughness.baseColorTexture.extensions);
   }
 
   static void computeNormals(Primitive& p) {

@@ -340,8 +340,15 @@ void HiddenTriangles::observe(std::span<const anim::Transform> local) {
     });
     return;
   }
-  // The first frame: every part against every host whose box meets its own.
-  auto box = [&](const Part& part) {
+  findCandidates();
+}
+
+// Each part's box in the first frame, as skinned.
+std::vector<std::pair<glm::vec3, glm::vec3>> HiddenTriangles::partBoxes() {
+  const Character& c = *character_;
+  std::vector<std::pair<glm::vec3, glm::vec3>> boxes(parts_.size());
+  for (size_t q = 0; q < parts_.size(); ++q) {
+    const Part& part = parts_[q];
     const Primitive& prim = c.primitives[part.primitive];
     glm::vec3 lo(std::numeric_limits<float>::max()), hi = -lo;
     for (uint32_t t : part.triangles)
@@ -350,10 +357,15 @@ void HiddenTriangles::observe(std::span<const anim::Transform> local) {
         lo = glm::min(lo, x);
         hi = glm::max(hi, x);
       }
-    return std::pair{lo, hi};
-  };
-  std::vector<std::pair<glm::vec3, glm::vec3>> boxes(parts_.size());
-  for (size_t q = 0; q < parts_.size(); ++q) boxes[q] = box(parts_[q]);
+    boxes[q] = {lo, hi};
+  }
+  return boxes;
+}
+
+// The first frame: every part against every host whose box meets its own.
+void HiddenTriangles::findCandidates() {
+  const Character& c = *character_;
+  const std::vector<std::pair<glm::vec3, glm::vec3>> boxes = partBoxes();
   for (uint32_t hi = 0; hi < hosts_.size(); ++hi) {
     Host& now = hostThisFrame(hi);
     for (size_t i = 0; i < now.moving.size(); ++i) now.snapshot[i] = inHostFrame(now, parts_[now.part].primitive, now.moving[i]);

@@ -44,6 +44,7 @@
 #include <limits>
 #include <span>
 #include <unordered_map>
+#include <utility>
 #include <vector>
 
 #include <glm/glm.hpp>
@@ -138,6 +139,8 @@ class HiddenTriangles {
   bool allBehind(Host& host, const std::array<glm::vec3, 3>& corners);
   uint32_t track(Host& host, uint32_t primitive, uint32_t vertex, glm::vec3 first);
   float moved(Host& host, uint32_t point);
+  std::vector<std::pair<glm::vec3, glm::vec3>> partBoxes();
+  void findCandidates();  // the first frame's work: every part against every host whose box meets it
   bool stillInside(Candidate& triangle, Enclosure& enclosure);
 
   const Character* character_;

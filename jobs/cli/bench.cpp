@@ -65,6 +65,17 @@ double peakRssMiB() {
   return double(usage.ru_maxrss) / 1024.0;
 }
 
+// The processor's model name, as /proc/cpuinfo gives it ("AMD EPYC 7B13"); "unknown CPU" without one.
+std::string cpuModel() {
+  std::ifstream info("/proc/cpuinfo");
+  for (std::string line; std::getline(info, line);)
+    if (line.rfind("model name", 0) == 0 && line.find(':') != std::string::npos) {
+      const size_t start = line.find_first_not_of(" \t", line.find(':') + 1);
+      return start == std::string::npos ? "unknown CPU" : line.substr(start);
+    }
+  return "unknown CPU";
+}
+
 // How the bench names a character: its file's name, or the built-in mannequin for none.
 std::string characterLabel(const std::string& path) {
   return path.empty() ? "built-in mannequin" : std::filesystem::path(path).filename().string();
@@ -234,7 +245,8 @@ int runBenchTable(const BenchOptions& o) {
       }
       nlohmann::json r = nlohmann::json::parse(run.out, nullptr, false);
       if (r.is_discarded()) throw Error(Exit::Software, name + ": bench printed no JSON report");
-      machine = r["machine"]["device"].get<std::string>() + ", " + std::to_string(r["machine"]["cpus"].get<unsigned>()) + " CPUs";
+      machine = r["machine"]["device"].get<std::string>() + " (" + r["machine"]["driver"].get<std::string>() + "), " +
+                r["machine"]["cpu"].get<std::string>() + ", " + std::to_string(r["machine"]["cpus"].get<unsigned>()) + " CPUs";
       rows.push_back(std::move(r));
     }
   if (o.json) {
@@ -259,9 +271,11 @@ int runBenchTable(const BenchOptions& o) {
   return 0;
 }
 
-int runBench(const BenchOptions& o) {
-  if (!o.characters.empty()) return runBenchTable(o);
-  // What CLI11's checks let through as an empty value ("--samples ''" keeps the default's type but not its value).
+namespace {
+
+// What CLI11's checks let through, and what only the bench's own stages refuse, before anything runs.
+void checkBenchOptions(const BenchOptions& o) {
+  // An empty value ("--samples ''") keeps the default's type but not its value.
   if (o.samples != 1 && o.samples != 4) throw Error(Exit::Usage, "--samples: expected 1 or 4");
   if (!(o.seconds >= 0.1 && o.seconds <= 3600.0)) throw Error(Exit::Usage, "--seconds: expected 0.1..3600");
   // The encode stages and prosody render's MP4 are H.264 (yuv420p): an odd size failed inside x264 with 70.
@@ -270,58 +284,426 @@ int runBench(const BenchOptions& o) {
                                  ": the bench encodes H.264 (yuv420p), which needs an even width and height");
   if (!isX264Preset(o.preset)) throw Error(Exit::Usage, "--x264-preset " + o.preset + ": expected one of x264's presets (ultrafast .. placebo)");
   if (!o.character.empty()) requireRegularFile(o.character, "character file");  // before a minute of stages, not after
+}
+
+double secondsSince(Clock::time_point t0) { return std::chrono::duration<double>(Clock::now() - t0).count(); }
+
+// The median of five runs of `stage`, in seconds.
+template <class Stage>
+double medianOfFive(Stage&& stage) {
+  std::vector<double> runs;
+  for (int r = 0; r < 5; ++r) {
+    const Clock::time_point t0 = Clock::now();
+    stage();
+    runs.push_back(secondsSince(t0));
+  }
+  std::sort(runs.begin(), runs.end());
+  return runs[2];
+}
+
+// The audio path before any frame: feature analysis in both modes, and lip sync from the audio
+// (speech analysis in 10 ms frames, LPC formants, the viseme track).
+void timeAudioPath(const BenchOptions& o, const DecodedAudio& audio, nlohmann::json& report) {
+  const uint32_t frames = audio::frameCountFor(audio.mono.size(), audio.sampleRate, o.fps);
+  for (audio::AnalysisMode mode : {audio::AnalysisMode::Robust, audio::AnalysisMode::Faithful}) {
+    audio::FeatureSettings fs;
+    fs.mode = mode;
+    fs.fps = o.fps;
+    const double t = medianOfFive([&] { (void)audio::analyzeFeatures(audio.mono, audio.sampleRate, frames, fs); });
+    report["features"][std::string(audio::modeName(mode))] = {{"seconds", round3(t)}, {"shareOfDuration", round3(t / audio.seconds())}};
+    if (!o.json)
+      std::printf("  features (%s) for %.1f s of audio at %.0f fps: %.3f s, %.3f%% of the duration\n",
+                  std::string(audio::modeName(mode)).c_str(), audio.seconds(), o.fps, t, 100.0 * t / audio.seconds());
+  }
+  const double t = medianOfFive([&] { (void)anim::lipSyncFromAudio(audio::analyzeSpeech(audio.mono, audio.sampleRate), o.fps, frames); });
+  report["lipSyncFromAudio"] = {{"seconds", round3(t)}, {"shareOfDuration", round3(t / audio.seconds())}};
+  if (!o.json)
+    std::printf("  lip sync (audio) for %.1f s of audio: %.3f s, %.3f%% of the duration\n", audio.seconds(), t, 100.0 * t / audio.seconds());
+}
+
+// One line on one character, planned as prosody render plans it: what every stage renders.
+struct BenchScene {
+  const Character& character;
+  const anim::Performance& perf;
+  render::Camera camera;
+  render::Stage stage;
+  std::vector<std::vector<uint32_t>> shown;  // per primitive, the triangles some frame shows; empty: all
+  uint32_t frames = 0;
+  double cullSeconds = 0.0;  // finding them, before the first frame
+};
+
+// The character's size and what its frames drive.
+struct CharacterFigures {
+  size_t vertices = 0, triangles = 0, drawn = 0, morphTargets = 0;
+  double activeMean = 0.0;  // morph channels with a non-zero weight a frame
+  size_t activeMax = 0;
+};
+
+CharacterFigures countGeometry(const BenchScene& scene) {
+  CharacterFigures c;
+  for (size_t p = 0; p < scene.character.primitives.size(); ++p) {
+    const Primitive& prim = scene.character.primitives[p];
+    c.vertices += prim.positions.size();
+    c.triangles += prim.indices.size() / 3;
+    c.drawn += (scene.shown.empty() ? prim.indices.size() : scene.shown[p].size()) / 3;
+    c.morphTargets += prim.morphCount;
+  }
+  return c;
+}
+
+// Stage 1, render only (animate, GPU skinning, raster, readback), keeping 30 frames for the
+// encode stages; it also counts the morph channels each frame drives.
+struct RenderFigures {
+  double seconds = 0.0;
+  double shadedShare = 0.0;  // of all the frames' pixels, those inside the rectangles drawn
+  std::vector<std::vector<std::byte>> kept;
+};
+RenderFigures timeRender(const BenchScene& scene, render::Renderer& renderer, CharacterInstance& instance, CharacterFigures& figures) {
+  const Character& character = scene.character;
+  std::vector<uint8_t> channelUsed(character.morphChannels.size(), 0);  // a channel some target has
+  for (const Primitive& prim : character.primitives)
+    for (int32_t ch : prim.morphChannels) channelUsed[size_t(ch)] = 1;
+  std::vector<anim::Transform> local(character.skeleton.size());
+  std::vector<float> weights(character.morphChannels.size());
+  std::vector<std::byte> pixels(renderer.frameBytes());
+  anim::Performance::Scratch scratch;
+  RenderFigures r;
+  double shadedPixels = 0.0, activeSum = 0.0;
+  const Clock::time_point t0 = Clock::now();
+  for (uint32_t f = 0; f < scene.frames; ++f) {
+    scene.perf.evaluate(f, local, weights, scratch);
+    renderer.render(scene.camera, scene.stage, instance.pose(local, weights), pixels);
+    shadedPixels += double(renderer.lastShaded().area());
+    if (r.kept.size() < 30) r.kept.push_back(pixels);
+    size_t active = 0;
+    for (size_t c = 0; c < weights.size(); ++c) active += channelUsed[c] && weights[c] != 0.0f;
+    activeSum += double(active);
+    figures.activeMax = std::max(figures.activeMax, active);
+  }
+  r.seconds = secondsSince(t0);
+  const render::RendererOptions& ro = renderer.options();
+  r.shadedShare = shadedPixels / (double(scene.frames) * ro.width * ro.height);
+  figures.activeMean = activeSum / std::max<uint32_t>(scene.frames, 1);
+  return r;
+}
+
+// The same frames through a renderer of other options: 64 pixels high (what the vertices and
+// triangles cost with next to no pixels), or to the encoder's Y'CbCr planes as prosody render does
+// for an MP4 (the conversion on the device, the planes read back instead of RGBA).
+double timeFramesWith(const BenchScene& scene, const render::RendererOptions& options) {
+  render::Renderer renderer(options);
+  CharacterInstance instance(scene.character, renderer);
+  instance.showTriangles(scene.shown);
+  std::vector<anim::Transform> local(scene.character.skeleton.size());
+  std::vector<float> weights(scene.character.morphChannels.size());
+  anim::Performance::Scratch scratch;
+  std::vector<std::byte> out(options.yuvPlanes ? renderer.planeLayout().bytes : renderer.frameBytes());
+  const Clock::time_point t0 = Clock::now();
+  for (uint32_t f = 0; f < scene.frames; ++f) {
+    scene.perf.evaluate(f, local, weights, scratch);
+    if (options.yuvPlanes) {
+      renderer.submit(scene.camera, scene.stage, instance.pose(local, weights));
+      renderer.collect({}, out);
+    } else {
+      renderer.render(scene.camera, scene.stage, instance.pose(local, weights), out);
+    }
+  }
+  return secondsSince(t0);
+}
+
+// Stage 1c, readback's host side: the copy out of the mapped buffer every frame makes.
+double timeHostCopy(const std::vector<std::vector<std::byte>>& kept, uint32_t frames) {
+  std::vector<std::byte> to(kept.front().size());
+  const Clock::time_point t0 = Clock::now();
+  for (uint32_t f = 0; f < frames; ++f) std::memcpy(to.data(), kept[f % kept.size()].data(), to.size());
+  return secondsSince(t0);
+}
+
+// Stage 2: colour conversion alone (swscale, RGBA -> BT.709 yuv420p), x264 alone on frames converted
+// beforehand, packets dropped (the writer's own encoder, jobs/media/video_encoder.h), then the whole
+// MP4 writer: swscale + x264 + AAC + mux.
+struct EncodeFigures {
+  double convertSeconds = 0.0, x264Seconds = 0.0, encodeSeconds = 0.0;
+};
+EncodeFigures timeEncode(const BenchOptions& o, const std::vector<std::vector<std::byte>>& kept, uint32_t frames, const DecodedAudio& audio,
+                         const std::filesystem::path& dir) {
+  EncodeFigures e;
+  const VideoSettings vs{o.width, o.height, o.fps, o.preset, 18};
+  VideoEncoder converter(vs, "bench", true);
+  std::vector<av::FramePtr> converted;
+  Clock::time_point t0 = Clock::now();
+  for (uint32_t f = 0; f < frames; ++f) {
+    const AVFrame* picture = converter.convert(kept[f % kept.size()], f);
+    if (converted.size() < kept.size()) converted.emplace_back(av_frame_clone(picture));
+  }
+  e.convertSeconds = secondsSince(t0);
+  VideoEncoder x264(vs, "bench", true);
+  size_t bytes = 0;
+  auto drop = [&](AVPacket* p) { bytes += size_t(p->size); };
+  av::FramePtr picture(av_frame_alloc());
+  t0 = Clock::now();
+  for (uint32_t f = 0; f < frames; ++f) {
+    av_frame_unref(picture.get());
+    av::check(av_frame_ref(picture.get(), converted[f % converted.size()].get()), "av_frame_ref", "bench", Exit::Software);
+    picture->pts = f;
+    x264.encode(picture.get(), drop);
+  }
+  x264.encode(nullptr, drop);
+  e.x264Seconds = secondsSince(t0);
+  if (bytes == 0) throw Error(Exit::Software, "bench: x264 wrote nothing");
+  t0 = Clock::now();
+  auto sink = openMp4(dir / "encode.mp4", vs, audio);
+  for (uint32_t f = 0; f < frames; ++f) sink->write(f, kept[f % kept.size()]);
+  sink->finish();
+  e.encodeSeconds = secondsSince(t0);
+  return e;
+}
+
+// Stage 3, EXR writes: half-float linear frames from a renderer of their own, 30 distinct frames;
+// only the writes are timed.
+double timeExrWrites(const BenchScene& scene, render::RendererOptions options, uint32_t exrFrames, const std::filesystem::path& dir) {
+  options.format = render::PixelFormat::LinearHalf;
+  render::Renderer linear(options);
+  CharacterInstance instance(scene.character, linear);
+  std::vector<anim::Transform> local(scene.character.skeleton.size());
+  std::vector<float> weights(scene.character.morphChannels.size());
+  anim::Performance::Scratch scratch;
+  std::vector<std::byte> half(linear.frameBytes());
+  auto sink = openSequence(OutputTarget{OutputKind::Exr, dir / "exr" / "%05d.exr"}, options.width, options.height, exrFrames);
+  double seconds = 0.0;
+  for (uint32_t f = 0; f < exrFrames; ++f) {
+    scene.perf.evaluate(f, local, weights, scratch);
+    linear.render(scene.camera, scene.stage, instance.pose(local, weights), half);
+    const Clock::time_point t0 = Clock::now();
+    sink->write(f, half);
+    seconds += secondsSince(t0);
+  }
+  sink->finish();
+  return seconds;
+}
+
+// Stage 3b, with a reference: the review composition (actor decode and scale, copy, burn-ins,
+// strip), H.264 and ProRes encodes of the composed frames, and the actor's track alone.
+struct ReviewFigures {
+  double composeSeconds = 0.0, h264Seconds = 0.0, proresSeconds = 0.0, trackSeconds = 0.0;
+  uint32_t width = 0, height = 0;
+  ActorTrack track;
+};
+ReviewFigures timeReview(const BenchOptions& o, const BenchScene& scene, const LinePlan& plan, const std::vector<std::vector<std::byte>>& kept,
+                         const DecodedAudio& audio, const std::filesystem::path& dir) {
+  ReviewFigures r;
+  const uint32_t frames = scene.frames;
+  Review review(ReviewRequest{o.reference, false, {}, "bench", false, midnight(frameRateOf(o.fps))}, o.width, o.height, o.fps);
+  review.begin(*plan.performance, plan.features, scene.character, frames, audio.seconds());  // tracks the actor, loading the landmark model once
+  Clock::time_point t0 = Clock::now();
+  r.track = trackActor(o.reference);  // at the footage's own rate and size (at most 640 wide)
+  r.trackSeconds = secondsSince(t0);
+  r.width = review.width();
+  r.height = review.height();
+  std::vector<std::vector<std::byte>> composed;
+  t0 = Clock::now();
+  for (uint32_t f = 0; f < frames; ++f) {
+    const std::span<const std::byte> out = review.compose(f, kept[f % kept.size()]);
+    if (composed.size() < 30) composed.emplace_back(out.begin(), out.end());
+  }
+  r.composeSeconds = secondsSince(t0);
+  for (bool prores : {false, true}) {
+    t0 = Clock::now();
+    auto sink = openMp4(dir / (prores ? "review.mov" : "review.mp4"), VideoSettings{r.width, r.height, o.fps, o.preset, 18, prores}, audio);
+    for (uint32_t f = 0; f < frames; ++f) sink->write(f, composed[f % composed.size()]);
+    sink->finish();
+    (prores ? r.proresSeconds : r.h264Seconds) = secondsSince(t0);
+  }
+  return r;
+}
+
+// Stage 4, end to end as `prosody render` runs it, in this process.
+RenderResult timeEndToEnd(const BenchOptions& o, const std::string& audioPath, const std::filesystem::path& dir) {
+  RenderRequest req;
+  req.audio = audioPath;
+  req.outputs = {(dir / "line.mp4").string()};
+  req.width = o.width;
+  req.height = o.height;
+  req.fps = o.fps;
+  req.device = o.device;
+  req.x264Preset = o.preset;
+  req.samples = o.samples;
+  req.renderers = o.renderers;
+  req.fullFrames = o.fullFrames;
+  req.allTriangles = o.allTriangles;
+  if (!o.character.empty()) req.character = o.character;
+  return renderLine(req);
+}
+
+// Every stage's time, per frame in milliseconds, and what bounds the run.
+struct BenchFigures {
+  double seconds = 0.0;  // of audio
+  uint32_t frames = 0, exrFrames = 0;
+  CharacterFigures character;
+  RenderFigures render;
+  double geometrySeconds = 0.0, planesSeconds = 0.0, copySeconds = 0.0, exrSeconds = 0.0, cullSeconds = 0.0;
+  EncodeFigures encode;
+  std::optional<ReviewFigures> review;
+  RenderResult endToEnd;
+  ChildRun process, fixed;
+  double ms(double s, uint32_t n) const { return 1000.0 * s / std::max<uint32_t>(n, 1); }
+  double renderMs() const { return ms(render.seconds, frames); }
+  double geometryMs() const { return ms(geometrySeconds, frames); }
+  double x264Ms() const { return ms(encode.x264Seconds, frames); }
+  double encodeMs() const { return ms(encode.encodeSeconds, frames); }
+  double e2eMs() const { return ms(endToEnd.wallSeconds, frames); }
+  // Which part of the render: the geometry (what a frame 64 pixels high costs) or the pixels (the rest).
+  bool byGeometry() const { return geometryMs() >= renderMs() - geometryMs(); }
+  // Render and encode overlap (frames in flight), so the slower of the two bounds a line when each
+  // has cores to itself; on lavapipe they share the same cores, and the sum is the honest limit.
+  std::string bound(const render::DeviceInfo& device) const {
+    const std::string part = byGeometry() ? "geometry: vertices and triangles" : "pixels: raster and shading";
+    if (renderMs() < encodeMs()) return "encode (x264)";
+    return device.type != "cpu" ? "render (" + part + ")" : "render (" + part + "; lavapipe on the same cores as the encoder)";
+  }
+};
+
+void addReport(const BenchOptions& o, const BenchFigures& b, const render::DeviceInfo& device, const std::string& characterName,
+               const Character& character, nlohmann::json& report) {
+  const CharacterFigures& c = b.character;
+  report["machine"] = {{"device", device.name},
+                       {"deviceType", device.type},
+                       {"driver", device.driver},
+                       {"cpu", cpuModel()},
+                       {"cpus", std::thread::hardware_concurrency()}};
+  report["settings"] = {{"width", o.width}, {"height", o.height}, {"fps", o.fps}, {"frames", b.frames}, {"msaa", o.samples},
+                        {"x264Preset", o.preset}, {"x264Threads", kX264Threads}, {"endToEndRenderers", b.endToEnd.renderers}, {"fullFrames", o.fullFrames},
+                        {"allTriangles", o.allTriangles}, {"character", characterName}};
+  report["character"] = {{"name", characterName}, {"vertices", c.vertices}, {"triangles", c.triangles}, {"trianglesDrawn", c.drawn},
+                         {"primitives", character.primitives.size()}, {"textures", character.textures.size()}, {"morphTargets", c.morphTargets},
+                         {"morphChannels", character.morphChannels.size()},
+                         {"morphChannelsActive", {{"mean", round3(c.activeMean)}, {"max", c.activeMax}}}};
+  report["msPerFrame"] = {{"render", round3(b.renderMs())},
+                          {"render64High", round3(b.geometryMs())},
+                          {"renderToPlanes", round3(b.ms(b.planesSeconds, b.frames))},
+                          {"readbackHostCopy", round3(b.ms(b.copySeconds, b.frames))},
+                          {"colourConversion", round3(b.ms(b.encode.convertSeconds, b.frames))},
+                          {"x264Alone", round3(b.x264Ms())},
+                          {"encodeAndMux", round3(b.encodeMs())},
+                          {"exrWrite", round3(b.ms(b.exrSeconds, b.exrFrames))},
+                          {"endToEnd", round3(b.e2eMs())}};
+  report["shadedShare"] = round3(b.render.shadedShare);
+  report["hiddenTriangles"] = {{"seconds", round3(b.cullSeconds)}, {"msPerFrame", round3(b.ms(b.cullSeconds, b.frames))}};
+  report["endToEnd"] = {{"wallSeconds", round3(b.endToEnd.wallSeconds)}, {"fps", round3(b.frames / b.endToEnd.wallSeconds)},
+                        {"realTimeFactor", round3(b.seconds / b.endToEnd.wallSeconds)}};
+  report["ratios"] = {{"endToEndOverRenderPlusX264", round3(b.e2eMs() / (b.renderMs() + b.x264Ms()))}, {"endToEndOverX264", round3(b.e2eMs() / b.x264Ms())}};
+  report["bound"] = b.bound(device);
+  report["boundBy"] = b.renderMs() >= b.encodeMs() ? std::string(b.byGeometry() ? "render (geometry)" : "render (pixels)") : "encode";
+  report["peakRssMiB"] = round3(peakRssMiB());
+  report["process"] = {{"wallSeconds", round3(b.process.seconds)}, {"realTimeFactor", round3(b.seconds / b.process.seconds)},
+                       {"peakRssMiB", round3(b.process.peakRssMiB)}};
+  report["fixedCost"] = {{"lineSeconds", 0.5}, {"width", 64}, {"height", 64}, {"wallSeconds", round3(b.fixed.seconds)},
+                         {"peakRssMiB", round3(b.fixed.peakRssMiB)}};
+  if (const std::optional<ReviewFigures>& r = b.review) {
+    const ActorTrack& t = r->track;
+    report["review"] = {{"width", r->width}, {"height", r->height}, {"composeMsPerFrame", round3(b.ms(r->composeSeconds, b.frames))},
+                        {"h264Fps", round3(b.frames / r->h264Seconds)}, {"proresFps", round3(b.frames / r->proresSeconds)},
+                        {"actorTrack", {{"width", t.width}, {"height", t.height}, {"frames", t.frames.size()}, {"detections", t.detections},
+                                        {"msPerFrame", round3(b.ms(r->trackSeconds, uint32_t(t.frames.size())))}}}};
+  }
+}
+
+void printBench(const BenchOptions& o, const BenchFigures& b, const render::DeviceInfo& device, const std::string& characterName,
+                const Character& character) {
+  const CharacterFigures& c = b.character;
+  const uint32_t frames = b.frames;
+  const double renderMs = b.renderMs(), copyMs = b.ms(b.copySeconds, frames), convertMs = b.ms(b.encode.convertSeconds, frames);
+  const double planesMs = b.ms(b.planesSeconds, frames), x264Ms = b.x264Ms(), encodeMs = b.encodeMs(), e2eMs = b.e2eMs();
+  std::printf("prosody bench: %.1f s line, %ux%u @ %.0f fps (%u frames), %ux MSAA, %s, x264 %s (%d threads), %u CPUs, device: %s\n",
+              b.seconds, o.width, o.height, o.fps, frames, o.samples, characterName.c_str(), o.preset.c_str(), kX264Threads,
+              std::thread::hardware_concurrency(), device.name.c_str());
+  std::printf("  character: %zu vertices, %zu of %zu triangles drawn (the rest hidden in every frame), %zu textures, %zu morph targets "
+              "on %zu channels, %.1f channels driven a frame (at most %zu)\n",
+              c.vertices, c.drawn, c.triangles, character.textures.size(), c.morphTargets, character.morphChannels.size(), c.activeMean, c.activeMax);
+  std::printf("  render (animate + skin + raster + readback):   %7.1f fps  (%6.2f ms/frame; %.0f%% of the pixels shaded%s)\n",
+              1000.0 / renderMs, renderMs, 100.0 * b.render.shadedShare, o.fullFrames ? ", --full-frames" : ": the character's rectangle, the still stage kept");
+  std::printf("    of which the geometry (the same frames 64 pixels high): %6.2f ms/frame\n", b.geometryMs());
+  std::printf("  finding the triangles no frame shows (before the first frame): %.3f s (%.2f ms/frame)%s\n", b.cullSeconds,
+              b.ms(b.cullSeconds, frames), o.allTriangles ? " (--all-triangles: all drawn)" : "");
+  std::printf("    of which readback's host copy:               %7.1f fps  (%6.2f ms/frame)\n", 1000.0 / copyMs, copyMs);
+  std::printf("  render to Y'CbCr planes (the MP4 path: converted on the device): %.1f fps  (%.2f ms/frame)\n", 1000.0 / planesMs, planesMs);
+  std::printf("  colour conversion alone (swscale to yuv420p):  %7.1f fps  (%6.2f ms/frame)\n", 1000.0 / convertMs, convertMs);
+  std::printf("  x264 alone (converted frames, no mux):         %7.1f fps  (%6.2f ms/frame)\n", 1000.0 / x264Ms, x264Ms);
+  std::printf("  encode and mux (swscale + x264 + AAC + MP4):   %7.1f fps  (%6.2f ms/frame)\n", 1000.0 / encodeMs, encodeMs);
+  std::printf("  EXR write (half RGBA, zip, OpenImageIO):       %7.1f fps  (%6.2f ms/frame)\n", b.exrFrames / b.exrSeconds,
+              b.ms(b.exrSeconds, b.exrFrames));
+  if (const std::optional<ReviewFigures>& r = b.review) {
+    const ActorTrack& t = r->track;
+    std::printf("  review compose (actor decode + scale, burn-ins): %5.1f fps  (%6.2f ms/frame, %ux%u)\n", frames / r->composeSeconds,
+                b.ms(r->composeSeconds, frames), r->width, r->height);
+    std::printf("  review encode, H.264 / ProRes 422:             %7.1f / %.1f fps\n", frames / r->h264Seconds, frames / r->proresSeconds);
+    std::printf("  actor track (decode, detect, landmarks, pose): %7.1f fps  (%6.2f ms/frame at %ux%u, %u detections in %zu frames)\n",
+                double(t.frames.size()) / r->trackSeconds, b.ms(r->trackSeconds, uint32_t(t.frames.size())), t.width, t.height, t.detections,
+                t.frames.size());
+  }
+  std::printf("  end to end (decode ... MP4, frames in flight): %7.1f fps  (%6.2f ms/frame; %.2f s wall, %.2fx real time)\n",
+              1000.0 / e2eMs, e2eMs, b.endToEnd.wallSeconds, b.seconds / b.endToEnd.wallSeconds);
+  std::printf("  end to end / (render + x264 alone): %.2f;  end to end / x264 alone: %.1f\n", e2eMs / (renderMs + x264Ms), e2eMs / x264Ms);
+  std::printf("  prosody render in its own process: %.2f s (%.2fx real time), peak memory %.0f MiB\n", b.process.seconds,
+              b.seconds / b.process.seconds, b.process.peakRssMiB);
+  std::printf("  fixed cost (prosody render of a 0.5 s line at 64x64): %.2f s, peak memory %.0f MiB\n", b.fixed.seconds, b.fixed.peakRssMiB);
+  std::printf("  bound by: %s\n", b.bound(device).c_str());
+  std::printf("  peak memory of this bench (RSS): %.0f MiB\n", peakRssMiB());
+}
+
+// Every stage of the line on its character, as `bench` times them.
+BenchFigures timeStages(const BenchOptions& o, const BenchScene& scene, const LinePlan& plan, const DecodedAudio& audio, const std::string& audioPath,
+                        render::Renderer& renderer, CharacterInstance& instance, const std::filesystem::path& dir) {
+  BenchFigures b;
+  b.seconds = audio.seconds();
+  b.frames = scene.frames;
+  b.cullSeconds = scene.cullSeconds;
+  b.character = countGeometry(scene);
+  b.render = timeRender(scene, renderer, instance, b.character);
+  render::RendererOptions small = renderer.options();  // 1a: 64 pixels high
+  small.height = 64;
+  small.width = std::max(1u, uint32_t(std::lround(64.0 * o.width / o.height)));
+  b.geometrySeconds = timeFramesWith(scene, small);
+  render::RendererOptions planes = renderer.options();  // 1b: to the encoder's planes
+  planes.yuvPlanes = true;
+  b.planesSeconds = timeFramesWith(scene, planes);
+  b.copySeconds = timeHostCopy(b.render.kept, scene.frames);
+  b.encode = timeEncode(o, b.render.kept, scene.frames, audio, dir);
+  b.exrFrames = std::min<uint32_t>(scene.frames, 30);
+  b.exrSeconds = timeExrWrites(scene, renderer.options(), b.exrFrames, dir);
+  if (!o.reference.empty()) b.review = timeReview(o, scene, plan, b.render.kept, audio, dir);
+  b.endToEnd = timeEndToEnd(o, audioPath, dir);
+  // 5. As a user runs it: prosody render in a process of its own, the line at this size (wall time
+  // from exec to exit, peak memory), and a 0.5 s line at 64x64: the fixed cost a farm of short
+  // lines pays per line (libraries, device, character, plan) with next to no frames.
+  b.process = renderProcess(o, audioPath, o.width, o.height, dir);
+  const std::string shortLine = (dir / "short.wav").string();
+  writeWav(shortLine, syntheticLine(0.5, 48000), 48000);
+  b.fixed = renderProcess(o, shortLine, 64, 64, dir);
+  return b;
+}
+
+}  // namespace
+
+int runBench(const BenchOptions& o) {
+  if (!o.characters.empty() || o.markdown) return runBenchTable(o);
+  checkBenchOptions(o);
   const ScratchDir scratchDir("prosody-bench-");
   const std::filesystem::path& dir = scratchDir.path;
-
   std::string audioPath = o.audio;
   if (audioPath.empty()) {
     audioPath = (dir / "line.wav").string();
     writeWav(audioPath, syntheticLine(o.seconds, 48000), 48000);
   }
   const DecodedAudio audio = decodeAudio(audioPath, 48000, o.audio.empty() ? o.seconds : 0.0);
-
   nlohmann::json report;
   report["line"] = {{"audio", o.audio.empty() ? "synthetic" : o.audio}, {"seconds", round3(audio.seconds())}};
-  // Feature analysis, both modes: the median of five runs each.
-  for (audio::AnalysisMode mode : {audio::AnalysisMode::Robust, audio::AnalysisMode::Faithful}) {
-    std::vector<double> runs;
-    audio::FeatureSettings fs;
-    fs.mode = mode;
-    fs.fps = o.fps;
-    for (int r = 0; r < 5; ++r) {
-      const Clock::time_point a0 = Clock::now();
-      const audio::FeatureTrack track = audio::analyzeFeatures(
-          audio.mono, audio.sampleRate, audio::frameCountFor(audio.mono.size(), audio.sampleRate, o.fps), fs);
-      runs.push_back(std::chrono::duration<double>(Clock::now() - a0).count());
-    }
-    std::sort(runs.begin(), runs.end());
-    report["features"][std::string(audio::modeName(mode))] = {{"seconds", round3(runs[2])}, {"shareOfDuration", round3(runs[2] / audio.seconds())}};
-    if (!o.json)
-      std::printf("  features (%s) for %.1f s of audio at %.0f fps: %.3f s, %.3f%% of the duration\n",
-                  std::string(audio::modeName(mode)).c_str(), audio.seconds(), o.fps, runs[2], 100.0 * runs[2] / audio.seconds());
-  }
-  // Lip sync from the audio: speech analysis (10 ms frames, LPC formants) and the viseme track.
-  {
-    std::vector<double> runs;
-    const uint32_t frames = audio::frameCountFor(audio.mono.size(), audio.sampleRate, o.fps);
-    for (int r = 0; r < 5; ++r) {
-      const Clock::time_point a0 = Clock::now();
-      const anim::VisemeTrack track = anim::lipSyncFromAudio(audio::analyzeSpeech(audio.mono, audio.sampleRate), o.fps, frames);
-      runs.push_back(std::chrono::duration<double>(Clock::now() - a0).count());
-    }
-    std::sort(runs.begin(), runs.end());
-    report["lipSyncFromAudio"] = {{"seconds", round3(runs[2])}, {"shareOfDuration", round3(runs[2] / audio.seconds())}};
-    if (!o.json)
-      std::printf("  lip sync (audio) for %.1f s of audio: %.3f s, %.3f%% of the duration\n", audio.seconds(), runs[2],
-                  100.0 * runs[2] / audio.seconds());
-  }
+  timeAudioPath(o, audio, report);
   if (o.featuresOnly) {
     if (o.json) std::printf("%s\n", report.dump(2).c_str());
     return 0;
   }
-  const std::optional<std::filesystem::path> characterPath =
-      o.character.empty() ? std::nullopt : std::optional<std::filesystem::path>(o.character);
-  const Character character = loadCharacter(characterPath);
+  const Character character = loadCharacter(o.character.empty() ? std::nullopt : std::optional<std::filesystem::path>(o.character));
   const std::string characterName = characterLabel(o.character);
   PlanOptions planOptions;
   planOptions.fps = o.fps;
@@ -339,288 +721,16 @@ int runBench(const BenchOptions& o) {
   render::Renderer renderer(ro);
   CharacterInstance instance(character, renderer);
   const anim::Performance& perf = *plan.performance;
-  const uint32_t frames = plan.clock.frameCount;
   // 0. What prosody render does before the first frame: the triangles no frame shows left out.
   const Clock::time_point h0 = Clock::now();
-  const std::vector<std::vector<uint32_t>> shown = o.allTriangles ? std::vector<std::vector<uint32_t>>() : shownTriangles(character, perf, frames);
-  const double cullSeconds = std::chrono::duration<double>(Clock::now() - h0).count();
+  std::vector<std::vector<uint32_t>> shown = o.allTriangles ? std::vector<std::vector<uint32_t>>() : shownTriangles(character, perf, plan.clock.frameCount);
+  const double cullSeconds = secondsSince(h0);
   instance.showTriangles(shown);
-  const render::Stage stage = stageFor(character, perf.basePose());
-  size_t vertices = 0, triangles = 0, drawn = 0, morphTargets = 0;
-  for (size_t p = 0; p < character.primitives.size(); ++p) {
-    const Primitive& prim = character.primitives[p];
-    vertices += prim.positions.size();
-    triangles += prim.indices.size() / 3;
-    drawn += (shown.empty() ? prim.indices.size() : shown[p].size()) / 3;
-    morphTargets += prim.morphCount;
-  }
-  // Morph channels a frame drives (non-zero weight on a channel some target has).
-  std::vector<uint8_t> channelUsed(character.morphChannels.size(), 0);
-  for (const Primitive& prim : character.primitives)
-    for (int32_t ch : prim.morphChannels) channelUsed[size_t(ch)] = 1;
-  double activeSum = 0.0;
-  size_t activeMax = 0;
-
-  // 1. Render only (animation + GPU skinning + readback), keeping 30 frames for the encode test.
-  std::vector<anim::Transform> local(character.skeleton.size());
-  std::vector<float> weights(character.morphChannels.size());
-  std::vector<std::vector<std::byte>> kept;
-  std::vector<std::byte> pixels(renderer.frameBytes());
-  double shadedPixels = 0.0;
-  const Clock::time_point r0 = Clock::now();
-  anim::Performance::Scratch scratch;
-  for (uint32_t f = 0; f < frames; ++f) {
-    perf.evaluate(f, local, weights, scratch);
-    renderer.render(camera, stage, instance.pose(local, weights), pixels);
-    shadedPixels += double(renderer.lastShaded().area());
-    if (kept.size() < 30) kept.push_back(pixels);
-    size_t active = 0;
-    for (size_t c = 0; c < weights.size(); ++c) active += channelUsed[c] && weights[c] != 0.0f;
-    activeSum += double(active);
-    activeMax = std::max(activeMax, active);
-  }
-  const double renderSeconds = std::chrono::duration<double>(Clock::now() - r0).count();
-  // 1a. The same frames 64 pixels high: what the vertices and triangles cost (skinning, morphs,
-  // setup) with next to no pixels; the rest of a frame's render is the pixels' (raster, shading,
-  // readback).
-  double geometrySeconds = 0.0;
-  {
-    render::RendererOptions go = ro;
-    go.height = 64;
-    go.width = std::max(1u, uint32_t(std::lround(64.0 * o.width / o.height)));
-    render::Renderer small(go);
-    CharacterInstance smallInstance(character, small);
-    smallInstance.showTriangles(shown);
-    std::vector<std::byte> tiny(small.frameBytes());
-    const Clock::time_point g0 = Clock::now();
-    for (uint32_t f = 0; f < frames; ++f) {
-      perf.evaluate(f, local, weights, scratch);
-      small.render(camera, stage, smallInstance.pose(local, weights), tiny);
-    }
-    geometrySeconds = std::chrono::duration<double>(Clock::now() - g0).count();
-  }
-  const double shadedShare = shadedPixels / (double(frames) * o.width * o.height);
-
-  // 1b. The same frames rendered to the encoder's Y'CbCr planes, as prosody render does for an MP4
-  // (RendererOptions::yuvPlanes): the conversion on the device, the planes read back instead of RGBA.
-  double planesSeconds = 0.0;
-  {
-    render::RendererOptions po = ro;
-    po.yuvPlanes = true;
-    render::Renderer planesRenderer(po);
-    CharacterInstance planesInstance(character, planesRenderer);
-    planesInstance.showTriangles(shown);
-    std::vector<std::byte> planes(planesRenderer.planeLayout().bytes);
-    const Clock::time_point p0 = Clock::now();
-    for (uint32_t f = 0; f < frames; ++f) {
-      perf.evaluate(f, local, weights, scratch);
-      planesRenderer.submit(camera, stage, planesInstance.pose(local, weights));
-      planesRenderer.collect({}, planes);
-    }
-    planesSeconds = std::chrono::duration<double>(Clock::now() - p0).count();
-  }
-
-  // 1c. Readback's host side: the copy out of the mapped buffer every frame makes.
-  double copySeconds = 0.0;
-  {
-    std::vector<std::byte> to(pixels.size());
-    const Clock::time_point c0 = Clock::now();
-    for (uint32_t f = 0; f < frames; ++f) std::memcpy(to.data(), kept[f % kept.size()].data(), to.size());
-    copySeconds = std::chrono::duration<double>(Clock::now() - c0).count();
-  }
-
-  // 2a. Colour conversion alone (swscale, RGBA -> BT.709 yuv420p), then x264 alone on frames
-  // converted beforehand, packets dropped: the writer's own encoder (jobs/media/video_encoder.h).
-  double convertSeconds = 0.0, x264Seconds = 0.0;
-  {
-    const VideoSettings vs{o.width, o.height, o.fps, o.preset, 18};
-    VideoEncoder converter(vs, "bench", true);
-    std::vector<av::FramePtr> converted;
-    const Clock::time_point c0 = Clock::now();
-    for (uint32_t f = 0; f < frames; ++f) {
-      const AVFrame* picture = converter.convert(kept[f % kept.size()], f);
-      if (converted.size() < kept.size()) converted.emplace_back(av_frame_clone(picture));
-    }
-    convertSeconds = std::chrono::duration<double>(Clock::now() - c0).count();
-    VideoEncoder x264(vs, "bench", true);
-    size_t bytes = 0;
-    auto drop = [&](AVPacket* p) { bytes += size_t(p->size); };
-    av::FramePtr picture(av_frame_alloc());
-    const Clock::time_point x0 = Clock::now();
-    for (uint32_t f = 0; f < frames; ++f) {
-      av_frame_unref(picture.get());
-      av::check(av_frame_ref(picture.get(), converted[f % converted.size()].get()), "av_frame_ref", "bench", Exit::Software);
-      picture->pts = f;
-      x264.encode(picture.get(), drop);
-    }
-    x264.encode(nullptr, drop);
-    x264Seconds = std::chrono::duration<double>(Clock::now() - x0).count();
-    if (bytes == 0) throw Error(Exit::Software, "bench: x264 wrote nothing");
-  }
-
-  // 2b. Encode and mux: the same number of frames through swscale + x264 + AAC + mux.
-  const Clock::time_point e0 = Clock::now();
-  {
-    auto sink = openMp4(dir / "encode.mp4", VideoSettings{o.width, o.height, o.fps, o.preset, 18}, audio);
-    for (uint32_t f = 0; f < frames; ++f) sink->write(f, kept[f % kept.size()]);
-    sink->finish();
-  }
-  const double encodeSeconds = std::chrono::duration<double>(Clock::now() - e0).count();
-
-  // 3. EXR writes: half-float linear frames from a second renderer, 30 distinct frames.
-  double exrSeconds = 0.0;
-  const uint32_t exrFrames = std::min<uint32_t>(frames, 30);
-  {
-    render::RendererOptions lo = ro;
-    lo.format = render::PixelFormat::LinearHalf;
-    render::Renderer linear(lo);
-    CharacterInstance linearInstance(character, linear);
-    std::vector<std::byte> half(linear.frameBytes());
-    auto sink = openSequence(OutputTarget{OutputKind::Exr, dir / "exr" / "%05d.exr"}, o.width, o.height, exrFrames);
-    for (uint32_t f = 0; f < exrFrames; ++f) {
-      perf.evaluate(f, local, weights, scratch);
-      linear.render(camera, stage, linearInstance.pose(local, weights), half);
-      const Clock::time_point w0 = Clock::now();
-      sink->write(f, half);
-      exrSeconds += std::chrono::duration<double>(Clock::now() - w0).count();
-    }
-    sink->finish();
-  }
-
-  // 3b. With a reference: the review composition (actor decode and scale, copy, burn-ins, strip),
-  // then H.264 and ProRes encodes of the composed frames.
-  double composeSeconds = 0.0, reviewEncodeSeconds = 0.0, proresSeconds = 0.0, trackSeconds = 0.0;
-  uint32_t reviewWidth = 0, reviewHeight = 0;
-  ActorTrack track;
-  if (!o.reference.empty()) {
-    Review review(ReviewRequest{o.reference, false, {}, "bench", false, midnight(frameRateOf(o.fps))},
-                  o.width, o.height, o.fps);
-    review.begin(*plan.performance, plan.features, character, frames, audio.seconds());  // tracks the actor, loading the landmark model once
-    const Clock::time_point t0 = Clock::now();
-    track = trackActor(o.reference);  // at the footage's own rate and size (at most 640 wide)
-    trackSeconds = std::chrono::duration<double>(Clock::now() - t0).count();
-    reviewWidth = review.width();
-    reviewHeight = review.height();
-    std::vector<std::vector<std::byte>> composed;
-    const Clock::time_point c0 = Clock::now();
-    for (uint32_t f = 0; f < frames; ++f) {
-      const std::span<const std::byte> out = review.compose(f, kept[f % kept.size()]);
-      if (composed.size() < 30) composed.emplace_back(out.begin(), out.end());
-    }
-    composeSeconds = std::chrono::duration<double>(Clock::now() - c0).count();
-    for (bool prores : {false, true}) {
-      const Clock::time_point v0 = Clock::now();
-      auto sink = openMp4(dir / (prores ? "review.mov" : "review.mp4"), VideoSettings{reviewWidth, reviewHeight, o.fps, o.preset, 18, prores}, audio);
-      for (uint32_t f = 0; f < frames; ++f) sink->write(f, composed[f % composed.size()]);
-      sink->finish();
-      (prores ? proresSeconds : reviewEncodeSeconds) = std::chrono::duration<double>(Clock::now() - v0).count();
-    }
-  }
-
-  // 4. End to end, as `prosody render` runs it.
-  RenderRequest req;
-  req.audio = audioPath;
-  req.outputs = {(dir / "line.mp4").string()};
-  req.width = o.width;
-  req.height = o.height;
-  req.fps = o.fps;
-  req.device = o.device;
-  req.x264Preset = o.preset;
-  req.samples = o.samples;
-  req.renderers = o.renderers;
-  req.fullFrames = o.fullFrames;
-  req.allTriangles = o.allTriangles;
-  if (characterPath) req.character = *characterPath;
-  const RenderResult e2e = renderLine(req);
-  // 5. As a user runs it: prosody render in a process of its own, the line at this size (wall time
-  // from exec to exit, peak memory), and a 0.5 s line at 64x64: the fixed cost a farm of short
-  // lines pays per line (libraries, device, character, plan) with next to no frames.
-  const ChildRun process = renderProcess(o, audioPath, o.width, o.height, dir);
-  const std::string shortLine = (dir / "short.wav").string();
-  writeWav(shortLine, syntheticLine(0.5, 48000), 48000);
-  const ChildRun fixed = renderProcess(o, shortLine, 64, 64, dir);
-
-  // Per frame, in milliseconds, and what bounds the run.
-  auto ms = [&](double seconds, uint32_t n) { return 1000.0 * seconds / std::max<uint32_t>(n, 1); };
-  const double renderMs = ms(renderSeconds, frames), copyMs = ms(copySeconds, frames), convertMs = ms(convertSeconds, frames);
-  const double planesMs = ms(planesSeconds, frames);
-  const double x264Ms = ms(x264Seconds, frames), encodeMs = ms(encodeSeconds, frames), e2eMs = ms(e2e.wallSeconds, frames);
-  // Render and encode overlap (frames in flight), so the slower of the two bounds a line when each
-  // has cores to itself; on lavapipe they share the same cores, and the sum is the honest limit.
-  const double geometryMs = ms(geometrySeconds, frames);
-  // Which part of the render: the geometry (what a frame 64 pixels high costs) or the pixels (the rest).
-  const bool byGeometry = geometryMs >= renderMs - geometryMs;
-  const std::string part = byGeometry ? "geometry: vertices and triangles" : "pixels: raster and shading";
-  std::string bound = renderMs >= encodeMs ? "render (" + part + "; lavapipe on the same cores as the encoder)" : "encode (x264)";
-  if (renderer.device().type != "cpu") bound = renderMs >= encodeMs ? "render (" + part + ")" : "encode (x264)";
-  report["machine"] = {{"device", renderer.device().name}, {"deviceType", renderer.device().type}, {"cpus", std::thread::hardware_concurrency()}};
-  report["settings"] = {{"width", o.width}, {"height", o.height}, {"fps", o.fps}, {"frames", frames}, {"msaa", o.samples},
-                        {"x264Preset", o.preset}, {"x264Threads", kX264Threads}, {"endToEndRenderers", e2e.renderers}, {"fullFrames", o.fullFrames},
-                        {"allTriangles", o.allTriangles}, {"character", characterName}};
-  report["character"] = {{"name", characterName}, {"vertices", vertices}, {"triangles", triangles}, {"trianglesDrawn", drawn},
-                         {"primitives", character.primitives.size()}, {"textures", character.textures.size()}, {"morphTargets", morphTargets},
-                         {"morphChannels", character.morphChannels.size()},
-                         {"morphChannelsActive", {{"mean", round3(activeSum / std::max<uint32_t>(frames, 1))}, {"max", activeMax}}}};
-  report["msPerFrame"] = {{"render", round3(renderMs)},       {"render64High", round3(geometryMs)},       {"renderToPlanes", round3(planesMs)}, {"readbackHostCopy", round3(copyMs)},
-                          {"colourConversion", round3(convertMs)},
-                          {"x264Alone", round3(x264Ms)},      {"encodeAndMux", round3(encodeMs)},  {"exrWrite", round3(ms(exrSeconds, exrFrames))},
-                          {"endToEnd", round3(e2eMs)}};
-  report["shadedShare"] = round3(shadedShare);
-  report["hiddenTriangles"] = {{"seconds", round3(cullSeconds)}, {"msPerFrame", round3(ms(cullSeconds, frames))}};
-  report["endToEnd"] = {{"wallSeconds", round3(e2e.wallSeconds)}, {"fps", round3(frames / e2e.wallSeconds)},
-                        {"realTimeFactor", round3(audio.seconds() / e2e.wallSeconds)}};
-  report["ratios"] = {{"endToEndOverRenderPlusX264", round3(e2eMs / (renderMs + x264Ms))}, {"endToEndOverX264", round3(e2eMs / x264Ms)}};
-  report["bound"] = bound;
-  report["boundBy"] = renderMs >= encodeMs ? std::string(byGeometry ? "render (geometry)" : "render (pixels)") : "encode";
-  report["peakRssMiB"] = round3(peakRssMiB());
-  report["process"] = {{"wallSeconds", round3(process.seconds)}, {"realTimeFactor", round3(audio.seconds() / process.seconds)},
-                       {"peakRssMiB", round3(process.peakRssMiB)}};
-  report["fixedCost"] = {{"lineSeconds", 0.5}, {"width", 64}, {"height", 64}, {"wallSeconds", round3(fixed.seconds)},
-                         {"peakRssMiB", round3(fixed.peakRssMiB)}};
-  if (!o.reference.empty())
-    report["review"] = {{"width", reviewWidth}, {"height", reviewHeight}, {"composeMsPerFrame", round3(ms(composeSeconds, frames))},
-                        {"h264Fps", round3(frames / reviewEncodeSeconds)}, {"proresFps", round3(frames / proresSeconds)},
-                        {"actorTrack", {{"width", track.width}, {"height", track.height}, {"frames", track.frames.size()}, {"detections", track.detections},
-                                        {"msPerFrame", round3(ms(trackSeconds, uint32_t(track.frames.size())))}}}};
-  if (o.json) {
-    std::printf("%s\n", report.dump(2).c_str());
-    return 0;
-  }
-
-  std::printf("prosody bench: %.1f s line, %ux%u @ %.0f fps (%u frames), %ux MSAA, %s, x264 %s (%d threads), %u CPUs, device: %s\n",
-              audio.seconds(), o.width, o.height, o.fps, frames, o.samples, characterName.c_str(), o.preset.c_str(), kX264Threads,
-              std::thread::hardware_concurrency(), renderer.device().name.c_str());
-  std::printf("  character: %zu vertices, %zu of %zu triangles drawn (the rest hidden in every frame), %zu textures, %zu morph targets "
-              "on %zu channels, %.1f channels driven a frame (at most %zu)\n",
-              vertices, drawn, triangles, character.textures.size(), morphTargets, character.morphChannels.size(),
-              activeSum / std::max<uint32_t>(frames, 1), activeMax);
-  std::printf("  render (animate + skin + raster + readback):   %7.1f fps  (%6.2f ms/frame; %.0f%% of the pixels shaded%s)\n",
-              1000.0 / renderMs, renderMs, 100.0 * shadedShare, o.fullFrames ? ", --full-frames" : ": the character's rectangle, the still stage kept");
-  std::printf("    of which the geometry (the same frames 64 pixels high): %6.2f ms/frame\n", geometryMs);
-  std::printf("  finding the triangles no frame shows (before the first frame): %.3f s (%.2f ms/frame)%s\n", cullSeconds,
-              ms(cullSeconds, frames), o.allTriangles ? " (--all-triangles: all drawn)" : "");
-  std::printf("    of which readback's host copy:               %7.1f fps  (%6.2f ms/frame)\n", 1000.0 / copyMs, copyMs);
-  std::printf("  render to Y'CbCr planes (the MP4 path: converted on the device): %.1f fps  (%.2f ms/frame)\n", 1000.0 / planesMs, planesMs);
-  std::printf("  colour conversion alone (swscale to yuv420p):  %7.1f fps  (%6.2f ms/frame)\n", 1000.0 / convertMs, convertMs);
-  std::printf("  x264 alone (converted frames, no mux):         %7.1f fps  (%6.2f ms/frame)\n", 1000.0 / x264Ms, x264Ms);
-  std::printf("  encode and mux (swscale + x264 + AAC + MP4):   %7.1f fps  (%6.2f ms/frame)\n", 1000.0 / encodeMs, encodeMs);
-  std::printf("  EXR write (half RGBA, zip, OpenImageIO):       %7.1f fps  (%6.2f ms/frame)\n", exrFrames / exrSeconds, ms(exrSeconds, exrFrames));
-  if (!o.reference.empty()) {
-    std::printf("  review compose (actor decode + scale, burn-ins): %5.1f fps  (%6.2f ms/frame, %ux%u)\n", frames / composeSeconds,
-                ms(composeSeconds, frames), reviewWidth, reviewHeight);
-    std::printf("  review encode, H.264 / ProRes 422:             %7.1f / %.1f fps\n", frames / reviewEncodeSeconds, frames / proresSeconds);
-    std::printf("  actor track (decode, detect, landmarks, pose): %7.1f fps  (%6.2f ms/frame at %ux%u, %u detections in %zu frames)\n",
-                double(track.frames.size()) / trackSeconds, ms(trackSeconds, uint32_t(track.frames.size())), track.width, track.height,
-                track.detections, track.frames.size());
-  }
-  std::printf("  end to end (decode ... MP4, frames in flight): %7.1f fps  (%6.2f ms/frame; %.2f s wall, %.2fx real time)\n",
-              1000.0 / e2eMs, e2eMs, e2e.wallSeconds, audio.seconds() / e2e.wallSeconds);
-  std::printf("  end to end / (render + x264 alone): %.2f;  end to end / x264 alone: %.1f\n", e2eMs / (renderMs + x264Ms), e2eMs / x264Ms);
-  std::printf("  prosody render in its own process: %.2f s (%.2fx real time), peak memory %.0f MiB\n", process.seconds,
-              audio.seconds() / process.seconds, process.peakRssMiB);
-  std::printf("  fixed cost (prosody render of a 0.5 s line at 64x64): %.2f s, peak memory %.0f MiB\n", fixed.seconds, fixed.peakRssMiB);
-  std::printf("  bound by: %s\n", bound.c_str());
-  std::printf("  peak memory of this bench (RSS): %.0f MiB\n", peakRssMiB());
+  const BenchScene scene{character, perf, camera, stageFor(character, perf.basePose()), std::move(shown), plan.clock.frameCount, cullSeconds};
+  const BenchFigures figures = timeStages(o, scene, plan, audio, audioPath, renderer, instance, dir);
+  addReport(o, figures, renderer.device(), characterName, character, report);
+  if (o.json) std::printf("%s\n", report.dump(2).c_str());
+  else printBench(o, figures, renderer.device(), characterName, character);
   return 0;
 }
 
@@ -647,6 +757,7 @@ Subcommand addBenchCommand(CLI::App& app) {
   benchCmd->add_flag("--all-triangles", bench.allTriangles, "draw the triangles no frame shows too, as before they were left out per line");
   benchCmd->add_flag("--features-only", bench.featuresOnly, "time the audio feature analysis (both modes) and stop");
   benchCmd->add_option("--character", bench.character, "glTF/GLB/VRM character to bench (default: the built-in mannequin)");
+  benchCmd->add_flag("--markdown", bench.markdown, "print the README's table: the built-in mannequin (and --characters) at each of --sizes");
   benchCmd->add_option("--characters", bench.characters, "a table: the built-in mannequin and these characters, at each of --sizes, each in its own process");
   benchCmd->add_option("--sizes", bench.sizes, "with --characters: image sizes, WIDTHxHEIGHT")->delimiter(',')->capture_default_str();
   return {benchCmd, [s] {

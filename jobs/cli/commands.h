@@ -51,6 +51,7 @@ struct BenchOptions {
   std::string reference;      // also time the review composition against this video
   std::string character;      // glTF/GLB/VRM to bench; empty: the built-in mannequin
   std::vector<std::string> characters;  // a table instead: the mannequin and these, each in its own process
+  bool markdown = false;                // that table, of the mannequin alone without characters
   std::vector<std::string> sizes{"640x360", "1280x720"};  // the table's image sizes, WxH
 };
 int runBench(const BenchOptions& options);

@@ -215,6 +215,25 @@ struct Review::Impl {
   }
 
   void writeSheet(const ReviewMetrics& m);
+  // The review sheet's time axis: seconds across the panels, a panel's frame and its second lines.
+  struct SheetAxis {
+    Canvas& c;
+    double seconds = 0.0, fps = 30.0;
+    static constexpr int left = 70, right = kSheetWidth - 20;
+    int x(double t) const { return left + int(std::lround(t / std::max(seconds, 1e-6) * (right - left))); }
+    int f(size_t frame) const { return x(double(frame) / fps); }
+    void panel(int top, int bottom, const char* title) const {
+      c.rect(left, top, right, bottom, kPanel);
+      for (double t = 0.0; t <= seconds; t += 1.0) c.line(x(t), top, x(t), bottom, kGrid);
+      c.text(8, top + 16, title, 13, kInk);
+    }
+  };
+  // The sheet's parts, top to bottom.
+  void sheetMoments(Canvas& c) const;
+  void sheetSpeech(const SheetAxis& ax) const;
+  void sheetMotion(const SheetAxis& ax, const ReviewMetrics& r) const;
+  void sheetMouth(const SheetAxis& ax, const FaceComparison& f, int qTop, int qBottom) const;
+  void sheetBrows(const SheetAxis& ax, const FaceComparison& f) const;
 
   // The actor's face against the render over the first n frames (those the reference covers).
   FaceComparison compareFace(size_t n) const {
@@ -426,15 +445,10 @@ ReviewMetrics Review::finish() {
   return r;
 }
 
-void Review::Impl::writeSheet(const ReviewMetrics& r) {
-  constexpr int W = kSheetWidth, H = 1210, left = 70, right = W - 20;
-  Canvas c(W, H, {1.0f, 1.0f, 1.0f});
+// Thumbnails: actor | render at each moment.
+void Review::Impl::sheetMoments(Canvas& c) const {
+  constexpr int W = kSheetWidth;
   char line[320];
-  c.text(20, 30, request.lineId + " - review against " + request.reference.filename().string(), 20, kInk);
-  std::snprintf(line, sizeof(line), "audio %.2f s, reference %.2f s, output %.2f s; %.1f gestures and %.1f nods per 10 s of speech", r.audioSeconds,
-                r.referenceSeconds, r.outputSeconds, r.gesturesPer10s, r.nodsPer10s);
-  c.text(20, 54, line, 14, kInk);
-
   // Thumbnails: actor | render at each moment.
   const int count = int(moments.size()), pairW = int(actorThumbW + thumbW) + 8;
   const int gap = count > 1 ? std::max(10, (W - 40 - count * pairW) / (count - 1)) : 0;
@@ -446,53 +460,52 @@ void Review::Impl::writeSheet(const ReviewMetrics& r) {
     std::snprintf(line, sizeof(line), "%.2f s %s", mo.frame / fps, mo.label.c_str());
     c.text(x, y + int(thumbH) + 16, line, 13, kInk);
   }
+}
 
-  const double seconds = double(frameCount) / fps;
-  auto xAt = [&](double t) { return left + int(std::lround(t / std::max(seconds, 1e-6) * (right - left))); };
-  auto xf = [&](size_t frame) { return xAt(double(frame) / fps); };
-  auto panel = [&](int top, int bottom, const char* title) {
-    c.rect(left, top, right, bottom, kPanel);
-    for (double t = 0.0; t <= seconds; t += 1.0) c.line(xAt(t), top, xAt(t), bottom, kGrid);
-    c.text(8, top + 16, title, 13, kInk);
-  };
-  // Features with the events.
+// The speech: envelope, pitch and pauses, with the nods and gestures.
+void Review::Impl::sheetSpeech(const SheetAxis& ax) const {
+  Canvas& c = ax.c;
   const int fTop = 230, fBottom = 480;
-  panel(fTop, fBottom, "speech");
+  ax.panel(fTop, fBottom, "speech");
   for (size_t i = 0; i < pauses.size(); ++i)
-    if (pauses[i]) c.rect(xf(i), fTop, xf(i + 1) + 1, fBottom, {0.92f, 0.92f, 0.94f});
+    if (pauses[i]) c.rect(ax.f(i), fTop, ax.f(i + 1) + 1, fBottom, {0.92f, 0.92f, 0.94f});
   const float top = std::max(1e-4f, *std::max_element(envelope.begin(), envelope.end()));
   for (size_t i = 1; i < envelope.size(); ++i) {
     const int y0 = fBottom - 10 - int(envelope[i - 1] / top * 150.0f), y1 = fBottom - 10 - int(envelope[i] / top * 150.0f);
-    c.line(xf(i - 1), y0, xf(i), y1, kEnvelope);
+    c.line(ax.f(i - 1), y0, ax.f(i), y1, kEnvelope);
     if (semitones[i] != 0.0f && semitones[i - 1] != 0.0f)
-      c.line(xf(i - 1), fTop + 50 - int(semitones[i - 1] * 4.0f), xf(i), fTop + 50 - int(semitones[i] * 4.0f), {0.1f, 0.55f, 0.25f});
+      c.line(ax.f(i - 1), fTop + 50 - int(semitones[i - 1] * 4.0f), ax.f(i), fTop + 50 - int(semitones[i] * 4.0f), {0.1f, 0.55f, 0.25f});
   }
   for (const anim::PerformanceEvent& e : events) {
-    if (e.kind == "nod") c.rect(xAt(e.peak) - 1, fTop + 2, xAt(e.peak) + 2, fTop + 14, kNod);
+    if (e.kind == "nod") c.rect(ax.x(e.peak) - 1, fTop + 2, ax.x(e.peak) + 2, fTop + 14, kNod);
     if (e.kind == "gesture") {
-      c.rect(xAt(e.start), fTop + 16, std::max(xAt(e.end), xAt(e.start) + 2), fTop + 22, kGesture);
-      c.text(xAt(e.start), fTop + 36, e.name, 12, kInk);
+      c.rect(ax.x(e.start), fTop + 16, std::max(ax.x(e.end), ax.x(e.start) + 2), fTop + 22, kGesture);
+      c.text(ax.x(e.start), fTop + 36, e.name, 12, kInk);
     }
   }
-  c.text(left + 4, fBottom - 4, "envelope (blue), pitch in semitones (green), nods (orange), gestures (green bars), pauses (shaded)", 12, kInk);
+  c.text(SheetAxis::left + 4, fBottom - 4, "envelope (blue), pitch in semitones (green), nods (orange), gestures (green bars), pauses (shaded)", 12, kInk);
+}
 
-  // Motion: both curves scaled to their own 95th percentile.
+// Motion: both curves scaled to their own 95th percentile, and the motion measures.
+void Review::Impl::sheetMotion(const SheetAxis& ax, const ReviewMetrics& r) const {
+  Canvas& c = ax.c;
+  char line[320];
   const int mTop = 510, mBottom = 800;
-  panel(mTop, mBottom, "motion");
+  ax.panel(mTop, mBottom, "motion");
   auto curve = [&](const std::vector<float>& v, size_t n, Color ink) {
     std::vector<float> copy(v.begin(), v.begin() + long(n));
     const float scale = std::max(1e-6f, audio::quantile(copy, 0.95));
     for (size_t i = 1; i < n; ++i)
-      c.line(xf(i - 1), mBottom - 8 - int(std::min(v[i - 1] / scale, 1.2f) * 220.0f), xf(i),
+      c.line(ax.f(i - 1), mBottom - 8 - int(std::min(v[i - 1] / scale, 1.2f) * 220.0f), ax.f(i),
              mBottom - 8 - int(std::min(v[i] / scale, 1.2f) * 220.0f), ink);
   };
   curve(actor, std::min(actor.size(), size_t(std::ceil(r.referenceSeconds * fps))), kActorInk);
   const std::vector<float>& render = motion.curves().motion;
   curve(render, render.size(), kRenderInk);
-  c.text(left + 4, mTop + 18, "actor: frame difference of the face and upper body (red); render: head, neck, chest and arm speed (blue)", 12, kInk);
-  for (double t = 0.0; t <= seconds; t += 1.0) {
+  c.text(SheetAxis::left + 4, mTop + 18, "actor: frame difference of the face and upper body (red); render: head, neck, chest and arm speed (blue)", 12, kInk);
+  for (double t = 0.0; t <= ax.seconds; t += 1.0) {
     std::snprintf(line, sizeof(line), "%.0f s", t);
-    c.text(xAt(t) - 8, mBottom + 16, line, 12, kInk);
+    c.text(ax.x(t) - 8, mBottom + 16, line, 12, kInk);
   }
   std::snprintf(line, sizeof(line), "motion correlation r = %.2f at lag 0; best r = %.2f with the render %+.2f s %s", r.motionCorrelation,
                 r.bestLagCorrelation, r.bestLagSeconds, r.bestLagSeconds >= 0 ? "late" : "early");
@@ -500,48 +513,73 @@ void Review::Impl::writeSheet(const ReviewMetrics& r) {
   std::snprintf(line, sizeof(line), "beats on speech onsets (within 100 ms): render %.0f%%, actor %.0f%%;  still: render %.0f%%, actor %.0f%% of frames",
                 100 * r.renderBeatAlignment, 100 * r.actorBeatAlignment, 100 * r.renderStillness, 100 * r.actorStillness);
   c.text(20, 875, line, 15, kInk);
+}
 
+// The actor's mouth opening over the render's aperture, and the face measures.
+void Review::Impl::sheetMouth(const SheetAxis& ax, const FaceComparison& f, int qTop, int qBottom) const {
+  Canvas& c = ax.c;
+  char line[320];
+  const auto y = [&](float v) { return qBottom - 6 - int(std::lround(std::clamp(v, 0.0f, 1.0f) * float(qBottom - qTop - 30))); };
+  for (size_t i = 1; i < track->frames.size() && i < frameCount; ++i)
+    if (track->frames[i].face && track->frames[i - 1].face) c.line(ax.f(i - 1), y(track->smoothMouthOpen[i - 1] / 0.5f), ax.f(i), y(track->smoothMouthOpen[i] / 0.5f), kActorInk);
+  for (size_t i = 1; i < renderMouth.size(); ++i) c.line(ax.f(i - 1), y(renderMouth[i - 1]), ax.f(i), y(renderMouth[i]), kRenderInk);
+  c.text(SheetAxis::left + 4, qTop + 16, "actor: inner-lip opening / inter-ocular distance, 0..0.5 (red); render: lip-sync aperture, 0..1 (blue)", 12, kInk);
+  std::snprintf(line, sizeof(line), "lip sync: the render's mouth %+.0f ms %s the actor's (r = %.2f); mouth r = %.2f at lag 0; face in %.0f%% of frames",
+                f.lipSyncOffsetMs, f.lipSyncOffsetMs >= 0 ? "after" : "before", f.lipSyncCorrelation, f.mouthCorrelation, 100 * f.faceShare);
+  c.text(20, 1030, line, 15, kInk);
+  std::snprintf(line, sizeof(line),
+                "nods per 10 s: render %.1f, actor %.1f;  head velocity r: pitch %.2f (best %.2f at %+.2f s), roll %.2f (best %.2f at %+.2f s);  "
+                "power above 3 Hz: render %.0f%%, actor %.0f%%",
+                f.renderNodsPer10s, f.actorNodsPer10s, f.pitchCorrelation, f.pitchBestCorrelation, f.pitchBestLagSeconds, f.rollCorrelation,
+                f.rollBestCorrelation, f.rollBestLagSeconds, 100 * f.renderHighPowerShare, 100 * f.actorHighPowerShare);
+  c.text(20, 1055, line, 13, kInk);
+}
+
+// Brows: the actor's height about its median, the render's weight, the line's pitch accents.
+void Review::Impl::sheetBrows(const SheetAxis& ax, const FaceComparison& f) const {
+  Canvas& c = ax.c;
+  char line[320];
+  const int bTop = 1070, bBottom = 1160;
+  ax.panel(bTop, bBottom, "brows");
+  std::vector<float> faced;
+  for (size_t i = 0; i < track->frames.size() && i < frameCount; ++i)
+    if (track->frames[i].face) faced.push_back(track->smoothBrowHeight[i]);
+  const float median = faced.empty() ? 0.0f : audio::quantile(faced, 0.5);
+  const auto yb = [&](float v) { return bBottom - 6 - int(std::lround(std::clamp(v, 0.0f, 1.0f) * float(bBottom - bTop - 24))); };
+  for (size_t i = 1; i < track->frames.size() && i < frameCount; ++i)
+    if (track->frames[i].face && track->frames[i - 1].face)
+      c.line(ax.f(i - 1), yb(0.5f + (track->smoothBrowHeight[i - 1] - median) / 0.1f), ax.f(i), yb(0.5f + (track->smoothBrowHeight[i] - median) / 0.1f), kActorInk);
+  for (size_t i = 1; i < renderBrow.size(); ++i) c.line(ax.f(i - 1), yb(renderBrow[i - 1]), ax.f(i), yb(renderBrow[i]), kRenderInk);
+  for (uint32_t a : anim::pitchAccents(semitones, voiced, fps)) c.rect(ax.f(a) - 1, bTop + 2, ax.f(a) + 2, bTop + 10, {0.1f, 0.55f, 0.25f});
+  c.text(SheetAxis::left + 4, bTop + 22, "actor: brow height about its median, +-0.05 inter-ocular (red); render: brow weight 0..1 (blue); pitch accents (green)", 12, kInk);
+  std::snprintf(line, sizeof(line),
+                "brow raises per 10 s: render %.1f, actor %.1f; on a pitch accent (200 ms): render %.0f%%, actor %.0f%% of %d accents; "
+                "brow r = %.2f (best %.2f at %+.2f s); actor brow SD %.3f",
+                f.renderBrowRaisesPer10s, f.actorBrowRaisesPer10s, 100 * f.renderBrowRaisesOnAccents, 100 * f.actorBrowRaisesOnAccents, f.pitchAccents,
+                f.browCorrelation, f.browBestCorrelation, f.browBestLagSeconds, f.actorBrowSd);
+  c.text(20, 1185, line, 13, kInk);
+}
+
+void Review::Impl::writeSheet(const ReviewMetrics& r) {
+  constexpr int W = kSheetWidth, H = 1210;
+  Canvas c(W, H, {1.0f, 1.0f, 1.0f});
+  char line[320];
+  c.text(20, 30, request.lineId + " - review against " + request.reference.filename().string(), 20, kInk);
+  std::snprintf(line, sizeof(line), "audio %.2f s, reference %.2f s, output %.2f s; %.1f gestures and %.1f nods per 10 s of speech", r.audioSeconds,
+                r.referenceSeconds, r.outputSeconds, r.gesturesPer10s, r.nodsPer10s);
+  c.text(20, 54, line, 14, kInk);
+  sheetMoments(c);
+  const SheetAxis ax{c, double(frameCount) / fps, fps};
+  sheetSpeech(ax);
+  sheetMotion(ax, r);
   // The actor's face against the render: mouth opening and aperture, then the measures.
   const int qTop = 895, qBottom = 1000;
-  panel(qTop, qBottom, "mouth");
-  const FaceComparison& f = r.face;
-  if (f.tracked) {
-    const auto y = [&](float v) { return qBottom - 6 - int(std::lround(std::clamp(v, 0.0f, 1.0f) * float(qBottom - qTop - 30))); };
-    for (size_t i = 1; i < track->frames.size() && i < frameCount; ++i)
-      if (track->frames[i].face && track->frames[i - 1].face) c.line(xf(i - 1), y(track->smoothMouthOpen[i - 1] / 0.5f), xf(i), y(track->smoothMouthOpen[i] / 0.5f), kActorInk);
-    for (size_t i = 1; i < renderMouth.size(); ++i) c.line(xf(i - 1), y(renderMouth[i - 1]), xf(i), y(renderMouth[i]), kRenderInk);
-    c.text(left + 4, qTop + 16, "actor: inner-lip opening / inter-ocular distance, 0..0.5 (red); render: lip-sync aperture, 0..1 (blue)", 12, kInk);
-    std::snprintf(line, sizeof(line), "lip sync: the render's mouth %+.0f ms %s the actor's (r = %.2f); mouth r = %.2f at lag 0; face in %.0f%% of frames",
-                  f.lipSyncOffsetMs, f.lipSyncOffsetMs >= 0 ? "after" : "before", f.lipSyncCorrelation, f.mouthCorrelation, 100 * f.faceShare);
-    c.text(20, 1030, line, 15, kInk);
-    std::snprintf(line, sizeof(line),
-                  "nods per 10 s: render %.1f, actor %.1f;  head velocity r: pitch %.2f (best %.2f at %+.2f s), roll %.2f (best %.2f at %+.2f s);  "
-                  "power above 3 Hz: render %.0f%%, actor %.0f%%",
-                  f.renderNodsPer10s, f.actorNodsPer10s, f.pitchCorrelation, f.pitchBestCorrelation, f.pitchBestLagSeconds, f.rollCorrelation,
-                  f.rollBestCorrelation, f.rollBestLagSeconds, 100 * f.renderHighPowerShare, 100 * f.actorHighPowerShare);
-    c.text(20, 1055, line, 13, kInk);
-    // Brows: the actor's height about its median, the render's weight, the line's pitch accents.
-    const int bTop = 1070, bBottom = 1160;
-    panel(bTop, bBottom, "brows");
-    std::vector<float> faced;
-    for (size_t i = 0; i < track->frames.size() && i < frameCount; ++i)
-      if (track->frames[i].face) faced.push_back(track->smoothBrowHeight[i]);
-    const float median = faced.empty() ? 0.0f : audio::quantile(faced, 0.5);
-    const auto yb = [&](float v) { return bBottom - 6 - int(std::lround(std::clamp(v, 0.0f, 1.0f) * float(bBottom - bTop - 24))); };
-    for (size_t i = 1; i < track->frames.size() && i < frameCount; ++i)
-      if (track->frames[i].face && track->frames[i - 1].face)
-        c.line(xf(i - 1), yb(0.5f + (track->smoothBrowHeight[i - 1] - median) / 0.1f), xf(i), yb(0.5f + (track->smoothBrowHeight[i] - median) / 0.1f), kActorInk);
-    for (size_t i = 1; i < renderBrow.size(); ++i) c.line(xf(i - 1), yb(renderBrow[i - 1]), xf(i), yb(renderBrow[i]), kRenderInk);
-    for (uint32_t a : anim::pitchAccents(semitones, voiced, fps)) c.rect(xf(a) - 1, bTop + 2, xf(a) + 2, bTop + 10, {0.1f, 0.55f, 0.25f});
-    c.text(left + 4, bTop + 22, "actor: brow height about its median, +-0.05 inter-ocular (red); render: brow weight 0..1 (blue); pitch accents (green)", 12, kInk);
-    std::snprintf(line, sizeof(line),
-                  "brow raises per 10 s: render %.1f, actor %.1f; on a pitch accent (200 ms): render %.0f%%, actor %.0f%% of %d accents; "
-                  "brow r = %.2f (best %.2f at %+.2f s); actor brow SD %.3f",
-                  f.renderBrowRaisesPer10s, f.actorBrowRaisesPer10s, 100 * f.renderBrowRaisesOnAccents, 100 * f.actorBrowRaisesOnAccents, f.pitchAccents,
-                  f.browCorrelation, f.browBestCorrelation, f.browBestLagSeconds, f.actorBrowSd);
-    c.text(20, 1185, line, 13, kInk);
+  ax.panel(qTop, qBottom, "mouth");
+  if (r.face.tracked) {
+    sheetMouth(ax, r.face, qTop, qBottom);
+    sheetBrows(ax, r.face);
   } else {
-    c.text(left + 4, qTop + 40, "no face measured on the actor: " + f.note, 13, kInk);
+    c.text(SheetAxis::left + 4, qTop + 40, "no face measured on the actor: " + r.face.note, 13, kInk);
   }
   c.writePng(request.sheet);
 }

@@ -219,11 +219,13 @@ void writeEvents(const std::filesystem::path& path, const anim::Performance& p, 
   writeJsonAtomically(path, doc);
 }
 
-void writeAnimatedGlb(const std::filesystem::path& path, const std::optional<std::filesystem::path>& source,
-                      const Character& c, const anim::Performance& p, const BakeInfo& info) {
-  tinygltf::TinyGLTF loader;
-  // Images pass through as the file stores them (a bufferView or a URI), never decoded: WebP and
-  // KTX2 textures need no decoder to be copied.
+namespace {
+
+// The character's file as tinygltf reads it, images passed through as the file stores them (a
+// bufferView or a URI), never decoded: WebP and KTX2 textures need no decoder to be copied. A GLB
+// is read as the importer reads it: meshopt-compressed buffer views decoded first (the written file
+// carries them plain and drops EXT_meshopt_compression).
+tinygltf::Model loadSourceModel(tinygltf::TinyGLTF& loader, const std::optional<std::filesystem::path>& source) {
   loader.SetImageLoader([](tinygltf::Image*, const int, std::string*, std::string*, int, int, const unsigned char*, int, void*) { return true; },
                         nullptr);
   tinygltf::Model model;
@@ -235,8 +237,6 @@ void writeAnimatedGlb(const std::filesystem::path& path, const std::optional<std
   } else if (source->extension() == ".gltf") {
     ok = loader.LoadASCIIFromFile(&model, &err, &warn, source->string());
   } else {
-    // A GLB read as the importer reads it: meshopt-compressed buffer views decoded first (the
-    // written file carries them plain and drops EXT_meshopt_compression).
     const std::string bytes = readWholeFile(*source);
     const std::span<const uint8_t> file(reinterpret_cast<const uint8_t*>(bytes.data()), bytes.size());
     const GlbChunks chunks = checkGlb(file, source->string());
@@ -245,8 +245,12 @@ void writeAnimatedGlb(const std::filesystem::path& path, const std::optional<std
     ok = loader.LoadBinaryFromMemory(&model, &err, &warn, glb.data(), static_cast<unsigned>(glb.size()), source->parent_path().string());
   }
   if (!ok) throw Error(Exit::DataErr, (source ? source->string() : std::string("mannequin")) + ": " + err);
-  // One buffer, so the GLB's BIN chunk holds everything: tinygltf would write any second buffer
-  // (a decoded meshopt fallback, say) as a base64 data URI, a third larger and flagged by validators.
+  return model;
+}
+
+// One buffer, so the GLB's BIN chunk holds everything: tinygltf would write any second buffer
+// (a decoded meshopt fallback, say) as a base64 data URI, a third larger and flagged by validators.
+void mergeBuffers(tinygltf::Model& model) {
   for (size_t b = 1; b < model.buffers.size(); ++b) {
     std::vector<unsigned char>& bin = model.buffers[0].data;
     while (bin.size() % 16) bin.push_back(0);
@@ -261,9 +265,11 @@ void writeAnimatedGlb(const std::filesystem::path& path, const std::optional<std
   if (model.buffers.size() > 1) model.buffers.resize(1);
   if (model.buffers.empty()) model.buffers.emplace_back();
   model.buffers[0].uri.clear();
-  rewriteWebpAsPng(model, source ? source->parent_path() : std::filesystem::path(), source ? source->string() : std::string("mannequin"));
+}
 
-  // Bake every frame's pose.
+// The performance's animation: one key per video frame, LINEAR, for every joint that moves and
+// every mesh node whose morph weights do.
+tinygltf::Animation bakeAnimation(tinygltf::Model& model, const Character& c, const anim::Performance& p, const BakeInfo& info) {
   const uint32_t frames = info.frames;
   std::vector<anim::Transform> local(c.skeleton.size());
   std::vector<float> weights(c.morphChannels.size());
@@ -332,7 +338,18 @@ void writeAnimatedGlb(const std::filesystem::path& path, const std::optional<std
       }
     if (moves) addChannel(node, "weights", w, TINYGLTF_TYPE_SCALAR);
   }
-  model.animations = {anim};
+  return anim;
+}
+
+}  // namespace
+
+void writeAnimatedGlb(const std::filesystem::path& path, const std::optional<std::filesystem::path>& source,
+                      const Character& c, const anim::Performance& p, const BakeInfo& info) {
+  tinygltf::TinyGLTF loader;
+  tinygltf::Model model = loadSourceModel(loader, source);
+  mergeBuffers(model);
+  rewriteWebpAsPng(model, source ? source->parent_path() : std::filesystem::path(), source ? source->string() : std::string("mannequin"));
+  model.animations = {bakeAnimation(model, c, p, info)};
   model.asset.generator = "Prosody (performance baked from " + info.audio + ")";
 
   std::ostringstream out;

@@ -457,66 +457,98 @@ struct Thumbnail {
   }
 };
 
-// One pass: every frame posed and submitted to a renderer, then collected, composed and written on
-// the writer thread while the next renders (three buffers in flight). With two renderers they take
-// turns, one frame in flight each; one alone keeps render::kMaxFramesInFlight. Adds its times and
-// the renderers' messages to `result`.
-void renderPass(LineFrames& line, size_t pass, EarlyRenderer& early, EarlyRenderer& second, RenderResult& result) {
-  const RenderRequest& req = line.req;
-  std::vector<PassRenderer> renderers;  // grows when a second joins: hold no reference into it
-  renderers.push_back(rendererFor(line, pass, early));
-  render::Renderer& first = *renderers.front().renderer;
-  renderers.front().instance->showTriangles(line.triangles);  // a bake's renderer may still hold the last line's
-  std::vector<uint32_t> validationBefore{first.validationMessages()};
-  auto join = [&](PassRenderer&& next) {
-    next.instance->showTriangles(line.triangles);
-    validationBefore.push_back(next.renderer->validationMessages());
-    renderers.push_back(std::move(next));
-  };
-  auto noSecond = [&](const std::exception& e) {
-    result.warnings.push_back(std::string("a second renderer did not start (") + e.what() + "); the line renders on one");
-  };
-  if (req.context && wantsTwoRenderers(req, line.frameCount) && takesTurns(req.renderers, first)) {
-    PassRenderer next;
-    try {
-      std::tie(next.renderer, next.instance) = req.context->renderer(passOptions(req, line.outputs, pass), line.character, 1);
-      join(std::move(next));
-    } catch (const render::RenderError& e) {
-      noSecond(e);
+// The renderers of a pass, taking turns frame by frame: the first, and a second from the bake's
+// context or the one started beside the first, which joins at the frame it is ready. A second that
+// does not start leaves the line on one, with a warning.
+class TurnTakers {
+ public:
+  TurnTakers(LineFrames& line, size_t pass, EarlyRenderer& early, EarlyRenderer& second, RenderResult& result) : line_(line), result_(result) {
+    const RenderRequest& req = line.req;
+    renderers_.push_back(rendererFor(line, pass, early));
+    renderers_.front().instance->showTriangles(line.triangles);  // a bake's renderer may still hold the last line's
+    validationBefore_.push_back(first().validationMessages());
+    if (req.context && wantsTwoRenderers(req, line.frameCount) && takesTurns(req.renderers, first())) {
+      PassRenderer next;
+      try {
+        std::tie(next.renderer, next.instance) = req.context->renderer(passOptions(req, line.outputs, pass), line.character, 1);
+        join(std::move(next));
+      } catch (const render::RenderError& e) {
+        noSecond(e);
+      }
     }
+    pending_ = pass == line.outputs.firstPass() && second.valid() ? &second : nullptr;
   }
-  EarlyRenderer* pending = pass == line.outputs.firstPass() && second.valid() ? &second : nullptr;
-  auto joinWhenReady = [&] {
-    if (!pending || pending->wait_for(std::chrono::seconds(0)) != std::future_status::ready) return;
+  render::Renderer& first() { return *renderers_.front().renderer; }
+  size_t size() const { return renderers_.size(); }
+  PassRenderer& operator[](size_t i) { return renderers_[i]; }  // the vector grows when a second joins: hold no reference into it
+  // The renderer started early joins once it is ready; the frame loop asks before each frame.
+  void joinWhenReady() {
+    if (!pending_ || pending_->wait_for(std::chrono::seconds(0)) != std::future_status::ready) return;
     PassRenderer next;
     try {
-      next.own = pending->get();
+      next.own = pending_->get();
     } catch (const std::exception& e) {
       noSecond(e);
     }
-    pending = nullptr;
+    pending_ = nullptr;
     if (!next.own) return;
-    next.ownInstance = std::make_unique<CharacterInstance>(line.character, *next.own);
+    next.ownInstance = std::make_unique<CharacterInstance>(line_.character, *next.own);
     next.renderer = next.own.get();
     next.instance = next.ownInstance.get();
     join(std::move(next));
-  };
-  Review* review = pass == 0 ? line.review : nullptr;  // EXR keeps the render alone
-  const uint32_t outW = review ? review->width() : req.width, outH = review ? review->height() : req.height;
-  std::vector<std::unique_ptr<FrameSink>> sinks = openSinks(line, pass, outW, outH);
-  result.device = first.device().name;
-  FrameHashes hashes{pass == 0 ? std::getenv("PROSODY_FRAME_HASHES") : nullptr, {}};
-  const bool wantThumbnail = pass == 0 && !req.thumbnail.empty();
-  Thumbnail thumbnail{160, std::max<uint32_t>(2, uint32_t(std::lround(160.0 * outH / outW)) & ~1u), {}};
+  }
+  // The validation layer's messages since the pass began.
+  uint32_t validationMessages() const {
+    uint32_t n = 0;
+    for (size_t i = 0; i < renderers_.size(); ++i) n += renderers_[i].renderer->validationMessages() - validationBefore_[i];
+    return n;
+  }
 
-  // H.264 alone takes the renderer's Y'CbCr planes (planesPass); a buffer then holds the planes, and
-  // behind them, where a thumbnail is wanted, the RGBA of the one frame it is made from.
-  const render::PlaneLayout planes = first.planeLayout();
-  const bool byPlanes = planes.bytes != 0 && std::all_of(sinks.begin(), sinks.end(), [](const auto& s) { return s->takesPlanes(); });
-  const uint32_t thumbnailFrame = line.frameCount / 2;
-  const size_t bufferBytes = byPlanes ? planes.bytes + (wantThumbnail ? first.frameBytes() : 0) : first.frameBytes();
-  FramePipeline pipeline(3, bufferBytes, [&](uint32_t f, std::span<const std::byte> buffer) {
-    const Clock::time_point t1 = Clock::now();
+ private:
+  void join(PassRenderer&& next) {
+    next.instance->showTriangles(line_.triangles);
+    validationBefore_.push_back(next.renderer->validationMessages());
+    renderers_.push_back(std::move(next));
+  }
+  void noSecond(const std::exception& e) {
+    result_.warnings.push_back(std::string("a second renderer did not start (") + e.what() + "); the line renders on one");
+  }
+  LineFrames& line_;
+  RenderResult& result_;
+  std::vector<PassRenderer> renderers_;
+  std::vector<uint32_t> validationBefore_;
+  EarlyRenderer* pending_ = nullptr;
+};
+
+// The writer's side of a pass: each collected frame composed (with a review) and written to every
+// sink, or, for H.264 alone, the renderer's Y'CbCr planes handed over as they are; a buffer then
+// holds the planes and, behind them where a thumbnail is wanted, the RGBA of the one frame it is
+// made from.
+struct PassWriter {
+  Review* review = nullptr;  // the first pass only: EXR keeps the render alone
+  uint32_t width = 0, height = 0;
+  std::vector<std::unique_ptr<FrameSink>> sinks;
+  render::PlaneLayout planes;
+  bool byPlanes = false;
+  bool wantThumbnail = false;
+  uint32_t thumbnailFrame = 0;
+  Thumbnail thumbnail;
+
+  PassWriter(LineFrames& line, size_t pass, render::Renderer& first) {
+    review = pass == 0 ? line.review : nullptr;
+    width = review ? review->width() : line.req.width;
+    height = review ? review->height() : line.req.height;
+    sinks = openSinks(line, pass, width, height);
+    wantThumbnail = pass == 0 && !line.req.thumbnail.empty();
+    thumbnail = Thumbnail{160, std::max<uint32_t>(2, uint32_t(std::lround(160.0 * height / width)) & ~1u), {}};
+    planes = first.planeLayout();
+    byPlanes = planes.bytes != 0 && std::all_of(sinks.begin(), sinks.end(), [](const auto& s) { return s->takesPlanes(); });
+    thumbnailFrame = line.frameCount / 2;
+  }
+  size_t bufferBytes(const render::Renderer& first) const {
+    return byPlanes ? planes.bytes + (wantThumbnail ? first.frameBytes() : 0) : first.frameBytes();
+  }
+  void write(uint32_t f, std::span<const std::byte> buffer) {
     std::span<const std::byte> out = buffer;
     if (byPlanes) {
       const Yuv420Frame yuv{buffer.data(), buffer.data() + planes.cbOffset, buffer.data() + planes.crOffset, planes.yStride, planes.cStride};
@@ -527,7 +559,34 @@ void renderPass(LineFrames& line, size_t pass, EarlyRenderer& early, EarlyRender
       for (auto& sink : sinks) sink->write(f, out);
     }
     if (wantThumbnail && f == thumbnailFrame)
-      thumbnail.pixels = shrinkRgba8(reinterpret_cast<const uint8_t*>(out.data()), outW, outH, thumbnail.width, thumbnail.height);
+      thumbnail.pixels = shrinkRgba8(reinterpret_cast<const uint8_t*>(out.data()), width, height, thumbnail.width, thumbnail.height);
+  }
+  // Collects a renderer's oldest frame into the writer's buffer.
+  void collect(render::Renderer& r, uint32_t frame, std::span<std::byte> pixels) const {
+    if (!byPlanes)
+      r.collect(pixels);
+    else
+      r.collect(wantThumbnail && frame == thumbnailFrame ? pixels.subspan(planes.bytes) : std::span<std::byte>(), pixels.first(planes.bytes));
+  }
+};
+
+Error renderError(const render::RenderError& e) {
+  return Error(e.deviceLost() ? Exit::TempFail : Exit::Software, std::string("renderer: ") + e.what());
+}
+
+// One pass: every frame posed and submitted to a renderer, then collected, composed and written on
+// the writer thread while the next renders (three buffers in flight). With two renderers they take
+// turns, one frame in flight each; one alone keeps render::kMaxFramesInFlight. Adds its times and
+// the renderers' messages to `result`.
+void renderPass(LineFrames& line, size_t pass, EarlyRenderer& early, EarlyRenderer& second, RenderResult& result) {
+  const RenderRequest& req = line.req;
+  TurnTakers renderers(line, pass, early, second, result);
+  PassWriter writer(line, pass, renderers.first());
+  result.device = renderers.first().device().name;
+  FrameHashes hashes{pass == 0 ? std::getenv("PROSODY_FRAME_HASHES") : nullptr, {}};
+  FramePipeline pipeline(3, writer.bufferBytes(renderers.first()), [&](uint32_t f, std::span<const std::byte> buffer) {
+    const Clock::time_point t1 = Clock::now();
+    writer.write(f, buffer);
     result.writeSeconds += since(t1);
     if (req.progress) req.progress(++line.framesDone, line.totalFrames);
   });
@@ -540,9 +599,6 @@ void renderPass(LineFrames& line, size_t pass, EarlyRenderer& early, EarlyRender
     std::string pose;  // its hash, for PROSODY_FRAME_HASHES
   };
   std::deque<InFlight> inFlight;  // in frame order
-  auto renderError = [](const render::RenderError& e) {
-    return Error(e.deviceLost() ? Exit::TempFail : Exit::Software, std::string("renderer: ") + e.what());
-  };
   // The oldest frame in flight, collected straight into the writer's buffer.
   auto collectOldest = [&] {
     const InFlight oldest = inFlight.front();
@@ -550,11 +606,7 @@ void renderPass(LineFrames& line, size_t pass, EarlyRenderer& early, EarlyRender
     const std::span<std::byte> pixels = pipeline.acquire();
     const Clock::time_point t0 = Clock::now();
     try {
-      render::Renderer& r = *renderers[oldest.renderer].renderer;
-      if (!byPlanes)
-        r.collect(pixels);
-      else
-        r.collect(wantThumbnail && oldest.frame == thumbnailFrame ? pixels.subspan(planes.bytes) : std::span<std::byte>(), pixels.first(planes.bytes));
+      writer.collect(*renderers[oldest.renderer].renderer, oldest.frame, pixels);
     } catch (const render::RenderError& e) {
       throw renderError(e);
     }
@@ -567,8 +619,8 @@ void renderPass(LineFrames& line, size_t pass, EarlyRenderer& early, EarlyRender
   for (uint32_t f = 0; f < line.frameCount; ++f) {
     if (stopRequested()) throw Error(Exit::TempFail, req.outputs.front() + ": interrupted at frame " + std::to_string(f) + "; nothing written");
     line.performance.evaluate(f, local, weights, scratch);
-    if (review) review->posed(f, local);
-    joinWhenReady();
+    if (writer.review) writer.review->posed(f, local);
+    renderers.joinWhenReady();
     const uint32_t depth = renderers.size() > 1 ? 1 : render::kMaxFramesInFlight;
     PassRenderer& turn = renderers[next];
     while (turn.renderer->framesInFlight() >= depth) collectOldest();
@@ -587,12 +639,11 @@ void renderPass(LineFrames& line, size_t pass, EarlyRenderer& early, EarlyRender
   result.framesSeconds += since(firstFrame);
   hashes.write(lineName(req));
   const Clock::time_point t2 = Clock::now();
-  for (auto& sink : sinks) sink->finish();
-  thumbnail.write(req.thumbnail);
+  for (auto& sink : writer.sinks) sink->finish();
+  writer.thumbnail.write(req.thumbnail);
   result.writeSeconds += since(t2);
   result.renderers = std::max(result.renderers, uint32_t(renderers.size()));
-  for (size_t i = 0; i < renderers.size(); ++i)
-    result.validationMessages += renderers[i].renderer->validationMessages() - validationBefore[i];
+  result.validationMessages += renderers.validationMessages();
 }
 
 }  // namespace

@@ -197,23 +197,44 @@ std::string htmlEscape(const std::string& text) {
   return out;
 }
 
-std::string reportPageHtml(const json& report, const std::filesystem::path& outDir) {
-  const json& lines = field(report, "lines");
-  const std::string state = str(report, "state").empty() ? "finished" : str(report, "state");
+namespace {
+
+// Failed lines first (0), then lines with a flag (1), then the rest (2).
+int lineRank(const json& l) {
+  if (str(l, "status") == "failed") return 0;
+  return flagsOf(l).empty() ? 2 : 1;
+}
+
+// What the page summarises: the lines by status, the dialogue's seconds and the devices used.
+struct BakeSummary {
   std::map<std::string, int> byStatus;
   double dialogue = 0.0;
   std::string devices;
+  size_t total = 0;
+  int finished = 0;
+};
+BakeSummary summarise(const json& lines) {
+  BakeSummary b;
   if (lines.is_array())
     for (const json& l : lines) {
-      ++byStatus[str(l, "status")];
-      dialogue += num(l, "audioSeconds", 0.0);
+      ++b.byStatus[str(l, "status")];
+      b.dialogue += num(l, "audioSeconds", 0.0);
       const std::string d = str(l, "device");
-      if (!d.empty() && devices.find(d) == std::string::npos) devices += (devices.empty() ? "" : ", ") + d;
+      if (!d.empty() && b.devices.find(d) == std::string::npos) b.devices += (b.devices.empty() ? "" : ", ") + d;
     }
-  const size_t total = lines.is_array() ? lines.size() : 0;
-  const int finished = byStatus["done"] + byStatus["skipped"] + byStatus["failed"];
+  b.total = lines.is_array() ? lines.size() : 0;
+  b.finished = b.byStatus["done"] + b.byStatus["skipped"] + b.byStatus["failed"];
+  return b;
+}
 
-  std::ostringstream h;
+// The header: the bake's state and its summary.
+void writeHeader(std::ostringstream& h, const json& report, BakeSummary& b) {
+  const std::string state = str(report, "state").empty() ? "finished" : str(report, "state");
+  std::map<std::string, int>& byStatus = b.byStatus;
+  const size_t total = b.total;
+  const int finished = b.finished;
+  const double dialogue = b.dialogue;
+  const std::string& devices = b.devices;
   const std::string job = htmlEscape(std::filesystem::path(str(report, "job")).filename().string());
   h << "<!doctype html>\n<html lang=\"en\">\n<head>\n<meta charset=\"utf-8\">\n"
     << "<title>Prosody bake: " << job << "</title>\n<style>" << kStyle << "</style>\n</head>\n<body>\n<header>\n<h1>Bake of " << job << "</h1>\n";
@@ -235,23 +256,118 @@ std::string reportPageHtml(const json& report, const std::filesystem::path& outD
   if (!devices.empty()) h << "<dt>device</dt><dd>" << htmlEscape(devices) << "</dd>\n";
   h << "<dt>Prosody</dt><dd>" << htmlEscape(str(report, "version")) << "</dd>\n</dl>\n</header>\n";
 
+}
+
+// The status filter and the search box.
+void writeControls(std::ostringstream& h, BakeSummary& b) {
   h << "<div class=\"controls\"><label>Status <select id=\"status\"><option value=\"\">all</option>";
   for (const char* s : {"failed", "done", "skipped", "rendering", "queued", "pending"})
-    if (byStatus[s] > 0) h << "<option value=\"" << s << "\">" << s << " (" << byStatus[s] << ")</option>";
+    if (b.byStatus[s] > 0) h << "<option value=\"" << s << "\">" << s << " (" << b.byStatus[s] << ")</option>";
   h << "</select></label> <label>Find <input id=\"filter\" type=\"search\" placeholder=\"line, device, warning...\"></label> "
        "<span><span id=\"shown\">"
-    << total << "</span> of " << total << " lines shown; click a column to sort</span></div>\n";
+    << b.total << "</span> of " << b.total << " lines shown; click a column to sort</span></div>\n";
 
+}
+
+// A line's row of the table: its thumbnail, status, flags and measures.
+void writeLineRow(std::ostringstream& h, const json& l, const std::string& thumb) {
+  const std::string id = str(l, "id"), status = str(l, "status");
+  const std::string eid = htmlEscape(id);
+  const json& checks = field(l, "checks");
+  const json& counts = field(checks, "counts");
+  const json& review = field(l, "review");
+  const std::vector<std::string> flags = flagsOf(l);
+  std::string flagText;
+  for (const std::string& f : flags) flagText += (flagText.empty() ? "" : "; ") + f;
+  h << "<tbody data-status=\"" << htmlEscape(status) << "\" id=\"line-" << eid << "\"><tr class=\"row\">";
+  if (!thumb.empty())
+    h << "<td><img class=\"thumb\" loading=\"lazy\" alt=\"" << eid << "\" src=\"" << thumb << "\"></td>";
+  else
+    h << "<td></td>";
+  h << cell(eid, id) << cell("<span class=\"status-" + htmlEscape(status) + "\">" + htmlEscape(status) + "</span>", status)
+    << cell("<span class=\"flags\">" + htmlEscape(flagText) + "</span>", std::to_string(3 - std::min(3, lineRank(l))) + number(double(flags.size()), "%03.0f"))
+    << numberCell(num(l, "audioSeconds")) << numberCell(num(l, "seconds"), "%.1f") << cell(htmlEscape(str(l, "device")), str(l, "device"))
+    << numberCell(num(counts, "gesture", checks.is_object() ? 0.0 : NAN), "%.0f")
+    << numberCell(num(counts, "nod", checks.is_object() ? 0.0 : NAN), "%.0f") << numberCell(num(checks, "maxGesturesIn10s"), "%.0f");
+  if (checks.is_object())
+    h << cell(std::to_string(int(num(checks, "pausesNeutral", 0))) + " / " + std::to_string(int(num(checks, "pauses", 0))),
+              number(num(checks, "pauses", 0) - num(checks, "pausesNeutral", 0), "%.0f"), "n");
+  else
+    h << cell("&ndash;", "");
+  h << numberCell(num(review, "motionCorrelation")) << numberCell(num(field(review, "bestLag"), "seconds"));
+  const json& still = field(review, "stillness");
+  if (still.is_object())
+    h << cell(number(num(still, "render")) + " / " + number(num(still, "actor")), number(num(still, "render"), "%.6f"), "n");
+  else
+    h << cell("&ndash;", "");
+  const json& face = field(review, "face");
+  h << numberCell(num(field(face, "lipSync"), "offsetMs"), "%.0f") << numberCell(num(face, "mouthCorrelation"));
+  const json& browRaises = field(field(face, "brows"), "raisesPer10s");
+  if (browRaises.is_object())
+    h << cell(number(num(browRaises, "render"), "%.1f") + " / " + number(num(browRaises, "actor"), "%.1f"), number(num(browRaises, "render"), "%.6f"), "n");
+  else
+    h << cell("&ndash;", "");
+}
+
+// A line's detail row: its video and review sheet when opened, the error, events, warnings and files.
+void writeLineDetail(std::ostringstream& h, const json& l, const std::string& thumb, const std::filesystem::path& outDir) {
+  constexpr int kColumns = 17;
+  const std::string id = str(l, "id"), status = str(l, "status");
+  const std::string eid = htmlEscape(id);
+  const json& counts = field(field(l, "checks"), "counts");
+  h << "</tr>\n<tr class=\"detail\"><td colspan=\"" << kColumns << "\"><details";
+  // The files this line left, linked relatively; the video and the sheet shown when opened.
+  std::string video, sheet, links;
+  if (field(l, "outputs").is_array())
+    for (const json& o : field(l, "outputs")) {
+      if (!o.is_string()) continue;
+      const std::string name = o.get<std::string>(), url = relativeUrl(name);
+      if (url.empty() || !present(outDir / name)) continue;
+      const std::string ext = std::filesystem::path(name).extension().string();
+      if ((ext == ".mp4" || ext == ".mov") && video.empty()) video = url;
+      if (name.size() > 11 && name.compare(name.size() - 11, 11, ".review.png") == 0) sheet = url;
+      links += (links.empty() ? "" : " &middot; ") + std::string("<a href=\"") + url + "\">" + htmlEscape(name) + "</a>";
+    }
+  // The video element is made when the line is opened (the script below): five hundred of them
+  // in the page cost Chromium over two seconds to lay out, even with preload="none".
+  if (!video.empty()) {
+    h << " data-video=\"" << video << "\"";
+    if (!thumb.empty()) h << " data-poster=\"" << thumb << "\"";
+  }
+  h << "><summary>" << eid << ": "
+    << (status == "failed" ? "the error" : video.empty() && sheet.empty() ? "files" : "video, review sheet and files") << "</summary>\n";
+  if (status == "failed")
+    h << "<pre class=\"error\">exit " << int(num(l, "code", 0)) << ": " << htmlEscape(str(l, "error")) << "</pre>\n";
+  if (!video.empty() || !sheet.empty()) {
+    h << "<div class=\"media\">";
+    if (!sheet.empty()) h << "<img loading=\"lazy\" alt=\"review sheet of " << eid << "\" src=\"" << sheet << "\">";
+    h << "</div>\n";
+  }
+  if (counts.is_object() && !counts.empty()) {
+    h << "<p>events: ";
+    const char* gap = "";
+    for (const auto& [kind, n] : counts.items()) h << std::exchange(gap, ", ") << htmlEscape(kind) << " " << n.dump();
+    h << "</p>\n";
+  }
+  if (field(l, "warnings").is_array())
+    for (const json& w : field(l, "warnings"))
+      if (w.is_string()) h << "<p class=\"flags\">warning: " << htmlEscape(w.get<std::string>()) << "</p>\n";
+  if (!links.empty()) h << "<p>" << links << "</p>\n";
+  h << "</details></td></tr></tbody>\n";
+}
+
+}  // namespace
+
+std::string reportPageHtml(const json& report, const std::filesystem::path& outDir) {
+  const json& lines = field(report, "lines");
+  BakeSummary summary = summarise(lines);
+  std::ostringstream h;
+  writeHeader(h, report, summary);
+  writeControls(h, summary);
   // Lines needing a look first (failed, then flagged), each group in job order.
-  std::vector<size_t> order(total);
-  for (size_t i = 0; i < total; ++i) order[i] = i;
-  auto rank = [&](size_t i) {
-    const json& l = lines[i];
-    if (str(l, "status") == "failed") return 0;
-    return flagsOf(l).empty() ? 2 : 1;
-  };
-  std::stable_sort(order.begin(), order.end(), [&](size_t a, size_t b) { return rank(a) < rank(b); });
-
+  std::vector<size_t> order(summary.total);
+  for (size_t i = 0; i < summary.total; ++i) order[i] = i;
+  std::stable_sort(order.begin(), order.end(), [&](size_t a, size_t b) { return lineRank(lines[a]) < lineRank(lines[b]); });
   h << "<table id=\"lines\">\n<thead><tr><th>picture</th><th data-sort=\"text\">line</th><th data-sort=\"text\">status</th>"
        "<th data-sort=\"number\">needs a look</th><th data-sort=\"number\">duration (s)</th><th data-sort=\"number\">render (s)</th>"
        "<th data-sort=\"text\">device</th><th data-sort=\"number\">gestures</th><th data-sort=\"number\">nods</th>"
@@ -259,87 +375,12 @@ std::string reportPageHtml(const json& report, const std::filesystem::path& outD
        "<th data-sort=\"number\">motion r vs actor</th><th data-sort=\"number\">best lag (s)</th>"
        "<th data-sort=\"number\">stillness render / actor</th><th data-sort=\"number\">lip sync vs actor (ms)</th>"
        "<th data-sort=\"number\">mouth r vs actor</th><th data-sort=\"number\">brow raises per 10 s render / actor</th></tr></thead>\n";
-  constexpr int kColumns = 17;
   for (size_t i : order) {
     const json& l = lines[i];
-    const std::string id = str(l, "id"), status = str(l, "status");
-    const std::string eid = htmlEscape(id);
-    const json& checks = field(l, "checks");
-    const json& counts = field(checks, "counts");
-    const json& review = field(l, "review");
-    const std::vector<std::string> flags = flagsOf(l);
-    std::string flagText;
-    for (const std::string& f : flags) flagText += (flagText.empty() ? "" : "; ") + f;
-
+    const std::string id = str(l, "id");
     const std::string thumb = present(outDir / (id + ".thumb.png")) ? relativeUrl(id + ".thumb.png") : std::string();
-    h << "<tbody data-status=\"" << htmlEscape(status) << "\" id=\"line-" << eid << "\"><tr class=\"row\">";
-    if (!thumb.empty())
-      h << "<td><img class=\"thumb\" loading=\"lazy\" alt=\"" << eid << "\" src=\"" << thumb << "\"></td>";
-    else
-      h << "<td></td>";
-    h << cell(eid, id) << cell("<span class=\"status-" + htmlEscape(status) + "\">" + htmlEscape(status) + "</span>", status)
-      << cell("<span class=\"flags\">" + htmlEscape(flagText) + "</span>", std::to_string(3 - std::min(3, rank(i))) + number(double(flags.size()), "%03.0f"))
-      << numberCell(num(l, "audioSeconds")) << numberCell(num(l, "seconds"), "%.1f") << cell(htmlEscape(str(l, "device")), str(l, "device"))
-      << numberCell(num(counts, "gesture", checks.is_object() ? 0.0 : NAN), "%.0f")
-      << numberCell(num(counts, "nod", checks.is_object() ? 0.0 : NAN), "%.0f") << numberCell(num(checks, "maxGesturesIn10s"), "%.0f");
-    if (checks.is_object())
-      h << cell(std::to_string(int(num(checks, "pausesNeutral", 0))) + " / " + std::to_string(int(num(checks, "pauses", 0))),
-                number(num(checks, "pauses", 0) - num(checks, "pausesNeutral", 0), "%.0f"), "n");
-    else
-      h << cell("&ndash;", "");
-    h << numberCell(num(review, "motionCorrelation")) << numberCell(num(field(review, "bestLag"), "seconds"));
-    const json& still = field(review, "stillness");
-    if (still.is_object())
-      h << cell(number(num(still, "render")) + " / " + number(num(still, "actor")), number(num(still, "render"), "%.6f"), "n");
-    else
-      h << cell("&ndash;", "");
-    const json& face = field(review, "face");
-    h << numberCell(num(field(face, "lipSync"), "offsetMs"), "%.0f") << numberCell(num(face, "mouthCorrelation"));
-    const json& browRaises = field(field(face, "brows"), "raisesPer10s");
-    if (browRaises.is_object())
-      h << cell(number(num(browRaises, "render"), "%.1f") + " / " + number(num(browRaises, "actor"), "%.1f"), number(num(browRaises, "render"), "%.6f"), "n");
-    else
-      h << cell("&ndash;", "");
-    h << "</tr>\n<tr class=\"detail\"><td colspan=\"" << kColumns << "\"><details";
-
-    // The files this line left, linked relatively; the video and the sheet shown when opened.
-    std::string video, sheet, links;
-    if (field(l, "outputs").is_array())
-      for (const json& o : field(l, "outputs")) {
-        if (!o.is_string()) continue;
-        const std::string name = o.get<std::string>(), url = relativeUrl(name);
-        if (url.empty() || !present(outDir / name)) continue;
-        const std::string ext = std::filesystem::path(name).extension().string();
-        if ((ext == ".mp4" || ext == ".mov") && video.empty()) video = url;
-        if (name.size() > 11 && name.compare(name.size() - 11, 11, ".review.png") == 0) sheet = url;
-        links += (links.empty() ? "" : " &middot; ") + std::string("<a href=\"") + url + "\">" + htmlEscape(name) + "</a>";
-      }
-    // The video element is made when the line is opened (the script below): five hundred of them
-    // in the page cost Chromium over two seconds to lay out, even with preload="none".
-    if (!video.empty()) {
-      h << " data-video=\"" << video << "\"";
-      if (!thumb.empty()) h << " data-poster=\"" << thumb << "\"";
-    }
-    h << "><summary>" << eid << ": "
-      << (status == "failed" ? "the error" : video.empty() && sheet.empty() ? "files" : "video, review sheet and files") << "</summary>\n";
-    if (status == "failed")
-      h << "<pre class=\"error\">exit " << int(num(l, "code", 0)) << ": " << htmlEscape(str(l, "error")) << "</pre>\n";
-    if (!video.empty() || !sheet.empty()) {
-      h << "<div class=\"media\">";
-      if (!sheet.empty()) h << "<img loading=\"lazy\" alt=\"review sheet of " << eid << "\" src=\"" << sheet << "\">";
-      h << "</div>\n";
-    }
-    if (counts.is_object() && !counts.empty()) {
-      h << "<p>events: ";
-      const char* gap = "";
-      for (const auto& [kind, n] : counts.items()) h << std::exchange(gap, ", ") << htmlEscape(kind) << " " << n.dump();
-      h << "</p>\n";
-    }
-    if (field(l, "warnings").is_array())
-      for (const json& w : field(l, "warnings"))
-        if (w.is_string()) h << "<p class=\"flags\">warning: " << htmlEscape(w.get<std::string>()) << "</p>\n";
-    if (!links.empty()) h << "<p>" << links << "</p>\n";
-    h << "</details></td></tr></tbody>\n";
+    writeLineRow(h, l, thumb);
+    writeLineDetail(h, l, thumb, outDir);
   }
   h << "</table>\n<script>" << kScript << "</script>\n</body>\n</html>\n";
   return h.str();

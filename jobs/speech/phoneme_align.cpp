@@ -180,111 +180,129 @@ std::string transcriptMismatch(const AlignmentScore& j) {
   return text;
 }
 
-Alignment alignTranscript(std::span<const float> mono, double sampleRate, const std::string& transcript) {
-  Alignment out;
-  const std::vector<std::string> words = transcriptWords(transcript);
-  if (words.empty()) throw Error(Exit::DataErr, "transcript: no words to align (expected text such as \"set white with p two soon\")");
-  if (dictionary().empty()) throw Error(Exit::Software, kModelDir + "/en-us/cmudict-en-us.dict: cannot read the pronouncing dictionary (install pocketsphinx-en-us)");
+namespace {
 
+// PocketSphinx with the US English acoustic model, no dictionary (every grammar word is added with
+// its one phone) and wide beams: with the defaults a single misheard word prunes every path to the
+// grammar's end.
+struct Recogniser {
+  std::unique_ptr<cmd_ln_t, ConfigDeleter> config;
+  std::unique_ptr<ps_decoder_t, DecoderDeleter> ps;
+};
+Recogniser startRecogniser() {
   err_set_logfp(nullptr);  // PocketSphinx logs every setting to stderr otherwise
   const std::string hmm = kModelDir + "/en-us/en-us";
-  std::unique_ptr<cmd_ln_t, ConfigDeleter> config(cmd_ln_init(nullptr, ps_args(), TRUE, "-hmm", hmm.c_str(), "-dict", "/dev/null",
-                                                              "-remove_silence", "no", "-bestpath", "no",
-                                                              // Wide beams: with the defaults a single misheard word
-                                                              // prunes every path to the grammar's end.
-                                                              "-beam", "1e-150", "-pbeam", "1e-150", "-wbeam", "1e-120", "-maxhmmpf", "-1", nullptr));
-  if (!config) throw Error(Exit::Software, hmm + ": cannot configure PocketSphinx");
-  std::unique_ptr<ps_decoder_t, DecoderDeleter> ps(ps_init(config.get()));
-  if (!ps) throw Error(Exit::Software, hmm + ": cannot load the acoustic model (install pocketsphinx-en-us)");
+  Recogniser r;
+  r.config.reset(cmd_ln_init(nullptr, ps_args(), TRUE, "-hmm", hmm.c_str(), "-dict", "/dev/null", "-remove_silence", "no", "-bestpath", "no",
+                             "-beam", "1e-150", "-pbeam", "1e-150", "-wbeam", "1e-120", "-maxhmmpf", "-1", nullptr));
+  if (!r.config) throw Error(Exit::Software, hmm + ": cannot configure PocketSphinx");
+  r.ps.reset(ps_init(r.config.get()));
+  if (!r.ps) throw Error(Exit::Software, hmm + ": cannot load the acoustic model (install pocketsphinx-en-us)");
+  return r;
+}
 
+// The transcript as a JSGF grammar that is exactly its phone sequence: each phone of each
+// pronunciation a word of its own (w<word>a<alternative>p<phone>), the alternatives of a word in
+// parentheses. Words the dictionary lacks are spelled by letter rules and listed in `guessed`.
+struct TranscriptGrammar {
   std::map<std::string, Token> tokens;
-  std::vector<std::string> order;
-  std::string grammar = "#JSGF V1.0;\ngrammar align;\npublic <utterance> =";
+  std::vector<std::string> order;  // the tokens' names in grammar order
+  std::string text;
+};
+TranscriptGrammar transcriptGrammar(const std::vector<std::string>& words, std::vector<std::string>& guessed) {
+  TranscriptGrammar g;
+  g.text = "#JSGF V1.0;\ngrammar align;\npublic <utterance> =";
   for (size_t w = 0; w < words.size(); ++w) {
     std::vector<std::vector<std::string>> prons = pronunciations(words[w]);
     if (prons.empty()) {
       prons.push_back(spellByRules(words[w]));
       if (prons.back().empty()) throw Error(Exit::DataErr, "transcript: \"" + words[w] + "\": no pronunciation (not in the dictionary, and no letters to spell)");
-      out.guessed.push_back(words[w]);
+      guessed.push_back(words[w]);
     }
-    grammar += " (";
+    g.text += " (";
     for (size_t a = 0; a < prons.size(); ++a) {
-      grammar += a ? " |" : "";
+      g.text += a ? " |" : "";
       for (size_t p = 0; p < prons[a].size(); ++p) {
         const std::string name = "w" + std::to_string(w) + "a" + std::to_string(a) + "p" + std::to_string(p);
-        tokens[name] = {w, prons[a][p]};
-        order.push_back(name);
-        grammar += " " + name;
+        g.tokens[name] = {w, prons[a][p]};
+        g.order.push_back(name);
+        g.text += " " + name;
       }
     }
-    grammar += " )";
+    g.text += " )";
   }
-  grammar += ";\n";
-  // The audio-only path: a loop over every phone, each a one-phone word, searched on the same
-  // features with the same beams. (PocketSphinx's allphone search does the same job thirty
-  // times slower here: 13 s against 0.4 s for a 4 s line.)
-  const std::string kLoopWord = "loop_";  // the loop's words: loop_AA, loop_AE, ...
+  g.text += ";\n";
+  return g;
+}
+
+// The audio-only path: a loop over every phone, each a one-phone word, searched on the same
+// features with the same beams. (PocketSphinx's allphone search does the same job thirty times
+// slower here: 13 s against 0.4 s for a 4 s line.)
+const std::string kLoopWord = "loop_";  // the loop's words: loop_AA, loop_AE, ...
+std::string phoneLoopGrammar() {
   std::string loop = "#JSGF V1.0;\ngrammar free;\npublic <loop> = (";
   for (size_t p = 0; p < std::size(kPhones); ++p) loop += std::string(p ? " | " : " ") + kLoopWord + kPhones[p];
-  loop += " )+;\n";
-  // Every grammar word with its one phone, the transcript's then the loop's. Only the last word
-  // added rebuilds the search structures.
+  return loop + " )+;\n";
+}
+
+// Every grammar word with its one phone, the transcript's then the loop's. Only the last word
+// added rebuilds the search structures.
+void addGrammarWords(ps_decoder_t* ps, const TranscriptGrammar& g, const std::vector<std::string>& words) {
   std::vector<std::pair<std::string, std::string>> entries;
-  for (const std::string& name : order) entries.emplace_back(name, tokens[name].phone);
+  for (const std::string& name : g.order) entries.emplace_back(name, g.tokens.at(name).phone);
   for (const char* phone : kPhones) entries.emplace_back(kLoopWord + phone, phone);
   for (size_t i = 0; i < entries.size(); ++i) {
     const auto& [name, phone] = entries[i];
-    if (ps_add_word(ps.get(), name.c_str(), phone.c_str(), i + 1 == entries.size()) >= 0) continue;
-    const auto token = tokens.find(name);
-    if (token == tokens.end()) throw Error(Exit::Software, "transcript: phone " + phone + " is not in the acoustic model");
+    if (ps_add_word(ps, name.c_str(), phone.c_str(), i + 1 == entries.size()) >= 0) continue;
+    const auto token = g.tokens.find(name);
+    if (token == g.tokens.end()) throw Error(Exit::Software, "transcript: phone " + phone + " is not in the acoustic model");
     throw Error(Exit::DataErr, "transcript: \"" + words[token->second.word] + "\": phone " + phone + " is not in the acoustic model");
   }
-  // The grammars built here rather than through ps_set_jsgf_string, which in 5prealpha never frees
-  // the parsed JSGF (about 20 KB a line, found by LeakSanitizer).
-  auto setGrammar = [&](const std::string& text, const char* name) {
-    std::unique_ptr<jsgf_t, JsgfDeleter> jsgf(jsgf_parse_string(text.c_str(), nullptr));
-    jsgf_rule_t* rule = jsgf ? jsgf_get_public_rule(jsgf.get()) : nullptr;
-    fsg_model_t* fsg = rule ? jsgf_build_fsg(jsgf.get(), rule, ps_get_logmath(ps.get()), float(cmd_ln_float32_r(config.get(), "-lw"))) : nullptr;
-    const bool set = fsg && ps_set_fsg(ps.get(), name, fsg) >= 0;
-    if (fsg) fsg_model_free(fsg);  // the search holds its own reference
-    if (!set) throw Error(Exit::Software, std::string("transcript: PocketSphinx rejected the ") + name + " grammar");
-  };
-  setGrammar(grammar, "align");
-  setGrammar(loop, "free");
+}
 
-  const std::vector<int16_t> pcm = to16k(mono, sampleRate);
-  // Per 10 ms frame of the best path of a search over the whole signal: its acoustic log-likelihood
-  // (each segment's spread evenly over its frames) and whether a word's phone (not silence or a
-  // filler) covers it. PocketSphinx keeps senone scores 10 bits down (SENSCR_SHIFT); scaled back
-  // they are nats.
-  struct Path {
-    std::vector<double> score;
-    std::vector<uint8_t> speech;
-  };
-  auto decode = [&](const char* search) {
-    if (ps_set_search(ps.get(), search) < 0) throw Error(Exit::Software, std::string("transcript: PocketSphinx cannot select its ") + search + " search");
-    ps_start_utt(ps.get());
-    ps_process_raw(ps.get(), pcm.data(), pcm.size(), FALSE, TRUE);
-    ps_end_utt(ps.get());
-    Path path;
-    for (ps_seg_t* seg = ps_seg_iter(ps.get()); seg; seg = ps_seg_next(seg)) {
-      int32 a = 0, l = 0, b = 0, sf = 0, ef = 0;
-      ps_seg_prob(seg, &a, &l, &b);
-      ps_seg_frames(seg, &sf, &ef);
-      if (sf < 0 || ef < sf) continue;
-      if (path.score.size() < size_t(ef) + 1) path.score.resize(size_t(ef) + 1, 0.0), path.speech.resize(size_t(ef) + 1, 0);
-      const std::string name = ps_seg_word(seg);
-      const bool speech = tokens.count(name) > 0 || name.rfind(kLoopWord, 0) == 0;  // not silence or a filler
-      const double perFrame = 1024.0 * logmath_log_to_ln(ps_get_logmath(ps.get()), a) / double(ef - sf + 1);
-      for (int32 f = sf; f <= ef; ++f) path.score[size_t(f)] = perFrame, path.speech[size_t(f)] = speech;
-    }
-    return path;
-  };
-  // The alignment first: the acoustic model's running cepstral mean carries into the next utterance.
-  const Path aligned = decode("align");
+// A grammar built here rather than through ps_set_jsgf_string, which in 5prealpha never frees the
+// parsed JSGF (about 20 KB a line, found by LeakSanitizer).
+void setGrammar(const Recogniser& r, const std::string& text, const char* name) {
+  std::unique_ptr<jsgf_t, JsgfDeleter> jsgf(jsgf_parse_string(text.c_str(), nullptr));
+  jsgf_rule_t* rule = jsgf ? jsgf_get_public_rule(jsgf.get()) : nullptr;
+  fsg_model_t* fsg = rule ? jsgf_build_fsg(jsgf.get(), rule, ps_get_logmath(r.ps.get()), float(cmd_ln_float32_r(r.config.get(), "-lw"))) : nullptr;
+  const bool set = fsg && ps_set_fsg(r.ps.get(), name, fsg) >= 0;
+  if (fsg) fsg_model_free(fsg);  // the search holds its own reference
+  if (!set) throw Error(Exit::Software, std::string("transcript: PocketSphinx rejected the ") + name + " grammar");
+}
 
+// Per 10 ms frame of the best path of a search over the whole signal: its acoustic log-likelihood
+// (each segment's spread evenly over its frames) and whether a word's phone (not silence or a
+// filler) covers it. PocketSphinx keeps senone scores 10 bits down (SENSCR_SHIFT); scaled back
+// they are nats.
+struct Path {
+  std::vector<double> score;
+  std::vector<uint8_t> speech;
+};
+Path decodePath(ps_decoder_t* ps, const std::vector<int16_t>& pcm, const char* search, const std::map<std::string, Token>& tokens) {
+  if (ps_set_search(ps, search) < 0) throw Error(Exit::Software, std::string("transcript: PocketSphinx cannot select its ") + search + " search");
+  ps_start_utt(ps);
+  ps_process_raw(ps, pcm.data(), pcm.size(), FALSE, TRUE);
+  ps_end_utt(ps);
+  Path path;
+  for (ps_seg_t* seg = ps_seg_iter(ps); seg; seg = ps_seg_next(seg)) {
+    int32 a = 0, l = 0, b = 0, sf = 0, ef = 0;
+    ps_seg_prob(seg, &a, &l, &b);
+    ps_seg_frames(seg, &sf, &ef);
+    if (sf < 0 || ef < sf) continue;
+    if (path.score.size() < size_t(ef) + 1) path.score.resize(size_t(ef) + 1, 0.0), path.speech.resize(size_t(ef) + 1, 0);
+    const std::string name = ps_seg_word(seg);
+    const bool speech = tokens.count(name) > 0 || name.rfind(kLoopWord, 0) == 0;  // not silence or a filler
+    const double perFrame = 1024.0 * logmath_log_to_ln(ps_get_logmath(ps), a) / double(ef - sf + 1);
+    for (int32 f = sf; f <= ef; ++f) path.score[size_t(f)] = perFrame, path.speech[size_t(f)] = speech;
+  }
+  return path;
+}
+
+// The words and phones of the last search's best path (the alignment), with their times.
+void readAlignedPath(ps_decoder_t* ps, const std::map<std::string, Token>& tokens, const std::vector<std::string>& words, Alignment& out) {
   constexpr double kFrame = 0.01;  // PocketSphinx frames are 10 ms
-  for (ps_seg_t* seg = ps_seg_iter(ps.get()); seg; seg = ps_seg_next(seg)) {
+  for (ps_seg_t* seg = ps_seg_iter(ps); seg; seg = ps_seg_next(seg)) {
     int sf = 0, ef = 0;
     ps_seg_frames(seg, &sf, &ef);
     const double start = sf * kFrame, end = (ef + 1) * kFrame;
@@ -298,13 +316,11 @@ Alignment alignTranscript(std::span<const float> mono, double sampleRate, const 
     if (out.words.size() == t.word) out.words.push_back({words[t.word], start, end});
     if (out.words.size() == t.word + 1) out.words.back().end = end;
   }
-  if (out.words.size() != words.size())
-    throw Error(Exit::DataErr, "transcript: the audio could not be aligned to \"" + transcript.substr(0, 60) +
-                                   "\" (the speech recogniser found no path through its words)");
-  const Path free = decode("free");
+}
 
-  // The judgment over the frames the free loop calls speech (silence fits both paths alike).
-  AlignmentScore& j = out.judged;
+// The judgment over the frames the free loop calls speech (silence fits both paths alike).
+AlignmentScore judgeAlignment(const Path& aligned, const Path& free, const Alignment& out) {
+  AlignmentScore j;
   const size_t frames = std::min(free.score.size(), aligned.score.size());
   double gap = 0.0;
   size_t speechFrames = 0;
@@ -320,6 +336,30 @@ Alignment alignTranscript(std::span<const float> mono, double sampleRate, const 
   }
   j.implausibleShare = double(implausible) / double(out.words.size());
   j.score = std::clamp(0.5 - j.acousticGap / 2.0 - j.implausibleShare / 2.0, 0.0, 1.0);
+  return j;
+}
+
+}  // namespace
+
+Alignment alignTranscript(std::span<const float> mono, double sampleRate, const std::string& transcript) {
+  Alignment out;
+  const std::vector<std::string> words = transcriptWords(transcript);
+  if (words.empty()) throw Error(Exit::DataErr, "transcript: no words to align (expected text such as \"set white with p two soon\")");
+  if (dictionary().empty()) throw Error(Exit::Software, kModelDir + "/en-us/cmudict-en-us.dict: cannot read the pronouncing dictionary (install pocketsphinx-en-us)");
+  const Recogniser r = startRecogniser();
+  const TranscriptGrammar grammar = transcriptGrammar(words, out.guessed);
+  addGrammarWords(r.ps.get(), grammar, words);
+  setGrammar(r, grammar.text, "align");
+  setGrammar(r, phoneLoopGrammar(), "free");
+  const std::vector<int16_t> pcm = to16k(mono, sampleRate);
+  // The alignment first: the acoustic model's running cepstral mean carries into the next utterance.
+  const Path aligned = decodePath(r.ps.get(), pcm, "align", grammar.tokens);
+  readAlignedPath(r.ps.get(), grammar.tokens, words, out);
+  if (out.words.size() != words.size())
+    throw Error(Exit::DataErr, "transcript: the audio could not be aligned to \"" + transcript.substr(0, 60) +
+                                   "\" (the speech recogniser found no path through its words)");
+  const Path free = decodePath(r.ps.get(), pcm, "free", grammar.tokens);
+  out.judged = judgeAlignment(aligned, free, out);
   return out;
 }
 

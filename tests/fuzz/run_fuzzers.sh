@@ -1,5 +1,5 @@
 #!/bin/sh
-# Runs the libFuzzer targets of a fuzz build, SECONDS each (default 30), one after another, and
+# Runs the libFuzzer targets of a fuzz build, SECONDS each (default 30), a core each, and
 # prints what each did. Exit 1 when any target crashed, leaked, hung or broke a sanitizer rule; its
 # input is kept as BUILD/fuzz/crashes/<target>-crash-<hash>: replay it with
 #   BUILD/tests/<target> BUILD/fuzz/crashes/<target>-crash-...
@@ -51,11 +51,11 @@ video mjpeg.avi '\000\007\007\010' -vf scale=32:24 -c:v mjpeg
 video vp9.webm '\000\043\021\002' -vf scale=36:18 -c:v libvpx-vp9 -deadline realtime
 refs=$(ls "$work"/seeds/refs/* | tr '\n' ':')
 
-failed=""
-table=$(printf '%-18s %10s %9s %8s  %s' target executions "exec/s" corpus result)
-for t in $targets; do
+# The targets run side by side, one per core ($PROSODY_FUZZ_JOBS to choose): libFuzzer is single
+# threaded, so on two cores the same seconds of fuzzing take half the wall time.
+jobs=${PROSODY_FUZZ_JOBS:-$(nproc)}
+run_target() { t=$1
   bin=$build/tests/$t
-  [ -x "$bin" ] || { echo "run_fuzzers: $bin: not built (cmake --build $build --target fuzz_all)" >&2; exit 66; }
   mkdir -p "$work/corpus/$t"
   seeds="$here/corpus/$t"
   case $t in
@@ -70,12 +70,29 @@ for t in $targets; do
   PROSODY_SHARED_DATA=$shared PROSODY_FUZZ_REFERENCES=$refs ASAN_OPTIONS=detect_leaks=1 UBSAN_OPTIONS=halt_on_error=1:print_stacktrace=1 \
     "$bin" -max_total_time="$seconds" -timeout=30 -rss_limit_mb=4096 -max_len=65536 -print_final_stats=1 \
     -artifact_prefix="$work/crashes/$t-" "$work/corpus/$t" $seeds > "$log" 2>&1
-  rc=$?
+  echo $? > "$work/$t.rc"
   set -e
+}
+for t in $targets; do
+  [ -x "$build/tests/$t" ] || { echo "run_fuzzers: $build/tests/$t: not built (cmake --build $build --target fuzz_all)" >&2; exit 66; }
+done
+running=0
+for t in $targets; do
+  run_target "$t" &
+  running=$((running + 1))
+  if [ $running -ge "$jobs" ]; then wait; running=0; fi
+done
+wait
+
+failed=""
+table=$(printf '%-18s %10s %9s %8s  %s' target executions "exec/s" corpus result)
+for t in $targets; do
+  log=$work/$t.log
+  rc=$(cat "$work/$t.rc")
   runs=$(sed -n 's/^stat::number_of_executed_units: *//p' "$log" | tail -1)
   rate=$(sed -n 's/^stat::average_exec_per_sec: *//p' "$log" | tail -1)
   size=$(ls "$work/corpus/$t" | wc -l)
-  if [ $rc -eq 0 ]; then result=clean; else result="FAILED (exit $rc; $log)"; failed="$failed $t"; tail -40 "$log" >&2; fi
+  if [ "$rc" -eq 0 ]; then result=clean; else result="FAILED (exit $rc; $log)"; failed="$failed $t"; tail -40 "$log" >&2; fi
   table="$table
 $(printf '%-18s %10s %9s %8s  %s' "$t" "${runs:-?}" "${rate:-?}" "$size" "$result")"
 done
