@@ -8,7 +8,7 @@
 //   6. no mouth morphs but a jaw bone: the jaw rotates with the aperture.
 // A map from the job or --viseme-map (viseme -> morph names and weights) then replaces the entries
 // it names; the visemes it leaves out keep what detection found.
-// The tables (README.md, "Lip sync") are our own starting weights after the research's section 3.1.
+// The tables (animation/README.md, "Face map") are our own starting weights after the research's section 3.1.
 //
 // The brows are found on their own, whatever scheme the mouth has (first that gives a raise wins):
 //   1. a map's "browRaise" entry;

@@ -340,7 +340,7 @@ VisemeTrack lipSyncFromAudio(const SpeechAnalysis& s, double fps, uint32_t frame
   // A nasal murmur (m n ng), or the voice bar of a closure, is voiced with its power below 500 Hz:
   // the centroid falls well under the vowels' (350-700 Hz on GRID's speakers, about 200 Hz in an
   // "n"), and the lips are near closed. Against forced-aligned phones on four English clips, 0.6 of
-  // the median finds 30% of the nasal frames and takes 2.5% of the vowel frames (README, "Lip sync").
+  // the median finds 30% of the nasal frames and takes 2.5% of the vowel frames (animation/README.md, "Lip sync").
   std::vector<float> voicedCentroids;
   for (size_t k = 0; k < s.frames.size(); ++k)
     if (on[k] && voiced(s.frames[k])) voicedCentroids.push_back(s.frames[k].centroidHz);

@@ -5,7 +5,7 @@
 // Both paths label the speech every 10 ms (audio::SpeechAnalysis), merge shapes held for less than
 // minShapeSeconds into their neighbours (closures may be shorter: lips really do meet for 30 ms),
 // then blend the labels with attack/release followers and anticipate the sound by leadSeconds, so
-// that shapes crossfade instead of switching. See README.md, "Lip sync", for the rules and numbers.
+// that shapes crossfade instead of switching. See animation/README.md, "Lip sync", for the rules and numbers.
 #pragma once
 
 #include <array>

@@ -22,7 +22,7 @@ PerformanceParams styleParams(std::string_view style) {
     p.gestureCooldownSeconds[0] = 3.0, p.gestureCooldownSeconds[1] = 4.0;
     p.gestureScale = 0.6;
     p.headSteadyBlend = 0.15;  // the head holds steadier over a gesturing torso
-    // GRID's readers (README, "Styles"): head pitch SD 0.69-0.76 degrees, roll 0.49-1.09. The
+    // GRID's readers (animation/README.md, "Styles"): head pitch SD 0.69-0.76 degrees, roll 0.49-1.09. The
     // method's nods and tilts alone give more on running speech, so calm nods only on the line's
     // loudest stresses and tilts only on wide pitch swings.
     p.nodStressLoudness = 1.0;

@@ -87,7 +87,7 @@ struct PerformanceParams {
   // roll alternating sides), eased with the tilt's heavy smoothing. Its size is not a fixed angle:
   // it is what brings the line's head pitch and roll standard deviations, with the nods, tilts and
   // sway, to headPitchSdDegrees and headRollSdDegrees, the statistics measured on real speakers'
-  // footage (README, "Styles"); it never takes motion away (0: no carriage) and stays under
+  // footage (animation/README.md, "Styles"); it never takes motion away (0: no carriage) and stays under
   // carriageMaxDegrees. Yaw is carriageYawShare of the roll's size.
   double headPitchSdDegrees = 1.7;
   double headRollSdDegrees = 1.7;

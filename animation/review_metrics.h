@@ -2,7 +2,7 @@
 // (correlation and the lag at which they agree best), how motion beats fall on the speech's
 // onsets, and how much of the time a figure is still. Pure functions of per-frame curves; units
 // cancel, so the render's joint speeds (degrees per second) and the actor's pixel differences
-// compare directly. See README.md, "Review against the actor", for the definitions.
+// compare directly. See jobs/review/README.md for the definitions.
 #pragma once
 
 #include <cstdint>

@@ -3,6 +3,7 @@ add_library(prosody_renderer STATIC
   device.cpp
   pipelines.cpp
   renderer.cpp
+  frame_commands.cpp
   screen_bounds.cpp)
 target_include_directories(prosody_renderer PUBLIC ${PROJECT_SOURCE_DIR})
 target_link_libraries(prosody_renderer

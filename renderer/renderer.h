@@ -5,7 +5,7 @@
 // Skinning and morph targets run in the vertex shader. render() is synchronous; submit() and
 // collect() keep up to kMaxFramesInFlight frames in flight, so a GPU works on one frame while the
 // host poses and records the next (lavapipe's queue thread still finishes each frame before it
-// sets up the next; two renderers overlap there, README "Renderer"). The renderer is not
+// sets up the next; two renderers overlap there, renderer/README.md). The renderer is not
 // thread-safe; use one per thread.
 #pragma once
 

@@ -50,11 +50,23 @@ add_test(NAME layering COMMAND ${CMAKE_COMMAND} -DSOURCE_DIR=${PROJECT_SOURCE_DI
 # .ci/run must run the README's test command, word for word.
 add_test(NAME ci_runs_readme_command COMMAND ${CMAKE_COMMAND} -DSOURCE_DIR=${PROJECT_SOURCE_DIR} -P ${CMAKE_CURRENT_SOURCE_DIR}/check_ci.cmake)
 
+find_package(Python3 COMPONENTS Interpreter REQUIRED)
+
+# The READMEs against what they claim: the README's recipes run as written from a scratch layout of
+# the checkout, and every table pasted from a command has the columns that command prints now.
+add_test(NAME readme_commands_run_as_written
+         COMMAND ${Python3_EXECUTABLE} ${CMAKE_CURRENT_SOURCE_DIR}/readme_test.py commands ${PROJECT_SOURCE_DIR} $<TARGET_FILE:prosody>
+                 ${CMAKE_CURRENT_BINARY_DIR}/output/readme_commands)
+add_test(NAME readme_figures_match_their_commands
+         COMMAND ${Python3_EXECUTABLE} ${CMAKE_CURRENT_SOURCE_DIR}/readme_test.py figures ${PROJECT_SOURCE_DIR} $<TARGET_FILE:prosody>
+                 ${CMAKE_CURRENT_BINARY_DIR}/output/readme_figures)
+set_tests_properties(readme_commands_run_as_written readme_figures_match_their_commands PROPERTIES TIMEOUT 600
+                     ENVIRONMENT "${PROSODY_DEVICE_TEST_ENV}")
+
 # Every system file the build links, includes or configures from belongs to a package that setup.sh
 # or its packages' dependencies install, so a fresh Debian 12 builds what this machine builds; and the
 # check fails when setup.sh lacks one (dlib's CMake package links libblas.so and liblapack.so, which
 # libdlib-dev does not bring in).
-find_package(Python3 COMPONENTS Interpreter REQUIRED)
 set(link_closure ${Python3_EXECUTABLE} ${CMAKE_CURRENT_SOURCE_DIR}/link_closure_test.py)
 add_test(NAME link_closure_setup_sh_covers_the_build
          COMMAND ${link_closure} ${PROJECT_SOURCE_DIR}/setup.sh ${PROJECT_BINARY_DIR} ${GLSLANG_VALIDATOR})

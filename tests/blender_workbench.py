@@ -1,5 +1,5 @@
 # The peer baseline of issue 14: the same baked performance rendered by Blender's cheapest engine
-# (Workbench) at 1280x720, timed per frame. A benchmark, not a test (README, "Speed and benchmarks"):
+# (Workbench) at 1280x720, timed per frame. A benchmark, not a test (renderer/README.md, "Speed"):
 #   prosody render --audio LINE --out line.glb
 #   xvfb-run -a blender -b --factory-startup --python tests/blender_workbench.py -- line.glb OUT_DIR FRAMES
 # Workbench draws with OpenGL, which xvfb-run gives it through Mesa's llvmpipe on the same CPUs.

@@ -1,5 +1,5 @@
 # Fails when a module includes what its layer must not know (STYLE.md, "The shape of the program";
-# README.md, "How it is built"). The arrows point down only:
+# jobs/README.md, "The architecture"). The arrows point down only:
 #   jobs/cli -> jobs/runner -> jobs/review -> jobs/characters, jobs/speech, jobs/media -> jobs/base
 # and every wing of jobs/ over animation/ and renderer/, which know nothing of each other or of jobs/.
 # forbid(dir pattern why [except]): no file of dir (but those matching the regex `except`) may

@@ -702,7 +702,7 @@ TEST(Render, PreparedRendererDrawsTheSamePixels) {
 
 // 4x MSAA against the same frame rendered at twice the size and area-downscaled (what `prosody bench
 // --aa-quality` measures at 720p): it must stay well above 1x overall and on edges, and the crops of
-// 1x, 4x and the reference side by side (the README shows them) match their golden.
+// 1x, 4x and the reference side by side (renderer/README.md shows them) match their golden.
 TEST(Render, MsaaEdgesAgainstASupersampledFrame) {
   const auto audioPath = test::sharedData("audio/jfk_inaugural_1961_male_en.wav");
   PROSODY_REQUIRE_DATA(audioPath);

@@ -183,7 +183,7 @@ TEST(Track, MotionReportTracksItsRendersAboveTheTrackersFloor) {
 // The target for audio-only lip sync: on at least five of the six GRID clips the render's
 // mouth is within 60 ms of the actor's and follows it with r >= 0.5 at lag 0; and each of those
 // renders follows its own actor better than the other five (every GRID sentence has the same shape,
-// so a stranger's mouth correlates too: 0.27 on average, README).
+// so a stranger's mouth correlates too: 0.27 on average, jobs/review/README.md).
 TEST(Track, TheRenderIsInSyncWithFiveOfTheSixGridActors) {
   PROSODY_REQUIRE_DATA(grid(kGrid[0]));
   const auto dir = test::scratchDir("track_grid_sync");

@@ -3,7 +3,7 @@
 // Frame i describes time t_i = i / fps. In `faithful` mode the analysis window (2048 samples)
 // ends at t_i, as a browser's AnalyserNode read at that instant sees it; in `robust` mode it is
 // centred on t_i. Every value is computed before the first video frame, so any frame can be read
-// alone. See README.md, "Audio features", for each definition and unit.
+// alone. See animation/audio/README.md for each definition and unit.
 #pragma once
 
 #include <array>
@@ -56,7 +56,7 @@ struct FeatureFrame {
   bool voiced = false;
   float pitchConfidence = 0.0f;  // 0..1
   float semitones = 0.0f;        // 12 log2(pitchHz / baseline) when voiced, else 0
-  float low = 0.0f, mid = 0.0f, high = 0.0f;  // band energies (see README for units per mode)
+  float low = 0.0f, mid = 0.0f, high = 0.0f;  // band energies (animation/audio/README.md gives the units per mode)
   float broadband = 0.0f;
   std::array<uint32_t, 3> bandBytes{};  // faithful: sums of getByteFrequencyData over the low, mid, high bins
   bool pause = false;        // loudness < pauseRms for more than pauseSeconds

@@ -35,7 +35,7 @@ struct SpeechAnalysis {
 float activityThresholdDb(const SpeechAnalysis& s);
 
 // Analyses a mono signal (-1..1) at `sampleRate` Hz (8 kHz or more), voice activity included. Cost: about 0.6% of real time on
-// one core (README, "Lip sync"). Deterministic: a pure function of the samples.
+// one core (animation/README.md, "Lip sync"). Deterministic: a pure function of the samples.
 SpeechAnalysis analyzeSpeech(std::span<const float> samples, double sampleRate);
 
 // Formants of one pre-emphasised window by linear prediction (autocorrelation method, Levinson-Durbin,

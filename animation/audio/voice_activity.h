@@ -12,7 +12,7 @@
 // A voiced frame's evidence is the product of the three, each a linear ramp to 1. The probability of
 // a frame is the strongest evidence within the onset and hangover reach (an unvoiced /s/ before a
 // vowel, a release after it), over frames loud enough to be speech; a quiet run shorter than a stop
-// closure stays speech. Measured figures: README.md, "Voice activity".
+// closure stays speech. Measured figures: animation/audio/README.md, "Voice activity".
 #pragma once
 
 #include <cstdint>

@@ -16,7 +16,7 @@ Subcommand addBakeCommand(CLI::App& app, const ProgressStyle& style) {
   auto s = std::make_shared<State>();
   BakeOptions& bakeOptions = s->bakeOptions;
   CLI::App* bakeCmd = app.add_subcommand("bake", "render every line of a job file: parallel, resumable, with a report");
-  bakeCmd->add_option("job", s->jobFile, "job file (JSON, see README)")->required();
+  bakeCmd->add_option("job", s->jobFile, "job file (JSON: jobs/job.schema.json, jobs/runner/README.md)")->required();
   bakeCmd->add_option("--workers", bakeOptions.workers, "lines rendered at once (default: half the cores)");
   bakeCmd->add_option("--only", s->onlyList, "comma-separated line ids");
   bakeCmd->add_flag("--force", bakeOptions.force, "re-render lines that are up to date");
@@ -64,7 +64,16 @@ Subcommand addStatusCommand(CLI::App& app) {
 }
 
 Subcommand addReportCommand(CLI::App& app) {
-  return addJobFolderCommand(app, "report", "rebuild a bake's review page (OUT/report.html) from its manifests, without rendering", runReport);
+  struct State {
+    std::string jobFile, outDir;
+    bool markdown = false;
+  };
+  auto s = std::make_shared<State>();
+  CLI::App* cmd = app.add_subcommand("report", "rebuild a bake's review page (OUT/report.html) from its manifests, without rendering");
+  cmd->add_option("job", s->jobFile, "job file")->required();
+  cmd->add_option("--out-dir", s->outDir, "output folder (default: the job's outDir)");
+  cmd->add_flag("--markdown", s->markdown, "also print the review against each line's actor as a Markdown table (stdout)");
+  return {cmd, [s] { return runReport(s->jobFile, s->outDir, s->markdown); }};
 }
 
 }  // namespace prosody::jobs

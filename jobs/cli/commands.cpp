@@ -114,7 +114,7 @@ void addRenderOptions(CLI::App* cmd, RenderRequest& req, LineOptions& line) {
   std::string& character = line.character;
   cmd->add_option("--analysis", line.analysis, "audio features: robust, or faithful (Web Audio AnalyserNode)")->capture_default_str();
   cmd->add_option("--style", req.style, "performance style: calm, default or animated")->capture_default_str();
-  cmd->add_option("--params", line.params, "JSON file of performance parameter overrides (README, \"Performance parameters\")");
+  cmd->add_option("--params", line.params, "JSON file of performance parameter overrides (animation/README.md, \"Performance parameters\")");
   cmd->add_option("--events", req.events, "write every nod, tilt, gesture, pause and phrase break to this JSON file");
   cmd->add_option("--gaze", line.gaze, "where the eyes look: X Y Z in metres, character space (default: the camera)")->expected(3);
   cmd->add_option("--bone-map", line.boneMap, "JSON object of humanoid role -> joint name, e.g. {\"head\": \"Bip_Head\"}");

@@ -1,7 +1,7 @@
 // The actor measured from their footage: per video frame the face box, dlib's 68 landmarks (its HOG
 // frontal face detector and the iBUG 300-W shape predictor Debian ships in libdlib-data), head pose
 // from the landmarks with OpenCV's solvePnP against a generic face, and the mouth's opening and
-// width over the inter-ocular distance. See README.md, "Review against the actor".
+// width over the inter-ocular distance. See jobs/review/README.md.
 #pragma once
 
 #include <array>

@@ -1,7 +1,7 @@
 // Review against the actor: each frame of the render composed beside the actor's footage of the
 // same line (aligned on the audio, both starting at 0), with burn-ins (line id, frame, timecode) and
 // a strip of the speech envelope with the nods and gestures as they fire; and, at the end, the
-// motion metrics and a one-page review sheet. See README.md, "Review against the actor".
+// motion metrics and a one-page review sheet. See jobs/review/README.md.
 #pragma once
 
 #include <cstdint>

@@ -5,6 +5,7 @@ add_library(prosody_runner STATIC
   job_file.cpp
   frame_pipeline.cpp
   render_line.cpp
+  render_pass.cpp
   bake.cpp
   bake_job.cpp
   edit_list.cpp

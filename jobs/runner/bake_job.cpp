@@ -322,7 +322,55 @@ void writeEditLists(const Job& job) {
   writeFileAtomically(job.outDir / (name + ".edl"), edl.data(), edl.size());
 }
 
-int runReport(const std::string& jobFile, const std::string& outDir) {
+namespace {
+
+// A number of the review as the table shows it, or a dash where the line has none.
+std::string reviewFigure(const json& v, const char* format) {
+  if (!v.is_number()) return "-";
+  char text[32];
+  std::snprintf(text, sizeof(text), format, v.get<double>());
+  return text;
+}
+
+// The review of every line with an actor reference, one row each: the face measures against the
+// actor (`prosody track`'s tracker on the footage, the render's own poses), as the README's table.
+void printReviewTable(const Job& job, const json& report) {
+  std::printf("| line | actor | lip-sync offset vs actor (ms) | its r | mouth r, lag 0 | nods per 10 s, render / actor | "
+              "head power above 3 Hz, render / actor | brow raises per 10 s, render / actor |\n");
+  std::printf("|---|---|---|---|---|---|---|---|\n");
+  size_t rows = 0, inSync = 0;
+  for (const JobLine& line : job.lines) {
+    if (line.request.reference.empty()) continue;
+    const auto it = std::find_if(report["lines"].begin(), report["lines"].end(), [&](const json& l) { return l.value("id", "") == line.id; });
+    const std::string actor = line.request.reference.filename().string();
+    ++rows;
+    if (it == report["lines"].end() || !it->contains("review")) {
+      std::printf("| %s | %s | %s |  |  |  |  |  |\n", line.id.c_str(), actor.c_str(), it == report["lines"].end() ? "not baked" : it->value("status", "").c_str());
+      continue;
+    }
+    const json& face = (*it)["review"].value("face", json::object());
+    if (!face.contains("lipSync")) {
+      std::printf("| %s | %s | not tracked: %s |  |  |  |  |  |\n", line.id.c_str(), actor.c_str(), face.value("note", "").c_str());
+      continue;
+    }
+    const json& lip = face["lipSync"];
+    const json brows = face.value("brows", json::object()).value("raisesPer10s", json::object());
+    const json power = face.value("powerAbove3Hz", json::object()), nods = face.value("nodsPer10s", json::object());
+    const double offset = lip.value("offsetMs", 1e9), mouth = face.value("mouthCorrelation", 0.0);
+    inSync += std::abs(offset) <= 60.0 && mouth >= 0.5;
+    std::printf("| %s | %s | %s | %s | %s | %s / %s | %s%% / %s%% | %s / %s |\n", line.id.c_str(), actor.c_str(), reviewFigure(lip["offsetMs"], "%+.0f").c_str(),
+                reviewFigure(lip["correlation"], "%.2f").c_str(), reviewFigure(face["mouthCorrelation"], "%.2f").c_str(),
+                reviewFigure(nods.value("render", json()), "%.1f").c_str(), reviewFigure(nods.value("actor", json()), "%.1f").c_str(),
+                reviewFigure(power.contains("render") ? json(100.0 * power["render"].get<double>()) : json(), "%.0f").c_str(),
+                reviewFigure(power.contains("actor") ? json(100.0 * power["actor"].get<double>()) : json(), "%.0f").c_str(),
+                reviewFigure(brows.value("render", json()), "%.1f").c_str(), reviewFigure(brows.value("actor", json()), "%.1f").c_str());
+  }
+  std::printf("\n%zu of %zu lines in sync with the actor (mouth within 60 ms, mouth r at least 0.5).\n", inSync, rows);
+}
+
+}  // namespace
+
+int runReport(const std::string& jobFile, const std::string& outDir, bool markdown) {
   const Job job = loadJob(jobFile, outDir);
   if (!std::filesystem::is_directory(job.outDir)) throw Error(Exit::NoInput, job.outDir.string() + ": no output folder (bake the job first)");
   const json report = pageReport(job, {}, "finished", NAN);
@@ -333,8 +381,9 @@ int runReport(const std::string& jobFile, const std::string& outDir) {
     done += l["status"] == "done";
     failed += l["status"] == "failed";
   }
-  std::printf("%s: %zu lines, %d done, %d failed, %zu not baked\n", (job.outDir / "report.html").string().c_str(), job.lines.size(), done, failed,
-              job.lines.size() - size_t(done + failed));
+  std::fprintf(markdown ? stderr : stdout, "%s: %zu lines, %d done, %d failed, %zu not baked\n", (job.outDir / "report.html").string().c_str(),
+               job.lines.size(), done, failed, job.lines.size() - size_t(done + failed));
+  if (markdown) printReviewTable(job, report);
   return 0;
 }
 

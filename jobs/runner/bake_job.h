@@ -21,7 +21,8 @@ struct BakeOptions {
 int runBake(const std::string& jobFile, BakeOptions options);
 int runPlan(const std::string& jobFile);
 int runStatus(const std::string& jobFile, const std::string& outDir);
-// Rebuilds OUT/report.html from the job's manifests and error files, without rendering.
-int runReport(const std::string& jobFile, const std::string& outDir);
+// Rebuilds OUT/report.html from the job's manifests and error files, without rendering; markdown:
+// also prints the review of every line with an actor reference as a Markdown table (stdout).
+int runReport(const std::string& jobFile, const std::string& outDir, bool markdown = false);
 
 }  // namespace prosody::jobs

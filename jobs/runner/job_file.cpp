@@ -35,7 +35,7 @@ class Reader {
 void checkSettingsObject(const Reader& r, const json& o, const std::string& where) {
   if (!o.is_object()) r.fail(where, "", "expected an object");
   for (const auto& [key, value] : o.items())
-    if (!kSettings.count(key)) r.fail(where, key, "unknown field (see README, \"Job files\")");
+    if (!kSettings.count(key)) r.fail(where, key, "unknown field (see jobs/job.schema.json)");
 }
 
 int64_t integer(const Reader& r, const json& v, const std::string& where, const char* field, int64_t lo, int64_t hi) {

@@ -1,5 +1,5 @@
 // Job files: a `defaults` block and a list of dialogue `lines`, each a full render request once the
-// defaults are applied. The format is documented in README.md and described by jobs/job.schema.json;
+// defaults are applied. The format is documented in jobs/runner/README.md and described by jobs/job.schema.json;
 // this loader enforces the same rules and names the line and field of anything wrong.
 #pragma once
 

@@ -128,7 +128,7 @@ void applyParams(anim::PerformanceParams& params, const nlohmann::json& override
   if (!overrides.is_object()) badData(where, "expected an object of parameter overrides");
   for (const auto& [key, value] : overrides.items()) {
     auto it = fields().find(key);
-    if (it == fields().end()) badData(where, key + ": unknown parameter (see README, \"Performance parameters\")");
+    if (it == fields().end()) badData(where, key + ": unknown parameter (see animation/README.md, \"Performance parameters\")");
     it->second.set(params, value, where + ": " + key);
   }
   if (params.nodMinDegrees > params.nodMaxDegrees) badData(where, "nodMinDegrees: expected <= nodMaxDegrees");

@@ -84,7 +84,7 @@ struct RenderRequest {
   uint32_t samples = 4;
   // Devices taking turns on the frames, 1 or 2; 0 picks: two on a CPU device (lavapipe) for lines of
   // kTwoRenderersFrames frames or more on a machine with two cores or more, else one. The pixels
-  // are the same either way. Why two help on lavapipe: "Speed and benchmarks" in the README.
+  // are the same either way. Why two help on lavapipe: renderer/README.md.
   uint32_t renderers = 0;
   std::string x264Preset = "veryfast";
   std::string label;                                            // names the line in progress output

@@ -24,7 +24,7 @@ struct AlignedWord {
 // - timing: the share of words squeezed or stretched beyond speech rates (phones averaging under
 //   kMinPhoneSeconds or over kMaxPhoneSeconds).
 //
-// Measured on the five shared clips with transcripts (README, "Transcripts"): each with its own
+// Measured on the five shared clips with transcripts (jobs/speech/README.md): each with its own
 // transcript the gap is -0.57 to -1.21 nats (the words' triphones beat the context-free loop); with
 // another clip's, 0.63 to 3.62, or no path at all. The score maps a gap of 0 (and no implausible
 // words) to the threshold: score = clamp(0.5 - gap / 2 - implausibleShare / 2, 0, 1).
