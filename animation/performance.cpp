@@ -191,17 +191,33 @@ void Performance::planNods(const audio::FeatureTrack& f) {
     events_.push_back({"nod", "", t, t + attack, t + attack + back, depth, 0.0, fr.loudness, fr.rmsAverage, fr.broadband, fr.semitones});
     planned.push_back({i, depth, back});
   }
+  // A listener's backchannel nods: the lower third of the nod range, the method's shape, outside
+  // the release of pauses (the listener's own silence is where they come).
+  std::vector<Planned> backchannel;
+  for (double t : context_.backchannelNods) {
+    const auto frame = size_t(std::max(0.0, std::round(t * fps)));
+    if (frame >= f.frames.size()) continue;
+    const double depth = params_.nodMinDegrees + (params_.nodMaxDegrees - params_.nodMinDegrees) / 3.0;
+    events_.push_back({"nod", "backchannel", double(frame) / fps, double(frame) / fps + attack, double(frame) / fps + attack + release, depth,
+                       0.0, f.frames[frame].loudness, f.frames[frame].rmsAverage, f.frames[frame].broadband, f.frames[frame].semitones});
+    backchannel.push_back({frame, depth, release});
+  }
   std::vector<uint8_t> kept(planned.size(), 1);
   const auto draw = [&] {
-    std::vector<double> raw(nodDegrees_.size(), 0.0);
-    for (size_t k = 0; k < planned.size(); ++k) {
-      if (!kept[k]) continue;
-      const double t = double(planned[k].frame) / fps;
-      for (size_t j = planned[k].frame; j < raw.size() && double(j) / fps - t <= attack + planned[k].back; ++j)
-        raw[j] = std::max(raw[j], gain * planned[k].depth * shape(double(j) / fps - t, planned[k].back));
+    std::vector<double> raw(nodDegrees_.size(), 0.0), listening(backchannel.empty() ? 0 : nodDegrees_.size(), 0.0);
+    const auto add = [&](std::vector<double>& into, const Planned& n) {
+      const double t = double(n.frame) / fps;
+      for (size_t j = n.frame; j < into.size() && double(j) / fps - t <= attack + n.back; ++j)
+        into[j] = std::max(into[j], gain * n.depth * shape(double(j) / fps - t, n.back));
+    };
+    for (size_t k = 0; k < planned.size(); ++k)
+      if (kept[k]) add(raw, planned[k]);
+    for (const Planned& n : backchannel) add(listening, n);
+    double y = 0.0, heard = 0.0;
+    for (size_t j = 0; j < raw.size(); ++j) {
+      nodDegrees_[j] = static_cast<float>(y = (y + blend * (raw[j] - y)) * release_[j]);
+      if (!listening.empty()) nodDegrees_[j] += static_cast<float>(heard += blend * (listening[j] - heard));
     }
-    double y = 0.0;
-    for (size_t j = 0; j < raw.size(); ++j) nodDegrees_[j] = static_cast<float>(y = (y + blend * (raw[j] - y)) * release_[j]);
   };
   draw();
   // Restraint by the style's measure: while the nods alone move the head's pitch more than the
@@ -216,8 +232,13 @@ void Performance::planNods(const audio::FeatureTrack& f) {
   }
   for (size_t k = planned.size(); k-- > 0;)
     if (!kept[k]) events_.erase(events_.begin() + long(firstNod + k));
-  // The events carry the apex and end that the smoothed nod has (later than the literal shape's).
-  for (size_t e = firstNod; e < events_.size() && blend < 1.0; ++e) {
+  if (blend < 1.0) settleNodEvents(firstNod);
+}
+
+// The events carry the apex and end that the smoothed nod has (later than the literal shape's).
+void Performance::settleNodEvents(size_t firstNod) {
+  const double fps = context_.fps;
+  for (size_t e = firstNod; e < events_.size(); ++e) {
     PerformanceEvent& nod = events_[e];
     const auto from = size_t(std::lround(nod.start * fps));
     size_t apex = from;

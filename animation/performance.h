@@ -42,6 +42,10 @@ struct PerformanceContext {
   glm::quat facing = glm::identity<glm::quat>();
   // The pose every layer starts from (computeBasePose), one transform per joint; empty: the rest pose.
   std::vector<Transform> basePose;
+  // A listener's backchannel nods (a dialogue scene: in the speaker's pauses and at phrase ends),
+  // seconds at which each begins. They are small (the nod range's lower third), and not released
+  // by the listener's own silence, which is where they happen.
+  std::vector<double> backchannelNods;
 };
 
 struct PerformanceEvent {
@@ -100,6 +104,7 @@ class Performance {
     double start, easeIn, hold, easeOut;
   };
   void planNods(const audio::FeatureTrack& f);
+  void settleNodEvents(size_t firstNod);
   void planTilts(const audio::FeatureTrack& f);
   void planTiltsAt(const audio::FeatureTrack& f, double semitonesToTilt);
   void planGestures(const audio::FeatureTrack& f, uint64_t seed);

@@ -161,6 +161,7 @@ struct PlanOptions {
   // PocketSphinx's model of human voices scores a synthetic one low (0.25 for the demo's line).
   bool transcriptTrusted = false;
   anim::VisemeMapSpec visemeMap;  // empty: the character's own names and expressions
+  std::vector<double> backchannelNods;  // a scene's listener: seconds (anim::PerformanceContext::backchannelNods)
 };
 LinePlan planLine(const Character& character, const DecodedAudio& audio, const PlanOptions& options);
 
