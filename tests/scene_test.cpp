@@ -261,8 +261,9 @@ TEST(Scene, ASceneRendersUnderTheValidationLayerWithoutAMessage) {
 }
 
 // The listener listens: nods in the speaker's pauses and at phrase ends, 1 to 4 per 10 s of the
-// other's speech, never two within the cooldown, and a mouth that stays shut while the other
-// speaks; the speaker's mouth moves in its own lines.
+// other's speech, never two within the cooldown, a mouth that stays shut while the other speaks
+// and eyes on the speaker; the speaker's mouth moves in its own lines, and it looks away as a turn
+// begins and back before it ends.
 TEST(Scene, TheListenerNodsInTheSpeakersPausesWithItsMouthShut) {
   json scene = twoPeople();
   scene["width"] = 64;
@@ -316,5 +317,26 @@ TEST(Scene, TheListenerNodsInTheSpeakersPausesWithItsMouthShut) {
     EXPECT_EQ(openWhileListening, 0u) << "listener " << listener << ": the mouth opened in " << openWhileListening << " of " << listeningFrames
                                       << " frames of listening";
     EXPECT_GT(openWhileSpeaking, 10u) << "listener " << listener << ": the mouth never opened in its own lines";
+    // The gaze: on the speaker while listening (within 10 degrees in at least 90% of the frames);
+    // away as its own turns of 2 s or more begin, and back on the listener by their last second.
+    ASSERT_EQ(r.gazeAway.size(), 2u);
+    const std::vector<float>& away = r.gazeAway[listener];
+    size_t onSpeaker = 0, listened = 0;
+    for (size_t f = 0; f < away.size(); ++f) {
+      const double t = double(f) / fps;
+      if (std::any_of(theirs.begin(), theirs.end(), [&](auto span) { return t >= span.first && t < span.second; })) {
+        ++listened;
+        onSpeaker += away[f] < 10.0f;
+      }
+    }
+    EXPECT_GE(double(onSpeaker), 0.9 * double(listened)) << "listener " << listener;
+    for (const auto& [start, end] : own) {
+      if (end - start < 2.0) continue;
+      float most = 0.0f;
+      for (size_t f = size_t(start * fps); f < away.size() && double(f) / fps < start + 1.5; ++f) most = std::max(most, away[f]);
+      EXPECT_GT(most, 15.0f) << "speaker " << listener << ": no look away as its turn at " << start << " s begins";
+      for (size_t f = size_t((end - 1.0) * fps); f < away.size() && double(f) / fps < end; ++f)
+        EXPECT_LT(away[f], 1.0f) << "speaker " << listener << ": not back on the listener at " << double(f) / fps << " s";
+    }
   }
 }

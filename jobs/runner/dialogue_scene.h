@@ -74,6 +74,9 @@ struct SceneShotResult {
   std::vector<Staged> cast;  // where everyone stood
   std::vector<std::vector<double>> backchannelNods;  // per person: when they nodded while listening
   std::vector<std::vector<float>> aperture;          // per person, per frame: the mouth's opening, 0..1
+  // Per person, per frame: degrees between where the gaze is aimed and the person talked to (the
+  // aversions at the start of a turn; saccades and the eyes' 30-degree reach are not counted).
+  std::vector<std::vector<float>> gazeAway;
   std::vector<std::string> warnings;
 };
 struct SceneShotRequest {

@@ -81,12 +81,14 @@ SceneSound sceneSound(const DialogueScene& scene) {
   return s;
 }
 
+glm::vec3 eyesOf(const Staged& s) { return s.headBase + (s.crown - s.headBase) * 0.35f; }
+
 // Whom a person looks at: the one they talk with, or with three or more the others' midpoint (a
 // gaze that follows the turns is the next layer).
 glm::vec3 gazeFor(const std::vector<Staged>& cast, size_t who) {
   glm::vec3 eyes(0.0f);
   for (size_t i = 0; i < cast.size(); ++i)
-    if (i != who) eyes += cast[i].headBase + (cast[i].crown - cast[i].headBase) * 0.35f;
+    if (i != who) eyes += eyesOf(cast[i]);
   return eyes / float(cast.size() - 1);
 }
 
@@ -145,6 +147,17 @@ std::vector<double> backchannelNods(const DialogueScene& scene, const std::vecto
   return nods;
 }
 
+// A speaker looks away as a turn of 2 s or more begins, for its first 1.5 s or 30% (whichever is
+// shorter), and is back on the listener well before the turn ends.
+std::vector<std::pair<double, double>> gazeAversions(const DialogueScene& scene, const std::vector<PlacedLine>& timeline, size_t speaker) {
+  std::vector<std::pair<double, double>> spans;
+  for (size_t l = 0; l < scene.lines.size(); ++l) {
+    const double length = timeline[l].end - timeline[l].start;
+    if (scene.lines[l].speaker == speaker && length >= 2.0) spans.emplace_back(timeline[l].start, timeline[l].start + std::min(1.5, 0.3 * length));
+  }
+  return spans;
+}
+
 }  // namespace
 
 SceneShotResult renderSceneShot(const DialogueScene& scene, size_t shotIndex, const SceneShotRequest& req) {
@@ -178,6 +191,7 @@ SceneShotResult renderSceneShot(const DialogueScene& scene, size_t shotIndex, co
     o.seed = scene.seed + i;
     o.params = scene.params;
     o.gazeTarget = glm::vec3(glm::inverse(result.cast[i].placement) * glm::vec4(gazeFor(result.cast, i), 1.0f));
+    o.gazeAversions = gazeAversions(scene, sound.timeline, i);
     features.push_back(planLine(characters[i], sound.perPerson[i], o).features);
   }
   std::vector<std::unique_ptr<anim::Performance>> perf;
@@ -187,6 +201,13 @@ SceneShotResult renderSceneShot(const DialogueScene& scene, size_t shotIndex, co
     for (const std::string& w : plan.warnings) result.warnings.push_back(scene.cast[i].id + ": " + w);
     result.backchannelNods.push_back(options[i].backchannelNods);
     result.aperture.push_back(plan.performance->visemes().aperture);
+    result.gazeAway.emplace_back();
+    const glm::vec3 head = glm::vec3(glm::inverse(result.cast[i].placement) * glm::vec4(eyesOf(result.cast[i]), 1.0f));
+    for (uint32_t f = 0; f < audio::frameCountFor(sound.mix.mono.size(), kRate, scene.fps); ++f) {
+      const glm::vec3 target = plan.performance->gazeTargetAt(f / scene.fps, head);
+      const float c = glm::dot(glm::normalize(target - head), glm::normalize(options[i].gazeTarget - head));
+      result.gazeAway.back().push_back(glm::degrees(std::acos(std::clamp(c, -1.0f, 1.0f))));
+    }
     perf.push_back(std::move(plan.performance));
   }
   const uint32_t frames = audio::frameCountFor(sound.mix.mono.size(), kRate, scene.fps);
