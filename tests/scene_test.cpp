@@ -123,6 +123,7 @@ TEST(Scene, BadScenesNameTheField) {
       {[](json& s) { s["lines"][2]["gap"] = "soon"; }, "scene.lines[2] (id \"l3\").gap: expected a number"},
       {[](json& s) { s["style"] = "loud"; }, "scene.style: expected calm, default or animated"},
       {[](json& s) { s.erase("id"); }, "scene.id: required"},
+      {[](json& s) { s["cast"][0]["id"] = std::string(1000000, 'a'); }, "scene.cast[0].id: expected 1 to 64 letters"},
   };
   for (const Case& c : cases) {
     json scene = twoPeople();

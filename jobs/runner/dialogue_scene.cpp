@@ -43,9 +43,11 @@ struct SceneReader {
   }
 };
 
-const std::regex& idPattern() {
+// An id that names files: letters, digits, '_', '-', '.', at most 64, checked for length first
+// (a hostile megabyte-long id never reaches the regex's backtracking).
+bool isId(const std::string& id) {
   static const std::regex pattern("^[A-Za-z0-9][A-Za-z0-9_.-]{0,63}$");
-  return pattern;
+  return !id.empty() && id.size() <= 64 && std::regex_match(id, pattern);
 }
 
 std::filesystem::path resolved(const std::filesystem::path& base, const std::string& p) {
@@ -65,7 +67,7 @@ std::vector<CastMember> readCast(const SceneReader& r, const json& scene, const 
     if (!m.contains("id")) r.fail(where + ".id", "required");
     CastMember c;
     c.id = r.text(m, where, "id");
-    if (!std::regex_match(c.id, idPattern())) r.fail(where + ".id", "expected letters, digits, '_', '-', '.' (it names the cameras)");
+    if (!isId(c.id)) r.fail(where + ".id", "expected 1 to 64 letters, digits, '_', '-', '.' (it names the cameras)");
     if (!ids.insert(c.id).second) r.fail(where + ".id", "\"" + c.id + "\" is in the cast twice");
     where += " (id \"" + c.id + "\")";
     if (m.contains("character")) c.character = resolved(base, r.text(m, where, "character"));
@@ -99,7 +101,7 @@ std::vector<SceneLine> readLines(const SceneReader& r, const json& scene, const 
       if (!l.contains(field)) r.fail(where + "." + field, "required");
     SceneLine line;
     line.id = r.text(l, where, "id");
-    if (!std::regex_match(line.id, idPattern())) r.fail(where + ".id", "expected letters, digits, '_', '-', '.'");
+    if (!isId(line.id)) r.fail(where + ".id", "expected 1 to 64 letters, digits, '_', '-', '.'");
     if (!ids.insert(line.id).second) r.fail(where + ".id", "\"" + line.id + "\" is used by an earlier line");
     where += " (id \"" + line.id + "\")";
     const std::string speaker = r.text(l, where, "speaker");
@@ -133,7 +135,7 @@ DialogueScene parseScene(const json& j, const std::filesystem::path& base, const
   DialogueScene s;
   if (!j.contains("id")) r.fail("scene.id", "required (it names the cameras' files)");
   s.id = r.text(j, "scene", "id");
-  if (!std::regex_match(s.id, idPattern())) r.fail("scene.id", "expected letters, digits, '_', '-', '.'");
+  if (!isId(s.id)) r.fail("scene.id", "expected 1 to 64 letters, digits, '_', '-', '.'");
   s.cast = readCast(r, j, base);
   s.lines = readLines(r, j, s.cast, base);
   if (j.contains("width")) s.width = uint32_t(r.integer(j, "scene", "width", 16, 8192));
