@@ -40,6 +40,7 @@ namespace prosody::jobs {
 namespace {
 
 using Clock = std::chrono::steady_clock;
+double secondsSince(Clock::time_point t0) { return std::chrono::duration<double>(Clock::now() - t0).count(); }
 
 // A speech-like test line: a voiced harmonic source around 120 Hz with slow intonation, in
 // syllables of ~200 ms, phrases of ~2 s and short pauses between them.
@@ -139,7 +140,7 @@ ChildRun runChild(const std::vector<std::string>& args, const std::filesystem::p
     run.peakRssMiB = std::max(run.peakRssMiB, processPeakMiB(pid));  // the high-water mark: it only grows
     std::this_thread::sleep_for(std::chrono::milliseconds(5));
   }
-  run.seconds = std::chrono::duration<double>(Clock::now() - t0).count();
+  run.seconds = secondsSince(t0);
   run.exitCode = WIFEXITED(status) ? WEXITSTATUS(status) : 128 + WTERMSIG(status);
   std::ifstream out(outPath), err(errPath);
   std::stringstream text;
@@ -285,8 +286,6 @@ void checkBenchOptions(const BenchOptions& o) {
   if (!isX264Preset(o.preset)) throw Error(Exit::Usage, "--x264-preset " + o.preset + ": expected one of x264's presets (ultrafast .. placebo)");
   if (!o.character.empty()) requireRegularFile(o.character, "character file");  // before a minute of stages, not after
 }
-
-double secondsSince(Clock::time_point t0) { return std::chrono::duration<double>(Clock::now() - t0).count(); }
 
 // The median of five runs of `stage`, in seconds.
 template <class Stage>
