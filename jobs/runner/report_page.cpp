@@ -230,32 +230,26 @@ BakeSummary summarise(const json& lines) {
 // The header: the bake's state and its summary.
 void writeHeader(std::ostringstream& h, const json& report, BakeSummary& b) {
   const std::string state = str(report, "state").empty() ? "finished" : str(report, "state");
-  std::map<std::string, int>& byStatus = b.byStatus;
-  const size_t total = b.total;
-  const int finished = b.finished;
-  const double dialogue = b.dialogue;
-  const std::string& devices = b.devices;
   const std::string job = htmlEscape(std::filesystem::path(str(report, "job")).filename().string());
   h << "<!doctype html>\n<html lang=\"en\">\n<head>\n<meta charset=\"utf-8\">\n"
     << "<title>Prosody bake: " << job << "</title>\n<style>" << kStyle << "</style>\n</head>\n<body>\n<header>\n<h1>Bake of " << job << "</h1>\n";
   if (state == "running")
-    h << "<p class=\"state state-running\" id=\"state\">Still running: " << finished << " of " << total
+    h << "<p class=\"state state-running\" id=\"state\">Still running: " << b.finished << " of " << b.total
       << " lines finished. Reload the page for the rest; if no bake is running any more, it was killed: run it again to finish.</p>\n";
   else if (state == "interrupted")
-    h << "<p class=\"state state-interrupted\" id=\"state\">Interrupted: " << finished << " of " << total
+    h << "<p class=\"state state-interrupted\" id=\"state\">Interrupted: " << b.finished << " of " << b.total
       << " lines finished; run the same bake again to finish the rest.</p>\n";
   else
-    h << "<p class=\"state state-finished\" id=\"state\">Finished: " << finished << " of " << total << " lines.</p>\n";
-  h << "<dl class=\"summary\">\n<dt>lines</dt><dd>" << byStatus["done"] << " done, " << byStatus["failed"] << " failed, " << byStatus["skipped"]
-    << " skipped (up to date), " << (total - size_t(finished)) << " not finished</dd>\n"
-    << "<dt>dialogue</dt><dd>" << number(dialogue, "%.1f") << " s</dd>\n";
+    h << "<p class=\"state state-finished\" id=\"state\">Finished: " << b.finished << " of " << b.total << " lines.</p>\n";
+  h << "<dl class=\"summary\">\n<dt>lines</dt><dd>" << b.byStatus["done"] << " done, " << b.byStatus["failed"] << " failed, " << b.byStatus["skipped"]
+    << " skipped (up to date), " << (b.total - size_t(b.finished)) << " not finished</dd>\n"
+    << "<dt>dialogue</dt><dd>" << number(b.dialogue, "%.1f") << " s</dd>\n";
   if (!std::isnan(num(report, "wallSeconds"))) h << "<dt>wall time</dt><dd>" << number(num(report, "wallSeconds"), "%.1f") << " s</dd>\n";
   const json& machine = field(report, "machine");
   if (machine.is_object())
     h << "<dt>machine</dt><dd>" << htmlEscape(str(machine, "host")) << ", " << int(num(machine, "cores", 0)) << " cores</dd>\n";
-  if (!devices.empty()) h << "<dt>device</dt><dd>" << htmlEscape(devices) << "</dd>\n";
+  if (!b.devices.empty()) h << "<dt>device</dt><dd>" << htmlEscape(b.devices) << "</dd>\n";
   h << "<dt>Prosody</dt><dd>" << htmlEscape(str(report, "version")) << "</dd>\n</dl>\n</header>\n";
-
 }
 
 // The status filter and the search box.
