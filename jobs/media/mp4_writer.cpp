@@ -237,6 +237,13 @@ VideoEncoder::VideoEncoder(const VideoSettings& video, const std::string& file, 
     // machine, under `taskset`, or in a CPU-limited container. A fixed count gives the same bytes
     // everywhere (x264 is deterministic for a given count, and its SIMD paths are bit-exact).
     c->thread_count = kX264Threads;
+    // x264's macroblock-tree rate control reads memory it did not write: the same frames encoded
+    // after other encodes in one process came out in other bytes, at small sizes (96x54, 160x90,
+    // 192x108; a scene's cameras baked together against each alone). mbtree off (rc-lookahead and
+    // frame threads kept) gives the same bytes whatever the process encoded before, at the same
+    // speed; at CRF 18 the files are about twice the size (the JFK line at 720p: 0.70 -> 1.51 MB),
+    // the frames no longer starved of bits where nothing references them.
+    av_opt_set(c->priv_data, "x264-params", "mbtree=0", 0);
   }
   av::check(avcodec_open2(c, codec, nullptr), (std::string("avcodec_open2(") + encoder + ")").c_str(), file_, Exit::Software);
   picture_.reset(av_frame_alloc());
