@@ -14,10 +14,14 @@ target_compile_definitions(prosody_test_support PUBLIC
   PROSODY_BINARY="$<TARGET_FILE:prosody>"
   PROSODY_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
 add_dependencies(prosody_test_support prosody)
+prosody_precompile(prosody_test_support <gtest/gtest.h> <nlohmann/json.hpp>)
 
 function(prosody_test name env)
   add_executable(${name} ${ARGN})
   target_link_libraries(${name} PRIVATE prosody_test_support GTest::gtest_main PkgConfig::LIBAV prosody_warnings)
+  if(PROSODY_PCH)
+    target_precompile_headers(${name} REUSE_FROM prosody_test_support)
+  endif()
   gtest_discover_tests(${name} DISCOVERY_TIMEOUT 60 PROPERTIES TIMEOUT 600 ENVIRONMENT "${env}")
 endfunction()
 

@@ -10,6 +10,7 @@ add_library(prosody_cli STATIC
   inspect.cpp
   track_command.cpp)
 target_link_libraries(prosody_cli PUBLIC prosody_runner CLI11::CLI11 PRIVATE nlohmann_json::nlohmann_json PkgConfig::LIBAV Threads::Threads prosody_warnings)
+prosody_precompile(prosody_cli <CLI/CLI.hpp> <nlohmann/json.hpp>)
 
 # prosody-engine is the program; `prosody` a launcher that holds SIGINT/SIGTERM while the engine's
 # libraries load (launcher.cpp), so a signal in its first milliseconds is a stop, not a kill. The

@@ -14,3 +14,4 @@ target_link_libraries(prosody_runner
   PUBLIC prosody_base prosody_media prosody_speech prosody_characters prosody_review prosody_animation prosody_renderer
          nlohmann_json::nlohmann_json
   PRIVATE TinyGLTF::TinyGLTF Threads::Threads prosody_warnings)
+prosody_precompile(prosody_runner <nlohmann/json.hpp>)
