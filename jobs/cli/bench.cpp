@@ -219,7 +219,12 @@ int runBenchTable(const BenchOptions& o) {
     if (w % 2 || h % 2) throw Error(Exit::Usage, "--sizes " + s + ": the bench encodes H.264 (yuv420p), which needs an even width and height");
     sizes.emplace_back(w, h);
   }
-  for (const std::string& c : o.characters) requireRegularFile(c, "--characters");
+  // Every file read before the first row is benched: a bad one is refused at once, not after
+  // minutes of the rows before it.
+  for (const std::string& c : o.characters) {
+    requireRegularFile(c, "--characters");
+    (void)loadCharacter(std::filesystem::path(c), {}, true);
+  }
   const ScratchDir scratchDir("prosody-bench-table-");
   const std::filesystem::path& dir = scratchDir.path;
   std::vector<std::string> characters{""};
