@@ -191,17 +191,33 @@ void Performance::planNods(const audio::FeatureTrack& f) {
     events_.push_back({"nod", "", t, t + attack, t + attack + back, depth, 0.0, fr.loudness, fr.rmsAverage, fr.broadband, fr.semitones});
     planned.push_back({i, depth, back});
   }
+  // A listener's backchannel nods: the lower third of the nod range, the method's shape, outside
+  // the release of pauses (the listener's own silence is where they come).
+  std::vector<Planned> backchannel;
+  for (double t : context_.backchannelNods) {
+    const auto frame = size_t(std::max(0.0, std::round(t * fps)));
+    if (frame >= f.frames.size()) continue;
+    const double depth = params_.nodMinDegrees + (params_.nodMaxDegrees - params_.nodMinDegrees) / 3.0;
+    events_.push_back({"nod", "backchannel", double(frame) / fps, double(frame) / fps + attack, double(frame) / fps + attack + release, depth,
+                       0.0, f.frames[frame].loudness, f.frames[frame].rmsAverage, f.frames[frame].broadband, f.frames[frame].semitones});
+    backchannel.push_back({frame, depth, release});
+  }
   std::vector<uint8_t> kept(planned.size(), 1);
   const auto draw = [&] {
-    std::vector<double> raw(nodDegrees_.size(), 0.0);
-    for (size_t k = 0; k < planned.size(); ++k) {
-      if (!kept[k]) continue;
-      const double t = double(planned[k].frame) / fps;
-      for (size_t j = planned[k].frame; j < raw.size() && double(j) / fps - t <= attack + planned[k].back; ++j)
-        raw[j] = std::max(raw[j], gain * planned[k].depth * shape(double(j) / fps - t, planned[k].back));
+    std::vector<double> raw(nodDegrees_.size(), 0.0), listening(backchannel.empty() ? 0 : nodDegrees_.size(), 0.0);
+    const auto add = [&](std::vector<double>& into, const Planned& n) {
+      const double t = double(n.frame) / fps;
+      for (size_t j = n.frame; j < into.size() && double(j) / fps - t <= attack + n.back; ++j)
+        into[j] = std::max(into[j], gain * n.depth * shape(double(j) / fps - t, n.back));
+    };
+    for (size_t k = 0; k < planned.size(); ++k)
+      if (kept[k]) add(raw, planned[k]);
+    for (const Planned& n : backchannel) add(listening, n);
+    double y = 0.0, heard = 0.0;
+    for (size_t j = 0; j < raw.size(); ++j) {
+      nodDegrees_[j] = static_cast<float>(y = (y + blend * (raw[j] - y)) * release_[j]);
+      if (!listening.empty()) nodDegrees_[j] += static_cast<float>(heard += blend * (listening[j] - heard));
     }
-    double y = 0.0;
-    for (size_t j = 0; j < raw.size(); ++j) nodDegrees_[j] = static_cast<float>(y = (y + blend * (raw[j] - y)) * release_[j]);
   };
   draw();
   // Restraint by the style's measure: while the nods alone move the head's pitch more than the
@@ -216,8 +232,13 @@ void Performance::planNods(const audio::FeatureTrack& f) {
   }
   for (size_t k = planned.size(); k-- > 0;)
     if (!kept[k]) events_.erase(events_.begin() + long(firstNod + k));
-  // The events carry the apex and end that the smoothed nod has (later than the literal shape's).
-  for (size_t e = firstNod; e < events_.size() && blend < 1.0; ++e) {
+  if (blend < 1.0) settleNodEvents(firstNod);
+}
+
+// The events carry the apex and end that the smoothed nod has (later than the literal shape's).
+void Performance::settleNodEvents(size_t firstNod) {
+  const double fps = context_.fps;
+  for (size_t e = firstNod; e < events_.size(); ++e) {
     PerformanceEvent& nod = events_[e];
     const auto from = size_t(std::lround(nod.start * fps));
     size_t apex = from;
@@ -517,6 +538,32 @@ void Performance::planGaze(uint64_t seed) {
   for (double t = blinks.uniform(0.5, 3.0); t < duration; t += blinks.uniform(2.0, 6.0)) blinkStarts_.push_back(t);
 }
 
+// A gaze aversion eases away over its first 0.35 s and back over its last (smoothstep), alternating
+// sides, 20 degrees aside and 10 down: where speakers look while they plan a turn (Kendon 1967;
+// Argyle and Cook 1976 find the look away at the start of long utterances and back at their end).
+constexpr double kAversionEaseSeconds = 0.35;
+constexpr float kAversionYawDegrees = 20.0f, kAversionPitchDegrees = 10.0f;
+
+float Performance::aversionAt(double t) const {
+  for (const auto& [start, end] : context_.gazeAversions) {
+    if (t < start || t >= end) continue;
+    const double ease = std::min(kAversionEaseSeconds, (end - start) / 2.0);
+    return static_cast<float>(smoothstep(std::min(1.0, std::min(t - start, end - t) / ease)));
+  }
+  return 0.0f;
+}
+
+glm::vec3 Performance::gazeTargetAt(double t, const glm::vec3& from) const {
+  const float w = aversionAt(t);
+  if (w <= 0.0f) return context_.gazeTarget;
+  size_t index = 0;
+  while (index + 1 < context_.gazeAversions.size() && t >= context_.gazeAversions[index].second) ++index;
+  const float side = index % 2 == 0 ? 1.0f : -1.0f;
+  const glm::quat away = context_.facing * characterRotation({kAversionPitchDegrees * w, side * kAversionYawDegrees * w, 0.0f}) *
+                         glm::inverse(context_.facing);
+  return from + away * (context_.gazeTarget - from);
+}
+
 float Performance::blinkClosure(uint32_t frame) const {
   const double t = frame / context_.fps;
   for (double start : blinkStarts_) {
@@ -622,13 +669,13 @@ void Performance::poseBreathSwayAndWeight(uint32_t i, double t, std::span<Transf
 }
 
 // The head's share of the turn towards the gaze target, from where the body has put it.
-glm::quat Performance::headGazeBase(std::span<Transform> local, Scratch& model) const {
+glm::quat Performance::headGazeBase(double t, std::span<Transform> local, Scratch& model) const {
   glm::quat gazeBase = glm::identity<glm::quat>();
   if (rig_.has(Bone::Head)) {
     model.resize(skeleton_->size());
     localToModel(*skeleton_, local, model);
     const glm::vec3 headPos(model[size_t(rig_[Bone::Head])][3]);
-    const glm::vec3 d = glm::inverse(context_.facing) * (context_.gazeTarget - headPos);  // in character space
+    const glm::vec3 d = glm::inverse(context_.facing) * (gazeTargetAt(t, headPos) - headPos);  // in character space
     const float yaw = std::atan2(d.x, d.z), pitch = -std::atan2(d.y, std::sqrt(d.x * d.x + d.z * d.z));
     const auto share = static_cast<float>(params_.headFollowsGaze);
     gazeBase = glm::angleAxis(yaw * share, glm::vec3(0, 1, 0)) * glm::angleAxis(pitch * share, glm::vec3(1, 0, 0));
@@ -676,7 +723,7 @@ void Performance::poseEyes(double t, std::span<Transform> local, Scratch& model)
     const glm::quat sinceRest = rotationOf(model[size_t(j)]) *
                                 glm::inverse(glm::normalize(parentRest_[size_t(j)] * base_[size_t(j)].rotation));
     const glm::vec3 now = sinceRest * (context_.facing * glm::vec3(0, 0, 1));
-    glm::vec3 want = glm::normalize(context_.gazeTarget - glm::vec3(model[size_t(j)][3]));
+    glm::vec3 want = glm::normalize(gazeTargetAt(t, glm::vec3(model[size_t(j)][3])) - glm::vec3(model[size_t(j)][3]));
     want = context_.facing * characterRotation({-saccade.y, saccade.x, 0.0f}) * glm::inverse(context_.facing) * want;
     const float angle = std::acos(std::clamp(glm::dot(now, want), -1.0f, 1.0f));
     if (angle < 1e-5f) continue;
@@ -698,7 +745,7 @@ void Performance::poseLookExpressions(double t, std::span<Transform> local, std:
   const int32_t h = rig_[Bone::Head];
   const glm::quat sinceRest = rotationOf(model[size_t(h)]) * glm::inverse(glm::normalize(parentRest_[size_t(h)] * base_[size_t(h)].rotation));
   const glm::vec3 ahead = glm::inverse(context_.facing) * (sinceRest * (context_.facing * glm::vec3(0, 0, 1)));
-  const glm::vec3 want = glm::inverse(context_.facing) * (context_.gazeTarget - glm::vec3(model[size_t(h)][3]));
+  const glm::vec3 want = glm::inverse(context_.facing) * (gazeTargetAt(t, glm::vec3(model[size_t(h)][3])) - glm::vec3(model[size_t(h)][3]));
   glm::vec2 saccade(0.0f);
   for (const auto& [start, offset] : saccades_)
     if (start <= t) saccade = offset;
@@ -720,7 +767,7 @@ void Performance::evaluate(uint32_t frame, std::span<Transform> local, std::span
   const double t = frame / context_.fps;
   poseBreathSwayAndWeight(i, t, local);
   // 4 (base). Gaze: the head turns a share of the way to the target; the eyes do the rest below.
-  const glm::quat gazeBase = headGazeBase(local, model);
+  const glm::quat gazeBase = headGazeBase(t, local, model);
   // 2. Nod and tilt, added on top of the gaze base: forward pitch (+x) and lateral roll (z).
   const glm::quat nodTilt = characterRotation(glm::vec3(nodDegrees_[i], 0.0f, tiltDegrees_[i]) + carriage_[i]);
   addRotation(local, rig_[Bone::Head], nodTilt * gazeBase);

@@ -42,6 +42,13 @@ struct PerformanceContext {
   glm::quat facing = glm::identity<glm::quat>();
   // The pose every layer starts from (computeBasePose), one transform per joint; empty: the rest pose.
   std::vector<Transform> basePose;
+  // A listener's backchannel nods (a dialogue scene: in the speaker's pauses and at phrase ends),
+  // seconds at which each begins. They are small (the nod range's lower third), and not released
+  // by the listener's own silence, which is where they happen.
+  std::vector<double> backchannelNods;
+  // A speaker's gaze aversions (a dialogue scene: at the start of its turns), seconds [start, end):
+  // the gaze turns away from gazeTarget, aside and down, and back by the end.
+  std::vector<std::pair<double, double>> gazeAversions;
 };
 
 struct PerformanceEvent {
@@ -79,6 +86,11 @@ class Performance {
   // Tracks, for tests, plots and the motion report.
   std::span<const float> mouthOpen() const { return visemes_.aperture; }  // the lip-sync aperture, 0..1
   const VisemeTrack& visemes() const { return visemes_; }
+  // Where the gaze is aimed at time t from `from` (model space): the context's target, or during a
+  // gaze aversion that target turned aside and down about `from`.
+  glm::vec3 gazeTargetAt(double t, const glm::vec3& from) const;
+  // How far into its aversion the gaze is at time t, 0..1 (0 outside every aversion).
+  float aversionAt(double t) const;
   const FaceMap& face() const { return face_; }
   std::span<const float> breathAmplitude() const { return breathAmplitude_; }
   std::span<const float> nodDegrees() const { return nodDegrees_; }
@@ -100,6 +112,7 @@ class Performance {
     double start, easeIn, hold, easeOut;
   };
   void planNods(const audio::FeatureTrack& f);
+  void settleNodEvents(size_t firstNod);
   void planTilts(const audio::FeatureTrack& f);
   void planTiltsAt(const audio::FeatureTrack& f, double semitonesToTilt);
   void planGestures(const audio::FeatureTrack& f, uint64_t seed);
@@ -115,7 +128,7 @@ class Performance {
   void planHeadSteadying();
   // The layers of evaluate(), in the order it applies them.
   void poseBreathSwayAndWeight(uint32_t i, double t, std::span<Transform> local) const;
-  glm::quat headGazeBase(std::span<Transform> local, Scratch& model) const;
+  glm::quat headGazeBase(double t, std::span<Transform> local, Scratch& model) const;
   void poseGestures(uint32_t frame, double t, std::span<Transform> local) const;
   void poseBrows(uint32_t i, std::span<Transform> local, std::span<float> weights) const;
   void poseEyes(double t, std::span<Transform> local, Scratch& model) const;

@@ -414,6 +414,7 @@ gpu::SceneUniforms Renderer::Impl::sceneUniforms(const Camera& camera, const Sta
   s.backdropBottom = glm::vec4(0.075f, 0.078f, 0.085f, 1.0f);
   s.floorColor = glm::vec4(0.13f, 0.13f, 0.135f, 1.0f);
   s.contact = glm::vec4(stage.contactCenter, stage.contactRadius);
+  for (size_t k = 0; k < stage.moreContacts.size(); ++k) s.moreContacts[k] = stage.moreContacts[k];
   s.floorParams = glm::vec4(stage.floorHeight, stage.floor ? 1.0f : 0.0f, 0.65f, 6.0f);
   return s;
 }

@@ -9,6 +9,7 @@
 // thread-safe; use one per thread.
 #pragma once
 
+#include <array>
 #include <cstddef>
 #include <cstdint>
 #include <memory>
@@ -137,6 +138,9 @@ struct Stage {
   float floorHeight = 0.0f;           // metres (world Y)
   glm::vec3 contactCenter{0.0f};      // where the character stands
   float contactRadius = 0.35f;        // metres
+  // A scene's other people's contact shadows (xyz centre on the floor, w radius; w 0: none), and
+  // the floor fades from the nearest person rather than from contactCenter alone.
+  std::array<glm::vec4, 3> moreContacts{};
   // False: no backdrop, floor or contact shadow; the character over transparent black, alpha its
   // coverage (colour premultiplied, the MSAA resolve averaging in linear light) for compositing.
   bool backdrop = true;

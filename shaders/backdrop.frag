@@ -25,6 +25,18 @@ void main() {
     vec3 floorColor = scene.floorColor.rgb * (1.0 - shadow);
     // The floor fades into the backdrop with distance from the figure: no visible horizon line.
     float fade = clamp(length(hit.xz - scene.contact.xz) / scene.floorParams.w, 0.0, 1.0);
+    if (scene.moreContacts[0].w > 0.0) {
+      // A scene: everyone's shadow, the floor fading with the distance from the nearest of them.
+      float nearest = length(hit.xz - scene.contact.xz);
+      for (int k = 0; k < 3; ++k) {
+        vec4 other = scene.moreContacts[k];
+        if (other.w <= 0.0) continue;
+        float rk = length(hit.xz - other.xz) / other.w;
+        floorColor *= 1.0 - scene.floorParams.z * exp(-2.5 * rk * rk);
+        nearest = min(nearest, length(hit.xz - other.xz));
+      }
+      fade = clamp(nearest / scene.floorParams.w, 0.0, 1.0);
+    }
     color = mix(floorColor, color, fade * fade);
   }
   outColor = attachmentColor(color, 1.0);

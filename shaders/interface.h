@@ -47,6 +47,7 @@ PROSODY_STRUCT(SceneUniforms) {
   vec4 floorColor;
   vec4 contact;        // xyz centre of the contact shadow on the floor, w its radius (m)
   vec4 floorParams;    // x floor height (m), y floor visible (0/1), z shadow strength 0..1, w fade distance (m)
+  vec4 moreContacts[3];  // the contact shadows of a scene's other people, as `contact`; w 0: none
 };
 
 // Alpha modes, as glTF's material.alphaMode: the character.frag specialisation constant
@@ -109,7 +110,7 @@ PROSODY_STRUCT(PlanesConstants) {
 #ifdef __cplusplus
 static_assert(sizeof(PlanesConstants) == 40);
 static_assert(sizeof(ActiveMorph) == 8);
-static_assert(sizeof(SceneUniforms) == 2 * 64 + 14 * 16);
+static_assert(sizeof(SceneUniforms) == 2 * 64 + 17 * 16);
 static_assert(sizeof(DrawConstants) == 80);
 }  // namespace prosody::render::gpu
 #endif

@@ -12,6 +12,7 @@ add_library(prosody_characters STATIC
   mannequin_face.cpp
   mannequin.cpp
   scene.cpp
+  staging.cpp
   texture_image.cpp)
 target_link_libraries(prosody_characters
   PUBLIC prosody_base prosody_animation prosody_renderer

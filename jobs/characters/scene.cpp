@@ -220,6 +220,11 @@ CharacterInstance::CharacterInstance(const Character& c, render::Renderer& rende
   draws_.resize(c.primitives.size());
 }
 
+void CharacterInstance::setPlacement(const glm::mat4& modelToWorld) {
+  placement_ = modelToWorld;
+  placed_ = modelToWorld != glm::mat4(1.0f);
+}
+
 void CharacterInstance::showTriangles(const std::vector<std::vector<uint32_t>>& perPrimitive) {
   for (size_t p = 0; p < meshes_.size(); ++p)
     renderer_->setTriangles(meshes_[p], perPrimitive.empty() ? std::span<const uint32_t>(character_->primitives[p].indices) : perPrimitive[p]);
@@ -228,14 +233,18 @@ void CharacterInstance::showTriangles(const std::vector<std::vector<uint32_t>>& 
 std::span<const render::Draw> CharacterInstance::pose(std::span<const anim::Transform> local, std::span<const float> weights) {
   const Character& c = *character_;
   anim::localToModel(c.skeleton, local, model_);
-  for (size_t s = 0; s < c.skins.size(); ++s) anim::skinPalette(c.skins[s], model_, palettes_[s]);
+  for (size_t s = 0; s < c.skins.size(); ++s) {
+    anim::skinPalette(c.skins[s], model_, palettes_[s]);
+    if (placed_)
+      for (glm::mat4& m : palettes_[s]) m = placement_ * m;
+  }
   for (size_t p = 0; p < c.primitives.size(); ++p) {
     const Primitive& prim = c.primitives[p];
     std::span<const glm::mat4> palette;
     if (prim.skin >= 0) {
       palette = palettes_[size_t(prim.skin)];
     } else {
-      palettes_[c.skins.size() + p][0] = model_[size_t(prim.node)];
+      palettes_[c.skins.size() + p][0] = placed_ ? placement_ * model_[size_t(prim.node)] : model_[size_t(prim.node)];
       palette = palettes_[c.skins.size() + p];
     }
     for (uint32_t t = 0; t < prim.morphCount; ++t) weights_[p][t] = weights[size_t(prim.morphChannels[t])];

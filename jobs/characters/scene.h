@@ -51,6 +51,10 @@ class CharacterInstance {
   // The returned draws stay valid until the next call.
   std::span<const render::Draw> pose(std::span<const anim::Transform> local, std::span<const float> weights);
 
+  // Where the character stands in the world (jobs/characters/staging.h): every palette is this
+  // times the model's. Identity (the default) leaves the character where its file put it.
+  void setPlacement(const glm::mat4& modelToWorld);
+
   // Per primitive, the triangles to draw from now on (HiddenTriangles::visibleIndices); empty:
   // every triangle, as imported.
   void showTriangles(const std::vector<std::vector<uint32_t>>& perPrimitive);
@@ -63,6 +67,8 @@ class CharacterInstance {
   std::vector<std::vector<glm::mat4>> palettes_;  // per skin, plus one rigid palette per primitive
   std::vector<std::vector<float>> weights_;       // per primitive
   std::vector<render::Draw> draws_;
+  glm::mat4 placement_{1.0f};
+  bool placed_ = false;
 };
 
 }  // namespace prosody::jobs

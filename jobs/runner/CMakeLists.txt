@@ -6,6 +6,9 @@ add_library(prosody_runner STATIC
   frame_pipeline.cpp
   render_line.cpp
   render_pass.cpp
+  dialogue_scene.cpp
+  scene_render.cpp
+  scene_bake.cpp
   bake.cpp
   bake_job.cpp
   edit_list.cpp

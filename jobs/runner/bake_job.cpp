@@ -264,6 +264,10 @@ std::optional<size_t> taskIndexFromEnvironment() {
 
 int runPlan(const std::string& jobFile) {
   const Job job = loadJob(jobFile);
+  if (job.scene) {
+    printScenePlan(*job.scene);
+    return 0;
+  }
   // One row per array task: its index, then the ids of its lines, space-separated.
   for (size_t task = 0; task < job.taskCount(); ++task) {
     std::printf("%zu\t", task);
@@ -276,6 +280,7 @@ int runPlan(const std::string& jobFile) {
 
 int runStatus(const std::string& jobFile, const std::string& outDir) {
   const Job job = loadJob(jobFile, outDir);
+  if (job.scene) return sceneStatus(job);
   std::map<std::string, int> counts;
   for (const JobLine& line : job.lines) {
     std::string state = "missing";
@@ -372,6 +377,7 @@ void printReviewTable(const Job& job, const json& report) {
 
 int runReport(const std::string& jobFile, const std::string& outDir, bool markdown) {
   const Job job = loadJob(jobFile, outDir);
+  if (job.scene) throw Error(Exit::Usage, jobFile + ": a scene's review page is not built yet; its cameras are " + job.scene->id + "_*.mp4");
   if (!std::filesystem::is_directory(job.outDir)) throw Error(Exit::NoInput, job.outDir.string() + ": no output folder (bake the job first)");
   const json report = pageReport(job, {}, "finished", NAN);
   writeReportPage(job.outDir, report);
@@ -603,6 +609,10 @@ int finishBake(const Bake& bake, const std::vector<LineResult>& results, size_t 
 int runBake(const std::string& jobFile, BakeOptions o) {
   const Job job = loadJob(jobFile, o.outDir);
   if (!o.taskIndex) o.taskIndex = taskIndexFromEnvironment();
+  if (job.scene) {
+    if (!o.only.empty()) throw Error(Exit::Usage, "--only names lines; a scene's tasks are its cameras (--task-index, prosody plan)");
+    return bakeScene(job, o.taskIndex, o.quiet);
+  }
   const std::vector<const JobLine*> todo = linesToBake(job, o, jobFile);
   prepareOutDir(job);
   // Each worker owns a renderer (Vulkan queues are not shared across threads); lavapipe spreads

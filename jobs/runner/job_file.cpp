@@ -215,7 +215,7 @@ Job loadJob(const std::filesystem::path& file, const std::filesystem::path& outD
   const json doc = readJsonFile(file.string(), "job file");
   if (!doc.is_object()) r.fail("/", "", "expected an object with \"lines\"");
   for (const auto& [key, value] : doc.items())
-    if (key != "version" && key != "outDir" && key != "chunk" && key != "defaults" && key != "lines") r.fail("/", key, "unknown field");
+    if (key != "version" && key != "outDir" && key != "chunk" && key != "defaults" && key != "lines" && key != "scene") r.fail("/", key, "unknown field");
   if (doc.contains("version") && doc["version"] != 1) r.fail("/", "version", "expected 1");
   const std::filesystem::path base = file.parent_path().empty() ? std::filesystem::path(".") : file.parent_path();
 
@@ -224,6 +224,12 @@ Job loadJob(const std::filesystem::path& file, const std::filesystem::path& outD
   job.outDir = !outDirOverride.empty() ? outDirOverride
                : doc.contains("outDir")  ? resolve(base, text(r, doc["outDir"], "/", "outDir"))
                                          : base;
+  if (doc.contains("scene")) {
+    if (doc.contains("lines") || doc.contains("defaults") || doc.contains("chunk"))
+      r.fail("/", "scene", "a job is either a scene or lines (with their defaults and chunk), not both");
+    job.scene = parseScene(doc["scene"], base, file.string());
+    return job;
+  }
   if (doc.contains("chunk")) job.chunk = size_t(integer(r, doc["chunk"], "/", "chunk", 1, 100000));
   const json defaults = doc.value("defaults", json::object());
   checkSettingsObject(r, defaults, "defaults");

@@ -11,6 +11,7 @@
 
 #include <nlohmann/json.hpp>
 
+#include "jobs/runner/dialogue_scene.h"
 #include "jobs/runner/render_line.h"
 
 namespace prosody::jobs {
@@ -32,10 +33,13 @@ struct Job {
   // Lines per array task: task i bakes lines i*chunk .. i*chunk+chunk-1 in one process, so a farm of
   // short lines pays start-up (device, shaders, character) once per chunk, not once per line.
   size_t chunk = 1;
+  // A dialogue scene instead of lines: one task per camera of its coverage.
+  std::optional<DialogueScene> scene;
 
-  size_t taskCount() const { return (lines.size() + chunk - 1) / chunk; }
+  size_t taskCount() const { return scene ? scene->shots.size() : (lines.size() + chunk - 1) / chunk; }
   // The lines array task `task` bakes (task < taskCount()).
   std::span<const JobLine> taskLines(size_t task) const {
+    if (scene) return {};  // a scene's tasks are cameras
     const size_t first = task * chunk;
     return std::span<const JobLine>(lines).subspan(first, std::min(chunk, lines.size() - first));
   }

@@ -144,6 +144,8 @@ LinePlan planLine(const Character& character, const DecodedAudio& audio, const P
   context.fps = o.fps;
   context.seed = o.seed;
   context.gazeTarget = o.gazeTarget;
+  context.backchannelNods = o.backchannelNods;
+  context.gazeAversions = o.gazeAversions;
   const anim::HumanoidRig rig = humanoidRig(character, o.boneMap);
   context.facing = characterFacing(character, rig);
   context.basePose = basePoseFor(character, rig, o.basePose).local;

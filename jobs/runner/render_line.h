@@ -161,6 +161,8 @@ struct PlanOptions {
   // PocketSphinx's model of human voices scores a synthetic one low (0.25 for the demo's line).
   bool transcriptTrusted = false;
   anim::VisemeMapSpec visemeMap;  // empty: the character's own names and expressions
+  std::vector<double> backchannelNods;  // a scene's listener: seconds (anim::PerformanceContext::backchannelNods)
+  std::vector<std::pair<double, double>> gazeAversions;  // a scene's speaker: [start, end) seconds (anim::PerformanceContext)
 };
 LinePlan planLine(const Character& character, const DecodedAudio& audio, const PlanOptions& options);
 

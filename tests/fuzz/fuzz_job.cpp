@@ -15,6 +15,8 @@ extern "C" int LLVMFuzzerTestOneInput(const uint8_t* data, size_t size) {
       (void)prosody::jobs::manifestPath(job, line);
       (void)line.effective.dump();
     }
+    if (job.scene)
+      for (const prosody::jobs::Shot& shot : job.scene->shots) (void)prosody::jobs::shotPath(job.outDir, *job.scene, shot);
   });
   return 0;
 }
