@@ -53,6 +53,159 @@ glm::vec3 eyes(const jobs::Staged& s) { return s.headBase + (s.crown - s.headBas
 
 }  // namespace
 
+namespace {
+
+using jobs::CastMember;
+using jobs::CutOptions;
+using jobs::CutShot;
+using jobs::DialogueScene;
+using jobs::PlacedLine;
+
+// A scene of `people` with lines of the given lengths (seconds) said in turn, placed back to back
+// with 0.4 s gaps (or as `starts` says), for the edit alone: no audio is read.
+struct CutCase {
+  DialogueScene scene;
+  std::vector<PlacedLine> timeline;
+  uint32_t frames = 0;
+};
+CutCase cutCase(size_t people, const std::vector<double>& lengths, double gap = 0.4, double first = 0.0) {
+  CutCase c;
+  std::vector<std::string> ids;
+  for (size_t i = 0; i < people; ++i) {
+    ids.push_back(std::string(1, char('a' + i)));
+    c.scene.cast.push_back({ids.back(), std::nullopt, {}, std::nullopt});
+  }
+  c.scene.shots = jobs::coverageShots(ids);
+  c.scene.fps = 30.0;
+  double at = first;
+  for (size_t l = 0; l < lengths.size(); ++l) {
+    c.scene.lines.push_back({"l" + std::to_string(l + 1), l % people, {}, std::nullopt, std::nullopt});
+    c.timeline.push_back({at, at + lengths[l]});
+    at += lengths[l] + gap;
+  }
+  c.frames = uint32_t(std::ceil((c.timeline.back().end + 0.5) * c.scene.fps));
+  return c;
+}
+
+size_t shotAt(const std::vector<CutShot>& cut, uint32_t frame) {
+  for (const CutShot& s : cut)
+    if (frame >= s.first && frame < s.first + s.frames) return s.shot;
+  return SIZE_MAX;
+}
+
+void expectAWholeCut(const CutCase& c, const std::vector<CutShot>& cut, const CutOptions& o, const std::string& what) {
+  ASSERT_FALSE(cut.empty()) << what;
+  EXPECT_EQ(cut.front().shot, 0u) << what << ": opens on the master";
+  EXPECT_GE(cut.front().frames, uint32_t(std::floor(o.establish * c.scene.fps))) << what;
+  uint32_t next = 0;
+  for (size_t k = 0; k < cut.size(); ++k) {
+    EXPECT_EQ(cut[k].first, next) << what << ": shot " << k << " starts where the last ended";
+    EXPECT_GE(cut[k].frames, uint32_t(std::floor(o.minShot * c.scene.fps))) << what << ": shot " << k << " (" << cut[k].why << ")";
+    if (k > 0) {
+      EXPECT_NE(cut[k].shot, cut[k - 1].shot) << what << ": a cut changes the camera";
+    }
+    next = cut[k].first + cut[k].frames;
+  }
+  EXPECT_EQ(next, c.frames) << what << ": the cut covers the scene";
+}
+
+// A frame of a video as RGB bytes (ffmpeg), for comparing the cut's pictures with its cameras'.
+std::string frameOf(const std::filesystem::path& video, uint32_t frame) {
+  const auto raw = std::filesystem::path(video).replace_extension("frame.rgb");
+  const std::string cmd = "ffmpeg -v error -y -i '" + video.string() + "' -vf 'select=eq(n\\," + std::to_string(frame) +
+                          ")' -frames:v 1 -f rawvideo -pix_fmt rgb24 '" + raw.string() + "'";
+  EXPECT_EQ(std::system(cmd.c_str()), 0) << cmd;
+  return test::readFile(raw);
+}
+double meanDifference(const std::string& a, const std::string& b) {
+  if (a.size() != b.size() || a.empty()) return 255.0;
+  double sum = 0.0;
+  for (size_t i = 0; i < a.size(); ++i) sum += std::abs(int(uint8_t(a[i])) - int(uint8_t(b[i])));
+  return sum / double(a.size());
+}
+
+// The cut's MP4 shows, in the middle of each of its shots, the picture its camera's file has there
+// (two encodes of one picture) and not the master's; its OTIO and EDL name those files and frames.
+void expectTheCutIsItsCameras(const std::filesystem::path& out, const json& record) {
+  const json& shots = record["cut"]["shots"];
+  ASSERT_GE(shots.size(), 2u) << record["cut"].dump();
+  const auto cut = out / record["cut"]["file"].get<std::string>();
+  ASSERT_TRUE(std::filesystem::exists(cut));
+  for (const json& s : shots) {
+    const uint32_t middle = s["first"].get<uint32_t>() + s["frames"].get<uint32_t>() / 2;
+    const std::string camera = s["camera"].get<std::string>();
+    const std::string inCut = frameOf(cut, middle), inCamera = frameOf(out / ("sc_" + camera + ".mp4"), middle);
+    EXPECT_LT(meanDifference(inCut, inCamera), 2.0) << camera << " at frame " << middle;
+    if (camera != "master") {
+      EXPECT_GT(meanDifference(inCut, frameOf(out / "sc_master.mp4", middle)), 4.0) << camera << " at frame " << middle;
+    }
+  }
+  const json otio = json::parse(test::readFile(out / "sc_cut.otio"));
+  const json& clips = otio["tracks"]["children"][0]["children"];
+  ASSERT_EQ(clips.size(), shots.size());
+  int64_t total = 0;
+  for (size_t k = 0; k < clips.size(); ++k) {
+    const std::string url = clips[k]["media_reference"]["target_url"].get<std::string>();
+    EXPECT_EQ(url, "sc_" + shots[k]["camera"].get<std::string>() + ".mp4");
+    EXPECT_TRUE(std::filesystem::exists(out / url)) << url;
+    EXPECT_EQ(clips[k]["source_range"]["start_time"]["value"].get<double>(), shots[k]["first"].get<double>());
+    EXPECT_EQ(clips[k]["source_range"]["duration"]["value"].get<double>(), shots[k]["frames"].get<double>());
+    EXPECT_EQ(clips[k]["media_reference"]["available_range"]["duration"]["value"].get<double>(), record["frames"].get<double>());
+    total += clips[k]["source_range"]["duration"]["value"].get<int64_t>();
+  }
+  EXPECT_EQ(total, record["frames"].get<int64_t>());
+  const std::string edl = test::readFile(out / "sc_cut.edl");
+  for (size_t k = 0; k < shots.size(); ++k) {
+    const std::string number = std::to_string(k + 1);
+    EXPECT_NE(edl.find(std::string(3 - std::min<size_t>(3, number.size()), '0') + number + "  AX"), std::string::npos) << edl;
+  }
+  EXPECT_NE(edl.find("* FROM CLIP NAME: sc_master.mp4"), std::string::npos) << edl;
+}
+
+}  // namespace
+
+// The edit: the master first, then each line's speaker in their single within the lead of the
+// line's start (unless the line before was too short to cut away from), a listener inside long
+// lines, no shot under the minimum; straight, leading, lagging and J/L cuts alike.
+TEST(Scene, TheFirstCutFollowsTheSpeakerAndNeverHoldsAShotUnderTheMinimum) {
+  const std::vector<std::vector<double>> scenes = {
+      {3.0, 2.5, 4.0, 1.8}, {0.6, 3.0, 0.8, 0.9, 2.2}, {8.0, 2.0, 12.0}, {2.0}, {1.0, 1.0, 1.0, 1.0, 1.0, 1.0}, {6.5, 0.5, 6.5}};
+  for (size_t people : {2, 3})
+    for (const auto& lengths : scenes)
+      for (double lead : {0.0, 0.3, -0.25})
+        for (double jl : {0.0, 0.5}) {
+          CutCase c = cutCase(people, lengths, 0.4, 0.5);
+          CutOptions o;
+          o.lead = lead;
+          o.jl = jl;
+          const std::string what = std::to_string(people) + " people, " + std::to_string(lengths.size()) + " lines, lead " +
+                                   std::to_string(lead) + ", jl " + std::to_string(jl);
+          const std::vector<CutShot> cut = jobs::firstCut(c.scene, c.timeline, {}, c.frames, o);
+          expectAWholeCut(c, cut, o, what);
+          if (HasFailure()) return;
+          for (size_t l = 0; l < lengths.size(); ++l) {
+            const size_t speaker = c.scene.lines[l].speaker;
+            const size_t single = 1 + speaker;  // coverageShots: master, then the singles in cast order
+            ASSERT_EQ(c.scene.shots[single].subject, speaker);
+            // Where the picture should go to the speaker, and whether the edit had room for it.
+            double at = c.timeline[l].start - lead;
+            if (jl > 0 && l > 0) at = l % 2 ? c.timeline[l].start + jl : c.timeline[l - 1].end - jl;
+            const uint32_t frame = uint32_t(std::llround(at * c.scene.fps));
+            bool roomy = at >= o.establish && lengths[l] >= o.minShot;
+            for (const CutShot& s : cut) roomy &= !(s.first < frame && frame - s.first < uint32_t(o.minShot * c.scene.fps) && s.shot != single);
+            if (!roomy) continue;
+            EXPECT_EQ(shotAt(cut, frame), single) << what << ": line " << l << " at frame " << frame;
+          }
+        }
+  // A 12 s line cuts to the listener inside it, on the listener's nod when it has one, and back.
+  CutCase c = cutCase(2, {3.0, 12.0, 3.0}, 0.4, 0.5);
+  const std::vector<std::vector<double>> nods = {{7.2}, {}};
+  const std::vector<CutShot> cut = jobs::firstCut(c.scene, c.timeline, nods, c.frames, CutOptions{});
+  expectAWholeCut(c, cut, CutOptions{}, "reaction");
+  EXPECT_EQ(shotAt(cut, uint32_t(7.3 * c.scene.fps)), 1u) << "the listener (a) on their nod, inside b's line";
+  EXPECT_EQ(shotAt(cut, uint32_t(14.0 * c.scene.fps)), 2u) << "back on b before b's line ends";
+}
+
 TEST(Scene, DefaultMarksStandAtConversationalDistanceFacingEachOther) {
   const std::vector<jobs::Mark> two = jobs::defaultMarks(2);
   ASSERT_EQ(two.size(), 2u);
@@ -210,7 +363,7 @@ TEST(Scene, ATwoPersonSceneBakesEveryCameraWithItsSound) {
   std::ofstream(dir / "scene.json") << json{{"version", 1}, {"outDir", "out"}, {"scene", scene}}.dump(1);
   const auto plan = test::runProsody({"plan", (dir / "scene.json").string()});
   ASSERT_EQ(plan.exitCode, 0) << plan.err;
-  EXPECT_EQ(plan.out, "0\tmaster\n1\tsingle_anna\n2\tsingle_ben\n3\tover_ben_anna\n4\tover_anna_ben\n");
+  EXPECT_EQ(plan.out, "0\tmaster\n1\tsingle_anna\n2\tsingle_ben\n3\tover_ben_anna\n4\tover_anna_ben\n5\tcut\n");
   const auto one = test::runProsody({"bake", (dir / "scene.json").string(), "--task-index", "3", "-q"});
   ASSERT_EQ(one.exitCode, 0) << one.err;
   EXPECT_TRUE(std::filesystem::exists(dir / "out/sc_over_ben_anna.mp4"));
@@ -236,7 +389,8 @@ TEST(Scene, ATwoPersonSceneBakesEveryCameraWithItsSound) {
   }
   const auto status = test::runProsody({"status", (dir / "scene.json").string()});
   EXPECT_EQ(status.exitCode, 0) << status.out;
-  EXPECT_NE(status.out.find("5 cameras: 5 done, 0 missing"), std::string::npos) << status.out;
+  EXPECT_NE(status.out.find("5 cameras and the cut: 6 done, 0 missing"), std::string::npos) << status.out;
+  expectTheCutIsItsCameras(dir / "out", record);
 }
 
 // The renderer of a scene's camera under the validation layer: silent, and the frame's people

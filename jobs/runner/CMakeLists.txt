@@ -8,6 +8,7 @@ add_library(prosody_runner STATIC
   render_pass.cpp
   dialogue_scene.cpp
   scene_render.cpp
+  scene_cut.cpp
   scene_bake.cpp
   bake.cpp
   bake_job.cpp

@@ -127,11 +127,27 @@ double unitDraw(uint64_t seed, uint64_t index) {
   return double(z >> 11) / double(1ull << 53);
 }
 
+// scene.cut: the first cut's timing, in seconds.
+CutOptions readCut(const SceneReader& r, const json& j) {
+  CutOptions o;
+  if (!j.contains("cut")) return o;
+  const json& c = j["cut"];
+  if (!c.is_object()) r.fail("scene.cut", "expected an object");
+  r.only(c, "scene.cut", {"lead", "jl", "minShot", "establish", "reactionAfter", "reaction"});
+  if (c.contains("lead")) o.lead = r.number(c, "scene.cut", "lead", -2.0, 2.0);
+  if (c.contains("jl")) o.jl = r.number(c, "scene.cut", "jl", 0.0, 2.0);
+  if (c.contains("minShot")) o.minShot = r.number(c, "scene.cut", "minShot", 0.5, 10.0);
+  if (c.contains("establish")) o.establish = r.number(c, "scene.cut", "establish", 0.5, 30.0);
+  if (c.contains("reactionAfter")) o.reactionAfter = r.number(c, "scene.cut", "reactionAfter", 1.0, 600.0);
+  if (c.contains("reaction")) o.reaction = r.number(c, "scene.cut", "reaction", 0.5, 10.0);
+  return o;
+}
+
 }  // namespace
 
 DialogueScene parseScene(const json& j, const std::filesystem::path& base, const std::string& file) {
   const SceneReader r{file};
-  r.only(j, "scene", {"id", "cast", "lines", "width", "height", "fps", "samples", "seed", "style", "params"});
+  r.only(j, "scene", {"id", "cast", "lines", "width", "height", "fps", "samples", "seed", "style", "params", "cut"});
   DialogueScene s;
   if (!j.contains("id")) r.fail("scene.id", "required (it names the cameras' files)");
   s.id = r.text(j, "scene", "id");
@@ -167,6 +183,7 @@ DialogueScene parseScene(const json& j, const std::filesystem::path& base, const
   std::vector<std::string> ids;
   for (const CastMember& c : s.cast) ids.push_back(c.id);
   s.shots = coverageShots(ids);
+  s.cut = readCut(r, j);
   return s;
 }
 
@@ -189,5 +206,7 @@ std::vector<PlacedLine> placeLines(const DialogueScene& scene, std::span<const d
 std::filesystem::path shotPath(const std::filesystem::path& outDir, const DialogueScene& scene, const Shot& shot) {
   return outDir / (scene.id + "_" + shot.id + ".mp4");
 }
+
+std::filesystem::path cutPath(const std::filesystem::path& outDir, const DialogueScene& scene) { return outDir / (scene.id + "_cut.mp4"); }
 
 }  // namespace prosody::jobs

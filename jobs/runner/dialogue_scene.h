@@ -34,6 +34,21 @@ struct SceneLine {
   std::optional<double> gap;    // seconds after the previous line's end (negative: an overlap)
 };
 
+// The first cut (scene_cut.cpp): which camera is on screen when, decided from the lines on the
+// timeline alone, so every farm task computes the same edit. It opens on the master, cuts to each
+// line's speaker in their single near the line's start, goes to the listener inside long lines
+// (on a nod of theirs where there is one), and never holds a shot under the minimum.
+struct CutOptions {
+  double lead = 0.0;           // s: the picture cuts to a speaker this long before the line starts (negative: after)
+  double jl = 0.0;             // s: 0 straight cuts; else the lines after the first alternate a J-cut (the
+                               // picture this long after the line's sound starts) and an L-cut (this long
+                               // before the previous line's sound ends)
+  double minShot = 1.5;        // s: no shot is shorter
+  double establish = 2.0;      // s: the opening master holds at least this long
+  double reactionAfter = 5.0;  // s: a line at least this long cuts to a listener inside it
+  double reaction = 2.0;       // s: how long the reaction holds
+};
+
 struct DialogueScene {
   std::string id;
   std::vector<CastMember> cast;
@@ -46,7 +61,11 @@ struct DialogueScene {
   std::string style = "default";
   anim::PerformanceParams params;
   std::string x264Preset = "veryfast";
+  CutOptions cut;
 };
+
+// A scene's farm tasks: one per camera, then the first cut.
+inline size_t sceneTaskCount(const DialogueScene& scene) { return scene.shots.size() + 1; }
 
 // The "scene" object of a job file; `base` resolves relative paths, `file` names the job in
 // errors ("job.json: scene.lines[2] (id "l3"): speaker: "carl" is not in the cast"). Throws
@@ -62,8 +81,21 @@ struct PlacedLine {
 };
 std::vector<PlacedLine> placeLines(const DialogueScene& scene, std::span<const double> durations);
 
-// Where a camera's video goes: <outDir>/<scene>_<shot>.mp4.
+// Where a camera's video goes: <outDir>/<scene>_<shot>.mp4; the first cut's, <scene>_cut.mp4 (with
+// <scene>_cut.otio and <scene>_cut.edl beside it, which reference the cameras' files).
 std::filesystem::path shotPath(const std::filesystem::path& outDir, const DialogueScene& scene, const Shot& shot);
+std::filesystem::path cutPath(const std::filesystem::path& outDir, const DialogueScene& scene);
+
+// One shot of the cut: a camera from `first` for `frames` frames of the scene's timeline.
+struct CutShot {
+  size_t shot = 0;  // into DialogueScene::shots; 0 is the master
+  uint32_t first = 0, frames = 0;
+  std::string why;  // "opening", "line l2", "reaction to l3"
+};
+// `nods`: per person, when they nod while listening (may be empty). Shots back to back, frame 0 to
+// `frames`.
+std::vector<CutShot> firstCut(const DialogueScene& scene, std::span<const PlacedLine> timeline, std::span<const std::vector<double>> nods,
+                              uint32_t frames, const CutOptions& options);
 
 struct SceneShotResult {
   uint32_t frames = 0;
@@ -77,6 +109,7 @@ struct SceneShotResult {
   // Per person, per frame: degrees between where the gaze is aimed and the person talked to (the
   // aversions at the start of a turn; saccades and the eyes' 30-degree reach are not counted).
   std::vector<std::vector<float>> gazeAway;
+  std::vector<CutShot> cut;  // the first cut's task: its shots
   std::vector<std::string> warnings;
 };
 struct SceneShotRequest {
@@ -85,7 +118,8 @@ struct SceneShotRequest {
   bool validation = false;
   std::function<void(uint32_t done, uint32_t total)> progress;
 };
-// Renders one camera of the scene to an MP4 with the scene's sound, written whole or not at all.
+// Renders one camera of the scene (or, for shot == shots.size(), the first cut, each frame from
+// the camera the edit puts on screen) to an MP4 with the scene's sound, written whole or not at all.
 SceneShotResult renderSceneShot(const DialogueScene& scene, size_t shot, const SceneShotRequest& request);
 
 // A scene job's bake, plan and status (scene_bake.cpp): every camera, or task `taskIndex` alone,

@@ -46,13 +46,13 @@ json track(const std::string& name, const char* kind, std::span<const EditClip> 
                         {"enabled", true},
                         {"media_reference",
                          {{"OTIO_SCHEMA", "ExternalReference.1"},
-                          {"available_range", timeRange(c.start.frame, c.frames, rate)},
+                          {"available_range", timeRange(c.start.frame, c.mediaFrames > 0 ? c.mediaFrames : c.frames, rate)},
                           {"metadata", json::object()},
                           {"name", c.media},
                           {"target_url", urlOf(c.media)}}},
                         {"metadata", {{"prosody", {{"line", c.name}, {"startTimecode", c.start.text()}}}}},
                         {"name", c.name},
-                        {"source_range", timeRange(c.start.frame, c.frames, rate)}});
+                        {"source_range", timeRange(c.start.frame + c.sourceIn, c.frames, rate)}});
   }
   return {{"OTIO_SCHEMA", "Track.1"}, {"children", children}, {"effects", json::array()}, {"kind", kind},
           {"markers", json::array()}, {"enabled", true}, {"metadata", json::object()}, {"name", name}, {"source_range", nullptr}};
@@ -93,8 +93,8 @@ std::string cmx3600Edl(const std::string& title, std::span<const EditClip> clips
   for (const EditClip& c : clips) {
     const int64_t length = conformed(c, recordStart.rate);
     char line[160];
-    std::snprintf(line, sizeof line, "%03d  AX       %-4s  C        %s %s %s %s\n", event++, channelField(c), c.start.text().c_str(),
-                  c.start.plus(c.frames).text().c_str(), record.text().c_str(), record.plus(length).text().c_str());
+    std::snprintf(line, sizeof line, "%03d  AX       %-4s  C        %s %s %s %s\n", event++, channelField(c), c.start.plus(c.sourceIn).text().c_str(),
+                  c.start.plus(c.sourceIn + c.frames).text().c_str(), record.text().c_str(), record.plus(length).text().c_str());
     edl += line;
     edl += "* FROM CLIP NAME: " + c.media + "\n";
     if (!(c.start.rate == recordStart.rate)) edl += "* CLIP RATE: " + c.start.rate.text() + " FPS\n";

@@ -17,6 +17,8 @@ struct EditClip {
   int64_t frames = 0;
   Timecode start;     // the video's own first timecode (its tmcd track), at its rate
   int audioChannels = 2;  // of the video's sound: the EDL's channel field (V, B = A1 + V, AA/V)
+  int64_t sourceIn = 0;     // the first frame used, counted from the media's first (a scene cut's shots)
+  int64_t mediaFrames = 0;  // the whole media's length (0: `frames`, the clip is all of it)
 };
 
 // Clips back to back from `recordStart` (01:00:00:00 by convention) at the timeline's rate, the

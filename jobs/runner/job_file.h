@@ -33,10 +33,10 @@ struct Job {
   // Lines per array task: task i bakes lines i*chunk .. i*chunk+chunk-1 in one process, so a farm of
   // short lines pays start-up (device, shaders, character) once per chunk, not once per line.
   size_t chunk = 1;
-  // A dialogue scene instead of lines: one task per camera of its coverage.
+  // A dialogue scene instead of lines: one task per camera of its coverage, then the first cut.
   std::optional<DialogueScene> scene;
 
-  size_t taskCount() const { return scene ? scene->shots.size() : (lines.size() + chunk - 1) / chunk; }
+  size_t taskCount() const { return scene ? sceneTaskCount(*scene) : (lines.size() + chunk - 1) / chunk; }
   // The lines array task `task` bakes (task < taskCount()).
   std::span<const JobLine> taskLines(size_t task) const {
     if (scene) return {};  // a scene's tasks are cameras

@@ -158,31 +158,11 @@ std::vector<std::pair<double, double>> gazeAversions(const DialogueScene& scene,
   return spans;
 }
 
-}  // namespace
-
-SceneShotResult renderSceneShot(const DialogueScene& scene, size_t shotIndex, const SceneShotRequest& req) {
-  const auto t0 = std::chrono::steady_clock::now();
-  if (shotIndex >= scene.shots.size()) throw Error(Exit::Usage, "scene " + scene.id + ": no camera " + std::to_string(shotIndex));
-  SceneShotResult result;
-  std::vector<Character> characters;
-  for (const CastMember& c : scene.cast) characters.push_back(loadCharacter(c.character, c.assetRoot));
-  const std::vector<Mark> marks = [&] {
-    if (scene.cast.front().mark) {
-      std::vector<Mark> given;
-      for (const CastMember& c : scene.cast) given.push_back(*c.mark);
-      return given;
-    }
-    return defaultMarks(scene.cast.size());
-  }();
-  for (size_t i = 0; i < characters.size(); ++i) result.cast.push_back(stage(characters[i], marks[i]));
-  const SceneSound sound = sceneSound(scene);
-  result.timeline = sound.timeline;
-  result.seconds = sound.seconds;
-  result.warnings = sound.warnings;
-
-  // Everyone's performance over the whole scene, looking at the person they talk to (in their own
-  // model space: the placement undone).
-  // Twice: the first plan's features give each listener the speakers' pauses to nod in.
+// Everyone's performance over the whole scene, looking at the person they talk to (in their own
+// model space: the placement undone); what each did goes into `result`.
+// Twice: the first plan's features give each listener the speakers' pauses to nod in.
+std::vector<std::unique_ptr<anim::Performance>> performEveryone(const DialogueScene& scene, const std::vector<Character>& characters,
+                                                                const SceneSound& sound, SceneShotResult& result) {
   std::vector<PlanOptions> options(characters.size());
   std::vector<audio::FeatureTrack> features;
   for (size_t i = 0; i < characters.size(); ++i) {
@@ -210,6 +190,33 @@ SceneShotResult renderSceneShot(const DialogueScene& scene, size_t shotIndex, co
     }
     perf.push_back(std::move(plan.performance));
   }
+  return perf;
+}
+
+}  // namespace
+
+SceneShotResult renderSceneShot(const DialogueScene& scene, size_t shotIndex, const SceneShotRequest& req) {
+  const auto t0 = std::chrono::steady_clock::now();
+  if (shotIndex > scene.shots.size()) throw Error(Exit::Usage, "scene " + scene.id + ": no camera " + std::to_string(shotIndex));
+  const bool isCut = shotIndex == scene.shots.size();
+  SceneShotResult result;
+  std::vector<Character> characters;
+  for (const CastMember& c : scene.cast) characters.push_back(loadCharacter(c.character, c.assetRoot));
+  const std::vector<Mark> marks = [&] {
+    if (scene.cast.front().mark) {
+      std::vector<Mark> given;
+      for (const CastMember& c : scene.cast) given.push_back(*c.mark);
+      return given;
+    }
+    return defaultMarks(scene.cast.size());
+  }();
+  for (size_t i = 0; i < characters.size(); ++i) result.cast.push_back(stage(characters[i], marks[i]));
+  const SceneSound sound = sceneSound(scene);
+  result.timeline = sound.timeline;
+  result.seconds = sound.seconds;
+  result.warnings = sound.warnings;
+
+  std::vector<std::unique_ptr<anim::Performance>> perf = performEveryone(scene, characters, sound, result);
   const uint32_t frames = audio::frameCountFor(sound.mix.mono.size(), kRate, scene.fps);
   result.frames = frames;
 
@@ -227,7 +234,14 @@ SceneShotResult renderSceneShot(const DialogueScene& scene, size_t shotIndex, co
     instances.back()->showTriangles(shownTriangles(characters[i], *perf[i], frames));
   }
   const render::Stage stageSet = sceneStage(characters, result.cast, perf);
-  const render::Camera camera = shotCamera(scene.shots[shotIndex], result.cast, float(scene.width) / float(scene.height));
+  std::vector<render::Camera> cameras;
+  for (const Shot& shot : scene.shots) cameras.push_back(shotCamera(shot, result.cast, float(scene.width) / float(scene.height)));
+  // The camera on screen at each frame: this task's, or the first cut's. Every task works the cut
+  // out, so the scene's record is the same whichever task writes it last.
+  result.cut = firstCut(scene, sound.timeline, result.backchannelNods, frames, scene.cut);
+  std::vector<uint32_t> onScreen(frames, uint32_t(shotIndex));
+  if (isCut)
+    for (const CutShot& c : result.cut) std::fill_n(onScreen.begin() + c.first, c.frames, uint32_t(c.shot));
   auto sink = openMp4(req.out, VideoSettings{scene.width, scene.height, scene.fps, scene.x264Preset, 18}, sound.mix);
   std::vector<std::vector<anim::Transform>> local(characters.size());
   std::vector<std::vector<float>> weights(characters.size());
@@ -247,7 +261,7 @@ SceneShotResult renderSceneShot(const DialogueScene& scene, size_t shotIndex, co
       draws.insert(draws.end(), d.begin(), d.end());
     }
     try {
-      renderer.render(camera, stageSet, draws, pixels);
+      renderer.render(cameras[onScreen[f]], stageSet, draws, pixels);
     } catch (const render::RenderError& e) {
       throw Error(e.deviceLost() ? Exit::TempFail : Exit::Software, std::string("renderer: ") + e.what());
     }
