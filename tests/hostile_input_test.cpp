@@ -637,9 +637,16 @@ TEST(Codes, EveryOptionOfEverySubcommandSweep) {
       {"report", {d + "job.json"}},
       {"bench", {"--seconds", "0.5", "--width", "16", "--height", "16", "--fps", "6"}},
   };
-  // Numbers get the out-of-range ones too; for a text option they are just more text.
+  // Numbers get the out-of-range ones too; for a text option they are just more text. Under the
+  // sanitizers (a process start there costs several times more) one value of each kind: negative,
+  // not a number, out of range, empty; the plain build sweeps them all.
+#if defined(__SANITIZE_ADDRESS__)
+  const std::vector<std::string> badNumbers = {"-1", "abc", "1e999", ""};
+  const std::vector<std::string> badText = {"-1", ""};
+#else
   const std::vector<std::string> badNumbers = {"-1", "abc", "1e999", "99999999999999999999", ""};
   const std::vector<std::string> badText = {"-1", "abc", ""};
+#endif
 
   struct Run {
     std::string command, option, value;
@@ -676,7 +683,11 @@ TEST(Codes, EveryOptionOfEverySubcommandSweep) {
         runs.push_back({command, o.name, value, args, {}});
       }
   }
+#if defined(__SANITIZE_ADDRESS__)
+  ASSERT_GT(runs.size(), 150u);
+#else
   ASSERT_GT(runs.size(), 250u);
+#endif
   // Two at a time: the machine's two cores, each run a process of its own.
   std::atomic<size_t> next{0};
   auto worker = [&] {
