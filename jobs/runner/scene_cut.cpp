@@ -30,8 +30,8 @@ size_t addressee(const DialogueScene& scene, size_t line) {
 struct Candidate {
   double at = 0.0;
   size_t shot = 0;
-  bool speaker =
-      false;  // a cut to a line's speaker: kept (moved later if it must be) where a reaction is dropped
+  // A cut to a line's speaker: kept (moved later if it must be) where a reaction is dropped.
+  bool speaker = false;
   double latest = 0.0;  // a speaker cut moved later than this is dropped
   std::string why;
 };
@@ -60,10 +60,12 @@ std::vector<Candidate> candidates(const DialogueScene& scene, std::span<const Pl
     const size_t listener = addressee(scene, l);
     const std::optional<size_t> reaction = singleOf(scene, listener);
     if (!reaction) continue;
-    // On the listener's first nod far enough inside the line, else half way through it.
-    const double earliest = p.start + o.minShot, last = p.end - o.minShot - o.reaction;
+    // On the listener's first nod far enough inside the line, else half way through it; held
+    // at least the minimum shot.
+    const double hold = std::max(o.reaction, o.minShot);
+    const double earliest = p.start + o.minShot, last = p.end - o.minShot - hold;
     if (last < earliest) continue;
-    double at = p.start + (p.end - p.start - o.reaction) / 2.0;
+    double at = p.start + (p.end - p.start - hold) / 2.0;
     if (listener < nods.size())
       for (double nod : nods[listener])
         if (nod - 0.3 >= earliest && nod - 0.3 <= last) {
@@ -72,10 +74,10 @@ std::vector<Candidate> candidates(const DialogueScene& scene, std::span<const Pl
         }
     bool crossed = false;  // another line starting under the reaction: its own cut takes the picture
     for (size_t k = 0; k < timeline.size(); ++k)
-      crossed |= k != l && timeline[k].start > p.start && timeline[k].start < at + o.reaction + o.minShot;
+      crossed |= k != l && timeline[k].start > p.start && timeline[k].start < at + hold + o.minShot;
     if (crossed) continue;
     c.push_back({at, *reaction, false, 0.0, "reaction to " + id});
-    c.push_back({at + o.reaction, *speaker, false, 0.0, "line " + id});
+    c.push_back({at + hold, *speaker, false, 0.0, "line " + id});
   }
   std::stable_sort(c.begin(), c.end(), [](const Candidate& a, const Candidate& b) { return a.at < b.at; });
   return c;
