@@ -50,6 +50,7 @@ struct SceneSound {
   DecodedAudio mix;
   std::vector<PlacedLine> timeline;
   double seconds = 0.0;
+  uint32_t frames = 0;  // of video at the scene's rate, as long as the mix
   std::vector<std::string> warnings;
 };
 SceneSound sceneSound(const DialogueScene& scene) {
@@ -78,6 +79,7 @@ SceneSound sceneSound(const DialogueScene& scene) {
   for (DecodedAudio& a : s.perPerson) clipToFullScale(a.mono);
   clipToFullScale(s.mix.mono);
   s.mix.mux = s.mix.mono;
+  s.frames = audio::frameCountFor(s.mix.mono.size(), kRate, scene.fps);
   return s;
 }
 
@@ -183,7 +185,7 @@ std::vector<std::unique_ptr<anim::Performance>> performEveryone(const DialogueSc
     result.aperture.push_back(plan.performance->visemes().aperture);
     result.gazeAway.emplace_back();
     const glm::vec3 head = glm::vec3(glm::inverse(result.cast[i].placement) * glm::vec4(eyesOf(result.cast[i]), 1.0f));
-    for (uint32_t f = 0; f < audio::frameCountFor(sound.mix.mono.size(), kRate, scene.fps); ++f) {
+    for (uint32_t f = 0; f < sound.frames; ++f) {
       const glm::vec3 target = plan.performance->gazeTargetAt(f / scene.fps, head);
       const float c = glm::dot(glm::normalize(target - head), glm::normalize(options[i].gazeTarget - head));
       result.gazeAway.back().push_back(glm::degrees(std::acos(std::clamp(c, -1.0f, 1.0f))));
@@ -217,7 +219,7 @@ SceneShotResult renderSceneShot(const DialogueScene& scene, size_t shotIndex, co
   result.warnings = sound.warnings;
 
   std::vector<std::unique_ptr<anim::Performance>> perf = performEveryone(scene, characters, sound, result);
-  const uint32_t frames = audio::frameCountFor(sound.mix.mono.size(), kRate, scene.fps);
+  const uint32_t frames = sound.frames;
   result.frames = frames;
 
   render::RendererOptions ro;
